@@ -1,0 +1,72 @@
+"""ptcot_opt: exact PTCOT conflict detection and certified avoidance for UAVs.
+
+See README.md for the conventions (SI units; headings in degrees counter-clockwise from +x).
+"""
+
+from . import scenarios
+from .detection import (
+    Conflict,
+    detect,
+    detect_all,
+    detect_batch,
+    pt_intercept,
+)
+from .exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError, SolverError
+from .kinematics import (
+    Aircraft,
+    Segment,
+    Trajectory,
+    heading_to_track,
+    track_to_heading,
+    velocity_from_heading,
+    velocity_from_track,
+)
+from .planning import (
+    Encounter,
+    Limits,
+    Manoeuvre,
+    Plan,
+    Planner,
+    SolveStats,
+    Status,
+    available_methods,
+    avoid,
+    register_method,
+)
+from .verification import Certificate, verify
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Aircraft",
+    "BackendNotFound",
+    "Certificate",
+    "Conflict",
+    "Encounter",
+    "FormulationError",
+    "Limits",
+    "Manoeuvre",
+    "Plan",
+    "Planner",
+    "PtcotError",
+    "ScenarioError",
+    "Segment",
+    "SolveStats",
+    "SolverError",
+    "Status",
+    "Trajectory",
+    "__version__",
+    "available_methods",
+    "avoid",
+    "detect",
+    "detect_all",
+    "detect_batch",
+    "heading_to_track",
+    "pt_intercept",
+    "register_method",
+    "scenarios",
+    "track_to_heading",
+    "velocity_from_heading",
+    "velocity_from_track",
+    "verify",
+]

@@ -1,0 +1,1 @@
+"""Comparing planners: metrics, the scenario × method harness, campaigns."""

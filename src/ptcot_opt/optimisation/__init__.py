@@ -1,0 +1,1 @@
+"""Optimal avoidance: QP (cvxpy + Clarabel) and NLP (CasADi + IPOPT) formulations."""

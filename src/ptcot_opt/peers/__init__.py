@@ -1,0 +1,1 @@
+"""Adapters to peer tools (BlueSky), available when the optional extra is installed."""

@@ -1,0 +1,1 @@
+"""The thesis's rule-based commands (chapter 4): position change, B-spline, speed change."""
