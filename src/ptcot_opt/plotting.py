@@ -1,0 +1,354 @@
+"""The thesis's figures: separation against time and the manoeuvre in the plane.
+
+* :func:`plot_separation` — separation distance against time for the nominal flight and each
+  plan, with the minimum-separation line ``rU + rT`` (Figs 5.1a-5.11a).
+* :func:`plot_plane` — the paths, the protective circles at the key times and the labelled
+  control points (Figs 5.1b-5.11b, 4.13 and 5.12 for the B-spline).
+* :func:`plot_plan` — both panels in one figure, optionally saved.
+* :func:`plot_heading_sweep` — the separation for several heading changes Δθ (Fig 5.6).
+
+``plans`` may be a :class:`~ptcot_opt.planning.Plan`, a list of plans or a ``{label: plan}``
+dict. A manoeuvre that has a ``key_times()`` method (label -> time, as
+:class:`~ptcot_opt.reference.position.PositionChange` does) gets its circles drawn at those
+times; a ``control_points()`` method (label -> point) gets its points labelled. Everything uses
+matplotlib's object-oriented API, so it works with the Agg backend (no display needed).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+from numpy.typing import NDArray
+
+from .exceptions import ScenarioError
+from .kinematics import Trajectory
+from .planning import Encounter, Plan
+
+__all__ = [
+    "as_plan_dict",
+    "plot_heading_sweep",
+    "plot_plan",
+    "plot_plane",
+    "plot_separation",
+    "separation",
+]
+
+FloatArray = NDArray[np.float64]
+PlansLike = Plan | Sequence[Plan] | Mapping[str, Plan] | None
+
+_COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
+_TIME_COLOURS = ("#4daf4a", "#377eb8", "#984ea3", "#ff7f00", "#a65628", "#f781bf", "#999999")
+_NOMINAL = "#7f7f7f"
+_TARGET = "#d62728"
+_KM = 1000.0
+
+
+def _xy(p: Any) -> tuple[float, float]:
+    """A point (m) as an (x, y) tuple in km."""
+    q = np.asarray(p, dtype=float)
+    return (float(q[0]) / _KM, float(q[1]) / _KM)
+
+
+def as_plan_dict(plans: PlansLike) -> dict[str, Plan]:
+    """Normalise ``plans`` (a Plan, a list of Plans, a dict or None) to ``{label: Plan}``."""
+    if plans is None:
+        return {}
+    if isinstance(plans, Plan):
+        return {plans.method or "plan": plans}
+    if isinstance(plans, Mapping):
+        out: dict[str, Plan] = {}
+        for k, p in plans.items():
+            if not isinstance(p, Plan):
+                raise ScenarioError(f"plans[{k!r}]: expected a Plan, got {type(p).__name__}")
+            out[str(k)] = p
+        return out
+    if isinstance(plans, Iterable):
+        out = {}
+        for i, p in enumerate(plans):
+            if not isinstance(p, Plan):
+                raise ScenarioError(f"plans[{i}]: expected a Plan, got {type(p).__name__}")
+            label = p.method or f"plan {i + 1}"
+            if label in out:
+                label = f"{label} ({i + 1})"
+            out[label] = p
+        return out
+    raise ScenarioError(f"plans: expected a Plan, a list or a dict, got {type(plans).__name__}")
+
+
+def separation(encounter: Encounter, trajectory: Trajectory, t: FloatArray) -> FloatArray:
+    """Centre distance (m) between ``trajectory`` and the encounter's intruder at times ``t``."""
+    return np.asarray(
+        np.hypot(*(trajectory.position(t) - encounter.intruder_trajectory().position(t)).T)
+    )
+
+
+def _times(encounter: Encounter, trajs: Iterable[Trajectory], n: int) -> FloatArray:
+    H = encounter.horizon
+    extra = [encounter.conflict().t_min_separation]
+    for tr in trajs:
+        extra.extend(float(x) for x in tr.t if 0.0 <= x <= H)
+    return np.unique(np.concatenate([np.linspace(0.0, H, n), np.clip(extra, 0.0, H)]))
+
+
+def _new_axes(ax: Axes | None, figsize: tuple[float, float] = (7.0, 4.5)) -> Axes:
+    if ax is not None:
+        return ax
+    fig = Figure(figsize=figsize, layout="constrained")
+    return fig.add_subplot()
+
+
+def plot_separation(
+    encounter: Encounter,
+    plans: PlansLike = None,
+    ax: Axes | None = None,
+    *,
+    n: int = 2000,
+    nominal: bool = True,
+    ymax: float | str | None = "auto",
+) -> Axes:
+    """Separation distance against time (Figs 5.1a, 5.7a).
+
+    Draws the nominal flight (grey, dashed; its conflict intervals shaded), each plan (its
+    exact minimum marked), and the minimum-separation line ``rU + rT``. ``ymax="auto"`` shows
+    separations up to ``4 (rU + rT)``, where the plans differ; ``None`` shows the full range.
+    Returns the axes.
+    """
+    ax = _new_axes(ax)
+    pd = as_plan_dict(plans)
+    t = _times(encounter, [p.trajectory for p in pd.values()], n)
+    R = encounter.required_separation
+    if nominal:
+        ax.plot(
+            t,
+            separation(encounter, encounter.nominal(), t),
+            color=_NOMINAL,
+            ls="--",
+            lw=1.4,
+            label="nominal (no avoidance)",
+        )
+        c = encounter.conflict()
+        for k, (a, b) in enumerate(c.intervals):
+            ax.axvspan(
+                a,
+                b,
+                color=_TARGET,
+                alpha=0.08,
+                lw=0,
+                label=f"nominal conflict {a:.2f}-{b:.2f} s" if k == 0 else None,
+            )
+    for i, (label, plan) in enumerate(pd.items()):
+        col = _COLOURS[i % len(_COLOURS)]
+        cert = plan.certificate
+        has_min = cert is not None and math.isfinite(cert.min_separation)
+        extra = (
+            f", min {cert.min_separation:.0f} m at {cert.t_min_separation:.1f} s"
+            if (cert is not None and has_min)
+            else ""
+        )
+        ax.plot(
+            t,
+            separation(encounter, plan.trajectory, t),
+            color=col,
+            lw=1.8,
+            label=f"{label} ({plan.status.value}{extra})",
+        )
+        if cert is not None and has_min:
+            ax.plot(cert.t_min_separation, cert.min_separation, "o", color=col, ms=5, mec="k",
+                    mew=0.5)  # fmt: skip
+    ax.axhline(R, color=_TARGET, lw=1.2, label=f"minimum separation rU + rT = {R:.0f} m")
+    ax.set_xlim(0.0, encounter.horizon)
+    if ymax == "auto":
+        ax.set_ylim(0.0, 4.0 * R)
+    elif ymax is None:
+        ax.set_ylim(bottom=0.0)
+    else:
+        ax.set_ylim(0.0, float(ymax))
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("separation distance (m)")
+    ax.set_title(f"Separation distance{f' — {encounter.name}' if encounter.name else ''}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    return ax
+
+
+def _key_times(plan: Plan) -> dict[str, float]:
+    fn = getattr(plan.manoeuvre, "key_times", None)
+    if callable(fn):
+        return {k: float(v) for k, v in fn().items() if math.isfinite(float(v))}
+    return {}
+
+
+def _control_points(plan: Plan) -> dict[str, tuple[float, float]]:
+    fn = getattr(plan.manoeuvre, "control_points", None)
+    if callable(fn):
+        return dict(fn())
+    return {}
+
+
+def plot_plane(
+    encounter: Encounter,
+    plans: PlansLike = None,
+    ax: Axes | None = None,
+    *,
+    circles: bool = True,
+    times: Mapping[str, float] | None = None,
+) -> Axes:
+    """The manoeuvre in the plane, in km (Figs 5.1b, 5.7b, 5.12).
+
+    Nominal paths (UAV grey dashed, target red), each plan's path, the protective circles of
+    both aircraft at the key times (the first plan's ``key_times()``, or the nominal conflict's
+    entry, closest approach and exit when there is no plan; ``times`` overrides), and the
+    labelled control points (``control_points()``). A B-spline plan's control polygon is drawn
+    thin and dashed, as in Fig 4.13.
+    """
+    ax = _new_axes(ax, (7.0, 6.0))
+    pd = as_plan_dict(plans)
+    own, intr = encounter.own, encounter.intruder
+    goal_m = encounter.goal_point
+    # draw each path until it reaches its goal (the thesis's frame), not to the horizon
+    t_goal = float(np.hypot(*(goal_m - own.p))) / own.speed
+    t_int = encounter.horizon
+    if encounter.intruder_goal is not None and intr.speed > 0:
+        t_int = float(np.hypot(*(np.asarray(encounter.intruder_goal) - intr.p))) / intr.speed
+    ts = np.linspace(0.0, t_goal, 400)
+    nom = encounter.nominal().position(ts) / _KM
+    tgt = encounter.intruder_trajectory().position(np.linspace(0.0, t_int, 400)) / _KM
+    ax.plot(*nom.T, color=_NOMINAL, ls="--", lw=1.2, label="UAV nominal path")
+    ax.plot(*tgt.T, color=_TARGET, lw=1.2, label="target path")
+    ax.annotate(
+        "",
+        _xy(tgt[-1] * _KM),
+        _xy(tgt[-12] * _KM),
+        arrowprops={"arrowstyle": "->", "color": _TARGET},
+    )
+    ax.plot(*(own.p / _KM), "s", color="k", ms=5)
+    ax.annotate("Initial point (U0)", _xy(own.p), textcoords="offset points", xytext=(0, -14),
+                fontsize=8, ha="center")  # fmt: skip
+    ax.annotate("T0", _xy(intr.p), textcoords="offset points", xytext=(6, 4), fontsize=8,
+                color=_TARGET)  # fmt: skip
+    goal = _xy(goal_m)
+    ax.plot(*goal, "*", color="k", ms=9)
+    ax.annotate("Reach point (U'5)", goal, textcoords="offset points", xytext=(0, -14), fontsize=8,
+                ha="center")  # fmt: skip
+    normal = np.array([-own.v[1], own.v[0]]) / own.speed
+    labelled = False
+    for i, (label, plan) in enumerate(pd.items()):
+        col = _COLOURS[i % len(_COLOURS)]
+        kt = _key_times(plan)
+        t_end = max([t_goal, *kt.values()])
+        tt = np.linspace(0.0, t_end, 800)
+        tt = np.unique(np.concatenate([tt, [x for x in plan.trajectory.t if x <= t_end]]))
+        path = plan.trajectory.position(tt) / _KM
+        ax.plot(*path.T, color=col, lw=2.0, label=f"{label} path")
+        cps = _control_points(plan)
+        if cps:
+            pts = np.array(list(cps.values()), dtype=float) / _KM
+            is_spline = len(cps) > 6
+            if is_spline:
+                ax.plot(*pts.T, color=_TARGET, lw=0.8, ls=":", marker=".", ms=4,
+                        label=f"{label} control polygon")  # fmt: skip
+            for name, pt in cps.items():
+                if labelled or name in ("U0", "U'5", "a", "b", "c", "d", "e"):
+                    continue
+                q = np.asarray(pt, dtype=float)
+                side = float((q - own.p) @ normal)
+                away = normal if side > 1.0 else -normal
+                ax.plot(*(q / _KM), "o", color=col, ms=4, mec="k", mew=0.5)
+                ax.annotate(name, _xy(q), textcoords="offset points",
+                            xytext=tuple(11.0 * away + np.array([0.0, -3.0])), fontsize=8,
+                            color=col, fontweight="bold", ha="center")  # fmt: skip
+            labelled = True
+    if circles:
+        if times is not None:
+            key = {str(k): float(v) for k, v in times.items()}
+            traj = next(iter(pd.values())).trajectory if pd else encounter.nominal()
+        elif pd:
+            first = next(iter(pd.values()))
+            key = _key_times(first)
+            if not key and first.certificate is not None:
+                key = {"min sep.": first.certificate.t_min_separation}
+            traj = first.trajectory
+        else:
+            c = encounter.conflict()
+            key = {}
+            if c.intervals:
+                key["Point 1 (t_in)"] = c.intervals[0][0]
+                key["min sep."] = c.t_min_separation
+                key["Point 2 (t_out)"] = c.intervals[0][1]
+            traj = encounter.nominal()
+        key = {k: v for k, v in key.items() if k not in ("U0", "U'5")}
+        for j, (name, tk) in enumerate(key.items()):
+            col = _TIME_COLOURS[j % len(_TIME_COLOURS)]
+            pu = _xy(traj.position(tk))
+            pt = _xy(encounter.intruder_trajectory().position(tk))
+            ax.add_patch(Circle(pu, own.radius / _KM, fill=False, ec=col, lw=1.1))
+            ax.add_patch(Circle(pt, intr.radius / _KM, fill=False, ec=col, lw=1.1,
+                                ls="--", label=f"{name}: t = {tk:.2f} s"))  # fmt: skip
+            ax.plot(*pt, ".", color=col, ms=4)
+        if key:
+            ax.plot([], [], color="k", lw=1.1, label="circles: UAV (solid), target (dashed)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (km)")
+    ax.set_ylabel("y (km)")
+    ax.set_title(f"Manoeuvre realisation{f' — {encounter.name}' if encounter.name else ''}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best", framealpha=0.85)
+    return ax
+
+
+def plot_plan(
+    encounter: Encounter,
+    plan_or_plans: PlansLike,
+    path: str | Path | None = None,
+    *,
+    dpi: int = 130,
+) -> Figure:
+    """Both panels (separation, plane) side by side; saved to ``path`` when given."""
+    fig = Figure(figsize=(14.0, 6.0), layout="constrained")
+    ax1, ax2 = fig.subplots(1, 2, width_ratios=(1.0, 1.0))
+    plot_separation(encounter, plan_or_plans, ax1)
+    plot_plane(encounter, plan_or_plans, ax2)
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return fig
+
+
+def plot_heading_sweep(
+    encounter: Encounter,
+    deltas_deg: Sequence[float] = (-45.0, -30.0, -15.0, 15.0, 30.0, 45.0),
+    ax: Axes | None = None,
+    *,
+    method: str = "thesis-position",
+    **options: Any,
+) -> Axes:
+    """Separation against time for several heading changes Δθ (Fig 5.6).
+
+    Positive Δθ turns left, negative right (``side`` is set from the sign). The legend gives
+    each run's t1 and the time it rejoins the path. ``options`` go to :func:`avoid`.
+    """
+    from .planning import avoid  # plotting sits above planning; imported late for speed
+
+    ax = _new_axes(ax)
+    plans: dict[str, Plan] = {}
+    for d in deltas_deg:
+        d = float(d)
+        if d == 0.0:
+            raise ScenarioError("deltas_deg: a heading change of 0 is no manoeuvre")
+        side = "left" if d > 0 else "right"
+        plan = avoid(encounter, method, side=side, delta_theta_deg=abs(d), **options)
+        m = plan.manoeuvre
+        t1 = getattr(m, "t1", math.nan)
+        t4 = getattr(m, "t4", math.nan)
+        plans[f"Δθ = {d:+g}°: t1 = {t1:.2f} s, t4 = {t4:.2f} s"] = plan
+    plot_separation(encounter, plans, ax)
+    ax.set_title(
+        f"Separation at different heading changes{f' — {encounter.name}' if encounter.name else ''}"
+    )
+    return ax

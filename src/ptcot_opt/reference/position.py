@@ -1,0 +1,677 @@
+"""The thesis's position change command (§4.2, Figs 4.1-4.8, eq. 4.1-4.11): a 45° dog-leg.
+
+The UAV turns by ``Δθ`` at ``t1`` (point U1), flies the turned leg to ``t2`` (U'2), flies a leg
+parallel to its nominal track to ``t3`` (U'3), turns back by ``-Δθ`` and rejoins its nominal
+path at ``t4`` (U'4), then continues to its goal U'5. Turns are instantaneous, as in the thesis;
+only ``v_min``/``v_max`` are obeyed (the speed profile is the nominal one), and
+:func:`~ptcot_opt.verify` reports the turn-rate bounds the dog-leg exceeds.
+
+The rule, reverse-engineered from Table 5.3 (see ``benchmarks/REPRODUCTION.md``, section
+"position", and ``formulations/thesis-position.md``):
+
+.. math::
+
+    t_2 &= t_{ip} \\text{ if the nominal paths meet at distance 0, else } t_a \\\\
+    t_1 &= \\max\\{t_0 + n\\,h : \\text{the whole dog-leg is clear}\\}, \\quad h = 10^{-4}
+           \\text{ s (eq. 4.6)} \\\\
+    s(t_3) - s(t_2) &= d_{2'3'} = 2(1 - \\cos Δθ)\\,(s(t_a) - s(t_1)) \\\\
+    s(t_4) - s(t_3) &= s(t_2) - s(t_1) \\quad (Δt_{34} = Δt_{12} \\text{ at constant speed})
+
+where ``s`` is the nominal arc length flown (``V_U t`` at constant speed). Each leg flies the
+nominal velocity *and acceleration* rotated by the leg's heading change (eq. 4.4 and 4.9 rotate
+``a_U`` with ``V_U``), so at constant speed ``Δt_{23} = d_{2'3'} / V_U`` exactly as in Fig 4.8.
+At 45° ``2(1 - cos Δθ) = 2 - √2``; for other angles this form is the one that makes the return
+the mirror image of the departure about the normal to the track through ``U_2 = U(t_a)``.
+
+Search. "Clear" is the exact PTCOT test of every leg (the nominal leg, the turned leg, the
+parallel leg, the return leg and the rest of the nominal path up to the horizon), with the
+separation ``rU + rT + margin``. The candidates are the eq. 4.6 grid ``t0 + n h`` (``t0 = 0``)
+below ``min(t_a, t2)`` and not before ``reaction_time``; the latest clear one is taken (the
+flow chart's ``t1 = t1 - 0.0001`` loop). Instead of testing the 10⁶ candidates one by one, a
+vectorised branch and bound evaluates a coarse subset exactly and discards every candidate that
+the Lipschitz bound of the minimum distance proves unsafe (``|∂U(t)/∂t1| <= 4 sin(Δθ/2)(1 + K)
+max V``, see the formulation file); the survivors are refined down to the grid step. The answer
+is the same as the exhaustive scan's.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from dataclasses import replace as dc_replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..detection._core import solve_windows
+from ..detection.single import detect
+from ..exceptions import FormulationError
+from ..kinematics import Segment, Trajectory
+from ..planning import Encounter, Limits, Manoeuvre, NoManoeuvre, Plan, SolveStats, Status
+from ..verification import verify
+
+__all__ = ["PositionChange", "ThesisPosition", "position_change", "turn_side"]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+SIDES = ("auto", "left", "right", "best")
+_IP_TOL = 1e-6  # relative to rU + rT: "the nominal paths meet at distance 0"
+_MAX_CANDIDATES = 10**8
+
+
+# --------------------------------------------------------------------------- manoeuvre
+@dataclass(frozen=True, slots=True)
+class PositionChange(Manoeuvre):
+    """The thesis's dog-leg (Fig 4.3), in SI units (m, s, degrees for angles).
+
+    ``side`` is ``"left"`` (``delta_theta_deg > 0``, counter-clockwise) or ``"right"``;
+    ``side_reason`` says why. ``t1..t4`` are the turn times (Table 5.3), ``t5`` the time the
+    goal station is reached. Points are ``(x, y)`` in m: ``U0`` (start), ``U1`` (first turn),
+    ``U2p`` (U'2), ``U3p`` (U'3), ``U4p`` (U'4, back on the nominal path), ``U5p`` (U'5, the
+    goal). ``t_a``/``t_b`` bound the nominal conflict and ``t_ip`` is the time the nominal paths
+    meet at distance 0 (NaN if they do not). ``max_deviation`` is the lateral offset of the
+    parallel leg (m), ``delay`` the time lag behind the nominal schedule at U'4 (s).
+    """
+
+    kind: str = "position-change"
+    side: str = "left"
+    delta_theta_deg: float = 45.0
+    side_reason: str = ""
+    theta_rel_deg: float = math.nan
+    t_a: float = math.nan
+    t_b: float = math.nan
+    t_ip: float = math.nan
+    t1: float = math.nan
+    t2: float = math.nan
+    t3: float = math.nan
+    t4: float = math.nan
+    t5: float = math.nan
+    U0: tuple[float, float] = (math.nan, math.nan)
+    U1: tuple[float, float] = (math.nan, math.nan)
+    U2p: tuple[float, float] = (math.nan, math.nan)
+    U3p: tuple[float, float] = (math.nan, math.nan)
+    U4p: tuple[float, float] = (math.nan, math.nan)
+    U5p: tuple[float, float] = (math.nan, math.nan)
+    max_deviation: float = math.nan
+    delay: float = math.nan
+    step: float = 1e-4
+    candidates_evaluated: int = 0
+
+    def key_times(self) -> dict[str, float]:
+        """Label -> time of each control point (used by :mod:`ptcot_opt.plotting`)."""
+        return {
+            "U0": 0.0,
+            "U1": self.t1,
+            "U'2": self.t2,
+            "U'3": self.t3,
+            "U'4": self.t4,
+            "U'5": self.t5,
+        }
+
+    def control_points(self) -> dict[str, tuple[float, float]]:
+        """Label -> point (m) of U0, U1, U'2, U'3, U'4, U'5."""
+        return {
+            "U0": self.U0,
+            "U1": self.U1,
+            "U'2": self.U2p,
+            "U'3": self.U3p,
+            "U'4": self.U4p,
+            "U'5": self.U5p,
+        }
+
+    def polygon(self) -> FloatArray:
+        """The six control points as a (6, 2) array, in flight order."""
+        return np.array(list(self.control_points().values()), dtype=float)
+
+
+# --------------------------------------------------------------------------- geometry
+def _rot(theta: float) -> FloatArray:
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+def _wrap_deg(x: float) -> float:
+    return (x + 180.0) % 360.0 - 180.0
+
+
+def turn_side(encounter: Encounter, t: float = 0.0) -> tuple[str, float, str]:
+    """The thesis's turn side (§4.2, Fig 4.2): ``(side, θ_rel in degrees, reason)``.
+
+    θ_rel is the quadrant-correct bearing of the target relative to the UAV's heading at time
+    ``t`` (``atan2(yT - yU, xT - xU) - ψ_U``, wrapped to (-180, 180]); positive (target on the
+    left) turns left. The thesis prints ``atan((yT - yU)/(xT - xU))``, which is the same angle
+    when the UAV flies east (ψ_U = 0) with the target ahead (xT > xU), as in Table 5.1 cases
+    1-4; it ignores the heading and the quadrant otherwise (case 5 gives 68.2° printed against
+    our +20.2°, both "left"). A target exactly on the track line (θ_rel = 0 or 180°) is decided
+    by its bearing at the nominal closest approach, and a true head-on geometry turns left.
+    """
+    own, intr = encounter.own, encounter.intruder
+    pu, vu = own.state_at(t)
+    pt, _ = intr.state_at(t)
+    psi = math.atan2(vu[1], vu[0])
+    d = pt - pu
+    rel = _wrap_deg(math.degrees(math.atan2(d[1], d[0]) - psi))
+    if abs(rel) > 1e-9 and abs(abs(rel) - 180.0) > 1e-9:
+        side = "left" if rel > 0 else "right"
+        where = "left" if rel > 0 else "right"
+        return (
+            side,
+            rel,
+            f"target bearing {rel:+.2f}° relative to the UAV heading at t={t:g} s "
+            f"(on its {where}): turn {side} (θ_rel {'>' if rel > 0 else '<'} 0, Fig 4.2)",
+        )
+    c = encounter.conflict()
+    tc = c.t_min_separation
+    pu2, vu2 = own.state_at(tc)
+    pt2, _ = intr.state_at(tc)
+    d2 = pt2 - pu2
+    cross = vu2[0] * d2[1] - vu2[1] * d2[0]
+    side = "right" if cross < 0 else "left"
+    return (
+        side,
+        rel,
+        f"target on the track line at t={t:g} s (θ_rel = {rel:.0f}°); at the nominal closest "
+        f"approach (t={tc:.2f} s) it is on the {'right' if cross < 0 else 'left'}"
+        f"{' (head-on: left by convention)' if cross == 0 else ''}: turn {side}",
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class _Setup:
+    """Everything the candidate evaluation needs, for one encounter and one turn side."""
+
+    p0: FloatArray
+    v0: FloatArray
+    a0: FloatArray
+    pT: FloatArray
+    vT: FloatArray
+    aT: FloatArray
+    speed0: float
+    along_acc: float  # along-track acceleration (m/s²): the nominal path is a straight line
+    R: float  # planning separation rU + rT + margin
+    H: float
+    t_a: float
+    t_b: float
+    t_ip: float
+    t2: float
+    dth: float  # signed heading change (rad)
+    K: float  # 2 (1 - cos Δθ)
+    rot1: FloatArray = field(repr=False)
+    rot3: FloatArray = field(repr=False)
+
+    # nominal arc length and its inverse (speed V0 + α t > 0 on the times used)
+    def s(self, t: FloatArray) -> FloatArray:
+        return self.speed0 * t + 0.5 * self.along_acc * t * t
+
+    def s_inv(self, sigma: FloatArray) -> FloatArray:
+        disc = self.speed0**2 + 2.0 * self.along_acc * sigma
+        return 2.0 * sigma / (self.speed0 + np.sqrt(np.maximum(disc, 0.0)))
+
+    def n_pos(self, t: FloatArray) -> FloatArray:
+        tt = t[..., None]
+        return self.p0 + self.v0 * tt + 0.5 * self.a0 * tt * tt
+
+    def n_vel(self, t: FloatArray) -> FloatArray:
+        return self.v0 + self.a0 * t[..., None]
+
+    def t_pos(self, t: FloatArray) -> FloatArray:
+        tt = t[..., None]
+        return self.pT + self.vT * tt + 0.5 * self.aT * tt * tt
+
+    def t_vel(self, t: FloatArray) -> FloatArray:
+        return self.vT + self.aT * t[..., None]
+
+    def lipschitz(self) -> float:
+        """Bound on |∂U(t; t1)/∂t1| over every t: the min distance is this Lipschitz in t1."""
+        vmax = max(self.speed0, self.speed0 + self.along_acc * self.t2)
+        return 4.0 * math.sin(abs(self.dth) / 2.0) * (1.0 + self.K) * vmax
+
+    def times(self, t1: FloatArray) -> tuple[FloatArray, FloatArray]:
+        s1 = self.s(t1)
+        s2 = float(self.s(np.array(self.t2)))
+        sa = float(self.s(np.array(self.t_a)))
+        t3 = self.s_inv(s2 + self.K * (sa - s1))
+        t4 = self.s_inv(self.s(t3) + (s2 - s1))
+        return t3, t4
+
+    def legs(self, t1: FloatArray) -> dict[str, FloatArray]:
+        """Breakpoints, start positions, velocities and accelerations of the five legs."""
+        t2 = np.full_like(t1, self.t2)
+        t3, t4 = self.times(t1)
+        U1 = self.n_pos(t1)
+        U2 = U1 + (self.n_pos(t2) - U1) @ self.rot1.T
+        U3 = U2 + self.n_pos(t3) - self.n_pos(t2)
+        U4 = U3 + (self.n_pos(t4) - self.n_pos(t3)) @ self.rot3.T
+        zero = np.zeros_like(t1)
+        a1 = self.a0 @ self.rot1.T
+        a3 = self.a0 @ self.rot3.T
+        n = t1.size
+        return {
+            "t": np.stack([zero, t1, t2, t3, t4], axis=1),
+            "p": np.stack([np.broadcast_to(self.p0, (n, 2)), U1, U2, U3, U4], axis=1),
+            "v": np.stack(
+                [
+                    np.broadcast_to(self.v0, (n, 2)),
+                    self.n_vel(t1) @ self.rot1.T,
+                    self.n_vel(t2),
+                    self.n_vel(t3) @ self.rot3.T,
+                    self.n_vel(t4),
+                ],
+                axis=1,
+            ),
+            "a": np.stack(
+                [
+                    np.broadcast_to(self.a0, (n, 2)),
+                    np.broadcast_to(a1, (n, 2)),
+                    np.broadcast_to(self.a0, (n, 2)),
+                    np.broadcast_to(a3, (n, 2)),
+                    np.broadcast_to(self.a0, (n, 2)),
+                ],
+                axis=1,
+            ),
+        }
+
+    def evaluate(self, t1: FloatArray) -> tuple[NDArray[np.bool_], FloatArray]:
+        """Exact test of candidates ``t1``: (clear, minimum distance over [0, H])."""
+        L = self.legs(t1)
+        starts = L["t"]  # (n, 5)
+        ends = np.concatenate([starts[:, 1:], np.full((t1.size, 1), self.H)], axis=1)
+        ends = np.minimum(ends, self.H)
+        live = ends > starts
+        T = np.where(live, ends - starts, 1.0)
+        ts = starts.ravel()
+        P = L["p"].reshape(-1, 2) - self.t_pos(ts)
+        V = L["v"].reshape(-1, 2) - self.t_vel(ts)
+        A = L["a"].reshape(-1, 2) - self.aT
+        sol = solve_windows(P, V, A, np.full(ts.size, self.R), T.ravel())
+        bad = (sol.n.reshape(t1.size, 5) > 0) & live
+        dmin = np.where(live, sol.dmin.reshape(t1.size, 5), np.inf).min(axis=1)
+        return ~bad.any(axis=1), dmin
+
+
+def _setup(encounter: Encounter, limits: Limits, dth: float) -> _Setup | str:
+    """Precompute the search; a string is the reason the command cannot be applied."""
+    own, intr = encounter.own, encounter.intruder
+    v0, a0 = own.v, own.a
+    speed0 = float(np.hypot(*v0))
+    u = v0 / speed0
+    cross = float(u[0] * a0[1] - u[1] * a0[0])
+    if abs(cross) > 1e-9 * max(1.0, float(np.hypot(*a0))):
+        return (
+            "the position change command needs a straight nominal path: the UAV's "
+            f"acceleration has a cross-track component ({cross:.3g} m/s²)"
+        )
+    along = float(u @ a0)
+    R = encounter.required_separation + limits.margin
+    H = encounter.horizon
+    c = detect(own, intr, H, separation=R)
+    if not c.intervals:
+        return "no conflict with the planning separation"
+    t_a, t_b = c.intervals[0]
+    t_ip = math.nan
+    if c.min_separation <= _IP_TOL * R and t_a <= c.t_min_separation <= t_b:
+        t_ip = float(c.t_min_separation)
+    t2 = t_ip if math.isfinite(t_ip) else t_a
+    K = 2.0 * (1.0 - math.cos(dth))
+    S = _Setup(
+        p0=own.p,
+        v0=v0,
+        a0=a0,
+        pT=intr.p,
+        vT=intr.v,
+        aT=intr.a,
+        speed0=speed0,
+        along_acc=along,
+        R=R,
+        H=H,
+        t_a=float(t_a),
+        t_b=float(t_b),
+        t_ip=t_ip,
+        t2=float(t2),
+        dth=dth,
+        K=K,
+        rot1=_rot(dth),
+        rot3=_rot(-dth),
+    )
+    if along < 0.0:
+        # the speed must stay positive until the latest possible rejoin t4 (from t1 = 0)
+        s_needed = float(S.s(np.array(S.t2))) * (2.0 + K)
+        if speed0**2 + 2.0 * along * s_needed <= 0.0:
+            return (
+                "the UAV decelerates to a stop before the manoeuvre could end "
+                f"(along-track acceleration {along:.3g} m/s²)"
+            )
+    return S
+
+
+# --------------------------------------------------------------------------- search
+@dataclass(frozen=True, slots=True)
+class _Search:
+    t1: float | None
+    evaluated: int
+    rounds: int
+    n_candidates: int
+
+
+def _search(S: _Setup, step: float, t_earliest: float, t_latest: float) -> _Search:
+    """Latest clear grid time ``t1 = n·step`` in ``[t_earliest, t_latest)``.
+
+    Vectorised branch and bound over the index ``j = n_max - n`` (j = 0 is the latest
+    candidate): every round evaluates a subset of the unknown indices exactly; a bad candidate
+    with margin ``m = R - dmin > 0`` proves every index within ``m / (L step)`` bad as well
+    (Lipschitz bound ``L``); indices after the best clear one are dropped. The last round has
+    spacing 1, so the result equals an exhaustive backward scan.
+    """
+    n_max = math.ceil(t_latest / step - 1e-9) - 1
+    n_min = max(1, math.ceil(t_earliest / step - 1e-9))
+    J = n_max - n_min + 1
+    if J <= 0:
+        return _Search(None, 0, 0, 0)
+    L = S.lipschitz() * (1.0 + 1e-9)
+    guard = 1e-7 * S.R  # margins this small are re-tested, never used to exclude
+    lo = np.array([0], dtype=np.int64)
+    hi = np.array([J - 1], dtype=np.int64)
+    best = J  # smallest clear j found so far
+    spacing = max(1, J // 1024)
+    evaluated = 0
+    rounds = 0
+    while lo.size:
+        rounds += 1
+        counts = (hi - lo) // spacing + 1
+        owner = np.repeat(np.arange(lo.size), counts)
+        offs = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        js = lo[owner] + offs * spacing
+        # make sure every interval's last index is sampled too
+        tail = (hi - lo) % spacing != 0
+        js = np.concatenate([js, hi[tail]])
+        owner = np.concatenate([owner, np.flatnonzero(tail)])
+        order = np.lexsort((js, owner))
+        js, owner = js[order], owner[order]
+        t1 = (n_max - js) * step
+        clear, dmin = S.evaluate(t1.astype(float))
+        evaluated += js.size
+        if np.any(clear):
+            best = min(best, int(js[clear].min()))
+        margin = S.R - dmin
+        radius = np.where(
+            clear | (margin <= guard), 0, np.floor((margin - guard) / (L * step))
+        ).astype(np.int64)
+        # unknown gaps between consecutive samples of the same interval
+        same = owner[1:] == owner[:-1]
+        g_lo = js[:-1] + radius[:-1] + 1
+        g_hi = js[1:] - radius[1:] - 1
+        keep = same & (g_lo <= g_hi)
+        lo, hi = g_lo[keep], np.minimum(g_hi[keep], best - 1)
+        keep = lo <= hi
+        lo, hi = lo[keep], hi[keep]
+        spacing = 1 if spacing <= 32 else max(1, spacing // 32)
+    if best >= J:
+        return _Search(None, evaluated, rounds, J)
+    return _Search(float((n_max - best) * step), evaluated, rounds, J)
+
+
+# --------------------------------------------------------------------------- building
+def _build(S: _Setup, t1: float, encounter: Encounter) -> tuple[Trajectory, dict[str, Any]]:
+    L = S.legs(np.array([t1]))
+    t = L["t"][0]
+    p, v, a = L["p"][0], L["v"][0], L["a"][0]
+    ends = [*t[1:], math.inf]
+    segs = [
+        Segment(float(t[k]), float(ends[k]), tuple(p[k]), tuple(v[k]), tuple(a[k]))
+        for k in range(5)
+    ]
+    traj = Trajectory.from_segments(segs, name=encounter.own.name)
+    t3, t4 = float(t[3]), float(t[4])
+    U4 = p[4]
+    u = S.v0 / S.speed0
+    st4 = float((U4 - S.p0) @ u)  # along-track station of U'4
+    goal = encounter.goal_point
+    sg = float((goal - S.p0) @ u)
+    if sg > st4 + 1e-9:
+        t5 = float(S.s_inv(np.array(S.s(np.array(t4)) + (sg - st4))))
+        goal_note = ""
+    else:
+        t5 = t4 + (S.t2 - t1)
+        goal_note = "the goal lies before the rejoin point; U'5 is one Δt12 after U'4"
+    U5 = traj.position(t5)
+    s1, s2 = float(S.s(np.array(t1))), float(S.s(np.array(S.t2)))
+    info = {
+        "t3": t3,
+        "t4": t4,
+        "t5": t5,
+        "points": [p[0], p[1], p[2], p[3], p[4], U5],
+        "max_deviation": (s2 - s1) * math.sin(abs(S.dth)),
+        "delay": (float(S.s(np.array(t4))) - st4) / float(S.speed0 + S.along_acc * t4),
+        "goal_note": goal_note,
+    }
+    return traj, info
+
+
+def _tup(x: FloatArray) -> tuple[float, float]:
+    return (float(x[0]), float(x[1]))
+
+
+def position_change(
+    encounter: Encounter,
+    limits: Limits,
+    *,
+    side: str,
+    delta_theta_deg: float = 45.0,
+    step: float = 1e-4,
+    side_reason: str = "",
+    theta_rel_deg: float = math.nan,
+) -> Plan:
+    """One dog-leg on a given ``side`` ("left" or "right"); see :class:`ThesisPosition`."""
+    t0 = time.perf_counter()
+    dth = math.radians(delta_theta_deg) * (1.0 if side == "left" else -1.0)
+    S = _setup(encounter, limits, dth)
+    nominal = encounter.nominal()
+    if isinstance(S, str):
+        return Plan(
+            status=Status.INFEASIBLE,
+            message=S,
+            trajectory=nominal,
+            manoeuvre=NoManoeuvre(reason=S),
+            certificate=None,
+        )
+    t_build = time.perf_counter()
+    earliest = limits.reaction_time
+    latest = min(S.t_a, S.t2)
+    evaluated = rounds = n_cand = 0
+    found: tuple[float, Trajectory, dict[str, Any], Any] | None = None
+    for _ in range(4):
+        res = _search(S, step, earliest, latest)
+        evaluated += res.evaluated
+        rounds += res.rounds
+        n_cand = max(n_cand, res.n_candidates)
+        if res.t1 is None:
+            break
+        traj, info = _build(S, res.t1, encounter)
+        cert = verify(traj, encounter, limits)
+        found = (res.t1, traj, info, cert)
+        if cert.ok:
+            break
+        # the search's test and the certificate disagree within rounding (a tangency):
+        # try the next earlier clear candidate
+        latest = res.t1
+    t_solve = time.perf_counter()
+    stats_kw: dict[str, Any] = {
+        "build_time": t_build - t0,
+        "solve_time": t_solve - t_build,
+        "iterations": evaluated,
+        "backend": "numpy",
+        "rounds": rounds,
+        "extra": {"candidates": n_cand, "step": step},
+    }
+    side_word = f"{side} {abs(delta_theta_deg):g}°"
+    if found is None:
+        window = f"[{earliest:.4g}, {min(S.t_a, S.t2):.4g}) s"
+        msg = (
+            f"no turn time t1 in {window} on the {side} side gives a clear dog-leg "
+            f"(Δθ = {side_word}, step {step:g} s, {n_cand} candidates)"
+        )
+        return Plan(
+            status=Status.INFEASIBLE,
+            message=msg,
+            trajectory=nominal,
+            manoeuvre=NoManoeuvre(reason=msg),
+            certificate=None,
+            stats=SolveStats(raw_status="no clear candidate", **stats_kw),
+        )
+    t1, traj, info, cert = found
+    pts = info["points"]
+    man = PositionChange(
+        side=side,
+        delta_theta_deg=math.degrees(dth),
+        side_reason=side_reason,
+        theta_rel_deg=theta_rel_deg,
+        t_a=S.t_a,
+        t_b=S.t_b,
+        t_ip=S.t_ip,
+        t1=t1,
+        t2=S.t2,
+        t3=info["t3"],
+        t4=info["t4"],
+        t5=info["t5"],
+        U0=_tup(pts[0]),
+        U1=_tup(pts[1]),
+        U2p=_tup(pts[2]),
+        U3p=_tup(pts[3]),
+        U4p=_tup(pts[4]),
+        U5p=_tup(pts[5]),
+        max_deviation=info["max_deviation"],
+        delay=info["delay"],
+        step=step,
+        candidates_evaluated=evaluated,
+    )
+    msg = (
+        f"turn {side_word} at t1={t1:.4f} s, parallel leg {S.t2:.2f}-{info['t3']:.2f} s, "
+        f"back on the nominal path at t4={info['t4']:.2f} s; max deviation "
+        f"{info['max_deviation']:.0f} m, {info['delay']:.2f} s late"
+    )
+    if info["goal_note"]:
+        msg += f"; {info['goal_note']}"
+    status = Status.FEASIBLE if cert.ok else Status.UNCERTIFIED
+    return Plan(
+        status=status,
+        message=msg,
+        trajectory=traj,
+        manoeuvre=man,
+        certificate=cert,
+        stats=SolveStats(raw_status="clear", **stats_kw),
+    )
+
+
+# --------------------------------------------------------------------------- planner
+def _check(options: Mapping[str, Any]) -> tuple[str, float, float]:
+    side = options["side"]
+    if side not in SIDES:
+        raise FormulationError(f"side: expected one of {', '.join(SIDES)}, got {side!r}")
+    try:
+        dth = float(options["delta_theta_deg"])
+    except (TypeError, ValueError):
+        raise FormulationError(
+            f"delta_theta_deg: expected a number, got {options['delta_theta_deg']!r}"
+        ) from None
+    if not (0.0 < dth < 90.0):
+        raise FormulationError(
+            f"delta_theta_deg: the heading change must be in (0, 90) degrees (the side "
+            f"option gives its sign), got {dth}"
+        )
+    try:
+        step = float(options["step"])
+    except (TypeError, ValueError):
+        raise FormulationError(f"step: expected a number, got {options['step']!r}") from None
+    if not (math.isfinite(step) and step > 0.0):
+        raise FormulationError(f"step: must be a positive number of seconds, got {step}")
+    return side, dth, step
+
+
+class ThesisPosition:
+    """The thesis's position change command (§4.2, eq. 4.1-4.11), method "thesis-position".
+
+    Objective: none (a rule). Constraints: the exact PTCOT clearance of every leg (eq. 3.23
+    applied to eq. 4.2-4.10) with ``rU + rT + margin``; ``t1 >= reaction_time`` (eq. 4.18);
+    the speed profile is the nominal one, so ``v_min``/``v_max`` hold whenever they hold for
+    the nominal flight. Turns are instantaneous (``verify`` reports them). The maths and the
+    decisions taken are in ``formulations/thesis-position.md``.
+
+    Options
+    -------
+    delta_theta_deg : heading change magnitude in (0, 90) degrees (default 45, §4.2.2.1).
+    side : "auto" (the thesis's rule, the sign of θ_rel: :func:`turn_side`), "left", "right",
+        or "best" (both sides, the smaller lateral deviation; not in the thesis).
+    step : the t1 search resolution (s), default 1e-4 as eq. 4.6 prints. Table 5.3 printed
+        t1 truncated to 2 dp and computed t3/t4 from it, which ``step=0.01`` reproduces
+        digit for digit (see REPRODUCTION.md).
+    """
+
+    name = "thesis-position"
+    options: Mapping[str, Any] = {"delta_theta_deg": 45.0, "side": "auto", "step": 1e-4}
+
+    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+        opts = {**self.options, **options}
+        side, dth, step = _check(opts)
+        t0 = time.perf_counter()
+        auto_side, rel, reason = turn_side(encounter)
+        if side == "auto":
+            plan = position_change(
+                encounter,
+                limits,
+                side=auto_side,
+                delta_theta_deg=dth,
+                step=step,
+                side_reason=f"auto: {reason}",
+                theta_rel_deg=rel,
+            )
+        elif side in ("left", "right"):
+            plan = position_change(
+                encounter,
+                limits,
+                side=side,
+                delta_theta_deg=dth,
+                step=step,
+                side_reason=f"{side}: requested (the thesis's rule would turn {auto_side})",
+                theta_rel_deg=rel,
+            )
+        else:
+            plan = _best(encounter, limits, dth, step, auto_side, rel)
+        total = time.perf_counter() - t0
+        return plan.replace(stats=dc_replace(plan.stats, total_time=total))
+
+
+def _best(
+    encounter: Encounter, limits: Limits, dth: float, step: float, auto_side: str, rel: float
+) -> Plan:
+    plans = {
+        s: position_change(
+            encounter, limits, side=s, delta_theta_deg=dth, step=step, theta_rel_deg=rel
+        )
+        for s in ("left", "right")
+    }
+    ok = {s: p for s, p in plans.items() if p.status is Status.FEASIBLE}
+    if not ok:
+        p = plans[auto_side]
+        return p.replace(
+            message=f"neither side works: left: {plans['left'].message}; "
+            f"right: {plans['right'].message}"
+        )
+    devs = {
+        s: p.manoeuvre.max_deviation  # type: ignore[attr-defined]
+        for s, p in ok.items()
+    }
+    chosen = min(devs, key=lambda s: (devs[s], s != auto_side))
+    text = ", ".join(f"{s} {d:.0f} m" for s, d in sorted(devs.items()))
+    failed = [s for s in plans if s not in ok]
+    if failed:
+        text += f"; {failed[0]}: {plans[failed[0]].message}"
+    reason = f"best: smaller lateral deviation ({text}); the thesis's rule would turn {auto_side}"
+    p = ok[chosen]
+    man = p.manoeuvre
+    if isinstance(man, PositionChange):
+        p = p.replace(manoeuvre=dc_replace(man, side_reason=reason))
+    return p

@@ -1,0 +1,303 @@
+"""The thesis's smoothed dog-leg (§4.3, eq. 4.12-4.15, Fig 4.13): a clamped quadratic B-spline.
+
+The control polygon is the 11 points ``U0, a, U1, b, U'2, c, U'3, d, U'4, e, U'5`` of the
+position change command (:mod:`ptcot_opt.reference.position`), where ``a..e`` are the midpoints
+of its five legs. The curve is
+
+.. math::
+
+    C(u) = \\sum_{i=0}^{10} N_{i,3}(u) P_i, \\qquad u \\in [0, 1]
+
+with the thesis's order ``p = 3`` (degree 2) basis and its 14 knots
+``0, 0, 0, 0.2, 0.3, 0.4, 0.45, 0.55, 0.6, 0.7, 0.82, 1, 1, 1`` (eq. 4.15; scipy's
+``BSpline(knots, P, k=2)`` evaluates it). It is clamped, so it starts at U0 and ends at U'5,
+and it approximates the polygon (it does not pass through U1..U'4).
+
+Time: the curve is flown at the UAV's nominal speed profile, as straight chords within
+``tolerance`` (default 1 m) of the curve. On each knot span a quadratic piece deviates from the
+chord joining two of its points by at most ``|C''| Δu² / 8`` (``C''`` is constant on a span), so
+each span gets ``ceil(Δu sqrt(|C''| / (8 tol)))`` equal parameter steps: the chord polyline is
+within ``tol`` of the curve everywhere. After U'5 the UAV continues on its nominal line.
+
+The thesis never checked that the smoothed path stays clear; here it is certified exactly. A
+path that is not clear is "uncertified"; with ``repair=True`` the lateral offset of every
+control point from the nominal line is multiplied by the smallest factor ``f >= 1`` (found by
+bracketing and bisection) for which the path is certified, and ``f`` is reported. The maths and
+decisions are in ``formulations/thesis-position.md``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import BSpline
+
+from ..exceptions import FormulationError
+from ..kinematics import Trajectory
+from ..planning import Encounter, Limits, Manoeuvre, Plan, SolveStats, Status
+from ..verification import Certificate, verify
+from .position import PositionChange, ThesisPosition
+
+__all__ = ["THESIS_KNOTS", "SmoothPositionChange", "ThesisPositionSmooth", "smooth_path"]
+
+FloatArray = NDArray[np.float64]
+
+#: The knot sequence of §4.3.3 (14 knots: 11 control points + order 3).
+THESIS_KNOTS: tuple[float, ...] = (
+    0.0, 0.0, 0.0, 0.2, 0.3, 0.4, 0.45, 0.55, 0.6, 0.7, 0.82, 1.0, 1.0, 1.0,
+)  # fmt: skip
+DEGREE = 2  # the thesis's "order p = 3" (quadratic)
+
+
+@dataclass(frozen=True, slots=True)
+class SmoothPositionChange(Manoeuvre):
+    """The B-spline path of §4.3 built on a :class:`PositionChange` dog-leg.
+
+    ``polygon`` is the 11-point control polygon (m) actually used (scaled laterally by
+    ``repair_factor`` when repaired); ``n_chords`` the number of straight pieces flown;
+    ``t_end`` the time U'5 is reached; ``tolerance`` the chord tolerance (m).
+    """
+
+    kind: str = "position-change-smooth"
+    dogleg: PositionChange = field(default_factory=PositionChange)
+    polygon: tuple[tuple[float, float], ...] = ()
+    knots: tuple[float, ...] = THESIS_KNOTS
+    degree: int = DEGREE
+    tolerance: float = 1.0
+    n_chords: int = 0
+    t_end: float = math.nan
+    repair_factor: float = 1.0
+    repaired: bool = False
+
+    def key_times(self) -> dict[str, float]:
+        """The dog-leg's turn times (the smooth path's positions at them are plotted)."""
+        return self.dogleg.key_times()
+
+    def control_points(self) -> dict[str, tuple[float, float]]:
+        names = ["U0", "a", "U1", "b", "U'2", "c", "U'3", "d", "U'4", "e", "U'5"]
+        return dict(zip(names, self.polygon, strict=True))
+
+
+def control_polygon(dogleg: PositionChange) -> FloatArray:
+    """``U0, a, U1, b, U'2, c, U'3, d, U'4, e, U'5`` (a..e: leg midpoints), shape (11, 2)."""
+    pts = dogleg.polygon()
+    mids = 0.5 * (pts[:-1] + pts[1:])
+    out = np.empty((11, 2))
+    out[0::2] = pts
+    out[1::2] = mids
+    return out
+
+
+def _scale_lateral(poly: FloatArray, origin: FloatArray, u: FloatArray, f: float) -> FloatArray:
+    n = np.array([-u[1], u[0]])
+    off = (poly - origin) @ n
+    return poly + np.outer((f - 1.0) * off, n)
+
+
+def chord_points(spline: BSpline, tolerance: float) -> FloatArray:
+    """Points of ``spline`` whose chords stay within ``tolerance`` of it (exact bound)."""
+    knots = np.unique(np.asarray(spline.t))
+    d2 = spline.derivative(2)
+    us = [knots[:1]]
+    for lo, hi in itertools.pairwise(knots):
+        curv = float(np.hypot(*d2(0.5 * (lo + hi))))
+        m = max(1, math.ceil((hi - lo) * math.sqrt(curv / (8.0 * tolerance))))
+        us.append(np.linspace(lo, hi, m + 1)[1:])
+    u = np.concatenate(us)
+    pts = np.asarray(spline(u))
+    keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-9])
+    return pts[keep]
+
+
+def smooth_path(
+    encounter: Encounter,
+    polygon: FloatArray,
+    *,
+    tolerance: float = 1.0,
+) -> tuple[Trajectory, float, int]:
+    """Fly the clamped quadratic B-spline on ``polygon`` at the nominal speed profile.
+
+    Returns the trajectory (chords within ``tolerance`` of the curve, then the nominal line
+    from U'5 on), the time U'5 is reached and the number of chords.
+    """
+    own = encounter.own
+    spline = BSpline(np.array(THESIS_KNOTS), np.asarray(polygon, dtype=float), DEGREE)
+    pts = chord_points(spline, tolerance)
+    seg = np.diff(pts, axis=0)
+    sigma = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
+    v0 = own.speed
+    u = own.v / v0
+    alpha = float(u @ own.a)
+    disc = np.maximum(v0 * v0 + 2.0 * alpha * sigma, 0.0)
+    t = 2.0 * sigma / (v0 + np.sqrt(disc))
+    dt = np.diff(t)
+    vel = seg / dt[:, None]
+    t_end = float(t[-1])
+    v_tail = own.v + own.a * t_end
+    traj = Trajectory(
+        t=np.concatenate([t, [math.inf]]),
+        p=np.vstack([pts[:-1], pts[-1:]]),
+        v=np.vstack([vel, v_tail[None]]),
+        a=np.vstack([np.zeros_like(vel), own.a[None]]),
+        name=own.name,
+    )
+    return traj, t_end, int(seg.shape[0])
+
+
+def _check(options: Mapping[str, Any]) -> tuple[float, bool, float]:
+    try:
+        tol = float(options["tolerance"])
+    except (TypeError, ValueError):
+        raise FormulationError(
+            f"tolerance: expected a number, got {options['tolerance']!r}"
+        ) from None
+    if not (math.isfinite(tol) and tol > 0.0):
+        raise FormulationError(f"tolerance: must be a positive distance in m, got {tol}")
+    repair = options["repair"]
+    if not isinstance(repair, bool):
+        raise FormulationError(f"repair: expected true or false, got {repair!r}")
+    try:
+        fmax = float(options["max_factor"])
+    except (TypeError, ValueError):
+        raise FormulationError(
+            f"max_factor: expected a number, got {options['max_factor']!r}"
+        ) from None
+    if not (math.isfinite(fmax) and fmax > 1.0):
+        raise FormulationError(f"max_factor: must be > 1, got {fmax}")
+    return tol, repair, fmax
+
+
+class ThesisPositionSmooth:
+    """The thesis's B-spline avoidance path (§4.3), method "thesis-position-smooth".
+
+    Objective: none (a rule). Construction: the clamped quadratic B-spline (eq. 4.15, order 3,
+    the 14 knots of §4.3.3) on the 11-point control polygon of the :class:`ThesisPosition`
+    dog-leg, flown at the nominal speed profile. Constraint checked, not imposed: the exact
+    continuous-time separation (the thesis did not check it). With ``repair`` the lateral
+    offset is scaled by the smallest certified factor. See ``formulations/thesis-position.md``.
+
+    Options
+    -------
+    delta_theta_deg, side, step : passed to :class:`ThesisPosition`.
+    tolerance : chord tolerance (m), default 1.
+    repair : scale the lateral offset until the path is certified (default False).
+    max_factor : the largest scale tried by ``repair`` (default 4).
+    """
+
+    name = "thesis-position-smooth"
+    options: Mapping[str, Any] = {
+        **ThesisPosition.options,
+        "tolerance": 1.0,
+        "repair": False,
+        "max_factor": 4.0,
+    }
+
+    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+        opts = {**self.options, **options}
+        tol, repair, fmax = _check(opts)
+        t0 = time.perf_counter()
+        base = ThesisPosition().plan(
+            encounter,
+            limits,
+            **{k: opts[k] for k in ThesisPosition.options},
+        )
+        dog = base.manoeuvre
+        if base.status is not Status.FEASIBLE or not isinstance(dog, PositionChange):
+            return base.replace(message=f"no dog-leg to smooth: {base.message}")
+        t_build = time.perf_counter()
+        poly0 = control_polygon(dog)
+        origin = encounter.own.p
+        u = encounter.own.v / encounter.own.speed
+        n_verify = 0
+
+        def attempt(f: float) -> tuple[Trajectory, float, int, Certificate, FloatArray]:
+            nonlocal n_verify
+            poly = _scale_lateral(poly0, origin, u, f)
+            traj, t_end, n = smooth_path(encounter, poly, tolerance=tol)
+            n_verify += 1
+            return traj, t_end, n, verify(traj, encounter, limits), poly
+
+        traj, t_end, n, cert, poly = attempt(1.0)
+        factor = 1.0
+        note = ""
+        if not cert.ok and repair:
+            first = cert
+            lo, hi = 1.0, None
+            f = 1.0
+            best = None
+            while f < fmax:
+                f = min(fmax, f * 1.25)
+                res = attempt(f)
+                if res[3].ok:
+                    hi, best = f, res
+                    break
+                lo = f
+            if hi is not None and best is not None:
+                for _ in range(14):
+                    mid = 0.5 * (lo + hi)
+                    res = attempt(mid)
+                    if res[3].ok:
+                        hi, best = mid, res
+                    else:
+                        lo = mid
+                    if hi - lo < 1e-4 * hi:
+                        break
+                traj, t_end, n, cert, poly = best
+                factor = hi
+                note = (
+                    f"; repaired: lateral offset x{factor:.4f} (unscaled spline min "
+                    f"{first.min_separation:.1f} m < {first.required_separation:.0f} m)"
+                )
+            else:
+                note = f"; repair failed: not certified up to lateral factor {fmax:g}"
+        t_solve = time.perf_counter()
+        man = SmoothPositionChange(
+            dogleg=dog,
+            polygon=tuple((float(x), float(y)) for x, y in poly),
+            tolerance=tol,
+            n_chords=n,
+            t_end=t_end,
+            repair_factor=factor,
+            repaired=factor != 1.0,
+        )
+        if cert.ok:
+            status = Status.FEASIBLE
+            msg = (
+                f"B-spline on the {dog.side} {abs(dog.delta_theta_deg):g}° dog-leg "
+                f"(t1={dog.t1:.4f} s), {n} chords within {tol:g} m, back at U'5 at "
+                f"t={t_end:.2f} s; min separation {cert.min_separation:.1f} m{note}"
+            )
+        else:
+            status = Status.UNCERTIFIED
+            v0 = cert.violations[0] if cert.violations else (math.nan, math.nan)
+            msg = (
+                f"the B-spline cuts the dog-leg's corners and loses separation: min "
+                f"{cert.min_separation:.1f} m < {cert.required_separation:.0f} m on "
+                f"{v0[0]:.2f}-{v0[1]:.2f} s{note or ' (try repair=True)'}"
+            )
+        st = base.stats
+        stats = SolveStats(
+            build_time=st.build_time + st.solve_time,
+            solve_time=t_solve - t_build,
+            total_time=time.perf_counter() - t0,
+            iterations=n_verify,
+            backend="scipy.interpolate.BSpline",
+            raw_status="certified" if cert.ok else "not certified",
+            rounds=n_verify,
+            extra={"dogleg_candidates": st.iterations, "repair_factor": factor},
+        )
+        return Plan(
+            status=status,
+            message=msg,
+            trajectory=traj,
+            manoeuvre=man,
+            certificate=cert,
+            stats=stats,
+        )
