@@ -44,6 +44,7 @@ BoolArray = NDArray[np.bool_]
 _EPS = float(np.finfo(float).eps)
 _TOL_FACTOR = 16.0 * _EPS
 _NEGLIGIBLE = 1e-13
+_CHUNK = 1 << 15  # rows per cache-sized block in the constant-velocity fast path
 MAX_INTERVALS = 3  # a quartic with positive leading term has at most 2; one slot of slack
 
 
@@ -66,6 +67,14 @@ def _dot(x: FloatArray, y: FloatArray) -> FloatArray:
 
 def _cross(x: FloatArray, y: FloatArray) -> FloatArray:
     return x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]
+
+
+def _norm(x: FloatArray, y: FloatArray) -> FloatArray:
+    """sqrt(x² + y²): several times faster than np.hypot, and exact to rounding at our scales
+    (no overflow below 1e150 m)."""
+    out = x * x
+    out += y * y
+    return np.sqrt(out, out=out)
 
 
 def _horner(coef: FloatArray, s: FloatArray) -> FloatArray:
@@ -194,57 +203,121 @@ def _polish_roots(
 
 
 def solve_windows(
-    p: FloatArray, v: FloatArray, a: FloatArray, R: FloatArray, T: FloatArray
+    p: FloatArray, v: FloatArray, a: FloatArray | None, R: FloatArray, T: FloatArray
 ) -> WindowSolution:
     """Exact conflict intervals of ``m`` windows at once.
 
     Parameters
     ----------
-    p, v, a : (m, 2) relative position, velocity and acceleration at each window start.
+    p, v, a : (m, 2) relative position, velocity and acceleration at each window start
+        (``a=None`` means no relative acceleration anywhere, the fast path).
     R : (m,) required separation (sum of the protective radii), > 0.
     T : (m,) window lengths, finite and > 0.
     """
     m = p.shape[0]
+    px, py = p[:, 0], p[:, 1]
+    vx, vy = v[:, 0], v[:, 1]
+    accel: BoolArray | None = None
+    if a is not None:
+        na = _norm(a[:, 0], a[:, 1])
+        some = np.flatnonzero(na > 0.0)
+        if some.size:
+            # is the acceleration negligible over the window? (then the closed form is exact
+            # to rounding): compare the t³ and t⁴ terms with the sum of all terms' sizes
+            npp = _norm(px[some], py[some])
+            nvv = _norm(vx[some], vy[some])
+            Ts, nas = T[some], na[some]
+            T2 = Ts * Ts
+            b2abs = (nvv * nvv + npp * nas) * T2
+            b3abs = nvv * nas * T2 * Ts
+            b4 = 0.25 * nas * nas * T2 * T2
+            total = (npp * npp + R[some] ** 2) + 2.0 * npp * nvv * Ts + b2abs + b3abs + b4
+            big = (b4 > _NEGLIGIBLE * total) | (b3abs > _NEGLIGIBLE * total)
+            if np.any(big):
+                accel = np.zeros(m, dtype=bool)
+                accel[some[big]] = True
+    width = 1 if accel is None else MAX_INTERVALS
     n = np.zeros(m, dtype=np.int64)
-    t_in = np.full((m, MAX_INTERVALS), np.nan)
-    t_out = np.full((m, MAX_INTERVALS), np.nan)
-    in_root = np.zeros((m, MAX_INTERVALS), dtype=bool)
-    out_root = np.zeros((m, MAX_INTERVALS), dtype=bool)
+    t_in = np.full((m, width), np.nan)
+    t_out = np.full((m, width), np.nan)
+    in_root = np.zeros((m, width), dtype=bool)
+    out_root = np.zeros((m, width), dtype=bool)
     dmin = np.empty(m)
     tmin = np.empty(m)
 
-    np_ = np.hypot(p[:, 0], p[:, 1])
-    nv = np.hypot(v[:, 0], v[:, 1])
-    na = np.hypot(a[:, 0], a[:, 1])
-    T2 = T * T
-    b2abs = (nv * nv + np_ * na) * T2
-    b3abs = nv * na * T2 * T
-    b4 = 0.25 * na * na * T2 * T2
-    total = (np_ * np_ + R * R) + 2.0 * np_ * nv * T + b2abs + b3abs + b4
-    accel = (b4 > _NEGLIGIBLE * total) | (b3abs > _NEGLIGIBLE * total)
-
-    # --------------------------------------------------------- constant relative velocity
-    cv = np.flatnonzero(~accel)
-    if cv.size:
-        _solve_cv(cv, p, v, R, T, np_, nv, n, t_in, t_out, in_root, out_root, dmin, tmin)
-
-    # --------------------------------------------------------- general quartic
-    ga = np.flatnonzero(accel)
-    if ga.size:
+    if accel is None:
+        # cache-sized chunks: fresh multi-MB temporaries cost page faults on every operation
+        for lo in range(0, m, _CHUNK):
+            sl = slice(lo, min(m, lo + _CHUNK))
+            _solve_cv(
+                px[sl],
+                py[sl],
+                vx[sl],
+                vy[sl],
+                R[sl],
+                T[sl],
+                n[sl],
+                t_in[sl],
+                t_out[sl],
+                in_root[sl],
+                out_root[sl],
+                dmin[sl],
+                tmin[sl],
+            )
+    else:
+        cv = np.flatnonzero(~accel)
+        if cv.size:
+            sub = _Sub(cv.size)
+            _solve_cv(
+                px[cv],
+                py[cv],
+                vx[cv],
+                vy[cv],
+                R[cv],
+                T[cv],
+                sub.n,
+                sub.t_in,
+                sub.t_out,
+                sub.in_root,
+                sub.out_root,
+                sub.dmin,
+                sub.tmin,
+            )
+            n[cv], t_in[cv, :1], t_out[cv, :1] = sub.n, sub.t_in, sub.t_out
+            in_root[cv, :1], out_root[cv, :1] = sub.in_root, sub.out_root
+            dmin[cv], tmin[cv] = sub.dmin, sub.tmin
+        ga = np.flatnonzero(accel)
+        if a is None:  # pragma: no cover - accel is only set when a is given
+            raise AssertionError("unreachable")
+        np_ = _norm(px, py)
+        nv = _norm(vx, vy)
+        na_all = _norm(a[:, 0], a[:, 1])
         _solve_quartic(
-            ga, p, v, a, R, T, np_, nv, na, n, t_in, t_out, in_root, out_root, dmin, tmin
+            ga, p, v, a, R, T, np_, nv, na_all, n, t_in, t_out, in_root, out_root, dmin, tmin
         )
     return WindowSolution(n, t_in, t_out, in_root, out_root, dmin, tmin)
 
 
+class _Sub:
+    """Scratch outputs for a subset of rows (width 1: constant velocity)."""
+
+    def __init__(self, k: int) -> None:
+        self.n = np.zeros(k, dtype=np.int64)
+        self.t_in = np.full((k, 1), np.nan)
+        self.t_out = np.full((k, 1), np.nan)
+        self.in_root = np.zeros((k, 1), dtype=bool)
+        self.out_root = np.zeros((k, 1), dtype=bool)
+        self.dmin = np.empty(k)
+        self.tmin = np.empty(k)
+
+
 def _solve_cv(
-    idx: IntArray,
-    p: FloatArray,
-    v: FloatArray,
+    px: FloatArray,
+    py: FloatArray,
+    vx: FloatArray,
+    vy: FloatArray,
     R: FloatArray,
     T: FloatArray,
-    np_: FloatArray,
-    nv: FloatArray,
     n: IntArray,
     t_in: FloatArray,
     t_out: FloatArray,
@@ -253,45 +326,51 @@ def _solve_cv(
     dmin: FloatArray,
     tmin: FloatArray,
 ) -> None:
-    pp, vv, RR, TT = p[idx], v[idx], R[idx], T[idx]
-    v2 = nv[idx] ** 2
-    pv = _dot(pp, vv)
-    px = _cross(pp, vv)
-    dist0 = np_[idx]
-    c0 = (dist0 - RR) * (dist0 + RR)  # |p|² - R² without cancellation
-    moving = v2 > 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tcpa = np.where(moving, -pv / v2, 0.0)
-    tstar = np.clip(tcpa, 0.0, TT)
-    dvec = pp + vv * tstar[:, None]
-    dmin[idx] = np.hypot(dvec[:, 0], dvec[:, 1])
-    tmin[idx] = tstar
-
-    # static rows: constant distance
-    static = ~moving
-    s_neg = static & (c0 < -_TOL_FACTOR * (dist0 * dist0 + RR * RR))
-    # moving rows: quarter discriminant |v|²R² - (p×v)², cancellation-free
-    disc = v2 * RR * RR - px * px
-    dtol = 8.0 * _EPS * (v2 * RR * RR + px * px)
-    hit = moving & (disc > dtol)
-    sq = np.sqrt(np.where(hit, disc, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        q = -(pv + np.copysign(sq, pv))
-        ra = np.where(hit, q / v2, np.nan)
-        rb = np.where(hit, c0 / q, np.nan)
+    """Closed form on contiguous 1-d columns; roots only computed for the rows that can hit."""
+    v2 = vx * vx
+    v2 += vy * vy
+    pv = px * vx
+    pv += py * vy
+    # closest approach within [0, T] (v2 = 0 gives pv = 0, so tc = 0)
+    tc = -pv
+    tc /= np.maximum(v2, 1e-300)
+    np.clip(tc, 0.0, T, out=tc)
+    ex = vx * tc
+    ex += px
+    ey = vy * tc
+    ey += py
+    dmin[:] = _norm(ex, ey)
+    tmin[:] = tc
+    # rows whose closest approach (over all time) could be inside R: the discriminant test
+    cr = px * vy
+    cr -= py * vx
+    cr *= cr  # (p × v)²
+    vR = v2 * (R * R)
+    cand = np.flatnonzero((vR - cr > 8.0 * _EPS * (vR + cr)) | (v2 == 0.0))
+    if cand.size == 0:
+        return
+    pxs, pys, Rs, Ts = px[cand], py[cand], R[cand], T[cand]
+    v2s, pvs = v2[cand], pv[cand]
+    dist0 = _norm(pxs, pys)
+    c0 = (dist0 - Rs) * (dist0 + Rs)  # |p|² - R² without cancellation
+    moving = v2s > 0.0
+    static_neg = ~moving & (c0 < -_TOL_FACTOR * (dist0 * dist0 + Rs * Rs))
+    disc = np.where(moving, vR[cand] - cr[cand], 0.0)  # |v|²R² - (p×v)² (Lagrange)
+    sq = np.sqrt(disc)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        q = -(pvs + np.copysign(sq, pvs))
+        ra = q / v2s
+        rb = c0 / q
     r1 = np.fmin(ra, rb)
     r2 = np.fmax(ra, rb)
-    inside = hit & (r2 > 0.0) & (r1 < TT)
-    lo = np.where(inside, np.maximum(r1, 0.0), np.nan)
-    hi = np.where(inside, np.minimum(r2, TT), np.nan)
-    lo = np.where(s_neg, 0.0, lo)
-    hi = np.where(s_neg, TT, hi)
-    has = inside | s_neg
-    n[idx] = has.astype(np.int64)
-    t_in[idx, 0] = lo
-    t_out[idx, 0] = hi
-    in_root[idx, 0] = inside & (r1 > 0.0)
-    out_root[idx, 0] = inside & (r2 < TT)
+    inside = moving & (r2 > 0.0) & (r1 < Ts)
+    lo = np.where(static_neg, 0.0, np.where(inside, np.maximum(r1, 0.0), np.nan))
+    hi = np.where(static_neg, Ts, np.where(inside, np.minimum(r2, Ts), np.nan))
+    n[cand] = (inside | static_neg).astype(np.int64)
+    t_in[cand, 0] = lo
+    t_out[cand, 0] = hi
+    in_root[cand, 0] = inside & (r1 > 0.0)
+    out_root[cand, 0] = inside & (r2 < Ts)
 
 
 def _solve_quartic(
@@ -354,7 +433,7 @@ def _solve_quartic(
     tau = S * TT[:, None]
     dx = pp[:, 0:1] + vv[:, 0:1] * tau + 0.5 * aa[:, 0:1] * tau * tau
     dy = pp[:, 1:2] + vv[:, 1:2] * tau + 0.5 * aa[:, 1:2] * tau * tau
-    dist = np.hypot(dx, dy)
+    dist = _norm(dx, dy)
     j = np.argmin(dist, axis=1)
     dmin[idx] = dist[np.arange(k), j]
     tmin[idx] = tau[np.arange(k), j]

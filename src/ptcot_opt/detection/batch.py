@@ -86,11 +86,15 @@ def detect_batch(
     VA = _pairs_array(va, "va", n)
     PB = _pairs_array(pb, "pb", n)
     VB = _pairs_array(vb, "vb", n)
-    A = np.zeros((n, 2)) if aa is None else _pairs_array(aa, "aa", n)
-    B = np.zeros((n, 2)) if ab is None else _pairs_array(ab, "ab", n)
+    A = None if aa is None else _pairs_array(aa, "aa", n)
+    B = None if ab is None else _pairs_array(ab, "ab", n)
+    if A is None and B is None:
+        rel_a = None
+    else:
+        rel_a = (np.zeros((n, 2)) if A is None else A) - (0.0 if B is None else B)
     R = _radius_array(ra, "ra", n) + _radius_array(rb, "rb", n)
     H = _horizon_array(horizon, n)
-    sol = solve_windows(PA - PB, VA - VB, A - B, R, H)
+    sol = solve_windows(PA - PB, VA - VB, rel_a, R, H)
     return BatchConflicts(
         conflict=sol.n > 0,
         t_in=sol.t_in[:, 0].copy(),
@@ -151,99 +155,98 @@ def detect_all(
     horizon: float,
     accelerations: ArrayLike | None = None,
     *,
-    chunk: int = 1 << 19,
+    chunk: int = 1 << 16,
 ) -> AllPairsConflicts:
     """All conflicting unordered pairs among ``n`` aircraft within ``horizon`` seconds.
 
-    Broad phase: each aircraft's swept bounding box over the horizon, inflated by its radius;
-    a sort-and-sweep on x finds the pairs whose boxes overlap in x, then y is checked. Narrow
-    phase: the exact PTCOT test (closed form or quartic) on the surviving pairs. Pairs are
-    generated and tested ``chunk`` at a time, so memory stays O(n + chunk), never O(n²).
+    Broad phase: the aircraft are sorted by the left edge of their swept bounding box over the
+    horizon (inflated by the radius); aircraft ``j`` after ``i`` can only conflict with ``i``
+    while ``j``'s box starts before ``i``'s ends (sort and sweep on x). The pairs of that band
+    are screened in dense blocks of at most ``chunk`` pairs: at constant velocity by the exact
+    closest approach within ``[0, horizon]`` (with a 1e-9 relative slack, so no conflict is
+    screened out), with acceleration by the overlap of the swept boxes in y. Narrow phase: the
+    exact PTCOT test of :func:`detect_batch` on the survivors. Memory is O(n + chunk), never
+    O(n²).
     """
     P = val.array(positions, "positions", (None, 2))
     n = P.shape[0]
     V = val.array(velocities, "velocities", (n, 2))
-    A = (
-        np.zeros((n, 2))
-        if accelerations is None
-        else val.array(accelerations, "accelerations", (n, 2))
-    )
+    A = None if accelerations is None else val.array(accelerations, "accelerations", (n, 2))
     r = _radius_array(radii, "radii", n)
     H = val.horizon(horizon)
-    if chunk < 1:
-        raise ScenarioError(f"chunk: must be >= 1, got {chunk}")
+    if not isinstance(chunk, int) or chunk < 1:
+        raise ScenarioError(f"chunk: must be an integer >= 1, got {chunk!r}")
 
-    lo, hi = _swept_bounds(P, V, A, H)
+    lo, hi = _swept_bounds(P, V, np.zeros((n, 2)) if A is None else A, H)
     lo -= r[:, None]
     hi += r[:, None]
     order = np.argsort(lo[:, 0], kind="stable")
     xlo, xhi = lo[order, 0], hi[order, 0]
     ylo, yhi = lo[order, 1], hi[order, 1]
-    Ps, Vs, As, rs = P[order], V[order], A[order], r[order]
-    end = np.searchsorted(xlo, xhi, side="right")
-    counts = np.maximum(end - np.arange(n) - 1, 0)
-    cum = np.concatenate([[0], np.cumsum(counts)])
+    X, Y = P[order, 0], P[order, 1]
+    VX, VY = V[order, 0], V[order, 1]
+    rs = r[order]
+    end = np.searchsorted(xlo, xhi, side="right")  # band: j in (i, end[i])
+    col = np.arange(n)
 
-    out_i: list[IntArray] = []
-    out_j: list[IntArray] = []
-    out_vals: list[tuple[np.ndarray, ...]] = []
-    n_cand = 0
-    start = 0
-    while start < n:
-        stop = int(np.searchsorted(cum, cum[start] + chunk, side="right")) - 1
-        stop = max(stop, start + 1)
-        stop = min(stop, n)
-        c = counts[start:stop]
-        total = int(c.sum())
-        if total:
-            ii = np.repeat(np.arange(start, stop), c)
-            offs = np.arange(total) - np.repeat(cum[start:stop] - cum[start], c)
-            kk = ii + 1 + offs
-            keep = (ylo[kk] <= yhi[ii]) & (ylo[ii] <= yhi[kk])
-            ii, kk = ii[keep], kk[keep]
-            n_cand += ii.size
-            if ii.size:
-                sol = solve_windows(
-                    Ps[ii] - Ps[kk],
-                    Vs[ii] - Vs[kk],
-                    As[ii] - As[kk],
-                    rs[ii] + rs[kk],
-                    np.full(ii.size, H),
+    cand_i: list[IntArray] = []
+    cand_j: list[IntArray] = []
+    i0 = 0
+    while i0 < n - 1:
+        width = max(1, int(end[i0:].max(initial=i0 + 1)) - i0 - 1)
+        rows = max(1, min(n - 1 - i0, chunk // width))
+        i1 = i0 + rows
+        j0, j1 = i0 + 1, int(end[i0:i1].max())
+        if j1 > j0:
+            ii = col[i0:i1, None]
+            jj = col[None, j0:j1]
+            band = (jj > ii) & (jj < end[i0:i1, None])
+            if A is None:
+                dx = X[i0:i1, None] - X[None, j0:j1]
+                dy = Y[i0:i1, None] - Y[None, j0:j1]
+                dvx = VX[i0:i1, None] - VX[None, j0:j1]
+                dvy = VY[i0:i1, None] - VY[None, j0:j1]
+                v2 = dvx * dvx + dvy * dvy
+                tc = -(dx * dvx + dy * dvy) / np.maximum(v2, 1e-300)
+                np.clip(tc, 0.0, H, out=tc)
+                dx += dvx * tc
+                dy += dvy * tc
+                Rs = rs[i0:i1, None] + rs[None, j0:j1]
+                keep = band & (dx * dx + dy * dy < Rs * Rs * (1.0 + 1e-9))
+            else:
+                keep = (
+                    band
+                    & (ylo[None, j0:j1] <= yhi[i0:i1, None])
+                    & (ylo[i0:i1, None] <= yhi[None, j0:j1])
                 )
-                hit = sol.n > 0
-                if np.any(hit):
-                    oi, oj = order[ii[hit]], order[kk[hit]]
-                    out_i.append(np.minimum(oi, oj))
-                    out_j.append(np.maximum(oi, oj))
-                    out_vals.append(
-                        (
-                            sol.t_in[hit, 0],
-                            sol.t_out[hit, 0],
-                            sol.n[hit],
-                            sol.dmin[hit],
-                            sol.tmin[hit],
-                        )
-                    )
-        start = stop
+            ki, kj = np.nonzero(keep)
+            if ki.size:
+                cand_i.append(ki + i0)
+                cand_j.append(kj + j0)
+        i0 = i1
 
-    if out_i:
-        I = np.concatenate(out_i)
-        J = np.concatenate(out_j)
-        cols = [np.concatenate(c) for c in zip(*out_vals, strict=True)]
-        srt = np.lexsort((J, I))
-        I, J = I[srt], J[srt]
-        cols = [c[srt] for c in cols]
-    else:
-        I = J = np.empty(0, dtype=np.int64)
-        cols = [np.empty(0), np.empty(0), np.empty(0, dtype=np.int64), np.empty(0), np.empty(0)]
+    I = np.concatenate(cand_i) if cand_i else np.empty(0, dtype=np.int64)
+    J = np.concatenate(cand_j) if cand_j else np.empty(0, dtype=np.int64)
+    n_cand = int(I.size)
+    sol = solve_windows(
+        np.stack([X[I] - X[J], Y[I] - Y[J]], axis=1),
+        np.stack([VX[I] - VX[J], VY[I] - VY[J]], axis=1),
+        None if A is None else A[order][I] - A[order][J],
+        rs[I] + rs[J],
+        np.full(n_cand, H),
+    )
+    hit = sol.n > 0
+    oi, oj = order[I[hit]], order[J[hit]]
+    Io, Jo = np.minimum(oi, oj), np.maximum(oi, oj)
+    srt = np.lexsort((Jo, Io))
     return AllPairsConflicts(
-        i=I.astype(np.int64),
-        j=J.astype(np.int64),
-        t_in=cols[0],
-        t_out=cols[1],
-        n_intervals=cols[2].astype(np.int64),
-        min_separation=cols[3],
-        t_min_separation=cols[4],
+        i=Io[srt].astype(np.int64),
+        j=Jo[srt].astype(np.int64),
+        t_in=sol.t_in[hit, 0][srt],
+        t_out=sol.t_out[hit, 0][srt],
+        n_intervals=sol.n[hit][srt],
+        min_separation=sol.dmin[hit][srt],
+        t_min_separation=sol.tmin[hit][srt],
         n_aircraft=n,
         candidates=n_cand,
     )

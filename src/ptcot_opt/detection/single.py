@@ -127,6 +127,24 @@ def relative_windows(
     return edges, pa - pb, va - vb, aa - ab
 
 
+def _polynomial_roots(coeffs: np.ndarray, horizon: float) -> tuple[complex, ...]:
+    """All roots of a descending polynomial, leading terms negligible over the horizon dropped.
+
+    A term ``c_k t^k`` is negligible when ``|c_k| H^k <= 1e-13 max_j |c_j| H^j``: such a term
+    changes the polynomial by less than rounding on ``[0, H]``, and keeping it would only add
+    roots near infinity (or, through overflow, spurious ones).
+    """
+    deg = coeffs.size - 1
+    scaled = np.abs(coeffs) * horizon ** np.arange(deg, -1, -1, dtype=float)
+    top = scaled.max()
+    k = 0
+    while k < deg and scaled[k] <= 1e-13 * top:
+        k += 1
+    roots = np.roots(coeffs[k:]) if k < deg else np.empty(0)
+    roots = roots[np.isfinite(roots)]
+    return tuple(complex(r) for r in np.sort_complex(roots))
+
+
 def detect(
     a: Aircraft | Trajectory,
     b: Aircraft | Trajectory,
@@ -200,7 +218,7 @@ def detect(
         t_intercept = float(t0[hits[0]] + sol.tmin[hits[0]])
 
     if isinstance(a, Aircraft) and isinstance(b, Aircraft) and separation is None:
-        roots = tuple(complex(r) for r in np.sort_complex(np.roots(ptcot_polynomial(a, b))))
+        roots = _polynomial_roots(ptcot_polynomial(a, b), H)
     else:
         roots = tuple(complex(c) for c in crossings)
 
