@@ -1,0 +1,239 @@
+"""``ptcot avoid``: plan (and certify) an avoidance manoeuvre for scenario files or a suite.
+
+Examples::
+
+    ptcot avoid scenario.toml --method thesis-position --plot out.png
+    ptcot avoid --suite thesis --method thesis-position --option step=0.01
+    ptcot avoid --suite thesis --method thesis-position-smooth --option repair=true --json
+
+The table has one column per encounter. For the position change methods its rows are those of
+the thesis's Table 5.3 (t1..t4 in s, U1..U'4 in km), then the status, the exact minimum
+separation and the bounds the plan exceeds. Exit status: 0 when every plan is safe (certified
+or no conflict), 1 when some plan is not, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ScenarioError
+from ..planning import Encounter, Plan, avoid
+from ..reporting import text_table
+from ..scenarios import load_suite, load_toml
+
+__all__ = ["add_parser", "parse_option", "plan_table", "run"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "avoid",
+        help="plan a certified avoidance manoeuvre",
+        description="Plan an avoidance manoeuvre with a method and certify it with the exact "
+        "continuous-time PTCOT test; print a Table 5.3-style summary.",
+    )
+    p.add_argument("scenario", nargs="*", help="scenario TOML file(s)")
+    p.add_argument(
+        "--suite",
+        help="'thesis' (Tables 5.1 and 5.5), 'thesis-all', or a directory of TOML files",
+    )
+    p.add_argument(
+        "--method",
+        "-m",
+        default="thesis",
+        help="planning method (see `ptcot_opt.available_methods()`), default 'thesis'",
+    )
+    p.add_argument(
+        "--option",
+        "-o",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a method option, e.g. step=0.01, side=right, repair=true (repeatable)",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="PNG",
+        help="write the figure (separation and plane); with several encounters, "
+        "one file per encounter named PNG-stem_<encounter>.png",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON records instead of a table")
+    p.add_argument("--digits", type=int, default=2, help="decimals for times and km (default 2)")
+    return p
+
+
+def parse_option(text: str) -> tuple[str, Any]:
+    """``"key=value"`` -> ``(key, value)``; values become bool, int, float or str."""
+    if "=" not in text:
+        raise ScenarioError(f"option: expected KEY=VALUE, got {text!r}")
+    key, raw = (s.strip() for s in text.split("=", 1))
+    if not key:
+        raise ScenarioError(f"option: empty option name in {text!r}")
+    low = raw.lower()
+    value: Any
+    if low in ("true", "false"):
+        value = low == "true"
+    else:
+        try:
+            value = int(raw)
+        except ValueError:
+            try:
+                value = float(raw)
+            except ValueError:
+                value = raw
+    if key in ("step", "delta_theta_deg", "tolerance", "max_factor") and isinstance(value, int):
+        value = float(value)
+    return key, value
+
+
+def _encounters(args: argparse.Namespace) -> list[Encounter]:
+    if args.suite and args.scenario:
+        raise ScenarioError("scenario: give scenario files or --suite, not both")
+    if args.suite:
+        return load_suite(args.suite)
+    if not args.scenario:
+        raise ScenarioError("scenario: give a scenario TOML file or --suite thesis")
+    return [load_toml(path) for path in args.scenario]
+
+
+def _pt(p: Any, digits: int) -> str:
+    x, y = (float(v) / 1000.0 for v in p)
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return "-"
+    return f"({x:.{digits}f},{y:.{digits}f})"
+
+
+def _num(x: Any, digits: int) -> str:
+    if x is None or not math.isfinite(float(x)):
+        return "-"
+    return f"{float(x):.{digits}f}"
+
+
+def _dogleg(plan: Plan) -> Any:
+    m = plan.manoeuvre
+    if getattr(m, "kind", "") == "position-change":
+        return m
+    inner = getattr(m, "dogleg", None)
+    return inner if getattr(inner, "kind", "") == "position-change" else None
+
+
+def _bounds(plan: Plan) -> str:
+    cert = plan.certificate
+    if cert is None or not cert.exceeded:
+        return "none"
+    counts: dict[str, int] = {}
+    for b in cert.exceeded:
+        key = f"{b.bound}{' (instant.)' if b.instantaneous else ''}"
+        counts[key] = counts.get(key, 0) + 1
+    return ", ".join(f"{k} x{n}" if n > 1 else k for k, n in counts.items())
+
+
+def plan_table(names: list[str], plans: list[Plan], *, digits: int = 2, title: str = "") -> str:
+    """Cases as columns: the Table 5.3 rows when the plans are dog-legs, then the verdict."""
+    rows: list[list[str]] = []
+    doglegs = [_dogleg(p) for p in plans]
+    if any(d is not None for d in doglegs):
+
+        def cell(d: Any, attr: str, point: bool) -> str:
+            if d is None:
+                return "-"
+            v = getattr(d, attr)
+            return _pt(v, digits) if point else _num(v, digits)
+
+        for label, attr, point in (
+            ("t1 (s)", "t1", False),
+            ("U1 (km)", "U1", True),
+            ("t2 (s)", "t2", False),
+            ("U'2 (km)", "U2p", True),
+            ("t3 (s)", "t3", False),
+            ("U'3 (km)", "U3p", True),
+            ("t4 (s)", "t4", False),
+            ("U'4 (km)", "U4p", True),
+        ):
+            rows.append([label] + [cell(d, attr, point) for d in doglegs])
+        rows.append(
+            ["turn"]
+            + ["-" if d is None else f"{d.side} {abs(d.delta_theta_deg):g}°" for d in doglegs]
+        )
+        factors = [getattr(p.manoeuvre, "repair_factor", None) for p in plans]
+        if any(f is not None for f in factors):
+            rows.append(["lateral factor"] + ["-" if f is None else f"{f:.4f}" for f in factors])
+    rows.append(["status"] + [p.status.value for p in plans])
+    rows.append(["min separation (m)"] + [_num(p.min_separation, 1) for p in plans])
+    rows.append(
+        ["rU + rT (m)"]
+        + [
+            "-" if p.certificate is None else f"{p.certificate.required_separation:.0f}"
+            for p in plans
+        ]
+    )
+    rows.append(["bounds exceeded"] + [_bounds(p) for p in plans])
+    rows.append(["planning time (ms)"] + [f"{1000 * p.stats.total_time:.1f}" for p in plans])
+    table = text_table([""] + names, rows, title=title)
+    notes = "\n".join(f"  {n}: {p.message}" for n, p in zip(names, plans, strict=True))
+    return f"{table}\n{notes}"
+
+
+def _record(enc: Encounter, plan: Plan) -> dict[str, Any]:
+    return {
+        "encounter": enc.name,
+        "method": plan.method,
+        "status": plan.status.value,
+        "safe": plan.safe,
+        "message": plan.message,
+        "min_separation": plan.min_separation,
+        "manoeuvre": plan.manoeuvre.as_dict(),
+        "certificate": None if plan.certificate is None else plan.certificate.as_dict(),
+        "stats": plan.stats.as_dict(),
+    }
+
+
+def _plot_paths(target: str, encounters: list[Encounter]) -> list[Path]:
+    out = Path(target)
+    if out.suffix.lower() != ".png":
+        raise ScenarioError(f"plot: expected a .png path, got {target!r}")
+    if not out.parent.exists():
+        raise ScenarioError(f"plot: directory {str(out.parent)!r} does not exist")
+    if len(encounters) == 1:
+        return [out]
+    return [
+        out.with_name(f"{out.stem}_{e.name or f'encounter{k + 1}'}{out.suffix}")
+        for k, e in enumerate(encounters)
+    ]
+
+
+def run(args: argparse.Namespace) -> int:
+    encounters = _encounters(args)
+    options = dict(parse_option(o) for o in args.option)
+    if args.digits < 0 or args.digits > 8:
+        raise ScenarioError(f"digits: expected 0..8, got {args.digits}")
+    paths = _plot_paths(args.plot, encounters) if args.plot else []
+    plans = [avoid(e, args.method, **options) for e in encounters]
+    if args.json:
+        print(
+            json.dumps(
+                [_record(e, p) for e, p in zip(encounters, plans, strict=True)],
+                indent=2,
+                allow_nan=False,
+                default=str,
+            )
+        )
+    else:
+        method = plans[0].method if plans else args.method
+        print(
+            plan_table(
+                [e.name or f"#{k + 1}" for k, e in enumerate(encounters)],
+                plans,
+                digits=args.digits,
+                title=f"ptcot avoid --method {method}",
+            )
+        )
+    if paths:
+        from ..plotting import plot_plan
+
+        for e, p, path in zip(encounters, plans, paths, strict=True):
+            plot_plan(e, p, path)
+    return 0 if all(p.safe for p in plans) else 1
