@@ -1,0 +1,198 @@
+"""The planning frame: Limits, Encounter, avoid(), the registry, verify() and its bounds."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from ptcot_opt import (
+    BackendNotFound,
+    Encounter,
+    Limits,
+    Plan,
+    ScenarioError,
+    Status,
+    Trajectory,
+    available_methods,
+    avoid,
+    scenarios,
+    verify,
+)
+from ptcot_opt.exceptions import FormulationError
+from ptcot_opt.planning import NoManoeuvre
+
+
+class _Fixed:
+    """A planner that flies a given trajectory and claims a status."""
+
+    name = "fixed"
+    options: dict[str, Any] = {"claim": Status.FEASIBLE}
+
+    def __init__(self, traj: Trajectory | None = None, crash: bool = False) -> None:
+        self.traj = traj
+        self.crash = crash
+
+    def plan(self, encounter: Encounter, limits: Limits, claim: Status) -> Plan:
+        if self.crash:
+            raise ZeroDivisionError("backend blew up")
+        traj = self.traj or encounter.nominal()
+        return Plan(claim, "fixed", traj, NoManoeuvre(), None)
+
+
+@pytest.mark.parametrize(
+    ("kw", "field"),
+    [
+        ({"v_min": -1}, "v_min"),
+        ({"v_max": 0}, "v_max"),
+        ({"v_min": 100, "v_max": 50}, "v_min"),
+        ({"a_max": 0}, "a_max"),
+        ({"a_max": math.nan}, "a_max"),
+        ({"turn_rate_max": -0.1}, "turn_rate_max"),
+        ({"reaction_time": -1}, "reaction_time"),
+        ({"margin": -5}, "margin"),
+        ({"max_heading_change": 4.0}, "max_heading_change"),
+    ],
+)
+def test_bad_limits(kw: dict[str, float], field: str) -> None:
+    with pytest.raises(ScenarioError, match=field):
+        Limits(**kw)
+
+
+def test_limits_defaults_resolve_against_nominal_speed() -> None:
+    assert Limits().speed_bounds(100.0) == (50.0, 200.0)
+    assert Limits(v_min=60).speed_bounds(100.0) == (60.0, 200.0)
+    assert Limits().turn_rate_max == pytest.approx(math.radians(3))
+    assert Limits().a_max == 2.0
+
+
+def test_bad_encounter() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    with pytest.raises(ScenarioError, match="horizon"):
+        Encounter(enc.own, enc.intruder, -1.0)
+    with pytest.raises(ScenarioError, match="intruder"):
+        Encounter(enc.own, "x", 10.0)  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match="own.velocity"):
+        Encounter(enc.own.replace(velocity=(0, 0)), enc.intruder, 10.0)
+
+
+def test_unknown_method_and_option() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    with pytest.raises(BackendNotFound, match="available"):
+        avoid(enc, "no-such-method")
+    with pytest.raises(FormulationError, match="bogus"):
+        avoid(enc, _Fixed(), bogus=1)
+    with pytest.raises(ScenarioError, match="limits"):
+        avoid(enc, _Fixed(), limits="fast")  # type: ignore[arg-type]
+    assert "thesis-position" in available_methods()
+
+
+def test_claimed_safe_but_unsafe_is_uncertified() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    plan = avoid(enc, _Fixed())  # flies the nominal: conflict
+    assert plan.status is Status.UNCERTIFIED
+    assert not plan.certificate.ok  # type: ignore[union-attr]
+    assert plan.certificate.min_separation == pytest.approx(0.0, abs=1e-6)  # type: ignore[union-attr]
+    assert "separation lost" in plan.message
+    assert not plan.safe
+
+
+def test_no_conflict_returns_nominal() -> None:
+    enc = scenarios.thesis("3.2", 1)
+    plan = avoid(enc, _Fixed(crash=True))  # never called
+    assert plan.status is Status.NO_CONFLICT and plan.safe
+    assert plan.certificate is not None and plan.certificate.ok
+
+
+def test_crash_becomes_solver_error_status() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    plan = avoid(enc, _Fixed(crash=True))
+    assert plan.status is Status.SOLVER_ERROR
+    assert "ZeroDivisionError" in plan.message
+    assert plan.certificate is not None  # still certified (the nominal: unsafe)
+    assert not plan.safe
+
+
+def test_limits_override() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    plan = avoid(enc, _Fixed(), limits=Limits(v_max=150.0))
+    assert plan.certificate is not None
+
+
+def test_verify_bounds_on_a_dogleg() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    d = 3700 / math.sqrt(2)
+    traj = Trajectory.from_waypoints(
+        [
+            enc.own.position,
+            (-3700, 10_000),
+            (-3700 + d, 10_000 + d),
+            (-3700 + d + 1340, 10_000 + d),
+            (-3700 + 2 * d + 1340, 10_000),
+            (10_000, 10_000),
+        ],
+        enc.v_nom,
+    )  # ~Table 5.3 case 1
+    cert = verify(traj, enc)
+    assert cert.ok and cert.min_separation > 2000.0
+    turns = cert.instantaneous_turns
+    assert len(turns) == 4
+    assert turns[0] == pytest.approx(63.0)
+    assert not cert.within_limits
+    cert2 = verify(traj, enc, Limits(turn_rate_max=None))
+    assert cert2.within_limits
+
+
+def test_verify_speed_acceleration_and_turn_rate() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    t = np.array([0.0, 10.0, 20.0, 40.0])
+    # accelerate 3 m/s² (over a_max 2) then a coordinated turn at 0.1 rad/s for 20 s
+    a = np.array([[3.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    traj = Trajectory.from_controls(enc.own.position, enc.own.velocity, t, a)
+    cert = verify(traj, enc, Limits(v_max=120.0))
+    bounds = {b.bound: b for b in cert.exceeded}
+    assert bounds["a_max"].value == pytest.approx(3.0)
+    assert bounds["v_max"].value == pytest.approx(130.0)
+    # a constant-acceleration arc: v = (100, 0), a = (0, 10) -> rate 0.1 rad/s at t = 0
+    arc = Trajectory.from_controls(enc.own.position, enc.own.velocity, [0.0, 5.0], [[0.0, 10.0]])
+    cert3 = verify(arc, enc, Limits(a_max=20.0))
+    rate = {b.bound: b for b in cert3.exceeded}["turn_rate_max"]
+    assert rate.value == pytest.approx(0.1) and not rate.instantaneous
+
+
+def test_verify_requires_radius_and_horizon() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    with pytest.raises(ScenarioError, match="own_radius"):
+        verify(enc.nominal(), enc.intruder, horizon=300)
+    with pytest.raises(ScenarioError, match="horizon"):
+        verify(enc.nominal(), enc.intruder, own_radius=1000)
+    cert = verify(enc.nominal(), enc.intruder, own_radius=1000, horizon=300)
+    assert cert.violations[0] == pytest.approx((85.857864, 114.142136))
+    assert cert.clearance == pytest.approx(-2000.0)
+
+
+def test_trajectory_basics_and_errors() -> None:
+    traj = Trajectory.from_waypoints([(0, 0), (100, 0), (100, 100)], 10.0)
+    np.testing.assert_allclose(
+        traj.position([0.0, 5.0, 10.0, 15.0, 30.0]),
+        [[0, 0], [50, 0], [100, 0], [100, 50], [100, 200]],
+    )
+    np.testing.assert_allclose(traj.velocity(25.0), [0.0, 10.0])
+    assert traj.waypoints.shape == (3, 2)
+    assert len(traj.segments) == 2
+    assert traj.length(0.0, 20.0) == pytest.approx(200.0)
+    with pytest.raises(ScenarioError, match="t"):
+        traj.position(-1.0)
+    with pytest.raises(ScenarioError, match="join"):
+        Trajectory(
+            t=np.array([0.0, 1.0, 2.0]),
+            p=np.array([[0, 0], [5, 5]]),
+            v=np.array([[1, 0], [1, 0]]),
+            a=np.zeros((2, 2)),
+        )
+    with pytest.raises(ScenarioError, match="increasing"):
+        Trajectory(
+            t=np.array([0.0, 0.0]), p=np.zeros((1, 2)), v=np.zeros((1, 2)), a=np.zeros((1, 2))
+        )
