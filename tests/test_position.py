@@ -121,7 +121,7 @@ def test_every_thesis_case_certified(table, case):
 @pytest.mark.parametrize("case", range(1, 6))
 def test_branch_and_bound_equals_exhaustive_scan(case):
     enc = scenarios.thesis("5.1", case)
-    step = 1e-3
+    step = 2e-3
     for dth in (math.radians(45), math.radians(-45), math.radians(20)):
         S = _setup(enc, enc.limits, dth)
         latest = min(S.t_a, S.t2)

@@ -177,18 +177,31 @@ def plan_table(names: list[str], plans: list[Plan], *, digits: int = 2, title: s
     return f"{table}\n{notes}"
 
 
+def _json_safe(x: Any) -> Any:
+    """Non-finite floats (e.g. an instantaneous turn's rate) as strings, recursively."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    return x
+
+
 def _record(enc: Encounter, plan: Plan) -> dict[str, Any]:
-    return {
-        "encounter": enc.name,
-        "method": plan.method,
-        "status": plan.status.value,
-        "safe": plan.safe,
-        "message": plan.message,
-        "min_separation": plan.min_separation,
-        "manoeuvre": plan.manoeuvre.as_dict(),
-        "certificate": None if plan.certificate is None else plan.certificate.as_dict(),
-        "stats": plan.stats.as_dict(),
-    }
+    return _json_safe(
+        {
+            "encounter": enc.name,
+            "method": plan.method,
+            "status": plan.status.value,
+            "safe": plan.safe,
+            "message": plan.message,
+            "min_separation": plan.min_separation,
+            "manoeuvre": plan.manoeuvre.as_dict(),
+            "certificate": None if plan.certificate is None else plan.certificate.as_dict(),
+            "stats": plan.stats.as_dict(),
+        }
+    )
 
 
 def _plot_paths(target: str, encounters: list[Encounter]) -> list[Path]:
