@@ -1,0 +1,1374 @@
+"""qp-speed: the optimal speed profile along the fixed nominal path, as convex QPs over orders.
+
+The own aircraft keeps its nominal straight path and only its speed profile changes (the
+thesis's speed change command, §4.4, made optimal). Once the *passing order* of every overlap
+window is fixed (pass *before* the intruder's circle or *after* it), separation at each sampled
+time is a linear bound on the along-track distance, so each order is one convex QP (an LP for
+``objective="min-peak"``), solved with Clarabel on matrices assembled here directly. The best
+certified order is the answer. The maths is in :func:`build_structure` and in
+``formulations/qp-speed.md``.
+
+Every plan is certified in continuous time with the exact :func:`~ptcot_opt.verification.verify`;
+where separation is lost between two samples, the lost times are added as samples and the QP is
+solved again (``stats.rounds``). Only a certified plan is ``optimal`` or ``feasible``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from ..detection.single import detect
+from ..exceptions import FormulationError
+from ..kinematics import Trajectory
+from ..planning import (
+    Encounter,
+    Limits,
+    Manoeuvre,
+    NoManoeuvre,
+    Plan,
+    SolveStats,
+    Status,
+    available_methods,
+)
+from ..verification import Certificate, verify
+
+__all__ = [
+    "CLARABEL_STATUS",
+    "QPSpeed",
+    "Rows",
+    "SpeedProblem",
+    "SpeedProfile",
+    "build_problem",
+    "build_structure",
+    "problem_rows",
+    "profile_cost",
+    "solve_sides",
+    "speed_peak",
+    "window_violations",
+]
+
+FloatArray = NDArray[Any]  # float64 arrays (loose alias: numpy's dtype inference is noisy)
+IntArray = NDArray[Any]  # int64 arrays
+
+BEFORE, AFTER = 1, -1
+ORDER_NAME = {BEFORE: "before", AFTER: "after"}
+OBJECTIVES = ("default", "min-peak")
+_INF = 1e20  # Clarabel's infinity: rows with b >= 1e20 are dropped by its presolve
+_SHRINK = 1e-6  # relative back-off of v and a bounds, so solver tolerance never exceeds a limit
+
+# Clarabel SolverStatus name -> our status (one table; anything else is a solver error)
+CLARABEL_STATUS: dict[str, Status] = {
+    "Solved": Status.OPTIMAL,
+    "AlmostSolved": Status.FEASIBLE,
+    "PrimalInfeasible": Status.INFEASIBLE,
+    "AlmostPrimalInfeasible": Status.INFEASIBLE,
+    "DualInfeasible": Status.SOLVER_ERROR,  # unbounded: impossible for a bounded QP
+    "AlmostDualInfeasible": Status.SOLVER_ERROR,
+    "MaxIterations": Status.SOLVER_ERROR,
+    "MaxTime": Status.SOLVER_ERROR,
+    "NumericalError": Status.SOLVER_ERROR,
+    "InsufficientProgress": Status.SOLVER_ERROR,
+    "Unsolved": Status.SOLVER_ERROR,
+    "CallbackTerminated": Status.SOLVER_ERROR,
+}
+
+
+def map_status(raw: str) -> Status:
+    """Our :class:`Status` for a Clarabel status name (unknown names: solver error)."""
+    return CLARABEL_STATUS.get(raw, Status.SOLVER_ERROR)
+
+
+# --------------------------------------------------------------------------- manoeuvre
+@dataclass(frozen=True, slots=True)
+class SpeedProfile(Manoeuvre):
+    """A speed profile along the nominal path (piecewise constant acceleration).
+
+    Attributes
+    ----------
+    times, speeds : the profile's breakpoints (s) and the speed there (m/s); the speed is
+        linear in between and constant after the last time.
+    peak_change : ``max_t |v(t) - v_nom(t)|`` (m/s), exact (the profile is piecewise linear).
+    speed_change : the signed change at the peak (m/s): > 0 faster, < 0 slower.
+    arrival_delay : arrival at the goal (projected on the path) minus the nominal arrival (s).
+    lag : distance behind the nominal position at the horizon (m; < 0 means ahead).
+    orders : per overlap window, ``"before"`` or ``"after"`` the intruder's circle.
+    windows : the overlap windows ``(t_in, t_out)`` (s) where the planning circle cuts the path.
+    objective : ``"default"`` or ``"min-peak"``; ``cost`` is the default objective's value
+        (dimensionless, see :func:`profile_cost`).
+    reference : the ``thesis-speed`` result on the same encounter when it was run (status,
+        peak_change, arrival_delay, min_separation, message), else None.
+    """
+
+    kind: str = "speed-profile"
+    times: tuple[float, ...] = ()
+    speeds: tuple[float, ...] = ()
+    peak_change: float = 0.0
+    speed_change: float = 0.0
+    arrival_delay: float = 0.0
+    lag: float = 0.0
+    orders: tuple[str, ...] = ()
+    windows: tuple[tuple[float, float], ...] = ()
+    objective: str = "default"
+    cost: float = 0.0
+    reference: Mapping[str, Any] | None = None
+
+
+# --------------------------------------------------------------------------- the sampled problem
+@dataclass(frozen=True, slots=True)
+class SpeedProblem:
+    """One encounter's sampled speed problem, in deviation form (see :func:`build_structure`).
+
+    Grid ``t_k = t_r + k h``, ``k = 0..N``, from the reaction time to the horizon. Separation
+    rows sit at the sample times ``row_tau`` (``substeps`` per step inside the overlap
+    windows): ``row_k`` is the step holding the sample, ``row_d`` its offset as a fraction of
+    ``h``, ``row_lo``/``row_hi`` the arc-length interval that the planning circle covers on the
+    path there (m from the own start point) and ``row_window`` its overlap window.
+    ``forced[w]`` is the order that the nominal flight before ``t_r`` already fixes (or 0).
+    ``radius`` is the planning radius: ``rU + rT + margin + buffer + inflation``.
+    """
+
+    t: FloatArray
+    h: float
+    t_r: float
+    horizon: float
+    v0: float
+    a_nom: float
+    v_lo: float
+    v_hi: float
+    a_max: float
+    V: float
+    radius: float
+    inflation: float
+    origin: FloatArray
+    direction: FloatArray
+    intruder: Trajectory
+    windows: tuple[tuple[float, float], ...] = ()
+    forced: tuple[int, ...] = ()
+    row_tau: FloatArray = field(default_factory=lambda: np.empty(0))
+    row_k: IntArray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    row_d: FloatArray = field(default_factory=lambda: np.empty(0))
+    row_lo: FloatArray = field(default_factory=lambda: np.empty(0))
+    row_hi: FloatArray = field(default_factory=lambda: np.empty(0))
+    row_window: IntArray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    infeasible: str = ""
+
+    @property
+    def N(self) -> int:
+        return int(self.t.size - 1)
+
+    @property
+    def T(self) -> float:
+        return self.horizon - self.t_r
+
+    @property
+    def s_nom(self) -> FloatArray:
+        return self.s_nom_at(self.t)
+
+    @property
+    def v_nom(self) -> FloatArray:
+        return self.v0 + self.a_nom * self.t
+
+    def s_nom_at(self, tau: ArrayLike) -> FloatArray:
+        """Nominal along-track distance at any times (m)."""
+        tau = np.asarray(tau, dtype=float)
+        return self.v0 * tau + 0.5 * self.a_nom * tau * tau
+
+    def chord(self, tau: ArrayLike) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        """``(s_lo, s_hi, cuts)``: the path interval inside the planning circle at times tau."""
+        rel = self.intruder.position(np.atleast_1d(np.asarray(tau, dtype=float))) - self.origin
+        u = self.direction
+        along = rel @ u
+        cross = u[0] * rel[:, 1] - u[1] * rel[:, 0]
+        cuts = np.abs(cross) < self.radius
+        half = np.sqrt(np.maximum(self.radius * self.radius - cross * cross, 0.0))
+        return np.where(cuts, along - half, np.nan), np.where(cuts, along + half, np.nan), cuts
+
+    def row_bounds(self, sides: IntArray) -> FloatArray:
+        """Bound on ``s - s_nom`` of each separation row for the given sides (m)."""
+        s_nom = self.s_nom_at(self.row_tau)
+        return np.where(sides == BEFORE, self.row_hi - s_nom, self.row_lo - s_nom)
+
+    def order_sides(self, orders: Sequence[int]) -> IntArray:
+        """Per-row sides of an order (one side per window)."""
+        return np.asarray(orders, dtype=np.int64)[self.row_window]
+
+    def window_of(self, tau: FloatArray) -> IntArray:
+        out = np.full(tau.shape, -1, dtype=np.int64)
+        for w, (lo, hi) in enumerate(self.windows):
+            out[(tau > lo) & (tau < hi)] = w
+        return out
+
+
+def _cross2(u: FloatArray, w: FloatArray) -> float:
+    return float(u[0] * w[1] - u[1] * w[0])
+
+
+def _windows(
+    intruder: Trajectory, origin: FloatArray, u: FloatArray, R: float, H: float
+) -> list[tuple[float, float]]:
+    """Maximal intervals of ``[0, H]`` where the circle of radius R cuts the path line (exact).
+
+    On every constant-acceleration piece of the intruder the cross-track offset is a quadratic
+    in time, so the edges are roots of ``cross(t) = ±R``.
+    """
+    edges = intruder.windows(H)
+    out: list[list[float]] = []
+    for t0, t1 in itertools.pairwise(edges):
+        p0 = intruder.position(float(t0)) - origin
+        v0 = intruder.velocity(float(t0))
+        a = intruder.acceleration(float(t0))
+        c0, c1, c2 = _cross2(u, p0), _cross2(u, v0), 0.5 * _cross2(u, a)
+        T = float(t1 - t0)
+        cand = [0.0, T]
+        for rhs in (R, -R):
+            coef = [c2, c1, c0 - rhs] if c2 != 0.0 else [c1, c0 - rhs]
+            if all(c == 0.0 for c in coef[:-1]):
+                continue
+            for r in np.roots(coef):
+                if abs(r.imag) < 1e-12 * (1.0 + abs(r.real)) and 0.0 < r.real < T:
+                    cand.append(float(r.real))
+        cand = sorted(set(cand))
+        for lo, hi in itertools.pairwise(cand):
+            m = 0.5 * (lo + hi)
+            if abs(c0 + c1 * m + c2 * m * m) < R:
+                a_lo, a_hi = float(t0) + lo, float(t0) + hi
+                if out and abs(out[-1][1] - a_lo) <= 1e-9 * (1.0 + H):
+                    out[-1][1] = a_hi
+                else:
+                    out.append([a_lo, a_hi])
+    return [(lo, hi) for lo, hi in out if hi > lo]
+
+
+def _inflation(R: float, spacing: float, v_rel: float, a_rel: float) -> float:
+    """Radius increase that makes samples ``spacing`` apart safe in between (m).
+
+    ``f = d²`` has ``f'' = 2|v_rel|² + 2 r·a_rel <= 2 v_rel² + 2 d a_rel``; with
+    ``f >= R_p²`` at both ends of a step, ``f >= R_p² - f''_max spacing²/8`` inside it, so
+    ``R_p = sqrt(R² + f''_max spacing²/8)`` keeps ``d >= R`` (d near R_p: an estimate used only
+    to save certification rounds; the exact certificate decides).
+    """
+    d = R + v_rel * spacing
+    M = 2.0 * v_rel * v_rel + 2.0 * d * a_rel
+    return math.sqrt(R * R + M * spacing * spacing / 8.0) - R
+
+
+def build_problem(
+    encounter: Encounter,
+    limits: Limits,
+    *,
+    dt: float = 1.0,
+    buffer: float = 0.01,
+    substeps: int = 4,
+    inflate: bool = True,
+) -> SpeedProblem:
+    """Sample ``encounter`` on a grid of step <= ``dt`` from ``reaction_time`` to the horizon.
+
+    The planning circle has radius ``rU + rT + limits.margin + buffer`` (+ the inflation of
+    :func:`_inflation` when ``inflate``); ``buffer`` (m) absorbs the solver's tolerance, so a
+    plan tight on the circle is still certified against ``rU + rT``. Inside the overlap windows
+    separation is sampled ``substeps`` times per step.
+    """
+    own = encounter.own
+    H = encounter.horizon
+    v0 = own.speed
+    u = own.v / v0
+    a_vec = own.a
+    a_nom = float(a_vec @ u)
+    if abs(_cross2(u, a_vec)) > 1e-9 * max(1.0, float(np.hypot(*a_vec))):
+        raise FormulationError(
+            "own.acceleration: qp-speed keeps the nominal straight path, so the own "
+            "acceleration must be along its velocity (got a cross-track component)"
+        )
+    v_lo, v_hi = limits.speed_bounds(v0)
+    t_r = float(limits.reaction_time)
+    infeasible = ""
+    if t_r >= H:
+        infeasible = f"reaction_time={t_r:g} s is not before the horizon {H:g} s"
+        t_r = H - min(dt, 0.5 * H)
+    N = max(1, math.ceil((H - t_r) / dt - 1e-9))
+    h = (H - t_r) / N
+    t = t_r + h * np.arange(N + 1)
+    intruder = encounter.intruder_trajectory()
+    R0 = encounter.required_separation + limits.margin + buffer
+    infl = 0.0
+    if inflate:
+        tb = intruder.windows(H)
+        v_int = float(np.max(np.hypot(*intruder.velocity(tb).T)))
+        a_int = float(np.max(np.hypot(*intruder.acceleration(tb).T)))
+        v_own = max(v_hi, abs(v0 + a_nom * H))
+        infl = _inflation(R0, h / substeps, v_own + v_int, limits.a_max + a_int)
+    R = R0 + infl
+    origin = own.p
+    wins = _windows(intruder, origin, u, R, H)
+    base = SpeedProblem(
+        t=t,
+        h=h,
+        t_r=t_r,
+        horizon=H,
+        v0=v0,
+        a_nom=a_nom,
+        v_lo=v_lo,
+        v_hi=v_hi,
+        a_max=limits.a_max,
+        V=max(v0, 1.0),
+        radius=R,
+        inflation=infl,
+        origin=origin,
+        direction=u,
+        intruder=intruder,
+        windows=tuple(wins),
+    )
+    # separation rows: substeps per step, kept where the circle cuts the path, after t_r
+    frac = np.arange(substeps) / substeps
+    tau: FloatArray = np.append((t[:-1, None] + h * frac[None, :]).ravel(), t[-1])
+    ks: IntArray = np.append(np.repeat(np.arange(N), substeps), N)
+    ds: FloatArray = np.append(np.tile(frac, N), 0.0)
+    keep = tau > t_r
+    tau, ks, ds = tau[keep], ks[keep], ds[keep]
+    win = base.window_of(tau)
+    inside = win >= 0
+    tau, ks, ds, win = tau[inside], ks[inside], ds[inside], win[inside]
+    s_lo, s_hi, cuts = base.chord(tau)
+    tau, ks, ds, win, s_lo, s_hi = tau[cuts], ks[cuts], ds[cuts], win[cuts], s_lo[cuts], s_hi[cuts]
+    # orders fixed by the nominal flight before the reaction time (no change possible there)
+    forced: list[int] = []
+    for lo, hi in wins:
+        if lo > t_r:
+            forced.append(0)
+            continue
+        tt = np.linspace(lo, min(hi, t_r), 65)
+        slo, shi, c = base.chord(tt)
+        sn = base.s_nom_at(tt)
+        side = np.where(sn >= shi, BEFORE, np.where(sn <= slo, AFTER, 2))[c]
+        if np.any(side == 2) or (np.any(side == BEFORE) and np.any(side == AFTER)):
+            bad = tt[c][int(np.argmax(side != side[0]))] if side.size else lo
+            infeasible = infeasible or (
+                f"the planning circle already covers the own position near t={bad:.2f} s, "
+                f"before reaction_time={t_r:g} s: no speed change can help"
+            )
+            forced.append(0)
+        else:
+            forced.append(int(side[0]) if side.size else 0)
+    if not infeasible and not (v_lo <= v0 + a_nom * t_r <= v_hi):
+        infeasible = (
+            f"the nominal speed at reaction_time, {v0 + a_nom * t_r:.2f} m/s, is outside "
+            f"[v_min, v_max] = [{v_lo:g}, {v_hi:g}] m/s"
+        )
+    return replace(
+        base,
+        forced=tuple(forced),
+        row_tau=tau,
+        row_k=ks.astype(np.int64),
+        row_d=ds,
+        row_lo=s_lo,
+        row_hi=s_hi,
+        row_window=win,
+        infeasible=infeasible,
+    )
+
+
+# --------------------------------------------------------------------------- QP structure
+@dataclass(frozen=True, slots=True)
+class _Structure:
+    """The cached matrices of one (N, objective): A without separation rows, P's pattern."""
+
+    N: int
+    objective: str
+    A: sp.csc_matrix
+    n: int
+    n_zero: int
+    rows: Mapping[str, slice]
+    P_pattern: sp.csc_matrix
+    P_terms: tuple[FloatArray, FloatArray, FloatArray]
+    build_time: float
+
+
+_CACHE: dict[tuple[int, str], _Structure] = {}
+
+
+def build_structure(N: int, objective: str = "default") -> _Structure:
+    r"""Assemble (once per grid size and objective) the Clarabel matrices of the speed QP.
+
+    **Variables** (deviation form, scaled): on the grid :math:`t_k = t_r + k h`,
+    :math:`\sigma_k = s_k - s^{nom}_k`, :math:`e_k = v_k - v^{nom}_k` (k = 0..N) and
+    :math:`\alpha_k = a_k - a_{nom}` (k = 0..N-1), divided by :math:`D = a_{max} h^2`,
+    :math:`U = a_{max} h` and :math:`a_{max}` so that every coefficient is O(1). In physical
+    units the constraints are:
+
+    * exact dynamics for piecewise-constant acceleration (thesis eq. 3.13 on each step):
+      :math:`s_{k+1} = s_k + v_k h + a_k h^2/2`, :math:`v_{k+1} = v_k + a_k h`, with
+      :math:`s_0, v_0` the nominal state at the reaction time (eq. 4.18: no change before
+      :math:`t_r`);
+    * :math:`v_{min} \le v_k \le v_{max}` (eq. 4.16-4.17; exact in continuous time, since v is
+      piecewise linear) and :math:`|a_k| \le a_{max}`;
+    * separation (added per order by :func:`solve_sides`): at a sample
+      :math:`\tau = t_k + \delta` where the intruder's circle of radius
+      :math:`r_U + r_T + margin` covers :math:`[s^{lo}(\tau), s^{hi}(\tau)]` of the path,
+      *before* is :math:`s(\tau) \ge s^{hi}(\tau)` and *after* is
+      :math:`s(\tau) \le s^{lo}(\tau)`, with the exact
+      :math:`s(\tau) = s_k + v_k\delta + a_k\delta^2/2` (the circle-overlap test of §3.3,
+      eq. 3.23, made linear by the fixed order).
+
+    **Objective** (dimensionless, exact integrals of the piecewise-linear speed):
+
+    .. math::
+
+        J = \frac{1}{V^2 T}\int_{t_r}^{H} (v - v_{nom})^2\,dt
+          + \frac{w_a}{a_{max}^2 T}\int_{t_r}^{H} (a - a_{nom})^2\,dt
+          + w_T \Big(\frac{s_{nom}(H) - s(H)}{V T}\Big)^2,
+
+    :math:`V` the nominal speed, :math:`T = H - t_r`. With ``objective="min-peak"`` an extra
+    variable :math:`z \ge |v_k - v^{nom}_k|` is minimised (an LP; the speed is piecewise
+    linear, so the sampled peak is the continuous one), then :math:`J` is minimised among the
+    plans within that peak. See ``formulations/qp-speed.md``.
+    """
+    key = (int(N), objective)
+    if key in _CACHE:
+        return _CACHE[key]
+    t0 = time.perf_counter()
+    n_s = n_v = N + 1
+    n_a = N
+    n = n_s + n_v + n_a + (1 if objective == "min-peak" else 0)
+    iS = np.arange(n_s)
+    iV = n_s + np.arange(n_v)
+    iA = n_s + n_v + np.arange(n_a)
+    iZ = n - 1
+    r_idx: list[IntArray] = []
+    c_idx: list[IntArray] = []
+    vals: list[FloatArray] = []
+    rows: dict[str, slice] = {}
+    r = 0
+
+    def add(rr: Any, cc: Any, vv: Any) -> None:
+        arr = np.asarray(rr, dtype=np.int64)
+        r_idx.append(arr)
+        c_idx.append(np.asarray(cc, dtype=np.int64))
+        vals.append(np.broadcast_to(np.asarray(vv, dtype=float), arr.shape).astype(float))
+
+    k = np.arange(N)
+    kk = np.arange(1, N + 1)
+    # zero cone: dynamics and the fixed initial state
+    add(r + k, iS[k + 1], 1.0)
+    add(r + k, iS[k], -1.0)
+    add(r + k, iV[k], -1.0)
+    add(r + k, iA[k], -0.5)
+    rows["dyn_s"] = slice(r, r + N)
+    r += N
+    add(r + k, iV[k + 1], 1.0)
+    add(r + k, iV[k], -1.0)
+    add(r + k, iA[k], -1.0)
+    rows["dyn_v"] = slice(r, r + N)
+    r += N
+    add([r, r + 1], [iS[0], iV[0]], 1.0)
+    rows["init"] = slice(r, r + 2)
+    r += 2
+    n_zero = r
+    # nonnegative cone (A x <= b)
+    for name, col, sign in (
+        ("a_hi", iA, 1.0),
+        ("a_lo", iA, -1.0),
+        ("v_hi", iV[kk], 1.0),
+        ("v_lo", iV[kk], -1.0),
+    ):
+        add(r + np.arange(N), col, sign)
+        rows[name] = slice(r, r + N)
+        r += N
+    if objective == "min-peak":
+        for name, sign in (("peak_hi", 1.0), ("peak_lo", -1.0)):
+            add(r + np.arange(N), iV[kk], sign)
+            add(r + np.arange(N), np.full(N, iZ), -1.0)
+            rows[name] = slice(r, r + N)
+            r += N
+    A = sp.csc_matrix(
+        (np.concatenate(vals), (np.concatenate(r_idx), np.concatenate(c_idx))), shape=(r, n)
+    )
+    A.sort_indices()
+    # P (upper triangle), 1/2 x'Px: speed integral, acceleration, terminal lag (disjoint).
+    # exact: int over a step of e^2 = h/3 (e_k^2 + e_k e_{k+1} + e_{k+1}^2)
+    diag_e = np.full(N + 1, 4.0 / 3.0)
+    diag_e[[0, -1]] = 2.0 / 3.0
+    pr = np.concatenate([iV, iV[:-1], iA, [iS[-1]]])
+    pc = np.concatenate([iV, iV[1:], iA, [iS[-1]]])
+    term_e = np.concatenate([diag_e, np.full(N, 1.0 / 3.0), np.zeros(N), [0.0]])
+    term_a = np.concatenate([np.zeros(2 * N + 1), np.full(N, 2.0), [0.0]])
+    term_T = np.concatenate([np.zeros(3 * N + 1), [2.0]])
+    # the permutation from our coordinate order to CSC order: new weights cost one gather
+    P_idx = sp.csc_matrix((np.arange(pr.size, dtype=float) + 1.0, (pr, pc)), shape=(n, n))
+    P_idx.sort_indices()
+    perm = P_idx.data.astype(np.int64) - 1
+    struct = _Structure(
+        N=N,
+        objective=objective,
+        A=A,
+        n=n,
+        n_zero=n_zero,
+        rows=rows,
+        P_pattern=P_idx,
+        P_terms=(term_e[perm], term_a[perm], term_T[perm]),
+        build_time=time.perf_counter() - t0,
+    )
+    _CACHE[key] = struct
+    return struct
+
+
+# --------------------------------------------------------------------------- one solve
+@dataclass(frozen=True, slots=True)
+class Rows:
+    """Separation rows: step ``k``, offset ``d`` (fraction of h), side, bound on ``s - s_nom``."""
+
+    k: IntArray
+    d: FloatArray
+    side: IntArray
+    bound: FloatArray
+    tau: FloatArray
+
+    @staticmethod
+    def empty() -> Rows:
+        z = np.empty(0)
+        zi = np.empty(0, dtype=np.int64)
+        return Rows(zi, z, zi, z, z)
+
+    def __add__(self, other: Rows) -> Rows:
+        return Rows(
+            np.concatenate([self.k, other.k]),
+            np.concatenate([self.d, other.d]),
+            np.concatenate([self.side, other.side]),
+            np.concatenate([self.bound, other.bound]),
+            np.concatenate([self.tau, other.tau]),
+        )
+
+    def __len__(self) -> int:
+        return int(self.k.size)
+
+
+def problem_rows(prob: SpeedProblem, sides: IntArray) -> Rows:
+    """The problem's separation rows with the given per-row sides (0: row unused)."""
+    sides = np.asarray(sides, dtype=np.int64)
+    use = sides != 0
+    bound = prob.row_bounds(sides)
+    return Rows(prob.row_k[use], prob.row_d[use], sides[use], bound[use], prob.row_tau[use])
+
+
+@dataclass(frozen=True, slots=True)
+class QPSolution:
+    """One solve of the sampled QP (physical units)."""
+
+    status: Status
+    raw_status: str
+    sigma: FloatArray  # s - s_nom on the grid (m)
+    e: FloatArray  # v - v_nom on the grid (m/s)
+    alpha: FloatArray  # a - a_nom per step (m/s²)
+    value: float  # the peak (m/s) for min-peak, else nan (costs come from profile_cost)
+    iterations: int
+    build_time: float
+    solve_time: float
+
+
+def _settings() -> Any:
+    import clarabel
+
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.presolve_enable = True
+    st.max_iter = 200
+    st.time_limit = 10.0
+    return st
+
+
+def _run_clarabel(
+    P: sp.csc_matrix, q: FloatArray, A: sp.csc_matrix, b: FloatArray, n_zero: int
+) -> tuple[str, FloatArray | None, int, float, float]:
+    """Set up and solve; any backend failure becomes a status: (raw, x, iters, setup, solve)."""
+    t0 = time.perf_counter()
+    try:
+        import clarabel
+
+        cones = [clarabel.ZeroConeT(n_zero), clarabel.NonnegativeConeT(A.shape[0] - n_zero)]
+        solver = clarabel.DefaultSolver(P, q, A, b, cones, _settings())
+    except BaseException as exc:  # pyo3 panics derive from BaseException
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise
+        return f"SetupError: {type(exc).__name__}: {exc}", None, 0, time.perf_counter() - t0, 0.0
+    t1 = time.perf_counter()
+    try:
+        sol = solver.solve()
+        raw = str(sol.status)
+        x = np.asarray(sol.x, dtype=float)
+        iters = int(sol.iterations)
+    except BaseException as exc:
+        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+            raise
+        return (
+            f"SolveError: {type(exc).__name__}: {exc}",
+            None,
+            0,
+            t1 - t0,
+            time.perf_counter() - t1,
+        )
+    return raw, x, iters, t1 - t0, time.perf_counter() - t1
+
+
+def solve_sides(
+    prob: SpeedProblem,
+    rows: Rows,
+    *,
+    objective: str = "default",
+    w_a: float = 0.01,
+    w_T: float = 0.1,
+    peak_cap: float | None = None,
+) -> QPSolution:
+    """Solve the sampled QP with the separation ``rows`` (see :func:`problem_rows`).
+
+    An order is one side for every row of a window; any per-row pattern is accepted (the
+    brute-force test enumerates them). ``peak_cap`` (m/s) bounds ``|v - v_nom|`` (the second
+    stage of ``min-peak``).
+    """
+    t0 = time.perf_counter()
+    N, h, amax = prob.N, prob.h, prob.a_max
+    struct = build_structure(N, objective)
+    D, U = amax * h * h, amax * h
+    c2 = (U / prob.V) ** 2
+    sl = struct.rows
+    b = np.zeros(struct.A.shape[0])
+    a_hi = amax * (1.0 - _SHRINK)
+    b[sl["a_hi"]] = (a_hi - prob.a_nom) / amax
+    b[sl["a_lo"]] = (a_hi + prob.a_nom) / amax
+    span = prob.v_hi - prob.v_lo
+    v_hi = prob.v_hi - _SHRINK * span
+    v_lo = prob.v_lo + _SHRINK * span
+    vn = prob.v_nom[1:]
+    up = (v_hi - vn) / U
+    lo = (vn - v_lo) / U
+    if peak_cap is not None:
+        up, lo = np.minimum(up, peak_cap / U), np.minimum(lo, peak_cap / U)
+    else:  # a speed bound the acceleration bound cannot reach by t_k is redundant: drop it
+        reach = amax * (prob.t[1:] - prob.t_r)
+        v_r = prob.v_nom[0]
+        up = np.where(v_r + reach < v_hi, _INF, up)
+        lo = np.where(v_r - reach > v_lo, _INF, lo)
+    b[sl["v_hi"]] = up
+    b[sl["v_lo"]] = lo
+    # separation rows: sgn * (sigma_k + d e_k + d^2/2 alpha_k) <= sgn * bound / D
+    m = len(rows)
+    sgn = np.where(rows.side == BEFORE, -1.0, 1.0)
+    has_a = rows.d > 0.0
+    ri = np.concatenate([np.arange(m), np.flatnonzero(has_a), np.flatnonzero(has_a)])
+    ci = np.concatenate(
+        [rows.k, N + 1 + rows.k[has_a], 2 * N + 2 + np.minimum(rows.k[has_a], N - 1)]
+    )
+    vv = np.concatenate([sgn, (sgn * rows.d)[has_a], (sgn * 0.5 * rows.d**2)[has_a]])
+    A = sp.vstack([struct.A, sp.csc_matrix((vv, (ri, ci)), shape=(m, struct.n))], format="csc")
+    b = np.concatenate([b, sgn * rows.bound / D])
+    q = np.zeros(struct.n)
+    if objective == "min-peak":
+        P = sp.csc_matrix((struct.n, struct.n))
+        q[-1] = 1.0
+    else:
+        P = struct.P_pattern.copy()
+        te, ta, tT = struct.P_terms
+        P.data = te + (w_a / c2) * ta + (w_T * h / prob.T) * tT
+    t_build = time.perf_counter() - t0
+    raw, x, iters, t_setup, t_solve = _run_clarabel(P, q, A, b, struct.n_zero)
+    status = map_status(raw)
+    if x is None or status not in (Status.OPTIMAL, Status.FEASIBLE):
+        z = np.zeros(N + 1)
+        return QPSolution(
+            status, raw, z, z, np.zeros(N), math.inf, iters, t_build + t_setup, t_solve
+        )
+    sigma = x[: N + 1] * D
+    e = x[N + 1 : 2 * N + 2] * U
+    alpha = x[2 * N + 2 : 3 * N + 2] * amax
+    value = float(x[-1] * U) if objective == "min-peak" else math.nan
+    return QPSolution(status, raw, sigma, e, alpha, value, iters, t_build + t_setup, t_solve)
+
+
+# --------------------------------------------------------------------------- evaluation
+def _profile(prob: SpeedProblem, alpha: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Exact ``(sigma, e)`` on the grid from the acceleration deviations."""
+    h = prob.h
+    e = np.concatenate([[0.0], np.cumsum(alpha * h)])
+    ds = e[:-1] * h + 0.5 * alpha * h * h
+    sigma = np.concatenate([[0.0], np.cumsum(ds)])
+    return sigma, e
+
+
+def profile_cost(prob: SpeedProblem, alpha: FloatArray, *, w_a: float, w_T: float) -> float:
+    r"""The default objective :math:`J` of a profile given by its acceleration deviations.
+
+    Exact for piecewise-constant acceleration: see :func:`build_structure`.
+    """
+    sigma, e = _profile(prob, alpha)
+    h, V, T = prob.h, prob.V, prob.T
+    speed = h / 3.0 * float(np.sum(e[:-1] ** 2 + e[:-1] * e[1:] + e[1:] ** 2))
+    acc = h * float(np.sum(alpha**2))
+    return speed / (V * V * T) + w_a * acc / (prob.a_max**2 * T) + w_T * (sigma[-1] / (V * T)) ** 2
+
+
+def _arrival_time(times: FloatArray, s: FloatArray, v: FloatArray, a: FloatArray, goal: float):
+    """First time the along-track distance reaches ``goal`` (segments, then a constant tail)."""
+    if goal <= s[0]:
+        return 0.0
+    for j in range(times.size - 1):
+        if s[j + 1] >= goal:
+            c = np.roots([0.5 * a[j], v[j], s[j] - goal]) if a[j] != 0 else [(goal - s[j]) / v[j]]
+            dt = times[j + 1] - times[j]
+            good = [float(r.real) for r in np.atleast_1d(c) if abs(np.imag(r)) < 1e-9]
+            good = [r for r in good if -1e-9 <= r <= dt + 1e-9]
+            return float(times[j] + (min(good) if good else dt))
+    if v[-1] <= 0:
+        return math.nan
+    return float(times[-1] + (goal - s[-1]) / v[-1])
+
+
+# --------------------------------------------------------------------------- feasibility
+def _envelope(
+    prob: SpeedProblem, sign: int, *, v_cap: float, a_cap: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The most extreme reachable profile (sign +1: fastest, -1: slowest) as (sigma, e, alpha).
+
+    The greedy profile (full acceleration until the speed bound) maximises (minimises) the
+    along-track distance at every time at once, so a one-sided order is feasible only if
+    this envelope passes all of its bounds (with one side only, that is also sufficient).
+    """
+    h = prob.h
+    v = np.empty(prob.N + 1)
+    s = np.empty(prob.N + 1)
+    a = np.empty(prob.N)
+    v[0], s[0] = prob.v_nom[0], prob.s_nom[0]
+    if math.isinf(a_cap) and math.isfinite(v_cap):  # an instant speed change at t_r
+        v[0] = v_cap
+    for k in range(prob.N):
+        if math.isinf(a_cap):
+            a[k] = 0.0
+        elif sign > 0:
+            a[k] = min(a_cap, (v_cap - v[k]) / h)
+        else:
+            a[k] = max(-a_cap, (v_cap - v[k]) / h)
+        s[k + 1] = s[k] + v[k] * h + 0.5 * a[k] * h * h
+        v[k + 1] = v[k] + a[k] * h
+    return s - prob.s_nom, v - prob.v_nom, a - prob.a_nom
+
+
+def _at_rows(prof: tuple[FloatArray, FloatArray, FloatArray], rows: Rows, h: float) -> FloatArray:
+    """``s - s_nom`` of a grid profile at the rows' sample times (exact)."""
+    sigma, e, alpha = prof
+    k = rows.k
+    kk = np.minimum(k, alpha.size - 1)
+    dd = rows.d * h
+    return sigma[k] + e[k] * dd + np.where(dd > 0, alpha[kk], 0.0) * 0.5 * dd * dd
+
+
+@dataclass(frozen=True, slots=True)
+class _Order:
+    orders: tuple[int, ...]  # per window
+    rows: Rows
+    lower_bound: float
+    reason: str = ""
+
+    @property
+    def name(self) -> str:
+        return ",".join(ORDER_NAME.get(o, "?") for o in self.orders) or "(none)"
+
+
+def _diagnose(prob: SpeedProblem, rows: Rows, sign: int) -> str:
+    """Why the rows on side ``sign`` are out of reach within the limits ("" if reachable)."""
+    mask = rows.side == sign
+    if not np.any(mask):
+        return ""
+    need = rows.bound
+    cap = prob.v_hi if sign == BEFORE else prob.v_lo
+
+    def short(v_cap: float, a_cap: float) -> FloatArray:
+        env = _at_rows(_envelope(prob, sign, v_cap=v_cap, a_cap=a_cap), rows, prob.h)
+        return np.where(mask, (need - env) * sign, -np.inf)
+
+    tol = 1e-6 * (1.0 + prob.radius)
+    gap = short(cap, prob.a_max)
+    j = int(np.argmax(gap))
+    if gap[j] <= tol:
+        return ""
+    v_ok = not np.any(short(sign * math.inf, prob.a_max) > tol)  # v bound relaxed
+    a_ok = not np.any(short(cap, math.inf) > tol)  # acceleration bound relaxed
+    t = float(rows.tau[j])
+    dur = max(t - prob.t_r, 1e-12)
+    s_need = float(prob.s_nom_at(t) + need[j])
+    v_avg = (s_need - float(prob.s_nom[0])) / dur
+    rel = ">" if sign == BEFORE else "<"
+    vname = "v_max" if sign == BEFORE else "v_min"
+    if v_ok and not a_ok:
+        binding = f"needs |a| > a_max={prob.a_max:g} m/s² (from t={prob.t_r:g} s)"
+    elif a_ok and not v_ok:
+        binding = f"needs v {rel} {vname}={cap:g} m/s"
+    elif v_ok and a_ok:
+        binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= a_max={prob.a_max:g} m/s²"
+    else:
+        binding = f"needs v {rel} {vname}={cap:g} m/s even with an instant speed change"
+    return (
+        f"{ORDER_NAME[sign]}: {binding} by t={t:.1f} s (an average of {v_avg:.1f} m/s from "
+        f"t={prob.t_r:g} s; {gap[j]:.1f} m short)"
+    )
+
+
+def _orders(prob: SpeedProblem, objective: str) -> list[_Order]:
+    """Every order consistent with the nominal flight before t_r, with its cheap lower bound.
+
+    Lower bound (Cauchy-Schwarz): ``|s(t) - s_nom(t)| <= sqrt((t - t_r) ∫ e²)``, so a row
+    asking for a shift ``Δ`` by ``t`` costs at least ``Δ² / ((t - t_r) V² T)``; for
+    ``min-peak`` the peak is at least ``Δ / (t - t_r)``.
+    """
+    free = [w for w in range(len(prob.windows)) if prob.forced[w] == 0]
+    out: list[_Order] = []
+    for combo in itertools.product((BEFORE, AFTER), repeat=len(free)):
+        orders = list(prob.forced)
+        for w, o in zip(free, combo, strict=True):
+            orders[w] = o
+        rows = problem_rows(prob, prob.order_sides(orders)) if prob.row_k.size else Rows.empty()
+        sampled = set(prob.row_window.tolist())
+        for w, (lo, hi) in enumerate(prob.windows):  # a window between two samples: one row
+            if hi <= prob.t_r or w in sampled or orders[w] == 0:
+                continue
+            tau = np.array([0.5 * (max(lo, prob.t_r) + hi)])
+            slo, shi, cuts = prob.chord(tau)
+            if cuts[0]:
+                k = min(int((tau[0] - prob.t_r) // prob.h), prob.N - 1)
+                d = (tau[0] - prob.t[k]) / prob.h
+                bound = (shi if orders[w] == BEFORE else slo)[0] - prob.s_nom_at(tau[0])
+                rows = rows + Rows(
+                    np.array([k]), np.array([d]), np.array([orders[w]]), np.array([bound]), tau
+                )
+        reasons = [r for r in (_diagnose(prob, rows, s) for s in (BEFORE, AFTER)) if r]
+        need = np.maximum(rows.bound * rows.side, 0.0)
+        dur = np.maximum(rows.tau - prob.t_r, 1e-12)
+        if not len(rows):
+            lb = 0.0
+        elif objective == "min-peak":
+            lb = float(np.max(need / dur))
+        else:
+            lb = float(np.max(need * need / dur)) / (prob.V**2 * prob.T)
+        out.append(_Order(tuple(orders), rows, lb, "; ".join(reasons)))
+    return out
+
+
+def _slice(traj: Trajectory, t0: float, t1: float) -> Trajectory:
+    """The piece of ``traj`` on ``[t0, t1]``, shifted to start at 0."""
+    inner = traj.t[(traj.t > t0) & (traj.t < t1)]
+    starts = np.concatenate([[t0], inner])
+    return Trajectory(
+        t=np.concatenate([starts, [t1]]) - t0,
+        p=traj.position(starts),
+        v=traj.velocity(starts),
+        a=traj.acceleration(starts),
+    )
+
+
+def window_violations(
+    traj: Trajectory, prob: SpeedProblem, separation: float
+) -> list[tuple[float, float]]:
+    """Exact loss-of-separation intervals of ``traj``, checked on the overlap windows only.
+
+    Outside the windows the planning circle (radius >= ``separation``) does not cut the path,
+    so the own aircraft, which stays on the path, is at least ``separation`` away; inside them
+    the exact piecewise PTCOT test decides. :func:`~ptcot_opt.verification.verify` on the whole
+    horizon gives the same answer; this is the fast check of the certification loop.
+    """
+    out: list[tuple[float, float]] = []
+    for lo, hi in prob.windows:
+        if hi - lo <= 0.0:
+            continue
+        c = detect(
+            _slice(traj, lo, hi), _slice(prob.intruder, lo, hi), hi - lo, separation=separation
+        )
+        out.extend((lo + a, lo + b) for a, b in c.intervals)
+    return out
+
+
+# --------------------------------------------------------------------------- the planner
+@dataclass(slots=True)
+class _Attempt:
+    order: _Order
+    status: Status = Status.SOLVER_ERROR
+    raw_status: str = ""
+    value: float = math.inf
+    cost: float = math.inf
+    rounds: int = 0
+    iterations: int = 0
+    certified: bool = False
+    trajectory: Trajectory | None = None
+    alpha: FloatArray | None = None
+    note: str = ""
+    build_time: float = 0.0
+    solve_time: float = 0.0
+    check_time: float = 0.0
+    added: int = 0
+
+
+class QPSpeed:
+    """The optimal speed profile along the nominal path (registry name ``"qp-speed"``).
+
+    Solves one convex QP per passing order (:func:`build_structure` states the objective and
+    constraints; ``formulations/qp-speed.md`` the full formulation), certifies the best plans
+    in continuous time and returns the best certified one.
+
+    Options
+    -------
+    dt : grid step (s), default 1; the grid runs from ``reaction_time`` to the horizon.
+    objective : ``"default"`` (speed deviation, acceleration and arrival lag) or
+        ``"min-peak"`` (minimise ``max |v - v_nom|``, then the default objective).
+    w_a, w_T : weights of the acceleration and terminal-lag terms (dimensionless).
+    buffer : metres added to the planning radius to absorb solver tolerance (default 0.01).
+    substeps : separation samples per step inside the overlap windows (default 4).
+    inflate : add the curvature inflation of the planning radius (default True), so that the
+        samples are usually certified at the first round.
+    max_rounds : certification rounds (re-sampling) allowed per order (default 8).
+    prune : skip orders whose lower bound cannot beat a certified plan (default True; the
+        answer is the same).
+    reference : run ``thesis-speed`` as reference and witness: True, False, or ``"auto"``
+        (only when no order gives a certified plan). Clarabel has no warm start, so the
+        reference never seeds the solver.
+    """
+
+    name = "qp-speed"
+    options: Mapping[str, Any] = {
+        "dt": 1.0,
+        "objective": "default",
+        "w_a": 0.01,
+        "w_T": 0.1,
+        "buffer": 0.01,
+        "substeps": 4,
+        "inflate": True,
+        "max_rounds": 8,
+        "prune": True,
+        "reference": "auto",
+    }
+
+    # ----------------------------------------------------------------- options
+    @staticmethod
+    def check_options(opts: Mapping[str, Any], horizon: float) -> dict[str, Any]:
+        """Validate option values; bad ones raise :class:`FormulationError` naming the option."""
+        out = dict(opts)
+
+        def num(name: str, lo: float, strict: bool) -> float:
+            x = out[name]
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                raise FormulationError(f"{name}: expected a finite number, got {x!r}")
+            if x < lo or (strict and x == lo):
+                raise FormulationError(f"{name}: must be {'>' if strict else '>='} {lo}, got {x}")
+            return float(x)
+
+        def integer(name: str, lo: int) -> int:
+            x = out[name]
+            if isinstance(x, bool) or not isinstance(x, int) or x < lo:
+                raise FormulationError(f"{name}: expected an integer >= {lo}, got {x!r}")
+            return x
+
+        out["dt"] = num("dt", 0.0, True)
+        if out["dt"] > horizon:
+            raise FormulationError(
+                f"dt: must not exceed the horizon {horizon:g} s, got {out['dt']}"
+            )
+        if horizon / out["dt"] > 50_000:
+            raise FormulationError(f"dt: {out['dt']} s gives more than 50000 steps")
+        if out["objective"] not in OBJECTIVES:
+            raise FormulationError(
+                f"objective: expected one of {', '.join(OBJECTIVES)}, got {out['objective']!r}"
+            )
+        out["w_a"] = num("w_a", 0.0, False)
+        out["w_T"] = num("w_T", 0.0, False)
+        out["buffer"] = num("buffer", 0.0, False)
+        out["substeps"] = integer("substeps", 1)
+        out["max_rounds"] = integer("max_rounds", 0)
+        for name in ("inflate", "prune"):
+            if not isinstance(out[name], bool):
+                raise FormulationError(f"{name}: expected True or False, got {out[name]!r}")
+        if out["reference"] not in (True, False, "auto"):
+            raise FormulationError(
+                f"reference: expected True, False or 'auto', got {out['reference']!r}"
+            )
+        return out
+
+    # ----------------------------------------------------------------- helpers
+    @staticmethod
+    def _trajectory(prob: SpeedProblem, alpha: FloatArray, encounter: Encounter) -> Trajectory:
+        """The plan as a trajectory: nominal until t_r, then the grid's accelerations."""
+        a = np.clip(prob.a_nom + alpha, -prob.a_max, prob.a_max)
+        a = np.where(np.abs(a) <= 1e-9 * prob.a_max, 0.0, a)
+        times = prob.t
+        if prob.t_r > 0.0:
+            times = np.concatenate([[0.0], times])
+            a = np.concatenate([[prob.a_nom], a])
+        keep = np.concatenate([[True], a[1:] != a[:-1]])  # merge equal pieces
+        t_b = np.concatenate([times[:-1][keep], [times[-1]]])
+        acc = a[keep][:, None] * prob.direction[None, :]
+        own = encounter.own
+        return Trajectory.from_controls(own.position, own.velocity, t_b, acc, name=own.name)
+
+    @staticmethod
+    def _grid_alpha(prob: SpeedProblem, traj: Trajectory) -> FloatArray:
+        """Acceleration deviation per grid step of the (clipped, merged) trajectory."""
+        mid = prob.t[:-1] + 0.5 * prob.h
+        return traj.acceleration(mid) @ prob.direction - prob.a_nom
+
+    def _attempt(
+        self,
+        prob: SpeedProblem,
+        order: _Order,
+        encounter: Encounter,
+        opts: Mapping[str, Any],
+        incumbent: float,
+    ) -> _Attempt:
+        """Solve one order and certify it, adding samples where separation is lost."""
+        att = _Attempt(order=order)
+        rows = order.rows
+        objective, w_a, w_T = opts["objective"], opts["w_a"], opts["w_T"]
+        R = encounter.required_separation
+        for rnd in range(opts["max_rounds"] + 1):
+            att.rounds = rnd
+            sol = solve_sides(prob, rows, objective=objective, w_a=w_a, w_T=w_T)
+            att.build_time += sol.build_time
+            att.solve_time += sol.solve_time
+            att.iterations += sol.iterations
+            att.status, att.raw_status = sol.status, sol.raw_status
+            if sol.status not in (Status.OPTIMAL, Status.FEASIBLE):
+                att.note = f"solver: {sol.raw_status}"
+                return att
+            alpha = sol.alpha
+            if objective == "min-peak":  # stage 2: the default objective within the peak
+                sol2 = solve_sides(
+                    prob,
+                    rows,
+                    objective="default",
+                    w_a=w_a,
+                    w_T=w_T,
+                    peak_cap=sol.value * (1.0 + 1e-6) + 1e-6 * prob.V,
+                )
+                att.build_time += sol2.build_time
+                att.solve_time += sol2.solve_time
+                att.iterations += sol2.iterations
+                if sol2.status in (Status.OPTIMAL, Status.FEASIBLE):
+                    alpha = sol2.alpha
+                    if sol2.status is Status.FEASIBLE:
+                        att.status, att.raw_status = sol2.status, sol2.raw_status
+            traj = self._trajectory(prob, alpha, encounter)
+            att.alpha = self._grid_alpha(prob, traj)
+            att.trajectory = traj
+            _, e = _profile(prob, att.alpha)
+            att.cost = profile_cost(prob, att.alpha, w_a=w_a, w_T=w_T)
+            att.value = float(np.max(np.abs(e))) if objective == "min-peak" else att.cost
+            if att.value >= incumbent:  # cannot beat a certified plan: no need to certify
+                att.note = "bound: its sampled optimum is no better than a certified plan"
+                return att
+            tc = time.perf_counter()
+            lost = window_violations(traj, prob, R)
+            att.check_time += time.perf_counter() - tc
+            if not lost:
+                att.certified = True
+                return att
+            new = self._resample(prob, order, traj, lost)
+            if not len(new):
+                att.note = "separation lost where no sample can be added"
+                return att
+            att.added += len(new)
+            rows = rows + new
+        att.note = f"separation still lost after {opts['max_rounds']} rounds"
+        return att
+
+    @staticmethod
+    def _resample(
+        prob: SpeedProblem, order: _Order, traj: Trajectory, lost: Sequence[tuple[float, float]]
+    ) -> Rows:
+        """New samples where the exact check lost separation (the worst time of each interval
+        and, on long intervals, every half step)."""
+        out = Rows.empty()
+        for lo, hi in lost:
+            n = max(9, math.ceil(8 * (hi - lo) / prob.h) + 1)
+            tau = np.linspace(lo, hi, n)
+            tau = tau[(tau > prob.t_r) & (tau < prob.horizon)]
+            if tau.size == 0:
+                continue
+            slo, shi, cuts = prob.chord(tau)
+            s = (traj.position(tau) - prob.origin) @ prob.direction
+            w = prob.window_of(tau)
+            side = np.where(w >= 0, np.asarray((*order.orders, 0))[w], 0)
+            pen = np.where(side == BEFORE, shi - s, np.where(side == AFTER, s - slo, -np.inf))
+            pen = np.where(cuts & (side != 0), pen, -np.inf)
+            if not np.any(np.isfinite(pen)):
+                continue
+            picks = {int(np.argmax(pen))}
+            step = max(
+                1, math.floor(0.5 * prob.h / max(tau[1] - tau[0], 1e-12)) if tau.size > 1 else 1
+            )
+            picks.update(j for j in range(0, tau.size, step) if pen[j] > 0)
+            j = np.array(sorted(p for p in picks if np.isfinite(pen[p])))
+            k = np.minimum(((tau[j] - prob.t_r) // prob.h).astype(np.int64), prob.N - 1)
+            d = (tau[j] - prob.t[k]) / prob.h
+            sd = side[j].astype(np.int64)
+            bound = np.where(sd == BEFORE, shi[j], slo[j]) - prob.s_nom_at(tau[j])
+            out = out + Rows(k, d, sd, bound, tau[j])
+        return out
+
+    def _reference(self, encounter: Encounter, limits: Limits) -> dict[str, Any]:
+        """Run ``thesis-speed`` on the same encounter (never raises)."""
+        if "thesis-speed" not in available_methods():
+            return {"status": "unavailable", "message": "thesis-speed is not installed"}
+        from ..planning import avoid
+
+        try:
+            ref = avoid(encounter, "thesis-speed", limits=limits)
+        except Exception as exc:  # the reference must never break qp-speed
+            return {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+        cert = ref.certificate
+        return {
+            "status": str(ref.status),
+            "peak_change": speed_peak(ref.trajectory, encounter),
+            "min_separation": ref.min_separation,
+            "within_limits": bool(cert.within_limits) if cert is not None else None,
+            "message": ref.message,
+        }
+
+    # ----------------------------------------------------------------- plan
+    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+        """Plan the optimal certified speed profile (see the class docstring for options)."""
+        t_start = time.perf_counter()
+        opts = self.check_options({**self.options, **options}, encounter.horizon)
+        objective = opts["objective"]
+        n_cached = len(_CACHE)
+        prob = build_problem(
+            encounter,
+            limits,
+            dt=opts["dt"],
+            buffer=opts["buffer"],
+            substeps=opts["substeps"],
+            inflate=opts["inflate"],
+        )
+        t_prob = time.perf_counter() - t_start
+        attempts: list[_Attempt] = []
+        infeasible: list[str] = []
+        pruned: list[str] = []
+        best: _Attempt | None = None
+        candidates: list[_Order] = []
+        if prob.infeasible:
+            infeasible.append(prob.infeasible)
+        else:
+            candidates = sorted(_orders(prob, objective), key=lambda o: o.lower_bound)
+        for cand in candidates:
+            if cand.reason:
+                infeasible.append(cand.reason)
+                continue
+            inc = best.value if best is not None else math.inf
+            if opts["prune"] and cand.lower_bound >= inc:
+                pruned.append(cand.name)
+                continue
+            att = self._attempt(prob, cand, encounter, opts, inc if opts["prune"] else math.inf)
+            attempts.append(att)
+            if att.status is Status.INFEASIBLE:
+                infeasible.append(f"{cand.name}: infeasible (Clarabel: {att.raw_status})")
+            if att.certified and (best is None or att.value < best.value):
+                best = att
+        ref: dict[str, Any] | None = None
+        if opts["reference"] is True or (opts["reference"] == "auto" and best is None):
+            ref = self._reference(encounter, limits)
+        cert: Certificate | None = None
+        t_verify = 0.0
+        if best is not None and best.trajectory is not None:
+            tv = time.perf_counter()
+            cert = verify(best.trajectory, encounter, limits)
+            t_verify = time.perf_counter() - tv
+        lead = best or (attempts[0] if attempts else None)
+        stats = SolveStats(
+            build_time=t_prob + sum(a.build_time for a in attempts),
+            solve_time=sum(a.solve_time for a in attempts),
+            iterations=sum(a.iterations for a in attempts),
+            backend="clarabel",
+            raw_status=lead.raw_status if lead is not None else "",
+            rounds=best.rounds
+            if best is not None
+            else max((a.rounds for a in attempts), default=0),
+            extra={
+                "orders": [
+                    {
+                        "order": a.order.name,
+                        "status": str(a.status),
+                        "raw_status": a.raw_status,
+                        "value": a.value,
+                        "cost": a.cost,
+                        "rounds": a.rounds,
+                        "samples_added": a.added,
+                        "certified": a.certified,
+                        "lower_bound": a.order.lower_bound,
+                        "note": a.note,
+                    }
+                    for a in attempts
+                ],
+                "infeasible": infeasible,
+                "pruned": pruned,
+                "structure_cached": len(_CACHE) == n_cached,
+                "check_time": sum(a.check_time for a in attempts),
+                "verify_time": t_verify,
+                "grid": {"N": prob.N, "h": prob.h, "t_r": prob.t_r, "rows": prob.row_k.size},
+                "planning_radius": prob.radius,
+                "inflation": prob.inflation,
+                "warm_start": "none: Clarabel (interior point) has no warm start",
+            },
+        )
+        if best is None or best.trajectory is None or cert is None:
+            return self._failure(encounter, prob, attempts, infeasible, ref, stats, objective)
+        # optimal only if every other order is certified, infeasible or bounded out
+        unresolved = [
+            a.order.name
+            for a in attempts
+            if a is not best
+            and not a.certified
+            and a.status is not Status.INFEASIBLE
+            and not a.note.startswith("bound")
+        ]
+        optimal = best.status is Status.OPTIMAL and not unresolved and cert.ok
+        status = Status.OPTIMAL if optimal else Status.FEASIBLE
+        prof = self._manoeuvre(encounter, prob, best, objective, ref)
+        msg = (
+            f"{status.value} speed profile, order {best.order.name}: peak change "
+            f"{prof.speed_change:+.2f} m/s, arrival delay {prof.arrival_delay:+.2f} s, "
+            f"{best.rounds} re-sampling round(s)"
+        )
+        if unresolved:
+            msg += f"; not proven optimal: order(s) {', '.join(unresolved)} unresolved"
+        if infeasible:
+            msg += "; infeasible: " + "; ".join(infeasible)
+        if cert.exceeded:
+            msg += "; bounds exceeded: " + ", ".join(str(b) for b in cert.exceeded)
+        return Plan(
+            status=status,
+            message=msg,
+            trajectory=best.trajectory,
+            manoeuvre=prof,
+            certificate=cert,
+            objective=best.value,
+            stats=stats,
+            method=self.name,
+        )
+
+    def _manoeuvre(
+        self,
+        encounter: Encounter,
+        prob: SpeedProblem,
+        att: _Attempt,
+        objective: str,
+        ref: Mapping[str, Any] | None,
+    ) -> SpeedProfile:
+        traj = att.trajectory if att.trajectory is not None else encounter.nominal()
+        alpha = att.alpha if att.alpha is not None else np.zeros(prob.N)
+        times = traj.windows(encounter.horizon)
+        speeds = np.hypot(*traj.velocity(times).T)
+        dev = speeds - (prob.v0 + prob.a_nom * times)
+        k = int(np.argmax(np.abs(dev)))
+        sigma, _ = _profile(prob, alpha)
+        u = prob.direction
+        goal = float((encounter.goal_point - prob.origin) @ u)
+        t_arr = _arrival_time(
+            times,
+            (traj.position(times) - prob.origin) @ u,
+            speeds,
+            traj.acceleration(times) @ u,
+            goal,
+        )
+        nom = encounter.nominal()
+        tn = nom.windows(encounter.horizon)
+        t_nom = _arrival_time(
+            tn,
+            (nom.position(tn) - prob.origin) @ u,
+            nom.velocity(tn) @ u,
+            nom.acceleration(tn) @ u,
+            goal,
+        )
+        return SpeedProfile(
+            times=tuple(float(x) for x in times),
+            speeds=tuple(float(x) for x in speeds),
+            peak_change=float(abs(dev[k])),
+            speed_change=float(dev[k]),
+            arrival_delay=float(t_arr - t_nom),
+            lag=float(-sigma[-1]),
+            orders=tuple(ORDER_NAME.get(o, "?") for o in att.order.orders),
+            windows=prob.windows,
+            objective=objective,
+            cost=float(att.cost),
+            reference=ref,
+        )
+
+    def _failure(
+        self,
+        encounter: Encounter,
+        prob: SpeedProblem,
+        attempts: list[_Attempt],
+        infeasible: list[str],
+        ref: Mapping[str, Any] | None,
+        stats: SolveStats,
+        objective: str,
+    ) -> Plan:
+        nominal = encounter.nominal()
+        witness = ""
+        if ref is not None and ref.get("status") in ("feasible", "optimal"):
+            witness = f"; thesis-speed found a safe plan (peak change {ref['peak_change']:.2f} m/s)"
+            witness += (
+                " within the limits: the grid may be too coarse, try a smaller dt"
+                if ref.get("within_limits")
+                else " that exceeds the limits"
+            )
+        errors = [a for a in attempts if a.status is Status.SOLVER_ERROR]
+        uncert = [a for a in attempts if a.trajectory is not None and not a.certified]
+        if uncert and not errors:
+            a = min(uncert, key=lambda x: x.value)
+            traj = a.trajectory if a.trajectory is not None else nominal
+            return Plan(
+                status=Status.UNCERTIFIED,
+                message=f"order {a.order.name}: {a.note}" + witness,
+                trajectory=traj,
+                manoeuvre=self._manoeuvre(encounter, prob, a, objective, ref),
+                certificate=verify(traj, encounter),
+                objective=a.value,
+                stats=stats,
+                method=self.name,
+            )
+        if errors:
+            msg = "; ".join(f"{a.order.name}: {a.note}" for a in errors)
+            if infeasible:
+                msg += "; infeasible: " + "; ".join(infeasible)
+            return Plan(
+                status=Status.SOLVER_ERROR,
+                message=msg + witness,
+                trajectory=nominal,
+                manoeuvre=NoManoeuvre(reason="solver error"),
+                certificate=None,
+                stats=stats,
+                method=self.name,
+            )
+        return Plan(
+            status=Status.INFEASIBLE,
+            message="no passing order is feasible within the limits: "
+            + "; ".join(infeasible)
+            + witness,
+            trajectory=nominal,
+            manoeuvre=NoManoeuvre(reason="infeasible"),
+            certificate=None,
+            stats=stats,
+            method=self.name,
+        )
+
+
+def speed_peak(traj: Trajectory, encounter: Encounter) -> float:
+    """``max |speed - nominal speed|`` (m/s) of a trajectory over the horizon (at breakpoints).
+
+    Exact for a straight path: the speed is then piecewise linear in time.
+    """
+    times = traj.windows(encounter.horizon)
+    own = encounter.own
+    u = own.v / own.speed
+    v_nom = own.speed + float(own.a @ u) * times
+    return float(np.max(np.abs(np.hypot(*traj.velocity(times).T) - v_nom)))
