@@ -804,10 +804,10 @@ def _diagnose(prob: SpeedProblem, rows: Rows, sign: int) -> str:
     v_avg = (s_need - float(prob.s_nom[0])) / dur
     rel = ">" if sign == BEFORE else "<"
     vname = "v_max" if sign == BEFORE else "v_min"
-    if v_ok and not a_ok:
-        binding = f"needs |a| > a_max={prob.a_max:g} m/s² (from t={prob.t_r:g} s)"
-    elif a_ok and not v_ok:
+    if v_ok and not a_ok:  # relaxing the speed bound alone helps: it binds
         binding = f"needs v {rel} {vname}={cap:g} m/s"
+    elif a_ok and not v_ok:  # relaxing the acceleration bound alone helps
+        binding = f"needs |a| > a_max={prob.a_max:g} m/s² (from t={prob.t_r:g} s)"
     elif v_ok and a_ok:
         binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= a_max={prob.a_max:g} m/s²"
     else:
