@@ -26,16 +26,24 @@ from typing import Any
 import numpy as np
 
 from . import _validation as val
+from .daa import daa_encounters, dump_daa, load_daa
 from .exceptions import ScenarioError
 from .kinematics import Aircraft, velocity_from_heading, velocity_from_track
 from .planning import Encounter, Limits
+from .suites import random_encounter, random_limits, random_suite
 
 __all__ = [
     "THESIS_TABLES",
+    "daa_encounters",
+    "dump_daa",
     "dump_toml",
     "encounter_from_dict",
+    "load_daa",
     "load_suite",
     "load_toml",
+    "random_encounter",
+    "random_limits",
+    "random_suite",
     "thesis",
     "thesis_suite",
 ]
@@ -318,22 +326,40 @@ def dump_toml(enc: Encounter) -> str:
     return "\n".join(lines) + "\n"
 
 
-def load_suite(spec: str | Path) -> list[Encounter]:
-    """A named suite ("thesis", "thesis-all") or a TOML file or a directory of TOML files."""
+def load_suite(
+    spec: str | Path, *, radius: float | None = None, **daa_options: Any
+) -> list[Encounter]:
+    """A named suite ("thesis", "thesis-all"), or a TOML or ``.daa`` file, or a directory.
+
+    A directory's ``*.toml`` and ``*.daa`` files are read in name order. ``.daa`` files carry
+    no radius: pass ``radius`` (m); each gives one encounter per traffic aircraft (see
+    :func:`~ptcot_opt.daa.daa_encounters`, which also takes ``daa_options`` such as
+    ``horizon``, ``limits``, ``projection``).
+    """
     s = str(spec)
     if s == "thesis":
         return thesis_suite()
     if s == "thesis-all":
         return thesis_suite(("3.2", "3.4", "5.1", "5.5"))
     p = Path(s)
+
+    def one(f: Path) -> list[Encounter]:
+        if f.suffix == ".toml":
+            return [load_toml(f)]
+        if radius is None:
+            raise ScenarioError(f"radius: {f} is a .daa file, which carries no radius; pass one")
+        return daa_encounters(f, radius=radius, **daa_options)
+
     if p.is_dir():
-        files = sorted(p.glob("*.toml"))
+        files = sorted(f for f in p.iterdir() if f.suffix in (".toml", ".daa") and f.is_file())
         if not files:
-            raise ScenarioError(f"{p}: directory holds no *.toml scenario files")
-        return [load_toml(f) for f in files]
-    if p.suffix == ".toml" and p.exists():
-        return [load_toml(p)]
-    raise ScenarioError(f"suite: unknown suite or path {s!r} (try 'thesis' or a .toml file/dir)")
+            raise ScenarioError(f"{p}: directory holds no *.toml or *.daa scenario files")
+        return [e for f in files for e in one(f)]
+    if p.suffix in (".toml", ".daa") and p.exists():
+        return one(p)
+    raise ScenarioError(
+        f"suite: unknown suite or path {s!r} (try 'thesis', or a .toml/.daa file or directory)"
+    )
 
 
 def iter_thesis_cases(
