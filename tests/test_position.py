@@ -250,6 +250,8 @@ def test_errors():
     for bad in (0.0, -1e-4, math.inf):
         with pytest.raises(FormulationError, match="step"):
             avoid(enc, "thesis-position", step=bad)
+    with pytest.raises(FormulationError, match="coarser step"):
+        avoid(enc, "thesis-position", step=1e-7)
     with pytest.raises(FormulationError, match="bogus"):
         avoid(enc, "thesis-position", bogus=1)
     with pytest.raises(BackendNotFound, match="available"):

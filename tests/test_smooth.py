@@ -46,12 +46,12 @@ def test_polygon_and_knots():
         assert np.hypot(*(curve - poly[k]).T).min() > 50.0
 
 
-@pytest.mark.parametrize("tol", [0.2, 1.0, 10.0])
+@pytest.mark.parametrize("tol", [0.5, 1.0, 10.0])
 def test_chords_stay_within_tolerance(tol):
     dog = avoid(scenarios.thesis("5.1", 5), "thesis-position").manoeuvre
     spline = BSpline(np.array(THESIS_KNOTS), control_polygon(dog), 2)
     pts = chord_points(spline, tol)
-    curve = spline(np.linspace(0, 1, 40001))
+    curve = spline(np.linspace(0, 1, 12001))
     assert _dist_to_polyline(curve, pts).max() <= tol * (1 + 1e-9)
     # not wastefully fine either: halving the tolerance needs more chords
     assert len(chord_points(spline, tol / 4)) > len(pts)

@@ -481,6 +481,11 @@ def position_change(
     t_build = time.perf_counter()
     earliest = limits.reaction_time
     latest = min(S.t_a, S.t2)
+    if latest / step > _MAX_CANDIDATES:
+        raise FormulationError(
+            f"step: {step:g} s gives more than {_MAX_CANDIDATES:.0e} candidates before "
+            f"t={latest:.4g} s; use a coarser step"
+        )
     evaluated = rounds = n_cand = 0
     found: tuple[float, Trajectory, dict[str, Any], Any] | None = None
     for _ in range(4):
