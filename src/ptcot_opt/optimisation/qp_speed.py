@@ -909,6 +909,7 @@ class _Attempt:
     solve_time: float = 0.0
     check_time: float = 0.0
     added: int = 0
+    first_value: float = math.inf  # the sampled optimum before any re-sampling
 
 
 class QPSpeed:
@@ -1063,6 +1064,8 @@ class QPSpeed:
             _, e = _profile(prob, att.alpha)
             att.cost = profile_cost(prob, att.alpha, w_a=w_a, w_T=w_T)
             att.value = float(np.max(np.abs(e))) if objective == "min-peak" else att.cost
+            if rnd == 0:
+                att.first_value = att.value
             if att.value >= incumbent:  # cannot beat a certified plan: no need to certify
                 att.note = "bound: its sampled optimum is no better than a certified plan"
                 return att
@@ -1072,7 +1075,9 @@ class QPSpeed:
             if not lost:
                 att.certified = True
                 return att
-            new = self._resample(prob, order, traj, lost)
+            # repair rows carry a small back-off that grows each round, so a loss caused by
+            # the solver's own tolerance (a plan tight on the circle) is also repaired
+            new = self._resample(prob, order, traj, lost, 1e-6 * prob.radius * 4.0**rnd)
             if not len(new):
                 att.note = "separation lost where no sample can be added"
                 return att
@@ -1083,7 +1088,11 @@ class QPSpeed:
 
     @staticmethod
     def _resample(
-        prob: SpeedProblem, order: _Order, traj: Trajectory, lost: Sequence[tuple[float, float]]
+        prob: SpeedProblem,
+        order: _Order,
+        traj: Trajectory,
+        lost: Sequence[tuple[float, float]],
+        backoff: float = 0.0,
     ) -> Rows:
         """New samples where the exact check lost separation (the worst time of each interval
         and, on long intervals, every half step)."""
@@ -1111,7 +1120,8 @@ class QPSpeed:
             k = np.minimum(((tau[j] - prob.t_r) // prob.h).astype(np.int64), prob.N - 1)
             d = (tau[j] - prob.t[k]) / prob.h
             sd = side[j].astype(np.int64)
-            bound = np.where(sd == BEFORE, shi[j], slo[j]) - prob.s_nom_at(tau[j])
+            bound = np.where(sd == BEFORE, shi[j] + backoff, slo[j] - backoff)
+            bound = bound - prob.s_nom_at(tau[j])
             out = out + Rows(k, d, sd, bound, tau[j])
         return out
 
@@ -1199,6 +1209,7 @@ class QPSpeed:
                         "status": str(a.status),
                         "raw_status": a.raw_status,
                         "value": a.value,
+                        "sampled_value": a.first_value,
                         "cost": a.cost,
                         "rounds": a.rounds,
                         "samples_added": a.added,
