@@ -12,7 +12,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ptcot_opt import Aircraft, Encounter, FormulationError, Limits, Status, avoid, scenarios
-from ptcot_opt.kinematics import Trajectory
 from ptcot_opt.optimisation import qp_speed as qp
 from ptcot_opt.planning import available_methods
 from ptcot_opt.verification import verify
@@ -305,7 +304,7 @@ def test_switching_plans_exist_on_a_coarse_grid_and_fail_the_certificate() -> No
 
 def test_solver_matches_an_independent_cvxpy_model() -> None:
     cp = pytest.importorskip("cvxpy")
-    enc, prob = _small_encounter(2.0)
+    _, prob = _small_encounter(2.0)
     N, h = prob.N, prob.h
     for side in (qp.BEFORE, qp.AFTER):
         sides = np.full(prob.row_k.size, side)
