@@ -230,6 +230,18 @@ def test_accelerating_uav_rotates_its_acceleration():
         assert p.status is Status.INFEASIBLE and "straight nominal path" in p.message
 
 
+def test_accelerating_intruder_is_tested_exactly():
+    enc = scenarios.thesis("5.1", 1)
+    tgt = enc.intruder.replace(acceleration=(0.0, 0.4))  # decelerating southbound target
+    enc = enc.replace(intruder=tgt)
+    plan = avoid(enc, "thesis-position")
+    assert plan.status is Status.FEASIBLE
+    t = np.linspace(0.0, enc.horizon, 30001)
+    d = np.hypot(*(plan.trajectory.position(t) - enc.intruder_trajectory().position(t)).T)
+    assert d.min() >= enc.required_separation * (1 - 1e-9)
+    assert plan.min_separation - enc.required_separation < 1.0  # tangent, as designed
+
+
 def test_no_conflict_and_manoeuvre_serialises():
     enc = scenarios.thesis("5.1", 1)
     far = enc.replace(intruder=enc.intruder.replace(position=(50_000, 50_000)))
