@@ -10,7 +10,9 @@
 ``plans`` may be a :class:`~ptcot_opt.planning.Plan`, a list of plans or a ``{label: plan}``
 dict. A manoeuvre that has a ``key_times()`` method (label -> time, as
 :class:`~ptcot_opt.reference.position.PositionChange` does) gets its circles drawn at those
-times; a ``control_points()`` method (label -> point) gets its points labelled. Everything uses
+times; a ``control_points()`` method (label -> point) gets its points labelled, and a manoeuvre
+whose ``approximating`` attribute is true (a curve that only approximates its control points,
+like the B-spline) gets its control polygon drawn too. Everything uses
 matplotlib's object-oriented API, so it works with the Agg backend (no display needed).
 """
 
@@ -250,7 +252,7 @@ def plot_plane(
         cps = _control_points(plan)
         if cps:
             pts = np.array(list(cps.values()), dtype=float) / _KM
-            is_spline = len(cps) > 6
+            is_spline = bool(getattr(plan.manoeuvre, "approximating", False))
             if is_spline:
                 ax.plot(*pts.T, color=_TARGET, lw=0.8, ls=":", marker=".", ms=4,
                         label=f"{label} control polygon")  # fmt: skip

@@ -33,7 +33,7 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,6 +75,8 @@ class SmoothPositionChange(Manoeuvre):
     t_end: float = math.nan
     repair_factor: float = 1.0
     repaired: bool = False
+    #: the curve approximates its control points (plotting draws the polygon)
+    approximating: ClassVar[bool] = True
 
     def key_times(self) -> dict[str, float]:
         """The dog-leg's turn times (the smooth path's positions at them are plotted)."""
