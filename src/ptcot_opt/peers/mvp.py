@@ -1,0 +1,367 @@
+"""BlueSky's Modified Voltage Potential (MVP) resolution as a one-shot baseline planner.
+
+BlueSky (TU Delft's open air-traffic simulator, ``pip install 'ptcot-opt[peers]'``) resolves a
+conflict with MVP (Hoekstra 2002; Eby's voltage potential): the velocity change that pushes
+the predicted closest point of approach (CPA) out of the protected zone, along the miss-distance
+vector,
+
+.. math::
+
+    Δ\\mathbf v = \\frac{R_{pz}/\\cos(\\arcsin(R_{pz}/d) - \\arcsin(d_{cpa}/d)) - d_{cpa}}
+                       {t_{cpa}\\, d_{cpa}}\\, \\mathbf d_{cpa}
+
+(``d`` the current distance; ``R_pz`` times the resolution factor ``resofach``, BlueSky's
+``asas_marh`` = 1.01), subtracted from the own velocity, then limited to a heading and/or speed
+change and capped to the speed envelope. Inside BlueSky this runs at every ASAS step; here it
+is **one shot**: BlueSky's own code computes the new velocity once, at ``t0 =
+limits.reaction_time``, from the state-based (constant-velocity) prediction, and the own
+aircraft flies straight on the new velocity to the horizon. That plan is then certified by the
+exact PTCOT test like every other plan (an accelerating intruder, or the time spent reaching
+the new velocity, can make the state-based resolution fall short: the plan is then
+``uncertified``). The intruder does not manoeuvre (non-cooperative), so the own aircraft takes
+the whole ``Δv``, as BlueSky does for each aircraft of a pair.
+
+What is BlueSky's and what is ours
+----------------------------------
+* BlueSky's :class:`bluesky.traffic.asas.statebased.StateBased` ``detect`` gives the conflict
+  geometry (``qdr``, ``dist``, ``tcpa``, ``tLOS``) and BlueSky's
+  :class:`bluesky.traffic.asas.mvp.MVP` ``resolve`` (which calls its ``MVP`` method) the new
+  track and ground speed, unchanged. We hand them light stand-ins for BlueSky's traffic and
+  conflict objects instead of starting its simulator.
+* BlueSky works in lat/lon. As in the detection benchmark (:mod:`ptcot_opt.comparison.
+  detect_bench`) its ``geo.kwikqdrdist_matrix`` is swapped, for the call, for a flat-plane one
+  (bearing and distance from x/y metres), so no spherical step touches our plane.
+* BlueSky's protected zone of a pair is the larger of the two radii; ours is the sum, so both
+  aircraft get ``rpz = rU + rT + margin``. Vertical resolution is off (the encounter is
+  horizontal).
+* The new velocity is reached either instantly (``realise="instant"``, the default: BlueSky's
+  velocity change "at the current time", like the thesis's instantaneous dog-leg turns; the
+  certificate lists the bounds this exceeds) or with a constant acceleration of magnitude
+  ``a_max`` (``realise="accelerate"``: a straight line in velocity space, the shortest time at
+  that bound; the one-shot MVP does not compensate for that time, so it often falls a few
+  metres short).
+
+Options
+-------
+``mode``: ``"both"`` (heading and speed, BlueSky's default), ``"hdg"`` or ``"spd"`` (BlueSky's
+``RMETHH``). ``resofach``: the resolution factor (1.01). ``realise``: ``"instant"`` or
+``"accelerate"``. ``lookahead``: BlueSky's look-ahead time (s), default the rest of the horizon.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import threading
+import time
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import BackendNotFound, FormulationError
+from ..kinematics import Trajectory
+from ..planning import Encounter, Limits, Manoeuvre, NoManoeuvre, Plan, SolveStats, Status
+
+__all__ = ["MVP", "MVPResolution", "bluesky_mvp_velocity"]
+
+_LOCK = threading.Lock()  # the flat-plane swap of geo.kwikqdrdist_matrix is process-wide
+_MODES = ("both", "hdg", "spd")
+_REALISE = ("accelerate", "instant")
+
+
+@dataclass(frozen=True, slots=True)
+class MVPResolution(Manoeuvre):
+    """BlueSky MVP's one-shot resolution (SI; tracks in compass degrees, heading CCW from +x).
+
+    ``t0`` is when the velocity change starts and ``t1`` when the new velocity is reached
+    (``t1 == t0`` for ``realise="instant"``). ``velocity`` is the new velocity (m/s),
+    ``dv`` the change, ``heading_change_deg`` its signed heading change (CCW > 0) and
+    ``speed_change`` the speed change. ``tcpa``, ``tlos``, ``dcpa`` are BlueSky's state-based
+    prediction at ``t0`` (s, s, m); ``capped`` says whether BlueSky capped the speed.
+    """
+
+    kind: str = "mvp"
+    t0: float = 0.0
+    t1: float = 0.0
+    velocity: tuple[float, float] = (0.0, 0.0)
+    dv: tuple[float, float] = (0.0, 0.0)
+    heading_change_deg: float = 0.0
+    speed_change: float = 0.0
+    track_deg: float = 0.0
+    ground_speed: float = 0.0
+    tcpa: float = math.nan
+    tlos: float = math.nan
+    dcpa: float = math.nan
+    capped: bool = False
+    mode: str = "both"
+    realise: str = "instant"
+
+
+def _bluesky() -> tuple[Any, Any, Any]:
+    """BlueSky's StateBased, MVP and nm, imported quietly; BackendNotFound if absent."""
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            from bluesky.tools.aero import nm
+            from bluesky.traffic.asas import statebased
+            from bluesky.traffic.asas.mvp import MVP as BlueSkyMVP
+    except Exception as exc:  # ImportError, or BlueSky failing to initialise
+        raise BackendNotFound(
+            f"mvp: BlueSky is not available ({type(exc).__name__}: {exc}); "
+            "pip install 'ptcot-opt[peers]'"
+        ) from None
+    return statebased, BlueSkyMVP, nm
+
+
+def _traffic(pos: np.ndarray, vel: np.ndarray, v_lo: float, v_hi: float) -> SimpleNamespace:
+    """A two-aircraft stand-in for BlueSky's Traffic: "lat" carries y (m), "lon" x (m)."""
+    n = pos.shape[0]
+    gs = np.hypot(vel[:, 0], vel[:, 1])
+    zeros = np.zeros(n)
+    return SimpleNamespace(
+        ntraf=n,
+        id=["own", "intruder"][:n],
+        lat=pos[:, 1].copy(),
+        lon=pos[:, 0].copy(),
+        alt=zeros.copy(),
+        vs=zeros.copy(),
+        gs=gs,
+        trk=np.degrees(np.arctan2(vel[:, 0], vel[:, 1])) % 360.0,
+        gseast=vel[:, 0].copy(),
+        gsnorth=vel[:, 1].copy(),
+        selalt=zeros.copy(),
+        perf=SimpleNamespace(
+            vmin=np.full(n, v_lo), vmax=np.full(n, v_hi), vsmin=zeros.copy(), vsmax=zeros.copy()
+        ),
+        ap=SimpleNamespace(vs=zeros.copy()),
+    )
+
+
+def bluesky_mvp_velocity(
+    own_pos: Any,
+    own_vel: Any,
+    intr_pos: Any,
+    intr_vel: Any,
+    rpz: float,
+    lookahead: float,
+    v_bounds: tuple[float, float],
+    *,
+    mode: str = "both",
+    resofach: float = 1.01,
+) -> dict[str, Any] | None:
+    """BlueSky's MVP new velocity for the own aircraft on the flat plane, or None.
+
+    None means that BlueSky's state-based detection sees no conflict within ``lookahead``.
+    Otherwise returns ``velocity`` (m/s, x east / y north), ``track_deg``, ``ground_speed``,
+    ``capped`` and BlueSky's ``tcpa``, ``tlos``, ``dcpa``, ``qdr``, ``dist``.
+    """
+    statebased, BlueSkyMVP, nm = _bluesky()
+    pos = np.array([own_pos, intr_pos], dtype=float)
+    vel = np.array([own_vel, intr_vel], dtype=float)
+    traf = _traffic(pos, vel, *v_bounds)
+    rpz_arr = np.full(2, float(rpz))
+    hpz_arr = np.full(2, 1e9)  # vertical always overlapping: a horizontal problem
+    look = np.full(2, float(lookahead))
+
+    def flat_qdrdist(lata: Any, lona: Any, latb: Any, lonb: Any) -> tuple[Any, Any]:
+        dy = np.asarray(latb - lata.T)
+        dx = np.asarray(lonb - lona.T)
+        return np.degrees(np.arctan2(dx, dy)) % 360.0, np.hypot(dx, dy) / nm
+
+    detector = statebased.StateBased.__new__(statebased.StateBased)  # detect() is pure
+    with _LOCK, warnings.catch_warnings():
+        # BlueSky builds np.matrix objects, which numpy flags as pending deprecation
+        warnings.simplefilter("ignore", PendingDeprecationWarning)
+        saved = statebased.geo.kwikqdrdist_matrix
+        statebased.geo.kwikqdrdist_matrix = flat_qdrdist
+        try:
+            confpairs, _, _, _, qdr, dist, dcpa, tcpa, tlos = detector.detect(
+                traf, traf, rpz_arr, hpz_arr, look
+            )
+        finally:
+            statebased.geo.kwikqdrdist_matrix = saved
+    keep = [k for k, (a, _) in enumerate(confpairs) if a == "own"]
+    if not keep:
+        return None
+    k = keep[0]
+    conf = SimpleNamespace(
+        confpairs=[confpairs[k]],
+        qdr=[qdr[k]],
+        dist=[dist[k]],
+        tcpa=[tcpa[k]],
+        tLOS=[tlos[k]],
+        rpz=rpz_arr,
+        hpz=hpz_arr,
+        dtlookahead=look,
+    )
+    resolver = BlueSkyMVP.__new__(BlueSkyMVP)  # no simulator: set what resolve() reads
+    resolver.swprio = False
+    resolver.priocode = ""
+    resolver.resofach = float(resofach)
+    resolver.resofacv = 1.0
+    resolver.noresoac = np.zeros(2, dtype=bool)
+    resolver.resooffac = np.zeros(2, dtype=bool)
+    resolver.swresohoriz = True
+    resolver.swresovert = False
+    resolver.swresospd = mode in ("both", "spd")
+    resolver.swresohdg = mode in ("both", "hdg")
+    # its vertical branch divides by the time to a vertical loss of separation, which is 0 or
+    # inf here; the horizontal answer does not use it
+    with contextlib.redirect_stdout(io.StringIO()), np.errstate(all="ignore"):
+        newtrack, newgs, _, _ = resolver.resolve(conf, traf, traf)
+    trk = float(np.asarray(newtrack)[0])
+    gs = float(np.asarray(newgs)[0])
+    rad = math.radians(trk)
+    lo, hi = v_bounds
+    return {
+        "velocity": (gs * math.sin(rad), gs * math.cos(rad)),
+        "track_deg": trk,
+        "ground_speed": gs,
+        "capped": mode != "hdg" and (gs <= lo * (1 + 1e-12) or gs >= hi * (1 - 1e-12)),
+        "tcpa": float(tcpa[k]),
+        "tlos": float(tlos[k]),
+        "dcpa": float(dcpa[k]),
+        "qdr": float(qdr[k]),
+        "dist": float(dist[k]),  # BlueSky's detect returns metres
+    }
+
+
+def _wrap_deg(x: float) -> float:
+    return (x + 180.0) % 360.0 - 180.0
+
+
+class MVP:
+    """BlueSky's MVP as a one-shot planner (registered as ``"mvp"``; see the module doc)."""
+
+    name = "mvp"
+    options: Mapping[str, Any] = {
+        "mode": "both",
+        "resofach": 1.01,
+        "realise": "instant",
+        "lookahead": None,
+    }
+
+    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+        mode = options.get("mode", "both")
+        realise = options.get("realise", "instant")
+        if mode not in _MODES:
+            raise FormulationError(f"mode: expected one of {_MODES}, got {mode!r}")
+        if realise not in _REALISE:
+            raise FormulationError(f"realise: expected one of {_REALISE}, got {realise!r}")
+        try:
+            resofach = float(options.get("resofach", 1.01))
+        except (TypeError, ValueError):
+            raise FormulationError("resofach: expected a number") from None
+        if not (math.isfinite(resofach) and resofach > 0.0):
+            raise FormulationError(f"resofach: must be > 0, got {resofach}")
+        H = encounter.horizon
+        t0 = float(limits.reaction_time)
+        look = options.get("lookahead")
+        lookahead = H - t0 if look is None else float(look)
+        if not (math.isfinite(lookahead) and lookahead > 0.0):
+            raise FormulationError(f"lookahead: must be > 0 s, got {look!r}")
+        nominal = encounter.nominal()
+        if t0 >= H:
+            return Plan(
+                Status.INFEASIBLE,
+                f"reaction time {t0:g} s leaves no time before the horizon {H:g} s",
+                nominal,
+                NoManoeuvre(reason="no time"),
+                None,
+                method=self.name,
+            )
+        start = time.perf_counter()
+        own_p, own_v = encounter.own.state_at(t0)
+        int_p, int_v = encounter.intruder.state_at(t0)
+        v_lo, v_hi = limits.speed_bounds(encounter.v_nom)
+        rpz = encounter.required_separation + limits.margin
+        res = bluesky_mvp_velocity(
+            own_p, own_v, int_p, int_v, rpz, lookahead, (v_lo, v_hi), mode=mode, resofach=resofach
+        )
+        solve = time.perf_counter() - start
+        stats = SolveStats(solve_time=solve, backend="bluesky", raw_status="resolved")
+        if res is None:
+            return Plan(
+                Status.INFEASIBLE,
+                "BlueSky's state-based detection sees no conflict at t0 (the conflict comes "
+                "from the intruder's acceleration or lies beyond the look-ahead): MVP does "
+                "nothing",
+                nominal,
+                NoManoeuvre(reason="BlueSky sees no conflict"),
+                None,
+                stats=SolveStats(solve_time=solve, backend="bluesky", raw_status="no-conflict"),
+                method=self.name,
+            )
+        v_new = np.array(res["velocity"])
+        dv = v_new - own_v
+        a_own = np.array(encounter.own.acceleration)
+        if realise == "instant" or float(np.hypot(*dv)) == 0.0:
+            t1 = t0
+            segs_t = [0.0, t0, math.inf] if t0 > 0.0 else [0.0, math.inf]
+            acc = [a_own, np.zeros(2)] if t0 > 0.0 else [np.zeros(2)]
+            traj = _piecewise(encounter, segs_t, acc, {t0: v_new})
+        else:
+            dur = float(np.hypot(*dv)) / limits.a_max
+            t1 = t0 + dur
+            a_turn = dv / dur
+            if t0 > 0.0:
+                traj = _piecewise(encounter, [0.0, t0, t1, math.inf], [a_own, a_turn, np.zeros(2)])
+            else:
+                traj = _piecewise(encounter, [0.0, t1, math.inf], [a_turn, np.zeros(2)])
+        h_old = math.degrees(math.atan2(own_v[1], own_v[0]))
+        h_new = math.degrees(math.atan2(v_new[1], v_new[0]))
+        man = MVPResolution(
+            t0=t0,
+            t1=t1,
+            velocity=(float(v_new[0]), float(v_new[1])),
+            dv=(float(dv[0]), float(dv[1])),
+            heading_change_deg=_wrap_deg(h_new - h_old),
+            speed_change=float(np.hypot(*v_new) - np.hypot(*own_v)),
+            track_deg=res["track_deg"],
+            ground_speed=res["ground_speed"],
+            tcpa=res["tcpa"],
+            tlos=res["tlos"],
+            dcpa=res["dcpa"],
+            capped=res["capped"],
+            mode=mode,
+            realise=realise,
+        )
+        return Plan(
+            Status.FEASIBLE,
+            f"BlueSky MVP at t={t0:g} s: heading {man.heading_change_deg:+.1f}°, speed "
+            f"{man.speed_change:+.1f} m/s (state-based tcpa {man.tcpa:.1f} s, dcpa "
+            f"{man.dcpa:.0f} m)",
+            traj,
+            man,
+            None,
+            stats=stats,
+            method=self.name,
+        )
+
+
+def _piecewise(
+    encounter: Encounter,
+    t: list[float],
+    acc: list[np.ndarray],
+    jumps: Mapping[float, np.ndarray] | None = None,
+) -> Trajectory:
+    """Integrate the own aircraft's flight: accelerations ``acc[k]`` on ``[t[k], t[k+1]]``,
+    with the velocity set to ``jumps[t[k]]`` at the start of a piece when given."""
+    p = np.array(encounter.own.position, dtype=float)
+    v = np.array(encounter.own.velocity, dtype=float)
+    P, V, A = [], [], []
+    for k, a in enumerate(acc):
+        if jumps and t[k] in jumps and t[k] == max(jumps):
+            v = np.array(jumps[t[k]], dtype=float)
+        P.append(p.copy())
+        V.append(v.copy())
+        A.append(np.asarray(a, dtype=float))
+        if math.isfinite(t[k + 1]):
+            dt = t[k + 1] - t[k]
+            p = p + v * dt + 0.5 * np.asarray(a) * dt * dt
+            v = v + np.asarray(a) * dt
+    return Trajectory(t=np.array(t), p=np.array(P), v=np.array(V), a=np.array(A), name="mvp")

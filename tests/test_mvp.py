@@ -1,0 +1,119 @@
+"""BlueSky's MVP as a one-shot baseline (skipped when bluesky-simulator is absent)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("bluesky")
+
+from ptcot_opt import (
+    Aircraft,
+    Encounter,
+    FormulationError,
+    Limits,
+    Status,
+    available_methods,
+    avoid,
+    scenarios,
+)
+from ptcot_opt.peers.mvp import bluesky_mvp_velocity
+from ptcot_opt.suites import random_suite
+
+
+def test_registered_when_bluesky_is_installed():
+    assert "mvp" in available_methods()
+
+
+@pytest.mark.parametrize("case", [3, 4, 5])
+def test_thesis_cases_are_resolved_to_exact_tangency(case):
+    # MVP puts the state-based CPA on the zone inflated by resofach; flown instantly and
+    # straight against a constant-velocity intruder, the exact minimum is that radius
+    enc = scenarios.thesis("5.1", case)
+    plan = avoid(enc, "mvp")
+    assert plan.status is Status.FEASIBLE and plan.safe
+    assert plan.min_separation == pytest.approx(1.01 * enc.required_separation, rel=1e-9)
+    m = plan.manoeuvre
+    assert m.kind == "mvp" and m.t0 == m.t1 == 0.0
+    v = plan.trajectory.velocity(np.array([0.0, 50.0, 299.0]))
+    assert np.allclose(v, m.velocity)  # one velocity, flown straight
+    assert math.hypot(*m.velocity) == pytest.approx(m.ground_speed)
+
+
+def test_random_encounters_tangent_at_resofach():
+    suite = random_suite(25, seed=11)
+    for enc in suite:
+        plan = avoid(enc, "mvp", resofach=1.05)
+        assert not plan.manoeuvre.capped
+        assert plan.safe
+        assert plan.min_separation == pytest.approx(1.05 * enc.required_separation, rel=1e-7)
+
+
+def test_modes_restrict_heading_or_speed():
+    enc = scenarios.thesis("5.1", 5)
+    spd = avoid(enc, "mvp", mode="spd").manoeuvre
+    hdg = avoid(enc, "mvp", mode="hdg").manoeuvre
+    both = avoid(enc, "mvp").manoeuvre
+    assert abs(spd.heading_change_deg) < 1e-9 and abs(spd.speed_change) > 0.1
+    assert abs(hdg.speed_change) < 1e-9 and abs(hdg.heading_change_deg) > 0.1
+    assert abs(both.speed_change) > 0.1 and abs(both.heading_change_deg) > 0.1
+
+
+def test_speed_is_capped_to_the_limits():
+    enc = scenarios.thesis("5.1", 5)
+    tight = Limits(v_min=99.0, v_max=101.0)
+    plan = avoid(enc, "mvp", mode="spd", limits=tight)
+    assert plan.manoeuvre.capped
+    assert 99.0 - 1e-9 <= plan.manoeuvre.ground_speed <= 101.0 + 1e-9
+    assert not plan.safe and plan.status is Status.UNCERTIFIED  # the capped change falls short
+
+
+def test_reaction_time_and_accelerated_realisation():
+    enc = scenarios.thesis("5.1", 3)
+    lim = enc.limits.replace(reaction_time=10.0, a_max=2.0)
+    plan = avoid(enc, "mvp", realise="accelerate", limits=lim)
+    m = plan.manoeuvre
+    assert m.t0 == 10.0 and m.t1 > m.t0
+    nominal = enc.nominal()
+    ts = np.linspace(0.0, 10.0, 11)
+    assert np.allclose(plan.trajectory.position(ts), nominal.position(ts))
+    acc = plan.trajectory.acceleration(np.array([(m.t0 + m.t1) / 2]))[0]
+    assert math.hypot(*acc) == pytest.approx(2.0)
+    assert np.allclose(plan.trajectory.velocity(np.array([m.t1 + 1.0]))[0], m.velocity)
+    assert not plan.certificate.exceeds("a_max")
+    # the instant version jumps, which the certificate reports
+    inst = avoid(enc, "mvp", limits=lim)
+    assert inst.certificate.exceeds("turn_rate_max")
+
+
+def test_no_state_based_conflict_means_mvp_does_nothing():
+    # the straight-line prediction misses by 3 km; the intruder's acceleration brings it in
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)
+    intr = Aircraft((10_000.0, 3000.0), (-100.0, 0.0), 1000.0, acceleration=(0.0, -1.0))
+    enc = Encounter(own, intr, 300.0)
+    assert enc.conflict().conflict
+    plan = avoid(enc, "mvp")
+    assert plan.status is Status.INFEASIBLE and not plan.safe
+    assert "sees no conflict" in plan.message
+    assert (
+        bluesky_mvp_velocity((0, 0), (100, 0), (10_000, 3000), (-100, 0), 2000, 300, (50, 200))
+        is None
+    )
+
+
+def test_options_are_checked():
+    enc = scenarios.thesis("5.1", 1)
+    with pytest.raises(FormulationError, match="mode"):
+        avoid(enc, "mvp", mode="vertical")
+    with pytest.raises(FormulationError, match="realise"):
+        avoid(enc, "mvp", realise="teleport")
+    with pytest.raises(FormulationError, match="resofach"):
+        avoid(enc, "mvp", resofach=-1)
+    with pytest.raises(FormulationError, match="lookahead"):
+        avoid(enc, "mvp", lookahead=0)
+    with pytest.raises(FormulationError, match="unknown option"):
+        avoid(enc, "mvp", priority="FF1")
+    m = avoid(enc, "mvp").manoeuvre.as_dict()
+    assert m["kind"] == "mvp" and m["realise"] == "instant"
