@@ -517,7 +517,7 @@ def position_change(
         window = f"[{earliest:.4g}, {min(S.t_a, S.t2):.4g}) s"
         msg = (
             f"no turn time t1 in {window} on the {side} side gives a clear dog-leg "
-            f"(Δθ = {side_word}, step {step:g} s, {n_cand} candidates)"
+            f"(turning {side_word}, step {step:g} s, {n_cand} candidates)"
         )
         return Plan(
             status=Status.INFEASIBLE,
@@ -560,6 +560,11 @@ def position_change(
     )
     if info["goal_note"]:
         msg += f"; {info['goal_note']}"
+    if not cert.ok:
+        msg += (
+            f"; the exact certificate disagrees with the search near a tangency (min "
+            f"{cert.min_separation:.3f} m < {cert.required_separation:.0f} m)"
+        )
     status = Status.FEASIBLE if cert.ok else Status.UNCERTIFIED
     return Plan(
         status=status,
