@@ -418,3 +418,18 @@ def test_never_worse_than_the_best_certified_constant_speed_change(enc) -> None:
     best_cost = min(c for _, c in found)
     assert mp.manoeuvre.peak_change <= best_peak + 1e-6
     assert dflt.manoeuvre.cost <= best_cost * (1 + 1e-6) + 1e-12
+
+
+def test_uncertified_when_rounds_run_out_and_rounds_reported_when_they_do_not() -> None:
+    # no inflation, one sample per step, no buffer: the first solve loses separation
+    enc, _ = _small_encounter(2.0)
+    opts = {"dt": 2.0, "buffer": 0.0, "substeps": 1, "inflate": False}
+    stuck = avoid(enc, "qp-speed", max_rounds=0, prune=False, **opts)
+    assert stuck.status is Status.UNCERTIFIED
+    assert "separation still lost after 0 rounds" in stuck.message
+    assert not stuck.safe
+    fixed = avoid(enc, "qp-speed", **opts)
+    assert fixed.safe, fixed.message
+    assert fixed.stats.rounds >= 1
+    chosen = [o for o in fixed.stats.extra["orders"] if o["certified"]]
+    assert chosen and chosen[0]["samples_added"] >= 1

@@ -1231,7 +1231,9 @@ class QPSpeed:
             },
         )
         if best is None or best.trajectory is None or cert is None:
-            return self._failure(encounter, prob, attempts, infeasible, ref, stats, objective)
+            return self._failure(
+                encounter, limits, prob, attempts, infeasible, ref, stats, objective
+            )
         # optimal only if every other order is certified, infeasible or bounded out
         unresolved = [
             a.order.name
@@ -1316,6 +1318,7 @@ class QPSpeed:
     def _failure(
         self,
         encounter: Encounter,
+        limits: Limits,
         prob: SpeedProblem,
         attempts: list[_Attempt],
         infeasible: list[str],
@@ -1342,7 +1345,7 @@ class QPSpeed:
                 message=f"order {a.order.name}: {a.note}" + witness,
                 trajectory=traj,
                 manoeuvre=self._manoeuvre(encounter, prob, a, objective, ref),
-                certificate=verify(traj, encounter),
+                certificate=verify(traj, encounter, limits),
                 objective=a.value,
                 stats=stats,
                 method=self.name,

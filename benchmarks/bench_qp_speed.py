@@ -1,0 +1,192 @@
+"""Planning time and quality of qp-speed on the thesis suite (Tables 5.1 and 5.5).
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_qp_speed.py [--repeat 15] [--out FILE.json]
+
+For each case it times ``avoid(enc, "qp-speed")`` (median of ``--repeat`` runs after one warm
+run that fills the structure cache; dt = 1 s, 300 s horizon, every passing order enumerated,
+the thesis's per-table limits, default objective). The whole call includes ``avoid``'s
+nominal conflict test and its own final certificate. Its parts are reported apart, as medians:
+
+* ``build``: problem sampling, assembling the order's rows and Clarabel's setup;
+* ``solve``: Clarabel's iterations;
+* ``check``: the exact window check of the certification loop; ``verify``: the planner's
+  final full-horizon ``verify()``;
+* ``cold build``: building the cached structure (once per grid size and objective).
+
+Also timed: ``prune=False`` (every order solved and certified) and ``objective="min-peak"``.
+The quality table compares the peak speed change with the thesis's printed new speed (Tables
+5.4 and 5.7) and with our ``thesis-speed`` when that is installed. The script prints markdown
+tables and the machine (with its load average: the machine is shared), and writes JSON with
+``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import time
+from typing import Any
+
+import clarabel
+import numpy as np
+import scipy
+
+from ptcot_opt import avoid, scenarios
+from ptcot_opt.optimisation import qp_speed as qp
+from ptcot_opt.planning import available_methods
+
+PRINTED = {
+    ("5.1", 1): 155.55,
+    ("5.1", 2): 150.94,
+    ("5.1", 3): 122.49,
+    ("5.1", 4): 111.78,
+    ("5.1", 5): 180.94,
+    ("5.5", 1): 167.70,
+    ("5.5", 2): 175.56,
+    ("5.5", 3): 126.94,
+    ("5.5", 4): 131.55,
+    ("5.5", 5): 152.08,
+}
+
+
+def machine() -> dict[str, Any]:
+    model = platform.processor()
+    try:
+        cpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
+        for line in cpu.splitlines():
+            if line.startswith("Model name"):
+                model = line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return {
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "load_average": os.getloadavg(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "clarabel": clarabel.__version__,
+    }
+
+
+def _runs(enc: Any, repeat: int, **opts: Any) -> tuple[list[float], list[Any]]:
+    avoid(enc, "qp-speed", **opts)  # warm: structure cache, imports
+    times, plans = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        plans.append(avoid(enc, "qp-speed", **opts))
+        times.append(time.perf_counter() - t0)
+    return times, plans
+
+
+def bench(repeat: int) -> dict[str, Any]:
+    rows = []
+    have_ref = "thesis-speed" in available_methods()
+    qp._CACHE.clear()
+    t0 = time.perf_counter()
+    qp.build_structure(300, "default")
+    cold = time.perf_counter() - t0
+    for (table, case), printed in PRINTED.items():
+        enc = scenarios.thesis(table, case)
+        times, plans = _runs(enc, repeat)
+        plan = plans[-1]
+        med = statistics.median
+        st = [p.stats for p in plans]
+        t_np, _ = _runs(enc, max(3, repeat // 3), prune=False)
+        t_mp, mp = _runs(enc, max(3, repeat // 3), objective="min-peak")
+        ref_peak = None
+        if have_ref:
+            ref = avoid(enc, "thesis-speed")
+            ref_peak = qp.speed_peak(ref.trajectory, enc) if ref.safe else None
+        man = plan.manoeuvre
+        rows.append(
+            {
+                "case": f"{table}/{case}",
+                "status": str(plan.status),
+                "avoid_ms": 1e3 * med(times),
+                "build_ms": 1e3 * med(s.build_time for s in st),
+                "solve_ms": 1e3 * med(s.solve_time for s in st),
+                "check_ms": 1e3 * med(s.extra["check_time"] for s in st),
+                "verify_ms": 1e3 * med(s.extra["verify_time"] for s in st),
+                "iterations": plan.stats.iterations,
+                "solved_orders": len(plan.stats.extra["orders"]),
+                "rounds": plan.stats.rounds,
+                "no_prune_ms": 1e3 * med(t_np),
+                "min_peak_ms": 1e3 * med(t_mp),
+                "printed_v_new": printed,
+                "printed_change": abs(printed - enc.own.speed),
+                "thesis_speed_peak": ref_peak,
+                "peak": man.peak_change,
+                "speed_change": man.speed_change,
+                "min_peak_peak": mp[-1].manoeuvre.peak_change,
+                "arrival_delay": man.arrival_delay,
+                "cost": man.cost,
+                "order": ",".join(man.orders),
+                "min_separation": plan.min_separation,
+            }
+        )
+    return {"machine": machine(), "repeat": repeat, "cold_build_ms": 1e3 * cold, "rows": rows}
+
+
+def markdown(res: dict[str, Any]) -> str:
+    out = [
+        "| case | avoid (ms) | build | solve | check | verify | iters | orders solved | rounds "
+        "| prune=False (ms) | min-peak (ms) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in res["rows"]:
+        out.append(
+            f"| {r['case']} | {r['avoid_ms']:.1f} | {r['build_ms']:.1f} | {r['solve_ms']:.1f} "
+            f"| {r['check_ms']:.1f} | {r['verify_ms']:.1f} | {r['iterations']} "
+            f"| {r['solved_orders']} | {r['rounds']} | {r['no_prune_ms']:.1f} "
+            f"| {r['min_peak_ms']:.1f} |"
+        )
+    med = statistics.median(r["avoid_ms"] for r in res["rows"])
+    out.append("")
+    out.append(
+        f"Median over the cases: {med:.1f} ms per avoid(); cold structure build "
+        f"{res['cold_build_ms']:.1f} ms (once per grid size and objective)."
+    )
+    out.append("")
+    out.append(
+        "| case | thesis v_new (m/s) | thesis change | thesis-speed peak | qp-speed peak "
+        "| min-peak peak | arrival delay (s) | cost | order | min sep (m) |"
+    )
+    out.append("|---|---|---|---|---|---|---|---|---|---|")
+    for r in res["rows"]:
+        ref = "n/a" if r["thesis_speed_peak"] is None else f"{r['thesis_speed_peak']:.2f}"
+        out.append(
+            f"| {r['case']} | {r['printed_v_new']:.2f} | {r['printed_change']:.2f} | {ref} "
+            f"| {r['speed_change']:+.2f} | {r['min_peak_peak']:.2f} | {r['arrival_delay']:+.2f} "
+            f"| {r['cost']:.5f} | {r['order']} | {r['min_separation']:.2f} |"
+        )
+    m = res["machine"]
+    out.append("")
+    out.append(
+        f"Machine: {m['cpu']}, {m['cores']} cores, load average {m['load_average'][0]:.2f}; "
+        f"Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}, "
+        f"Clarabel {m['clarabel']}; median of {res['repeat']} runs."
+    )
+    return "\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=15)
+    ap.add_argument("--out", type=str, default="")
+    args = ap.parse_args()
+    res = bench(args.repeat)
+    print(markdown(res))
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            json.dump(res, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
