@@ -104,7 +104,8 @@ class Certificate:
             "exceeded": [
                 {
                     "bound": b.bound,
-                    "value": b.value,
+                    # an instantaneous change has no finite rate: None, flagged below
+                    "value": b.value if math.isfinite(b.value) else None,
                     "limit": b.limit,
                     "t": b.t,
                     "instantaneous": b.instantaneous,
