@@ -1,0 +1,432 @@
+"""Metrics of a flown plan, computed from its trajectory alone (never from a solver's claim).
+
+:func:`plan_metrics` is the interface the comparison harness (:mod:`.harness`) and the
+benchmark campaigns build on::
+
+    plan_metrics(encounter, plan, *, limits=None, sample_dt=0.05)
+        -> dict[str, float | str | bool | None]
+
+Every value is derived from ``plan.trajectory`` (the piecewise constant-acceleration flight)
+and the encounter: the separation is certified again with the exact :func:`~ptcot_opt.verify`,
+and checked against dense sampling that does not use the certificate. Only the ``solver``
+fields (objective, timings, iterations) are copied from the plan, because they describe the
+solver and not the flight. The definitions (also in ``benchmarks/README.md``), with ``H`` the
+horizon, ``p0`` and ``u`` the own aircraft's initial position and unit nominal direction, ``n``
+the left normal to ``u``, ``s(t) = (p(t) - p0)·u`` the along-track and ``c(t) = (p(t) - p0)·n``
+the cross-track coordinate, ``G`` the goal point (``encounter.goal_point``) and ``s_G = (G -
+p0)·u``:
+
+Separation
+    ``min_separation``: the exact minimum centre distance on ``[0, H]`` (the certificate);
+    ``separation_ratio``: that divided by ``required_separation = rU + rT``; ``certified``:
+    the certificate's verdict (the distance never drops strictly below ``rU + rT``).
+Cross-check
+    ``sampled_min_separation``: the minimum distance on a grid of step ``sample_dt`` plus
+    every breakpoint, refined by a bounded scalar minimisation around the smallest local minima
+    of the samples. It is an actual distance at an actual time, so the certificate must not
+    exceed it; the Lipschitz bound ``d(t) >= (d_i + d_{i+1} - L_i h_i) / 2`` on each sample
+    interval (``L_i`` the largest relative speed on it) gives ``sampled_lower_bound``, which
+    the certificate must not undercut. ``crosscheck_ok`` is True iff ``sampled_lower_bound -
+    tol <= min_separation <= sampled_min_separation + tol`` with ``tol = CROSSCHECK_RTOL ·
+    (rU + rT)``; ``crosscheck_gap = sampled_min_separation - min_separation``. A False is a
+    bug in the certificate or in the trajectory, and is reported, never hidden.
+    ``violates``: the sampled separation falls below ``(1 - VIOLATION_RTOL)(rU + rT)``.
+Deviation
+    ``max_cross_track``: ``max |c(t)|`` on ``[0, H]`` (m), exact (``c`` is quadratic on each
+    piece). ``arrival_time``: the first ``t <= H`` with ``s(t) = s_G`` (the plan passes abeam
+    the goal), else None. ``delay``: ``arrival_time`` minus the nominal flight's, or, when
+    either is not reached within the horizon, the along-track lag ``(s_nom(H) - s(H)) /
+    v_nom``; ``delay_at`` says which (``"goal"`` or ``"horizon"``). ``extra_path_length``: the
+    length flown on ``[0, t_e]`` minus the along-track progress ``s(t_e)``, with ``t_e`` the
+    arrival time (or ``H``): the extra distance flown to get as far along the route.
+Motion
+    ``peak_speed_change``: ``max |‖v(t)‖ - ‖v_nom(t)‖|`` (m/s), exact for a constant-velocity
+    nominal (each piece's speed is convex in t); ``speed_min``, ``speed_max``.
+    ``peak_turn_rate_deg_s``: the largest continuous heading rate ``|v × a| / ‖v‖²`` (deg/s), or
+    the string ``"instantaneous"`` when the trajectory turns instantaneously somewhere in ``(0,
+    H)``; ``peak_turn_rate_continuous_deg_s`` is the continuous part either way,
+    ``instantaneous_turns`` the number of direction jumps and ``max_heading_jump_deg`` the
+    largest; ``polyline_turn_rate_deg_s`` is ``max jump / mean(durations of the two adjacent
+    pieces)``, the rate of the polyline's equivalent smooth turn (a chord approximation or a
+    piecewise-constant heading). ``peak_acceleration``: ``max ‖a‖`` (m/s²) over the pieces.
+    ``control_effort``:
+    ``∫_0^H ‖a‖² dt`` (m²/s³), exact; velocity jumps (impulses, whose ``∫‖a‖²`` is unbounded)
+    are not in it but counted in ``velocity_jumps`` with their total ``impulse_dv`` = ``Σ ‖Δv‖``
+    (m/s).
+Solver
+    ``objective``, ``build_time``, ``solve_time``, ``total_time`` (s), ``iterations``,
+    ``backend``, ``raw_status``, ``rounds`` (certification rounds), copied from the plan.
+Bounds
+    ``within_limits`` and ``bounds_exceeded`` (e.g. ``"turn_rate_max (instant.) x4"``): the
+    limits the flight exceeds according to :func:`~ptcot_opt.verification.check_bounds`.
+
+:data:`METRICS` lists the numeric metrics with their units and a one-line description (used by
+the tables and the summaries).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize_scalar
+
+from ..exceptions import ScenarioError
+from ..kinematics import Trajectory
+from ..planning import Encounter, Limits, Plan
+from ..verification import Certificate, verify
+
+__all__ = [
+    "CROSSCHECK_RTOL",
+    "METRICS",
+    "VIOLATION_RTOL",
+    "MetricInfo",
+    "bounds_summary",
+    "plan_metrics",
+    "sampled_separation",
+]
+
+FloatArray = NDArray[np.float64]
+Value = float | str | bool | None
+
+CROSSCHECK_RTOL = 1e-6  # of rU + rT: 2 mm for the thesis's 2 km
+VIOLATION_RTOL = 1e-9  # of rU + rT: rounding in a tangent plan is not a loss of separation
+_TURN_EPS = 1e-7  # rad: a direction change at a breakpoint larger than this is a turn
+_JUMP_RTOL = 1e-7  # relative speed jump at a breakpoint that counts as a velocity jump
+_N_REFINE = 8  # local minima of the samples refined by minimize_scalar
+
+
+@dataclass(frozen=True, slots=True)
+class MetricInfo:
+    """One numeric metric: its unit, its short table label and what it means."""
+
+    unit: str
+    label: str
+    description: str
+
+
+METRICS: dict[str, MetricInfo] = {
+    "min_separation": MetricInfo("m", "min separation (m)", "exact minimum separation on [0, H]"),
+    "separation_ratio": MetricInfo("", "sep / (rU+rT)", "min_separation / (rU + rT)"),
+    "sampled_min_separation": MetricInfo(
+        "m", "sampled min sep (m)", "minimum separation by dense sampling (cross-check)"
+    ),
+    "crosscheck_gap": MetricInfo(
+        "m", "cross-check gap (m)", "sampled_min_separation - min_separation"
+    ),
+    "max_cross_track": MetricInfo(
+        "m", "max cross-track (m)", "largest distance from the nominal line"
+    ),
+    "extra_path_length": MetricInfo(
+        "m", "extra length (m)", "length flown minus along-track progress, up to arrival"
+    ),
+    "delay": MetricInfo("s", "delay (s)", "arrival delay abeam the goal (or lag at H / v_nom)"),
+    "peak_speed_change": MetricInfo("m/s", "peak |Δv| (m/s)", "largest |speed - nominal speed|"),
+    "peak_turn_rate_continuous_deg_s": MetricInfo(
+        "deg/s", "turn rate (°/s)", "largest continuous heading rate"
+    ),
+    "max_heading_jump_deg": MetricInfo(
+        "deg", "heading jump (°)", "largest instantaneous direction change"
+    ),
+    "polyline_turn_rate_deg_s": MetricInfo(
+        "deg/s", "polyline turn rate (°/s)", "heading jump / adjacent piece durations"
+    ),
+    "peak_acceleration": MetricInfo("m/s²", "peak |a| (m/s²)", "largest acceleration"),
+    "control_effort": MetricInfo("m²/s³", "effort ∫|a|² (m²/s³)", "∫ |a|² dt on [0, H]"),
+    "impulse_dv": MetricInfo("m/s", "impulses Σ|Δv| (m/s)", "total velocity jump"),
+    "build_time": MetricInfo("s", "build time (s)", "solver problem build time"),
+    "solve_time": MetricInfo("s", "solve time (s)", "solver time"),
+    "total_time": MetricInfo("s", "total time (s)", "wall time of avoid()"),
+    "iterations": MetricInfo("", "iterations", "solver iterations"),
+}
+
+
+# --------------------------------------------------------------------------- helpers
+def _window_states(
+    traj: Trajectory, starts: FloatArray, ends: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Per window (inside one piece): position and velocity at its start, acceleration, and
+    velocity at its end (the left limit)."""
+    p0, v0, a, dt0 = traj._locate(starts)
+    ps = p0 + v0 * dt0[:, None] + 0.5 * a * (dt0 * dt0)[:, None]
+    vs = v0 + a * dt0[:, None]
+    ve = vs + a * (ends - starts)[:, None]
+    return ps, vs, a, ve
+
+
+def _grid(encounter: Encounter, traj: Trajectory, sample_dt: float) -> FloatArray:
+    H = encounter.horizon
+    n = max(2, math.ceil(H / sample_dt) + 1)
+    return np.unique(np.concatenate([np.linspace(0.0, H, n), traj.windows(H)]))
+
+
+def sampled_separation(
+    encounter: Encounter, traj: Trajectory, sample_dt: float = 0.05
+) -> tuple[float, float, float]:
+    """Independent separation check: ``(refined sampled minimum, its time, lower bound)``.
+
+    The samples are a grid of step ``sample_dt`` plus every breakpoint in ``[0, H]``; the
+    smallest local minima are refined with :func:`scipy.optimize.minimize_scalar` (bounded) on
+    their two neighbouring intervals. The lower bound is ``min_i (d_i + d_{i+1} - L_i h_i)/2``
+    with ``L_i`` the largest relative speed on interval ``i`` (the distance is ``L_i``-Lipschitz
+    there); it holds for the continuous minimum whatever the sampling missed.
+    """
+    intr = encounter.intruder_trajectory()
+    t = _grid(encounter, traj, sample_dt)
+    d = np.hypot(*(traj.position(t) - intr.position(t)).T)
+    starts, ends = t[:-1], t[1:]
+    _, vs_o, _, ve_o = _window_states(traj, starts, ends)
+    _, vs_i, _, ve_i = _window_states(intr, starts, ends)
+    L = np.maximum(np.hypot(*(vs_o - vs_i).T), np.hypot(*(ve_o - ve_i).T))
+    lower = float(max(0.0, np.min(0.5 * (d[:-1] + d[1:] - L * (ends - starts)))))
+
+    def dist(x: float) -> float:
+        return float(np.hypot(*(traj.position(x) - intr.position(x))))
+
+    # local minima of the samples (end points included), smallest first
+    is_min = np.ones(d.size, dtype=bool)
+    is_min[1:] &= d[1:] <= d[:-1]
+    is_min[:-1] &= d[:-1] <= d[1:]
+    cand = np.flatnonzero(is_min)
+    cand = cand[np.argsort(d[cand])][:_N_REFINE]
+    k0 = int(np.argmin(d))
+    best, t_best = float(d[k0]), float(t[k0])
+    for k in (int(c) for c in cand):
+        lo, hi = float(t[max(k - 1, 0)]), float(t[min(k + 1, t.size - 1)])
+        if hi <= lo:
+            continue
+        res = minimize_scalar(dist, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+        if res.success and float(res.fun) < best:
+            best, t_best = float(res.fun), float(res.x)
+    return best, t_best, min(lower, best)
+
+
+def _first_crossing(
+    traj: Trajectory, origin: FloatArray, u: FloatArray, level: float, horizon: float
+) -> float | None:
+    """First ``t`` in ``[0, horizon]`` with ``(p(t) - origin)·u >= level`` (exact), else None."""
+    edges = traj.windows(horizon)
+    starts, ends = edges[:-1], edges[1:]
+    ps, vs, a, _ = _window_states(traj, starts, ends)
+    s0 = (ps - origin) @ u
+    if s0[0] >= level:
+        return 0.0
+    b, c2 = vs @ u, 0.5 * (a @ u)
+    for k in range(starts.size):
+        T = float(ends[k] - starts[k])
+        # s0 + b τ + c2 τ² = level: smallest root in [0, T]
+        roots = np.roots([c2[k], b[k], s0[k] - level]) if c2[k] != 0.0 else None
+        if roots is None:
+            taus = [(level - s0[k]) / b[k]] if b[k] != 0.0 else []
+        else:
+            taus = [r.real for r in roots if abs(r.imag) <= 1e-12 * (1.0 + abs(r.real))]
+        ok = sorted(x for x in taus if -1e-12 <= x <= T * (1.0 + 1e-12))
+        if ok:
+            return float(starts[k] + max(0.0, ok[0]))
+    return None
+
+
+def _along(traj: Trajectory, origin: FloatArray, u: FloatArray, t: float) -> float:
+    return float((traj.position(t) - origin) @ u)
+
+
+def _jumps(traj: Trajectory, horizon: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """At interior breakpoints in (0, H): direction change (rad), |Δv| (m/s), speed scale."""
+    bps = traj.t[1:-1]
+    inner = bps[(bps > 0.0) & (bps < horizon)]
+    if inner.size == 0:
+        z = np.zeros(0)
+        return z, z, z
+    idx = np.searchsorted(traj.t, inner) - 1
+    dt = inner - traj.t[idx]
+    before = traj.v[idx] + traj.a[idx] * dt[:, None]
+    after = traj.v[idx + 1]
+    sb, sa = np.hypot(*before.T), np.hypot(*after.T)
+    turn = np.abs(
+        (np.arctan2(after[:, 1], after[:, 0]) - np.arctan2(before[:, 1], before[:, 0]) + np.pi)
+        % (2.0 * np.pi)
+        - np.pi
+    )
+    turn = np.where((sb > 0.0) & (sa > 0.0), turn, 0.0)
+    return turn, np.hypot(*(after - before).T), np.maximum(1.0, np.maximum(sa, sb))
+
+
+def _polyline_rate(traj: Trajectory, horizon: float, turn: FloatArray) -> float:
+    """Largest ``jump / mean(adjacent piece durations)`` (deg/s): the turn rate of a polyline's
+    equivalent smooth path (0 when there are no direction jumps)."""
+    if turn.size == 0 or not np.any(turn > _TURN_EPS):
+        return 0.0
+    bps = traj.t[1:-1]
+    mask = (bps > 0.0) & (bps < horizon)
+    idx = np.flatnonzero(mask) + 1  # index of each inner breakpoint in traj.t
+    t = np.minimum(traj.t, horizon)
+    before = t[idx] - t[idx - 1]
+    after = np.where(idx + 1 < t.size, t[np.minimum(idx + 1, t.size - 1)] - t[idx], before)
+    after = np.where(after > 0.0, after, before)
+    return math.degrees(float(np.max(turn / (0.5 * (before + after)))))
+
+
+def bounds_summary(cert: Certificate) -> str:
+    """The bounds a certificate reports exceeded, e.g. ``"turn_rate_max (instant.) x4"``."""
+    if not cert.exceeded:
+        return "none"
+    counts: dict[str, int] = {}
+    for b in cert.exceeded:
+        key = f"{b.bound}{' (instant.)' if b.instantaneous else ''}"
+        counts[key] = counts.get(key, 0) + 1
+    return ", ".join(f"{k} x{n}" if n > 1 else k for k, n in counts.items())
+
+
+def _num(x: Any) -> float | None:
+    if x is None:
+        return None
+    try:
+        f = float(x)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
+
+
+# --------------------------------------------------------------------------- metrics
+def plan_metrics(
+    encounter: Encounter,
+    plan: Plan,
+    *,
+    limits: Limits | None = None,
+    sample_dt: float = 0.05,
+) -> dict[str, Value]:
+    """The metrics of ``plan`` flown in ``encounter`` (definitions in the module docstring).
+
+    ``limits`` (default ``encounter.limits``) only affects ``within_limits`` and
+    ``bounds_exceeded``. ``sample_dt`` (s) is the step of the independent sampling cross-check.
+
+    >>> from ptcot_opt import avoid, scenarios
+    >>> enc = scenarios.thesis("5.1", 1)
+    >>> m = plan_metrics(enc, avoid(enc, "thesis-position"))
+    >>> m["certified"], m["crosscheck_ok"], m["peak_turn_rate_deg_s"]
+    (True, True, 'instantaneous')
+    """
+    if not isinstance(encounter, Encounter):
+        raise ScenarioError(f"encounter: expected an Encounter, got {type(encounter).__name__}")
+    if not isinstance(plan, Plan):
+        raise ScenarioError(f"plan: expected a Plan, got {type(plan).__name__}")
+    if limits is not None and not isinstance(limits, Limits):
+        raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
+    try:
+        dt_ok = float(sample_dt) > 0.0 and math.isfinite(float(sample_dt))
+    except (TypeError, ValueError):
+        dt_ok = False
+    if not dt_ok:
+        raise ScenarioError(f"sample_dt: expected a positive number of seconds, got {sample_dt!r}")
+    lim = encounter.limits if limits is None else limits
+    traj = plan.trajectory
+    H = encounter.horizon
+    R = encounter.required_separation
+    out: dict[str, Value] = {}
+
+    # ---- separation: certified again here, then cross-checked by sampling
+    cert = verify(traj, encounter, lim)
+    smin, t_smin, lower = sampled_separation(encounter, traj, float(sample_dt))
+    tol = CROSSCHECK_RTOL * R
+    out["required_separation"] = R
+    out["min_separation"] = cert.min_separation
+    out["t_min_separation"] = cert.t_min_separation
+    out["separation_ratio"] = cert.min_separation / R
+    out["certified"] = cert.ok
+    out["sampled_min_separation"] = smin
+    out["t_sampled_min_separation"] = t_smin
+    out["sampled_lower_bound"] = lower
+    out["crosscheck_gap"] = smin - cert.min_separation
+    out["crosscheck_ok"] = bool(lower - tol <= cert.min_separation <= smin + tol)
+    out["violates"] = bool(smin < (1.0 - VIOLATION_RTOL) * R)
+
+    # ---- deviation
+    own = encounter.own
+    p0 = own.p
+    u = own.v / own.speed
+    n = np.array([-u[1], u[0]])
+    edges = traj.windows(H)
+    starts, ends = edges[:-1], edges[1:]
+    ps, vs, acc, ve = _window_states(traj, starts, ends)
+    c0, c1, c2 = (ps - p0) @ n, vs @ n, 0.5 * (acc @ n)
+    T = ends - starts
+    cand = [np.abs(c0), np.abs(c0 + c1 * T + c2 * T * T)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(c2 != 0.0, -c1 / (2.0 * c2), 0.0)
+    tau = np.clip(tau, 0.0, T)
+    cand.append(np.abs(c0 + c1 * tau + c2 * tau * tau))
+    out["max_cross_track"] = float(np.max(np.concatenate(cand)))
+
+    s_goal = float((encounter.goal_point - p0) @ u)
+    nominal = encounter.nominal()
+    t_arr = _first_crossing(traj, p0, u, s_goal, H)
+    t_arr_nom = _first_crossing(nominal, p0, u, s_goal, H)
+    out["arrival_time"] = t_arr
+    out["nominal_arrival_time"] = t_arr_nom
+    if t_arr is not None and t_arr_nom is not None:
+        out["delay"] = t_arr - t_arr_nom
+        out["delay_at"] = "goal"
+    else:
+        lag = _along(nominal, p0, u, H) - _along(traj, p0, u, H)
+        out["delay"] = lag / encounter.v_nom
+        out["delay_at"] = "horizon"
+    t_e = H if t_arr is None else t_arr
+    flown = traj.length(0.0, t_e) if t_e > 0.0 else 0.0
+    out["extra_path_length"] = float(flown - _along(traj, p0, u, t_e))
+
+    # ---- motion
+    s_start, s_end = np.hypot(*vs.T), np.hypot(*ve.T)
+    a2 = (acc * acc).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tv = np.where(a2 > 0.0, -(vs * acc).sum(axis=1) / a2, 0.0)
+    tv = np.clip(tv, 0.0, T)
+    s_vert = np.hypot(*(vs + acc * tv[:, None]).T)
+    sp_min = np.minimum(np.minimum(s_start, s_end), s_vert)
+    # speed change against the nominal speed at the same times (left limits at window ends)
+    nom_s = np.hypot(*nominal.velocity(np.concatenate([starts, starts + tv])).T)
+    nom_e = np.hypot(*nominal.velocity(ends).T)  # nominal is smooth: no left/right issue
+    k = starts.size
+    dv = np.concatenate(
+        [np.abs(s_start - nom_s[:k]), np.abs(s_vert - nom_s[k:]), np.abs(s_end - nom_e)]
+    )
+    tg = _grid(encounter, traj, float(sample_dt))
+    dv_grid = np.abs(np.hypot(*traj.velocity(tg).T) - np.hypot(*nominal.velocity(tg).T))
+    out["peak_speed_change"] = float(max(dv.max(), dv_grid.max()))
+    out["speed_min"] = float(sp_min.min())
+    out["speed_max"] = float(np.maximum(s_start, s_end).max())
+
+    cross = np.abs(vs[:, 0] * acc[:, 1] - vs[:, 1] * acc[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.where(sp_min > 0.0, cross / (sp_min * sp_min), np.where(cross > 0.0, np.inf, 0.0))
+    turn, jump, scale = _jumps(traj, H)
+    n_turns = int(np.count_nonzero(turn > _TURN_EPS))
+    cont = math.degrees(float(rate.max()))
+    out["peak_turn_rate_continuous_deg_s"] = cont
+    out["peak_turn_rate_deg_s"] = "instantaneous" if n_turns else cont
+    out["instantaneous_turns"] = n_turns
+    out["max_heading_jump_deg"] = math.degrees(float(turn.max())) if turn.size else 0.0
+    out["polyline_turn_rate_deg_s"] = _polyline_rate(traj, H, turn)
+    out["peak_acceleration"] = float(np.sqrt(a2).max())
+    out["control_effort"] = float((a2 * T).sum())
+    is_jump = jump > _JUMP_RTOL * scale
+    out["velocity_jumps"] = int(np.count_nonzero(is_jump))
+    out["impulse_dv"] = float(jump[is_jump].sum())
+
+    # ---- bounds (from the certificate computed above)
+    out["within_limits"] = cert.within_limits
+    out["bounds_exceeded"] = bounds_summary(cert)
+
+    # ---- solver: what the solver reports about itself
+    st = plan.stats
+    out["objective"] = _num(plan.objective)
+    out["build_time"] = float(st.build_time)
+    out["solve_time"] = float(st.solve_time)
+    out["total_time"] = float(st.total_time)
+    out["iterations"] = None if st.iterations is None else int(st.iterations)
+    out["backend"] = st.backend
+    out["raw_status"] = st.raw_status
+    out["rounds"] = int(st.rounds)
+    return out
