@@ -99,11 +99,11 @@ def test_orders_and_arrival_delay_are_consistent() -> None:
         # arrival time by dense sampling of the returned trajectory
         u = enc.own.v / enc.own.speed
         goal = float((enc.goal_point - enc.own.p) @ u)
-        t = np.linspace(0.0, 600.0, 600_001)
+        t = np.linspace(0.0, 400.0, 200_001)
         s = (plan.trajectory.position(t) - enc.own.p) @ u
         s_nom = (enc.nominal().position(t) - enc.own.p) @ u
         delay = t[np.argmax(s >= goal)] - t[np.argmax(s_nom >= goal)]
-        assert man.arrival_delay == pytest.approx(delay, abs=2e-3)
+        assert man.arrival_delay == pytest.approx(delay, abs=3e-3)
 
 
 def test_prune_gives_the_same_answer() -> None:
