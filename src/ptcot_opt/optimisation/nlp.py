@@ -1,0 +1,997 @@
+r"""``nlp-heading`` and ``nlp-path``: optimal avoidance trajectories with CasADi + IPOPT.
+
+Both replace the thesis's fixed ±45° dog-leg (§4.2.2, eq. 4.5-4.9) by the smallest deviation
+that keeps separation and respects the aircraft's limits. The written maths is in
+``formulations/nlp-heading.md`` and ``formulations/nlp-path.md``; in short, on a uniform time
+grid :math:`t_k = k\,\Delta t`, :math:`k = 0..N`, :math:`\Delta t = T/N` (``T`` the horizon),
+in the nominal frame (origin at the own aircraft's start, :math:`x` along its nominal heading,
+:math:`y` to its left) and in units of :math:`L = r_U + r_T` and :math:`L/V` (``V`` the nominal
+speed):
+
+.. math::
+
+    \min\; w_{ct}\,\frac1N\sum_{k=1}^{N} y_k^2
+        \;+\; w_{lag}\,\bigl(s_{nom}(T) - x_N\bigr)^2 \;+\; w_u\,\frac1N\sum_k u_k^2
+
+subject to the exact dynamics of the flown trajectory between samples, the performance limits,
+separation at every sample (the non-convex form of the thesis's eq. 3.17 condition)
+
+.. math:: (x_k - x^T_k)^2 + (y_k - y^T_k)^2 \;\ge\; (r_U + r_T + m + \delta)^2,
+
+(``m`` = ``Limits.margin``, :math:`\delta` the sampling margin, :math:`x^T_k` the intruder's own,
+possibly accelerating, trajectory), and a return to the nominal path by ``T``: :math:`y_N = 0`
+and the nominal heading. The along-track lag is free but penalised, or zero with
+``fixed_arrival=True`` (``nlp-path`` only: at constant speed any deviation arrives late).
+
+* **nlp-heading** (:class:`NLPHeading`): constant speed (as the thesis's position change), the
+  headings :math:`\psi_k` on :math:`[t_k, t_{k+1}]` are the decisions; the path is a polyline
+  that is exact for piecewise-constant heading. :math:`|\psi_{k} - \psi_{k-1}| \le
+  \omega_{max}\Delta t` (``turn_rate_max=None`` lifts it: instantaneous turns, like for like with
+  the thesis) and :math:`|\psi_k - \psi_{nom}| \le` ``max_heading_change``. Effort
+  :math:`u_k = (\psi_k - \psi_{k-1}) / (\omega_{ref}\Delta t)`.
+* **nlp-path** (:class:`NLPPath`): a point mass with piecewise-constant acceleration vectors
+  :math:`a_k` (the flown trajectory is exactly :meth:`Trajectory.from_controls`), speed in
+  :math:`[v_{min}, v_{max}]`, :math:`|a_k| \le a_{max}` and the turn rate
+  :math:`|v \times a| / |v|^2 \le \omega_{max}` imposed *for every instant* of each segment by a
+  sufficient smooth condition (see the formulation file). Effort :math:`u_k = |a_k| / a_{max}`.
+
+Solving: each NLP is built once per (mode, grid, IPOPT options) with parameters and
+``expand=True`` (:mod:`ptcot_opt.optimisation.casadi_`) and re-solved with new parameters. The
+turn side is a discrete choice: both the ``thesis-position`` dog-leg (resampled) and its mirror
+image about the nominal path are used as warm starts, both are solved, and the better
+*certified* solution is returned. Certification is the exact piecewise PTCOT test
+(:func:`~ptcot_opt.verification.verify`); a plan that loses separation between samples is
+solved again with a larger sampling margin, and a plan that never certifies is ``uncertified``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..detection.single import detect
+from ..exceptions import FormulationError, PtcotError
+from ..kinematics import Trajectory
+from ..planning import (
+    Encounter,
+    Limits,
+    Manoeuvre,
+    NoManoeuvre,
+    Plan,
+    SolveStats,
+    Status,
+    available_methods,
+    avoid,
+)
+from ..verification import Certificate, verify
+from . import casadi_
+
+__all__ = [
+    "NLPHeading",
+    "NLPManoeuvre",
+    "NLPPath",
+    "plan_metrics",
+    "thesis_warm_start",
+]
+
+FloatArray = NDArray[np.float64]
+_OK = (Status.OPTIMAL, Status.FEASIBLE)
+
+
+# --------------------------------------------------------------------------- manoeuvre
+@dataclass(frozen=True, slots=True)
+class NLPManoeuvre(Manoeuvre):
+    """What an NLP plan does (SI units; sides: +1 left/CCW, -1 right, 0 none).
+
+    ``thesis_side`` is the side the thesis's rule (sign of the relative angle, §4.2.1) picks and
+    ``thesis_side_better`` whether the returned (best certified) plan is on that side (None when
+    nothing certified). ``peak_turn_rate`` (rad/s) is, for nlp-heading, the discrete rate
+    ``max |ψ_k - ψ_{k-1}| / Δt`` that the formulation bounds, and for nlp-path the exact
+    maximum of ``|v × a| / |v|²``. ``margin`` is the sampling margin δ (m) of the returned
+    solve; ``sides`` summarises every warm start that was solved.
+    """
+
+    kind: str = "nlp"
+    side: int = 0
+    thesis_side: int = 0
+    thesis_side_better: bool | None = None
+    max_cross_track: float = math.nan
+    arrival_delay: float = math.nan
+    path_length_increase: float = math.nan
+    peak_turn_rate: float = math.nan
+    min_speed: float = math.nan
+    max_speed: float = math.nan
+    margin: float = math.nan
+    n_steps: int = 0
+    dt: float = math.nan
+    t_start: float = math.nan
+    t_end: float = math.nan
+    warm_start: str = ""
+    sides: tuple[Mapping[str, Any], ...] = field(default=())
+
+
+# --------------------------------------------------------------------------- metrics
+def _frame(enc: Encounter) -> tuple[FloatArray, FloatArray, FloatArray]:
+    e1 = enc.own.v / enc.own.speed
+    e2 = np.array([-e1[1], e1[0]])
+    return enc.own.p, e1, e2
+
+
+def plan_metrics(
+    traj: Trajectory, encounter: Encounter, t_end: float | None = None
+) -> dict[str, Any]:
+    """Deviation metrics of ``traj`` against the encounter's nominal path on ``[0, t_end]``.
+
+    Returns ``max_cross_track`` (m, exact: per constant-acceleration piece the cross-track is a
+    parabola), ``arrival_delay`` (s: along-track lag at ``t_end`` over the nominal speed),
+    ``path_length_increase`` (m: length flown minus along-track progress), ``peak_turn_rate``
+    (rad/s, exact over the pieces; ``inf`` if the direction jumps) and ``side`` (+1 left, -1
+    right, 0 if the deviation is below 1 m). ``t_end`` defaults to the horizon.
+    """
+    T = encounter.horizon if t_end is None else float(t_end)
+    origin, e1, e2 = _frame(encounter)
+    edges = traj.windows(T)
+    s = edges[:-1]
+    h = np.diff(edges)
+    p0, v0, a = traj.position(s), traj.velocity(s), traj.acceleration(s)
+    y0, vy, ay = (p0 - origin) @ e2, v0 @ e2, a @ e2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(ay != 0.0, -vy / ay, 0.0)
+    tau = np.clip(tau, 0.0, h)
+    ys = np.concatenate([y0, y0 + vy * h + 0.5 * ay * h * h, y0 + vy * tau + 0.5 * ay * tau * tau])
+    k = int(np.argmax(np.abs(ys)))
+    max_ct = float(abs(ys[k]))
+    side = 0 if max_ct < 1.0 else int(np.sign(ys[k]))
+    # turn rate: v × a is constant on a piece, the slowest point is the vertex or an end
+    a2 = (a * a).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tv = np.where(a2 > 0, -(v0 * a).sum(axis=1) / a2, 0.0)
+    tv = np.clip(tv, 0.0, h)
+    v1 = v0 + a * h[:, None]
+    vm = v0 + a * tv[:, None]
+    smin = np.minimum.reduce([np.hypot(*v0.T), np.hypot(*v1.T), np.hypot(*vm.T)])
+    smax = np.maximum(np.hypot(*v0.T), np.hypot(*v1.T))
+    cross = np.abs(v0[:, 0] * a[:, 1] - v0[:, 1] * a[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.where(smin > 0, cross / (smin * smin), 0.0)
+    peak = float(rate.max()) if rate.size else 0.0
+    inner = edges[1:-1]
+    if inner.size:  # direction jumps at breakpoints are instantaneous turns
+        vb = traj.velocity(inner - 1e-9 * np.maximum(1.0, inner))
+        va = traj.velocity(inner)
+        ang = np.abs(np.angle((va[:, 0] + 1j * va[:, 1]) / (vb[:, 0] + 1j * vb[:, 1])))
+        if np.any(ang > 1e-6):
+            peak = math.inf
+    V = encounter.own.speed
+    s_nom = float((encounter.nominal().position(T) - origin) @ e1)
+    x_T = float((traj.position(T) - origin) @ e1)
+    length = traj.length(0.0, T)
+    return {
+        "max_cross_track": max_ct,
+        "arrival_delay": (s_nom - x_T) / V,
+        "path_length_increase": length - x_T,
+        "peak_turn_rate": peak,
+        "min_speed": float(smin.min()),
+        "max_speed": float(smax.max()),
+        "side": side,
+    }
+
+
+# --------------------------------------------------------------------------- warm starts
+def _rule_side(enc: Encounter) -> int:
+    """The thesis's rule (§4.2.1, Fig. 4.2): turn towards the side the intruder is on."""
+    d = enc.intruder.p - enc.own.p
+    e1 = enc.own.v / enc.own.speed
+    cross = e1[0] * d[1] - e1[1] * d[0]
+    return 1 if cross >= 0.0 else -1
+
+
+def _side_value(value: Any) -> int | None:
+    if isinstance(value, str):
+        low = value.strip().lower()
+        if low in ("left", "l", "+", "+1", "ccw", "positive"):
+            return 1
+        if low in ("right", "r", "-", "-1", "cw", "negative"):
+            return -1
+        return None
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and value != 0:
+        return 1 if value > 0 else -1
+    return None
+
+
+def _fallback_dogleg(enc: Encounter, side: int, step: float = 0.25) -> Trajectory:
+    """A ±45° dog-leg by the thesis's timing rule, for when ``thesis-position`` is missing.
+
+    t2 = t_ip (else t_a), t3 = t2 + (2 - √2)(t_a - t1), t4 = t3 + (t2 - t1); t1 is the first
+    clear time stepping back from t2 (``step`` s). Only a warm start: not the reference planner.
+    """
+    c = enc.conflict()
+    V = enc.own.speed
+    origin, e1, e2 = _frame(enc)
+    t_a = float(c.t_in if c.t_in is not None else 0.0)
+    t2 = float(c.t_intercept) if c.t_intercept is not None else t_a
+    c45 = math.sqrt(0.5)
+    out_dir = c45 * e1 + side * c45 * e2
+    back_dir = c45 * e1 - side * c45 * e2
+    intr = enc.intruder_trajectory()
+
+    def legs(t1: float) -> Trajectory:
+        u1 = origin + V * t1 * e1
+        u2 = u1 + V * (t2 - t1) * out_dir
+        t3 = t2 + (2.0 - math.sqrt(2.0)) * (t_a - t1)
+        u3 = u2 + V * (t3 - t2) * e1
+        u4 = u3 + V * (t2 - t1) * back_dir
+        return Trajectory.from_waypoints(np.array([origin, u1, u2, u3, u4, u4 + V * e1]), V)
+
+    t1 = t2 - step
+    lo = enc.limits.reaction_time
+    best = legs(max(lo, 0.0))
+    while t1 > lo:
+        traj = legs(t1)
+        if not detect(traj, intr, enc.horizon, separation=enc.required_separation).conflict:
+            return traj
+        t1 -= step
+    return best
+
+
+def thesis_warm_start(enc: Encounter, limits: Limits) -> tuple[Trajectory, int, str]:
+    """The thesis dog-leg for ``enc``: ``(trajectory, side, source)``.
+
+    Uses the registered ``thesis-position`` planner when it is installed (its manoeuvre's
+    ``side`` gives the thesis's choice), else a dog-leg built here by the thesis's timing rule
+    (``source`` says which).
+    """
+    if "thesis-position" in available_methods():
+        try:
+            plan = avoid(enc, "thesis-position", limits=limits)
+        except PtcotError:
+            plan = None
+        if plan is not None and plan.trajectory is not None:
+            side = _side_value(getattr(plan.manoeuvre, "side", None))
+            if side is None:
+                side = plan_metrics(plan.trajectory, enc)["side"] or _rule_side(enc)
+            return plan.trajectory, side, "thesis-position"
+    side = _rule_side(enc)
+    return _fallback_dogleg(enc, side), side, "fallback-dogleg"
+
+
+def _mirror(traj: Trajectory, enc: Encounter) -> Trajectory:
+    """Reflect ``traj`` about the nominal path (the other turn side)."""
+    origin, _, e2 = _frame(enc)
+    refl = np.eye(2) - 2.0 * np.outer(e2, e2)
+    p = (traj.p - origin) @ refl.T + origin
+    return Trajectory(t=traj.t, p=p, v=traj.v @ refl.T, a=traj.a @ refl.T, name=traj.name)
+
+
+# --------------------------------------------------------------------------- options
+def _opt_int(opts: Mapping[str, Any], name: str, lo: int, hi: int) -> int:
+    v = opts[name]
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise FormulationError(f"{name}: expected an integer in [{lo}, {hi}], got {v!r}")
+    return int(v)
+
+
+def _opt_float(opts: Mapping[str, Any], name: str, *, positive: bool = False) -> float:
+    v = opts[name]
+    try:
+        if isinstance(v, bool):
+            raise TypeError
+        out = float(v)
+    except (TypeError, ValueError):
+        raise FormulationError(f"{name}: expected a number, got {v!r}") from None
+    if not math.isfinite(out) or out < 0.0 or (positive and out == 0.0):
+        need = "> 0" if positive else ">= 0"
+        raise FormulationError(f"{name}: must be finite and {need}, got {v!r}")
+    return out
+
+
+def _opt_bool(opts: Mapping[str, Any], name: str) -> bool:
+    v = opts[name]
+    if not isinstance(v, bool):
+        raise FormulationError(f"{name}: expected True or False, got {v!r}")
+    return v
+
+
+_SIDES = ("both", "thesis", "mirror")
+
+
+@dataclass(frozen=True, slots=True)
+class _Options:
+    n_steps: int
+    w_cross_track: float
+    w_peak: float
+    w_lag: float
+    w_effort: float
+    fixed_arrival: bool
+    sides: str
+    warm_start: bool
+    sample_margin: float | None
+    max_rounds: int
+    max_iter: int
+    tol: float
+
+    @classmethod
+    def parse(cls, opts: Mapping[str, Any]) -> _Options:
+        sides = opts["sides"]
+        if sides not in _SIDES:
+            raise FormulationError(f"sides: expected one of {', '.join(_SIDES)}, got {sides!r}")
+        sm = opts["sample_margin"]
+        out = cls(
+            n_steps=_opt_int(opts, "n_steps", 8, 5000),
+            w_cross_track=_opt_float(opts, "w_cross_track"),
+            w_peak=_opt_float(opts, "w_peak"),
+            w_lag=_opt_float(opts, "w_lag"),
+            w_effort=_opt_float(opts, "w_effort"),
+            fixed_arrival=_opt_bool(opts, "fixed_arrival"),
+            sides=sides,
+            warm_start=_opt_bool(opts, "warm_start"),
+            sample_margin=None if sm is None else _opt_float(opts, "sample_margin"),
+            max_rounds=_opt_int(opts, "max_rounds", 1, 50),
+            max_iter=_opt_int(opts, "max_iter", 1, 100_000),
+            tol=_opt_float(opts, "tol", positive=True),
+        )
+        return out
+
+
+_COMMON_OPTIONS: dict[str, Any] = {
+    "n_steps": 150,
+    "w_cross_track": 1.0,
+    "w_peak": 1.0,
+    "w_lag": 0.05,
+    "w_effort": 0.01,
+    "fixed_arrival": False,
+    "sides": "both",
+    "warm_start": True,
+    "sample_margin": None,
+    "max_rounds": 5,
+    "max_iter": 500,
+    "tol": 1e-7,
+}
+
+
+# --------------------------------------------------------------------------- problem data
+@dataclass(frozen=True, slots=True)
+class _Setup:
+    """One encounter on one grid, in the nondimensional nominal frame."""
+
+    enc: Encounter
+    limits: Limits
+    N: int
+    T: float
+    dt: float  # s
+    L: float  # length unit (m)
+    V: float  # speed unit (m/s)
+    origin: FloatArray
+    e1: FloatArray
+    e2: FloatArray
+    qx: FloatArray  # intruder samples, units of L
+    qy: FloatArray
+    k_start: int  # first step that may manoeuvre
+    s_nom: float  # nominal along-track progress at T, units of L
+    r_base: float  # rU + rT + limits.margin (m)
+    chord_margin: float  # sampling margin that covers straight relative chords (m)
+
+    @property
+    def dth(self) -> float:
+        return self.dt * self.V / self.L
+
+    @property
+    def times(self) -> FloatArray:
+        return np.linspace(0.0, self.T, self.N + 1)
+
+    def local(self, pts: FloatArray) -> tuple[FloatArray, FloatArray]:
+        d = (pts - self.origin) / self.L
+        return d @ self.e1, d @ self.e2
+
+    def vec_local(self, v: FloatArray, unit: float) -> tuple[FloatArray, FloatArray]:
+        return (v @ self.e1) / unit, (v @ self.e2) / unit
+
+    def world_vec(self, vx: FloatArray, vy: FloatArray, unit: float) -> FloatArray:
+        return unit * (np.outer(vx, self.e1) + np.outer(vy, self.e2))
+
+
+def _setup(enc: Encounter, limits: Limits, N: int, own_speed_max: float) -> _Setup:
+    T = enc.horizon
+    dt = T / N
+    V = enc.own.speed
+    L = enc.required_separation
+    origin, e1, e2 = _frame(enc)
+    t = np.linspace(0.0, T, N + 1)
+    intr = enc.intruder_trajectory()
+    q = (intr.position(t) - origin) / L
+    k_start = math.ceil(limits.reaction_time / dt - 1e-9)
+    s_nom = float((enc.nominal().position(T) - origin) @ e1) / L
+    r_base = enc.required_separation + limits.margin
+    v_intr = float(np.hypot(*intr.velocity(t).T).max())
+    chord = (own_speed_max + v_intr) * dt
+    chord_margin = math.sqrt(r_base * r_base + 0.25 * chord * chord) - r_base
+    return _Setup(
+        enc=enc,
+        limits=limits,
+        N=N,
+        T=T,
+        dt=dt,
+        L=L,
+        V=V,
+        origin=origin,
+        e1=e1,
+        e2=e2,
+        qx=q @ e1,
+        qy=q @ e2,
+        k_start=min(k_start, N),
+        s_nom=s_nom,
+        r_base=r_base,
+        chord_margin=chord_margin,
+    )
+
+
+# --------------------------------------------------------------------------- formulations
+_INF = np.inf
+# nlp-path bounds |a| <= a_max by the inscribed regular 12-gon (facets at a_max cos(pi/12),
+# 3.4 % conservative at worst): the box |ax|, |ay| <= a_face plus four more facet directions.
+# Linear rows keep IPOPT fast (a quadratic |a|² row made it take ten times the iterations).
+_POLY_FACE = math.cos(math.pi / 12.0)
+_POLY_ANGLES = tuple(k * math.pi / 6.0 for k in (1, 2, 4, 5))
+_SMOOTH = 1e-2  # soft-min width (nondimensional v·a) in the nlp-path speed lower bound S_k
+
+
+class _HeadingForm:
+    """nlp-heading: x = [ψ (N), X (N+1), Y (N+1)]; p = [dt, r, w_ct, w_lag, w_u, ω_ref, qx, qy]."""
+
+    mode = "heading"
+    n_head = 7
+
+    @staticmethod
+    def structure(s: _Setup) -> tuple[()]:
+        return ()
+
+    @staticmethod
+    def make(N: int) -> tuple[Any, Any, Any, Any]:
+        import casadi as ca
+
+        psi = ca.SX.sym("psi", N)
+        X = ca.SX.sym("X", N + 1)
+        Y = ca.SX.sym("Y", N + 1)
+        E = ca.SX.sym("E")  # peak cross-track (epigraph variable)
+        nh = _HeadingForm.n_head
+        P = ca.SX.sym("p", nh + 2 * (N + 1))
+        dt, r, w_ct, w_pk, w_lag, w_u, w_ref = (P[i] for i in range(nh))
+        qx = P[nh : nh + N + 1]
+        qy = P[nh + N + 1 :]
+        dyn_x = X[1:] - X[:-1] - dt * ca.cos(psi)
+        dyn_y = Y[1:] - Y[:-1] - dt * ca.sin(psi)
+        dpsi = psi - ca.vertcat(0, psi[:-1])
+        sep = (X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r
+        lag = N * dt - X[N]
+        f = (
+            w_ct * ca.sumsqr(Y[1:]) / N
+            + w_pk * E * E
+            + w_lag * lag * lag
+            + w_u * ca.sumsqr(dpsi / (w_ref * dt)) / N
+        )
+        g = ca.vertcat(dyn_x, dyn_y, dpsi, sep, E - Y[1:], E + Y[1:])
+        return ca.vertcat(psi, X, Y, E), P, f, g
+
+    @staticmethod
+    def params(s: _Setup, r: float, o: _Options) -> FloatArray:
+        lim = s.limits
+        w_ref = (lim.turn_rate_max if lim.turn_rate_max is not None else math.radians(3.0)) * (
+            s.L / s.V
+        )
+        head = [s.dth, r / s.L, o.w_cross_track, o.w_peak, o.w_lag, o.w_effort, w_ref]
+        return np.concatenate([head, s.qx, s.qy])
+
+    @staticmethod
+    def bounds(s: _Setup, o: _Options) -> tuple[FloatArray, ...]:
+        N, lim = s.N, s.limits
+        psi_max = lim.max_heading_change
+        lbx = np.concatenate(
+            [np.full(N, -psi_max), np.full(N + 1, -_INF), np.full(N + 1, -_INF), [0.0]]
+        )
+        ubx = np.concatenate([np.full(N, psi_max), np.full(2 * N + 2, _INF), [_INF]])
+        lbx[: s.k_start] = ubx[: s.k_start] = 0.0  # no manoeuvre before the reaction time
+        lbx[N - 1] = ubx[N - 1] = 0.0  # nominal heading on the last step
+        iX, iY = N, 2 * N + 1
+        lbx[iX] = ubx[iX] = 0.0
+        lbx[iY] = ubx[iY] = 0.0
+        lbx[iY + N] = ubx[iY + N] = 0.0  # back on the nominal path
+        step = _INF if lim.turn_rate_max is None else lim.turn_rate_max * s.dt
+        lbg = np.concatenate([np.zeros(2 * N), np.full(N, -step), np.zeros(3 * N)])
+        ubg = np.concatenate([np.zeros(2 * N), np.full(N, step), np.full(3 * N, _INF)])
+        return lbx, ubx, lbg, ubg
+
+    @staticmethod
+    def guess(s: _Setup, traj: Trajectory) -> FloatArray:
+        t = s.times
+        X, Y = s.local(traj.position(t))
+        psi = np.arctan2(np.diff(Y), np.diff(X))
+        psi = np.clip(psi, -s.limits.max_heading_change, s.limits.max_heading_change)
+        psi[: s.k_start] = 0.0
+        psi[-1] = 0.0
+        dth = s.dth
+        Xi = np.concatenate([[0.0], np.cumsum(dth * np.cos(psi))])
+        Yi = np.concatenate([[0.0], np.cumsum(dth * np.sin(psi))])
+        return np.concatenate([psi, Xi, Yi, [np.abs(Yi).max()]])
+
+    @staticmethod
+    def decode(s: _Setup, x: FloatArray) -> Trajectory:
+        N = s.N
+        psi = x[:N]
+        vx, vy = np.cos(psi), np.sin(psi)
+        v = s.world_vec(vx, vy, s.V)
+        t = s.times
+        steps = v * s.dt
+        p = s.enc.own.p + np.vstack([np.zeros(2), np.cumsum(steps, axis=0)[:-1]])
+        return Trajectory(t=t, p=p, v=v, a=np.zeros_like(v), name=s.enc.own.name)
+
+    @staticmethod
+    def peak_turn_rate(s: _Setup, x: FloatArray) -> float:
+        psi = x[: s.N]
+        return float(np.abs(np.diff(np.concatenate([[0.0], psi]))).max() / s.dt)
+
+
+class _PathForm:
+    """nlp-path: x = [X, Y, VX, VY (N+1 each), AX, AY (N each), E];
+    p = [dt, r, w_ct, w_pk, w_lag, w_u, a_max, ω, cos Ψ, s_nom, qx, qy].
+
+    Rows: dynamics (4N, equalities), |a| polygon (4N), |v_k|² <= v_max² (N), the speed lower
+    bound S_k >= v_min² (N), turn rate (ω S_k)² - (v_k × a_k)² >= 0 (N), [heading (N) when
+    Ψ < 90°], lag (1), separation (N), peak cross-track epigraph (2N).
+    """
+
+    mode = "path"
+    n_head = 10
+
+    @staticmethod
+    def make(N: int, heading_rows: bool) -> tuple[Any, Any, Any, Any]:
+        import casadi as ca
+
+        X, Y, VX, VY = (ca.SX.sym(n, N + 1) for n in ("X", "Y", "VX", "VY"))
+        AX, AY = ca.SX.sym("AX", N), ca.SX.sym("AY", N)
+        E = ca.SX.sym("E")  # peak cross-track (epigraph variable)
+        nh = _PathForm.n_head
+        P = ca.SX.sym("p", nh + 2 * (N + 1))
+        dt, r, w_ct, w_pk, w_lag, w_u, amax, om, cpsi, s_nom = (P[i] for i in range(nh))
+        qx = P[nh : nh + N + 1]
+        qy = P[nh + N + 1 :]
+        v0x, v0y = VX[:-1], VY[:-1]
+        dyn = ca.vertcat(
+            X[1:] - X[:-1] - dt * v0x - 0.5 * dt * dt * AX,
+            Y[1:] - Y[:-1] - dt * v0y - 0.5 * dt * dt * AY,
+            VX[1:] - v0x - dt * AX,
+            VY[1:] - v0y - dt * AY,
+        )
+        # |a| <= a_max by the inscribed 12-gon: the box bounds plus four facet directions
+        poly = ca.vertcat(*[math.cos(th) * AX + math.sin(th) * AY for th in _POLY_ANGLES])
+        sp2 = VX * VX + VY * VY
+        # |v(τ)|² on step k is >= |v_k|² + 2τ v_k·a_k (convexity), so >= |v_k|² + 2Δt min(0, z)
+        # with z = v_k·a_k; S_k is a smooth lower bound of that (soft-min width _SMOOTH).
+        z = v0x * AX + v0y * AY
+        S = sp2[:-1] + dt * (z - ca.sqrt(z * z + _SMOOTH * _SMOOTH))
+        cross = v0x * AY - v0y * AX  # v × a, constant on a step
+        turn = (om * S) ** 2 - cross * cross
+        rows = [dyn, poly, sp2[1:], S, turn]
+        if heading_rows:
+            rows.append(VX[1:] - cpsi * ca.sqrt(sp2[1:]))
+        lag = s_nom - X[N]
+        sep = (X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r
+        rows += [lag, sep, E - Y[1:], E + Y[1:]]
+        f = (
+            w_ct * ca.sumsqr(Y[1:]) / N
+            + w_pk * E * E
+            + w_lag * lag * lag
+            + w_u * ca.sumsqr(ca.vertcat(AX, AY)) / (amax * amax * N)
+        )
+        return ca.vertcat(X, Y, VX, VY, AX, AY, E), P, f, ca.vertcat(*rows)
+
+    @staticmethod
+    def structure(s: _Setup) -> tuple[bool]:
+        return (s.limits.max_heading_change < 0.5 * math.pi,)
+
+    @staticmethod
+    def params(s: _Setup, r: float, o: _Options) -> FloatArray:
+        lim = s.limits
+        acc_unit = s.V * s.V / s.L
+        om = 0.0 if lim.turn_rate_max is None else lim.turn_rate_max * s.L / s.V
+        head = [
+            s.dth,
+            r / s.L,
+            o.w_cross_track,
+            o.w_peak,
+            o.w_lag,
+            o.w_effort,
+            lim.a_max / acc_unit,
+            om,
+            math.cos(lim.max_heading_change),
+            s.s_nom,
+        ]
+        return np.concatenate([head, s.qx, s.qy])
+
+    @staticmethod
+    def bounds(s: _Setup, o: _Options) -> tuple[FloatArray, ...]:
+        N, lim = s.N, s.limits
+        n1 = N + 1
+        lbx = np.full(4 * n1 + 2 * N + 1, -_INF)
+        ubx = np.full(4 * n1 + 2 * N + 1, _INF)
+        lbx[-1] = 0.0
+        iX, iY, iVX, iVY, iAX, iAY = 0, n1, 2 * n1, 3 * n1, 4 * n1, 4 * n1 + N
+        v_lo, v_hi = lim.speed_bounds(s.V)
+        lo2, hi2 = (v_lo / s.V) ** 2, (v_hi / s.V) ** 2
+        (heading_rows,) = _PathForm.structure(s)
+        if not heading_rows:  # Ψ >= 90°: vx >= v_min cos Ψ suffices (exact at 90°: vx >= 0)
+            lbx[iVX : iVX + n1] = (v_lo / s.V) * math.cos(lim.max_heading_change)
+        fixed = {iX: 0.0, iY: 0.0, iVX: 1.0, iVY: 0.0, iY + N: 0.0, iVX + N: 1.0, iVY + N: 0.0}
+        for i, val in fixed.items():
+            lbx[i] = ubx[i] = val
+        acc_unit = s.V * s.V / s.L
+        a_face = lim.a_max / acc_unit * _POLY_FACE
+        lbx[iAX : iAY + N] = -a_face
+        ubx[iAX : iAY + N] = a_face
+        lbx[iAX : iAX + s.k_start] = ubx[iAX : iAX + s.k_start] = 0.0
+        lbx[iAY : iAY + s.k_start] = ubx[iAY : iAY + s.k_start] = 0.0
+        turn_lo = -_INF if lim.turn_rate_max is None else 0.0
+        lag_lo, lag_hi = (0.0, 0.0) if o.fixed_arrival else (-_INF, _INF)
+        npoly = len(_POLY_ANGLES) * N
+        lo = [np.zeros(4 * N), np.full(npoly, -a_face), np.full(N, -_INF), np.full(N, lo2)]
+        hi = [np.zeros(4 * N), np.full(npoly, a_face), np.full(N, hi2), np.full(N, _INF)]
+        lo.append(np.full(N, turn_lo))
+        hi.append(np.full(N, _INF))
+        if heading_rows:
+            lo.append(np.zeros(N))
+            hi.append(np.full(N, _INF))
+        lo += [np.array([lag_lo]), np.zeros(3 * N)]
+        hi += [np.array([lag_hi]), np.full(3 * N, _INF)]
+        return lbx, ubx, np.concatenate(lo), np.concatenate(hi)
+
+    @staticmethod
+    def guess(s: _Setup, traj: Trajectory) -> FloatArray:
+        t = s.times
+        X, Y = s.local(traj.position(t))
+        VX, VY = s.vec_local(traj.velocity(t), s.V)
+        VX[0], VY[0] = 1.0, 0.0
+        VX[-1], VY[-1] = 1.0, 0.0
+        acc_unit = s.V * s.V / s.L
+        AX, AY = np.diff(VX) / s.dth, np.diff(VY) / s.dth
+        amax = s.limits.a_max / acc_unit * _POLY_FACE
+        mag = np.hypot(AX, AY)
+        scale = np.where(mag > amax, amax / np.maximum(mag, 1e-300), 1.0)
+        AX, AY = AX * scale, AY * scale
+        AX[: s.k_start] = AY[: s.k_start] = 0.0
+        return np.concatenate([X, Y, VX, VY, AX, AY, [np.abs(Y).max()]])
+
+    @staticmethod
+    def decode(s: _Setup, x: FloatArray) -> Trajectory:
+        N = s.N
+        n1 = N + 1
+        AX, AY = x[4 * n1 : 4 * n1 + N], x[4 * n1 + N : 4 * n1 + 2 * N]
+        acc = s.world_vec(AX, AY, s.V * s.V / s.L)
+        return Trajectory.from_controls(s.enc.own.p, s.enc.own.v, s.times, acc, name=s.enc.own.name)
+
+    @staticmethod
+    def peak_turn_rate(s: _Setup, x: FloatArray) -> float:
+        return math.nan  # computed exactly from the trajectory (plan_metrics)
+
+
+# --------------------------------------------------------------------------- the planners
+@dataclass(slots=True)
+class _Attempt:
+    label: str  # "thesis" or "mirror" warm start, or "cold"
+    plan_status: Status
+    raw_status: str
+    trajectory: Trajectory
+    certificate: Certificate
+    objective: float
+    iterations: int
+    solve_time: float
+    rounds: int
+    margin: float
+    x: FloatArray
+    side: int = 0
+
+    @property
+    def certified(self) -> bool:
+        return self.plan_status in _OK and self.certificate.ok
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "warm_start": self.label,
+            "side": self.side,
+            "status": self.plan_status.value,
+            "raw_status": self.raw_status,
+            "certified": self.certified,
+            "objective": self.objective,
+            "iterations": self.iterations,
+            "solve_time": self.solve_time,
+            "rounds": self.rounds,
+            "margin": self.margin,
+            "min_separation": self.certificate.min_separation,
+        }
+
+
+class _NLPBase:
+    name = ""
+    form: Any = None
+    options: Mapping[str, Any] = {}
+
+    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+        raise NotImplementedError
+
+    def _check(self, o: _Options, enc: Encounter, limits: Limits) -> None:
+        return None
+
+    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+        """Solve the formulation from both turn sides and return the better certified plan."""
+        t_begin = time.perf_counter()
+        merged = dict(self.options)
+        unknown = sorted(set(options) - set(merged))
+        if unknown:
+            raise FormulationError(f"{unknown[0]}: unknown option for method {self.name!r}")
+        merged.update(options)
+        o = _Options.parse(merged)
+        self._check(o, encounter, limits)
+        s = _setup(encounter, limits, o.n_steps, self._own_speed_max(encounter, limits))
+        # a conflict before the manoeuvre may start cannot be avoided
+        t_free = s.k_start * s.dt
+        if t_free > 0.0:
+            pre = detect(
+                encounter.nominal(),
+                encounter.intruder_trajectory(),
+                t_free,
+                separation=encounter.required_separation,
+            )
+            if pre.conflict:
+                return self._give_up(
+                    encounter,
+                    limits,
+                    Status.INFEASIBLE,
+                    f"separation is lost at t={pre.intervals[0][0]:.2f} s, before the manoeuvre "
+                    f"can start (t={t_free:.2f} s, reaction_time={limits.reaction_time} s)",
+                    time.perf_counter() - t_begin,
+                )
+        ipopt = {"max_iter": o.max_iter, "tol": o.tol, "acceptable_tol": max(1e-5, 10 * o.tol)}
+        struct = self.form.structure(s)
+        key = (self.form.mode, o.n_steps, struct, tuple(sorted(ipopt.items())))
+        built, cached = casadi_.build(key, lambda: self.form.make(o.n_steps, *struct), ipopt=ipopt)
+        build_time = 0.0 if cached else built.build_time
+        lbx, ubx, lbg, ubg = self.form.bounds(s, o)
+
+        t_ws = time.perf_counter()
+        dogleg, thesis_side, source = thesis_warm_start(encounter, limits)
+        warm_time = time.perf_counter() - t_ws
+        starts: list[tuple[str, Trajectory]] = []
+        if not o.warm_start:
+            starts.append(("cold", encounter.nominal()))
+            source = "nominal (cold)"
+        else:
+            if o.sides in ("both", "thesis"):
+                starts.append(("thesis", dogleg))
+            if o.sides in ("both", "mirror"):
+                starts.append(("mirror", _mirror(dogleg, encounter)))
+        attempts = [
+            self._attempt(label, traj, s, o, built, lbx, ubx, lbg, ubg) for label, traj in starts
+        ]
+        certified = [a for a in attempts if a.certified]
+        if certified:
+            best = min(certified, key=lambda a: (a.objective, a.label != "thesis"))
+        else:
+            order = {Status.OPTIMAL: 0, Status.FEASIBLE: 1, Status.INFEASIBLE: 2}
+            best = min(attempts, key=lambda a: (order.get(a.plan_status, 3), a.objective))
+        metrics = plan_metrics(best.trajectory, encounter)
+        side = metrics["side"]
+        for a in attempts:
+            a.side = plan_metrics(a.trajectory, encounter)["side"] if a is not best else side
+        peak = self.form.peak_turn_rate(s, best.x)
+        if not math.isfinite(peak) or self.form.mode == "path":
+            peak = metrics["peak_turn_rate"]
+        ct = np.abs(s.local(best.trajectory.position(s.times))[1]) * s.L
+        off = np.flatnonzero(ct > 1.0)
+        man = NLPManoeuvre(
+            kind=self.name,
+            side=side,
+            thesis_side=thesis_side,
+            thesis_side_better=(side in (0, thesis_side)) if best.certified else None,
+            max_cross_track=metrics["max_cross_track"],
+            arrival_delay=metrics["arrival_delay"],
+            path_length_increase=metrics["path_length_increase"],
+            peak_turn_rate=peak,
+            min_speed=metrics["min_speed"],
+            max_speed=metrics["max_speed"],
+            margin=best.margin,
+            n_steps=o.n_steps,
+            dt=s.dt,
+            t_start=float(s.times[max(off[0] - 1, 0)]) if off.size else math.nan,
+            t_end=float(s.times[off[-1] + 1]) if off.size else math.nan,
+            warm_start=source,
+            sides=tuple(a.summary() for a in attempts),
+        )
+        if best.certified:
+            status = best.plan_status
+            message = (
+                f"{best.raw_status}: certified, side {'left' if side > 0 else 'right'}"
+                if side
+                else f"{best.raw_status}: certified"
+            )
+        elif best.plan_status in _OK:
+            status = Status.UNCERTIFIED
+            message = (
+                f"{best.raw_status}, but the exact check found separation lost after "
+                f"{best.rounds} round(s) (min {best.certificate.min_separation:.1f} m < "
+                f"{best.certificate.required_separation:.1f} m)"
+            )
+        else:
+            status = best.plan_status
+            message = f"IPOPT: {best.raw_status}"
+        stats = SolveStats(
+            build_time=build_time,
+            solve_time=sum(a.solve_time for a in attempts),
+            total_time=time.perf_counter() - t_begin,
+            iterations=sum(a.iterations for a in attempts),
+            backend="casadi-ipopt",
+            raw_status=best.raw_status,
+            rounds=sum(a.rounds for a in attempts),
+            extra={
+                "warm_start_time": warm_time,
+                "cached_build": cached,
+                "n_x": built.n_x,
+                "n_g": built.n_g,
+                "sides": [a.summary() for a in attempts],
+            },
+        )
+        return Plan(
+            status=status,
+            message=message,
+            trajectory=best.trajectory,
+            manoeuvre=man,
+            certificate=best.certificate,
+            objective=best.objective,
+            stats=stats,
+            method=self.name,
+        )
+
+    def _attempt(
+        self,
+        label: str,
+        warm: Trajectory,
+        s: _Setup,
+        o: _Options,
+        built: casadi_.BuiltNLP,
+        lbx: FloatArray,
+        ubx: FloatArray,
+        lbg: FloatArray,
+        ubg: FloatArray,
+    ) -> _Attempt:
+        """Solve from one warm start; raise the sampling margin until certified."""
+        x0 = self.form.guess(s, warm)
+        margin = s.chord_margin if o.sample_margin is None else o.sample_margin
+        iters, solve_time, rounds = 0, 0.0, 0
+        while True:
+            rounds += 1
+            p = self.form.params(s, s.r_base + margin, o)
+            res = casadi_.solve(built, x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            iters += res.iterations
+            solve_time += res.solve_time
+            traj = self.form.decode(s, res.x)
+            cert = verify(traj, s.enc, s.limits)
+            if res.status not in _OK or cert.ok or rounds >= o.max_rounds:
+                break
+            # separation lost between samples: inflate the sampled constraint and re-solve
+            deficit = cert.required_separation - cert.min_separation
+            margin += 2.0 * deficit + 1e-4 * s.L
+            x0 = res.x
+        return _Attempt(
+            label=label,
+            plan_status=res.status,
+            raw_status=res.raw_status,
+            trajectory=traj,
+            certificate=cert,
+            objective=res.objective,
+            iterations=iters,
+            solve_time=solve_time,
+            rounds=rounds,
+            margin=margin,
+            x=res.x,
+        )
+
+    def _give_up(
+        self, enc: Encounter, limits: Limits, status: Status, message: str, elapsed: float
+    ) -> Plan:
+        traj = enc.nominal()
+        return Plan(
+            status=status,
+            message=message,
+            trajectory=traj,
+            manoeuvre=NoManoeuvre(reason=message),
+            certificate=verify(traj, enc, limits),
+            stats=SolveStats(total_time=elapsed, backend="casadi-ipopt"),
+            method=self.name,
+        )
+
+
+class NLPHeading(_NLPBase):
+    r"""``nlp-heading``: constant-speed heading optimisation (``formulations/nlp-heading.md``).
+
+    Decisions: the headings :math:`\psi_k` (relative to the nominal heading) on each step of a
+    uniform grid over the horizon; positions follow exactly,
+    :math:`p_{k+1} = p_k + V\Delta t\,(\cos\psi_k, \sin\psi_k)`, as the thesis's position change
+    flies at its nominal speed (§4.2.2).
+
+    .. math::
+
+        \min_{\psi}\; w_{ct}\frac1N\sum_k \hat y_k^2 + w_{lag}\,\hat\ell^2
+            + w_u\frac1N\sum_k\Bigl(\frac{\psi_k-\psi_{k-1}}{\omega_{ref}\Delta t}\Bigr)^2
+
+    s.t. :math:`|\psi_k-\psi_{k-1}|\le\omega_{max}\Delta t` (none if ``turn_rate_max`` is
+    None), :math:`|\psi_k|\le\Psi_{max}` (``max_heading_change``), :math:`\psi_k = 0` before the
+    reaction time (eq. 4.18) and on the last step, :math:`\hat y_N = 0`, and separation
+    :math:`|p_k - q_k|^2 \ge (r_U + r_T + m + \delta)^2` at every sample (eq. 3.17 at the
+    samples). :math:`\hat y` is the cross-track and :math:`\hat\ell = s_{nom}(T) - \hat x_N`
+    the along-track lag, both in units of :math:`r_U + r_T`; :math:`\omega_{ref}` is
+    ``turn_rate_max`` (3°/s if None).
+
+    Options: ``n_steps`` (150), ``w_cross_track`` (1), ``w_lag`` (0.05), ``w_effort`` (0.01),
+    ``sides`` ("both", "thesis", "mirror"), ``warm_start`` (True; False starts from the nominal
+    path), ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
+    ``max_rounds`` (5 certification rounds), ``max_iter`` (500), ``tol`` (1e-7);
+    ``fixed_arrival`` must stay False (constant speed cannot arrive on time after a deviation).
+    """
+
+    name = "nlp-heading"
+    form = _HeadingForm
+    options: Mapping[str, Any] = dict(_COMMON_OPTIONS)
+
+    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+        return enc.own.speed
+
+    def _check(self, o: _Options, enc: Encounter, limits: Limits) -> None:
+        if o.fixed_arrival:
+            raise FormulationError(
+                "fixed_arrival: nlp-heading flies at constant speed, so any deviation arrives "
+                "late; use nlp-path for a fixed arrival time"
+            )
+
+
+class NLPPath(_NLPBase):
+    r"""``nlp-path``: point-mass speed and heading optimisation (``formulations/nlp-path.md``).
+
+    Decisions: piecewise-constant acceleration vectors :math:`a_k` on a uniform grid; the state
+    follows exactly, :math:`v_{k+1} = v_k + a_k\Delta t`,
+    :math:`p_{k+1} = p_k + v_k\Delta t + a_k\Delta t^2/2` (the trajectory is
+    :meth:`Trajectory.from_controls`, a parabola per step, as eq. 3.13).
+
+    .. math::
+
+        \min_{a}\; w_{ct}\frac1N\sum_k \hat y_k^2 + w_{lag}\,\hat\ell^2
+            + w_u\frac1N\sum_k \frac{|a_k|^2}{a_{max}^2}
+
+    s.t. :math:`|a_k|\le a_{max}`; :math:`v_{min}^2 \le |v_k|^2 \le v_{max}^2` and
+    :math:`|v_{k+1}|^2 - \Delta t^2|a_k|^2 \ge v_{min}^2` (speed bounds for every instant, the
+    latter a lower bound of the convex :math:`|v(\tau)|^2` on the step, eq. 4.16-4.17);
+    :math:`|v_k\times a_k| \le \omega_{max}\min(|v_k|^2, |v_{k+1}|^2-\Delta t^2|a_k|^2)` (turn
+    rate for every instant); heading within ``max_heading_change`` of nominal; no control
+    before the reaction time (eq. 4.18); :math:`\hat y_N = 0` and :math:`v_N = v_{nom}`;
+    separation at every sample; :math:`\hat\ell = 0` if ``fixed_arrival``.
+
+    Options as :class:`NLPHeading`, plus ``fixed_arrival`` (False: lag penalised; True: back on
+    the nominal schedule at the horizon).
+    """
+
+    name = "nlp-path"
+    form = _PathForm
+    options: Mapping[str, Any] = dict(_COMMON_OPTIONS)
+
+    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+        return limits.speed_bounds(enc.own.speed)[1]
+
+    def _check(self, o: _Options, enc: Encounter, limits: Limits) -> None:
+        v_lo, v_hi = limits.speed_bounds(enc.own.speed)
+        if not v_lo <= enc.own.speed <= v_hi:
+            raise FormulationError(
+                f"v_min: the nominal speed {enc.own.speed:.3g} m/s is outside "
+                f"[{v_lo:.3g}, {v_hi:.3g}] m/s, so the plan cannot start or end on it"
+            )
