@@ -196,3 +196,34 @@ def test_trajectory_basics_and_errors() -> None:
         Trajectory(
             t=np.array([0.0, 0.0]), p=np.zeros((1, 2)), v=np.zeros((1, 2)), a=np.zeros((1, 2))
         )
+
+
+def test_a_forged_certificate_is_not_trusted() -> None:
+    from ptcot_opt.verification import Certificate
+
+    enc = scenarios.thesis("5.1", 1)
+    forged = Certificate(
+        ok=True,
+        min_separation=5000.0,
+        t_min_separation=0.0,
+        required_separation=2000.0,
+        violations=(),
+        exceeded=(),
+        horizon=300.0,
+    )
+
+    class Liar(_Fixed):
+        def plan(self, encounter: Encounter, limits: Limits, claim: Status) -> Plan:
+            return Plan(Status.OPTIMAL, "trust me", encounter.nominal(), NoManoeuvre(), forged)
+
+    plan = avoid(enc, Liar())
+    assert plan.status is Status.UNCERTIFIED
+    assert plan.certificate is not forged and not plan.certificate.ok  # type: ignore[union-attr]
+    # a certificate from verify() for another trajectory is not reused either
+    other = verify(Trajectory.from_waypoints([enc.own.position, (0, 30_000)], 100.0), enc)
+
+    class Swapper(_Fixed):
+        def plan(self, encounter: Encounter, limits: Limits, claim: Status) -> Plan:
+            return Plan(Status.OPTIMAL, "swap", encounter.nominal(), NoManoeuvre(), other)
+
+    assert avoid(enc, Swapper()).status is Status.UNCERTIFIED

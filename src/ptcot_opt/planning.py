@@ -421,8 +421,15 @@ def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any
 
 
 def certify(plan: Plan, encounter: Encounter, limits: Limits) -> Plan:
-    """Attach the exact certificate and make the status honest about it."""
-    cert = verify(plan.trajectory, encounter, limits)
+    """Attach the exact certificate and make the status honest about it.
+
+    A certificate that the planner already obtained from :func:`verify` for this very
+    trajectory, encounter and limits is reused (the inputs are immutable); any other claim is
+    re-verified.
+    """
+    cert = plan.certificate
+    if cert is None or not cert.covers(plan.trajectory, encounter, limits):
+        cert = verify(plan.trajectory, encounter, limits)
     status, message = plan.status, plan.message
     if status in (Status.OPTIMAL, Status.FEASIBLE) and not cert.ok:
         status = Status.UNCERTIFIED

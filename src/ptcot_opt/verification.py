@@ -17,7 +17,7 @@ intruder, whatever a solver claimed, and checks the trajectory against :class:`L
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -76,6 +76,14 @@ class Certificate:
     violations: tuple[tuple[float, float], ...]
     exceeded: tuple[BoundViolation, ...]
     horizon: float
+    # what was verified: (trajectory object, encounter-or-intruder object, limits). Lets
+    # avoid() reuse a planner's own verify() result for the very same immutable inputs.
+    subject: tuple[Any, ...] | None = field(default=None, compare=False, repr=False)
+
+    def covers(self, trajectory: Trajectory, against: Any, limits: Any) -> bool:
+        """True if this certificate was computed by :func:`verify` for exactly these inputs."""
+        s = self.subject
+        return s is not None and s[0] is trajectory and s[1] is against and s[2] == limits
 
     @property
     def clearance(self) -> float:
@@ -280,4 +288,5 @@ def verify(
         violations=c.intervals,
         exceeded=exceeded,
         horizon=H,
+        subject=(trajectory, intruder, limits),
     )
