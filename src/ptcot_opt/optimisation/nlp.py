@@ -171,7 +171,11 @@ def plan_metrics(
     V = encounter.own.speed
     s_nom = float((encounter.nominal().position(T) - origin) @ e1)
     x_T = float((traj.position(T) - origin) @ e1)
-    length = traj.length(0.0, T)
+    # length: Gauss-Legendre per piece, vectorised (|v0 + a τ| is smooth on a piece)
+    gx, gw = np.polynomial.legendre.leggauss(8)
+    tau_q = 0.5 * h[:, None] * (gx[None, :] + 1.0)
+    vq = v0[:, None, :] + a[:, None, :] * tau_q[:, :, None]
+    length = float((0.5 * h[:, None] * gw[None, :] * np.hypot(vq[..., 0], vq[..., 1])).sum())
     return {
         "max_cross_track": max_ct,
         "arrival_delay": (s_nom - x_T) / V,
@@ -315,6 +319,7 @@ class _Options:
     max_rounds: int
     max_iter: int
     tol: float
+    ipopt: tuple[tuple[str, Any], ...]
 
     @classmethod
     def parse(cls, opts: Mapping[str, Any]) -> _Options:
@@ -322,6 +327,18 @@ class _Options:
         if sides not in _SIDES:
             raise FormulationError(f"sides: expected one of {', '.join(_SIDES)}, got {sides!r}")
         sm = opts["sample_margin"]
+        extra = opts["ipopt"]
+        if extra is None:
+            extra = {}
+        if not isinstance(extra, Mapping) or not all(isinstance(k, str) for k in extra):
+            raise FormulationError(
+                f"ipopt: expected a mapping of IPOPT option names, got {extra!r}"
+            )
+        for k, v in extra.items():
+            if not isinstance(v, (str, int, float)) or isinstance(v, bool):
+                raise FormulationError(
+                    f"ipopt: option {k!r} must be a string or a number, got {v!r}"
+                )
         out = cls(
             n_steps=_opt_int(opts, "n_steps", 8, 5000),
             w_cross_track=_opt_float(opts, "w_cross_track"),
@@ -335,6 +352,7 @@ class _Options:
             max_rounds=_opt_int(opts, "max_rounds", 1, 50),
             max_iter=_opt_int(opts, "max_iter", 1, 100_000),
             tol=_opt_float(opts, "tol", positive=True),
+            ipopt=tuple(sorted(extra.items())),
         )
         return out
 
@@ -352,6 +370,7 @@ _COMMON_OPTIONS: dict[str, Any] = {
     "max_rounds": 5,
     "max_iter": 500,
     "tol": 1e-7,
+    "ipopt": None,
 }
 
 
@@ -755,6 +774,7 @@ class _NLPBase:
                     time.perf_counter() - t_begin,
                 )
         ipopt = {"max_iter": o.max_iter, "tol": o.tol, "acceptable_tol": max(1e-5, 10 * o.tol)}
+        ipopt.update(dict(o.ipopt))
         struct = self.form.structure(s)
         key = (self.form.mode, o.n_steps, struct, tuple(sorted(ipopt.items())))
         built, cached = casadi_.build(key, lambda: self.form.make(o.n_steps, *struct), ipopt=ipopt)
@@ -806,7 +826,7 @@ class _NLPBase:
             n_steps=o.n_steps,
             dt=s.dt,
             t_start=float(s.times[max(off[0] - 1, 0)]) if off.size else math.nan,
-            t_end=float(s.times[off[-1] + 1]) if off.size else math.nan,
+            t_end=float(s.times[min(off[-1] + 1, o.n_steps)]) if off.size else math.nan,
             warm_start=source,
             sides=tuple(a.summary() for a in attempts),
         )

@@ -1,0 +1,316 @@
+"""nlp-heading and nlp-path: certified plans, honest statuses, the thesis cases, properties."""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ptcot_opt import (
+    Aircraft,
+    Encounter,
+    FormulationError,
+    Limits,
+    Status,
+    available_methods,
+    avoid,
+    scenarios,
+    verify,
+)
+from ptcot_opt.optimisation import casadi_
+from ptcot_opt.optimisation.nlp import NLPManoeuvre, _mirror, plan_metrics, thesis_warm_start
+
+MODES = ("nlp-heading", "nlp-path")
+T51 = (1, 2, 3, 4, 5)
+
+
+@cache
+def solved(method: str, case: int, **kw: object) -> object:
+    """One avoid() per (method, case) for the whole module (they are the slow part)."""
+    return avoid(scenarios.thesis("5.1", case), method)
+
+
+@cache
+def thesis_plan(case: int) -> object:
+    return avoid(scenarios.thesis("5.1", case), "thesis-position")
+
+
+def sampled_min_distance(plan: object, enc: Encounter, n: int = 6001) -> float:
+    t = np.linspace(0.0, enc.horizon, n)
+    d = plan.trajectory.position(t) - enc.intruder_trajectory().position(t)
+    return float(np.hypot(d[:, 0], d[:, 1]).min())
+
+
+def cross_track(plan: object, enc: Encounter, t: np.ndarray) -> np.ndarray:
+    e1 = enc.own.v / enc.own.speed
+    e2 = np.array([-e1[1], e1[0]])
+    return (plan.trajectory.position(t) - enc.own.p) @ e2
+
+
+# --------------------------------------------------------------------------- registry
+def test_registered_and_available() -> None:
+    names = available_methods()
+    assert "nlp-heading" in names and "nlp-path" in names
+    assert casadi_.map_status("Solve_Succeeded") is Status.OPTIMAL
+    assert casadi_.map_status("Solved_To_Acceptable_Level") is Status.FEASIBLE
+    assert casadi_.map_status("Infeasible_Problem_Detected") is Status.INFEASIBLE
+    assert casadi_.map_status("Restoration_Failed") is Status.SOLVER_ERROR
+    assert casadi_.map_status("something new") is Status.SOLVER_ERROR
+
+
+# --------------------------------------------------------------------------- thesis cases
+@pytest.mark.parametrize("case", T51)
+@pytest.mark.parametrize("method", MODES)
+def test_thesis_cases_certified(method: str, case: int) -> None:
+    enc = scenarios.thesis("5.1", case)
+    plan = solved(method, case)
+    assert plan.status in (Status.OPTIMAL, Status.FEASIBLE), plan.message
+    assert plan.safe
+    assert plan.stats.raw_status in casadi_.IPOPT_STATUS
+    assert casadi_.map_status(plan.stats.raw_status) is plan.status
+    # an independent exact check agrees, and brute-force sampling agrees with it
+    cert = verify(plan.trajectory, enc)
+    assert cert.ok and cert.min_separation >= enc.required_separation
+    sampled = sampled_min_distance(plan, enc)
+    assert sampled >= cert.min_separation - 1e-6
+    assert sampled <= cert.min_separation + 5.0
+    man = plan.manoeuvre
+    assert isinstance(man, NLPManoeuvre) and man.kind == method
+    assert len(man.sides) == 2 and {s["warm_start"] for s in man.sides} == {"thesis", "mirror"}
+    assert man.warm_start == "thesis-position"
+    # back on the nominal path with the nominal heading at the horizon
+    T = enc.horizon
+    assert abs(cross_track(plan, enc, np.array([T]))[0]) < 1e-3
+    v_end = plan.trajectory.velocity(T)
+    assert np.allclose(v_end / np.hypot(*v_end), enc.own.v / enc.own.speed, atol=1e-6)
+
+
+@pytest.mark.parametrize("case", T51)
+def test_heading_mode_limits(case: int) -> None:
+    enc = scenarios.thesis("5.1", case)
+    plan = solved("nlp-heading", case)
+    lim = enc.limits
+    speeds = np.hypot(*plan.trajectory.v.T)
+    assert np.allclose(speeds, enc.own.speed)  # constant speed, as the thesis's position change
+    psi = np.arctan2(plan.trajectory.v[:, 1], plan.trajectory.v[:, 0]) - math.radians(
+        enc.own.heading_deg
+    )
+    psi = (psi + math.pi) % (2 * math.pi) - math.pi
+    dt = np.diff(plan.trajectory.t)
+    rate = np.abs(np.diff(np.concatenate([[0.0], psi]))) / np.concatenate([dt[:1], dt[:-1]])
+    assert rate.max() <= lim.turn_rate_max * (1 + 1e-6)
+    assert np.abs(psi).max() <= lim.max_heading_change + 1e-9
+    assert plan.manoeuvre.peak_turn_rate <= lim.turn_rate_max * (1 + 1e-6)
+    # the only bounds verify() reports are the small heading steps at the breakpoints
+    assert all(b.instantaneous and b.bound == "turn_rate_max" for b in plan.certificate.exceeded)
+
+
+@pytest.mark.parametrize("case", T51)
+def test_path_mode_obeys_every_bound_exactly(case: int) -> None:
+    enc = scenarios.thesis("5.1", case)
+    plan = solved("nlp-path", case)
+    # exact bounds check over every instant: speed, |a|, turn rate, heading, no jumps
+    assert plan.certificate.exceeded == (), [str(b) for b in plan.certificate.exceeded]
+    assert plan.manoeuvre.peak_turn_rate <= enc.limits.turn_rate_max * (1 + 1e-6)
+    v_lo, v_hi = enc.limits.speed_bounds(enc.own.speed)
+    assert v_lo - 1e-6 <= plan.manoeuvre.min_speed <= plan.manoeuvre.max_speed <= v_hi + 1e-6
+
+
+@pytest.mark.parametrize("case", T51)
+@pytest.mark.parametrize("method", MODES)
+def test_deviation_goal_against_thesis_dogleg(method: str, case: int) -> None:
+    """Issue goal: max cross-track <= 0.7x the thesis-position plan, keeping 3 deg/s."""
+    enc = scenarios.thesis("5.1", case)
+    ours = solved(method, case)
+    ref = thesis_plan(case)
+    assert ref.safe
+    ref_dev = plan_metrics(ref.trajectory, enc)["max_cross_track"]
+    assert ours.manoeuvre.max_cross_track <= 0.7 * ref_dev
+    # the metric is exact: dense sampling never exceeds it, and gets close to it
+    t = np.linspace(0.0, enc.horizon, 30001)
+    dense = np.abs(cross_track(ours, enc, t)).max()
+    assert dense <= ours.manoeuvre.max_cross_track + 1e-6
+    assert dense >= ours.manoeuvre.max_cross_track - 1.0
+
+
+@pytest.mark.parametrize(
+    ("case", "better"), [(1, True), (2, True), (3, False), (4, False), (5, True)]
+)
+def test_reports_whether_thesis_side_was_better(case: int, better: bool) -> None:
+    """The thesis's rule turns left in every Table 5.1 case; right is better in cases 3-4."""
+    plan = solved("nlp-heading", case)
+    man = plan.manoeuvre
+    assert man.thesis_side == 1
+    assert man.thesis_side_better is better
+    assert man.side == (1 if better else -1)
+    objs = {s["side"]: s["objective"] for s in man.sides if s["certified"]}
+    assert plan.objective == pytest.approx(min(objs.values()))
+
+
+def test_build_once_then_reuse() -> None:
+    enc = scenarios.thesis("5.1", 2)
+    first = avoid(enc, "nlp-heading", n_steps=40)
+    again = avoid(enc, "nlp-heading", n_steps=40)
+    assert again.stats.extra["cached_build"] is True and again.stats.build_time == 0.0
+    assert again.objective == pytest.approx(first.objective, rel=1e-9)
+
+
+# --------------------------------------------------------------------------- options
+def test_instantaneous_turns_like_for_like() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    lim = enc.limits.replace(turn_rate_max=None)
+    plan = avoid(enc, "nlp-heading", limits=lim, n_steps=75)
+    assert plan.safe
+    assert plan.manoeuvre.peak_turn_rate > enc.limits.turn_rate_max  # it did use the freedom
+    assert plan.manoeuvre.max_cross_track <= solved("nlp-heading", 1).manoeuvre.max_cross_track
+
+
+def test_fixed_arrival_path() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    plan = avoid(enc, "nlp-path", fixed_arrival=True, n_steps=75)
+    assert plan.safe, plan.message
+    assert abs(plan.manoeuvre.arrival_delay) < 1e-3
+
+
+def test_sampling_margin_repair_loop() -> None:
+    """With no sampling margin on a coarse grid, separation is lost between samples at
+    first; the loop raises the margin until the exact check passes."""
+    enc = scenarios.thesis("5.1", 5)
+    plan = avoid(enc, "nlp-heading", n_steps=25, sample_margin=0.0, sides="thesis")
+    attempt = plan.manoeuvre.sides[0]
+    assert attempt["rounds"] > 1 and attempt["margin"] > 0.0
+    assert plan.safe and plan.certificate.ok
+
+
+def test_reaction_time_is_respected() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    lim = enc.limits.replace(reaction_time=30.0)
+    plan = avoid(enc, "nlp-heading", limits=lim, n_steps=60)
+    assert plan.safe
+    t = np.linspace(0.0, 30.0, 61)
+    assert np.abs(cross_track(plan, enc, t)).max() < 1e-6
+
+
+def test_reaction_time_too_late_is_infeasible() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    plan = avoid(enc, "nlp-path", limits=enc.limits.replace(reaction_time=95.0), n_steps=60)
+    assert plan.status is Status.INFEASIBLE and not plan.safe
+    assert "before the manoeuvre" in plan.message
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"n_steps": 3}, "n_steps"),
+        ({"n_steps": 50.5}, "n_steps"),
+        ({"w_lag": -1.0}, "w_lag"),
+        ({"w_peak": math.nan}, "w_peak"),
+        ({"sides": "up"}, "sides"),
+        ({"warm_start": "yes"}, "warm_start"),
+        ({"max_iter": 0}, "max_iter"),
+        ({"sample_margin": -5.0}, "sample_margin"),
+        ({"ipopt": {"mu_init": [1]}}, "ipopt"),
+        ({"no_such_option": 1}, "no_such_option"),
+    ],
+)
+@pytest.mark.parametrize("method", MODES)
+def test_bad_options(method: str, options: dict[str, object], match: str) -> None:
+    with pytest.raises(FormulationError, match=match):
+        avoid(scenarios.thesis("5.1", 1), method, **options)
+
+
+def test_fixed_arrival_contradicts_constant_speed() -> None:
+    with pytest.raises(FormulationError, match="fixed_arrival"):
+        avoid(scenarios.thesis("5.1", 1), "nlp-heading", fixed_arrival=True)
+
+
+# --------------------------------------------------------------------------- honest failures
+@pytest.mark.parametrize("method", MODES)
+def test_ipopt_iteration_limit_is_a_status(method: str) -> None:
+    plan = avoid(scenarios.thesis("5.1", 1), method, max_iter=1, n_steps=40)
+    assert plan.status is Status.SOLVER_ERROR
+    assert not plan.safe
+    assert plan.stats.raw_status == "Maximum_Iterations_Exceeded"
+    assert "Maximum_Iterations_Exceeded" in plan.message
+
+
+@pytest.mark.parametrize("method", MODES)
+def test_impossible_limits_are_not_claimed_safe(method: str) -> None:
+    """1 degree of heading freedom and a slow turn cannot clear a 2 km circle head-on."""
+    enc = scenarios.thesis("5.1", 1)
+    lim = enc.limits.replace(max_heading_change=math.radians(1.0), v_min=99.0, v_max=101.0)
+    plan = avoid(enc, method, limits=lim, n_steps=40, max_iter=300)
+    assert plan.status in (Status.INFEASIBLE, Status.SOLVER_ERROR, Status.UNCERTIFIED)
+    assert not plan.safe
+    assert plan.stats.raw_status  # IPOPT's own word is kept
+
+
+def test_cold_start_reports_honestly() -> None:
+    enc = scenarios.thesis("5.1", 3)
+    plan = avoid(enc, "nlp-heading", warm_start=False, n_steps=60)
+    assert plan.manoeuvre.warm_start.startswith("nominal")
+    assert len(plan.manoeuvre.sides) == 1
+    if plan.status in (Status.OPTIMAL, Status.FEASIBLE):
+        assert verify(plan.trajectory, enc).ok
+
+
+# --------------------------------------------------------------------------- helpers
+def test_mirror_is_an_involution_and_flips_the_side() -> None:
+    enc = scenarios.thesis("5.1", 5)
+    dog, side, source = thesis_warm_start(enc, enc.limits)
+    assert source == "thesis-position" and side == 1
+    m = _mirror(dog, enc)
+    assert plan_metrics(m, enc)["side"] == -side
+    back = _mirror(m, enc)
+    t = np.linspace(0, 300, 301)
+    assert np.allclose(back.position(t), dog.position(t))
+
+
+def test_intruder_accelerating() -> None:
+    own = Aircraft(position=(-10_000, 10_000), velocity=(100, 0), radius=1000)
+    intr = Aircraft(position=(0, 20_000), velocity=(0, -80), radius=1000, acceleration=(0, -0.3))
+    enc = Encounter(own=own, intruder=intr, horizon=300, limits=Limits(v_min=50, v_max=200))
+    assert enc.conflict().conflict
+    for method in MODES:
+        plan = avoid(enc, method, n_steps=75)
+        assert plan.safe, (method, plan.message)
+        assert sampled_min_distance(plan, enc) >= enc.required_separation - 1e-6
+
+
+# --------------------------------------------------------------------------- properties
+@st.composite
+def encounters(draw: st.DrawFn) -> Encounter:
+    angle = draw(st.floats(min_value=30.0, max_value=150.0))
+    tgt_speed = draw(st.floats(min_value=60.0, max_value=140.0))
+    miss = draw(st.floats(min_value=-1200.0, max_value=1200.0))
+    heading = draw(st.floats(min_value=-180.0, max_value=180.0))
+    t_cross = 90.0
+    h = math.radians(heading)
+    e1 = np.array([math.cos(h), math.sin(h)])
+    cross_pt = np.array([1000.0, -500.0])
+    own = Aircraft(position=cross_pt - 100.0 * t_cross * e1, velocity=100.0 * e1, radius=1000)
+    g = h + math.radians(angle)
+    e_t = np.array([math.cos(g), math.sin(g)])
+    n_t = np.array([-e_t[1], e_t[0]])
+    tgt_p = cross_pt + miss * n_t - tgt_speed * t_cross * e_t
+    intr = Aircraft(position=tgt_p, velocity=tgt_speed * e_t, radius=1000)
+    return Encounter(own=own, intruder=intr, horizon=240.0, limits=Limits(v_min=50, v_max=200))
+
+
+@settings(max_examples=4, deadline=None)
+@given(enc=encounters(), method=st.sampled_from(MODES))
+def test_random_encounters_certified_or_honest(enc: Encounter, method: str) -> None:
+    assert enc.conflict().conflict  # by construction: both reach the crossing at t = 90 s
+    plan = avoid(enc, method, n_steps=60)
+    cert = verify(plan.trajectory, enc)
+    sampled = sampled_min_distance(plan, enc, n=4001)
+    assert sampled >= cert.min_separation - 1e-6  # the exact minimum is a true lower bound
+    if plan.status in (Status.OPTIMAL, Status.FEASIBLE):
+        assert cert.ok and sampled >= enc.required_separation - 1e-6
+        assert abs(cross_track(plan, enc, np.array([enc.horizon]))[0]) < 1e-3
+    else:
+        assert not plan.safe
