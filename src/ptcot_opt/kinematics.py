@@ -412,7 +412,7 @@ class Trajectory:
         """Per time: start position, start velocity, acceleration and elapsed time of its piece."""
         idx = np.searchsorted(self.t, t, side="right") - 1
         idx = np.clip(idx, 0, self.n_segments - 1)
-        tail = t > self.t[-1]
+        tail = t >= self.t[-1]  # the tail starts at the last finite breakpoint (right-continuous)
         p0, v0, a = self.p[idx], self.v[idx], self.a[idx].copy()
         dt = t - self.t[idx]
         if np.any(tail):  # constant-velocity tail after the last finite breakpoint
