@@ -128,6 +128,9 @@ def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_aspect("equal", adjustable="box")
+    # size the figure to the data: 5 in of axes height, legends on the right
+    ratio = float((hi[0] - lo[0] + 2 * pad) / (hi[1] - lo[1] + 2 * pad))
+    fig.set_size_inches(min(10.0, max(4.5, 5.0 * ratio)) + 4.2, 5.6)
     main = ax.get_legend_handles_labels()
     leg1 = ax.legend(*main, fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.add_artist(leg1)

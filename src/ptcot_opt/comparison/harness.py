@@ -551,7 +551,7 @@ def _numbers(records: Sequence[Record], key: str) -> list[float]:
 
 
 def summarise(
-    records: Sequence[Record], reference: str | Mapping[str, str] = REFERENCES
+    records: Sequence[Mapping[str, Any]], reference: str | Mapping[str, str] = REFERENCES
 ) -> dict[str, dict[str, Any]]:
     """Per method: success rate, violations, false_safe, metric and ratio statistics, times.
 

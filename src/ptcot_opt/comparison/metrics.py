@@ -39,6 +39,8 @@ Deviation
     v_nom``; ``delay_at`` says which (``"goal"`` or ``"horizon"``). ``extra_path_length``: the
     length flown on ``[0, t_e]`` minus the along-track progress ``s(t_e)``, with ``t_e`` the
     arrival time (or ``H``): the extra distance flown to get as far along the route.
+    ``final_cross_track``: ``|c(t_e)|``, how far off the nominal route the plan is when it
+    arrives abeam the goal (or at ``H``): 0 for a plan that has rejoined its route.
 Motion
     ``peak_speed_change``: ``max |‖v(t)‖ - ‖v_nom(t)‖|`` (m/s), exact for a constant-velocity
     nominal (each piece's speed is convex in t); ``speed_min``, ``speed_max``.
@@ -123,6 +125,9 @@ METRICS: dict[str, MetricInfo] = {
     "extra_path_length": MetricInfo(
         "m", "extra length (m)", "length flown minus along-track progress, up to arrival"
     ),
+    "final_cross_track": MetricInfo(
+        "m", "off route at arrival (m)", "distance from the nominal line abeam the goal"
+    ),
     "delay": MetricInfo("s", "delay (s)", "arrival delay abeam the goal (or lag at H / v_nom)"),
     "peak_speed_change": MetricInfo("m/s", "peak |Δv| (m/s)", "largest |speed - nominal speed|"),
     "peak_turn_rate_continuous_deg_s": MetricInfo(
@@ -150,7 +155,11 @@ def _window_states(
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Per window (inside one piece): position and velocity at its start, acceleration, and
     velocity at its end (the left limit)."""
-    p0, v0, a, dt0 = traj._locate(starts)
+    # locate each window by its midpoint: a window starting at the last finite breakpoint is
+    # in the constant-velocity tail, not in the last piece
+    mids = 0.5 * (starts + ends)
+    p0, v0, a, dtm = traj._locate(mids)
+    dt0 = dtm - (mids - starts)
     ps = p0 + v0 * dt0[:, None] + 0.5 * a * (dt0 * dt0)[:, None]
     vs = v0 + a * dt0[:, None]
     ve = vs + a * (ends - starts)[:, None]
@@ -375,7 +384,9 @@ def plan_metrics(
         out["delay_at"] = "horizon"
     t_e = H if t_arr is None else t_arr
     flown = traj.length(0.0, t_e) if t_e > 0.0 else 0.0
-    out["extra_path_length"] = float(flown - _along(traj, p0, u, t_e))
+    # |v| >= v·u, so the difference is >= 0 up to rounding
+    out["extra_path_length"] = max(0.0, float(flown - _along(traj, p0, u, t_e)))
+    out["final_cross_track"] = abs(float((traj.position(t_e) - p0) @ n))
 
     # ---- motion
     s_start, s_end = np.hypot(*vs.T), np.hypot(*ve.T)

@@ -61,6 +61,7 @@ _ROWS: list[tuple[str, Any]] = [
     ("  / (rU + rT)", lambda r: _f(r.get("separation_ratio"), 4)),
     ("sampled cross-check", _check),
     ("max cross-track (m)", lambda r: _f(r.get("max_cross_track"), 1)),
+    ("off route at arrival (m)", lambda r: _f(r.get("final_cross_track"), 1)),
     ("extra path length (m)", lambda r: _f(r.get("extra_path_length"), 1)),
     (
         "delay (s)",
