@@ -1,0 +1,135 @@
+"""``ptcot compare``: every method on every encounter of a suite, side by side, with figures.
+
+Examples::
+
+    ptcot compare --suite thesis --out results/thesis
+    ptcot compare --suite thesis-all --methods thesis-position qp-speed nlp-heading
+    ptcot compare --suite scenarios/ --option thesis-position-smooth:repair=true --out out/
+
+It prints one table per encounter (a column per method, a row per metric; the metrics are
+defined in ``benchmarks/README.md``) and a summary per method. With ``--out DIR`` it writes
+``DIR/results.json`` (a list of records), ``results.csv``, ``plans.json`` (every plan's
+trajectory, so ``ptcot plot DIR`` can redraw the figures), ``summary.json`` (with the machine),
+``table.txt`` (what was printed) and the PNG figures: ``<case>_separation.png``,
+``<case>_plane.png`` and ``deviation_ratio.png``. Exit status: 0, or 1 when a plan that claims
+safety loses separation (``false_safe``) or the certificate and the sampling disagree (both
+are bugs), 2 on bad input (unknown suite, method, option or file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ScenarioError
+from ..scenarios import load_suite
+from .avoid import parse_option
+
+__all__ = ["add_parser", "parse_method_option", "run"]
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "compare",
+        help="compare every planning method on a suite (tables, results, figures)",
+        description="Run every planning method on every encounter of a suite, measure each "
+        "flown plan (exact certificate, sampling cross-check, deviation, motion, solver) and "
+        "print the methods side by side.",
+    )
+    p.add_argument(
+        "--suite",
+        default="thesis",
+        help="'thesis' (Tables 5.1 and 5.5, the default), 'thesis-all', a scenario TOML file "
+        "or a directory of them",
+    )
+    p.add_argument(
+        "--methods",
+        "-m",
+        nargs="+",
+        default=None,
+        metavar="METHOD",
+        help="methods to compare (default: every available method)",
+    )
+    p.add_argument(
+        "--option",
+        "-o",
+        action="append",
+        default=[],
+        metavar="METHOD:KEY=VALUE",
+        help="an option for one method, e.g. thesis-position-smooth:repair=true (repeatable)",
+    )
+    p.add_argument("--out", type=Path, default=None, help="directory for results and figures")
+    p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
+    p.add_argument(
+        "--sample-dt",
+        type=float,
+        default=0.05,
+        help="step (s) of the sampling cross-check of separation (default 0.05)",
+    )
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar on stderr")
+    return p
+
+
+def parse_method_option(text: str) -> tuple[str, str, Any]:
+    """``"method:key=value"`` -> ``(method, key, value)`` (values as in ``ptcot avoid``)."""
+    if ":" not in text:
+        raise ScenarioError(f"option: expected METHOD:KEY=VALUE, got {text!r}")
+    method, rest = text.split(":", 1)
+    method = method.strip()
+    if not method:
+        raise ScenarioError(f"option: empty method name in {text!r}")
+    key, value = parse_option(rest)
+    return method, key, value
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..comparison.harness import compare
+
+    if not (args.sample_dt > 0.0):
+        raise ScenarioError(
+            f"sample-dt: expected a positive number of seconds, got {args.sample_dt}"
+        )
+    encounters = load_suite(args.suite)
+    options: dict[str, dict[str, Any]] = {}
+    for text in args.option:
+        method, key, value = parse_method_option(text)
+        options.setdefault(method, {})[key] = value
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise ScenarioError(f"out: {str(args.out)!r} exists and is not a directory")
+    table = compare(
+        encounters,
+        args.methods,
+        progress=not args.quiet and sys.stderr.isatty(),
+        options=options,
+        sample_dt=args.sample_dt,
+    )
+    return report(table, args.out, figures=not args.no_figures)
+
+
+def report(table: Any, out: Path | None, *, figures: bool = True) -> int:
+    """Print the tables; write the files and figures into ``out``; return the exit status."""
+    from ..comparison.tables import format_comparison
+
+    text = format_comparison(table)
+    print(text)
+    if out is not None:
+        paths = table.write(out)
+        (out / "table.txt").write_text(text + "\n", encoding="utf-8")
+        paths.append(out / "table.txt")
+        if figures:
+            from ..comparison.figures import write_figures
+
+            paths += write_figures(table, out)
+        print(f"\nwrote {len(paths)} files to {out}/ (results.json, results.csv, plans.json, "
+              f"summary.json, table.txt{', figures' if figures else ''})")  # fmt: skip
+    summary = table.summary()
+    bugs = [
+        f"{m}: false_safe={s['false_safe']}, cross-check failures={s['crosscheck_failures']}"
+        for m, s in summary.items()
+        if s["false_safe"] or s["crosscheck_failures"]
+    ]
+    for b in bugs:
+        print(f"ptcot compare: BUG: {b}", file=sys.stderr)
+    return 1 if bugs else 0
