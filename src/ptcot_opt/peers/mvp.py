@@ -274,6 +274,7 @@ class MVP:
                 None,
                 method=self.name,
             )
+        _bluesky()  # import BlueSky (once) outside the timed part
         start = time.perf_counter()
         own_p, own_v = encounter.own.state_at(t0)
         int_p, int_v = encounter.intruder.state_at(t0)

@@ -1,0 +1,411 @@
+"""Benchmark campaigns: many encounters × methods, in local processes or on a Dask cluster.
+
+:func:`run_campaign` runs every method on every encounter through the comparison harness
+(:func:`~.harness.run_one`, one record per encounter × method) and summarises the records with
+:func:`~.harness.summarise` (success rate, ``violations``, ``false_safe``, metric medians and
+percentiles, ratios against the thesis references), plus p50/p95 of the solve and total times.
+
+Where the work runs
+-------------------
+* ``workers=1`` (default): in this process.
+* ``workers=W > 1``: ``W`` local processes (:class:`concurrent.futures.ProcessPoolExecutor`,
+  ``spawn`` start method, so every worker imports the planners afresh on any platform).
+* ``scheduler=ADDRESS`` (or a ``distributed.Client``): a Dask distributed cluster (the
+  optional extra ``distributed``; imported only then). ``ptcot_opt`` must be installed on the
+  workers.
+
+A task is one encounter with every method, so the methods of an encounter run in the same
+worker, one after the other. Records are put back in encounter order, then method order,
+whatever the order of completion, so the output is deterministic for a suite apart from the
+timings (``build_time``, ``solve_time``, ``total_time`` and what is computed from them).
+
+Method specs
+------------
+A method is a registered name (``"qp-speed"``) or a name with options,
+``"mvp:realise=accelerate,resofach=1.05"`` (values are read as JSON when they parse, as
+strings otherwise). The spec is the record's ``method`` label.
+
+Files (:meth:`CampaignResult.write`)
+------------------------------------
+``summary.json`` (``meta``: the suite, seed, n, methods, workers or scheduler, wall time, the
+machine and package versions; ``methods``: the per-method summaries), ``records.json`` and
+``records.csv`` (the per-run records).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import scenarios
+from ..exceptions import BackendNotFound, FormulationError, ScenarioError
+from ..planning import Encounter, Limits, available_methods, check_options, get_planner
+from ..suites import random_suite
+from .harness import REFERENCES, Record, run_one, summarise
+from .machine import machine_info
+
+__all__ = [
+    "TIMING_FIELDS",
+    "CampaignResult",
+    "load_campaign_suite",
+    "parse_method",
+    "run_campaign",
+    "run_cli",
+    "without_timings",
+]
+
+TIMING_FIELDS = ("build_time", "solve_time", "total_time")
+_CONNECT_TIMEOUT = 10  # s, to reach a Dask scheduler
+
+Task = tuple[int, Encounter, tuple[tuple[str, str, dict[str, Any]], ...], Limits | None, float]
+
+
+# --------------------------------------------------------------------------- methods
+def _value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def parse_method(spec: str) -> tuple[str, str, dict[str, Any]]:
+    """``"name[:key=value,...]"`` -> ``(label, name, options)``, checked against the planner.
+
+    >>> parse_method("mvp:realise=accelerate,resofach=1.05")[1:]
+    ('mvp', {'realise': 'accelerate', 'resofach': 1.05})
+    """
+    if not isinstance(spec, str) or not spec.strip():
+        raise BackendNotFound(f"methods: expected a method name, got {spec!r}")
+    name, _, rest = spec.strip().partition(":")
+    opts: dict[str, Any] = {}
+    if rest:
+        for item in rest.split(","):
+            key, eq, val = item.partition("=")
+            if not eq or not key.strip():
+                raise FormulationError(f"methods: {spec!r}: expected key=value, got {item!r}")
+            opts[key.strip()] = _value(val.strip())
+    planner = get_planner(name)  # BackendNotFound lists the available methods
+    check_options(planner, opts)  # FormulationError names an unknown option
+    return spec.strip(), planner.name, opts
+
+
+# --------------------------------------------------------------------------- worker
+def _run_task(task: Task) -> tuple[int, list[Record]]:
+    """One encounter with every method (top level: it is pickled to the workers)."""
+    index, encounter, methods, limits, sample_dt = task
+    out = []
+    for label, name, opts in methods:
+        record, _ = run_one(encounter, name, limits=limits, options=opts, sample_dt=sample_dt)
+        record["method"] = label
+        record["encounter_index"] = index
+        out.append(record)
+    return index, out
+
+
+# --------------------------------------------------------------------------- result
+@dataclass
+class CampaignResult:
+    """Records (encounter order, then method order), per-method summaries and metadata."""
+
+    records: list[Record]
+    summary: dict[str, dict[str, Any]]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def write(self, directory: str | Path) -> list[Path]:
+        """Write summary.json, records.json and records.csv into ``directory``."""
+        out = Path(directory)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError(f"out: cannot create directory {str(out)!r} ({exc})") from None
+        paths = [out / "summary.json", out / "records.json", out / "records.csv"]
+        doc = {"meta": self.meta, "methods": self.summary}
+        paths[0].write_text(json.dumps(_jsonable(doc), indent=1, allow_nan=False) + "\n")
+        paths[1].write_text(json.dumps(_jsonable(self.records), indent=1, allow_nan=False) + "\n")
+        cols: list[str] = []
+        for r in self.records:
+            cols.extend(k for k in r if k not in cols)
+        with paths[2].open("w", newline="", encoding="utf-8") as fh:
+            w = csv.DictWriter(fh, fieldnames=cols)
+            w.writeheader()
+            for r in self.records:
+                w.writerow({k: "" if r.get(k) is None else r.get(k) for k in cols})
+        return paths
+
+    def table(self) -> str:
+        """The per-method summary as a text table."""
+        return format_summary(self.summary, self.meta)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, Mapping):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def without_timings(obj: Any) -> Any:
+    """``obj`` (records or a summary) with every timing removed: what must be reproducible."""
+    if isinstance(obj, Mapping):
+        return {
+            k: without_timings(v)
+            for k, v in obj.items()
+            if k not in TIMING_FIELDS and k not in ("time", "time_percentiles", "wall_time")
+        }
+    if isinstance(obj, list):
+        return [without_timings(v) for v in obj]
+    return obj
+
+
+def _percentiles(values: Iterable[Any]) -> dict[str, float | None]:
+    arr = np.array(
+        [v for v in values if isinstance(v, (int, float)) and math.isfinite(v)], dtype=float
+    )
+    if arr.size == 0:
+        return {"p50": None, "p95": None, "max": None}
+    p50, p95 = np.percentile(arr, [50.0, 95.0])
+    return {"p50": float(p50), "p95": float(p95), "max": float(arr.max())}
+
+
+# --------------------------------------------------------------------------- runners
+def _progress_bar(total: int, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="plan", file=sys.stderr, smoothing=0.05)
+
+
+def _run_local(tasks: list[Task], workers: int, bar: Any, n_methods: int) -> dict[int, list]:
+    results: dict[int, list[Record]] = {}
+    if workers == 1:
+        for task in tasks:
+            i, recs = _run_task(task)
+            results[i] = recs
+            if bar is not None:
+                bar.update(n_methods)
+        return results
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(_run_task, t) for t in tasks]
+        for fut in as_completed(futures):
+            i, recs = fut.result()
+            results[i] = recs
+            if bar is not None:
+                bar.update(n_methods)
+    return results
+
+
+def _run_dask(tasks: list[Task], scheduler: Any, bar: Any, n_methods: int) -> dict[int, list]:
+    try:
+        from dask.distributed import Client
+        from dask.distributed import as_completed as dask_completed
+    except ImportError:
+        raise BackendNotFound(
+            "scheduler: Dask distributed is not installed (pip install 'ptcot-opt[distributed]')"
+        ) from None
+    own_client = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler, timeout=_CONNECT_TIMEOUT) if own_client else scheduler
+    except (OSError, ValueError, TypeError) as exc:
+        raise BackendNotFound(f"scheduler: cannot connect to {scheduler!r} ({exc})") from None
+    results: dict[int, list[Record]] = {}
+    try:
+        futures = client.map(_run_task, tasks, pure=False)
+        for fut in dask_completed(futures):
+            i, recs = fut.result()
+            results[i] = recs
+            if bar is not None:
+                bar.update(n_methods)
+    finally:
+        if own_client:
+            client.close()
+    return results
+
+
+def run_campaign(
+    encounters: Sequence[Encounter],
+    methods: Sequence[str] | None = None,
+    *,
+    workers: int = 1,
+    scheduler: Any = None,
+    limits: Limits | None = None,
+    progress: bool = False,
+    reference: str | Mapping[str, str] = REFERENCES,
+    sample_dt: float = 0.05,
+    meta: Mapping[str, Any] | None = None,
+) -> CampaignResult:
+    """Run ``methods`` (default: every available method) on ``encounters``.
+
+    Parameters
+    ----------
+    encounters : the suite; names must be unique (they key the ratios).
+    methods : method specs (see the module docstring), checked before any work.
+    workers : local processes (1: in this process).
+    scheduler : a Dask scheduler address or ``distributed.Client``; overrides ``workers``.
+    limits : override every encounter's limits.
+    progress : show a tqdm bar on stderr.
+    reference : reference methods of the ratios (:func:`~.harness.summarise`).
+    sample_dt : step of the metrics' independent sampling check (s).
+    meta : extra metadata for summary.json (the suite, the seed...).
+    """
+    encs = list(encounters)
+    if not encs:
+        raise ScenarioError("encounters: the suite is empty")
+    for k, e in enumerate(encs):
+        if not isinstance(e, Encounter):
+            raise ScenarioError(f"encounters[{k}]: expected an Encounter, got {type(e).__name__}")
+    names = [e.name for e in encs]
+    if len(set(names)) != len(names):
+        dup = next(n for n in names if names.count(n) > 1)
+        raise ScenarioError(f"encounters: the name {dup!r} is used twice")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError(f"workers: expected an integer >= 1, got {workers!r}")
+    if limits is not None and not isinstance(limits, Limits):
+        raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
+    specs = [parse_method(m) for m in (available_methods() if methods is None else methods)]
+    if not specs:
+        raise BackendNotFound("methods: no method given (and none available)")
+    labels = [s[0] for s in specs]
+    if len(set(labels)) != len(labels):
+        dup = next(n for n in labels if labels.count(n) > 1)
+        raise ScenarioError(f"methods: {dup!r} given twice")
+    method_specs = tuple(specs)
+    tasks: list[Task] = [(i, e, method_specs, limits, float(sample_dt)) for i, e in enumerate(encs)]
+    bar = _progress_bar(len(tasks) * len(specs), progress)
+    t0 = time.perf_counter()
+    try:
+        if scheduler is not None:
+            results = _run_dask(tasks, scheduler, bar, len(specs))
+        else:
+            results = _run_local(tasks, min(workers, len(tasks)), bar, len(specs))
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    records = [r for i in range(len(encs)) for r in results[i]]
+    summary = summarise(records, reference=reference)
+    for label, s in summary.items():
+        rs = [r for r in records if r["method"] == label]
+        s["time_percentiles"] = {
+            k: _percentiles(r.get(k) for r in rs) for k in ("solve_time", "total_time")
+        }
+    info: dict[str, Any] = {
+        "n_encounters": len(encs),
+        "methods": labels,
+        "workers": None if scheduler is not None else workers,
+        "scheduler": None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
+        "limits_override": None if limits is None else limits.as_dict(),
+        "sample_dt": float(sample_dt),
+        "wall_time": wall,
+        "machine": machine_info(),
+        "note": "timings depend on the machine and its load; everything else is reproducible",
+    }
+    info.update(meta or {})
+    return CampaignResult(records=records, summary=summary, meta=info)
+
+
+# --------------------------------------------------------------------------- suites
+def load_campaign_suite(
+    suite: str, *, n: int | None = None, seed: int = 0, radius: float | None = None
+) -> tuple[list[Encounter], dict[str, Any]]:
+    """The encounters of ``ptcot bench --suite`` and a description for summary.json.
+
+    ``random`` (``n`` encounters, default 100, constant-velocity intruders), ``random-acc``
+    (accelerating intruders), ``thesis`` (Tables 5.1 and 5.5), ``thesis-all``, or a path (a
+    TOML or ``.daa`` file or a directory of them; ``.daa`` needs ``radius``).
+    """
+    if suite in ("random", "random-acc"):
+        count = 100 if n is None else n
+        encs = random_suite(count, seed, accelerating=suite == "random-acc")
+        desc = {"suite": suite, "n": count, "seed": seed, "generator": "ptcot_opt.suites"}
+        return encs, desc
+    encs = scenarios.load_suite(suite, radius=radius)
+    if n is not None:
+        if n < 1:
+            raise ScenarioError(f"n: expected >= 1, got {n}")
+        encs = encs[:n]
+    return encs, {"suite": suite, "n": len(encs), "radius": radius}
+
+
+# --------------------------------------------------------------------------- output
+def _fmt(x: Any, spec: str = ".3g") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, Any]) -> str:
+    """One line per method: success, violations, false_safe, ratios, times."""
+    head = (
+        f"{'method':<28} {'n':>5} {'success':>8} {'viol.':>6} {'false_safe':>10} "
+        f"{'xtrack/tp':>9} {'path/tp':>8} {'dv/ts':>6} {'solve p50':>10} {'p95':>8} "
+        f"{'total p50':>10} {'p95':>8}"
+    )
+    lines = [head, "-" * len(head)]
+    for m, s in summary.items():
+        r = s["ratios"]
+        tp = s["time_percentiles"]
+        lines.append(
+            f"{m:<28} {s['n']:>5} {_fmt(s['success_rate'], '.1%'):>8} {s['violations']:>6} "
+            f"{s['false_safe']:>10} {_fmt(r['cross_track_ratio']['median']):>9} "
+            f"{_fmt(r['path_length_ratio']['median']):>8} "
+            f"{_fmt(r['speed_change_ratio']['median']):>6} "
+            f"{_fmt(tp['solve_time']['p50']):>10} {_fmt(tp['solve_time']['p95']):>8} "
+            f"{_fmt(tp['total_time']['p50']):>10} {_fmt(tp['total_time']['p95']):>8}"
+        )
+    mach = meta.get("machine", {})
+    where = (
+        f"scheduler {meta['scheduler']}"
+        if meta.get("scheduler")
+        else f"{meta.get('workers')} worker(s)"
+    )
+    lines.append(
+        f"{meta.get('n_encounters')} encounters, {where}, wall {meta.get('wall_time', 0):.1f} s; "
+        f"{mach.get('cpu', '?')} ({mach.get('cores', '?')} cores), python {mach.get('python')}"
+    )
+    lines.append("ratios: medians against thesis-position (tp) and thesis-speed (ts)")
+    return "\n".join(lines)
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    """``ptcot bench --suite random|random-acc|thesis|PATH`` (see :mod:`ptcot_opt.cli.bench`).
+
+    Exit status 1 when some plan claims safety and violates (``false_safe``) or the
+    certificate disagrees with the sampling check: both would be bugs.
+    """
+    encs, desc = load_campaign_suite(args.suite, n=args.n, seed=args.seed, radius=args.radius)
+    say: Callable[[str], None] = lambda msg: print(f"... {msg}", file=sys.stderr, flush=True)  # noqa: E731
+    methods = args.methods
+    say(
+        f"{len(encs)} encounters × {len(methods) if methods else len(available_methods())} "
+        f"methods ({'Dask ' + args.scheduler if args.scheduler else f'{args.workers} worker(s)'})"
+    )
+    res = run_campaign(
+        encs,
+        methods,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=True,
+        meta=desc,
+    )
+    print(res.table())
+    if args.out is not None:
+        for p in res.write(args.out):
+            print(f"wrote {p}")
+    bad = sum(s["false_safe"] + s["crosscheck_failures"] for s in res.summary.values())
+    return 1 if bad else 0
