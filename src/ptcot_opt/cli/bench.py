@@ -1,8 +1,9 @@
 """``ptcot bench``: benchmark suites.
 
 ``--suite detect`` is the detection benchmark (``comparison.detect_bench``). Planner campaigns
-(``random``, ``thesis``, a directory of TOML files) run through ``comparison.campaign`` when that
-module is installed.
+(``random``, ``random-acc``, ``thesis``, a TOML or ``.daa`` file or a directory of them) run
+through ``comparison.campaign``: local processes (``--workers``) or a Dask cluster
+(``--scheduler``).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--suite",
         required=True,
-        help="detect | random | thesis | PATH (a TOML file or directory, or .daa)",
+        help="detect | random | random-acc | thesis | PATH (a TOML or .daa file, or a directory)",
     )
     p.add_argument(
         "--n",
@@ -36,7 +37,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--repeat", type=int, default=5, help="timed repetitions (detect)")
-    p.add_argument("--methods", nargs="+", default=None, help="planner names (campaigns)")
+    p.add_argument(
+        "--methods",
+        nargs="+",
+        default=None,
+        help="planner names, or name:key=value,... with options (campaigns; default: all)",
+    )
     p.add_argument("--workers", type=int, default=1, help="local worker processes")
     p.add_argument("--scheduler", default=None, help="Dask distributed scheduler address")
     p.add_argument(
