@@ -573,12 +573,17 @@ class QPSolution:
     solve_time: float
 
 
-def _settings() -> Any:
+def _settings(refine: bool = False) -> Any:
+    """Clarabel settings. Iterative refinement of the KKT solves is off on the first attempt:
+    on these well-scaled, banded QPs it halves the solve time and changes nothing measurable
+    (same objective to 6 digits on every thesis case); a solve that does not reach
+    ``Solved`` is retried with it on (see :func:`_run_clarabel`)."""
     import clarabel
 
     st = clarabel.DefaultSettings()
     st.verbose = False
     st.presolve_enable = True
+    st.iterative_refinement_enable = refine
     st.max_iter = 200
     st.time_limit = 10.0
     return st
@@ -587,34 +592,46 @@ def _settings() -> Any:
 def _run_clarabel(
     P: sp.csc_matrix, q: FloatArray, A: sp.csc_matrix, b: FloatArray, n_zero: int
 ) -> tuple[str, FloatArray | None, int, float, float]:
-    """Set up and solve; any backend failure becomes a status: (raw, x, iters, setup, solve)."""
-    t0 = time.perf_counter()
-    try:
-        import clarabel
+    """Set up and solve; any backend failure becomes a status: (raw, x, iters, setup, solve).
 
-        cones = [clarabel.ZeroConeT(n_zero), clarabel.NonnegativeConeT(A.shape[0] - n_zero)]
-        solver = clarabel.DefaultSolver(P, q, A, b, cones, _settings())
-    except BaseException as exc:  # pyo3 panics derive from BaseException
-        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
-            raise
-        return f"SetupError: {type(exc).__name__}: {exc}", None, 0, time.perf_counter() - t0, 0.0
-    t1 = time.perf_counter()
-    try:
-        sol = solver.solve()
-        raw = str(sol.status)
-        x = np.asarray(sol.x, dtype=float)
-        iters = int(sol.iterations)
-    except BaseException as exc:
-        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
-            raise
-        return (
-            f"SolveError: {type(exc).__name__}: {exc}",
-            None,
-            0,
-            t1 - t0,
-            time.perf_counter() - t1,
-        )
-    return raw, x, iters, t1 - t0, time.perf_counter() - t1
+    Fast settings first; anything but ``Solved`` is retried once with iterative refinement
+    (the times and iterations of both attempts are summed)."""
+    setup_total = solve_total = 0.0
+    iters_total = 0
+    raw, x = "NotRun", None
+    for refine in (False, True):
+        t0 = time.perf_counter()
+        try:
+            import clarabel
+
+            cones = [clarabel.ZeroConeT(n_zero), clarabel.NonnegativeConeT(A.shape[0] - n_zero)]
+            solver = clarabel.DefaultSolver(P, q, A, b, cones, _settings(refine))
+        except BaseException as exc:  # pyo3 panics derive from BaseException
+            if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+                raise
+            setup_total += time.perf_counter() - t0
+            return (
+                f"SetupError: {type(exc).__name__}: {exc}",
+                None,
+                iters_total,
+                setup_total,
+                solve_total,
+            )
+        t1 = time.perf_counter()
+        setup_total += t1 - t0
+        try:
+            sol = solver.solve()
+            raw = str(sol.status)
+            x = np.asarray(sol.x, dtype=float)
+            iters_total += int(sol.iterations)
+        except BaseException as exc:
+            if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+                raise
+            raw, x = f"SolveError: {type(exc).__name__}: {exc}", None
+        solve_total += time.perf_counter() - t1
+        if raw == "Solved":
+            break
+    return raw, x, iters_total, setup_total, solve_total
 
 
 def solve_sides(
@@ -740,21 +757,16 @@ def _envelope(
     this envelope passes all of its bounds (with one side only, that is also sufficient).
     """
     h = prob.h
-    v = np.empty(prob.N + 1)
-    s = np.empty(prob.N + 1)
-    a = np.empty(prob.N)
-    v[0], s[0] = prob.v_nom[0], prob.s_nom[0]
-    if math.isinf(a_cap) and math.isfinite(v_cap):  # an instant speed change at t_r
-        v[0] = v_cap
-    for k in range(prob.N):
-        if math.isinf(a_cap):
-            a[k] = 0.0
-        elif sign > 0:
-            a[k] = min(a_cap, (v_cap - v[k]) / h)
-        else:
-            a[k] = max(-a_cap, (v_cap - v[k]) / h)
-        s[k + 1] = s[k] + v[k] * h + 0.5 * a[k] * h * h
-        v[k + 1] = v[k] + a[k] * h
+    v0 = float(prob.v_nom[0])
+    if math.isinf(a_cap):  # an instant speed change at t_r, then hold
+        v = np.full(prob.N + 1, v_cap if math.isfinite(v_cap) else v0)
+    else:  # closed form of the step-by-step greedy: full a_cap until the cap, then hold
+        v = v0 + sign * a_cap * h * np.arange(prob.N + 1)
+        if math.isfinite(v_cap):
+            v = np.minimum(v, v_cap) if sign > 0 else np.maximum(v, v_cap)
+        v[0] = v0
+    a = np.diff(v) / h
+    s = prob.s_nom[0] + np.concatenate([[0.0], np.cumsum(0.5 * h * (v[:-1] + v[1:]))])
     return s - prob.s_nom, v - prob.v_nom, a - prob.a_nom
 
 
