@@ -540,8 +540,8 @@ def speed_change(
         )
         msg = (
             f"{branch}: no start t1 in [{t_min:g}, {S.t_a:.4g}) s is clear for any increment "
-            f"a = {inc_text}, with the speed held at {lim_name}={v_lim:g} m/s; the closest "
-            f"candidate keeps {closest:.1f} m < {S.R:.0f} m"
+            f"a = {inc_text}, with the speed held at {lim_name}={v_lim:g} m/s; the best "
+            f"candidate tested keeps only {closest:.1f} m < {S.R:.0f} m"
         )
         return _infeasible(msg, encounter, SolveStats(raw_status="no clear start", **stats_kw))
     a, t1, t_stop, traj, cert = chosen

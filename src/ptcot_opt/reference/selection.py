@@ -1,0 +1,167 @@
+"""The thesis's selection of a command (Fig 4.18, §4.4.3): accelerate, else decelerate, else turn.
+
+"Speeding up the velocity will be examined first for collision avoidance. If it is not suitable
+to choose, then slowing down the velocity will be examined. However, if both of acceleration and
+deceleration of UAV's speed are not satisfied with the limitation of minimum and maximum
+velocity for UAV, then collision avoidance algorithm for position change command needs to be
+initiated." (§4.4.3)
+
+A branch is "suitable" when its command gives a plan that the exact certificate proves safe
+(status ``feasible``); anything else (no clear start within the speed limits, the reaction
+time, an accelerating nominal flight, a certificate that disagrees) passes to the next branch.
+The speed branches are :func:`~ptcot_opt.reference.speed.speed_change` (method
+``thesis-speed``) and the position change is
+:class:`~ptcot_opt.reference.position.ThesisPosition` (method ``thesis-position``). See
+``formulations/thesis-speed.md``, section "Selection".
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..planning import Encounter, Limits, Manoeuvre, NoManoeuvre, Plan, SolveStats, Status
+from .position import ThesisPosition
+from .position import _check as _check_position
+from .speed import check_speed_options, speed_change
+
+__all__ = ["BRANCH_ORDER", "Selection", "ThesisSelection"]
+
+BRANCH_ORDER = ("accelerate", "decelerate", "position")
+
+
+@dataclass(frozen=True, slots=True)
+class Selection(Manoeuvre):
+    """Which branch of Fig 4.18 was taken, and why the earlier ones were not.
+
+    branch : ``"accelerate"``, ``"decelerate"``, ``"position"``, or ``"none"`` when every
+        branch failed.
+    chosen : the chosen command's manoeuvre (a ``SpeedChange`` or a ``PositionChange``), or
+        a ``NoManoeuvre`` when none was suitable.
+    reasons : branch -> why it was rejected, for each branch tried before the chosen one (all
+        three when none was suitable).
+    tried : the branches tried, in order.
+    """
+
+    kind: str = "selection"
+    branch: str = "none"
+    chosen: Manoeuvre = field(default_factory=NoManoeuvre)
+    reasons: Mapping[str, str] = field(default_factory=dict)
+    tried: tuple[str, ...] = ()
+
+    def key_times(self) -> dict[str, float]:
+        """The chosen manoeuvre's key times (for :mod:`ptcot_opt.plotting`)."""
+        fn = getattr(self.chosen, "key_times", None)
+        return dict(fn()) if callable(fn) else {}
+
+    def control_points(self) -> dict[str, tuple[float, float]]:
+        """The chosen manoeuvre's control points, if it has any."""
+        fn = getattr(self.chosen, "control_points", None)
+        return dict(fn()) if callable(fn) else {}
+
+    @property
+    def approximating(self) -> bool:
+        return bool(getattr(self.chosen, "approximating", False))
+
+
+def _joined(reasons: Mapping[str, str]) -> str:
+    """``branch: reason; ...`` (the speed commands' messages already start with their branch)."""
+    return "; ".join(v if v.startswith(f"{k}:") else f"{k}: {v}" for k, v in reasons.items())
+
+
+class ThesisSelection:
+    """The thesis's full selection rule (Fig 4.18), method "thesis".
+
+    Objective: none (a rule). The first suitable command of: the acceleration command, the
+    deceleration command (both §4.4, eq. 4.16-4.18, ``ptcot_opt.reference.speed``) and the
+    position change command (§4.2, eq. 4.1-4.11, ``ptcot_opt.reference.position``). Each is
+    certified by the exact PTCOT test; ``Plan.manoeuvre`` is a :class:`Selection`. The rule is
+    written down in ``formulations/thesis-speed.md``.
+
+    Options
+    -------
+    a_step, a_cap : the speed commands' increment and largest magnitude (m/s², default 1 and
+        10).
+    step : the time grid of every search (s, default 1e-4, eq. 4.6).
+    delta_theta_deg, side : the position change's heading change (default 45°) and turn side
+        (default "auto", the thesis's rule).
+    """
+
+    name = "thesis"
+    options: Mapping[str, Any] = {
+        "a_step": 1.0,
+        "a_cap": 10.0,
+        "step": 1e-4,
+        "delta_theta_deg": 45.0,
+        "side": "auto",
+    }
+
+    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+        opts = {**self.options, **options}
+        a_step, a_cap, step = check_speed_options(opts)
+        side, dth, pos_step = _check_position(opts)
+        t0 = time.perf_counter()
+        reasons: dict[str, str] = {}
+        timings: dict[str, float] = {}
+        build = solve = 0.0
+        iterations = rounds = 0
+        chosen: tuple[str, Plan] | None = None
+        for branch in BRANCH_ORDER:
+            tb = time.perf_counter()
+            if branch == "position":
+                plan = ThesisPosition().plan(
+                    encounter, limits, delta_theta_deg=dth, side=side, step=pos_step
+                )
+            else:
+                plan = speed_change(
+                    encounter,
+                    limits,
+                    branch=branch,
+                    a_step=a_step,
+                    a_cap=a_cap,
+                    step=step,
+                    rejected=_joined(reasons)
+                    or "decelerate: not tried (Fig 4.18 tries acceleration first)",
+                )
+            timings[branch] = time.perf_counter() - tb
+            build += plan.stats.build_time
+            solve += plan.stats.solve_time
+            iterations += plan.stats.iterations or 0
+            rounds += plan.stats.rounds
+            if plan.status is Status.FEASIBLE:
+                chosen = (branch, plan)
+                break
+            reasons[branch] = plan.message
+        tried = tuple(timings)
+        stats = SolveStats(
+            build_time=build,
+            solve_time=solve,
+            total_time=time.perf_counter() - t0,
+            iterations=iterations,
+            backend="numpy",
+            raw_status=chosen[0] if chosen else "no suitable command",
+            rounds=rounds,
+            extra={"branch_time": timings},
+        )
+        if chosen is None:
+            msg = "no command of Fig 4.18 is suitable: " + _joined(reasons)
+            return Plan(
+                status=Status.INFEASIBLE,
+                message=msg,
+                trajectory=encounter.nominal(),
+                manoeuvre=Selection(
+                    branch="none", chosen=NoManoeuvre(reason=msg), reasons=reasons, tried=tried
+                ),
+                certificate=None,
+                stats=stats,
+            )
+        branch, plan = chosen
+        why = _joined(reasons)
+        msg = f"{branch} (Fig 4.18): {plan.message}" + (f" [rejected: {why}]" if why else "")
+        return plan.replace(
+            message=msg,
+            manoeuvre=Selection(branch=branch, chosen=plan.manoeuvre, reasons=reasons, tried=tried),
+            stats=stats,
+        )
