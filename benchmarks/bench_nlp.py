@@ -1,0 +1,209 @@
+"""Planning time and quality of nlp-heading, nlp-path (CasADi + IPOPT) and scp-path.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_nlp.py [--repeat 5] [--tables 5.1 5.5] [--out FILE.json]
+
+For each thesis case it times the whole ``avoid(enc, method)`` call (default options: both turn
+sides, a 150-step grid over the 300 s horizon, the thesis's per-table limits with 3°/s and
+2 m/s²): the median of ``--repeat`` runs after one run that builds and caches the NLP. The
+call includes ``avoid``'s nominal conflict test, the ``thesis-position`` warm start, both IPOPT
+solves, the planner's certificates and ``avoid``'s own certificate.
+
+Quality (one run per case): status, the maximum cross-track deviation against our
+``thesis-position`` plan (the issue's goal: at most 0.7x on Table 5.1), path-length increase,
+arrival delay, peak turn rate, chosen side and whether the thesis's rule picked it. Then warm
+against cold starts (``warm_start=False``: from the nominal path, one solve) and scp-path
+against nlp-path (time and objective, same grid). Prints markdown and the machine (with its
+load average: the machine is shared); ``--out`` writes JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import time
+from typing import Any
+
+import casadi
+import clarabel
+import cvxpy
+import numpy as np
+
+from ptcot_opt import avoid, scenarios
+from ptcot_opt.optimisation.nlp import plan_metrics
+
+GOAL_MS = {"nlp-heading": 200.0, "nlp-path": 300.0}
+
+
+def machine() -> dict[str, Any]:
+    try:
+        cpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
+        model = next(
+            (ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if "Model name" in ln), ""
+        )
+    except OSError:
+        model = platform.processor()
+    return {
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "casadi": casadi.__version__,
+        "cvxpy": cvxpy.__version__,
+        "clarabel": clarabel.__version__,
+        "loadavg": os.getloadavg(),
+    }
+
+
+def timed(enc: Any, method: str, repeat: int, **kw: Any) -> tuple[Any, list[float]]:
+    plan = avoid(enc, method, **kw)  # builds (once per grid) and fills the caches
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        plan = avoid(enc, method, **kw)
+        times.append(time.perf_counter() - t0)
+    return plan, times
+
+
+def quality(plan: Any, enc: Any, ref_dev: float) -> dict[str, Any]:
+    m = plan.manoeuvre
+    return {
+        "status": plan.status.value,
+        "raw_status": plan.stats.raw_status,
+        "certified": plan.safe,
+        "objective": plan.objective,
+        "min_separation": plan.min_separation,
+        "max_cross_track": m.max_cross_track,
+        "ratio_to_thesis": m.max_cross_track / ref_dev,
+        "path_length_increase": m.path_length_increase,
+        "arrival_delay": m.arrival_delay,
+        "peak_turn_rate_deg": math.degrees(m.peak_turn_rate),
+        "side": m.side,
+        "thesis_side": m.thesis_side,
+        "thesis_side_better": m.thesis_side_better,
+        "iterations": plan.stats.iterations,
+        "rounds": plan.stats.rounds,
+        "sides": [dict(s) for s in m.sides],
+        "bounds_exceeded": sorted({b.bound for b in plan.certificate.exceeded}),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--tables", nargs="+", default=["5.1", "5.5"])
+    ap.add_argument("--out", default="")
+    ap.add_argument("--no-scp", action="store_true")
+    args = ap.parse_args()
+    out: dict[str, Any] = {"machine": machine(), "cases": [], "cold": [], "scp": []}
+    suite = scenarios.thesis_suite(tuple(args.tables))
+    print(f"machine: {out['machine']}\n")
+
+    print(
+        "| case | thesis dev (m) | method | status | median ms | goal | max dev (m) | ratio "
+        "| +length (m) | delay (s) | peak turn (°/s) | side | thesis side better | iters |"
+    )
+    print("|" + "---|" * 14)
+    for enc in suite:
+        ref = avoid(enc, "thesis-position")
+        ref_dev = plan_metrics(ref.trajectory, enc)["max_cross_track"]
+        for method in ("nlp-heading", "nlp-path"):
+            plan, times = timed(enc, method, args.repeat)
+            q = quality(plan, enc, ref_dev)
+            med = 1e3 * statistics.median(times)
+            row = {
+                "case": enc.name,
+                "method": method,
+                "thesis_dev": ref_dev,
+                "median_ms": med,
+                "times_ms": [1e3 * t for t in times],
+                **q,
+            }
+            out["cases"].append(row)
+            side = {1: "left", -1: "right", 0: "none"}[q["side"]]
+            print(
+                f"| {enc.name} | {ref_dev:.0f} | {method} | {q['status']} | {med:.0f} | "
+                f"{'ok' if med <= GOAL_MS[method] else 'MISS'} | {q['max_cross_track']:.0f} | "
+                f"{q['ratio_to_thesis']:.2f} | {q['path_length_increase']:.0f} | "
+                f"{q['arrival_delay']:.1f} | {q['peak_turn_rate_deg']:.2f} | {side} | "
+                f"{q['thesis_side_better']} | {q['iterations']} |",
+                flush=True,
+            )
+
+    print("\nwarm (both sides) vs cold (nominal start, one solve)\n")
+    print("| case | method | warm iters/side | warm ms/side | cold status | cold iters | cold ms |")
+    print("|---|---|---|---|---|---|---|")
+    for enc in suite:
+        for method in ("nlp-heading", "nlp-path"):
+            warm = next(r for r in out["cases"] if r["case"] == enc.name and r["method"] == method)
+            w_it = statistics.mean(s["iterations"] for s in warm["sides"])
+            w_ms = 1e3 * statistics.mean(s["solve_time"] for s in warm["sides"])
+            t0 = time.perf_counter()
+            cold = avoid(enc, method, warm_start=False)
+            c_ms = 1e3 * (time.perf_counter() - t0)
+            c_solve = 1e3 * cold.stats.solve_time
+            rec = {
+                "case": enc.name,
+                "method": method,
+                "warm_iters_per_side": w_it,
+                "warm_solve_ms_per_side": w_ms,
+                "cold_status": cold.status.value,
+                "cold_raw": cold.stats.raw_status,
+                "cold_iters": cold.stats.iterations,
+                "cold_solve_ms": c_solve,
+                "cold_total_ms": c_ms,
+                "cold_objective": cold.objective,
+                "warm_objective": warm["objective"],
+            }
+            out["cold"].append(rec)
+            print(
+                f"| {enc.name} | {method} | {w_it:.0f} | {w_ms:.0f} | {cold.status.value} "
+                f"({cold.stats.raw_status}) | {cold.stats.iterations} | {c_solve:.0f} |",
+                flush=True,
+            )
+
+    if not args.no_scp:
+        print("\nscp-path (cvxpy + Clarabel) vs nlp-path (IPOPT), both sides, same grid\n")
+        print(
+            "| case | scp status | scp ms | scp iters | scp objective | ipopt ms | "
+            "ipopt objective | scp/ipopt objective |"
+        )
+        print("|---|---|---|---|---|---|---|---|")
+        for enc in suite:
+            scp, st = timed(enc, "scp-path", 1)
+            ip = next(
+                r for r in out["cases"] if r["case"] == enc.name and r["method"] == "nlp-path"
+            )
+            rec = {
+                "case": enc.name,
+                "status": scp.status.value,
+                "ms": 1e3 * st[0],
+                "iterations": scp.stats.iterations,
+                "objective": scp.objective,
+                "ipopt_ms": ip["median_ms"],
+                "ipopt_objective": ip["objective"],
+                "bounds_exceeded": sorted({b.bound for b in scp.certificate.exceeded}),
+            }
+            out["scp"].append(rec)
+            print(
+                f"| {enc.name} | {scp.status.value} | {1e3 * st[0]:.0f} | "
+                f"{scp.stats.iterations} | {scp.objective:.3g} | {ip['median_ms']:.0f} | "
+                f"{ip['objective']:.3g} | {scp.objective / ip['objective']:.3f} |",
+                flush=True,
+            )
+
+    out["machine"]["loadavg_end"] = os.getloadavg()
+    print(f"\nload average at the end: {out['machine']['loadavg_end']}")
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump(out, fh, indent=1, default=float)
+
+
+if __name__ == "__main__":
+    main()
