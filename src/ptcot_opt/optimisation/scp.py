@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -468,7 +469,9 @@ class SCPPath:
             P["rho"].value = rho
             t0 = time.perf_counter()
             try:
-                sub.problem.solve(solver=cp.CLARABEL, warm_start=True)
+                with warnings.catch_warnings():  # "inaccurate" is mapped to a status below
+                    warnings.simplefilter("ignore", UserWarning)
+                    sub.problem.solve(solver=cp.CLARABEL, warm_start=True)
                 sp_status = str(sub.problem.status)
             except cp.error.SolverError as exc:
                 sp_status = f"solver error: {exc}"
