@@ -4,7 +4,10 @@
   plan, with the minimum-separation line ``rU + rT`` (Figs 5.1a-5.11a).
 * :func:`plot_plane` — the paths, the protective circles at the key times and the labelled
   control points (Figs 5.1b-5.11b, 4.13 and 5.12 for the B-spline).
-* :func:`plot_plan` — both panels in one figure, optionally saved.
+* :func:`plot_plan` — both panels in one figure, optionally saved (``speed=True`` adds the
+  speed panel).
+* :func:`plot_speed_profile` — speed against time for the nominal flight and each plan, with
+  the ``v_min``/``v_max`` limits (the speed change command, §4.4, Tables 5.4 and 5.7).
 * :func:`plot_heading_sweep` — the separation for several heading changes Δθ (Fig 5.6).
 
 ``plans`` may be a :class:`~ptcot_opt.planning.Plan`, a list of plans or a ``{label: plan}``
@@ -39,13 +42,15 @@ __all__ = [
     "plot_plan",
     "plot_plane",
     "plot_separation",
+    "plot_speed_profile",
     "separation",
 ]
 
 FloatArray = NDArray[np.float64]
 PlansLike = Plan | Sequence[Plan] | Mapping[str, Plan] | None
 
-_COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
+_COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
+            "#bcbd22", "#393b79")  # fmt: skip
 _TIME_COLOURS = ("#4daf4a", "#377eb8", "#984ea3", "#ff7f00", "#a65628", "#f781bf", "#999999")
 _NOMINAL = "#7f7f7f"
 _TARGET = "#d62728"
@@ -311,15 +316,76 @@ def plot_plan(
     path: str | Path | None = None,
     *,
     dpi: int = 130,
+    speed: bool = False,
 ) -> Figure:
-    """Both panels (separation, plane) side by side; saved to ``path`` when given."""
-    fig = Figure(figsize=(14.0, 6.0), layout="constrained")
-    ax1, ax2 = fig.subplots(1, 2, width_ratios=(1.0, 1.0))
-    plot_separation(encounter, plan_or_plans, ax1)
-    plot_plane(encounter, plan_or_plans, ax2)
+    """Both panels (separation, plane) side by side; saved to ``path`` when given.
+
+    ``speed=True`` adds :func:`plot_speed_profile` below the separation panel (for speed
+    change plans, Figs 5.13 and 5.18 with the profile behind Tables 5.4 and 5.7).
+    """
+    if not speed:
+        fig = Figure(figsize=(14.0, 6.0), layout="constrained")
+        ax1, ax2 = fig.subplots(1, 2, width_ratios=(1.0, 1.0))
+        plot_separation(encounter, plan_or_plans, ax1)
+        plot_plane(encounter, plan_or_plans, ax2)
+    else:
+        fig = Figure(figsize=(15.0, 9.0), layout="constrained")
+        axes = fig.subplot_mosaic([["sep", "plane"], ["speed", "plane"]])
+        plot_separation(encounter, plan_or_plans, axes["sep"])
+        plot_speed_profile(encounter, plan_or_plans, axes["speed"])
+        plot_plane(encounter, plan_or_plans, axes["plane"])
     if path is not None:
         fig.savefig(path, dpi=dpi)
     return fig
+
+
+def plot_speed_profile(
+    encounter: Encounter,
+    plans: PlansLike = None,
+    ax: Axes | None = None,
+    *,
+    n: int = 2000,
+    nominal: bool = True,
+    limits: bool = True,
+) -> Axes:
+    """Speed against time: the nominal flight (grey, dashed) and each plan.
+
+    The nominal conflict is shaded, the key times of each plan's manoeuvre (``key_times()``,
+    e.g. a speed change's start ``t1``, ``t2 = t_a`` and its end) are marked on its curve, and
+    ``limits=True`` draws the speed bounds of ``encounter.limits`` (``v_min``, ``v_max``).
+    Returns the axes.
+    """
+    ax = _new_axes(ax)
+    pd = as_plan_dict(plans)
+    t = _times(encounter, [p.trajectory for p in pd.values()], n)
+    if nominal:
+        v_nom = np.hypot(*encounter.nominal().velocity(t).T)
+        ax.plot(t, v_nom, color=_NOMINAL, ls="--", lw=1.4, label="nominal (no avoidance)")
+        for k, (a, b) in enumerate(encounter.conflict().intervals):
+            ax.axvspan(a, b, color=_TARGET, alpha=0.08, lw=0,
+                       label=f"nominal conflict {a:.2f}-{b:.2f} s" if k == 0 else None)  # fmt: skip
+    for i, (label, plan) in enumerate(pd.items()):
+        col = _COLOURS[i % len(_COLOURS)]
+        sp = np.hypot(*plan.trajectory.velocity(t).T)
+        ax.plot(t, sp, color=col, lw=1.8, label=f"{label} ({plan.status.value})")
+        shown = [(k, v) for k, v in _key_times(plan).items()
+                 if 0.0 <= v <= encounter.horizon and k not in ("U0", "U'5")]  # fmt: skip
+        for j, (name, tk) in enumerate(shown):
+            vk = float(np.hypot(*plan.trajectory.velocity(tk)))
+            ax.plot(tk, vk, "o", color=col, ms=4, mec="k", mew=0.5)
+            ax.annotate(f"{name}: {tk:.2f} s", (tk, vk), textcoords="offset points",
+                        xytext=(5, 6 if j % 2 == 0 else -12), fontsize=7, color=col)  # fmt: skip
+    if limits:
+        lo, hi = encounter.limits.speed_bounds(encounter.v_nom)
+        ax.axhline(hi, color=_TARGET, lw=1.0, ls=":", label=f"v_max = {hi:g} m/s")
+        ax.axhline(lo, color=_TARGET, lw=1.0, ls="-.", label=f"v_min = {lo:g} m/s")
+    ax.set_xlim(0.0, encounter.horizon)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("speed (m/s)")
+    ax.set_title(f"Speed profile{f' — {encounter.name}' if encounter.name else ''}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    return ax
 
 
 def plot_heading_sweep(

@@ -92,7 +92,8 @@ class SpeedChange(Manoeuvre):
         that reproduces Table 5.4: the mean speed over ``[t1, t_read]`` with ``t_read = t_a``
         (acceleration); for deceleration ``t_read = t_cross`` (the best stated reading, which
         fits Table 5.7 in 2 of 5 cases only). See REPRODUCTION.md, section "speed".
-    delay : arrival delay at the goal point (s; negative is early, ``inf`` if never).
+    t_goal, delay : arrival time at the goal point and the delay against the nominal arrival
+        (s; a negative delay is early, ``inf`` if the goal is never reached).
     rejected : why the other branch failed, or why it was not tried.
     min_separation_search : the closest approach of the chosen plan (m, from the search).
     tests : number of exact candidate tests done by the searches.
@@ -116,6 +117,7 @@ class SpeedChange(Manoeuvre):
     v_t2: float = math.nan
     v_thesis: float = math.nan
     t_read: float = math.nan
+    t_goal: float = math.nan
     delay: float = math.nan
     rejected: str = ""
     min_separation_search: float = math.nan
@@ -129,7 +131,12 @@ class SpeedChange(Manoeuvre):
 
     def key_times(self) -> dict[str, float]:
         """Label -> time of the points drawn in the plane (Figs 5.13b, 5.18c)."""
-        out = {"U1 (start)": self.t1, "U'2 (t2 = t_a)": self.t2, "end of change": self.t_stop}
+        out = {
+            "U1 (start)": self.t1,
+            "U'2 (t2 = t_a)": self.t2,
+            "end of change": self.t_stop,
+            "U'5": self.t_goal,
+        }
         return {k: v for k, v in out.items() if math.isfinite(v)}
 
 
@@ -571,6 +578,7 @@ def speed_change(
         v_t2=_speed_at(S.t_a, S.V, t1, t_stop, acc),
         v_thesis=_mean_speed(t_read, S.V, t1, t_stop, acc),
         t_read=t_read,
+        t_goal=t_goal,
         delay=t_goal - s_goal / S.V,
         rejected=rejected,
         min_separation_search=float(S.evaluate(np.array([t1]), np.array([t_stop]), acc)[1][0]),
