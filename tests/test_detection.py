@@ -389,3 +389,19 @@ def test_detect_all_empty_and_bad() -> None:
     assert len(res) == 0
     with pytest.raises(ScenarioError, match="radii"):
         detect_all(np.zeros((2, 2)), np.zeros((2, 2)), [1.0, 0.0], 10)
+
+
+def test_tail_after_last_breakpoint_has_no_acceleration() -> None:
+    """Regression: the window that starts at the last finite breakpoint is the constant-
+    velocity tail; it must not inherit the last segment's acceleration."""
+    traj = Trajectory.from_controls((0.0, 0.0), (100.0, 0.0), [0.0, 10.0], [[-5.0, 0.0]])
+    # after t = 10 s: x = 750 m, speed 50 m/s, no more deceleration
+    np.testing.assert_allclose(traj.position(10.0), [750.0, 0.0])
+    np.testing.assert_allclose(traj.velocity([10.0, 50.0]), [[50.0, 0.0], [50.0, 0.0]])
+    np.testing.assert_allclose(traj.acceleration(10.0), [0.0, 0.0])
+    # a static intruder at x = 2750: reached at t = 50 s by the tail (a deceleration lasting
+    # forever would stop the aircraft at x = 1000 m, 1750 m short, and report no conflict)
+    other = Aircraft((2750.0, 0.0), (0.0, 0.0), 50.0)
+    c = detect(traj, other, 100.0, radius_a=50.0)
+    assert c.conflict
+    assert c.t_intercept == pytest.approx(50.0)
