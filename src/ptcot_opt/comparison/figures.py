@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from ..planning import Encounter, Plan
@@ -97,7 +96,6 @@ def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
             pts.append(np.asarray(line.get_xydata(), dtype=float))
     intr = encounter.intruder_trajectory()
     rU, rT = encounter.own.radius, encounter.intruder.radius
-    handles: list[Any] = []
     for i, (m, plan) in enumerate(plans.items()):
         cert = plan.certificate
         if cert is None or not math.isfinite(cert.t_min_separation):
@@ -106,21 +104,17 @@ def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
         tk = cert.t_min_separation
         pu = plan.trajectory.position(tk) / _KM
         pt = intr.position(tk) / _KM
-        ax.add_patch(Circle(tuple(pu), rU / _KM, fill=False, ec=col, lw=1.3, zorder=3))
-        ax.add_patch(Circle(tuple(pt), rT / _KM, fill=False, ec=col, lw=1.3, ls="--", zorder=3))
+        ax.add_patch(Circle(tuple(pu), rU / _KM, fill=False, ec=col, lw=1.2, zorder=3))
+        ax.add_patch(Circle(tuple(pt), rT / _KM, fill=False, ec=col, lw=1.2, ls="--", zorder=3))
         ax.plot([pu[0], pt[0]], [pu[1], pt[1]], color=col, lw=0.8, ls=":", zorder=3)
-        pts.append(np.array([pu - rU / _KM, pu + rU / _KM, pt - rT / _KM, pt + rT / _KM]))
         ax.plot(*pu, "o", color=col, ms=4, mec="k", mew=0.5, zorder=4)
         ax.plot(*pt, "v", color=col, ms=4, mec="k", mew=0.5, zorder=4)
-        handles.append(
-            Line2D(
-                [],
-                [],
-                color=col,
-                lw=1.3,
-                label=f"{m}: t = {tk:.1f} s, {cert.min_separation:.0f} m",
-            )
-        )
+        pts.append(np.array([pu - rU / _KM, pu + rU / _KM, pt - rT / _KM, pt + rT / _KM]))
+        for line in ax.get_lines():
+            if line.get_label() == f"{m} path":
+                line.set_label(
+                    f"{m} ({plan.status.value}): closest {cert.min_separation:.0f} m at {tk:.1f} s"
+                )
     # frame the paths and the circles (the target's path runs on past them)
     allp = np.vstack(pts)
     lo, hi = allp.min(axis=0), allp.max(axis=0)
@@ -128,24 +122,16 @@ def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_aspect("equal", adjustable="box")
-    # size the figure to the data: 5 in of axes height, legends on the right
+    # size the figure to the data's aspect, the legend on the right
     ratio = float((hi[0] - lo[0] + 2 * pad) / (hi[1] - lo[1] + 2 * pad))
-    fig.set_size_inches(min(10.0, max(4.5, 5.0 * ratio)) + 4.2, 5.6)
-    main = ax.get_legend_handles_labels()
-    leg1 = ax.legend(*main, fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax.add_artist(leg1)
-    if handles:
-        handles.append(
-            Line2D([], [], color="k", lw=1.0, label="UAV circle solid, target circle dashed")
-        )
-        ax.legend(
-            handles=handles,
-            fontsize=7.5,
-            loc="lower left",
-            bbox_to_anchor=(1.01, 0.0),
-            title="closest approach",
-            title_fontsize=8,
-        )
+    w_ax = min(10.0, max(4.5, 4.5 * ratio))
+    fig.set_size_inches(w_ax + 4.8, min(7.0, max(3.0, w_ax / ratio)) + 0.9)
+    ax.plot([], [], color="k", lw=1.2, label="circles at each method's closest approach:")
+    ax.plot([], [], color="k", lw=1.2, label="   UAV solid (o), target dashed (v)")
+    inner = ax.get_legend()
+    if inner is not None:
+        inner.remove()
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=7.5, loc="outside right upper")
     ax.set_title(f"Paths and protective circles at closest approach — {encounter.name}")
     return fig
 
@@ -164,7 +150,7 @@ def ratio_figure(
     keys = list(_RATIO_LABELS)
     width = 0.8 / len(keys)
     x = np.arange(len(names), dtype=float)
-    top = 1.0
+    top, bottom = 1.0, 0.0
     labelled: set[str] = set()
     for j, key in enumerate(keys):
         xs = x - 0.4 + width * (j + 0.5)
@@ -181,15 +167,21 @@ def ratio_figure(
             if hi > lo:
                 ax.errorbar(xs[i], med, yerr=[[med - lo], [hi - med]], color="k", lw=0.8,
                             capsize=2)  # fmt: skip
-            ax.text(xs[i], med, f"{med:.2f}", ha="center", va="bottom", fontsize=7)
+            ax.text(xs[i], med, f"{med:.2f}", ha="center", va="bottom" if med >= 0 else "top",
+                    fontsize=7)  # fmt: skip
             top = max(top, hi, med)
+            bottom = min(bottom, lo, med)
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
     ax.set_xticks(x)
     ax.set_xticklabels(
         [f"{m}\n{summary[m]['n']} cases, {_pct(summary[m]['success_rate'])} safe" for m in names],
         fontsize=8,
     )
-    ax.set_ylim(0.0, 1.15 * top + 0.05)
+    # long whiskers are clipped at 3.5 so that the medians stay readable
+    ax.set_ylim(
+        max(-3.5, 1.15 * bottom - (0.05 if bottom < 0 else 0.0)), min(3.5, 1.15 * top + 0.05)
+    )
+    ax.axhline(0.0, color="k", lw=0.6)
     ax.set_ylabel(f"ratio to {reference} (median, 10-90 %)")
     ax.set_title(f"Deviation against {reference} on the same encounter (certified-safe pairs only)")
     ax.grid(True, axis="y", alpha=0.3)
