@@ -1,0 +1,172 @@
+"""Planning time of thesis-speed and thesis (Fig 4.18) on the thesis suite.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_speed.py [--repeat 11] [--exhaustive] [--out FILE.json]
+
+For each case of Tables 5.1 and 5.5 it times (median of ``--repeat`` runs, perf_counter):
+
+* ``search``: the chosen branch's searches alone (every increment tried, the latest start and
+  the earliest stop by the branch and bound over the 1e-4 s grid), without certificates;
+* ``speed``: the whole ``avoid(enc, "thesis-speed")`` call (nominal conflict, both branches
+  when acceleration fails, the trajectory, the planner's certificate and ``avoid``'s);
+* ``thesis``: ``avoid(enc, "thesis")``;
+* with ``--exhaustive``: the start search by testing every 1e-4 s candidate (vectorised, in
+  chunks), the baseline the branch and bound replaces, and a check that both agree.
+
+It prints a markdown table and the machine, and writes the numbers as JSON with ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import time
+from typing import Any
+
+import numpy as np
+import scipy
+
+from ptcot_opt import avoid, scenarios
+from ptcot_opt.reference import speed as sp
+
+
+def _median_time(fn: Any, repeat: int) -> tuple[float, Any]:
+    times = []
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def _searches(S: Any, sign: float, incs: tuple[float, ...], step: float) -> tuple[Any, int]:
+    dv = (S.v_hi - S.V) if sign > 0 else (S.V - S.v_lo)
+    tests = 0
+    for a in incs:
+        t1, f1 = sp._latest_start(S, sign * a, dv, step, 0.0, S.t_a)
+        tests += f1.evaluated
+        if t1 is not None:
+            ts, f2 = sp._earliest_stop(S, sign * a, dv, t1, step)
+            return (a, t1, ts), tests + f2.evaluated
+    return None, tests
+
+
+def _exhaustive(S: Any, acc: float, step: float, chunk: int = 100_000) -> float | None:
+    dv = (S.v_hi - S.V) if acc > 0 else (S.V - S.v_lo)
+    hi = math.ceil(S.t_a / step - 1e-9) - 1
+    while hi >= 0:
+        lo = max(0, hi - chunk + 1)
+        t1 = np.arange(hi, lo - 1, -1) * step
+        clear, _, _ = S.evaluate(t1, t1 + dv / abs(acc), acc)
+        if clear.any():
+            return float(t1[np.argmax(clear)])
+        hi = lo - 1
+    return None
+
+
+def _machine() -> dict[str, str]:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
+        cpu = next(
+            (ln.split(":", 1)[1].strip() for ln in out.splitlines() if ln.startswith("Model name")),
+            platform.processor(),
+        )
+    except OSError:
+        cpu = platform.processor()
+    try:
+        load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        load = "?"
+    return {
+        "cpu": cpu,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "load": load,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    ap.add_argument("--repeat", type=int, default=11)
+    ap.add_argument("--exhaustive", action="store_true")
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args()
+    rows = []
+    step = 1e-4
+    incs = sp._increments(1.0, 10.0)
+    for table in ("5.1", "5.5"):
+        for case in range(1, 6):
+            enc = scenarios.thesis(table, case)
+            avoid(enc, "thesis-speed")  # warm
+            t_speed, plan = _median_time(lambda e=enc: avoid(e, "thesis-speed"), args.repeat)
+            t_thesis, sel = _median_time(lambda e=enc: avoid(e, "thesis"), args.repeat)
+            m = plan.manoeuvre
+            sign = 1.0 if m.branch == "accelerate" else -1.0
+            S = sp._setup(enc, enc.limits)
+
+            def both(S: Any = S) -> int:
+                found, tests = _searches(S, 1.0, incs, step)
+                if found is None:
+                    _, more = _searches(S, -1.0, incs, step)
+                    tests += more
+                return tests
+
+            t_search, tests = _median_time(both, args.repeat)
+            row: dict[str, Any] = {
+                "case": f"T{table}-c{case}",
+                "branch": m.branch,
+                "a": m.a,
+                "t1": m.t1,
+                "t_stop": m.t_stop,
+                "v_new": m.v_new,
+                "candidates": math.ceil(m.t_a / step),
+                "tests": tests,
+                "search_ms": 1e3 * t_search,
+                "speed_ms": 1e3 * t_speed,
+                "thesis_ms": 1e3 * t_thesis,
+                "thesis_branch": sel.manoeuvre.branch,
+            }
+            if args.exhaustive:
+                t0 = time.perf_counter()
+                t1x = _exhaustive(S, sign * m.a, step)
+                row["exhaustive_ms"] = 1e3 * (time.perf_counter() - t0)
+                row["same_t1"] = t1x is not None and abs(t1x - m.t1) < 1e-9
+            rows.append(row)
+    mach = _machine()
+    head = "| case | branch | a | t1 (s) | t_stop (s) | v_new | 1e-4 s candidates | exact tests "
+    head += "| search | thesis-speed | thesis |"
+    sep = "|---|---|---|---|---|---|---|---|---|---|---|"
+    if args.exhaustive:
+        head += " exhaustive scan | same t1 |"
+        sep += "---|---|"
+    print(head)
+    print(sep)
+    for r in rows:
+        line = (
+            f"| {r['case']} | {r['branch']} | {r['a']:g} | {r['t1']:.4f} | {r['t_stop']:.4f} | "
+            f"{r['v_new']:.3f} | {r['candidates']} | {r['tests']} | {r['search_ms']:.2f} | "
+            f"{r['speed_ms']:.2f} | {r['thesis_ms']:.2f} |"
+        )
+        if args.exhaustive:
+            line += f" {r['exhaustive_ms']:.0f} | {'yes' if r['same_t1'] else 'NO'} |"
+        print(line)
+    print()
+    print(
+        f"Machine: {mach['cpu']}; Python {mach['python']}, numpy {mach['numpy']}, scipy "
+        f"{mach['scipy']}; load average {mach['load']}. Median of {args.repeat} runs, in ms."
+    )
+    if args.out:
+        with open(args.out, "w") as fh:
+            json.dump({"machine": mach, "repeat": args.repeat, "rows": rows}, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
