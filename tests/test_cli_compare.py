@@ -75,10 +75,13 @@ def test_compare_end_to_end(compared):
 
 def test_plot_redraws_from_saved_results(compared, tmp_path):
     _, out = compared
-    proc = _ptcot("plot", str(out), "--out", str(tmp_path), "--case", "T5.1-c1", "--table")
+    proc = _ptcot(
+        "plot", str(out), "--out", str(tmp_path), "--case", "T5.1-c1", "--table", "--combined"
+    )
     assert proc.returncode == 0, proc.stderr
     assert "T5.1-c1" in proc.stdout
     assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "T5.1-c1.png",
         "T5.1-c1_plane.png",
         "T5.1-c1_separation.png",
         "deviation_ratio.png",

@@ -28,6 +28,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="write the PNGs here (default: DIR)")
     p.add_argument("--case", nargs="+", default=None, help="only these encounters")
     p.add_argument("--table", action="store_true", help="print the tables too")
+    p.add_argument(
+        "--combined", action="store_true", help="also <case>.png: both panels in one figure"
+    )
     p.add_argument("--dpi", type=int, default=110)
     return p
 
@@ -53,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
 
         print(format_comparison(table))
     out = args.directory if args.out is None else args.out
-    paths = write_figures(table, out, dpi=args.dpi)
+    paths = write_figures(table, out, dpi=args.dpi, combined=args.combined)
     for p in paths:
         print(p)
     return 0

@@ -9,6 +9,7 @@
 * :func:`ratio_figure` — one bar chart: each method's deviation ratios (cross-track, extra
   path length, delay) against the reference (``thesis-position``), median with a 10-90 %
   whisker, over the encounters where both plans are certified safe.
+* :func:`case_figure` — both per-encounter panels stacked in one figure (the README's).
 * :func:`write_figures` — all of them as PNG files into a directory.
 
 Colours follow the method's position in the table, the same in every figure.
@@ -30,7 +31,7 @@ from ..planning import Encounter, Plan
 from ..plotting import _COLOURS, plot_plane, plot_separation
 from .harness import ComparisonTable, summarise
 
-__all__ = ["plane_figure", "ratio_figure", "separation_figure", "write_figures"]
+__all__ = ["case_figure", "plane_figure", "ratio_figure", "separation_figure", "write_figures"]
 
 _KM = 1000.0
 _RATIO_LABELS = {
@@ -55,12 +56,7 @@ def _ordered(plans: Mapping[str, Plan], methods: Sequence[str] | None) -> dict[s
     return {m: plans[m] for m in methods if m in plans}
 
 
-def separation_figure(
-    encounter: Encounter, plans: Mapping[str, Plan], *, size: tuple[float, float] = (11.0, 5.0)
-) -> Figure:
-    """Separation against time for every method, zoomed on where the plans differ."""
-    fig = Figure(figsize=size, layout="constrained")
-    ax = fig.add_subplot()
+def _separation_axes(ax: Any, encounter: Encounter, plans: Mapping[str, Plan]) -> None:
     plot_separation(encounter, plans, ax)
     R = encounter.required_separation
     # zoom in time on where some curve is below the figure's top (4 R), padded
@@ -73,15 +69,21 @@ def separation_figure(
         lo, hi = float(t[close][0]), float(t[close][-1])
         pad = 0.15 * (hi - lo) + 1.0
         ax.set_xlim(max(0.0, lo - pad), min(encounter.horizon, hi + pad))
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9)
+    ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9)
     ax.set_title(f"Separation distance, every method — {encounter.name}")
+
+
+def separation_figure(
+    encounter: Encounter, plans: Mapping[str, Plan], *, size: tuple[float, float] = (11.0, 5.0)
+) -> Figure:
+    """Separation against time for every method, zoomed on where the plans differ."""
+    fig = Figure(figsize=size, layout="constrained")
+    _separation_axes(fig.add_subplot(), encounter, plans)
     return fig
 
 
-def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
-    """Paths in the plane; each method's circles at its own closest approach."""
-    fig = Figure(figsize=(13.0, 5.2), layout="constrained")
-    ax = fig.add_subplot()
+def _plane_axes(ax: Any, encounter: Encounter, plans: Mapping[str, Plan]) -> float:
+    """Draw the plane panel; return the framed data's width / height."""
     plot_plane(encounter, plans, ax, circles=False)
     labels = [f"{m} path" for m in plans]
     # overlapping paths stay visible: the first method drawn widest, the later ones thinner
@@ -122,17 +124,36 @@ def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
     ax.set_ylim(lo[1] - pad, hi[1] + pad)
     ax.set_aspect("equal", adjustable="box")
-    # size the figure to the data's aspect, the legend on the right
-    ratio = float((hi[0] - lo[0] + 2 * pad) / (hi[1] - lo[1] + 2 * pad))
-    w_ax = min(10.0, max(4.5, 4.5 * ratio))
-    fig.set_size_inches(w_ax + 4.8, min(7.0, max(3.0, w_ax / ratio)) + 0.9)
     ax.plot([], [], color="k", lw=1.2, label="circles at each method's closest approach:")
     ax.plot([], [], color="k", lw=1.2, label="   UAV solid (o), target dashed (v)")
-    inner = ax.get_legend()
-    if inner is not None:
-        inner.remove()
-    fig.legend(*ax.get_legend_handles_labels(), fontsize=7.5, loc="outside right upper")
+    ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(f"Paths and protective circles at closest approach — {encounter.name}")
+    return float((hi[0] - lo[0] + 2 * pad) / (hi[1] - lo[1] + 2 * pad))
+
+
+def _plane_size(ratio: float) -> tuple[float, float]:
+    """Axes width and height (in) for a panel of data aspect ``ratio``."""
+    w_ax = min(10.0, max(4.5, 4.5 * ratio))
+    return w_ax, min(7.0, max(3.0, w_ax / ratio))
+
+
+def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
+    """Paths in the plane; each method's circles at its own closest approach."""
+    fig = Figure(figsize=(13.0, 5.2), layout="constrained")
+    ratio = _plane_axes(fig.add_subplot(), encounter, plans)
+    w_ax, h_ax = _plane_size(ratio)
+    fig.set_size_inches(w_ax + 4.8, h_ax + 0.9)  # the legend on the right
+    return fig
+
+
+def case_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
+    """Both panels stacked: separation against time above, the plane below."""
+    w_ax, h_ax = 10.0, 4.0
+    fig = Figure(figsize=(w_ax + 5.0, 4.8 + h_ax + 1.2), layout="constrained")
+    subs: Any = fig.subfigures(2, 1, height_ratios=(4.8, h_ax + 1.2))
+    top, bottom = subs[0], subs[1]
+    _separation_axes(top.add_subplot(), encounter, plans)
+    _plane_axes(bottom.add_subplot(), encounter, plans)
     return fig
 
 
@@ -197,9 +218,12 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "encounter"
 
 
-def write_figures(table: ComparisonTable, directory: str | Path, *, dpi: int = 110) -> list[Path]:
-    """Per encounter ``<name>_separation.png`` and ``<name>_plane.png``, and
-    ``deviation_ratio.png``, into ``directory``; returns the paths written."""
+def write_figures(
+    table: ComparisonTable, directory: str | Path, *, dpi: int = 110, combined: bool = False
+) -> list[Path]:
+    """Per encounter ``<name>_separation.png`` and ``<name>_plane.png`` (and, with
+    ``combined``, both panels in ``<name>.png``), and ``deviation_ratio.png``, into
+    ``directory``; returns the paths written."""
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -208,11 +232,14 @@ def write_figures(table: ComparisonTable, directory: str | Path, *, dpi: int = 1
         if not plans:
             continue
         slug = _slug(enc.name)
-        for kind, fig in (
-            ("separation", separation_figure(enc, plans)),
-            ("plane", plane_figure(enc, plans)),
-        ):
-            path = out / f"{slug}_{kind}.png"
+        figs = [
+            (f"{slug}_separation.png", separation_figure(enc, plans)),
+            (f"{slug}_plane.png", plane_figure(enc, plans)),
+        ]
+        if combined:
+            figs.append((f"{slug}.png", case_figure(enc, plans)))
+        for fname, fig in figs:
+            path = out / fname
             fig.savefig(path, dpi=dpi)
             written.append(path)
     path = out / "deviation_ratio.png"
