@@ -16,7 +16,13 @@ from typing import Any
 from ..reporting import text_table
 from .harness import REFERENCES, ComparisonTable, summarise
 
-__all__ = ["case_table", "format_comparison", "summary_table"]
+__all__ = [
+    "case_table",
+    "format_comparison",
+    "markdown_records",
+    "markdown_summary",
+    "summary_table",
+]
 
 _BOUND_SHORT = {
     "turn_rate_max": "turn",
@@ -153,3 +159,52 @@ def format_comparison(table: ComparisonTable) -> str:
             parts.append(case_table(recs, title=head))
     parts.append(summary_table(summarise(table.records)))
     return "\n\n".join(parts)
+
+
+# --------------------------------------------------------------------------- markdown
+_MD_COLS: list[tuple[str, Any]] = [
+    ("status", lambda r: str(r.get("status"))),
+    ("min sep (m)", lambda r: _f(r.get("min_separation"), 1)),
+    ("cross-track (m)", lambda r: _f(r.get("max_cross_track"), 0)),
+    ("off route (m)", lambda r: _f(r.get("final_cross_track"), 0)),
+    ("extra length (m)", lambda r: _f(r.get("extra_path_length"), 0)),
+    ("delay (s)", lambda r: _f(r.get("delay"), 2)),
+    ("peak Δv (m/s)", lambda r: _f(r.get("peak_speed_change"), 1)),
+    ("turn rate (°/s)", _turn),
+    ("effort (m²/s³)", lambda r: _f(r.get("control_effort"), 1)),
+    ("bounds", _bounds),
+    ("time (s)", lambda r: _f(r.get("total_time"), 3)),
+]
+
+
+def _md(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def markdown_records(records: Sequence[Mapping[str, Any]]) -> str:
+    """Every record as one row of a markdown table (encounter, method, the main metrics)."""
+    rows = [
+        [str(r["encounter"]), str(r["method"])] + [fn(r) for _, fn in _MD_COLS] for r in records
+    ]
+    return _md(["case", "method"] + [c for c, _ in _MD_COLS], rows)
+
+
+def markdown_summary(summary: Mapping[str, Mapping[str, Any]]) -> str:
+    """The per-method summary as a markdown table (one row per method)."""
+    header = ["method", "safe", "violations", "false_safe", "cross-check fails",
+              "cross-track / thesis-position", "path length / thesis-position",
+              "delay / thesis-position", "Δv / thesis-speed", "median time (s)",
+              "p90 time (s)"]  # fmt: skip
+    rows = []
+    for m, s in summary.items():
+        r = s["ratios"]
+        rows.append([
+            m, _pct(s["success_rate"]), str(s["violations"]), str(s["false_safe"]),
+            str(s["crosscheck_failures"]), _f(r["cross_track_ratio"]["median"], 3),
+            _f(r["path_length_ratio"]["median"], 3), _f(r["delay_ratio"]["median"], 3),
+            _f(r["speed_change_ratio"]["median"], 3), _f(s["time"]["median"], 3),
+            _f(s["time"]["p90"], 3),
+        ])  # fmt: skip
+    return _md(header, rows)
