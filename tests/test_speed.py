@@ -450,3 +450,5 @@ def test_speed_figures(tmp_path, plans) -> None:
     fig = plot_plan(enc, plan, out, speed=True, dpi=40)
     assert out.stat().st_size > 5_000 and len(fig.axes) == 3
     assert len(plot_plan(enc, plan).axes) == 2  # the default is unchanged
+    ax = plot_speed_profile(enc, plan, limits=Limits(v_min=120.0, v_max=230.0))
+    assert any("v_max = 230" in t for t in ax.get_legend_handles_labels()[1])

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from .exceptions import ScenarioError
 from .kinematics import Trajectory
-from .planning import Encounter, Plan
+from .planning import Encounter, Limits, Plan
 
 __all__ = [
     "as_plan_dict",
@@ -346,14 +346,15 @@ def plot_speed_profile(
     *,
     n: int = 2000,
     nominal: bool = True,
-    limits: bool = True,
+    limits: bool | Limits = True,
 ) -> Axes:
     """Speed against time: the nominal flight (grey, dashed) and each plan.
 
     The nominal conflict is shaded, the key times of each plan's manoeuvre (``key_times()``,
     e.g. a speed change's start ``t1``, ``t2 = t_a`` and its end) are marked on its curve, and
-    ``limits=True`` draws the speed bounds of ``encounter.limits`` (``v_min``, ``v_max``).
-    Returns the axes.
+    ``limits=True`` draws the speed bounds of ``encounter.limits`` (``v_min``, ``v_max``); pass
+    a :class:`~ptcot_opt.planning.Limits` to draw those instead (e.g. the limits the plan was
+    made with), or ``False`` for none. Returns the axes.
     """
     ax = _new_axes(ax)
     pd = as_plan_dict(plans)
@@ -375,8 +376,9 @@ def plot_speed_profile(
             ax.plot(tk, vk, "o", color=col, ms=4, mec="k", mew=0.5)
             ax.annotate(f"{name}: {tk:.2f} s", (tk, vk), textcoords="offset points",
                         xytext=(5, 6 if j % 2 == 0 else -12), fontsize=7, color=col)  # fmt: skip
-    if limits:
-        lo, hi = encounter.limits.speed_bounds(encounter.v_nom)
+    if limits is not False:
+        lim = limits if isinstance(limits, Limits) else encounter.limits
+        lo, hi = lim.speed_bounds(encounter.v_nom)
         ax.axhline(hi, color=_TARGET, lw=1.0, ls=":", label=f"v_max = {hi:g} m/s")
         ax.axhline(lo, color=_TARGET, lw=1.0, ls="-.", label=f"v_min = {lo:g} m/s")
     ax.set_xlim(0.0, encounter.horizon)

@@ -541,7 +541,7 @@ def speed_change(
     }
     if chosen is None:
         inc_text = (
-            f"{incs[0]:g}..{incs[-1]:g} m/s² (step {a_step:g})"
+            f"{incs[0]:g}..{incs[-1]:g} m/s² in steps of {a_step:g}"
             if len(incs) > 1
             else f"{a_step:g} m/s²"
         )
