@@ -11,8 +11,10 @@ crossing. Limits per table make the thesis's own commands work as printed:
 
 * Tables 3.2 and 3.4: default :class:`Limits`.
 * Table 5.1: v in [50, 200] m/s.
-* Table 5.5: v in [100, 250] m/s, so acceleration (to at most 250 m/s from 200) is ruled out
-  and deceleration is used, as in §5.3.2.
+* Table 5.5: v in [100, 250] m/s. Acceleration to at most 250 m/s from 200 cannot clear
+  cases 1, 2 and 5, so the thesis's selection decelerates there, as in §5.3.2; in cases 3 and 4
+  (the 150 m/s target) 250 m/s does clear, so ``thesis`` accelerates, and the deceleration of
+  §5.3.2 is ``thesis-speed`` with ``branch="decelerate"`` (see benchmarks/REPRODUCTION.md).
 """
 
 from __future__ import annotations

@@ -20,6 +20,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..exceptions import ScenarioError
 from ..planning import Encounter, Plan, avoid
 from ..reporting import text_table
@@ -248,5 +250,12 @@ def run(args: argparse.Namespace) -> int:
         from ..plotting import plot_plan
 
         for e, p, path in zip(encounters, plans, paths, strict=True):
-            plot_plan(e, p, path)
+            plot_plan(e, p, path, speed=_changes_speed(e, p))
     return 0 if all(p.safe for p in plans) else 1
+
+
+def _changes_speed(encounter: Encounter, plan: Plan) -> bool:
+    """Whether the plan's speed varies (then the figure gets the speed-profile panel)."""
+    t = np.linspace(0.0, encounter.horizon, 601)
+    speed = np.hypot(*plan.trajectory.velocity(t).T)
+    return bool(np.ptp(speed) > 1e-3 * max(1.0, encounter.v_nom))
