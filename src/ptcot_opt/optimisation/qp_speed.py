@@ -379,13 +379,21 @@ def build_problem(
 # --------------------------------------------------------------------------- QP structure
 @dataclass(frozen=True, slots=True)
 class _Structure:
-    """The cached matrices of one (N, objective): A without separation rows, P's pattern."""
+    """The cached pieces of one (N, objective): the fixed rows of A as triplets, P's pattern.
+
+    Columns: ``σ_1..σ_N`` (0..N-1), ``e_1..e_N`` (N..2N-1), then ``z`` for min-peak
+    (``σ_0 = e_0 = 0`` are the fixed initial state and are not variables). ``fixed`` holds the
+    dynamics (zero cone, ``n_zero`` rows) and the acceleration rows; the speed rows (``v_*``)
+    and the min-peak rows are added per solve, where only the speed rows that the acceleration
+    bound can reach are kept.
+    """
 
     N: int
     objective: str
-    A: sp.csc_matrix
     n: int
     n_zero: int
+    fixed: tuple[IntArray, IntArray, FloatArray]  # (row, col, value) of the fixed rows
+    n_fixed: int
     rows: Mapping[str, slice]
     P_pattern: sp.csc_matrix
     P_terms: tuple[FloatArray, FloatArray, FloatArray]
@@ -396,18 +404,19 @@ _CACHE: dict[tuple[int, str], _Structure] = {}
 
 
 def build_structure(N: int, objective: str = "default") -> _Structure:
-    r"""Assemble (once per grid size and objective) the Clarabel matrices of the speed QP.
+    r"""Assemble (once per grid size and objective) the fixed part of the speed QP's matrices.
 
     **Variables** (deviation form, scaled): on the grid :math:`t_k = t_r + k h`,
-    :math:`\sigma_k = s_k - s^{nom}_k`, :math:`e_k = v_k - v^{nom}_k` (k = 0..N) and
-    :math:`\alpha_k = a_k - a_{nom}` (k = 0..N-1), divided by :math:`D = a_{max} h^2`,
-    :math:`U = a_{max} h` and :math:`a_{max}` so that every coefficient is O(1). In physical
-    units the constraints are:
+    :math:`\sigma_k = s_k - s^{nom}_k` and :math:`e_k = v_k - v^{nom}_k` for k = 1..N (at
+    k = 0 both are zero: the nominal state at the reaction time, eq. 4.18), divided by
+    :math:`D = a_{max} h^2` and :math:`U = a_{max} h` so that every coefficient is O(1). The
+    acceleration deviation of step k is not a variable: it is
+    :math:`\alpha_k = a_k - a_{nom} = (e_{k+1} - e_k)/h`. In physical units the constraints
+    are:
 
     * exact dynamics for piecewise-constant acceleration (thesis eq. 3.13 on each step):
-      :math:`s_{k+1} = s_k + v_k h + a_k h^2/2`, :math:`v_{k+1} = v_k + a_k h`, with
-      :math:`s_0, v_0` the nominal state at the reaction time (eq. 4.18: no change before
-      :math:`t_r`);
+      :math:`s_{k+1} = s_k + v_k h + a_k h^2/2 = s_k + h (v_k + v_{k+1})/2`, from the nominal
+      state at :math:`t_r` (eq. 4.18: no change before :math:`t_r`);
     * :math:`v_{min} \le v_k \le v_{max}` (eq. 4.16-4.17; exact in continuous time, since v is
       piecewise linear) and :math:`|a_k| \le a_{max}`;
     * separation (added per order by :func:`solve_sides`): at a sample
@@ -435,18 +444,13 @@ def build_structure(N: int, objective: str = "default") -> _Structure:
     if key in _CACHE:
         return _CACHE[key]
     t0 = time.perf_counter()
-    n_s = n_v = N + 1
-    n_a = N
-    n = n_s + n_v + n_a + (1 if objective == "min-peak" else 0)
-    iS = np.arange(n_s)
-    iV = n_s + np.arange(n_v)
-    iA = n_s + n_v + np.arange(n_a)
-    iZ = n - 1
+    n = 2 * N + (1 if objective == "min-peak" else 0)
+    iS = np.arange(N)  # sigma_1..sigma_N
+    iE = N + np.arange(N)  # e_1..e_N
     r_idx: list[IntArray] = []
     c_idx: list[IntArray] = []
     vals: list[FloatArray] = []
     rows: dict[str, slice] = {}
-    r = 0
 
     def add(rr: Any, cc: Any, vv: Any) -> None:
         arr = np.asarray(rr, dtype=np.int64)
@@ -455,52 +459,37 @@ def build_structure(N: int, objective: str = "default") -> _Structure:
         vals.append(np.broadcast_to(np.asarray(vv, dtype=float), arr.shape).astype(float))
 
     k = np.arange(N)
-    kk = np.arange(1, N + 1)
-    # zero cone: dynamics and the fixed initial state
-    add(r + k, iS[k + 1], 1.0)
-    add(r + k, iS[k], -1.0)
-    add(r + k, iV[k], -1.0)
-    add(r + k, iA[k], -0.5)
-    rows["dyn_s"] = slice(r, r + N)
-    r += N
-    add(r + k, iV[k + 1], 1.0)
-    add(r + k, iV[k], -1.0)
-    add(r + k, iA[k], -1.0)
-    rows["dyn_v"] = slice(r, r + N)
-    r += N
-    add([r, r + 1], [iS[0], iV[0]], 1.0)
-    rows["init"] = slice(r, r + 2)
-    r += 2
-    n_zero = r
-    # nonnegative cone (A x <= b)
-    for name, col, sign in (
-        ("a_hi", iA, 1.0),
-        ("a_lo", iA, -1.0),
-        ("v_hi", iV[kk], 1.0),
-        ("v_lo", iV[kk], -1.0),
-    ):
-        add(r + np.arange(N), col, sign)
+    k1 = np.arange(1, N)  # steps whose start state is a variable
+    # zero cone: sigma_{k+1} - sigma_k - (e_k + e_{k+1})/2 = 0 (scaled; sigma_0 = e_0 = 0)
+    add(k, iS[k], 1.0)
+    add(k1, iS[k1 - 1], -1.0)
+    add(k, iE[k], -0.5)
+    add(k1, iE[k1 - 1], -0.5)
+    rows["dyn"] = slice(0, N)
+    n_zero = N
+    # nonnegative cone (A x <= b): alpha_k = e_{k+1} - e_k within the acceleration bounds
+    r = N
+    for name, sign in (("a_hi", 1.0), ("a_lo", -1.0)):
+        add(r + k, iE[k], sign)
+        add(r + k1, iE[k1 - 1], -sign)
         rows[name] = slice(r, r + N)
         r += N
-    if objective == "min-peak":
-        for name, sign in (("peak_hi", 1.0), ("peak_lo", -1.0)):
-            add(r + np.arange(N), iV[kk], sign)
-            add(r + np.arange(N), np.full(N, iZ), -1.0)
-            rows[name] = slice(r, r + N)
-            r += N
-    A = sp.csc_matrix(
-        (np.concatenate(vals), (np.concatenate(r_idx), np.concatenate(c_idx))), shape=(r, n)
-    )
-    A.sort_indices()
-    # P (upper triangle), 1/2 x'Px: speed integral, acceleration, terminal lag (disjoint).
-    # exact: int over a step of e^2 = h/3 (e_k^2 + e_k e_{k+1} + e_{k+1}^2)
-    diag_e = np.full(N + 1, 4.0 / 3.0)
-    diag_e[[0, -1]] = 2.0 / 3.0
-    pr = np.concatenate([iV, iV[:-1], iA, [iS[-1]]])
-    pc = np.concatenate([iV, iV[1:], iA, [iS[-1]]])
-    term_e = np.concatenate([diag_e, np.full(N, 1.0 / 3.0), np.zeros(N), [0.0]])
-    term_a = np.concatenate([np.zeros(2 * N + 1), np.full(N, 2.0), [0.0]])
-    term_T = np.concatenate([np.zeros(3 * N + 1), [2.0]])
+    rr = np.concatenate(r_idx)
+    cc = np.concatenate(c_idx)
+    vv = np.concatenate(vals)
+    order = np.lexsort((cc, rr))
+    # P (upper triangle), 1/2 x'Px: speed integral, acceleration, terminal lag.
+    # exact: int over a step of e^2 = h/3 (e_k^2 + e_k e_{k+1} + e_{k+1}^2); with e_0 = 0
+    # the first step contributes e_1^2 / 3 only. alpha_k^2 = (e_{k+1} - e_k)^2.
+    diag_e = np.full(N, 4.0 / 3.0)
+    diag_e[-1] = 2.0 / 3.0
+    diag_a = np.full(N, 4.0)
+    diag_a[-1] = 2.0
+    pr = np.concatenate([iE, iE[:-1], [iS[-1]]])
+    pc = np.concatenate([iE, iE[1:], [iS[-1]]])
+    term_e = np.concatenate([diag_e, np.full(N - 1, 1.0 / 3.0), [0.0]])
+    term_a = np.concatenate([diag_a, np.full(N - 1, -2.0), [0.0]])
+    term_T = np.concatenate([np.zeros(2 * N - 1), [2.0]])
     # the permutation from our coordinate order to CSC order: new weights cost one gather
     P_idx = sp.csc_matrix((np.arange(pr.size, dtype=float) + 1.0, (pr, pc)), shape=(n, n))
     P_idx.sort_indices()
@@ -508,9 +497,10 @@ def build_structure(N: int, objective: str = "default") -> _Structure:
     struct = _Structure(
         N=N,
         objective=objective,
-        A=A,
         n=n,
         n_zero=n_zero,
+        fixed=(rr[order], cc[order], vv[order]),
+        n_fixed=r,
         rows=rows,
         P_pattern=P_idx,
         P_terms=(term_e[perm], term_a[perm], term_T[perm]),
@@ -586,6 +576,7 @@ def _settings(refine: bool = False) -> Any:
     st.iterative_refinement_enable = refine
     st.max_iter = 200
     st.time_limit = 10.0
+    st.max_threads = 1  # qdldl is serial; no thread pool to start
     return st
 
 
@@ -651,14 +642,7 @@ def solve_sides(
     """
     t0 = time.perf_counter()
     N, h, amax = prob.N, prob.h, prob.a_max
-    struct = build_structure(N, objective)
-    D, U = amax * h * h, amax * h
-    c2 = (U / prob.V) ** 2
-    sl = struct.rows
-    b = np.zeros(struct.A.shape[0])
-    a_hi = amax * (1.0 - _SHRINK)
-    b[sl["a_hi"]] = (a_hi - prob.a_nom) / amax
-    b[sl["a_lo"]] = (a_hi + prob.a_nom) / amax
+    U = amax * h
     span = prob.v_hi - prob.v_lo
     v_hi = prob.v_hi - _SHRINK * span
     v_lo = prob.v_lo + _SHRINK * span
@@ -667,24 +651,90 @@ def solve_sides(
     lo = (vn - v_lo) / U
     if peak_cap is not None:
         up, lo = np.minimum(up, peak_cap / U), np.minimum(lo, peak_cap / U)
+        k_up = k_lo = np.arange(N)
     else:  # a speed bound the acceleration bound cannot reach by t_k is redundant: drop it
         reach = amax * (prob.t[1:] - prob.t_r)
         v_r = prob.v_nom[0]
-        up = np.where(v_r + reach < v_hi, _INF, up)
-        lo = np.where(v_r - reach > v_lo, _INF, lo)
-    b[sl["v_hi"]] = up
-    b[sl["v_lo"]] = lo
-    # separation rows: sgn * (sigma_k + d e_k + d^2/2 alpha_k) <= sgn * bound / D
+        k_up = np.flatnonzero(v_r + reach >= v_hi)
+        k_lo = np.flatnonzero(v_r - reach <= v_lo)
+    t_build = time.perf_counter() - t0
+    raw, x, iters, t_setup, t_solve, t_asm = _solve_once(
+        prob, rows, objective, w_a, w_T, up, lo, k_up, k_lo
+    )
+    t_build += t_asm
+    status = map_status(raw)
+    if x is None or status not in (Status.OPTIMAL, Status.FEASIBLE):
+        z = np.zeros(N + 1)
+        return QPSolution(
+            status, raw, z, z, np.zeros(N), math.inf, iters, t_build + t_setup, t_solve
+        )
+    sigma = np.concatenate([[0.0], x[:N]]) * amax * h * h
+    e_hat = np.concatenate([[0.0], x[N : 2 * N]])
+    alpha = np.diff(e_hat) * amax
+    value = float(x[-1] * U) if objective == "min-peak" else math.nan
+    return QPSolution(
+        status, raw, sigma, e_hat * U, alpha, value, iters, t_build + t_setup, t_solve
+    )
+
+
+def _solve_once(
+    prob: SpeedProblem,
+    rows: Rows,
+    objective: str,
+    w_a: float,
+    w_T: float,
+    up: FloatArray,
+    lo: FloatArray,
+    k_up: IntArray,
+    k_lo: IntArray,
+) -> tuple[str, FloatArray | None, int, float, float, float]:
+    """Assemble the QP with the speed rows ``k_up``/``k_lo`` and run Clarabel once:
+    ``(raw, x, iterations, setup, solve, assembly time)`` (scaled ``x``)."""
+    t0 = time.perf_counter()
+    N, h, amax = prob.N, prob.h, prob.a_max
+    struct = build_structure(N, objective)
+    D, U = amax * h * h, amax * h
+    c2 = (U / prob.V) ** 2
+    fr, fc, fv = struct.fixed
+    a_hi = amax * (1.0 - _SHRINK)
+    b_fixed = np.zeros(struct.n_fixed)
+    b_fixed[struct.rows["a_hi"]] = (a_hi - prob.a_nom) / amax
+    b_fixed[struct.rows["a_lo"]] = (a_hi + prob.a_nom) / amax
+    # speed rows: +-e_k <= bound (column N + k - 1 holds e_k, k = 1..N)
+    r = struct.n_fixed
+    n_up, n_lo = k_up.size, k_lo.size
+    parts_r = [fr, r + np.arange(n_up), r + n_up + np.arange(n_lo)]
+    parts_c = [fc, N + k_up, N + k_lo]
+    parts_v = [fv, np.ones(n_up), -np.ones(n_lo)]
+    parts_b = [b_fixed, up[k_up], lo[k_lo]]
+    r += n_up + n_lo
+    if objective == "min-peak":  # +-e_k - z <= 0
+        kk = np.arange(N)
+        for sign in (1.0, -1.0):
+            parts_r += [r + kk, r + kk]
+            parts_c += [N + kk, np.full(N, 2 * N)]
+            parts_v += [np.full(N, sign), np.full(N, -1.0)]
+            parts_b.append(np.zeros(N))
+            r += N
+    # separation rows: sgn * (sigma_k + (d - d^2/2) e_k + d^2/2 e_{k+1}) <= sgn * bound / D,
+    # i.e. s(t_k + d h) = s_k + v_k d h + a_k (d h)^2 / 2 with a_k = (v_{k+1} - v_k) / h
     m = len(rows)
     sgn = np.where(rows.side == BEFORE, -1.0, 1.0)
-    has_a = rows.d > 0.0
-    ri = np.concatenate([np.arange(m), np.flatnonzero(has_a), np.flatnonzero(has_a)])
-    ci = np.concatenate(
-        [rows.k, N + 1 + rows.k[has_a], 2 * N + 2 + np.minimum(rows.k[has_a], N - 1)]
+    j = np.arange(m)
+    k, d = rows.k, rows.d
+    on_s = k >= 1  # sigma_0 = e_0 = 0
+    on_e0 = on_s & (d > 0.0)
+    on_e1 = d > 0.0
+    parts_r += [r + j[on_s], r + j[on_e0], r + j[on_e1]]
+    parts_c += [k[on_s] - 1, N + k[on_e0] - 1, N + k[on_e1]]
+    parts_v += [sgn[on_s], (sgn * (d - 0.5 * d * d))[on_e0], (sgn * 0.5 * d * d)[on_e1]]
+    parts_b.append(sgn * rows.bound / D)
+    r += m
+    A = sp.csc_matrix(
+        (np.concatenate(parts_v), (np.concatenate(parts_r), np.concatenate(parts_c))),
+        shape=(r, struct.n),
     )
-    vv = np.concatenate([sgn, (sgn * rows.d)[has_a], (sgn * 0.5 * rows.d**2)[has_a]])
-    A = sp.vstack([struct.A, sp.csc_matrix((vv, (ri, ci)), shape=(m, struct.n))], format="csc")
-    b = np.concatenate([b, sgn * rows.bound / D])
+    b = np.concatenate(parts_b)
     q = np.zeros(struct.n)
     if objective == "min-peak":
         P = sp.csc_matrix((struct.n, struct.n))
@@ -695,17 +745,7 @@ def solve_sides(
         P.data = te + (w_a / c2) * ta + (w_T * h / prob.T) * tT
     t_build = time.perf_counter() - t0
     raw, x, iters, t_setup, t_solve = _run_clarabel(P, q, A, b, struct.n_zero)
-    status = map_status(raw)
-    if x is None or status not in (Status.OPTIMAL, Status.FEASIBLE):
-        z = np.zeros(N + 1)
-        return QPSolution(
-            status, raw, z, z, np.zeros(N), math.inf, iters, t_build + t_setup, t_solve
-        )
-    sigma = x[: N + 1] * D
-    e = x[N + 1 : 2 * N + 2] * U
-    alpha = x[2 * N + 2 : 3 * N + 2] * amax
-    value = float(x[-1] * U) if objective == "min-peak" else math.nan
-    return QPSolution(status, raw, sigma, e, alpha, value, iters, t_build + t_setup, t_solve)
+    return raw, x, iters, t_setup, t_solve, t_build
 
 
 # --------------------------------------------------------------------------- evaluation
