@@ -770,17 +770,39 @@ def profile_cost(prob: SpeedProblem, alpha: FloatArray, *, w_a: float, w_T: floa
     return speed / (V * V * T) + w_a * acc / (prob.a_max**2 * T) + w_T * (sigma[-1] / (V * T)) ** 2
 
 
+def _breakpoint_states(
+    traj: Trajectory, horizon: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``traj.windows(horizon)`` and the position, velocity and acceleration there.
+
+    At a breakpoint inside the horizon these are the stored start state of its piece (what
+    ``traj.position`` etc. return there, right-continuous); only the horizon is evaluated.
+    """
+    times = traj.windows(horizon)
+    m = times.size - 1  # pieces starting in [0, horizon)
+    if m > traj.n_segments:  # the constant-velocity tail starts inside the horizon
+        return times, traj.position(times), traj.velocity(times), traj.acceleration(times)
+    tail = np.array([horizon])
+    return (
+        times,
+        np.vstack([traj.p[:m], traj.position(tail)]),
+        np.vstack([traj.v[:m], traj.velocity(tail)]),
+        np.vstack([traj.a[:m], traj.acceleration(tail)]),
+    )
+
+
 def _arrival_time(times: FloatArray, s: FloatArray, v: FloatArray, a: FloatArray, goal: float):
     """First time the along-track distance reaches ``goal`` (segments, then a constant tail)."""
     if goal <= s[0]:
         return 0.0
-    for j in range(times.size - 1):
-        if s[j + 1] >= goal:
-            c = np.roots([0.5 * a[j], v[j], s[j] - goal]) if a[j] != 0 else [(goal - s[j]) / v[j]]
-            dt = times[j + 1] - times[j]
-            good = [float(r.real) for r in np.atleast_1d(c) if abs(np.imag(r)) < 1e-9]
-            good = [r for r in good if -1e-9 <= r <= dt + 1e-9]
-            return float(times[j] + (min(good) if good else dt))
+    reached = np.flatnonzero(s[1:] >= goal)
+    if reached.size:
+        j = int(reached[0])
+        c = np.roots([0.5 * a[j], v[j], s[j] - goal]) if a[j] != 0 else [(goal - s[j]) / v[j]]
+        dt = times[j + 1] - times[j]
+        good = [float(r.real) for r in np.atleast_1d(c) if abs(np.imag(r)) < 1e-9]
+        good = [r for r in good if -1e-9 <= r <= dt + 1e-9]
+        return float(times[j] + (min(good) if good else dt))
     if v[-1] <= 0:
         return math.nan
     return float(times[-1] + (goal - s[-1]) / v[-1])
@@ -960,6 +982,7 @@ class _Attempt:
     build_time: float = 0.0
     solve_time: float = 0.0
     check_time: float = 0.0
+    certificate: Certificate | None = None  # the exact check of ``trajectory``
     added: int = 0
     first_value: float = math.inf  # the sampled optimum before any re-sampling
 
@@ -1075,6 +1098,7 @@ class QPSpeed:
         prob: SpeedProblem,
         order: _Order,
         encounter: Encounter,
+        limits: Limits,
         opts: Mapping[str, Any],
         incumbent: float,
     ) -> _Attempt:
@@ -1082,7 +1106,6 @@ class QPSpeed:
         att = _Attempt(order=order)
         rows = order.rows
         objective, w_a, w_T = opts["objective"], opts["w_a"], opts["w_T"]
-        R = encounter.required_separation
         for rnd in range(opts["max_rounds"] + 1):
             att.rounds = rnd
             sol = solve_sides(prob, rows, objective=objective, w_a=w_a, w_T=w_T)
@@ -1122,8 +1145,12 @@ class QPSpeed:
                 att.note = "bound: its sampled optimum is no better than a certified plan"
                 return att
             tc = time.perf_counter()
-            lost = window_violations(traj, prob, R)
+            # the full exact certificate: its loss intervals drive the re-sampling, and the
+            # last one is the plan's own certificate (no second check of the same plan)
+            cert = verify(traj, encounter, limits)
             att.check_time += time.perf_counter() - tc
+            att.certificate = cert
+            lost = list(cert.violations)
             if not lost:
                 att.certified = True
                 return att
@@ -1229,7 +1256,9 @@ class QPSpeed:
             if opts["prune"] and cand.lower_bound >= inc:
                 pruned.append(cand.name)
                 continue
-            att = self._attempt(prob, cand, encounter, opts, inc if opts["prune"] else math.inf)
+            att = self._attempt(
+                prob, cand, encounter, limits, opts, inc if opts["prune"] else math.inf
+            )
             attempts.append(att)
             if att.status is Status.INFEASIBLE:
                 infeasible.append(f"{cand.name}: infeasible (Clarabel: {att.raw_status})")
@@ -1241,9 +1270,11 @@ class QPSpeed:
         cert: Certificate | None = None
         t_verify = 0.0
         if best is not None and best.trajectory is not None:
-            tv = time.perf_counter()
-            cert = verify(best.trajectory, encounter, limits)
-            t_verify = time.perf_counter() - tv
+            cert = best.certificate  # the certification loop's last exact check of this plan
+            if cert is None or not cert.covers(best.trajectory, encounter, limits):
+                tv = time.perf_counter()
+                cert = verify(best.trajectory, encounter, limits)
+                t_verify = time.perf_counter() - tv
         lead = best or (attempts[0] if attempts else None)
         stats = SolveStats(
             build_time=t_prob + sum(a.build_time for a in attempts),
@@ -1330,29 +1361,17 @@ class QPSpeed:
     ) -> SpeedProfile:
         traj = att.trajectory if att.trajectory is not None else encounter.nominal()
         alpha = att.alpha if att.alpha is not None else np.zeros(prob.N)
-        times = traj.windows(encounter.horizon)
-        speeds = np.hypot(*traj.velocity(times).T)
+        H = encounter.horizon
+        times, pos, vel, acc = _breakpoint_states(traj, H)
+        speeds = np.hypot(*vel.T)
         dev = speeds - (prob.v0 + prob.a_nom * times)
         k = int(np.argmax(np.abs(dev)))
         sigma, _ = _profile(prob, alpha)
         u = prob.direction
         goal = float((encounter.goal_point - prob.origin) @ u)
-        t_arr = _arrival_time(
-            times,
-            (traj.position(times) - prob.origin) @ u,
-            speeds,
-            traj.acceleration(times) @ u,
-            goal,
-        )
-        nom = encounter.nominal()
-        tn = nom.windows(encounter.horizon)
-        t_nom = _arrival_time(
-            tn,
-            (nom.position(tn) - prob.origin) @ u,
-            nom.velocity(tn) @ u,
-            nom.acceleration(tn) @ u,
-            goal,
-        )
+        t_arr = _arrival_time(times, (pos - prob.origin) @ u, speeds, acc @ u, goal)
+        tn, pn, vn, an = _breakpoint_states(encounter.nominal(), H)
+        t_nom = _arrival_time(tn, (pn - prob.origin) @ u, vn @ u, an @ u, goal)
         return SpeedProfile(
             times=tuple(float(x) for x in times),
             speeds=tuple(float(x) for x in speeds),
@@ -1397,7 +1416,9 @@ class QPSpeed:
                 message=f"order {a.order.name}: {a.note}" + witness,
                 trajectory=traj,
                 manoeuvre=self._manoeuvre(encounter, prob, a, objective, ref),
-                certificate=verify(traj, encounter, limits),
+                certificate=a.certificate
+                if a.certificate is not None and a.certificate.covers(traj, encounter, limits)
+                else verify(traj, encounter, limits),
                 objective=a.value,
                 stats=stats,
                 method=self.name,
