@@ -17,7 +17,10 @@ Where the work runs
 A task is one encounter with every method, so the methods of an encounter run in the same
 worker, one after the other. Records are put back in encounter order, then method order,
 whatever the order of completion, so the output is deterministic for a suite apart from the
-timings (``build_time``, ``solve_time``, ``total_time`` and what is computed from them).
+timings (``build_time``, ``solve_time``, ``total_time`` and what is computed from them), as long
+as every planner is stateless: a planner that warm-starts from its previous solve in the same
+process (a cached solver problem) gives answers that depend on which encounters that worker
+ran before, so they can differ, within its solver tolerance, between worker counts.
 
 Method specs
 ------------
@@ -315,7 +318,11 @@ def run_campaign(
         "sample_dt": float(sample_dt),
         "wall_time": wall,
         "machine": machine_info(),
-        "note": "timings depend on the machine and its load; everything else is reproducible",
+        "note": (
+            "timings depend on the machine and its load; the rest is reproducible for a seed "
+            "when every planner is stateless (a planner that warm-starts from its previous "
+            "solve in the same process depends on which encounters a worker ran before)"
+        ),
     }
     info.update(meta or {})
     return CampaignResult(records=records, summary=summary, meta=info)
