@@ -3,17 +3,25 @@
 Usage::
 
     .venv/bin/python benchmarks/bench_qp_speed.py [--repeat 15] [--out FILE.json]
+        [--baseline OLD_qp_speed.py]
 
 For each case it times ``avoid(enc, "qp-speed")`` (median of ``--repeat`` runs after one warm
 run that fills the structure cache; dt = 1 s, 300 s horizon, every passing order enumerated,
-the thesis's per-table limits, default objective). The whole call includes ``avoid``'s
-nominal conflict test and its own final certificate. Its parts are reported apart, as medians:
+the thesis's per-table limits, default objective), both as process CPU time
+(``time.process_time``) and wall time (``perf_counter``): the machine is shared, so wall
+times include waiting for a core. The whole call includes ``avoid``'s nominal conflict test.
+Its parts are reported apart, as medians (wall time):
 
 * ``build``: problem sampling, assembling the order's rows and Clarabel's setup;
 * ``solve``: Clarabel's iterations;
-* ``check``: the exact window check of the certification loop; ``verify``: the planner's
-  final full-horizon ``verify()``;
+* ``check``: the exact ``verify()`` of the certification loop (its last one is the plan's
+  certificate); ``verify``: a separate final ``verify()`` (0 when the loop's is reused);
 * ``cold build``: building the cached structure (once per grid size and objective).
+
+``--baseline FILE`` loads another version of ``qp_speed.py`` (e.g. ``git show
+f7dda5e:src/ptcot_opt/optimisation/qp_speed.py > /tmp/qp_speed_old.py``) and times it
+interleaved with the installed one, run for run, so that both see the same load; it also
+reports how far apart their objectives, peaks and minimum separations are.
 
 Also timed: ``prune=False`` (every order solved and certified) and ``objective="min-peak"``.
 The quality table compares the peak speed change with the thesis's printed new speed (Tables
@@ -25,11 +33,13 @@ tables and the machine (with its load average: the machine is shared), and write
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import platform
 import statistics
 import subprocess
+import sys
 import time
 from typing import Any
 
@@ -75,14 +85,96 @@ def machine() -> dict[str, Any]:
     }
 
 
-def _runs(enc: Any, repeat: int, **opts: Any) -> tuple[list[float], list[Any]]:
-    avoid(enc, "qp-speed", **opts)  # warm: structure cache, imports
-    times, plans = [], []
+def _runs(
+    enc: Any, repeat: int, method: Any = "qp-speed", **opts: Any
+) -> tuple[list[float], list[Any], list[float]]:
+    """Wall times, plans and process CPU times of ``repeat`` runs after one warm run."""
+    avoid(enc, method, **opts)  # warm: structure cache, imports
+    times, plans, cpu = [], [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        plans.append(avoid(enc, "qp-speed", **opts))
+        t0, c0 = time.perf_counter(), time.process_time()
+        plans.append(avoid(enc, method, **opts))
+        cpu.append(time.process_time() - c0)
         times.append(time.perf_counter() - t0)
-    return times, plans
+    return times, plans, cpu
+
+
+def load_baseline(path: str) -> Any:
+    """A planner from another version of qp_speed.py, imported inside the package."""
+    name = "ptcot_opt.optimisation._qp_speed_baseline"
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"--baseline: cannot import {path}")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod.QPSpeed()
+
+
+def compare(baseline: Any, repeat: int) -> dict[str, Any]:
+    """Interleaved timing of the baseline planner and the installed one, case by case."""
+    rows = []
+    new = "qp-speed"
+    for table, case in PRINTED:
+        enc = scenarios.thesis(table, case)
+        avoid(enc, baseline)
+        avoid(enc, new)
+        t = {"before": ([], []), "after": ([], [])}
+        plans: dict[str, Any] = {}
+        for _ in range(repeat):
+            for key, method in (("before", baseline), ("after", new)):
+                t0, c0 = time.perf_counter(), time.process_time()
+                plans[key] = avoid(enc, method)
+                t[key][1].append(time.process_time() - c0)
+                t[key][0].append(time.perf_counter() - t0)
+        a, b = plans["before"], plans["after"]
+        med = statistics.median
+        rows.append(
+            {
+                "case": f"{table}/{case}",
+                "before_cpu_ms": 1e3 * med(t["before"][1]),
+                "before_wall_ms": 1e3 * med(t["before"][0]),
+                "after_cpu_ms": 1e3 * med(t["after"][1]),
+                "after_wall_ms": 1e3 * med(t["after"][0]),
+                "before_iterations": a.stats.iterations,
+                "after_iterations": b.stats.iterations,
+                "same_status": a.status is b.status,
+                "same_orders": a.manoeuvre.orders == b.manoeuvre.orders,
+                "rel_objective_diff": abs(a.objective - b.objective) / abs(a.objective),
+                "peak_diff": abs(a.manoeuvre.peak_change - b.manoeuvre.peak_change),
+                "min_separation_diff": abs(a.min_separation - b.min_separation),
+                "load_average": os.getloadavg(),
+            }
+        )
+    return {"repeat": repeat, "rows": rows}
+
+
+def compare_markdown(res: dict[str, Any]) -> str:
+    out = [
+        "| case | before CPU (ms) | before wall | after CPU (ms) | after wall | iters before/after "
+        "| same status, order | rel. objective diff | peak diff (m/s) | min sep diff (m) | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in res["rows"]:
+        out.append(
+            f"| {r['case']} | {r['before_cpu_ms']:.1f} | {r['before_wall_ms']:.1f} "
+            f"| {r['after_cpu_ms']:.1f} | {r['after_wall_ms']:.1f} "
+            f"| {r['before_iterations']}/{r['after_iterations']} "
+            f"| {'yes' if r['same_status'] and r['same_orders'] else 'NO'} "
+            f"| {r['rel_objective_diff']:.1e} | {r['peak_diff']:.1e} "
+            f"| {r['min_separation_diff']:.1e} | {r['load_average'][0]:.2f} |"
+        )
+    med = statistics.median
+    rows = res["rows"]
+    out.append("")
+    out.append(
+        f"Median over the cases, CPU: {med(r['before_cpu_ms'] for r in rows):.1f} ms before, "
+        f"{med(r['after_cpu_ms'] for r in rows):.1f} ms after; wall: "
+        f"{med(r['before_wall_ms'] for r in rows):.1f} ms before, "
+        f"{med(r['after_wall_ms'] for r in rows):.1f} ms after (median of {res['repeat']} "
+        "interleaved runs per case)."
+    )
+    return "\n".join(out)
 
 
 def bench(repeat: int) -> dict[str, Any]:
@@ -94,12 +186,12 @@ def bench(repeat: int) -> dict[str, Any]:
     cold = time.perf_counter() - t0
     for (table, case), printed in PRINTED.items():
         enc = scenarios.thesis(table, case)
-        times, plans = _runs(enc, repeat)
+        times, plans, cpu = _runs(enc, repeat)
         plan = plans[-1]
         med = statistics.median
         st = [p.stats for p in plans]
-        t_np, _ = _runs(enc, max(3, repeat // 3), prune=False)
-        t_mp, mp = _runs(enc, max(3, repeat // 3), objective="min-peak")
+        t_np, _, _ = _runs(enc, max(3, repeat // 3), prune=False)
+        t_mp, mp, _ = _runs(enc, max(3, repeat // 3), objective="min-peak")
         ref_peak = None
         if have_ref:
             ref = avoid(enc, "thesis-speed")
@@ -110,6 +202,8 @@ def bench(repeat: int) -> dict[str, Any]:
                 "case": f"{table}/{case}",
                 "status": str(plan.status),
                 "avoid_ms": 1e3 * med(times),
+                "avoid_cpu_ms": 1e3 * med(cpu),
+                "load_average": os.getloadavg(),
                 "build_ms": 1e3 * med(s.build_time for s in st),
                 "solve_ms": 1e3 * med(s.solve_time for s in st),
                 "check_ms": 1e3 * med(s.extra["check_time"] for s in st),
@@ -136,21 +230,24 @@ def bench(repeat: int) -> dict[str, Any]:
 
 def markdown(res: dict[str, Any]) -> str:
     out = [
-        "| case | avoid (ms) | build | solve | check | verify | iters | orders solved | rounds "
-        "| prune=False (ms) | min-peak (ms) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| case | avoid CPU (ms) | avoid wall (ms) | build | solve | check | verify | iters "
+        "| orders solved | rounds | prune=False (ms) | min-peak (ms) | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in res["rows"]:
         out.append(
-            f"| {r['case']} | {r['avoid_ms']:.1f} | {r['build_ms']:.1f} | {r['solve_ms']:.1f} "
+            f"| {r['case']} | {r['avoid_cpu_ms']:.1f} | {r['avoid_ms']:.1f} "
+            f"| {r['build_ms']:.1f} | {r['solve_ms']:.1f} "
             f"| {r['check_ms']:.1f} | {r['verify_ms']:.1f} | {r['iterations']} "
             f"| {r['solved_orders']} | {r['rounds']} | {r['no_prune_ms']:.1f} "
-            f"| {r['min_peak_ms']:.1f} |"
+            f"| {r['min_peak_ms']:.1f} | {r['load_average'][0]:.2f} |"
         )
     med = statistics.median(r["avoid_ms"] for r in res["rows"])
+    med_cpu = statistics.median(r["avoid_cpu_ms"] for r in res["rows"])
     out.append("")
     out.append(
-        f"Median over the cases: {med:.1f} ms per avoid(); cold structure build "
+        f"Median over the cases: {med_cpu:.1f} ms CPU, {med:.1f} ms wall per avoid(); "
+        "cold structure build "
         f"{res['cold_build_ms']:.1f} ms (once per grid size and objective)."
     )
     out.append("")
@@ -180,9 +277,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--out", type=str, default="")
+    ap.add_argument("--baseline", type=str, default="", help="another qp_speed.py to compare")
     args = ap.parse_args()
     res = bench(args.repeat)
+    if args.baseline:
+        res["compare"] = compare(load_baseline(args.baseline), args.repeat)
     print(markdown(res))
+    if args.baseline:
+        print()
+        print(compare_markdown(res["compare"]))
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             json.dump(res, fh, indent=2)

@@ -773,7 +773,15 @@ class _NLPBase:
                     f"can start (t={t_free:.2f} s, reaction_time={limits.reaction_time} s)",
                     time.perf_counter() - t_begin,
                 )
-        ipopt = {"max_iter": o.max_iter, "tol": o.tol, "acceptable_tol": max(1e-5, 10 * o.tol)}
+        ipopt: dict[str, Any] = {
+            "max_iter": o.max_iter,
+            "tol": o.tol,
+            "acceptable_tol": max(1e-5, 10 * o.tol),
+            # no forced iterative-refinement step per KKT solve: IPOPT still refines when the
+            # residual test asks for it. On the thesis suite: the same iterates (same
+            # iteration counts and objectives), 12-17 % less time per iteration
+            "min_refinement_steps": 0,
+        }
         ipopt.update(dict(o.ipopt))
         struct = self.form.structure(s)
         key = (self.form.mode, o.n_steps, struct, tuple(sorted(ipopt.items())))
@@ -957,7 +965,9 @@ class NLPHeading(_NLPBase):
     Options: ``n_steps`` (150), ``w_cross_track`` (1), ``w_lag`` (0.05), ``w_effort`` (0.01),
     ``sides`` ("both", "thesis", "mirror"), ``warm_start`` (True; False starts from the nominal
     path), ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
-    ``max_rounds`` (5 certification rounds), ``max_iter`` (500), ``tol`` (1e-7);
+    ``max_rounds`` (5 certification rounds), ``max_iter`` (500), ``tol`` (1e-7), ``ipopt``
+    (extra IPOPT options, which override the defaults set here: ``max_iter``, ``tol``,
+    ``acceptable_tol`` and ``min_refinement_steps=0``);
     ``fixed_arrival`` must stay False (constant speed cannot arrive on time after a deviation).
     """
 
