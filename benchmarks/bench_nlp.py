@@ -3,6 +3,7 @@
 Usage::
 
     .venv/bin/python benchmarks/bench_nlp.py [--repeat 5] [--tables 5.1 5.5] [--out FILE.json]
+        [--no-scp] [--no-cold] [--compare-ipopt '{"min_refinement_steps": 1}']
 
 For each thesis case it times the whole ``avoid(enc, method)`` call (default options: both turn
 sides, a 150-step grid over the 300 s horizon, the thesis's per-table limits with 3°/s and
@@ -15,7 +16,14 @@ Quality (one run per case): status, the maximum cross-track deviation against ou
 arrival delay, peak turn rate, chosen side and whether the thesis's rule picked it. Then warm
 against cold starts (``warm_start=False``: from the nominal path, one solve) and scp-path
 against nlp-path (time and objective, same grid). Prints markdown and the machine (with its
-load average: the machine is shared); ``--out`` writes JSON.
+load average: the machine is shared); ``--out`` writes JSON. Times are wall times
+(``perf_counter``) and process CPU times (``process_time``); on the shared machine wall times
+include waiting for a core.
+
+``--compare-ipopt JSON`` times the default options against ``ipopt=JSON`` run for run
+(interleaved, so both see the same load) and reports whether the plans agree (status, side,
+objective): ``'{"min_refinement_steps": 1}'`` restores IPOPT's own default, i.e. the options
+before that default was changed here.
 """
 
 from __future__ import annotations
@@ -61,14 +69,76 @@ def machine() -> dict[str, Any]:
     }
 
 
-def timed(enc: Any, method: str, repeat: int, **kw: Any) -> tuple[Any, list[float]]:
+def timed(
+    enc: Any, method: str, repeat: int, cpu: list[float] | None = None, **kw: Any
+) -> tuple[Any, list[float]]:
+    """The last plan and the wall times of ``repeat`` runs (process CPU times into ``cpu``)."""
     plan = avoid(enc, method, **kw)  # builds (once per grid) and fills the caches
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         plan = avoid(enc, method, **kw)
+        if cpu is not None:
+            cpu.append(time.process_time() - c0)
         times.append(time.perf_counter() - t0)
     return plan, times
+
+
+def compare_ipopt(suite: Any, repeat: int, other: dict[str, Any]) -> list[dict[str, Any]]:
+    """Default options against ``ipopt=other``, interleaved run for run."""
+    rows = []
+    print(f"\ndefault (after) against ipopt={other} (before), interleaved\n")
+    print(
+        "| case | method | before CPU ms | before wall | after CPU ms | after wall "
+        "| iters before/after | same side, status | rel. objective diff | load |"
+    )
+    print("|" + "---|" * 10)
+    for enc in suite:
+        for method in ("nlp-heading", "nlp-path"):
+            runs = {"before": {"ipopt": other}, "after": {}}
+            for kw in runs.values():
+                avoid(enc, method, **kw)
+            t: dict[str, tuple[list[float], list[float]]] = {k: ([], []) for k in runs}
+            plans: dict[str, Any] = {}
+            for _ in range(repeat):
+                for key, kw in runs.items():
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    plans[key] = avoid(enc, method, **kw)
+                    t[key][1].append(time.process_time() - c0)
+                    t[key][0].append(time.perf_counter() - t0)
+            a, b = plans["before"], plans["after"]
+            med = statistics.median
+            rec = {
+                "case": enc.name,
+                "method": method,
+                "before_cpu_ms": 1e3 * med(t["before"][1]),
+                "before_wall_ms": 1e3 * med(t["before"][0]),
+                "after_cpu_ms": 1e3 * med(t["after"][1]),
+                "after_wall_ms": 1e3 * med(t["after"][0]),
+                "before_iterations": a.stats.iterations,
+                "after_iterations": b.stats.iterations,
+                "same": a.status is b.status and a.manoeuvre.side == b.manoeuvre.side,
+                "rel_objective_diff": abs(a.objective - b.objective) / abs(a.objective),
+                "loadavg": os.getloadavg(),
+            }
+            rows.append(rec)
+            print(
+                f"| {enc.name} | {method} | {rec['before_cpu_ms']:.0f} | "
+                f"{rec['before_wall_ms']:.0f} | {rec['after_cpu_ms']:.0f} | "
+                f"{rec['after_wall_ms']:.0f} | {a.stats.iterations}/{b.stats.iterations} | "
+                f"{'yes' if rec['same'] else 'NO'} | {rec['rel_objective_diff']:.1e} | "
+                f"{rec['loadavg'][0]:.2f} |",
+                flush=True,
+            )
+    for method in ("nlp-heading", "nlp-path"):
+        mine = [r for r in rows if r["method"] == method]
+        print(
+            f"\n{method}: median over the cases, CPU {med(r['before_cpu_ms'] for r in mine):.0f}"
+            f" -> {med(r['after_cpu_ms'] for r in mine):.0f} ms, wall "
+            f"{med(r['before_wall_ms'] for r in mine):.0f} -> "
+            f"{med(r['after_wall_ms'] for r in mine):.0f} ms"
+        )
+    return rows
 
 
 def quality(plan: Any, enc: Any, ref_dev: float) -> dict[str, Any]:
@@ -100,46 +170,65 @@ def main() -> None:
     ap.add_argument("--tables", nargs="+", default=["5.1", "5.5"])
     ap.add_argument("--out", default="")
     ap.add_argument("--no-scp", action="store_true")
+    ap.add_argument("--no-cold", action="store_true")
+    ap.add_argument("--compare-ipopt", default="", help="JSON IPOPT options to time against")
     args = ap.parse_args()
     out: dict[str, Any] = {"machine": machine(), "cases": [], "cold": [], "scp": []}
     suite = scenarios.thesis_suite(tuple(args.tables))
     print(f"machine: {out['machine']}\n")
+    if args.compare_ipopt:
+        out["compare"] = compare_ipopt(suite, args.repeat, json.loads(args.compare_ipopt))
+        print()
 
     print(
-        "| case | thesis dev (m) | method | status | median ms | goal | max dev (m) | ratio "
-        "| +length (m) | delay (s) | peak turn (°/s) | side | thesis side better | iters |"
+        "| case | thesis dev (m) | method | status | median ms | CPU ms | goal | max dev (m) "
+        "| ratio | +length (m) | delay (s) | peak turn (°/s) | side | thesis side better "
+        "| iters | load |"
     )
-    print("|" + "---|" * 14)
+    print("|" + "---|" * 16)
     for enc in suite:
         ref = avoid(enc, "thesis-position")
         ref_dev = plan_metrics(ref.trajectory, enc)["max_cross_track"]
         for method in ("nlp-heading", "nlp-path"):
-            plan, times = timed(enc, method, args.repeat)
+            cpu: list[float] = []
+            plan, times = timed(enc, method, args.repeat, cpu)
             q = quality(plan, enc, ref_dev)
             med = 1e3 * statistics.median(times)
+            med_cpu = 1e3 * statistics.median(cpu)
             row = {
                 "case": enc.name,
                 "method": method,
                 "thesis_dev": ref_dev,
                 "median_ms": med,
+                "median_cpu_ms": med_cpu,
                 "times_ms": [1e3 * t for t in times],
+                "cpu_ms": [1e3 * t for t in cpu],
+                "loadavg": os.getloadavg(),
                 **q,
             }
             out["cases"].append(row)
             side = {1: "left", -1: "right", 0: "none"}[q["side"]]
             print(
                 f"| {enc.name} | {ref_dev:.0f} | {method} | {q['status']} | {med:.0f} | "
+                f"{med_cpu:.0f} | "
                 f"{'ok' if med <= GOAL_MS[method] else 'MISS'} | {q['max_cross_track']:.0f} | "
                 f"{q['ratio_to_thesis']:.2f} | {q['path_length_increase']:.0f} | "
                 f"{q['arrival_delay']:.1f} | {q['peak_turn_rate_deg']:.2f} | {side} | "
-                f"{q['thesis_side_better']} | {q['iterations']} |",
+                f"{q['thesis_side_better']} | {q['iterations']} | {row['loadavg'][0]:.2f} |",
                 flush=True,
             )
 
-    print("\nwarm (both sides) vs cold (nominal start, one solve)\n")
-    print("| case | method | warm iters/side | warm ms/side | cold status | cold iters | cold ms |")
-    print("|---|---|---|---|---|---|---|")
-    for enc in suite:
+    if args.no_cold:
+        suite_cold: Any = []
+    else:
+        suite_cold = suite
+        print("\nwarm (both sides) vs cold (nominal start, one solve)\n")
+        print(
+            "| case | method | warm iters/side | warm ms/side | cold status | cold iters "
+            "| cold ms |"
+        )
+        print("|---|---|---|---|---|---|---|")
+    for enc in suite_cold:
         for method in ("nlp-heading", "nlp-path"):
             warm = next(r for r in out["cases"] if r["case"] == enc.name and r["method"] == method)
             w_it = statistics.mean(s["iterations"] for s in warm["sides"])
