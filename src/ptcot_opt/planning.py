@@ -11,6 +11,7 @@ solved but unsafe plan is downgraded to ``uncertified``. A planner that crashes 
 from __future__ import annotations
 
 import enum
+import functools
 import importlib
 import importlib.util
 import math
@@ -184,11 +185,17 @@ class Encounter:
         return Trajectory.from_aircraft(self.intruder)
 
     def conflict(self) -> Conflict:
-        """The nominal conflict (exact, no margin)."""
-        return detect(self.own, self.intruder, self.horizon)
+        """The nominal conflict (exact, no margin); computed once per distinct encounter."""
+        return _nominal_conflict(self.own, self.intruder, self.horizon)
 
     def replace(self, **changes: Any) -> Encounter:
         return replace(self, **changes)
+
+
+@functools.lru_cache(maxsize=1024)
+def _nominal_conflict(own: Aircraft, intruder: Aircraft, horizon: float) -> Conflict:
+    # Aircraft are frozen and hashable, and Conflict is immutable: a cache is exact.
+    return detect(own, intruder, horizon)
 
 
 # --------------------------------------------------------------------------- plan
