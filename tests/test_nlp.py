@@ -60,6 +60,14 @@ def test_registered_and_available() -> None:
     assert casadi_.map_status("Infeasible_Problem_Detected") is Status.INFEASIBLE
     assert casadi_.map_status("Restoration_Failed") is Status.SOLVER_ERROR
     assert casadi_.map_status("something new") is Status.SOLVER_ERROR
+    # fatrop's return flags through the same table, its raw names kept
+    assert casadi_.map_status("Success", "fatrop") is Status.OPTIMAL
+    assert casadi_.map_status("StopAtAcceptablePoint", "fatrop") is Status.FEASIBLE
+    assert casadi_.map_status("LocalInfeasibility", "fatrop") is Status.INFEASIBLE
+    for raw in ("MaxIterExceeded", "LineSearchFailed", "Exception", "Solve_Succeeded"):
+        assert casadi_.map_status(raw, "fatrop") is Status.SOLVER_ERROR
+    assert casadi_.map_status("Success") is Status.SOLVER_ERROR  # not an IPOPT status
+    assert set(casadi_.SOLVER_STATUS) == set(casadi_.BACKENDS) == {"ipopt", "fatrop"}
 
 
 # --------------------------------------------------------------------------- thesis cases
@@ -70,8 +78,9 @@ def test_thesis_cases_certified(method: str, case: int) -> None:
     plan = solved(method, case)
     assert plan.status in (Status.OPTIMAL, Status.FEASIBLE), plan.message
     assert plan.safe
-    assert plan.stats.raw_status in casadi_.IPOPT_STATUS
-    assert casadi_.map_status(plan.stats.raw_status) is plan.status
+    assert plan.stats.backend == "casadi-fatrop"  # the default backend
+    assert plan.stats.raw_status in casadi_.FATROP_STATUS
+    assert casadi_.map_status(plan.stats.raw_status, "fatrop") is plan.status
     # an independent exact check agrees, and brute-force sampling agrees with it
     cert = verify(plan.trajectory, enc)
     assert cert.ok and cert.min_separation >= enc.required_separation
@@ -213,7 +222,11 @@ def test_reaction_time_too_late_is_infeasible() -> None:
         ({"warm_start": "yes"}, "warm_start"),
         ({"max_iter": 0}, "max_iter"),
         ({"sample_margin": -5.0}, "sample_margin"),
-        ({"ipopt": {"mu_init": [1]}}, "ipopt"),
+        ({"ipopt": {"mu_init": [1]}, "backend": "ipopt"}, "ipopt"),
+        ({"ipopt": {"mu_init": 0.1}}, "ipopt"),  # IPOPT options, but the fatrop backend
+        ({"fatrop": {"mu_init": 0.1}, "backend": "ipopt"}, "fatrop"),
+        ({"fatrop": {"mu_init": [1]}}, "fatrop"),
+        ({"backend": "hsl"}, "backend"),
         ({"no_such_option": 1}, "no_such_option"),
     ],
 )
@@ -229,21 +242,26 @@ def test_fixed_arrival_contradicts_constant_speed() -> None:
 
 
 # --------------------------------------------------------------------------- honest failures
+@pytest.mark.parametrize(
+    ("backend", "raw"), [("ipopt", "Maximum_Iterations_Exceeded"), ("fatrop", "MaxIterExceeded")]
+)
 @pytest.mark.parametrize("method", MODES)
-def test_ipopt_iteration_limit_is_a_status(method: str) -> None:
-    plan = avoid(scenarios.thesis("5.1", 1), method, max_iter=1, n_steps=40)
+def test_iteration_limit_is_a_status(method: str, backend: str, raw: str) -> None:
+    plan = avoid(scenarios.thesis("5.1", 1), method, max_iter=1, n_steps=40, backend=backend)
     assert plan.status is Status.SOLVER_ERROR
     assert not plan.safe
-    assert plan.stats.raw_status == "Maximum_Iterations_Exceeded"
-    assert "Maximum_Iterations_Exceeded" in plan.message
+    assert plan.stats.raw_status == raw
+    assert raw in plan.message
+    assert plan.stats.backend == f"casadi-{backend}"
 
 
+@pytest.mark.parametrize("backend", ["fatrop", "ipopt"])
 @pytest.mark.parametrize("method", MODES)
-def test_impossible_limits_are_not_claimed_safe(method: str) -> None:
+def test_impossible_limits_are_not_claimed_safe(method: str, backend: str) -> None:
     """1 degree of heading freedom and a slow turn cannot clear a 2 km circle head-on."""
     enc = scenarios.thesis("5.1", 1)
     lim = enc.limits.replace(max_heading_change=math.radians(1.0), v_min=99.0, v_max=101.0)
-    plan = avoid(enc, method, limits=lim, n_steps=40, max_iter=300)
+    plan = avoid(enc, method, limits=lim, n_steps=40, max_iter=300, backend=backend)
     assert plan.status in (Status.INFEASIBLE, Status.SOLVER_ERROR, Status.UNCERTIFIED)
     assert not plan.safe
     assert plan.stats.raw_status  # IPOPT's own word is kept
@@ -256,6 +274,59 @@ def test_cold_start_reports_honestly() -> None:
     assert len(plan.manoeuvre.sides) == 1
     if plan.status in (Status.OPTIMAL, Status.FEASIBLE):
         assert verify(plan.trajectory, enc).ok
+
+
+# --------------------------------------------------------------------------- backends
+@pytest.mark.parametrize("method", MODES)
+def test_fatrop_and_ipopt_reach_the_same_optimum(method: str) -> None:
+    """Same stage-wise NLP, two interior-point solvers: same side, same optimum (tightly)."""
+    enc = scenarios.thesis("5.1", 2)
+    plans = {b: avoid(enc, method, n_steps=60, tol=1e-10, backend=b) for b in ("fatrop", "ipopt")}
+    f, i = plans["fatrop"], plans["ipopt"]
+    assert f.safe and i.safe
+    assert f.stats.backend == "casadi-fatrop" and i.stats.backend == "casadi-ipopt"
+    assert f.stats.raw_status == "Success" and i.stats.raw_status == "Solve_Succeeded"
+    assert f.manoeuvre.side == i.manoeuvre.side
+    assert f.objective == pytest.approx(i.objective, rel=1e-5)
+    for a, b in zip(f.manoeuvre.sides, i.manoeuvre.sides, strict=True):
+        assert a["objective"] == pytest.approx(b["objective"], rel=1e-5)
+
+
+@pytest.mark.parametrize("method", MODES)
+def test_stagewise_structure_detected(method: str) -> None:
+    """fatrop sees N stages with the formulation's state and control sizes."""
+    N = 30
+    plan = avoid(scenarios.thesis("5.1", 1), method, n_steps=N)
+    assert plan.safe
+    mode = method.removeprefix("nlp-")
+    built = next(b for k, b in casadi_._CACHE.items() if k[0] == "fatrop" and k[1][:2] == (mode, N))
+    st = built.solver.stats()
+    nx, nu = (4, 1) if mode == "heading" else (5, 2)
+    assert st["N"] == N
+    assert list(st["nx"]) == [nx] * (N + 1)
+    assert list(st["nu"]) == [nu] * N + [0]
+
+
+def test_layout_round_trip() -> None:
+    from ptcot_opt.optimisation.nlp import _HeadingForm, _PathForm
+
+    for lay, n in ((_HeadingForm.layout(12), 5 * 13 - 1), (_PathForm.layout(12, True), 7 * 13 - 2)):
+        v = np.arange(n, dtype=float)
+        assert np.array_equal(lay.to_kinds(lay.to_stages(v)), v)
+        assert sorted(lay.px) == list(range(n))
+        assert lay.equality[0] and lay.equality.sum() == (4 if n == 64 else 5) * 12
+
+
+def test_solver_exception_is_a_status() -> None:
+    """An option fatrop rejects raises inside CasADi's solve: a solver-error status."""
+    plan = avoid(
+        scenarios.thesis("5.1", 1), "nlp-heading", n_steps=30, fatrop={"acceptable_tol": 1e-6}
+    )
+    assert plan.status is Status.SOLVER_ERROR and not plan.safe
+    assert plan.stats.raw_status.startswith("exception:")
+    assert "acceptable_tol" in plan.message
+    # the solver that raised was dropped and rebuilt: the other side failed the same way
+    assert [s["status"] for s in plan.manoeuvre.sides] == ["solver-error"] * 2
 
 
 # --------------------------------------------------------------------------- helpers

@@ -1,4 +1,4 @@
-r"""``nlp-heading`` and ``nlp-path``: optimal avoidance trajectories with CasADi + IPOPT.
+r"""``nlp-heading`` and ``nlp-path``: optimal avoidance trajectories with CasADi (fatrop/IPOPT).
 
 Both replace the thesis's fixed ±45° dog-leg (§4.2.2, eq. 4.5-4.9) by the smallest deviation
 that keeps separation and respects the aircraft's limits. The written maths is in
@@ -35,8 +35,14 @@ and the nominal heading. The along-track lag is free but penalised, or zero with
   :math:`|v \times a| / |v|^2 \le \omega_{max}` imposed *for every instant* of each segment by a
   sufficient smooth condition (see the formulation file). Effort :math:`u_k = |a_k| / a_{max}`.
 
-Solving: each NLP is built once per (mode, grid, IPOPT options) with parameters and
-``expand=True`` (:mod:`ptcot_opt.optimisation.casadi_`) and re-solved with new parameters. The
+Solving: each NLP is built once per (mode, grid, backend, solver options) with parameters and
+``expand=True`` (:mod:`ptcot_opt.optimisation.casadi_`) and re-solved with new parameters. It
+is written in stage-wise form (per stage ``k`` the state, then the control; per stage the
+dynamics rows, then the path rows; see :class:`_Layout`), with the peak cross-track variable
+carried as a state :math:`E_{k+1} = E_k` and, in nlp-heading, the previous heading as a state,
+so that every row involves one stage only. The default backend ``"fatrop"`` exploits that
+structure (a Riccati recursion instead of IPOPT's sparse MUMPS factorisation: 2-3x less time
+per iteration on these problems); ``backend="ipopt"`` solves the same NLP with IPOPT. The
 turn side is a discrete choice: both the ``thesis-position`` dog-leg (resampled) and its mirror
 image about the nominal path are used as warm starts, both are solved, and the better
 *certified* solution is returned. Certification is the exact piecewise PTCOT test
@@ -48,8 +54,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -82,6 +89,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 _OK = (Status.OPTIMAL, Status.FEASIBLE)
+_SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
 
 
 # --------------------------------------------------------------------------- manoeuvre
@@ -320,6 +328,8 @@ class _Options:
     max_iter: int
     tol: float
     ipopt: tuple[tuple[str, Any], ...]
+    backend: str = "fatrop"
+    fatrop: tuple[tuple[str, Any], ...] = ()
 
     @classmethod
     def parse(cls, opts: Mapping[str, Any]) -> _Options:
@@ -327,17 +337,18 @@ class _Options:
         if sides not in _SIDES:
             raise FormulationError(f"sides: expected one of {', '.join(_SIDES)}, got {sides!r}")
         sm = opts["sample_margin"]
-        extra = opts["ipopt"]
-        if extra is None:
-            extra = {}
-        if not isinstance(extra, Mapping) or not all(isinstance(k, str) for k in extra):
+        backend = opts["backend"]
+        if backend not in casadi_.BACKENDS:
             raise FormulationError(
-                f"ipopt: expected a mapping of IPOPT option names, got {extra!r}"
+                f"backend: expected one of {', '.join(casadi_.BACKENDS)}, got {backend!r}"
             )
-        for k, v in extra.items():
-            if not isinstance(v, (str, int, float)) or isinstance(v, bool):
+        extra = _solver_dict(opts, "ipopt", "IPOPT", allow_bool=False)
+        extra_f = _solver_dict(opts, "fatrop", "fatrop", allow_bool=True)
+        for name, given in (("ipopt", extra), ("fatrop", extra_f)):
+            if given and backend != name:
                 raise FormulationError(
-                    f"ipopt: option {k!r} must be a string or a number, got {v!r}"
+                    f"{name}: {name} options were given but backend is {backend!r} "
+                    f"(pass backend={name!r} to use them)"
                 )
         out = cls(
             n_steps=_opt_int(opts, "n_steps", 8, 5000),
@@ -353,8 +364,46 @@ class _Options:
             max_iter=_opt_int(opts, "max_iter", 1, 100_000),
             tol=_opt_float(opts, "tol", positive=True),
             ipopt=tuple(sorted(extra.items())),
+            backend=backend,
+            fatrop=tuple(sorted(extra_f.items())),
         )
         return out
+
+
+def _solver_dict(
+    opts: Mapping[str, Any], name: str, solver: str, *, allow_bool: bool
+) -> dict[str, Any]:
+    extra = opts[name]
+    if extra is None:
+        return {}
+    if not isinstance(extra, Mapping) or not all(isinstance(k, str) for k in extra):
+        raise FormulationError(
+            f"{name}: expected a mapping of {solver} option names, got {extra!r}"
+        )
+    for k, v in extra.items():
+        if not isinstance(v, (str, int, float)) or (isinstance(v, bool) and not allow_bool):
+            kinds = "a string, a number or a bool" if allow_bool else "a string or a number"
+            raise FormulationError(f"{name}: option {k!r} must be {kinds}, got {v!r}")
+    return dict(extra)
+
+
+def _solver_options(o: _Options) -> dict[str, Any]:
+    """The backend's options: this module's defaults, overridden by ``ipopt``/``fatrop``."""
+    if o.backend == "ipopt":
+        out: dict[str, Any] = {
+            "max_iter": o.max_iter,
+            "tol": o.tol,
+            "acceptable_tol": max(1e-5, 10 * o.tol),
+            # no forced iterative-refinement step per KKT solve: IPOPT still refines when the
+            # residual test asks for it. On the thesis suite: the same iterates (same
+            # iteration counts and objectives), 12-17 % less time per iteration
+            "min_refinement_steps": 0,
+        }
+        out.update(dict(o.ipopt))
+    else:
+        out = {"max_iter": o.max_iter, "tol": o.tol, "tol_acceptable": max(1e-5, 10 * o.tol)}
+        out.update(dict(o.fatrop))
+    return out
 
 
 _COMMON_OPTIONS: dict[str, Any] = {
@@ -371,6 +420,8 @@ _COMMON_OPTIONS: dict[str, Any] = {
     "max_iter": 500,
     "tol": 1e-7,
     "ipopt": None,
+    "backend": "fatrop",
+    "fatrop": None,
 }
 
 
@@ -460,8 +511,60 @@ _POLY_ANGLES = tuple(k * math.pi / 6.0 for k in (1, 2, 4, 5))
 _SMOOTH = 1e-2  # soft-min width (nondimensional v·a) in the nlp-path speed lower bound S_k
 
 
+@dataclass(frozen=True, slots=True)
+class _Layout:
+    """The stage-wise order of an NLP built block by block ("kind-major").
+
+    Each formulation writes its variables and rows as blocks (all X, all Y, ..., all
+    separation rows) and tags every element with its stage ``k`` and its slot within the stage
+    (states first, then controls; for rows, the dynamics first). Sorting by ``(stage, slot)``
+    gives the order fatrop needs: ``x_0, u_0, x_1, u_1, ..., x_N`` and, per stage, the
+    gap-closing rows ``x_{k+1} - F(x_k, u_k)`` followed by the stage's path rows. ``px``/``pg``
+    map stage-wise positions to kind-major ones (``w = x_kind[px]``).
+    """
+
+    px: NDArray[np.intp]
+    pg: NDArray[np.intp]
+    equality: NDArray[np.bool_]  # per stage-wise row: a gap-closing dynamics row
+
+    @classmethod
+    def of(
+        cls,
+        xblocks: list[tuple[NDArray[np.intp], int]],
+        gblocks: list[tuple[NDArray[np.intp], int, bool]],
+    ) -> _Layout:
+        xs = np.concatenate([st for st, _ in xblocks])
+        xl = np.concatenate([np.full(st.size, sl) for st, sl in xblocks])
+        gs = np.concatenate([st for st, _, _ in gblocks])
+        gl = np.concatenate([np.full(st.size, sl) for st, sl, _ in gblocks])
+        ge = np.concatenate([np.full(st.size, eq) for st, _, eq in gblocks])
+        px = np.lexsort((xl, xs))
+        pg = np.lexsort((gl, gs))
+        return cls(px=px, pg=pg, equality=ge[pg])
+
+    def to_stages(self, kind: FloatArray) -> FloatArray:
+        return kind[self.px]
+
+    def to_kinds(self, w: FloatArray) -> FloatArray:
+        out = np.empty_like(w)
+        out[self.px] = w
+        return out
+
+
+def _ks(lo: int, hi: int) -> NDArray[np.intp]:
+    return np.arange(lo, hi, dtype=np.intp)
+
+
 class _HeadingForm:
-    """nlp-heading: x = [ψ (N), X (N+1), Y (N+1)]; p = [dt, r, w_ct, w_lag, w_u, ω_ref, qx, qy]."""
+    """nlp-heading, stage-wise: state (X, Y, Q, E), control ψ; p = [dt, r, w_ct, w_pk, w_lag,
+    w_u, ω_ref, qx, qy].
+
+    ``Q_k`` is the previous step's heading (``Q_0 = 0``, ``Q_{k+1} = ψ_k``), so that the turn
+    row ``ψ_k - Q_k`` is local to a stage, and ``E_k`` (``E_{k+1} = E_k``) carries the peak
+    cross-track epigraph variable through the stages. Kind-major vector:
+    ``[ψ (N), X, Y, Q, E (N+1 each)]``; the "natural" vector (warm starts, decoding) is
+    ``[ψ (N), X (N+1), Y (N+1), E]``.
+    """
 
     mode = "heading"
     n_head = 7
@@ -471,31 +574,52 @@ class _HeadingForm:
         return ()
 
     @staticmethod
-    def make(N: int) -> tuple[Any, Any, Any, Any]:
+    @cache
+    def layout(N: int) -> _Layout:
+        n1 = _ks(0, N + 1)
+        u = _ks(0, N)
+        p1 = _ks(1, N + 1)
+        xb = [(u, 4), (n1, 0), (n1, 1), (n1, 2), (n1, 3)]
+        gb = [(u, 0, True), (u, 1, True), (u, 2, True), (u, 3, True), (u, 4, False)]
+        gb += [(p1, 5, False), (p1, 6, False), (p1, 7, False)]
+        return _Layout.of(xb, gb)
+
+    @staticmethod
+    def make(N: int) -> tuple[Any, ...]:
         import casadi as ca
 
         psi = ca.SX.sym("psi", N)
         X = ca.SX.sym("X", N + 1)
         Y = ca.SX.sym("Y", N + 1)
-        E = ca.SX.sym("E")  # peak cross-track (epigraph variable)
+        Q = ca.SX.sym("Q", N + 1)  # previous heading
+        E = ca.SX.sym("E", N + 1)  # peak cross-track (epigraph variable), one copy per stage
         nh = _HeadingForm.n_head
         P = ca.SX.sym("p", nh + 2 * (N + 1))
         dt, r, w_ct, w_pk, w_lag, w_u, w_ref = (P[i] for i in range(nh))
         qx = P[nh : nh + N + 1]
         qy = P[nh + N + 1 :]
-        dyn_x = X[1:] - X[:-1] - dt * ca.cos(psi)
-        dyn_y = Y[1:] - Y[:-1] - dt * ca.sin(psi)
-        dpsi = psi - ca.vertcat(0, psi[:-1])
+        dpsi = psi - Q[:-1]
         sep = (X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r
         lag = N * dt - X[N]
         f = (
             w_ct * ca.sumsqr(Y[1:]) / N
-            + w_pk * E * E
+            + w_pk * E[0] * E[0]
             + w_lag * lag * lag
             + w_u * ca.sumsqr(dpsi / (w_ref * dt)) / N
         )
-        g = ca.vertcat(dyn_x, dyn_y, dpsi, sep, E - Y[1:], E + Y[1:])
-        return ca.vertcat(psi, X, Y, E), P, f, g
+        g = ca.vertcat(
+            X[1:] - X[:-1] - dt * ca.cos(psi),
+            Y[1:] - Y[:-1] - dt * ca.sin(psi),
+            Q[1:] - psi,
+            E[1:] - E[:-1],
+            dpsi,
+            sep,
+            E[1:] - Y[1:],
+            E[1:] + Y[1:],
+        )
+        lay = _HeadingForm.layout(N)
+        w = ca.vertcat(psi, X, Y, Q, E)
+        return w[lay.px.tolist()], P, f, g[lay.pg.tolist()], lay.equality.tolist()
 
     @staticmethod
     def params(s: _Setup, r: float, o: _Options) -> FloatArray:
@@ -509,24 +633,25 @@ class _HeadingForm:
     @staticmethod
     def bounds(s: _Setup, o: _Options) -> tuple[FloatArray, ...]:
         N, lim = s.N, s.limits
+        n1 = N + 1
         psi_max = lim.max_heading_change
-        lbx = np.concatenate(
-            [np.full(N, -psi_max), np.full(N + 1, -_INF), np.full(N + 1, -_INF), [0.0]]
-        )
-        ubx = np.concatenate([np.full(N, psi_max), np.full(2 * N + 2, _INF), [_INF]])
+        lbx = np.concatenate([np.full(N, -psi_max), np.full(4 * n1, -_INF)])
+        ubx = np.concatenate([np.full(N, psi_max), np.full(4 * n1, _INF)])
         lbx[: s.k_start] = ubx[: s.k_start] = 0.0  # no manoeuvre before the reaction time
         lbx[N - 1] = ubx[N - 1] = 0.0  # nominal heading on the last step
-        iX, iY = N, 2 * N + 1
-        lbx[iX] = ubx[iX] = 0.0
-        lbx[iY] = ubx[iY] = 0.0
-        lbx[iY + N] = ubx[iY + N] = 0.0  # back on the nominal path
+        iX, iY, iQ, iE = N, N + n1, N + 2 * n1, N + 3 * n1
+        for i in (iX, iY, iQ, iY + N):  # start at the origin on the nominal heading; y_N = 0
+            lbx[i] = ubx[i] = 0.0
+        lbx[iE] = 0.0
         step = _INF if lim.turn_rate_max is None else lim.turn_rate_max * s.dt
-        lbg = np.concatenate([np.zeros(2 * N), np.full(N, -step), np.zeros(3 * N)])
-        ubg = np.concatenate([np.zeros(2 * N), np.full(N, step), np.full(3 * N, _INF)])
-        return lbx, ubx, lbg, ubg
+        lbg = np.concatenate([np.zeros(4 * N), np.full(N, -step), np.zeros(3 * N)])
+        ubg = np.concatenate([np.zeros(4 * N), np.full(N, step), np.full(3 * N, _INF)])
+        lay = _HeadingForm.layout(N)
+        return lay.to_stages(lbx), lay.to_stages(ubx), lbg[lay.pg], ubg[lay.pg]
 
     @staticmethod
     def guess(s: _Setup, traj: Trajectory) -> FloatArray:
+        """The natural vector ``[ψ, X, Y, E]`` that flies ``traj``'s headings at constant speed."""
         t = s.times
         X, Y = s.local(traj.position(t))
         psi = np.arctan2(np.diff(Y), np.diff(X))
@@ -539,9 +664,22 @@ class _HeadingForm:
         return np.concatenate([psi, Xi, Yi, [np.abs(Yi).max()]])
 
     @staticmethod
-    def decode(s: _Setup, x: FloatArray) -> Trajectory:
+    def stagewise(s: _Setup, nat: FloatArray) -> FloatArray:
         N = s.N
-        psi = x[:N]
+        psi, rest, E = nat[:N], nat[N:-1], nat[-1]
+        Q = np.concatenate([[0.0], psi])
+        kind = np.concatenate([psi, rest, Q, np.full(N + 1, E)])
+        return _HeadingForm.layout(N).to_stages(kind)
+
+    @staticmethod
+    def natural(s: _Setup, w: FloatArray) -> FloatArray:
+        N = s.N
+        kind = _HeadingForm.layout(N).to_kinds(w)
+        return np.concatenate([kind[: N + 2 * (N + 1)], [kind[N + 3 * (N + 1)]]])
+
+    @staticmethod
+    def decode(s: _Setup, w: FloatArray) -> Trajectory:
+        psi = _HeadingForm.natural(s, w)[: s.N]
         vx, vy = np.cos(psi), np.sin(psi)
         v = s.world_vec(vx, vy, s.V)
         t = s.times
@@ -550,30 +688,48 @@ class _HeadingForm:
         return Trajectory(t=t, p=p, v=v, a=np.zeros_like(v), name=s.enc.own.name)
 
     @staticmethod
-    def peak_turn_rate(s: _Setup, x: FloatArray) -> float:
-        psi = x[: s.N]
+    def peak_turn_rate(s: _Setup, w: FloatArray) -> float:
+        psi = _HeadingForm.natural(s, w)[: s.N]
         return float(np.abs(np.diff(np.concatenate([[0.0], psi]))).max() / s.dt)
 
 
 class _PathForm:
-    """nlp-path: x = [X, Y, VX, VY (N+1 each), AX, AY (N each), E];
+    """nlp-path, stage-wise: state (X, Y, VX, VY, E), control (AX, AY);
     p = [dt, r, w_ct, w_pk, w_lag, w_u, a_max, ω, cos Ψ, s_nom, qx, qy].
 
-    Rows: dynamics (4N, equalities), |a| polygon (4N), |v_k|² <= v_max² (N), the speed lower
-    bound S_k >= v_min² (N), turn rate (ω S_k)² - (v_k × a_k)² >= 0 (N), [heading (N) when
-    Ψ < 90°], lag (1), separation (N), peak cross-track epigraph (2N).
+    Kind-major vector ``[X, Y, VX, VY (N+1 each), AX, AY (N each), E (N+1)]``; the natural
+    vector (warm starts, decoding, and ``scp-path``'s guess) has one ``E`` at the end. Rows
+    (kind-major): dynamics (5N: the four of the point mass and ``E_{k+1} = E_k``), |a| polygon
+    (4N), |v_k|² <= v_max² (N), the speed lower bound S_k >= v_min² (N), turn rate
+    (ω S_k)² - (v_k × a_k)² >= 0 (N), [heading (N) when Ψ < 90°], lag (1), separation (N),
+    peak cross-track epigraph (2N).
     """
 
     mode = "path"
     n_head = 10
 
     @staticmethod
-    def make(N: int, heading_rows: bool) -> tuple[Any, Any, Any, Any]:
+    @cache
+    def layout(N: int, heading_rows: bool) -> _Layout:
+        n1 = _ks(0, N + 1)
+        u = _ks(0, N)
+        p1 = _ks(1, N + 1)
+        xb = [(n1, 0), (n1, 1), (n1, 2), (n1, 3), (u, 5), (u, 6), (n1, 4)]
+        gb = [(u, j, True) for j in range(5)]
+        gb += [(u, 5 + j, False) for j in range(len(_POLY_ANGLES))]
+        gb += [(p1, 9, False), (u, 10, False), (u, 11, False)]
+        if heading_rows:
+            gb.append((p1, 12, False))
+        gb += [(_ks(N, N + 1), 13, False), (p1, 14, False), (p1, 15, False), (p1, 16, False)]
+        return _Layout.of(xb, gb)
+
+    @staticmethod
+    def make(N: int, heading_rows: bool) -> tuple[Any, ...]:
         import casadi as ca
 
         X, Y, VX, VY = (ca.SX.sym(n, N + 1) for n in ("X", "Y", "VX", "VY"))
         AX, AY = ca.SX.sym("AX", N), ca.SX.sym("AY", N)
-        E = ca.SX.sym("E")  # peak cross-track (epigraph variable)
+        E = ca.SX.sym("E", N + 1)  # peak cross-track (epigraph variable), one copy per stage
         nh = _PathForm.n_head
         P = ca.SX.sym("p", nh + 2 * (N + 1))
         dt, r, w_ct, w_pk, w_lag, w_u, amax, om, cpsi, s_nom = (P[i] for i in range(nh))
@@ -585,6 +741,7 @@ class _PathForm:
             Y[1:] - Y[:-1] - dt * v0y - 0.5 * dt * dt * AY,
             VX[1:] - v0x - dt * AX,
             VY[1:] - v0y - dt * AY,
+            E[1:] - E[:-1],
         )
         # |a| <= a_max by the inscribed 12-gon: the box bounds plus four facet directions
         poly = ca.vertcat(*[math.cos(th) * AX + math.sin(th) * AY for th in _POLY_ANGLES])
@@ -600,14 +757,17 @@ class _PathForm:
             rows.append(VX[1:] - cpsi * ca.sqrt(sp2[1:]))
         lag = s_nom - X[N]
         sep = (X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r
-        rows += [lag, sep, E - Y[1:], E + Y[1:]]
+        rows += [lag, sep, E[1:] - Y[1:], E[1:] + Y[1:]]
         f = (
             w_ct * ca.sumsqr(Y[1:]) / N
-            + w_pk * E * E
+            + w_pk * E[0] * E[0]
             + w_lag * lag * lag
             + w_u * ca.sumsqr(ca.vertcat(AX, AY)) / (amax * amax * N)
         )
-        return ca.vertcat(X, Y, VX, VY, AX, AY, E), P, f, ca.vertcat(*rows)
+        lay = _PathForm.layout(N, heading_rows)
+        w = ca.vertcat(X, Y, VX, VY, AX, AY, E)
+        g = ca.vertcat(*rows)
+        return w[lay.px.tolist()], P, f, g[lay.pg.tolist()], lay.equality.tolist()
 
     @staticmethod
     def structure(s: _Setup) -> tuple[bool]:
@@ -636,10 +796,11 @@ class _PathForm:
     def bounds(s: _Setup, o: _Options) -> tuple[FloatArray, ...]:
         N, lim = s.N, s.limits
         n1 = N + 1
-        lbx = np.full(4 * n1 + 2 * N + 1, -_INF)
-        ubx = np.full(4 * n1 + 2 * N + 1, _INF)
-        lbx[-1] = 0.0
+        lbx = np.full(5 * n1 + 2 * N, -_INF)
+        ubx = np.full(5 * n1 + 2 * N, _INF)
         iX, iY, iVX, iVY, iAX, iAY = 0, n1, 2 * n1, 3 * n1, 4 * n1, 4 * n1 + N
+        iE = 4 * n1 + 2 * N
+        lbx[iE] = 0.0
         v_lo, v_hi = lim.speed_bounds(s.V)
         lo2, hi2 = (v_lo / s.V) ** 2, (v_hi / s.V) ** 2
         (heading_rows,) = _PathForm.structure(s)
@@ -657,8 +818,8 @@ class _PathForm:
         turn_lo = -_INF if lim.turn_rate_max is None else 0.0
         lag_lo, lag_hi = (0.0, 0.0) if o.fixed_arrival else (-_INF, _INF)
         npoly = len(_POLY_ANGLES) * N
-        lo = [np.zeros(4 * N), np.full(npoly, -a_face), np.full(N, -_INF), np.full(N, lo2)]
-        hi = [np.zeros(4 * N), np.full(npoly, a_face), np.full(N, hi2), np.full(N, _INF)]
+        lo = [np.zeros(5 * N), np.full(npoly, -a_face), np.full(N, -_INF), np.full(N, lo2)]
+        hi = [np.zeros(5 * N), np.full(npoly, a_face), np.full(N, hi2), np.full(N, _INF)]
         lo.append(np.full(N, turn_lo))
         hi.append(np.full(N, _INF))
         if heading_rows:
@@ -666,10 +827,13 @@ class _PathForm:
             hi.append(np.full(N, _INF))
         lo += [np.array([lag_lo]), np.zeros(3 * N)]
         hi += [np.array([lag_hi]), np.full(3 * N, _INF)]
-        return lbx, ubx, np.concatenate(lo), np.concatenate(hi)
+        lay = _PathForm.layout(N, heading_rows)
+        lbg, ubg = np.concatenate(lo), np.concatenate(hi)
+        return lay.to_stages(lbx), lay.to_stages(ubx), lbg[lay.pg], ubg[lay.pg]
 
     @staticmethod
     def guess(s: _Setup, traj: Trajectory) -> FloatArray:
+        """The natural vector ``[X, Y, VX, VY, AX, AY, E]`` resampled from ``traj``."""
         t = s.times
         X, Y = s.local(traj.position(t))
         VX, VY = s.vec_local(traj.velocity(t), s.V)
@@ -685,15 +849,27 @@ class _PathForm:
         return np.concatenate([X, Y, VX, VY, AX, AY, [np.abs(Y).max()]])
 
     @staticmethod
-    def decode(s: _Setup, x: FloatArray) -> Trajectory:
+    def stagewise(s: _Setup, nat: FloatArray) -> FloatArray:
+        kind = np.concatenate([nat[:-1], np.full(s.N + 1, nat[-1])])
+        return _PathForm.layout(s.N, *_PathForm.structure(s)).to_stages(kind)
+
+    @staticmethod
+    def natural(s: _Setup, w: FloatArray) -> FloatArray:
+        N = s.N
+        kind = _PathForm.layout(N, *_PathForm.structure(s)).to_kinds(w)
+        return kind[: 4 * (N + 1) + 2 * N + 1]
+
+    @staticmethod
+    def decode(s: _Setup, w: FloatArray) -> Trajectory:
         N = s.N
         n1 = N + 1
+        x = _PathForm.natural(s, w)
         AX, AY = x[4 * n1 : 4 * n1 + N], x[4 * n1 + N : 4 * n1 + 2 * N]
         acc = s.world_vec(AX, AY, s.V * s.V / s.L)
         return Trajectory.from_controls(s.enc.own.p, s.enc.own.v, s.times, acc, name=s.enc.own.name)
 
     @staticmethod
-    def peak_turn_rate(s: _Setup, x: FloatArray) -> float:
+    def peak_turn_rate(s: _Setup, w: FloatArray) -> float:
         return math.nan  # computed exactly from the trajectory (plan_metrics)
 
 
@@ -772,21 +948,28 @@ class _NLPBase:
                     f"separation is lost at t={pre.intervals[0][0]:.2f} s, before the manoeuvre "
                     f"can start (t={t_free:.2f} s, reaction_time={limits.reaction_time} s)",
                     time.perf_counter() - t_begin,
+                    o.backend,
                 )
-        ipopt: dict[str, Any] = {
-            "max_iter": o.max_iter,
-            "tol": o.tol,
-            "acceptable_tol": max(1e-5, 10 * o.tol),
-            # no forced iterative-refinement step per KKT solve: IPOPT still refines when the
-            # residual test asks for it. On the thesis suite: the same iterates (same
-            # iteration counts and objectives), 12-17 % less time per iteration
-            "min_refinement_steps": 0,
-        }
-        ipopt.update(dict(o.ipopt))
+        solver_opts = _solver_options(o)
         struct = self.form.structure(s)
-        key = (self.form.mode, o.n_steps, struct, tuple(sorted(ipopt.items())))
-        built, cached = casadi_.build(key, lambda: self.form.make(o.n_steps, *struct), ipopt=ipopt)
-        build_time = 0.0 if cached else built.build_time
+        key = (self.form.mode, o.n_steps, struct, tuple(sorted(solver_opts.items())))
+
+        builds: list[float] = []
+
+        def get_built() -> casadi_.BuiltNLP:
+            # fetched for every solve: a solver that raised is dropped from the cache
+            got, hit = casadi_.build(
+                key,
+                lambda: self.form.make(o.n_steps, *struct),
+                backend=o.backend,
+                options=solver_opts,
+            )
+            if not hit:
+                builds.append(got.build_time)
+            return got
+
+        built = get_built()
+        cached = not builds
         lbx, ubx, lbg, ubg = self.form.bounds(s, o)
 
         t_ws = time.perf_counter()
@@ -802,7 +985,8 @@ class _NLPBase:
             if o.sides in ("both", "mirror"):
                 starts.append(("mirror", _mirror(dogleg, encounter)))
         attempts = [
-            self._attempt(label, traj, s, o, built, lbx, ubx, lbg, ubg) for label, traj in starts
+            self._attempt(label, traj, s, o, get_built, lbx, ubx, lbg, ubg)
+            for label, traj in starts
         ]
         certified = [a for a in attempts if a.certified]
         if certified:
@@ -854,13 +1038,13 @@ class _NLPBase:
             )
         else:
             status = best.plan_status
-            message = f"IPOPT: {best.raw_status}"
+            message = f"{_SOLVER_NAME[o.backend]}: {best.raw_status}"
         stats = SolveStats(
-            build_time=build_time,
+            build_time=sum(builds),
             solve_time=sum(a.solve_time for a in attempts),
             total_time=time.perf_counter() - t_begin,
             iterations=sum(a.iterations for a in attempts),
-            backend="casadi-ipopt",
+            backend=f"casadi-{o.backend}",
             raw_status=best.raw_status,
             rounds=sum(a.rounds for a in attempts),
             extra={
@@ -888,20 +1072,20 @@ class _NLPBase:
         warm: Trajectory,
         s: _Setup,
         o: _Options,
-        built: casadi_.BuiltNLP,
+        get_built: Callable[[], casadi_.BuiltNLP],
         lbx: FloatArray,
         ubx: FloatArray,
         lbg: FloatArray,
         ubg: FloatArray,
     ) -> _Attempt:
         """Solve from one warm start; raise the sampling margin until certified."""
-        x0 = self.form.guess(s, warm)
+        x0 = self.form.stagewise(s, self.form.guess(s, warm))
         margin = s.chord_margin if o.sample_margin is None else o.sample_margin
         iters, solve_time, rounds = 0, 0.0, 0
         while True:
             rounds += 1
             p = self.form.params(s, s.r_base + margin, o)
-            res = casadi_.solve(built, x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            res = casadi_.solve(get_built(), x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
             iters += res.iterations
             solve_time += res.solve_time
             traj = self.form.decode(s, res.x)
@@ -927,7 +1111,13 @@ class _NLPBase:
         )
 
     def _give_up(
-        self, enc: Encounter, limits: Limits, status: Status, message: str, elapsed: float
+        self,
+        enc: Encounter,
+        limits: Limits,
+        status: Status,
+        message: str,
+        elapsed: float,
+        backend: str,
     ) -> Plan:
         traj = enc.nominal()
         return Plan(
@@ -936,7 +1126,7 @@ class _NLPBase:
             trajectory=traj,
             manoeuvre=NoManoeuvre(reason=message),
             certificate=verify(traj, enc, limits),
-            stats=SolveStats(total_time=elapsed, backend="casadi-ipopt"),
+            stats=SolveStats(total_time=elapsed, backend=f"casadi-{backend}"),
             method=self.name,
         )
 
@@ -965,10 +1155,14 @@ class NLPHeading(_NLPBase):
     Options: ``n_steps`` (150), ``w_cross_track`` (1), ``w_lag`` (0.05), ``w_effort`` (0.01),
     ``sides`` ("both", "thesis", "mirror"), ``warm_start`` (True; False starts from the nominal
     path), ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
-    ``max_rounds`` (5 certification rounds), ``max_iter`` (500), ``tol`` (1e-7), ``ipopt``
-    (extra IPOPT options, which override the defaults set here: ``max_iter``, ``tol``,
-    ``acceptable_tol`` and ``min_refinement_steps=0``);
-    ``fixed_arrival`` must stay False (constant speed cannot arrive on time after a deviation).
+    ``max_rounds`` (5 certification rounds), ``max_iter`` (500), ``tol`` (1e-7), ``backend``
+    ("fatrop", the structure-exploiting solver, or "ipopt"; same NLP), ``fatrop`` (extra fatrop
+    options, overriding ``max_iter``, ``tol`` and ``tol_acceptable`` set here; only with the
+    fatrop backend), ``ipopt`` (extra IPOPT options, which override the defaults set here:
+    ``max_iter``, ``tol``, ``acceptable_tol`` and ``min_refinement_steps=0``; only with
+    ``backend="ipopt"``). Statuses map through :data:`casadi_.SOLVER_STATUS`; the solver's own
+    word is ``Plan.stats.raw_status``. ``fixed_arrival`` must stay False (constant speed cannot
+    arrive on time after a deviation).
     """
 
     name = "nlp-heading"
