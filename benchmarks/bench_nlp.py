@@ -1,15 +1,16 @@
-"""Planning time and quality of nlp-heading, nlp-path (CasADi + IPOPT) and scp-path.
+"""Planning time and quality of nlp-heading, nlp-path (CasADi + fatrop/IPOPT) and scp-path.
 
 Usage::
 
     .venv/bin/python benchmarks/bench_nlp.py [--repeat 5] [--tables 5.1 5.5] [--out FILE.json]
-        [--no-scp] [--no-cold] [--compare-ipopt '{"min_refinement_steps": 1}']
+        [--no-scp] [--no-cold] [--compare '{"backend": "ipopt"}']
+        [--compare-ipopt '{"min_refinement_steps": 1}']
 
 For each thesis case it times the whole ``avoid(enc, method)`` call (default options: both turn
 sides, a 150-step grid over the 300 s horizon, the thesis's per-table limits with 3°/s and
 2 m/s²): the median of ``--repeat`` runs after one run that builds and caches the NLP. The
-call includes ``avoid``'s nominal conflict test, the ``thesis-position`` warm start, both IPOPT
-solves, the planner's certificates and ``avoid``'s own certificate.
+call includes ``avoid``'s nominal conflict test, the ``thesis-position`` warm start, both
+solves (fatrop by default), the planner's certificates and ``avoid``'s own certificate.
 
 Quality (one run per case): status, the maximum cross-track deviation against our
 ``thesis-position`` plan (the issue's goal: at most 0.7x on Table 5.1), path-length increase,
@@ -20,10 +21,10 @@ load average: the machine is shared); ``--out`` writes JSON. Times are wall time
 (``perf_counter``) and process CPU times (``process_time``); on the shared machine wall times
 include waiting for a core.
 
-``--compare-ipopt JSON`` times the default options against ``ipopt=JSON`` run for run
+``--compare JSON`` times the default options against the options ``JSON`` run for run
 (interleaved, so both see the same load) and reports whether the plans agree (status, side,
-objective): ``'{"min_refinement_steps": 1}'`` restores IPOPT's own default, i.e. the options
-before that default was changed here.
+objective): ``'{"backend": "ipopt"}'`` is the same stage-wise NLP solved by IPOPT.
+``--compare-ipopt JSON`` is ``--compare`` with ``{"backend": "ipopt", "ipopt": JSON}``.
 """
 
 from __future__ import annotations
@@ -84,10 +85,10 @@ def timed(
     return plan, times
 
 
-def compare_ipopt(suite: Any, repeat: int, other: dict[str, Any]) -> list[dict[str, Any]]:
-    """Default options against ``ipopt=other``, interleaved run for run."""
+def compare(suite: Any, repeat: int, other: dict[str, Any]) -> list[dict[str, Any]]:
+    """Default options (after) against the options ``other`` (before), interleaved run for run."""
     rows = []
-    print(f"\ndefault (after) against ipopt={other} (before), interleaved\n")
+    print(f"\ndefault (after) against {other} (before), interleaved\n")
     print(
         "| case | method | before CPU ms | before wall | after CPU ms | after wall "
         "| iters before/after | same side, status | rel. objective diff | load |"
@@ -95,7 +96,7 @@ def compare_ipopt(suite: Any, repeat: int, other: dict[str, Any]) -> list[dict[s
     print("|" + "---|" * 10)
     for enc in suite:
         for method in ("nlp-heading", "nlp-path"):
-            runs = {"before": {"ipopt": other}, "after": {}}
+            runs: dict[str, dict[str, Any]] = {"before": dict(other), "after": {}}
             for kw in runs.values():
                 avoid(enc, method, **kw)
             t: dict[str, tuple[list[float], list[float]]] = {k: ([], []) for k in runs}
@@ -115,6 +116,10 @@ def compare_ipopt(suite: Any, repeat: int, other: dict[str, Any]) -> list[dict[s
                 "before_wall_ms": 1e3 * med(t["before"][0]),
                 "after_cpu_ms": 1e3 * med(t["after"][1]),
                 "after_wall_ms": 1e3 * med(t["after"][0]),
+                "before_backend": a.stats.backend,
+                "after_backend": b.stats.backend,
+                "before_objective": a.objective,
+                "after_objective": b.objective,
                 "before_iterations": a.stats.iterations,
                 "after_iterations": b.stats.iterations,
                 "same": a.status is b.status and a.manoeuvre.side == b.manoeuvre.side,
@@ -171,13 +176,19 @@ def main() -> None:
     ap.add_argument("--out", default="")
     ap.add_argument("--no-scp", action="store_true")
     ap.add_argument("--no-cold", action="store_true")
+    ap.add_argument("--compare", default="", help="JSON avoid() options to time against")
     ap.add_argument("--compare-ipopt", default="", help="JSON IPOPT options to time against")
     args = ap.parse_args()
     out: dict[str, Any] = {"machine": machine(), "cases": [], "cold": [], "scp": []}
     suite = scenarios.thesis_suite(tuple(args.tables))
     print(f"machine: {out['machine']}\n")
-    if args.compare_ipopt:
-        out["compare"] = compare_ipopt(suite, args.repeat, json.loads(args.compare_ipopt))
+    other: dict[str, Any] | None = None
+    if args.compare:
+        other = json.loads(args.compare)
+    elif args.compare_ipopt:
+        other = {"backend": "ipopt", "ipopt": json.loads(args.compare_ipopt)}
+    if other is not None:
+        out["compare"] = compare(suite, args.repeat, other)
         print()
 
     print(
@@ -204,6 +215,7 @@ def main() -> None:
                 "times_ms": [1e3 * t for t in times],
                 "cpu_ms": [1e3 * t for t in cpu],
                 "loadavg": os.getloadavg(),
+                "backend": plan.stats.backend,
                 **q,
             }
             out["cases"].append(row)
@@ -217,6 +229,16 @@ def main() -> None:
                 f"{q['thesis_side_better']} | {q['iterations']} | {row['loadavg'][0]:.2f} |",
                 flush=True,
             )
+
+    for method in ("nlp-heading", "nlp-path"):
+        mine = [r for r in out["cases"] if r["method"] == method]
+        cpu_med = statistics.median(r["median_cpu_ms"] for r in mine)
+        wall_med = statistics.median(r["median_ms"] for r in mine)
+        n_ok = sum(r["median_cpu_ms"] <= GOAL_MS[method] for r in mine)
+        print(
+            f"\n{method}: median over the cases {cpu_med:.0f} ms CPU, {wall_med:.0f} ms wall "
+            f"(goal {GOAL_MS[method]:.0f} ms); {n_ok}/{len(mine)} cases within the goal (CPU)"
+        )
 
     if args.no_cold:
         suite_cold: Any = []
@@ -258,10 +280,12 @@ def main() -> None:
             )
 
     if not args.no_scp:
-        print("\nscp-path (cvxpy + Clarabel) vs nlp-path (IPOPT), both sides, same grid\n")
         print(
-            "| case | scp status | scp ms | scp iters | scp objective | ipopt ms | "
-            "ipopt objective | scp/ipopt objective |"
+            "\nscp-path (cvxpy + Clarabel) vs nlp-path (default backend), both sides, same grid\n"
+        )
+        print(
+            "| case | scp status | scp ms | scp iters | scp objective | nlp-path ms | "
+            "nlp-path objective | scp/nlp-path objective |"
         )
         print("|---|---|---|---|---|---|---|---|")
         for enc in suite:
@@ -275,8 +299,9 @@ def main() -> None:
                 "ms": 1e3 * st[0],
                 "iterations": scp.stats.iterations,
                 "objective": scp.objective,
-                "ipopt_ms": ip["median_ms"],
-                "ipopt_objective": ip["objective"],
+                "nlp_path_ms": ip["median_ms"],
+                "nlp_path_objective": ip["objective"],
+                "nlp_path_backend": ip["backend"],
                 "bounds_exceeded": sorted({b.bound for b in scp.certificate.exceeded}),
             }
             out["scp"].append(rec)
