@@ -223,7 +223,8 @@ def test_reaction_time_too_late_is_infeasible() -> None:
         ({"max_iter": 0}, "max_iter"),
         ({"sample_margin": -5.0}, "sample_margin"),
         ({"ipopt": {"mu_init": [1]}, "backend": "ipopt"}, "ipopt"),
-        ({"ipopt": {"mu_init": 0.1}}, "ipopt"),  # IPOPT options, but the fatrop backend
+        ({"ipopt": {"mu_init": 0.1}, "backend": "fatrop"}, "ipopt"),  # contradictory
+        ({"ipopt": {"mu_init": 0.1}, "fatrop": {"mu_init": 0.1}}, "ipopt"),
         ({"fatrop": {"mu_init": 0.1}, "backend": "ipopt"}, "fatrop"),
         ({"fatrop": {"mu_init": [1]}}, "fatrop"),
         ({"backend": "hsl"}, "backend"),
@@ -290,6 +291,18 @@ def test_fatrop_and_ipopt_reach_the_same_optimum(method: str) -> None:
     assert f.objective == pytest.approx(i.objective, rel=1e-5)
     for a, b in zip(f.manoeuvre.sides, i.manoeuvre.sides, strict=True):
         assert a["objective"] == pytest.approx(b["objective"], rel=1e-5)
+
+
+def test_ipopt_options_alone_select_ipopt() -> None:
+    """Backwards compatible: ``ipopt={...}`` without a backend still means IPOPT."""
+    enc = scenarios.thesis("5.1", 2)
+    plan = avoid(enc, "nlp-heading", n_steps=40, ipopt={"print_level": 0})  # a no-op option
+    assert plan.stats.backend == "casadi-ipopt" and plan.stats.raw_status == "Solve_Succeeded"
+    assert plan.safe
+    explicit = avoid(enc, "nlp-heading", n_steps=40, backend="ipopt")
+    assert plan.stats.iterations == explicit.stats.iterations
+    assert plan.objective == pytest.approx(explicit.objective, rel=1e-12)
+    assert avoid(enc, "nlp-heading", n_steps=40).stats.backend == "casadi-fatrop"
 
 
 @pytest.mark.parametrize("method", MODES)

@@ -328,7 +328,7 @@ class _Options:
     max_iter: int
     tol: float
     ipopt: tuple[tuple[str, Any], ...]
-    backend: str = "fatrop"
+    backend: str = "fatrop"  # resolved: never None here
     fatrop: tuple[tuple[str, Any], ...] = ()
 
     @classmethod
@@ -338,12 +338,14 @@ class _Options:
             raise FormulationError(f"sides: expected one of {', '.join(_SIDES)}, got {sides!r}")
         sm = opts["sample_margin"]
         backend = opts["backend"]
-        if backend not in casadi_.BACKENDS:
+        if backend is not None and backend not in casadi_.BACKENDS:
             raise FormulationError(
-                f"backend: expected one of {', '.join(casadi_.BACKENDS)}, got {backend!r}"
+                f"backend: expected one of {', '.join(casadi_.BACKENDS)} or None, got {backend!r}"
             )
         extra = _solver_dict(opts, "ipopt", "IPOPT", allow_bool=False)
         extra_f = _solver_dict(opts, "fatrop", "fatrop", allow_bool=True)
+        if backend is None:  # fatrop, unless IPOPT options say which solver is meant
+            backend = "ipopt" if extra and not extra_f else "fatrop"
         for name, given in (("ipopt", extra), ("fatrop", extra_f)):
             if given and backend != name:
                 raise FormulationError(
@@ -420,7 +422,7 @@ _COMMON_OPTIONS: dict[str, Any] = {
     "max_iter": 500,
     "tol": 1e-7,
     "ipopt": None,
-    "backend": "fatrop",
+    "backend": None,
     "fatrop": None,
 }
 
@@ -1156,11 +1158,12 @@ class NLPHeading(_NLPBase):
     ``sides`` ("both", "thesis", "mirror"), ``warm_start`` (True; False starts from the nominal
     path), ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
     ``max_rounds`` (5 certification rounds), ``max_iter`` (500), ``tol`` (1e-7), ``backend``
-    ("fatrop", the structure-exploiting solver, or "ipopt"; same NLP), ``fatrop`` (extra fatrop
-    options, overriding ``max_iter``, ``tol`` and ``tol_acceptable`` set here; only with the
-    fatrop backend), ``ipopt`` (extra IPOPT options, which override the defaults set here:
-    ``max_iter``, ``tol``, ``acceptable_tol`` and ``min_refinement_steps=0``; only with
-    ``backend="ipopt"``). Statuses map through :data:`casadi_.SOLVER_STATUS`; the solver's own
+    ("fatrop", the structure-exploiting solver, or "ipopt", on the same NLP; None, the
+    default, is fatrop unless ``ipopt`` options are given), ``fatrop`` (extra fatrop options,
+    overriding ``max_iter``, ``tol`` and ``tol_acceptable`` set here; only with the fatrop
+    backend), ``ipopt`` (extra IPOPT options, which override the defaults set here:
+    ``max_iter``, ``tol``, ``acceptable_tol`` and ``min_refinement_steps=0``; only with the
+    IPOPT backend). Statuses map through :data:`casadi_.SOLVER_STATUS`; the solver's own
     word is ``Plan.stats.raw_status``. ``fixed_arrival`` must stay False (constant speed cannot
     arrive on time after a deviation).
     """
