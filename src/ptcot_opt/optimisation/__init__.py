@@ -1,1 +1,1 @@
-"""Optimal avoidance: QP (cvxpy + Clarabel) and NLP (CasADi + IPOPT) formulations."""
+"""Optimal avoidance: QPs (Clarabel, cvxpy) and NLPs (CasADi with fatrop or IPOPT)."""
