@@ -251,3 +251,18 @@ def test_sampling_agrees_with_the_certificate(lateral, x_int, y_int, heading, sp
     brute = np.hypot(*(traj.position(t) - enc.intruder_trajectory().position(t)).T).min()
     assert cert.min_separation <= brute + tol
     assert smin <= brute + tol
+
+
+def test_a_velocity_change_at_t0_is_an_instantaneous_turn_and_impulse() -> None:
+    """A one-shot resolution (MVP-like) changes the encounter's velocity at t = 0."""
+    enc = scenarios.thesis("5.1", 1)
+    v = (V * math.cos(math.radians(20)), V * math.sin(math.radians(20)))
+    traj = Trajectory.from_controls(enc.own.position, v, [0.0, 300.0], [[0.0, 0.0]])
+    plan = Plan(Status.FEASIBLE, "jump at 0", traj, NoManoeuvre(), verify(traj, enc))
+    m = plan_metrics(enc, plan)
+    assert m["instantaneous_turns"] == 1
+    assert m["peak_turn_rate_deg_s"] == "instantaneous"
+    assert m["max_heading_jump_deg"] == pytest.approx(20.0)
+    assert m["velocity_jumps"] == 1
+    assert m["impulse_dv"] == pytest.approx(2 * V * math.sin(math.radians(10)))
+    assert m["within_limits"] is False

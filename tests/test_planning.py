@@ -227,3 +227,18 @@ def test_a_forged_certificate_is_not_trusted() -> None:
             return Plan(Status.OPTIMAL, "swap", encounter.nominal(), NoManoeuvre(), other)
 
     assert avoid(enc, Swapper()).status is Status.UNCERTIFIED
+
+
+def test_verify_flags_a_velocity_jump_at_t0_and_a_wrong_start() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    # turn 30° left and speed up at t = 0, then fly straight
+    v = (120 * math.cos(math.radians(30)), 120 * math.sin(math.radians(30)))
+    traj = Trajectory.from_controls(enc.own.position, v, [0.0, 300.0], [[0.0, 0.0]])
+    cert = verify(traj, enc)
+    at0 = [b for b in cert.exceeded if b.instantaneous and b.t == 0.0]
+    assert {b.bound for b in at0} == {"turn_rate_max", "a_max"}
+    # the nominal flight itself has no jump at t = 0
+    assert not [b for b in verify(enc.nominal(), enc).exceeded if b.t == 0.0]
+    moved = Trajectory.from_controls((0.0, 0.0), enc.own.velocity, [0.0, 300.0], [[0.0, 0.0]])
+    with pytest.raises(ScenarioError, match="trajectory: starts at"):
+        verify(moved, enc)

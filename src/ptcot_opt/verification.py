@@ -135,8 +135,13 @@ def check_bounds(
     *,
     nominal_speed: float,
     nominal_heading: float | None = None,
+    initial_velocity: tuple[float, float] | None = None,
 ) -> tuple[BoundViolation, ...]:
-    """Every bound of ``limits`` that ``traj`` exceeds on ``[0, horizon]`` (worst point each)."""
+    """Every bound of ``limits`` that ``traj`` exceeds on ``[0, horizon]`` (worst point each).
+
+    ``initial_velocity`` is the aircraft's velocity just before t = 0 (the encounter's state):
+    a plan whose first piece starts with another velocity changes it instantaneously at t = 0.
+    """
     v_lo, v_hi = limits.speed_bounds(nominal_speed)
     edges = traj.windows(horizon)
     starts, ends = edges[:-1], edges[1:]
@@ -172,14 +177,18 @@ def check_bounds(
             rate = np.where(smin > 0.0, cross / (smin * smin), np.where(cross > 0, np.inf, 0.0))
         worst(rate, starts + tau, "turn_rate_max", limits.turn_rate_max, above=True)
 
-    # jumps at interior breakpoints: v(t-) vs v(t+)
+    # jumps at interior breakpoints, v(t-) vs v(t+), and at t = 0 against the initial state
     bps = traj.t[1:-1]  # the last breakpoint starts the constant-velocity tail: no jump
     inner = bps[bps < horizon]
+    idx = np.searchsorted(traj.t, inner) - 1
+    dt = inner - traj.t[idx]
+    before = traj.v[idx] + traj.a[idx] * dt[:, None]
+    after = traj.v[idx + 1]
+    if initial_velocity is not None:
+        inner = np.concatenate([[0.0], inner])
+        before = np.vstack([np.asarray(initial_velocity, dtype=float), before])
+        after = np.vstack([traj.v[:1], after])
     if inner.size:
-        idx = np.searchsorted(traj.t, inner) - 1
-        dt = inner - traj.t[idx]
-        before = traj.v[idx] + traj.a[idx] * dt[:, None]
-        after = traj.v[idx + 1]
         sb = np.hypot(before[:, 0], before[:, 1])
         sa = np.hypot(after[:, 0], after[:, 1])
         scale = np.maximum(1.0, np.maximum(sb, sa))
@@ -274,11 +283,26 @@ def verify(
     H = val.horizon(horizon)
     c = detect(trajectory, other_traj, H, separation=rU + rT)
     exceeded: tuple[BoundViolation, ...] = ()
+    initial_velocity = None
+    if isinstance(intruder, Encounter):
+        start = intruder.own.p
+        gap = float(np.hypot(*(trajectory.p[0] - start)))
+        if gap > 1e-6 * (1.0 + float(np.abs(start).max())):
+            raise ScenarioError(
+                f"trajectory: starts at {tuple(trajectory.p[0])}, {gap:.3g} m from the "
+                f"encounter's own aircraft at {intruder.own.position}"
+            )
+        initial_velocity = intruder.own.velocity
     if limits is not None:
         if nominal_speed is None:
             nominal_speed = float(np.hypot(*trajectory.v[0]))
         exceeded = check_bounds(
-            trajectory, limits, H, nominal_speed=nominal_speed, nominal_heading=nominal_heading
+            trajectory,
+            limits,
+            H,
+            nominal_speed=nominal_speed,
+            nominal_heading=nominal_heading,
+            initial_velocity=initial_velocity,
         )
     return Certificate(
         ok=not c.conflict,

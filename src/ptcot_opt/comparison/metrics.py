@@ -243,7 +243,9 @@ def _along(traj: Trajectory, origin: FloatArray, u: FloatArray, t: float) -> flo
 
 
 def _jumps(traj: Trajectory, horizon: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """At interior breakpoints in (0, H): direction change (rad), |Δv| (m/s), speed scale."""
+    """At interior breakpoints in (0, H): direction change (rad), |Δv| (m/s), speed scale.
+
+    (The jump at t = 0 against the encounter's initial velocity is added by the caller.)"""
     bps = traj.t[1:-1]
     inner = bps[(bps > 0.0) & (bps < horizon)]
     if inner.size == 0:
@@ -413,13 +415,28 @@ def plan_metrics(
     with np.errstate(divide="ignore", invalid="ignore"):
         rate = np.where(sp_min > 0.0, cross / (sp_min * sp_min), np.where(cross > 0.0, np.inf, 0.0))
     turn, jump, scale = _jumps(traj, H)
+    polyline = _polyline_rate(traj, H, turn)
+    # a plan may also change the encounter's initial velocity at t = 0 (e.g. a one-shot
+    # resolution): that is a jump too, with no piece before it (no polyline rate)
+    v_init, v_first = encounter.own.v, traj.v[0]
+    s_init, s_first = float(np.hypot(*v_init)), float(np.hypot(*v_first))
+    turn0 = 0.0
+    if s_init > 0.0 and s_first > 0.0:
+        turn0 = abs(
+            math.remainder(
+                math.atan2(v_first[1], v_first[0]) - math.atan2(v_init[1], v_init[0]), 2 * math.pi
+            )
+        )
+    turn = np.concatenate([[turn0], turn])
+    jump = np.concatenate([[float(np.hypot(*(v_first - v_init)))], jump])
+    scale = np.concatenate([[max(1.0, s_init, s_first)], scale])
     n_turns = int(np.count_nonzero(turn > _TURN_EPS))
     cont = math.degrees(float(rate.max()))
     out["peak_turn_rate_continuous_deg_s"] = cont
     out["peak_turn_rate_deg_s"] = "instantaneous" if n_turns else cont
     out["instantaneous_turns"] = n_turns
     out["max_heading_jump_deg"] = math.degrees(float(turn.max())) if turn.size else 0.0
-    out["polyline_turn_rate_deg_s"] = _polyline_rate(traj, H, turn)
+    out["polyline_turn_rate_deg_s"] = polyline
     out["peak_acceleration"] = float(np.sqrt(a2).max())
     out["control_effort"] = float((a2 * T).sum())
     is_jump = jump > _JUMP_RTOL * scale

@@ -471,7 +471,7 @@ class SCPPath:
             try:
                 with warnings.catch_warnings():  # "inaccurate" is mapped to a status below
                     warnings.simplefilter("ignore", UserWarning)
-                    sub.problem.solve(solver=cp.CLARABEL, warm_start=True)
+                    sub.problem.solve(solver=cp.CLARABEL, warm_start=False)
                 sp_status = str(sub.problem.status)
             except cp.error.SolverError as exc:
                 sp_status = f"solver error: {exc}"
