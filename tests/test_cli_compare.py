@@ -93,7 +93,7 @@ def test_plot_redraws_from_saved_results(compared, tmp_path):
     [
         (["compare", "--suite", "no-such-suite"], "unknown suite"),
         (["compare", "--suite", "thesis", "--methods", "no-such-method"], "unknown or unavailable"),
-        (["compare", "--suite", "/no/such/file.toml"], "suite"),
+        (["compare", "--suite", "/no/such/file.toml"], "/no/such/file.toml: cannot read"),
         (["compare", "--option", "thesis-position:bogus=1"], "bogus: unknown option"),
         (["compare", "--option", "nocolon"], "METHOD:KEY=VALUE"),
         (["compare", "--sample-dt", "0"], "sample-dt"),

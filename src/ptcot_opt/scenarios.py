@@ -357,8 +357,8 @@ def load_suite(
         if not files:
             raise ScenarioError(f"{p}: directory holds no *.toml or *.daa scenario files")
         return [e for f in files for e in one(f)]
-    if p.suffix in (".toml", ".daa") and p.exists():
-        return one(p)
+    if p.suffix in (".toml", ".daa"):
+        return one(p)  # a missing file gets the reader's "cannot read" error
     raise ScenarioError(
         f"suite: unknown suite or path {s!r} (try 'thesis', or a .toml/.daa file or directory)"
     )

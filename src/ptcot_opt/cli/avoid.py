@@ -25,7 +25,7 @@ import numpy as np
 from ..exceptions import ScenarioError
 from ..planning import Encounter, Plan, avoid
 from ..reporting import text_table
-from ..scenarios import load_suite, load_toml
+from ._common import encounters_from
 
 __all__ = ["add_parser", "parse_option", "plan_table", "run"]
 
@@ -92,13 +92,7 @@ def parse_option(text: str) -> tuple[str, Any]:
 
 
 def _encounters(args: argparse.Namespace) -> list[Encounter]:
-    if args.suite and args.scenario:
-        raise ScenarioError("scenario: give scenario files or --suite, not both")
-    if args.suite:
-        return load_suite(args.suite)
-    if not args.scenario:
-        raise ScenarioError("scenario: give a scenario TOML file or --suite thesis")
-    return [load_toml(path) for path in args.scenario]
+    return encounters_from(args.scenario, args.suite)
 
 
 def _pt(p: Any, digits: int) -> str:

@@ -6,10 +6,9 @@ import argparse
 import json
 from typing import Any
 
-from ..exceptions import ScenarioError
 from ..planning import Encounter
 from ..reporting import conflict_table
-from ..scenarios import load_suite, load_toml
+from ._common import encounters_from
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -31,13 +30,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def _encounters(args: argparse.Namespace) -> list[Encounter]:
-    if args.suite and args.scenario:
-        raise ScenarioError("scenario: give scenario files or --suite, not both")
-    if args.suite:
-        return load_suite("thesis-all" if args.suite == "thesis" else args.suite)
-    if not args.scenario:
-        raise ScenarioError("scenario: give a scenario TOML file or --suite thesis")
-    return [load_toml(path) for path in args.scenario]
+    return encounters_from(args.scenario, args.suite, aliases={"thesis": "thesis-all"})
 
 
 def run(args: argparse.Namespace) -> int:
