@@ -427,6 +427,17 @@ def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any
     return allowed
 
 
+def option_number(options: Mapping[str, Any], name: str) -> float:
+    """The option ``name`` as a float; a non-number (or a bool) raises FormulationError."""
+    value = options[name]
+    try:
+        if isinstance(value, bool):
+            raise TypeError
+        return float(value)
+    except (TypeError, ValueError):
+        raise FormulationError(f"{name}: expected a number, got {value!r}") from None
+
+
 def certify(plan: Plan, encounter: Encounter, limits: Limits) -> Plan:
     """Attach the exact certificate and make the status honest about it.
 

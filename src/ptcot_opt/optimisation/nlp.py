@@ -75,6 +75,7 @@ from ..planning import (
     Status,
     available_methods,
     avoid,
+    option_number,
 )
 from ..verification import Certificate, verify
 from . import casadi_
@@ -291,12 +292,7 @@ def _opt_int(opts: Mapping[str, Any], name: str, lo: int, hi: int) -> int:
 
 def _opt_float(opts: Mapping[str, Any], name: str, *, positive: bool = False) -> float:
     v = opts[name]
-    try:
-        if isinstance(v, bool):
-            raise TypeError
-        out = float(v)
-    except (TypeError, ValueError):
-        raise FormulationError(f"{name}: expected a number, got {v!r}") from None
+    out = option_number(opts, name)
     if not math.isfinite(out) or out < 0.0 or (positive and out == 0.0):
         need = "> 0" if positive else ">= 0"
         raise FormulationError(f"{name}: must be finite and {need}, got {v!r}")

@@ -65,7 +65,16 @@ import numpy as np
 
 from ..exceptions import BackendNotFound, FormulationError
 from ..kinematics import Trajectory
-from ..planning import Encounter, Limits, Manoeuvre, NoManoeuvre, Plan, SolveStats, Status
+from ..planning import (
+    Encounter,
+    Limits,
+    Manoeuvre,
+    NoManoeuvre,
+    Plan,
+    SolveStats,
+    Status,
+    option_number,
+)
 
 __all__ = ["MVP", "MVPResolution", "bluesky_mvp_velocity"]
 
@@ -252,10 +261,7 @@ class MVP:
             raise FormulationError(f"mode: expected one of {_MODES}, got {mode!r}")
         if realise not in _REALISE:
             raise FormulationError(f"realise: expected one of {_REALISE}, got {realise!r}")
-        try:
-            resofach = float(options.get("resofach", 1.01))
-        except (TypeError, ValueError):
-            raise FormulationError("resofach: expected a number") from None
+        resofach = option_number({"resofach": options.get("resofach", 1.01)}, "resofach")
         if not (math.isfinite(resofach) and resofach > 0.0):
             raise FormulationError(f"resofach: must be > 0, got {resofach}")
         H = encounter.horizon

@@ -50,7 +50,16 @@ from ..detection._core import solve_windows
 from ..detection.single import detect
 from ..exceptions import FormulationError
 from ..kinematics import Segment, Trajectory
-from ..planning import Encounter, Limits, Manoeuvre, NoManoeuvre, Plan, SolveStats, Status
+from ..planning import (
+    Encounter,
+    Limits,
+    Manoeuvre,
+    NoManoeuvre,
+    Plan,
+    SolveStats,
+    Status,
+    option_number,
+)
 from ..verification import verify
 
 __all__ = ["PositionChange", "ThesisPosition", "position_change", "turn_side"]
@@ -581,21 +590,13 @@ def _check(options: Mapping[str, Any]) -> tuple[str, float, float]:
     side = options["side"]
     if side not in SIDES:
         raise FormulationError(f"side: expected one of {', '.join(SIDES)}, got {side!r}")
-    try:
-        dth = float(options["delta_theta_deg"])
-    except (TypeError, ValueError):
-        raise FormulationError(
-            f"delta_theta_deg: expected a number, got {options['delta_theta_deg']!r}"
-        ) from None
+    dth = option_number(options, "delta_theta_deg")
     if not (0.0 < dth < 90.0):
         raise FormulationError(
             f"delta_theta_deg: the heading change must be in (0, 90) degrees (the side "
             f"option gives its sign), got {dth}"
         )
-    try:
-        step = float(options["step"])
-    except (TypeError, ValueError):
-        raise FormulationError(f"step: expected a number, got {options['step']!r}") from None
+    step = option_number(options, "step")
     if not (math.isfinite(step) and step > 0.0):
         raise FormulationError(f"step: must be a positive number of seconds, got {step}")
     return side, dth, step

@@ -41,7 +41,7 @@ from scipy.interpolate import BSpline
 
 from ..exceptions import FormulationError
 from ..kinematics import Trajectory
-from ..planning import Encounter, Limits, Manoeuvre, Plan, SolveStats, Status
+from ..planning import Encounter, Limits, Manoeuvre, Plan, SolveStats, Status, option_number
 from ..verification import Certificate, verify
 from .position import PositionChange, ThesisPosition
 
@@ -154,23 +154,13 @@ def smooth_path(
 
 
 def _check(options: Mapping[str, Any]) -> tuple[float, bool, float]:
-    try:
-        tol = float(options["tolerance"])
-    except (TypeError, ValueError):
-        raise FormulationError(
-            f"tolerance: expected a number, got {options['tolerance']!r}"
-        ) from None
+    tol = option_number(options, "tolerance")
     if not (math.isfinite(tol) and tol > 0.0):
         raise FormulationError(f"tolerance: must be a positive distance in m, got {tol}")
     repair = options["repair"]
     if not isinstance(repair, bool):
         raise FormulationError(f"repair: expected true or false, got {repair!r}")
-    try:
-        fmax = float(options["max_factor"])
-    except (TypeError, ValueError):
-        raise FormulationError(
-            f"max_factor: expected a number, got {options['max_factor']!r}"
-        ) from None
+    fmax = option_number(options, "max_factor")
     if not (math.isfinite(fmax) and fmax > 1.0):
         raise FormulationError(f"max_factor: must be > 1, got {fmax}")
     return tol, repair, fmax

@@ -54,7 +54,16 @@ from ..detection._core import _cubic_points
 from ..detection.single import detect
 from ..exceptions import FormulationError
 from ..kinematics import Trajectory
-from ..planning import Encounter, Limits, Manoeuvre, NoManoeuvre, Plan, SolveStats, Status
+from ..planning import (
+    Encounter,
+    Limits,
+    Manoeuvre,
+    NoManoeuvre,
+    Plan,
+    SolveStats,
+    Status,
+    option_number,
+)
 from ..verification import verify
 
 __all__ = ["SpeedChange", "ThesisSpeed", "speed_change"]
@@ -608,13 +617,7 @@ def speed_change(
 
 # --------------------------------------------------------------------------- planner
 def _number(options: Mapping[str, Any], name: str) -> float:
-    value = options[name]
-    if isinstance(value, bool):
-        raise FormulationError(f"{name}: expected a number, got {value!r}")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise FormulationError(f"{name}: expected a number, got {value!r}") from None
+    out = option_number(options, name)
     if not (math.isfinite(out) and out > 0.0):
         raise FormulationError(f"{name}: must be a positive finite number, got {out}")
     return out
