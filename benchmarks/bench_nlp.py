@@ -33,41 +33,25 @@ import argparse
 import json
 import math
 import os
-import platform
 import statistics
-import subprocess
 import time
 from typing import Any
 
-import casadi
-import clarabel
-import cvxpy
-import numpy as np
-
 from ptcot_opt import avoid, scenarios
+from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.optimisation.nlp import plan_metrics
 
 GOAL_MS = {"nlp-heading": 200.0, "nlp-path": 300.0}
 
 
 def machine() -> dict[str, Any]:
-    try:
-        cpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-        model = next(
-            (ln.split(":", 1)[1].strip() for ln in cpu.splitlines() if "Model name" in ln), ""
-        )
-    except OSError:
-        model = platform.processor()
-    return {
-        "cpu": model,
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "casadi": casadi.__version__,
-        "cvxpy": cvxpy.__version__,
-        "clarabel": clarabel.__version__,
-        "loadavg": os.getloadavg(),
-    }
+    """The package's machine record, plus what this script reports."""
+    info = dict(machine_info())
+    v = info["versions"]
+    info.update(
+        casadi=v["casadi"], cvxpy=v["cvxpy"], clarabel=v["clarabel"], loadavg=os.getloadavg()
+    )
+    return info
 
 
 def timed(

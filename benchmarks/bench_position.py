@@ -21,16 +21,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import platform
 import statistics
-import subprocess
 import time
 from typing import Any
 
 import numpy as np
-import scipy
 
 from ptcot_opt import avoid, scenarios
+from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.reference.position import _search, _setup, turn_side
 
 
@@ -58,21 +56,11 @@ def _exhaustive(S: Any, step: float, chunk: int = 100_000) -> float | None:
     return None
 
 
-def machine() -> dict[str, str]:
-    try:
-        cpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-        model = next(
-            (line.split(":", 1)[1].strip() for line in cpu.splitlines() if "Model name" in line),
-            platform.processor(),
-        )
-    except OSError:
-        model = platform.processor()
-    return {
-        "cpu": model,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-    }
+def machine() -> dict[str, Any]:
+    """The package's machine record, plus what this script reports."""
+    info = dict(machine_info())
+    info["scipy"] = info["versions"]["scipy"]
+    return info
 
 
 def main() -> None:

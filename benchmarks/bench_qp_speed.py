@@ -36,18 +36,13 @@ import argparse
 import importlib.util
 import json
 import os
-import platform
 import statistics
-import subprocess
 import sys
 import time
 from typing import Any
 
-import clarabel
-import numpy as np
-import scipy
-
 from ptcot_opt import avoid, scenarios
+from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.optimisation import qp_speed as qp
 from ptcot_opt.planning import available_methods
 
@@ -66,23 +61,11 @@ PRINTED = {
 
 
 def machine() -> dict[str, Any]:
-    model = platform.processor()
-    try:
-        cpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-        for line in cpu.splitlines():
-            if line.startswith("Model name"):
-                model = line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return {
-        "cpu": model,
-        "cores": os.cpu_count(),
-        "load_average": os.getloadavg(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "clarabel": clarabel.__version__,
-    }
+    """The package's machine record, plus what this script reports."""
+    info = dict(machine_info())
+    v = info["versions"]
+    info.update(scipy=v["scipy"], clarabel=v["clarabel"], load_average=os.getloadavg())
+    return info
 
 
 def _runs(

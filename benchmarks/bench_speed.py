@@ -23,16 +23,14 @@ import argparse
 import json
 import math
 import os
-import platform
 import statistics
-import subprocess
 import time
 from typing import Any
 
 import numpy as np
-import scipy
 
 from ptcot_opt import avoid, scenarios
+from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.reference import speed as sp
 
 
@@ -71,26 +69,12 @@ def _exhaustive(S: Any, acc: float, step: float, chunk: int = 100_000) -> float 
     return None
 
 
-def _machine() -> dict[str, str]:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=False).stdout
-        cpu = next(
-            (ln.split(":", 1)[1].strip() for ln in out.splitlines() if ln.startswith("Model name")),
-            platform.processor(),
-        )
-    except OSError:
-        cpu = platform.processor()
-    try:
-        load = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    except OSError:
-        load = "?"
-    return {
-        "cpu": cpu,
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "load": load,
-    }
+def _machine() -> dict[str, Any]:
+    """The package's machine record, plus what this script reports."""
+    info = dict(machine_info())
+    info["scipy"] = info["versions"]["scipy"]
+    info["load"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    return info
 
 
 def main() -> None:
