@@ -344,7 +344,13 @@ def test_speed_change_rejects_an_unknown_branch() -> None:
 def test_planner_object_and_defaults() -> None:
     p = ThesisSpeed()
     assert p.name == "thesis-speed"
-    assert dict(p.options) == {"branch": "auto", "a_step": 1.0, "a_cap": 10.0, "step": 1e-4}
+    assert dict(p.options) == {
+        "branch": "auto",
+        "a_step": 1.0,
+        "a_cap": 10.0,
+        "step": 1e-4,
+        "time_limit": 10.0,
+    }
     plan = avoid(scenarios.thesis("5.1", 4), p)
     assert plan.safe and plan.method == "thesis-speed"
 

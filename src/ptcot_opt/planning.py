@@ -200,19 +200,76 @@ def _nominal_conflict(own: Aircraft, intruder: Aircraft, horizon: float) -> Conf
 
 # --------------------------------------------------------------------------- plan
 class Status(enum.StrEnum):
-    """Outcome of a planner, after certification."""
+    """Outcome of a planner, after certification. Each status is a promise:
+
+    ``optimal``
+        safe (certified) and globally optimal for the stated problem: only convex problems
+        solved to optimality over an exhaustive search (qp-speed's passing orders).
+    ``locally-optimal``
+        safe (certified) and a local optimum (an NLP or SCP that converged); no global claim.
+    ``feasible``
+        safe (certified); no optimality claim (the rule-based commands, MVP).
+    ``no-conflict``
+        safe (certified): the nominal plan has no conflict and is kept.
+    ``uncertified``
+        the planner produced a plan, but the exact check found separation lost.
+    ``infeasible``
+        proven: no plan of this method's kind exists within the limits (the message gives
+        the proof, e.g. the reachable speed envelope, or a circle already overlapping at t=0).
+    ``not-found``
+        the search ended without a certified plan (iteration or time limit, a local solver's
+        "infeasible", no candidate cleared); no proof that none exists.
+    ``solver-error``
+        a backend failed or crashed; the message says how.
+    """
 
     OPTIMAL = "optimal"
+    LOCALLY_OPTIMAL = "locally-optimal"
     FEASIBLE = "feasible"
     UNCERTIFIED = "uncertified"
     INFEASIBLE = "infeasible"
+    NOT_FOUND = "not-found"
     NO_CONFLICT = "no-conflict"
     SOLVER_ERROR = "solver-error"
 
     @property
     def safe(self) -> bool:
         """A status that asserts a certified safe trajectory."""
-        return self in (Status.OPTIMAL, Status.FEASIBLE, Status.NO_CONFLICT)
+        return self in _SAFE
+
+    @property
+    def solved(self) -> bool:
+        """A status that claims a plan (safe ones): downgraded when the certificate fails."""
+        return self in (Status.OPTIMAL, Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
+
+
+_SAFE = frozenset({Status.OPTIMAL, Status.LOCALLY_OPTIMAL, Status.FEASIBLE, Status.NO_CONFLICT})
+
+DEFAULT_TIME_LIMIT = 10.0
+"""Default wall-clock budget of every planner (s): the ``time_limit`` option."""
+
+
+class Deadline:
+    """A wall-clock budget started now (``time.perf_counter``): planners poll it in their
+    loops and hand :meth:`remaining` to their solvers (IPOPT's ``max_wall_time``, ...)."""
+
+    __slots__ = ("limit", "start")
+
+    def __init__(self, limit: float) -> None:
+        self.limit = float(limit)
+        self.start = time.perf_counter()
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def remaining(self) -> float:
+        return self.limit - self.elapsed()
+
+    def expired(self) -> bool:
+        return self.elapsed() >= self.limit
+
+    def message(self) -> str:
+        return f"time limit of {self.limit:g} s reached (time_limit option)"
 
 
 @dataclass(frozen=True, slots=True)
@@ -331,7 +388,9 @@ class Planner(Protocol):
     """What :func:`avoid` needs from a planner object.
 
     ``options`` maps each accepted option name to its default; :func:`avoid` rejects any other
-    name with :class:`FormulationError` before calling :meth:`plan`.
+    name with :class:`FormulationError` before calling :meth:`plan`. A planner that declares
+    ``time_limit`` receives the checked budget (s) and must return within it (polling a
+    :class:`Deadline`); one that does not is called without it.
     """
 
     name: str
@@ -415,8 +474,13 @@ def get_planner(method: str | Planner) -> Planner:
 
 
 def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any]:
-    """Merge ``options`` over the planner's defaults; unknown names raise FormulationError."""
+    """Merge ``options`` over the planner's defaults; unknown names raise FormulationError.
+
+    ``time_limit`` (s, > 0) is accepted by every planner: it defaults to the planner's own
+    default, or :data:`DEFAULT_TIME_LIMIT`, and is checked here once.
+    """
     allowed = dict(planner.options)
+    allowed.setdefault("time_limit", DEFAULT_TIME_LIMIT)
     unknown = sorted(set(options) - set(allowed))
     if unknown:
         raise FormulationError(
@@ -424,6 +488,10 @@ def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any
             f"valid options: {', '.join(sorted(allowed)) or '(none)'}"
         )
     allowed.update(options)
+    limit = option_number(allowed, "time_limit")
+    if not (math.isfinite(limit) and limit > 0.0):
+        raise FormulationError(f"time_limit: must be a finite number of seconds > 0, got {limit}")
+    allowed["time_limit"] = limit
     return allowed
 
 
@@ -449,7 +517,7 @@ def certify(plan: Plan, encounter: Encounter, limits: Limits) -> Plan:
     if cert is None or not cert.covers(plan.trajectory, encounter, limits):
         cert = verify(plan.trajectory, encounter, limits)
     status, message = plan.status, plan.message
-    if status in (Status.OPTIMAL, Status.FEASIBLE) and not cert.ok:
+    if status.solved and not cert.ok:
         status = Status.UNCERTIFIED
         message = (
             f"{message}; the exact check found separation lost "
@@ -498,6 +566,8 @@ def avoid(
         plan = no_conflict_plan(encounter, lim, name)
     else:
         try:
+            if "time_limit" not in planner.options:  # a user planner that does not take it
+                opts.pop("time_limit")
             plan = planner.plan(encounter, lim, **opts)
         except PtcotError:
             raise

@@ -66,6 +66,7 @@ from ..detection.single import detect
 from ..exceptions import FormulationError, PtcotError
 from ..kinematics import Trajectory
 from ..planning import (
+    DEFAULT_TIME_LIMIT,
     Encounter,
     Limits,
     Manoeuvre,
@@ -405,6 +406,7 @@ def _solver_options(o: _Options) -> dict[str, Any]:
 
 
 _COMMON_OPTIONS: dict[str, Any] = {
+    "time_limit": DEFAULT_TIME_LIMIT,
     "n_steps": 150,
     "w_cross_track": 1.0,
     "w_peak": 1.0,

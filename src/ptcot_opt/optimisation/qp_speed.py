@@ -30,6 +30,7 @@ from ..detection.single import detect
 from ..exceptions import FormulationError
 from ..kinematics import Trajectory
 from ..planning import (
+    DEFAULT_TIME_LIMIT,
     Encounter,
     Limits,
     Manoeuvre,
@@ -1024,6 +1025,7 @@ class QPSpeed:
         "max_rounds": 8,
         "prune": True,
         "reference": "auto",
+        "time_limit": DEFAULT_TIME_LIMIT,
     }
 
     # ----------------------------------------------------------------- options

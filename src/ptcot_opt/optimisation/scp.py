@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 
 from ..exceptions import BackendNotFound, FormulationError
 from ..kinematics import Trajectory
-from ..planning import Encounter, Limits, NoManoeuvre, Plan, SolveStats, Status
+from ..planning import DEFAULT_TIME_LIMIT, Encounter, Limits, NoManoeuvre, Plan, SolveStats, Status
 from ..verification import Certificate, verify
 from .nlp import (
     _SIDES,
@@ -66,6 +66,7 @@ CLARABEL_STATUS: Mapping[str, Status] = {
 }
 
 _OPTIONS: dict[str, Any] = {
+    "time_limit": DEFAULT_TIME_LIMIT,
     "n_steps": 150,
     "w_cross_track": 1.0,
     "w_peak": 1.0,

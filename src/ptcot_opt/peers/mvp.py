@@ -66,6 +66,7 @@ import numpy as np
 from ..exceptions import BackendNotFound, FormulationError
 from ..kinematics import Trajectory
 from ..planning import (
+    DEFAULT_TIME_LIMIT,
     Encounter,
     Limits,
     Manoeuvre,
@@ -252,6 +253,7 @@ class MVP:
         "resofach": 1.01,
         "realise": "instant",
         "lookahead": None,
+        "time_limit": DEFAULT_TIME_LIMIT,
     }
 
     def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:

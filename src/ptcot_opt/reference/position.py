@@ -51,6 +51,7 @@ from ..detection.single import detect
 from ..exceptions import FormulationError
 from ..kinematics import Segment, Trajectory
 from ..planning import (
+    DEFAULT_TIME_LIMIT,
     Encounter,
     Limits,
     Manoeuvre,
@@ -622,7 +623,12 @@ class ThesisPosition:
     """
 
     name = "thesis-position"
-    options: Mapping[str, Any] = {"delta_theta_deg": 45.0, "side": "auto", "step": 1e-4}
+    options: Mapping[str, Any] = {
+        "delta_theta_deg": 45.0,
+        "side": "auto",
+        "step": 1e-4,
+        "time_limit": DEFAULT_TIME_LIMIT,
+    }
 
     def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
         opts = {**self.options, **options}

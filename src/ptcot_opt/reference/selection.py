@@ -22,7 +22,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..planning import Encounter, Limits, Manoeuvre, NoManoeuvre, Plan, SolveStats, Status
+from ..planning import (
+    DEFAULT_TIME_LIMIT,
+    Encounter,
+    Limits,
+    Manoeuvre,
+    NoManoeuvre,
+    Plan,
+    SolveStats,
+    Status,
+)
 from .position import ThesisPosition
 from .position import _check as _check_position
 from .speed import check_speed_options, speed_change
@@ -96,6 +105,7 @@ class ThesisSelection:
         "step": 1e-4,
         "delta_theta_deg": 45.0,
         "side": "auto",
+        "time_limit": DEFAULT_TIME_LIMIT,
     }
 
     def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:

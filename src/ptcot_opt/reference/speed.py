@@ -55,6 +55,7 @@ from ..detection.single import detect
 from ..exceptions import FormulationError
 from ..kinematics import Trajectory
 from ..planning import (
+    DEFAULT_TIME_LIMIT,
     Encounter,
     Limits,
     Manoeuvre,
@@ -656,7 +657,13 @@ class ThesisSpeed:
     """
 
     name = "thesis-speed"
-    options: Mapping[str, Any] = {"branch": "auto", "a_step": 1.0, "a_cap": 10.0, "step": 1e-4}
+    options: Mapping[str, Any] = {
+        "branch": "auto",
+        "a_step": 1.0,
+        "a_cap": 10.0,
+        "step": 1e-4,
+        "time_limit": DEFAULT_TIME_LIMIT,
+    }
 
     def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
         opts = {**self.options, **options}
