@@ -9,25 +9,30 @@ relative state at the window start as ``p, v, a`` (own minus intruder). The rela
     f(τ) = |d(τ)|^2 - R^2 = \\tfrac14|a|^2 τ^4 + (v·a) τ^3 + (|v|^2 + p·a) τ^2
            + 2 (p·v) τ + |p|^2 - R^2 .
 
-A conflict is ``f(τ) < 0`` (distance strictly below ``R``), so tangency is not a conflict.
+A conflict is ``|d(τ)| < R`` (distance strictly below ``R``), so tangency is not a conflict.
 
 Algorithm (all rows at once, numpy only)
 ----------------------------------------
-1. Rescale time to ``s = τ / T`` in [0, 1], so the coefficients ``b_k = c_k T^k`` are of
-   comparable size and "negligible" has a meaning relative to their sum.
-2. Rows whose quartic and cubic terms are negligible (no relative acceleration) use the closed
-   form: the roots are ``(-(p·v) ∓ sqrt(Δ)) / |v|²`` with the cancellation-free discriminant
+1. Rows whose acceleration moves the relative position by less than the rounding of the
+   coordinates over the window (``|a| T²/2 <= 4 ε (|p| + |v| T + R)``) use the closed form:
+   the closest approach ``τ* = clip(-(p·v)/|v|², 0, T)`` and, where ``|d(τ*)| < R``, the
+   roots ``(-(p·v) ∓ sqrt(Δ)) / |v|²`` with the cancellation-free discriminant
    ``Δ = |v|² R² - (p × v)²`` (Lagrange's identity), in the stable ``q``-form.
-3. Other rows: the real critical points of ``f`` (roots of the cubic ``f'``, closed form,
-   Newton-polished; the real part of a complex pair is kept too, as a harmless extra point)
-   split [0, 1] into pieces on which ``f`` is monotone. ``f`` is evaluated at the piece ends;
-   each piece whose ends differ in sign holds exactly one root, which a safeguarded Newton
-   iteration (bisection fallback) finds to machine precision.
-4. Signs use a rounding tolerance: ``f(s) < -tol(s)`` with ``tol = 16 ε Σ|terms|``, the running
-   error bound of the evaluation. Distances within about 1e-15 relative of ``R`` therefore count
-   as tangency, which is what "strictly less than" can mean in floating point.
-5. The minimum distance is ``|d(τ)|`` evaluated as a vector at the critical points and the
-   window ends (not through the polynomial, which would lose digits near zero).
+2. Other rows: the real critical points of ``f`` (roots of the cubic ``f'`` in ``s = τ/T``,
+   closed form, then Newton-polished on the vector form ``d·d' = 0``; the real part of a
+   complex pair is kept too, as a harmless extra point) split the window into pieces on which
+   ``|d|`` is monotone. Each piece whose ends lie on different sides of ``R`` holds exactly one
+   crossing, which a safeguarded Newton iteration (bisection fallback) finds to machine
+   precision.
+3. **Every sign is decided on the distance evaluated as a vector**, ``|p + τ(v + τ a/2)|``,
+   never on the expanded polynomial. The vector form is accurate to a few ``ε L``, where
+   ``L = |p| + |v| T + |a| T²/2`` is the largest distance the window spans (the rounding floor of
+   the coordinates themselves), whatever ``R`` is: a loss of separation of 1e-9 R is seen at a
+   radius of 1 cm as at 50 km. The expanded polynomial's rounding error is ``ε L²``, which at
+   small ``R`` exceeds ``R² - d²`` itself (issue 11: conflicts of 1-5 m radii were missed).
+4. The minimum distance is that same vector distance at the critical points and the window ends,
+   and the conflict test is ``minimum < R`` on the very same numbers, so a window's verdict and
+   its ``dmin`` never contradict each other: ``n > 0`` exactly when ``dmin < R``.
 """
 
 from __future__ import annotations
@@ -42,8 +47,8 @@ IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
 _EPS = float(np.finfo(float).eps)
-_TOL_FACTOR = 16.0 * _EPS
-_NEGLIGIBLE = 1e-13
+_NEGLIGIBLE = 1e-13  # of the sum of a cubic's term sizes: its leading term is absent
+_ACC_ROUNDING = 4.0 * _EPS  # |a|T²/2 below this times the window's span: constant velocity
 _CHUNK = 1 << 15  # rows per cache-sized block in the constant-velocity fast path
 MAX_INTERVALS = 3  # a quartic with positive leading term has at most 2; one slot of slack
 
@@ -164,44 +169,6 @@ def _cubic_points(d: FloatArray) -> FloatArray:
     return out
 
 
-def _polish_roots(
-    coef: FloatArray, neg_end: FloatArray, pos_end: FloatArray, max_iter: int = 80
-) -> FloatArray:
-    """Sign change of ``g`` between ``neg_end`` (g < 0) and ``pos_end`` (g >= -tol).
-
-    Safeguarded Newton: a Newton step is taken when it stays strictly inside the bracket,
-    bisection otherwise. Converges to machine precision in s (or to ``pos_end`` when ``g`` does
-    not actually change sign there, i.e. the crossing is within rounding of that end).
-    """
-    if coef.shape[0] == 0:
-        return np.empty(0)
-    dcoef = coef[:, 1:] * np.arange(1, coef.shape[1])
-    neg, pos = neg_end.copy(), pos_end.copy()
-    x = 0.5 * (neg + pos)
-    active = np.arange(coef.shape[0])
-    for _ in range(max_iter):
-        c, dc = coef[active], dcoef[active]
-        xa = x[active]
-        f = _horner(c, xa)
-        df = _horner(dc, xa)
-        is_neg = f < 0.0
-        neg[active] = np.where(is_neg, xa, neg[active])
-        pos[active] = np.where(is_neg, pos[active], xa)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xn = xa - f / df
-        lo = np.minimum(neg[active], pos[active])
-        hi = np.maximum(neg[active], pos[active])
-        ok = np.isfinite(xn) & (xn > lo) & (xn < hi)
-        xn = np.where(ok, xn, 0.5 * (lo + hi))
-        done = (np.abs(xn - xa) <= 2.0 * _EPS * np.maximum(1.0, np.abs(xa))) | (f == 0.0)
-        done |= (hi - lo) <= 4.0 * _EPS * np.maximum(1.0, np.abs(hi))
-        x[active] = np.where(f == 0.0, xa, xn)
-        active = active[~done]
-        if active.size == 0:
-            break
-    return x
-
-
 def solve_windows(
     p: FloatArray, v: FloatArray, a: FloatArray | None, R: FloatArray, T: FloatArray
 ) -> WindowSolution:
@@ -222,17 +189,11 @@ def solve_windows(
         na = _norm(a[:, 0], a[:, 1])
         some = np.flatnonzero(na > 0.0)
         if some.size:
-            # is the acceleration negligible over the window? (then the closed form is exact
-            # to rounding): compare the t³ and t⁴ terms with the sum of all terms' sizes
-            npp = _norm(px[some], py[some])
-            nvv = _norm(vx[some], vy[some])
-            Ts, nas = T[some], na[some]
-            T2 = Ts * Ts
-            b2abs = (nvv * nvv + npp * nas) * T2
-            b3abs = nvv * nas * T2 * Ts
-            b4 = 0.25 * nas * nas * T2 * T2
-            total = (npp * npp + R[some] ** 2) + 2.0 * npp * nvv * Ts + b2abs + b3abs + b4
-            big = (b4 > _NEGLIGIBLE * total) | (b3abs > _NEGLIGIBLE * total)
+            # does the acceleration move the relative position by more than the rounding of
+            # the coordinates over the window? (if not, the closed form is exact to rounding)
+            Ts = T[some]
+            span = _norm(px[some], py[some]) + _norm(vx[some], vy[some]) * Ts + R[some]
+            big = 0.5 * na[some] * Ts * Ts > _ACC_ROUNDING * span
             if np.any(big):
                 accel = np.zeros(m, dtype=bool)
                 accel[some[big]] = True
@@ -289,12 +250,7 @@ def solve_windows(
         ga = np.flatnonzero(accel)
         if a is None:  # pragma: no cover - accel is only set when a is given
             raise AssertionError("unreachable")
-        np_ = _norm(px, py)
-        nv = _norm(vx, vy)
-        na_all = _norm(a[:, 0], a[:, 1])
-        _solve_quartic(
-            ga, p, v, a, R, T, np_, nv, na_all, n, t_in, t_out, in_root, out_root, dmin, tmin
-        )
+        _solve_quartic(ga, p, v, a, R, T, n, t_in, t_out, in_root, out_root, dmin, tmin)
     return WindowSolution(n, t_in, t_out, in_root, out_root, dmin, tmin)
 
 
@@ -326,7 +282,11 @@ def _solve_cv(
     dmin: FloatArray,
     tmin: FloatArray,
 ) -> None:
-    """Closed form on contiguous 1-d columns; roots only computed for the rows that can hit."""
+    """Closed form on contiguous 1-d columns; roots only computed for the rows that hit.
+
+    The verdict is ``dmin < R`` on the vector distance at the closest approach; the interval
+    computed from the roots is widened, if rounding left it short, to contain that point.
+    """
     v2 = vx * vx
     v2 += vy * vy
     pv = px * vx
@@ -341,36 +301,44 @@ def _solve_cv(
     ey += py
     dmin[:] = _norm(ex, ey)
     tmin[:] = tc
-    # rows whose closest approach (over all time) could be inside R: the discriminant test
-    cr = px * vy
-    cr -= py * vx
-    cr *= cr  # (p × v)²
-    vR = v2 * (R * R)
-    cand = np.flatnonzero((vR - cr > 8.0 * _EPS * (vR + cr)) | (v2 == 0.0))
+    cand = np.flatnonzero(dmin < R)
     if cand.size == 0:
         return
-    pxs, pys, Rs, Ts = px[cand], py[cand], R[cand], T[cand]
+    pxs, pys, vxs, vys = px[cand], py[cand], vx[cand], vy[cand]
+    Rs, Ts, tcs = R[cand], T[cand], tc[cand]
     v2s, pvs = v2[cand], pv[cand]
     dist0 = _norm(pxs, pys)
     c0 = (dist0 - Rs) * (dist0 + Rs)  # |p|² - R² without cancellation
     moving = v2s > 0.0
-    static_neg = ~moving & (c0 < -_TOL_FACTOR * (dist0 * dist0 + Rs * Rs))
-    disc = np.where(moving, vR[cand] - cr[cand], 0.0)  # |v|²R² - (p×v)² (Lagrange)
+    cr = pxs * vys - pys * vxs
+    disc = np.maximum(v2s * (Rs * Rs) - cr * cr, 0.0)  # |v|²R² - (p×v)² (Lagrange)
     sq = np.sqrt(disc)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         q = -(pvs + np.copysign(sq, pvs))
-        ra = q / v2s
-        rb = c0 / q
+        ra = np.where(q != 0.0, q / v2s, tcs)
+        rb = np.where(q != 0.0, c0 / q, tcs)
     r1 = np.fmin(ra, rb)
     r2 = np.fmax(ra, rb)
-    inside = moving & (r2 > 0.0) & (r1 < Ts)
-    lo = np.where(static_neg, 0.0, np.where(inside, np.maximum(r1, 0.0), np.nan))
-    hi = np.where(static_neg, Ts, np.where(inside, np.minimum(r2, Ts), np.nan))
-    n[cand] = (inside | static_neg).astype(np.int64)
+    lo = np.where(moving, np.fmin(np.maximum(r1, 0.0), tcs), 0.0)
+    hi = np.where(moving, np.fmax(np.minimum(r2, Ts), tcs), Ts)
+    n[cand] = 1
     t_in[cand, 0] = lo
     t_out[cand, 0] = hi
-    in_root[cand, 0] = inside & (r1 > 0.0)
-    out_root[cand, 0] = inside & (r2 < Ts)
+    in_root[cand, 0] = lo > 0.0
+    out_root[cand, 0] = hi < Ts
+
+
+def _vector_distance(
+    pp: FloatArray, vv: FloatArray, aa: FloatArray, tau: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Relative position ``d`` and velocity ``d'`` at ``tau`` (m, j), in the Horner form
+    ``p + τ(v + τ a/2)`` that is accurate to a few ε of the window's span."""
+    hx, hy = 0.5 * aa[:, 0:1], 0.5 * aa[:, 1:2]
+    dx = pp[:, 0:1] + tau * (vv[:, 0:1] + tau * hx)
+    dy = pp[:, 1:2] + tau * (vv[:, 1:2] + tau * hy)
+    ux = vv[:, 0:1] + tau * aa[:, 0:1]
+    uy = vv[:, 1:2] + tau * aa[:, 1:2]
+    return dx, dy, ux, uy
 
 
 def _solve_quartic(
@@ -380,9 +348,6 @@ def _solve_quartic(
     a: FloatArray,
     R: FloatArray,
     T: FloatArray,
-    np_: FloatArray,
-    nv: FloatArray,
-    na: FloatArray,
     n: IntArray,
     t_in: FloatArray,
     t_out: FloatArray,
@@ -392,53 +357,40 @@ def _solve_quartic(
     tmin: FloatArray,
 ) -> None:
     pp, vv, aa, RR, TT = p[idx], v[idx], a[idx], R[idx], T[idx]
-    d0 = np_[idx]
     k = idx.size
-    # ascending coefficients in s = τ / T
-    Tk = np.stack([np.ones(k), TT, TT**2, TT**3, TT**4], axis=1)
+    # ascending coefficients of f'(s)/T in s = τ / T: only to locate the critical points
+    Tk = np.stack([TT, TT**2, TT**3, TT**4], axis=1)
+    na2 = aa[:, 0] ** 2 + aa[:, 1] ** 2
     c = np.stack(
         [
-            (d0 - RR) * (d0 + RR),
             2.0 * _dot(pp, vv),
-            nv[idx] ** 2 + _dot(pp, aa),
-            _dot(vv, aa),
-            0.25 * na[idx] ** 2,
+            2.0 * (vv[:, 0] ** 2 + vv[:, 1] ** 2 + _dot(pp, aa)),
+            3.0 * _dot(vv, aa),
+            na2,
         ],
         axis=1,
     )
-    b = c * Tk
-    eabs = (
-        np.stack(
-            [
-                d0 * d0 + RR * RR,
-                2.0 * d0 * nv[idx],
-                nv[idx] ** 2 + d0 * na[idx],
-                nv[idx] * na[idx],
-                0.25 * na[idx] ** 2,
-            ],
-            axis=1,
-        )
-        * Tk
-    )
-
-    # critical points of g on [0, 1]
-    crit = _cubic_points(b[:, 1:] * np.arange(1.0, 5.0))
-    crit = np.where(np.isfinite(crit), np.clip(crit, 0.0, 1.0), 0.0)
-    S = np.sort(np.concatenate([np.zeros((k, 1)), np.ones((k, 1)), crit], axis=1), axis=1)
-    g = _horner(b, S)
-    tol = _TOL_FACTOR * _horner(eabs, S)
-    neg = g < -tol
-
-    # minimum distance: vector evaluation at the evaluation points
-    tau = S * TT[:, None]
-    dx = pp[:, 0:1] + vv[:, 0:1] * tau + 0.5 * aa[:, 0:1] * tau * tau
-    dy = pp[:, 1:2] + vv[:, 1:2] * tau + 0.5 * aa[:, 1:2] * tau * tau
+    crit = _cubic_points(c * Tk)
+    crit = np.where(np.isfinite(crit), np.clip(crit, 0.0, 1.0), 0.0) * TT[:, None]
+    # Newton on the vector form φ(τ) = d·d' (φ' = |d'|² + d·a), kept where it helps
+    for _ in range(2):
+        dx, dy, ux, uy = _vector_distance(pp, vv, aa, crit)
+        phi = dx * ux + dy * uy
+        dphi = ux * ux + uy * uy + dx * aa[:, 0:1] + dy * aa[:, 1:2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cn = np.clip(crit - phi / dphi, 0.0, TT[:, None])
+        dx, dy, ux, uy = _vector_distance(pp, vv, aa, cn)
+        better = np.isfinite(cn) & (np.abs(dx * ux + dy * uy) < np.abs(phi))
+        crit = np.where(better, cn, crit)
+    S = np.sort(np.concatenate([np.zeros((k, 1)), TT[:, None], crit], axis=1), axis=1)
+    dx, dy, _, _ = _vector_distance(pp, vv, aa, S)
     dist = _norm(dx, dy)
+    neg = dist < RR[:, None]
     j = np.argmin(dist, axis=1)
     dmin[idx] = dist[np.arange(k), j]
-    tmin[idx] = tau[np.arange(k), j]
+    tmin[idx] = S[np.arange(k), j]
 
-    # roots: one per monotone piece whose ends differ in sign
+    # roots: one per monotone piece whose ends lie on different sides of R
     gaps = S.shape[1] - 1
     change = neg[:, :-1] != neg[:, 1:]
     rows, cols = np.nonzero(change)
@@ -446,9 +398,11 @@ def _solve_quartic(
     neg_end = np.where(left_neg, S[rows, cols], S[rows, cols + 1])
     pos_end = np.where(left_neg, S[rows, cols + 1], S[rows, cols])
     roots = np.full((k, gaps), np.nan)
-    roots[rows, cols] = _polish_roots(b[rows], neg_end, pos_end)
+    roots[rows, cols] = _polish_crossings(
+        pp[rows], vv[rows], aa[rows], RR[rows], neg_end, pos_end
+    )
 
-    # events in increasing order: starts (non-neg -> neg) and ends (neg -> non-neg)
+    # events in increasing order: starts (clear -> conflict) and ends (conflict -> clear)
     start_ev = np.full((k, gaps + 1), np.nan)
     end_ev = np.full((k, gaps + 1), np.nan)
     start_ev[:, 0] = np.where(neg[:, 0], 0.0, np.nan)
@@ -456,7 +410,7 @@ def _solve_quartic(
     down = change & neg[:, :-1]
     start_ev[:, 1:] = np.where(up, roots, np.nan)
     end_ev[:, :-1] = np.where(down, roots, np.nan)
-    end_ev[:, -1] = np.where(neg[:, -1], 1.0, np.nan)
+    end_ev[:, -1] = np.where(neg[:, -1], TT, np.nan)
     start_ev.sort(axis=1)
     end_ev.sort(axis=1)
     cnt = np.isfinite(start_ev).sum(axis=1)
@@ -465,7 +419,53 @@ def _solve_quartic(
     w = min(MAX_INTERVALS, gaps + 1)
     si = start_ev[:, :w]
     so = end_ev[:, :w]
-    t_in[idx, :w] = np.where(si == 1.0, TT[:, None], si * TT[:, None])
-    t_out[idx, :w] = np.where(so == 1.0, TT[:, None], so * TT[:, None])
+    t_in[idx, :w] = si
+    t_out[idx, :w] = so
     in_root[idx, :w] = np.isfinite(si) & (si > 0.0)
-    out_root[idx, :w] = np.isfinite(so) & (so < 1.0)
+    out_root[idx, :w] = np.isfinite(so) & (so < TT[:, None])
+
+
+def _polish_crossings(
+    pp: FloatArray,
+    vv: FloatArray,
+    aa: FloatArray,
+    RR: FloatArray,
+    neg_end: FloatArray,
+    pos_end: FloatArray,
+    max_iter: int = 100,
+) -> FloatArray:
+    """The crossing ``|d(τ)| = R`` between ``neg_end`` (inside) and ``pos_end`` (outside).
+
+    Safeguarded Newton on ``h(τ) = (|d| - R)(|d| + R)`` with ``h' = 2 d·d'``, ``d`` evaluated
+    as a vector: a Newton step is taken when it stays strictly inside the bracket, bisection
+    otherwise. Converges to machine precision in τ. The inside/outside test is the same
+    ``|d| < R`` as the one that found the bracket.
+    """
+    if pp.shape[0] == 0:
+        return np.empty(0)
+    neg, pos = neg_end.copy(), pos_end.copy()
+    x = 0.5 * (neg + pos)
+    active = np.arange(pp.shape[0])
+    for _ in range(max_iter):
+        xa = x[active]
+        dx, dy, ux, uy = _vector_distance(pp[active], vv[active], aa[active], xa[:, None])
+        dist = _norm(dx[:, 0], dy[:, 0])
+        Ra = RR[active]
+        h = (dist - Ra) * (dist + Ra)
+        dh = 2.0 * (dx[:, 0] * ux[:, 0] + dy[:, 0] * uy[:, 0])
+        inside = dist < Ra
+        neg[active] = np.where(inside, xa, neg[active])
+        pos[active] = np.where(inside, pos[active], xa)
+        lo = np.minimum(neg[active], pos[active])
+        hi = np.maximum(neg[active], pos[active])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xn = xa - h / dh
+        ok = np.isfinite(xn) & (xn > lo) & (xn < hi)
+        xn = np.where(ok, xn, 0.5 * (lo + hi))
+        done = (hi - lo) <= 4.0 * _EPS * np.maximum(1.0, np.abs(hi))
+        done |= (np.abs(xn - xa) <= 2.0 * _EPS * np.maximum(1.0, np.abs(xa))) | (h == 0.0)
+        x[active] = np.where(h == 0.0, xa, xn)
+        active = active[~done]
+        if active.size == 0:
+            break
+    return x
