@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -189,8 +190,10 @@ def test_crosscheck_catches_a_wrong_certificate(monkeypatch):
 
     def lying(*args, **kwargs):
         c = real(*args, **kwargs)
-        return type(c)(True, c.min_separation + 50.0, c.t_min_separation, c.required_separation,
-                       (), c.exceeded, c.horizon)  # fmt: skip
+        return dataclasses.replace(
+            c, ok=True, min_separation=c.min_separation + 50.0,
+            min_clearance=c.min_clearance + 50.0, violations=(),
+        )  # fmt: skip
 
     monkeypatch.setattr(metrics_mod, "verify", lying)
     m = plan_metrics(enc, plan)

@@ -204,6 +204,8 @@ def test_a_forged_certificate_is_not_trusted() -> None:
     enc = scenarios.thesis("5.1", 1)
     forged = Certificate(
         ok=True,
+        min_clearance=3000.0,
+        hazards=(),
         min_separation=5000.0,
         t_min_separation=0.0,
         required_separation=2000.0,

@@ -11,7 +11,6 @@ solved but unsafe plan is downgraded to ``uncertified``. A planner that crashes 
 from __future__ import annotations
 
 import enum
-import functools
 import importlib
 import importlib.util
 import math
@@ -23,11 +22,10 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from . import _validation as val
-from .detection.single import Conflict, detect
+from .certify import Certificate, verify
 from .exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
-from .kinematics import Aircraft, Trajectory
-from .verification import Certificate, verify
+from .kinematics import Trajectory
+from .situation import Encounter, Limits, Situation
 
 __all__ = [
     "Encounter",
@@ -36,166 +34,13 @@ __all__ = [
     "NoManoeuvre",
     "Plan",
     "Planner",
+    "Situation",
     "SolveStats",
     "Status",
     "available_methods",
     "avoid",
     "register_method",
 ]
-
-
-# --------------------------------------------------------------------------- limits
-@dataclass(frozen=True, slots=True)
-class Limits:
-    """Performance and planning limits, SI units.
-
-    Attributes
-    ----------
-    v_min, v_max : airspeed bounds (m/s). ``None`` means 0.5× and 2× the own aircraft's
-        nominal speed. The thesis's commands obey these (eq. 4.16-4.17).
-    a_max : magnitude of the acceleration vector (m/s²), default 2 (DO-365 practice).
-    turn_rate_max : heading rate bound (rad/s), default 3°/s (a standard-rate turn).
-        ``None`` allows instantaneous turns (like for like with the thesis's dog-leg).
-    reaction_time : the thesis's ``t_min`` (s): no manoeuvre may start before it (eq. 4.18).
-    margin : extra separation (m) that planners add to ``rU + rT``; planning only, never
-        detection or certification.
-    max_heading_change : bound on ``|ψ - ψ_nom|`` for the optimisers (rad), default 90°, so an
-        aircraft never flies backwards along its route.
-    """
-
-    v_min: float | None = None
-    v_max: float | None = None
-    a_max: float = 2.0
-    turn_rate_max: float | None = math.radians(3.0)
-    reaction_time: float = 0.0
-    margin: float = 0.0
-    max_heading_change: float = math.pi / 2.0
-
-    def __post_init__(self) -> None:
-        if self.v_min is not None:
-            object.__setattr__(self, "v_min", val.nonnegative_float(self.v_min, "v_min"))
-        if self.v_max is not None:
-            object.__setattr__(self, "v_max", val.positive_float(self.v_max, "v_max"))
-        if self.v_min is not None and self.v_max is not None and self.v_min >= self.v_max:
-            raise ScenarioError(
-                f"v_min: must be < v_max, got v_min={self.v_min} and v_max={self.v_max}"
-            )
-        object.__setattr__(self, "a_max", val.positive_float(self.a_max, "a_max"))
-        if self.turn_rate_max is not None:
-            object.__setattr__(
-                self, "turn_rate_max", val.positive_float(self.turn_rate_max, "turn_rate_max")
-            )
-        object.__setattr__(
-            self, "reaction_time", val.nonnegative_float(self.reaction_time, "reaction_time")
-        )
-        object.__setattr__(self, "margin", val.nonnegative_float(self.margin, "margin"))
-        mh = val.positive_float(self.max_heading_change, "max_heading_change")
-        if mh > math.pi:
-            raise ScenarioError(f"max_heading_change: must be <= pi rad, got {mh}")
-        object.__setattr__(self, "max_heading_change", mh)
-
-    def speed_bounds(self, nominal_speed: float) -> tuple[float, float]:
-        """Concrete ``(v_min, v_max)`` for an aircraft whose nominal speed is given."""
-        lo = 0.5 * nominal_speed if self.v_min is None else self.v_min
-        hi = 2.0 * nominal_speed if self.v_max is None else self.v_max
-        if lo >= hi:
-            raise ScenarioError(f"v_min: resolved bounds are empty ({lo} >= {hi} m/s)")
-        return lo, hi
-
-    def replace(self, **changes: Any) -> Limits:
-        return replace(self, **changes)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "v_min": self.v_min,
-            "v_max": self.v_max,
-            "a_max": self.a_max,
-            "turn_rate_max": self.turn_rate_max,
-            "reaction_time": self.reaction_time,
-            "margin": self.margin,
-            "max_heading_change": self.max_heading_change,
-        }
-
-
-# --------------------------------------------------------------------------- encounter
-@dataclass(frozen=True, slots=True)
-class Encounter:
-    """One own aircraft, one intruder, a horizon and the limits to plan with.
-
-    ``goal`` is the own aircraft's final point (the thesis's U5, on its nominal path) and
-    ``intruder_goal`` the intruder's; both are optional and default to the position after
-    ``horizon`` seconds of nominal flight. The nominal plan is the own aircraft's straight
-    constant-acceleration flight. Several intruders are a planned extension: :attr:`intruders`
-    already returns a tuple.
-    """
-
-    own: Aircraft
-    intruder: Aircraft
-    horizon: float
-    limits: Limits = field(default_factory=Limits)
-    name: str = ""
-    goal: tuple[float, float] | None = None
-    intruder_goal: tuple[float, float] | None = None
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.own, Aircraft):
-            raise ScenarioError(f"own: expected an Aircraft, got {type(self.own).__name__}")
-        if not isinstance(self.intruder, Aircraft):
-            raise ScenarioError(
-                f"intruder: expected an Aircraft, got {type(self.intruder).__name__}"
-            )
-        if not isinstance(self.limits, Limits):
-            raise ScenarioError(f"limits: expected Limits, got {type(self.limits).__name__}")
-        object.__setattr__(self, "horizon", val.horizon(self.horizon))
-        if self.own.speed <= 0.0:
-            raise ScenarioError("own.velocity: the own aircraft must be moving to plan")
-        if self.goal is not None:
-            object.__setattr__(self, "goal", val.vec2(self.goal, "goal"))
-        if self.intruder_goal is not None:
-            object.__setattr__(self, "intruder_goal", val.vec2(self.intruder_goal, "intruder_goal"))
-
-    @property
-    def intruders(self) -> tuple[Aircraft, ...]:
-        return (self.intruder,)
-
-    @property
-    def required_separation(self) -> float:
-        """``rU + rT`` (m), without the planning margin."""
-        return self.own.radius + self.intruder.radius
-
-    @property
-    def v_nom(self) -> float:
-        return self.own.speed
-
-    @property
-    def heading_nom(self) -> float:
-        """Nominal heading of the own aircraft (rad, CCW from +x)."""
-        return math.atan2(self.own.velocity[1], self.own.velocity[0])
-
-    @property
-    def goal_point(self) -> np.ndarray:
-        if self.goal is not None:
-            return np.array(self.goal)
-        return self.nominal().position(self.horizon)
-
-    def nominal(self) -> Trajectory:
-        return Trajectory.from_aircraft(self.own)
-
-    def intruder_trajectory(self) -> Trajectory:
-        return Trajectory.from_aircraft(self.intruder)
-
-    def conflict(self) -> Conflict:
-        """The nominal conflict (exact, no margin); computed once per distinct encounter."""
-        return _nominal_conflict(self.own, self.intruder, self.horizon)
-
-    def replace(self, **changes: Any) -> Encounter:
-        return replace(self, **changes)
-
-
-@functools.lru_cache(maxsize=1024)
-def _nominal_conflict(own: Aircraft, intruder: Aircraft, horizon: float) -> Conflict:
-    # Aircraft are frozen and hashable, and Conflict is immutable: a cache is exact.
-    return detect(own, intruder, horizon)
 
 
 # --------------------------------------------------------------------------- plan

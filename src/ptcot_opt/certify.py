@@ -1,0 +1,510 @@
+"""The continuous-time certificate: exact clearance from every hazard, and the bounds.
+
+:func:`verify` checks a planned trajectory of the own aircraft, whatever a solver claimed:
+
+* **separation** from every hazard of a :class:`~ptcot_opt.situation.Situation`, exactly, on
+  every window between breakpoints (no sampling anywhere): against an intruder the piecewise
+  PTCOT polynomial (quadratic or quartic per window); against a circle zone the same, with a
+  stationary centre; against a polygon zone the edges' signed distances (quadratics), the
+  vertices' PTCOT quartics and an exact inside/outside record (``formulations/certificate.md``);
+* **bounds** of :class:`~ptcot_opt.situation.Limits`: speed within ``[v_min, v_max]`` (exact per
+  segment: ``|v0 + a τ|`` is convex in τ), ``|a| <= a_max`` and velocity jumps at breakpoints,
+  turn rate ``|v × a| / |v|²`` (constant ``v × a`` per segment) and direction jumps, heading
+  within ``max_heading_change`` of the nominal heading.
+
+``Certificate.ok`` means ``min_clearance >= 0``: separation from every hazard. The bounds are
+apart, in ``Certificate.exceeded``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import _validation as val
+from .detection._core import solve_windows
+from .detection.single import relative_windows
+from .exceptions import ScenarioError
+from .hazards import Traffic
+from .kinematics import Aircraft, Trajectory
+from .situation import Limits, Situation
+
+__all__ = [
+    "BoundViolation",
+    "Certificate",
+    "HazardRecord",
+    "check_bounds",
+    "hazard_clearances",
+    "verify",
+]
+
+_REL = 1e-9  # relative slack on bounds: rounding in a plan is not a violation
+
+
+@dataclass(frozen=True, slots=True)
+class BoundViolation:
+    """One bound that a trajectory exceeds, at its worst point.
+
+    ``bound`` is one of ``"v_max"``, ``"v_min"``, ``"a_max"``, ``"turn_rate_max"``,
+    ``"heading"``. ``instantaneous`` marks a jump at a breakpoint (an instantaneous turn or
+    speed change: ``value`` is then ``inf`` for rates).
+    """
+
+    bound: str
+    value: float
+    limit: float
+    t: float
+    instantaneous: bool = False
+
+    def __str__(self) -> str:
+        if self.instantaneous:
+            return (
+                f"{self.bound}: instantaneous change at t={self.t:.2f} s (limit {self.limit:.4g})"
+            )
+        return f"{self.bound}: {self.value:.4g} vs limit {self.limit:.4g} at t={self.t:.2f} s"
+
+
+@dataclass(frozen=True, slots=True)
+class HazardRecord:
+    """The exact clearance from one hazard over ``[0, horizon]``.
+
+    index : position in :attr:`Situation.hazards` (intruders, then zones).
+    name : the hazard's name, or ``T<i>`` / ``Z<j>``.
+    kind : ``"intruder"`` or ``"zone"``.
+    min_clearance : m; for an intruder the centre distance minus both radii, for a zone the
+        signed distance minus the own radius and the zone's margin. Negative is a loss.
+    t_min : when it is reached (s).
+    violations : the exact, sorted, disjoint intervals where the clearance is < 0.
+    """
+
+    index: int
+    name: str
+    kind: str
+    min_clearance: float
+    t_min: float
+    violations: tuple[tuple[float, float], ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.min_clearance >= 0.0
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "name": self.name,
+            "kind": self.kind,
+            "min_clearance": self.min_clearance,
+            "t_min": self.t_min,
+            "violations": [list(v) for v in self.violations],
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class Certificate:
+    """Result of :func:`verify`.
+
+    ok : ``min_clearance >= 0``: separation from every hazard on ``[0, horizon]``.
+    min_clearance : the minimum clearance over all hazards (m); ``inf`` without hazards.
+    hazards : one :class:`HazardRecord` per intruder, then per zone, in order.
+    violations : where any hazard's clearance is < 0 (sorted, merged intervals).
+    exceeded : the bounds of ``Limits`` that the trajectory exceeds (empty if none or if no
+        limits were given); apart from ``ok``.
+    min_separation, t_min_separation, required_separation : with exactly one intruder, the
+        exact minimum centre distance to it, when, and ``rU + rT`` (the thesis's terms);
+        NaN otherwise.
+    """
+
+    ok: bool
+    min_clearance: float
+    hazards: tuple[HazardRecord, ...]
+    violations: tuple[tuple[float, float], ...]
+    exceeded: tuple[BoundViolation, ...]
+    horizon: float
+    min_separation: float = math.nan
+    t_min_separation: float = math.nan
+    required_separation: float = math.nan
+    # what was verified: (trajectory object, situation-or-intruder object, limits). Lets
+    # avoid() reuse a planner's own verify() result for the very same immutable inputs.
+    subject: tuple[Any, ...] | None = field(default=None, compare=False, repr=False)
+
+    def covers(self, trajectory: Trajectory, against: Any, limits: Any) -> bool:
+        """True if this certificate was computed by :func:`verify` for exactly these inputs."""
+        s = self.subject
+        return s is not None and s[0] is trajectory and s[1] is against and s[2] == limits
+
+    @property
+    def clearance(self) -> float:
+        """The minimum clearance over all hazards (m); negative means a loss."""
+        return self.min_clearance
+
+    @property
+    def binding(self) -> HazardRecord | None:
+        """The hazard with the smallest clearance."""
+        return min(self.hazards, key=lambda h: h.min_clearance) if self.hazards else None
+
+    @property
+    def within_limits(self) -> bool:
+        return not self.exceeded
+
+    @property
+    def instantaneous_turns(self) -> tuple[float, ...]:
+        return tuple(b.t for b in self.exceeded if b.instantaneous and b.bound == "turn_rate_max")
+
+    def exceeds(self, bound: str) -> bool:
+        return any(b.bound == bound for b in self.exceeded)
+
+    def as_dict(self) -> dict[str, Any]:
+        def num(x: float) -> float | None:
+            return x if math.isfinite(x) else None
+
+        return {
+            "ok": self.ok,
+            "min_clearance": num(self.min_clearance),
+            "min_separation": num(self.min_separation),
+            "t_min_separation": num(self.t_min_separation),
+            "required_separation": num(self.required_separation),
+            "clearance": num(self.min_clearance),
+            "violations": [list(v) for v in self.violations],
+            "hazards": [h.as_dict() for h in self.hazards],
+            "exceeded": [
+                {
+                    "bound": b.bound,
+                    # an instantaneous change has no finite rate: None, flagged below
+                    "value": b.value if math.isfinite(b.value) else None,
+                    "limit": b.limit,
+                    "t": b.t,
+                    "instantaneous": b.instantaneous,
+                }
+                for b in self.exceeded
+            ],
+            "horizon": self.horizon,
+        }
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def check_bounds(
+    traj: Trajectory,
+    limits: Limits,
+    horizon: float,
+    *,
+    nominal_speed: float,
+    nominal_heading: float | None = None,
+    initial_velocity: tuple[float, float] | None = None,
+) -> tuple[BoundViolation, ...]:
+    """Every bound of ``limits`` that ``traj`` exceeds on ``[0, horizon]`` (worst point each).
+
+    ``initial_velocity`` is the aircraft's velocity just before t = 0 (the encounter's state):
+    a plan whose first piece starts with another velocity changes it instantaneously at t = 0.
+    """
+    v_lo, v_hi = limits.speed_bounds(nominal_speed)
+    edges = traj.windows(horizon)
+    starts, ends = edges[:-1], edges[1:]
+    _, v0, a, dt0 = traj._locate(starts)
+    v0 = v0 + a * dt0[:, None]  # velocity at each window start
+    T = ends - starts
+    v1 = v0 + a * T[:, None]
+    s0 = np.hypot(v0[:, 0], v0[:, 1])
+    s1 = np.hypot(v1[:, 0], v1[:, 1])
+    a2 = (a * a).sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(a2 > 0.0, -(v0 * a).sum(axis=1) / a2, 0.0)
+    tau = np.clip(tau, 0.0, T)
+    vm = v0 + a * tau[:, None]
+    smin = np.hypot(vm[:, 0], vm[:, 1])
+    smin = np.minimum(smin, np.minimum(s0, s1))
+    smax = np.maximum(s0, s1)
+    out: list[BoundViolation] = []
+
+    def worst(values: np.ndarray, times: np.ndarray, bound: str, limit: float, above: bool) -> None:
+        excess = values - limit if above else limit - values
+        k = int(np.argmax(excess))
+        if excess[k] > _REL * max(1.0, abs(limit)):
+            out.append(BoundViolation(bound, float(values[k]), limit, float(times[k])))
+
+    t_smax = np.where(s1 >= s0, ends, starts)
+    worst(smax, t_smax, "v_max", v_hi, above=True)
+    worst(smin, starts + tau, "v_min", v_lo, above=False)
+    worst(np.sqrt(a2), starts, "a_max", limits.a_max, above=True)
+    if limits.turn_rate_max is not None:
+        cross = np.abs(v0[:, 0] * a[:, 1] - v0[:, 1] * a[:, 0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rate = np.where(smin > 0.0, cross / (smin * smin), np.where(cross > 0, np.inf, 0.0))
+        worst(rate, starts + tau, "turn_rate_max", limits.turn_rate_max, above=True)
+
+    # jumps at interior breakpoints, v(t-) vs v(t+), and at t = 0 against the initial state
+    bps = traj.t[1:-1]  # the last breakpoint starts the constant-velocity tail: no jump
+    inner = bps[bps < horizon]
+    idx = np.searchsorted(traj.t, inner) - 1
+    dt = inner - traj.t[idx]
+    before = traj.v[idx] + traj.a[idx] * dt[:, None]
+    after = traj.v[idx + 1]
+    if initial_velocity is not None:
+        inner = np.concatenate([[0.0], inner])
+        before = np.vstack([np.asarray(initial_velocity, dtype=float), before])
+        after = np.vstack([traj.v[:1], after])
+    if inner.size:
+        sb = np.hypot(before[:, 0], before[:, 1])
+        sa = np.hypot(after[:, 0], after[:, 1])
+        scale = np.maximum(1.0, np.maximum(sb, sa))
+        dir_b = np.arctan2(before[:, 1], before[:, 0])
+        dir_a = np.arctan2(after[:, 1], after[:, 0])
+        turn = np.abs(_wrap(dir_a - dir_b))
+        jump_turn = (turn > 1e-7) & (sb > 0) & (sa > 0)
+        jump_speed = np.abs(sa - sb) > 1e-7 * scale
+        if limits.turn_rate_max is not None:
+            for k in np.flatnonzero(jump_turn):
+                out.append(
+                    BoundViolation(
+                        "turn_rate_max",
+                        math.inf,
+                        limits.turn_rate_max,
+                        float(inner[k]),
+                        instantaneous=True,
+                    )
+                )
+        for k in np.flatnonzero(jump_speed):
+            out.append(
+                BoundViolation("a_max", math.inf, limits.a_max, float(inner[k]), instantaneous=True)
+            )
+
+    if nominal_heading is not None and limits.max_heading_change < math.pi:
+        vel = np.vstack([v0, v1])
+        times = np.concatenate([starts, ends])
+        moving = np.hypot(vel[:, 0], vel[:, 1]) > 0
+        if np.any(moving):
+            dev = np.abs(_wrap(np.arctan2(vel[:, 1], vel[:, 0]) - nominal_heading))
+            dev = np.where(moving, dev, 0.0)
+            worst(dev, times, "heading", limits.max_heading_change, above=True)
+    return tuple(out)
+
+
+def _merge(intervals: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+    """Sort and merge intervals that overlap or touch (across window boundaries)."""
+    out: list[list[float]] = []
+    for lo, hi in sorted(intervals):
+        if out and out[-1][1] >= lo:
+            out[-1][1] = max(out[-1][1], hi)
+        else:
+            out.append([lo, hi])
+    return tuple((a, b) for a, b in out)
+
+
+def _window_states(
+    traj: Trajectory, horizon: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Window edges (w + 1,) and the state (p, v, a), each (w, 2), at each window start."""
+    edges = traj.windows(horizon)
+    p0, v0, a, dt = traj._locate(edges[:-1])
+    d = dt[:, None]
+    return edges, p0 + d * (v0 + d * (0.5 * a)), v0 + a * d, a, np.diff(edges)
+
+
+def hazard_clearances(
+    trajectory: Trajectory,
+    situation: Situation,
+    *,
+    own_radius: float | None = None,
+    horizon: float | None = None,
+) -> tuple[HazardRecord, ...]:
+    """The exact clearance of ``trajectory`` from each hazard of ``situation`` (in order).
+
+    Intruders and circle zones are solved together in one vectorised call of the window
+    solver; polygons by :meth:`~ptcot_opt.hazards.Zone.window_clearance`.
+    """
+    H = situation.horizon if horizon is None else val.horizon(horizon)
+    r_own = situation.own.radius if own_radius is None else own_radius
+    names = situation.hazard_names
+    edges, p, v, a, T = _window_states(trajectory, H)
+    t0 = edges[:-1]
+    W = T.size
+    # rows: (hazard index, window start, p, v, a, R, T)
+    idx_parts: list[np.ndarray] = []
+    t0_parts: list[np.ndarray] = []
+    P: list[np.ndarray] = []
+    Vv: list[np.ndarray] = []
+    A: list[np.ndarray] = []
+    Rr: list[np.ndarray] = []
+    TT: list[np.ndarray] = []
+    plain = [i for i, x in enumerate(situation.intruders) if isinstance(x, Aircraft)]
+    if plain:
+        K = len(plain)
+        ip = np.array([situation.intruders[i].position for i in plain])
+        iv = np.array([situation.intruders[i].velocity for i in plain])
+        ia = np.array([situation.intruders[i].acceleration for i in plain])  # type: ignore[union-attr]
+        ts = t0[None, :, None]
+        pi = ip[:, None, :] + ts * (iv[:, None, :] + ts * (0.5 * ia[:, None, :]))
+        vi = iv[:, None, :] + ts * ia[:, None, :]
+        P.append((p[None] - pi).reshape(-1, 2))
+        Vv.append((v[None] - vi).reshape(-1, 2))
+        A.append((a[None] - ia[:, None, :]).reshape(-1, 2))
+        R = np.array([r_own + situation.intruders[i].radius for i in plain])
+        Rr.append(np.repeat(R, W))
+        TT.append(np.tile(T, K))
+        idx_parts.append(np.repeat(np.array(plain), W))
+        t0_parts.append(np.tile(t0, K))
+    for i, x in enumerate(situation.intruders):
+        if isinstance(x, Traffic):
+            e, rp, rv, ra = relative_windows(trajectory, x.trajectory, H)
+            P.append(rp)
+            Vv.append(rv)
+            A.append(ra)
+            Rr.append(np.full(e.size - 1, r_own + x.radius))
+            TT.append(np.diff(e))
+            idx_parts.append(np.full(e.size - 1, i))
+            t0_parts.append(e[:-1])
+    n_int = len(situation.intruders)
+    for j, z in enumerate(situation.zones):
+        if z.kind == "circle":
+            P.append(p - np.asarray(z.centre))
+            Vv.append(v)
+            A.append(a)
+            Rr.append(np.full(W, float(z.radius) + r_own + z.margin))  # type: ignore[arg-type]
+            TT.append(T)
+            idx_parts.append(np.full(W, n_int + j))
+            t0_parts.append(t0)
+
+    n_h = situation.n_hazards
+    best = np.full(n_h, np.inf)
+    t_best = np.zeros(n_h)
+    viol: list[list[tuple[float, float]]] = [[] for _ in range(n_h)]
+    if P:
+        hz = np.concatenate(idx_parts)
+        ts0 = np.concatenate(t0_parts)
+        Rall = np.concatenate(Rr)
+        sol = solve_windows(
+            np.concatenate(P), np.concatenate(Vv), np.concatenate(A), Rall, np.concatenate(TT)
+        )
+        clr = sol.dmin - Rall
+        order = np.lexsort((clr, hz))  # per hazard, smallest clearance first
+        first = order[np.r_[True, hz[order][1:] != hz[order][:-1]]]
+        best[hz[first]] = clr[first]
+        t_best[hz[first]] = ts0[first] + sol.tmin[first]
+        for r in np.flatnonzero(sol.n):
+            for k in range(int(sol.n[r])):
+                viol[hz[r]].append((ts0[r] + sol.t_in[r, k], ts0[r] + sol.t_out[r, k]))
+    for j, z in enumerate(situation.zones):
+        if z.kind == "polygon":
+            wc = z.window_clearance(p, v, a, T, r_own)
+            best[n_int + j] = wc.min_clearance
+            t_best[n_int + j] = t0[wc.window] + wc.t_min
+            viol[n_int + j] = [(t0[w] + lo, t0[w] + hi) for w, lo, hi in wc.violations]
+    out = []
+    for h in range(n_h):
+        ivs = _merge([(float(lo), float(hi)) for lo, hi in viol[h]])
+        m, tm = float(best[h]), float(t_best[h])
+        if m < 0.0 and not ivs:  # rounding at a tangency: the verdict follows the minimum
+            ivs = ((tm, tm),)
+        out.append(HazardRecord(h, names[h], "intruder" if h < n_int else "zone", m, tm, ivs))
+    return tuple(out)
+
+
+def verify(
+    trajectory: Trajectory,
+    against: Situation | Aircraft | Traffic | Trajectory,
+    limits: Limits | None = None,
+    *,
+    own_radius: float | None = None,
+    intruder_radius: float | None = None,
+    horizon: float | None = None,
+    nominal_speed: float | None = None,
+    nominal_heading: float | None = None,
+) -> Certificate:
+    """Certify ``trajectory`` against every hazard in continuous time, exactly.
+
+    ``against`` is a :class:`~ptcot_opt.situation.Situation` (an
+    :class:`~ptcot_opt.situation.Encounter` included), which supplies the hazards, the own
+    radius, the horizon, the nominal speed and heading, and (unless ``limits`` is given) the
+    limits; the trajectory must start at the own aircraft's position. Or a single intruder (an
+    :class:`~ptcot_opt.Aircraft`, a :class:`~ptcot_opt.hazards.Traffic`, or a bare
+    :class:`~ptcot_opt.Trajectory` with ``intruder_radius``), with ``own_radius`` and
+    ``horizon``. Separation is checked without the planning margin.
+    """
+    if not isinstance(trajectory, Trajectory):
+        raise ScenarioError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")
+    if limits is not None and not isinstance(limits, Limits):
+        raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
+    initial_velocity = None
+    if isinstance(against, Situation):
+        sit = against
+        own_r = (
+            sit.own.radius if own_radius is None else val.positive_float(own_radius, "own_radius")
+        )
+        H = sit.horizon if horizon is None else val.horizon(horizon)
+        nominal_speed = sit.own.speed if nominal_speed is None else nominal_speed
+        if nominal_heading is None:
+            nominal_heading = sit.heading_nom
+        if limits is None:
+            limits = sit.limits
+        start = sit.own.p
+        gap = float(np.hypot(*(trajectory.p[0] - start)))
+        if gap > 1e-6 * (1.0 + float(np.abs(start).max())):
+            raise ScenarioError(
+                f"trajectory: starts at {tuple(trajectory.p[0])}, {gap:.3g} m from the "
+                f"situation's own aircraft at {sit.own.position}"
+            )
+        initial_velocity = sit.own.velocity
+    else:
+        if own_radius is None:
+            raise ScenarioError("own_radius: required when verifying against a single intruder")
+        if horizon is None:
+            raise ScenarioError("horizon: required when verifying against a single intruder")
+        own_r = val.positive_float(own_radius, "own_radius")
+        H = val.horizon(horizon)
+        if isinstance(against, Aircraft):
+            intr: Aircraft | Traffic = (
+                against
+                if intruder_radius is None
+                else against.replace(radius=val.positive_float(intruder_radius, "intruder_radius"))
+            )
+        elif isinstance(against, Traffic):
+            intr = against
+        elif isinstance(against, Trajectory):
+            if intruder_radius is None:
+                raise ScenarioError("intruder_radius: required when the intruder is a Trajectory")
+            intr = Traffic(against, val.positive_float(intruder_radius, "intruder_radius"))
+        else:
+            raise ScenarioError(
+                "against: expected a Situation, an Aircraft, a Traffic or a Trajectory, got "
+                f"{type(against).__name__}"
+            )
+        # a stand-in own aircraft: only its radius is used
+        v0 = trajectory.v[0]
+        own = Aircraft(tuple(trajectory.p[0]), tuple(v0) if np.any(v0) else (1.0, 0.0), own_r)
+        sit = Situation(own, (intr,), horizon=H)
+    records = hazard_clearances(trajectory, sit, own_radius=own_r, horizon=H)
+    exceeded: tuple[BoundViolation, ...] = ()
+    if limits is not None:
+        if nominal_speed is None:
+            nominal_speed = float(np.hypot(*trajectory.v[0]))
+        exceeded = check_bounds(
+            trajectory,
+            limits,
+            H,
+            nominal_speed=nominal_speed,
+            nominal_heading=nominal_heading,
+            initial_velocity=initial_velocity,
+        )
+    m = min((r.min_clearance for r in records), default=math.inf)
+    min_sep = t_sep = req = math.nan
+    if len(sit.intruders) == 1:
+        rec = records[0]
+        req = own_r + float(sit.intruders[0].radius)
+        min_sep, t_sep = rec.min_clearance + req, rec.t_min
+    return Certificate(
+        ok=m >= 0.0,
+        min_clearance=m,
+        hazards=records,
+        violations=_merge([iv for r in records for iv in r.violations]),
+        exceeded=exceeded,
+        horizon=H,
+        min_separation=min_sep,
+        t_min_separation=t_sep,
+        required_separation=req,
+        subject=(trajectory, against, limits),
+    )

@@ -1,0 +1,626 @@
+"""Hazards around the own aircraft: intruders and no-fly zones, with exact clearance.
+
+* An **intruder** is an :class:`~ptcot_opt.kinematics.Aircraft` (straight flight, constant
+  velocity or acceleration) or a :class:`Traffic`: any piecewise constant-acceleration
+  :class:`~ptcot_opt.kinematics.Trajectory` with a protective radius (another aircraft's
+  broadcast plan, say). Its clearance is the centre distance minus ``r_own + r_intruder``.
+* A **zone** is a circle or a simple polygon (convex or not), with an optional ``margin``. Its
+  clearance is the signed distance from the own aircraft's centre to the zone (negative inside)
+  minus the own radius minus the margin.
+
+The clearance functions here are exact on one constant-acceleration window of the own aircraft
+(the certificate, :mod:`ptcot_opt.certify`, splits a trajectory into such windows). No sampling:
+the derivation is in ``formulations/certificate.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _validation as val
+from .detection._core import _cubic_points, _quadratic_roots, solve_windows
+from .exceptions import ScenarioError
+from .kinematics import Aircraft, Trajectory
+
+__all__ = [
+    "Hazard",
+    "Intruder",
+    "Traffic",
+    "WindowClearance",
+    "Zone",
+    "intruder_radius",
+    "intruder_trajectory",
+    "smallest_enclosing_circle",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+# --------------------------------------------------------------------------- intruders
+@dataclass(frozen=True, slots=True, eq=False)
+class Traffic:
+    """An intruder that follows any piecewise constant-acceleration trajectory.
+
+    Parameters
+    ----------
+    trajectory : the intruder's motion from t = 0 (it keeps its last velocity afterwards).
+    radius : its protective radius (m, > 0).
+    name : a label for records and figures.
+    """
+
+    trajectory: Trajectory
+    radius: float
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.trajectory, Trajectory):
+            raise ScenarioError(
+                f"trajectory: expected a Trajectory, got {type(self.trajectory).__name__}"
+            )
+        object.__setattr__(self, "radius", val.positive_float(self.radius, "radius"))
+        if not isinstance(self.name, str):
+            raise ScenarioError(f"name: expected a string, got {self.name!r}")
+
+    @classmethod
+    def from_aircraft(cls, aircraft: Aircraft, duration: float | None = None) -> Traffic:
+        """The straight flight of ``aircraft`` as Traffic (same radius and name)."""
+        return cls(Trajectory.from_aircraft(aircraft, duration), aircraft.radius, aircraft.name)
+
+    def position(self, t: ArrayLike) -> FloatArray:
+        return self.trajectory.position(t)
+
+    def velocity(self, t: ArrayLike) -> FloatArray:
+        return self.trajectory.velocity(t)
+
+
+Intruder = Aircraft | Traffic
+
+
+def intruder_trajectory(intruder: Intruder) -> Trajectory:
+    """The motion of an intruder as a trajectory."""
+    if isinstance(intruder, Traffic):
+        return intruder.trajectory
+    if isinstance(intruder, Aircraft):
+        return Trajectory.from_aircraft(intruder)
+    raise ScenarioError(
+        f"intruder: expected an Aircraft or a Traffic, got {type(intruder).__name__}"
+    )
+
+
+def intruder_radius(intruder: Intruder) -> float:
+    return float(intruder.radius)
+
+
+# --------------------------------------------------------------------------- zones
+def _segments_intersect(p1: FloatArray, p2: FloatArray, q1: FloatArray, q2: FloatArray) -> bool:
+    """Closed segments p1p2 and q1q2 share a point (touching and overlap included)."""
+
+    def orient(a: FloatArray, b: FloatArray, c: FloatArray) -> float:
+        return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+    def on(a: FloatArray, b: FloatArray, c: FloatArray) -> bool:
+        return bool(
+            min(a[0], b[0]) <= c[0] <= max(a[0], b[0])
+            and min(a[1], b[1]) <= c[1] <= max(a[1], b[1])
+        )
+
+    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
+    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
+    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
+        return True
+    return (
+        (d1 == 0 and on(q1, q2, p1))
+        or (d2 == 0 and on(q1, q2, p2))
+        or (d3 == 0 and on(p1, p2, q1))
+        or (d4 == 0 and on(p1, p2, q2))
+    )
+
+
+def _check_polygon(vertices: Any, field_name: str) -> tuple[tuple[float, float], ...]:
+    pts = val.array(vertices, field_name, (None, 2))
+    if pts.shape[0] >= 2 and np.array_equal(pts[0], pts[-1]):
+        pts = pts[:-1]  # a closed ring (first vertex repeated at the end) is accepted
+    n = pts.shape[0]
+    if n < 3:
+        raise ScenarioError(f"{field_name}: a polygon needs at least 3 vertices, got {n}")
+    nxt = np.roll(pts, -1, axis=0)
+    same = np.flatnonzero(np.all(pts == nxt, axis=1))
+    if same.size:
+        raise ScenarioError(f"{field_name}: vertex {int(same[0])} repeats the next one")
+    area2 = float(np.sum(pts[:, 0] * nxt[:, 1] - nxt[:, 0] * pts[:, 1]))
+    scale = float(np.abs(pts - pts.mean(axis=0)).max())
+    if abs(area2) <= 1e-12 * scale * scale:
+        raise ScenarioError(f"{field_name}: the polygon has no area (collinear vertices)")
+    for i in range(n):
+        for j in range(i + 1, n):
+            if j == i + 1 or (i == 0 and j == n - 1):
+                continue  # adjacent edges share a vertex
+            if _segments_intersect(pts[i], nxt[i], pts[j], nxt[j]):
+                raise ScenarioError(
+                    f"{field_name}: the polygon intersects itself (edges {i} and {j})"
+                )
+    # adjacent edges folding back onto each other (a spike of zero width)
+    for i in range(n):
+        a, b, c = pts[i - 1], pts[i], nxt[i]
+        cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+        dot = (b[0] - a[0]) * (c[0] - b[0]) + (b[1] - a[1]) * (c[1] - b[1])
+        if cross == 0.0 and dot < 0.0:
+            raise ScenarioError(f"{field_name}: the polygon folds back on itself at vertex {i}")
+    if area2 < 0.0:
+        pts = pts[::-1]  # counter-clockwise: the outward normal of edge (A, B) is (dy, -dx)
+    return tuple((float(x), float(y)) for x, y in pts)
+
+
+@dataclass(frozen=True, slots=True)
+class Zone:
+    """A no-fly zone: a circle or a simple polygon (convex or not), with a ``margin`` (m).
+
+    Build with :meth:`circle` or :meth:`polygon`. The clearance of the own aircraft (radius
+    ``r``) at point ``x`` is ``signed_distance(x) - r - margin``; a loss is a clearance below 0.
+    Polygon vertices are stored counter-clockwise; a closed ring (first vertex repeated) is
+    accepted.
+    """
+
+    kind: str
+    centre: tuple[float, float] | None = None
+    radius: float | None = None
+    vertices: tuple[tuple[float, float], ...] = ()
+    margin: float = 0.0
+    name: str = ""
+    _edges: Any = field(default=None, init=False, repr=False, compare=False, hash=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise ScenarioError(f"name: expected a string, got {self.name!r}")
+        prefix = f"{self.name}." if self.name else ""
+        object.__setattr__(self, "margin", val.nonnegative_float(self.margin, prefix + "margin"))
+        if self.kind == "circle":
+            object.__setattr__(self, "centre", val.vec2(self.centre, prefix + "centre"))
+            object.__setattr__(self, "radius", val.positive_float(self.radius, prefix + "radius"))
+            object.__setattr__(self, "vertices", ())
+        elif self.kind == "polygon":
+            object.__setattr__(self, "vertices", _check_polygon(self.vertices, prefix + "vertices"))
+            object.__setattr__(self, "centre", None)
+            object.__setattr__(self, "radius", None)
+            V = np.array(self.vertices)
+            d = np.roll(V, -1, axis=0) - V
+            length = np.hypot(d[:, 0], d[:, 1])
+            tangent = d / length[:, None]
+            normal = np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)
+            for arr in (V, tangent, normal, length):
+                arr.setflags(write=False)
+            object.__setattr__(self, "_edges", (V, tangent, normal, length))
+        else:
+            raise ScenarioError(f"kind: expected 'circle' or 'polygon', got {self.kind!r}")
+
+    @classmethod
+    def circle(
+        cls, centre: ArrayLike, radius: float, *, margin: float = 0.0, name: str = ""
+    ) -> Zone:
+        """A circular zone of ``radius`` m around ``centre``."""
+        return cls("circle", centre=centre, radius=radius, margin=margin, name=name)  # type: ignore[arg-type]
+
+    @classmethod
+    def polygon(
+        cls, vertices: Sequence[ArrayLike] | ArrayLike, *, margin: float = 0.0, name: str = ""
+    ) -> Zone:
+        """A simple polygon (at least 3 vertices, no self-intersection)."""
+        return cls("polygon", vertices=vertices, margin=margin, name=name)  # type: ignore[arg-type]
+
+    # ----------------------------------------------------------------- geometry
+    @property
+    def vertex_array(self) -> FloatArray:
+        return np.array(self.vertices)
+
+    def bounding_circle(self) -> tuple[tuple[float, float], float]:
+        """The smallest circle that contains the zone (itself for a circle)."""
+        if self.kind == "circle":
+            return self.centre, float(self.radius)  # type: ignore[return-value,arg-type]
+        return smallest_enclosing_circle(self.vertex_array)
+
+    def contains(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """True for points strictly inside the zone (the margin not included)."""
+        return self.signed_distance(points) < 0.0
+
+    def signed_distance(self, points: ArrayLike) -> FloatArray:
+        """Signed distance (m) from each point to the zone, negative inside; shape ``(...)``."""
+        x = np.asarray(points, dtype=float)
+        if x.shape[-1:] != (2,):
+            raise ScenarioError(f"points: expected shape (..., 2), got {x.shape}")
+        if self.kind == "circle":
+            c = np.asarray(self.centre)
+            return np.hypot(x[..., 0] - c[0], x[..., 1] - c[1]) - float(self.radius)  # type: ignore[arg-type]
+        return _polygon_signed_distance(self._edges, x)
+
+    def clearance(self, points: ArrayLike, own_radius: float) -> FloatArray:
+        """``signed_distance - own_radius - margin`` (m): negative is a loss."""
+        return self.signed_distance(points) - own_radius - self.margin
+
+    def window_clearance(
+        self, p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray, own_radius: float
+    ) -> WindowClearance:
+        """Exact clearance on ``w`` constant-acceleration windows of the own aircraft.
+
+        ``p, v, a`` (w, 2) are its position, velocity and acceleration at each window start and
+        ``T`` (w,) the window lengths. See ``formulations/certificate.md``.
+        """
+        rho = float(own_radius) + self.margin
+        if self.kind == "circle":
+            R = float(self.radius) + rho  # type: ignore[arg-type]
+            q = p - np.asarray(self.centre)
+            sol = solve_windows(q, v, a, np.full(T.size, R), T)
+            intervals = [
+                (int(w), float(sol.t_in[w, k]), float(sol.t_out[w, k]))
+                for w in np.flatnonzero(sol.n)
+                for k in range(int(sol.n[w]))
+            ]
+            j = int(np.argmin(sol.dmin))
+            return WindowClearance(float(sol.dmin[j]) - R, j, float(sol.tmin[j]), tuple(intervals))
+        return _polygon_windows(self._edges, p, v, a, T, rho)
+
+
+Hazard = Aircraft | Traffic | Zone
+
+
+@dataclass(frozen=True, slots=True)
+class WindowClearance:
+    """Exact clearance of one hazard over a set of windows.
+
+    ``min_clearance`` (m) is the minimum over all windows, reached in window ``window`` at
+    ``t_min`` seconds after that window's start; ``violations`` lists ``(window, t_in, t_out)``
+    for every maximal interval of clearance < 0 within a window (local times).
+    """
+
+    min_clearance: float
+    window: int
+    t_min: float
+    violations: tuple[tuple[int, float, float], ...]
+
+
+# --------------------------------------------------------------------------- polygon maths
+def _polygon_signed_distance(edges: Any, x: FloatArray) -> FloatArray:
+    """Signed distance to a polygon for points ``x`` (..., 2): the distance to the nearest
+    edge segment, negative inside (even-odd crossing test on a half-open rule)."""
+    V, tangent, _, length = edges
+    dx = x[..., None, 0] - V[:, 0]
+    dy = x[..., None, 1] - V[:, 1]
+    w = np.clip(dx * tangent[:, 0] + dy * tangent[:, 1], 0.0, length)
+    ex = dx - w * tangent[:, 0]
+    ey = dy - w * tangent[:, 1]
+    dist = np.sqrt((ex * ex + ey * ey).min(axis=-1))
+    # crossing number: edges (A, B) with A.y <= y < B.y or B.y <= y < A.y, crossed to the right
+    B = np.roll(V, -1, axis=0)
+    ya, yb = V[:, 1], B[:, 1]
+    y = x[..., None, 1]
+    straddle = (ya <= y) != (yb <= y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xc = V[:, 0] + (y - ya) * (B[:, 0] - V[:, 0]) / (yb - ya)
+    crossings = np.sum(straddle & (x[..., None, 0] < xc), axis=-1)
+    inside = (crossings % 2) == 1
+    return np.where(inside, -dist, dist)
+
+
+def _quad_all_roots(c0: FloatArray, c1: FloatArray, c2: FloatArray) -> FloatArray:
+    """Real roots of ``c2 τ² + c1 τ + c0`` elementwise, shape (..., 2), NaN where none
+    (a negative discriminant gives NaN here, unlike the evaluation points of _core)."""
+    shape = c0.shape
+    f0, f1, f2 = c0.ravel(), c1.ravel(), c2.ravel()
+    out = _quadratic_roots(f0, f1, f2)
+    disc = f1 * f1 - 4.0 * f2 * f0
+    out[(f2 != 0.0) & (disc < 0.0)] = np.nan
+    return out.reshape(*shape, 2)
+
+
+def _eval_state(p: FloatArray, v: FloatArray, a: FloatArray, tau: FloatArray) -> FloatArray:
+    """Positions p + τ(v + τ a/2) for τ (w, j): shape (w, j, 2)."""
+    return p[:, None, :] + tau[..., None] * (v[:, None, :] + tau[..., None] * (0.5 * a[:, None, :]))
+
+
+def _swept_box(
+    p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Axis-aligned bounds of each window's path p + v τ + a τ²/2, τ in [0, T] (exact)."""
+    end = p + T[:, None] * (v + T[:, None] * (0.5 * a))
+    lo, hi = np.minimum(p, end), np.maximum(p, end)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ts = np.where(a != 0.0, -v / a, -1.0)
+    turn = (ts > 0.0) & (ts < T[:, None])
+    if np.any(turn):
+        ext = p + ts * (v + ts * (0.5 * a))
+        lo = np.where(turn, np.minimum(lo, ext), lo)
+        hi = np.where(turn, np.maximum(hi, ext), hi)
+    return lo, hi
+
+
+def _polygon_windows(
+    edges: Any, p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray, rho: float
+) -> WindowClearance:
+    """Exact clearance to a polygon on every window; windows that cannot matter are skipped
+    by a bound: the distance between a window's swept box and the polygon's box is a lower
+    bound of the signed distance on that window (see formulations/certificate.md)."""
+    V = edges[0]
+    W = p.shape[0]
+    lo, hi = _swept_box(p, v, a, T)
+    gx = np.maximum(0.0, np.maximum(V[:, 0].min() - hi[:, 0], lo[:, 0] - V[:, 0].max()))
+    gy = np.maximum(0.0, np.maximum(V[:, 1].min() - hi[:, 1], lo[:, 1] - V[:, 1].max()))
+    gap = np.hypot(gx, gy)
+    # an upper bound of the minimum: the signed distance at every window's two ends
+    end = p + T[:, None] * (v + T[:, None] * (0.5 * a))
+    sd_ends = _polygon_signed_distance(edges, np.stack([p, end], axis=1))
+    k = int(np.argmin(sd_ends))
+    best_w, best_t = divmod(k, 2)
+    best_sd = float(sd_ends[best_w, best_t])
+    best_tau = 0.0 if best_t == 0 else float(T[best_w])
+
+    # 1. violations and inside/outside, on the windows whose box comes within rho
+    near = np.flatnonzero(gap < rho)
+    violations: list[tuple[int, float, float]] = []
+    inside = np.zeros(W, dtype=bool)
+    if near.size:
+        viol, ins, sd_m, tau_m = _polygon_split(edges, p[near], v[near], a[near], T[near], rho)
+        violations = [(int(near[w]), lo_, hi_) for w, lo_, hi_ in viol]
+        inside[near] = ins
+        # the split's own evaluations are points of the path too: a violation found there is
+        # always below the reported minimum, so the two never contradict each other
+        j = int(np.argmin(sd_m))
+        if sd_m[j] < best_sd:
+            best_sd, best_w, best_tau = float(sd_m[j]), int(near[j]), float(tau_m[j])
+    # 2. the exact minimum, on the windows whose bound does not exclude it
+    #    (a box that meets the polygon's box bounds nothing: the path may be inside)
+    cand = np.flatnonzero((gap <= 0.0) | (gap < best_sd))
+    if cand.size:
+        sd_w, tau_w = _polygon_minimum(edges, p[cand], v[cand], a[cand], T[cand], inside[cand])
+        j = int(np.argmin(sd_w))
+        if sd_w[j] < best_sd:
+            best_sd, best_w, best_tau = float(sd_w[j]), int(cand[j]), float(tau_w[j])
+    return WindowClearance(best_sd - rho, best_w, best_tau, tuple(violations))
+
+
+def _line_coefficients(
+    edges: Any, p: FloatArray, v: FloatArray, a: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """q = own minus each vertex (W, E, 2), and s_e(τ) = α0 + α1 τ + α2 τ², each (W, E)."""
+    V, _, normal, _ = edges
+    W, E = p.shape[0], V.shape[0]
+    q = p[:, None, :] - V[None, :, :]
+    al0 = q[..., 0] * normal[:, 0] + q[..., 1] * normal[:, 1]
+    al1 = np.broadcast_to(v[:, None, 0] * normal[:, 0] + v[:, None, 1] * normal[:, 1], (W, E))
+    al2 = np.broadcast_to(
+        0.5 * (a[:, None, 0] * normal[:, 0] + a[:, None, 1] * normal[:, 1]), (W, E)
+    )
+    return q, al0, al1, al2
+
+
+def _polygon_split(
+    edges: Any, p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray, rho: float
+) -> tuple[list[tuple[int, float, float]], NDArray[np.bool_], FloatArray, FloatArray]:
+    """Violation intervals (clearance < 0), whether the path enters the polygon, and the
+    smallest signed distance among the evaluation points (and where), per window.
+
+    The verdict ``sd < rho`` can only change where some primitive is at distance rho: a vertex
+    disc ``|x - V| = rho`` (the PTCOT quartic) or an edge line ``s_e = ±rho`` (a quadratic);
+    inside/outside only where ``s_e = 0``. Between consecutive such times both are constant,
+    so one evaluation at the midpoint decides each piece.
+    """
+    W, E = p.shape[0], edges[0].shape[0]
+    q, al0, al1, al2 = _line_coefficients(edges, p, v, a)
+    disc = solve_windows(
+        q.reshape(-1, 2),
+        np.repeat(v, E, axis=0),
+        np.repeat(a, E, axis=0),
+        np.full(W * E, rho),
+        np.repeat(T, E),
+    )
+    vert_roots = np.concatenate([disc.t_in, disc.t_out], axis=1).reshape(W, -1)
+    strip_roots = np.concatenate(
+        [_quad_all_roots(al0 + c, al1, al2) for c in (-rho, rho, 0.0)], axis=2
+    ).reshape(W, -1)
+    S = np.concatenate([np.zeros((W, 1)), T[:, None], vert_roots, strip_roots], axis=1)
+    S = np.where(np.isfinite(S), np.clip(S, 0.0, T[:, None]), 0.0)
+    S.sort(axis=1)
+    mid = 0.5 * (S[:, :-1] + S[:, 1:])
+    sd_mid = _polygon_signed_distance(edges, _eval_state(p, v, a, mid))
+    nonempty = S[:, 1:] > S[:, :-1]
+    bad = (sd_mid < rho) & nonempty
+    inside = np.asarray(((sd_mid < 0.0) & nonempty).any(axis=1), dtype=bool)
+    violations: list[tuple[int, float, float]] = []
+    for w in np.flatnonzero(bad.any(axis=1)):
+        start: float | None = None
+        for k in np.flatnonzero(nonempty[w]):
+            if bad[w, k] and start is None:
+                start = float(S[w, k])
+            elif not bad[w, k] and start is not None:
+                violations.append((int(w), start, float(S[w, k])))
+                start = None
+        if start is not None:
+            violations.append((int(w), start, float(T[w])))
+    sd_ok = np.where(nonempty, sd_mid, np.inf)
+    j = np.argmin(sd_ok, axis=1)
+    rows = np.arange(W)
+    return violations, inside, sd_ok[rows, j], mid[rows, j]
+
+
+def _polygon_minimum(
+    edges: Any,
+    p: FloatArray,
+    v: FloatArray,
+    a: FloatArray,
+    T: FloatArray,
+    inside: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray]:
+    """The exact minimum of the signed distance on each window, and where.
+
+    Outside the polygon the minimum is at a window end, the vertex of some ``s_e`` or a
+    critical point of some vertex distance. Inside (``inside`` rows), the deepest point is a
+    local maximum of the distance to the nearest edge: one of those, or a time where two
+    primitives are equally far (:func:`_equal_distance_times`).
+    """
+    W, E = p.shape[0], edges[0].shape[0]
+    q, al0, al1, al2 = _line_coefficients(edges, p, v, a)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        line_crit = np.where(al2 != 0.0, -al1 / (2.0 * al2), np.nan)
+    rq = q.reshape(-1, 2)
+    rv = np.repeat(v, E, axis=0)
+    ra = np.repeat(a, E, axis=0)
+    cub = np.stack(
+        [
+            2.0 * (rq * rv).sum(axis=1),
+            2.0 * ((rv * rv).sum(axis=1) + (rq * ra).sum(axis=1)),
+            3.0 * (rv * ra).sum(axis=1),
+            (ra * ra).sum(axis=1),
+        ],
+        axis=1,
+    )
+    vert_crit = _cubic_points(cub).reshape(W, -1)
+    C = np.concatenate([np.zeros((W, 1)), T[:, None], line_crit, vert_crit], axis=1)
+    if np.any(inside):
+        ins = np.flatnonzero(inside)
+        more = _equal_distance_times(edges, v[ins], a[ins], q[ins], al0[ins], al1[ins], al2[ins])
+        extra = np.full((W, more.shape[1]), np.nan)
+        extra[ins] = more
+        C = np.concatenate([C, extra], axis=1)
+    C = np.where(np.isfinite(C), np.clip(C, 0.0, T[:, None]), 0.0)
+    sd = _polygon_signed_distance(edges, _eval_state(p, v, a, C))
+    j = np.argmin(sd, axis=1)
+    rows = np.arange(W)
+    return sd[rows, j], C[rows, j]
+
+
+def _equal_distance_times(
+    edges: Any,
+    v: FloatArray,
+    a: FloatArray,
+    q: FloatArray,
+    al0: FloatArray,
+    al1: FloatArray,
+    al2: FloatArray,
+) -> FloatArray:
+    """Times where two edge primitives (lines and vertices) are equally far, per window.
+
+    line i vs line j: ``s_i = ± s_j`` (quadratics); vertex i vs vertex j:
+    ``|x - V_i|² = |x - V_j|²`` (a quadratic: the squares cancel); vertex i vs line j:
+    ``|x - V_i|² = s_j²`` (a quartic). Shape (w, k), NaN padded.
+    """
+    V = edges[0]
+    W, E = q.shape[0], V.shape[0]
+    iu, ju = np.triu_indices(E, k=1)
+    out = []
+    for sign in (1.0, -1.0):
+        out.append(
+            _quad_all_roots(
+                al0[:, iu] - sign * al0[:, ju], al1[:, iu] - sign * al1[:, ju],
+                al2[:, iu] - sign * al2[:, ju],
+            ).reshape(W, -1)
+        )  # fmt: skip
+    # with y = x - Vi and dV = Vj - Vi: |y|² - |y - dV|² = 2 y·dV - |dV|², and
+    # y(τ) = q_i + v τ + a τ²/2 is written about Vi for accuracy
+    dV = V[ju] - V[iu]  # (P, 2)
+    qi = q[:, iu, :]
+    b0 = 2.0 * (qi * dV).sum(axis=2) - (dV * dV).sum(axis=1)
+    b1 = 2.0 * (v[:, None, :] * dV).sum(axis=2)
+    b2 = (a[:, None, :] * dV).sum(axis=2)
+    out.append(_quad_all_roots(b0, b1, b2).reshape(W, -1))
+    # vertex i against line j: quartic, companion eigenvalues
+    c0 = (q * q).sum(axis=2)[:, :, None] - al0[:, None, :] ** 2
+    c1 = (2.0 * (q * v[:, None, :]).sum(axis=2))[:, :, None] - 2.0 * (al0 * al1)[:, None, :]
+    c2 = ((v * v).sum(axis=1)[:, None] + (q * a[:, None, :]).sum(axis=2))[:, :, None] - (
+        al1 * al1 + 2.0 * al0 * al2
+    )[:, None, :]
+    c3 = (v * a).sum(axis=1)[:, None, None] - 2.0 * (al1 * al2)[:, None, :]
+    c4 = 0.25 * (a * a).sum(axis=1)[:, None, None] - (al2 * al2)[:, None, :]
+    coeffs = np.stack(np.broadcast_arrays(c0, c1, c2, c3, c4), axis=-1).reshape(-1, 5)
+    out.append(_poly_real_roots(coeffs).reshape(W, -1))
+    return np.concatenate(out, axis=1)
+
+
+def _poly_real_roots(coeffs: FloatArray) -> FloatArray:
+    """Real roots of ascending-coefficient polynomials (m, d+1) of degree <= d, shape (m, d).
+
+    Leading terms negligible against the others (1e-14 of the sum of the coefficients'
+    sizes) are dropped; the roots are the eigenvalues of each row's companion matrix, batched
+    by degree, with imaginary parts below 1e-9 of their size taken as real, then polished by
+    two Newton steps. NaN pads the missing roots.
+    """
+    m, k = coeffs.shape
+    d = k - 1
+    out = np.full((m, d), np.nan)
+    scale = np.abs(coeffs).sum(axis=1)
+    big = np.abs(coeffs) > 1e-14 * scale[:, None]
+    deg = np.where(big.any(axis=1), d - np.argmax(big[:, ::-1], axis=1), 0)
+    for n in range(1, d + 1):
+        rows = np.flatnonzero(deg == n)
+        if rows.size == 0:
+            continue
+        c = coeffs[rows, : n + 1] / coeffs[rows, n : n + 1]  # monic
+        comp = np.zeros((rows.size, n, n))
+        comp[:, 0, :] = -c[:, n - 1 :: -1][:, :n]
+        if n > 1:
+            comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+        ev = np.linalg.eigvals(comp)
+        real = np.abs(ev.imag) <= 1e-9 * np.maximum(1.0, np.abs(ev.real))
+        r = np.where(real, ev.real, np.nan)
+        dc = c[:, 1:] * np.arange(1, n + 1)
+        for _ in range(2):
+            f = _horner_rows(c, r)
+            df = _horner_rows(dc, r)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rn = r - f / df
+            r = np.where(np.isfinite(rn), rn, r)
+        out[rows, :n] = r
+    return out
+
+
+def _horner_rows(c: FloatArray, x: FloatArray) -> FloatArray:
+    """Evaluate ascending coefficients ``c`` (m, k) at ``x`` (m, j)."""
+    out = np.zeros_like(x) + c[:, -1:]
+    for i in range(c.shape[1] - 2, -1, -1):
+        out = out * x + c[:, i : i + 1]
+    return out
+
+
+# --------------------------------------------------------------------------- enclosing circle
+def smallest_enclosing_circle(points: ArrayLike) -> tuple[tuple[float, float], float]:
+    """The smallest circle containing ``points`` (n, 2): Welzl's algorithm, iterative, in a
+    fixed order (deterministic; O(n) expected, O(n³) at worst for the small n of a polygon)."""
+    P = val.array(points, "points", (None, 2))
+    if P.shape[0] == 0:
+        raise ScenarioError("points: need at least one point")
+
+    def circle2(a: FloatArray, b: FloatArray) -> tuple[FloatArray, float]:
+        c = 0.5 * (a + b)
+        return c, float(np.hypot(*(a - c)))
+
+    def circle3(a: FloatArray, b: FloatArray, c: FloatArray) -> tuple[FloatArray, float]:
+        bx, by = b - a
+        cx, cy = c - a
+        d = 2.0 * (bx * cy - by * cx)
+        if d == 0.0:  # collinear: the widest pair
+            best = max((circle2(x, y) for x, y in ((a, b), (a, c), (b, c))), key=lambda t: t[1])
+            return best
+        ux = (cy * (bx * bx + by * by) - by * (cx * cx + cy * cy)) / d
+        uy = (bx * (cx * cx + cy * cy) - cx * (bx * bx + by * by)) / d
+        centre = a + np.array([ux, uy])
+        return centre, float(math.hypot(ux, uy))
+
+    def inside(c: FloatArray, r: float, x: FloatArray) -> bool:
+        return float(np.hypot(*(x - c))) <= r * (1.0 + 1e-12) + 1e-12
+
+    c, r = P[0].copy(), 0.0
+    for i in range(1, P.shape[0]):
+        if inside(c, r, P[i]):
+            continue
+        c, r = P[i].copy(), 0.0
+        for j in range(i):
+            if inside(c, r, P[j]):
+                continue
+            c, r = circle2(P[i], P[j])
+            for k in range(j):
+                if not inside(c, r, P[k]):
+                    c, r = circle3(P[i], P[j], P[k])
+    return (float(c[0]), float(c[1])), r
