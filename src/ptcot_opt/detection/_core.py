@@ -398,9 +398,7 @@ def _solve_quartic(
     neg_end = np.where(left_neg, S[rows, cols], S[rows, cols + 1])
     pos_end = np.where(left_neg, S[rows, cols + 1], S[rows, cols])
     roots = np.full((k, gaps), np.nan)
-    roots[rows, cols] = _polish_crossings(
-        pp[rows], vv[rows], aa[rows], RR[rows], neg_end, pos_end
-    )
+    roots[rows, cols] = _polish_crossings(pp[rows], vv[rows], aa[rows], RR[rows], neg_end, pos_end)
 
     # events in increasing order: starts (clear -> conflict) and ends (conflict -> clear)
     start_ev = np.full((k, gaps + 1), np.nan)
