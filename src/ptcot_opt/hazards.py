@@ -133,10 +133,6 @@ def _check_polygon(vertices: Any, field_name: str) -> tuple[tuple[float, float],
     same = np.flatnonzero(np.all(pts == nxt, axis=1))
     if same.size:
         raise ScenarioError(f"{field_name}: vertex {int(same[0])} repeats the next one")
-    area2 = float(np.sum(pts[:, 0] * nxt[:, 1] - nxt[:, 0] * pts[:, 1]))
-    scale = float(np.abs(pts - pts.mean(axis=0)).max())
-    if abs(area2) <= 1e-12 * scale * scale:
-        raise ScenarioError(f"{field_name}: the polygon has no area (collinear vertices)")
     for i in range(n):
         for j in range(i + 1, n):
             if j == i + 1 or (i == 0 and j == n - 1):
@@ -145,13 +141,11 @@ def _check_polygon(vertices: Any, field_name: str) -> tuple[tuple[float, float],
                 raise ScenarioError(
                     f"{field_name}: the polygon intersects itself (edges {i} and {j})"
                 )
-    # adjacent edges folding back onto each other (a spike of zero width)
-    for i in range(n):
-        a, b, c = pts[i - 1], pts[i], nxt[i]
-        cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
-        dot = (b[0] - a[0]) * (c[0] - b[0]) + (b[1] - a[1]) * (c[1] - b[1])
-        if cross == 0.0 and dot < 0.0:
-            raise ScenarioError(f"{field_name}: the polygon folds back on itself at vertex {i}")
+    # (a spike folding back onto its own edge touches a non-adjacent edge: caught above)
+    area2 = float(np.sum(pts[:, 0] * nxt[:, 1] - nxt[:, 0] * pts[:, 1]))
+    scale = float(np.abs(pts - pts.mean(axis=0)).max())
+    if abs(area2) <= 1e-12 * scale * scale:
+        raise ScenarioError(f"{field_name}: the polygon has no area (collinear vertices)")
     if area2 < 0.0:
         pts = pts[::-1]  # counter-clockwise: the outward normal of edge (A, B) is (dy, -dx)
     return tuple((float(x), float(y)) for x, y in pts)
@@ -299,7 +293,7 @@ def _polygon_signed_distance(edges: Any, x: FloatArray) -> FloatArray:
     ya, yb = V[:, 1], B[:, 1]
     y = x[..., None, 1]
     straddle = (ya <= y) != (yb <= y)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         xc = V[:, 0] + (y - ya) * (B[:, 0] - V[:, 0]) / (yb - ya)
     crossings = np.sum(straddle & (x[..., None, 0] < xc), axis=-1)
     inside = (crossings % 2) == 1
@@ -328,7 +322,7 @@ def _swept_box(
     """Axis-aligned bounds of each window's path p + v τ + a τ²/2, τ in [0, T] (exact)."""
     end = p + T[:, None] * (v + T[:, None] * (0.5 * a))
     lo, hi = np.minimum(p, end), np.maximum(p, end)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ts = np.where(a != 0.0, -v / a, -1.0)
     turn = (ts > 0.0) & (ts < T[:, None])
     if np.any(turn):
@@ -463,7 +457,7 @@ def _polygon_minimum(
     """
     W, E = p.shape[0], edges[0].shape[0]
     q, al0, al1, al2 = _line_coefficients(edges, p, v, a)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         line_crit = np.where(al2 != 0.0, -al1 / (2.0 * al2), np.nan)
     rq = q.reshape(-1, 2)
     rv = np.repeat(v, E, axis=0)
@@ -569,7 +563,7 @@ def _poly_real_roots(coeffs: FloatArray) -> FloatArray:
         for _ in range(2):
             f = _horner_rows(c, r)
             df = _horner_rows(dc, r)
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 rn = r - f / df
             r = np.where(np.isfinite(rn), rn, r)
         out[rows, :n] = r

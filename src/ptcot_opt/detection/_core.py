@@ -99,7 +99,7 @@ def _quadratic_roots(c0: FloatArray, c1: FloatArray, c2: FloatArray) -> FloatArr
     """Real roots of ``c2 s² + c1 s + c0`` (rows with c2 == 0 solved as linear), (m, 2)."""
     out = np.full((c0.size, 2), np.nan)
     lin = c2 == 0.0
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out[lin, 0] = np.where(c1[lin] != 0.0, -c0[lin] / c1[lin], np.nan)
         q = ~lin
         disc = c1[q] * c1[q] - 4.0 * c2[q] * c0[q]
@@ -141,7 +141,7 @@ def _cubic_points(d: FloatArray) -> FloatArray:
         if np.any(one):
             Qo, Po = Q[one], P[one]
             u = np.cbrt(-Qo / 2.0 - np.copysign(np.sqrt(disc[one]), Qo))
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 y = np.where(u != 0.0, u - Po / (3.0 * u), 0.0)
             r[one, 0] = y + shift[one]
             r[one, 1] = -y / 2.0 + shift[one]  # real part of the complex pair
@@ -149,7 +149,7 @@ def _cubic_points(d: FloatArray) -> FloatArray:
         if np.any(three):
             Pt, Qt = P[three], Q[three]
             mag = np.sqrt(np.maximum(-Pt / 3.0, 0.0))
-            with np.errstate(divide="ignore", invalid="ignore"):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 arg = np.where(mag > 0.0, -Qt / (2.0 * mag**3), 0.0)
             phi = np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0
             for k in range(3):
@@ -162,7 +162,7 @@ def _cubic_points(d: FloatArray) -> FloatArray:
         x = np.where(fin, out, 0.0)
         f = _horner(d, x)
         df = _horner(dd, x)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             xn = x - f / df
         better = fin & np.isfinite(xn) & (np.abs(_horner(d, xn)) <= np.abs(f))
         out = np.where(better, xn, out)
@@ -377,7 +377,7 @@ def _solve_quartic(
         dx, dy, ux, uy = _vector_distance(pp, vv, aa, crit)
         phi = dx * ux + dy * uy
         dphi = ux * ux + uy * uy + dx * aa[:, 0:1] + dy * aa[:, 1:2]
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             cn = np.clip(crit - phi / dphi, 0.0, TT[:, None])
         dx, dy, ux, uy = _vector_distance(pp, vv, aa, cn)
         better = np.isfinite(cn) & (np.abs(dx * ux + dy * uy) < np.abs(phi))
@@ -456,7 +456,7 @@ def _polish_crossings(
         pos[active] = np.where(inside, pos[active], xa)
         lo = np.minimum(neg[active], pos[active])
         hi = np.maximum(neg[active], pos[active])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             xn = xa - h / dh
         ok = np.isfinite(xn) & (xn > lo) & (xn < hi)
         xn = np.where(ok, xn, 0.5 * (lo + hi))
