@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from . import _validation as val
-from .detection._core import solve_windows
+from .detection._core import needed_windows, solve_windows
 from .detection.single import relative_windows
 from .exceptions import ScenarioError
 from .hazards import Traffic
@@ -377,9 +377,16 @@ def hazard_clearances(
         hz = np.concatenate(idx_parts)
         ts0 = np.concatenate(t0_parts)
         Rall = np.concatenate(Rr)
-        sol = solve_windows(
-            np.concatenate(P), np.concatenate(Vv), np.concatenate(A), Rall, np.concatenate(TT)
+        Pa, Va, Aa, Ta = (
+            np.concatenate(P),
+            np.concatenate(Vv),
+            np.concatenate(A),
+            np.concatenate(TT),
         )
+        # only the windows that can hold a loss or a hazard's minimum are solved exactly
+        keep = needed_windows(Pa, Va, Aa, Rall, Ta, hz, n_h)
+        hz, ts0, Rall = hz[keep], ts0[keep], Rall[keep]
+        sol = solve_windows(Pa[keep], Va[keep], Aa[keep], Rall, Ta[keep])
         clr = sol.dmin - Rall
         order = np.lexsort((clr, hz))  # per hazard, smallest clearance first
         first = order[np.r_[True, hz[order][1:] != hz[order][:-1]]]

@@ -316,49 +316,40 @@ def _eval_state(p: FloatArray, v: FloatArray, a: FloatArray, tau: FloatArray) ->
     return p[:, None, :] + tau[..., None] * (v[:, None, :] + tau[..., None] * (0.5 * a[:, None, :]))
 
 
-def _swept_box(
-    p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Axis-aligned bounds of each window's path p + v τ + a τ²/2, τ in [0, T] (exact)."""
-    end = p + T[:, None] * (v + T[:, None] * (0.5 * a))
-    lo, hi = np.minimum(p, end), np.maximum(p, end)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        ts = np.where(a != 0.0, -v / a, -1.0)
-    turn = (ts > 0.0) & (ts < T[:, None])
-    if np.any(turn):
-        ext = p + ts * (v + ts * (0.5 * a))
-        lo = np.where(turn, np.minimum(lo, ext), lo)
-        hi = np.where(turn, np.maximum(hi, ext), hi)
-    return lo, hi
-
-
 def _polygon_windows(
     edges: Any, p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray, rho: float
 ) -> WindowClearance:
     """Exact clearance to a polygon on every window; windows that cannot matter are skipped
-    by a bound: the distance between a window's swept box and the polygon's box is a lower
-    bound of the signed distance on that window (see formulations/certificate.md)."""
-    V = edges[0]
-    W = p.shape[0]
-    lo, hi = _swept_box(p, v, a, T)
-    gx = np.maximum(0.0, np.maximum(V[:, 0].min() - hi[:, 0], lo[:, 0] - V[:, 0].max()))
-    gy = np.maximum(0.0, np.maximum(V[:, 1].min() - hi[:, 1], lo[:, 1] - V[:, 1].max()))
-    gap = np.hypot(gx, gy)
-    # an upper bound of the minimum: the signed distance at every window's two ends
+    by a bound: the signed distance is 1-Lipschitz, so on a window it is at least its value at
+    the midpoint minus the farthest the path gets from there (formulations/certificate.md)."""
+    # the signed distance is 1-Lipschitz: on a window it stays within `reach` of its value at
+    # the window's midpoint (the bound of detection._core.window_bounds)
+    h = 0.5 * T[:, None]
+    mid = p + h * (v + h * (0.5 * a))
     end = p + T[:, None] * (v + T[:, None] * (0.5 * a))
-    sd_ends = _polygon_signed_distance(edges, np.stack([p, end], axis=1))
-    k = int(np.argmin(sd_ends))
-    best_w, best_t = divmod(k, 2)
-    best_sd = float(sd_ends[best_w, best_t])
-    best_tau = 0.0 if best_t == 0 else float(T[best_w])
+    u = v + h * a
+    reach = np.hypot(u[:, 0], u[:, 1]) * h[:, 0] + 0.5 * np.hypot(a[:, 0], a[:, 1]) * h[:, 0] ** 2
+    sd3 = _polygon_signed_distance(edges, np.stack([p, mid, end], axis=1))
+    gap = sd3[:, 1] - reach * (1.0 + 1e-12) - 1e-12 * (np.abs(sd3[:, 1]) + reach)
+    k = int(np.argmin(sd3))
+    best_w, which = divmod(k, 3)
+    best_sd = float(sd3[best_w, which])
+    best_tau = float((0.0, 0.5, 1.0)[which] * T[best_w])
 
-    # 1. violations and inside/outside, on the windows whose box comes within rho
-    near = np.flatnonzero(gap < rho)
-    violations: list[tuple[int, float, float]] = []
-    inside = np.zeros(W, dtype=bool)
+    # 1. violations and inside/outside. A window whose upper bound stays below rho is a
+    #    violation throughout (and inside throughout if below 0): only the windows that may
+    #    cross the level rho are split exactly
+    top = sd3[:, 1] + reach * (1.0 + 1e-12) + 1e-12 * (np.abs(sd3[:, 1]) + reach)
+    whole = top < rho
+    inside = whole & (gap < 0.0)  # may be inside: the deepest-point candidates are added
+    near = np.flatnonzero((gap < rho) & ~whole)
+    violations: list[tuple[int, float, float]] = [
+        (int(w), 0.0, float(T[w])) for w in np.flatnonzero(whole)
+    ]
     if near.size:
         viol, ins, sd_m, tau_m = _polygon_split(edges, p[near], v[near], a[near], T[near], rho)
-        violations = [(int(near[w]), lo_, hi_) for w, lo_, hi_ in viol]
+        violations += [(int(near[w]), lo_, hi_) for w, lo_, hi_ in viol]
+        violations.sort()
         inside[near] = ins
         # the split's own evaluations are points of the path too: a violation found there is
         # always below the reported minimum, so the two never contradict each other
@@ -366,8 +357,7 @@ def _polygon_windows(
         if sd_m[j] < best_sd:
             best_sd, best_w, best_tau = float(sd_m[j]), int(near[j]), float(tau_m[j])
     # 2. the exact minimum, on the windows whose bound does not exclude it
-    #    (a box that meets the polygon's box bounds nothing: the path may be inside)
-    cand = np.flatnonzero((gap <= 0.0) | (gap < best_sd))
+    cand = np.flatnonzero(gap <= best_sd)
     if cand.size:
         sd_w, tau_w = _polygon_minimum(edges, p[cand], v[cand], a[cand], T[cand], inside[cand])
         j = int(np.argmin(sd_w))

@@ -467,3 +467,55 @@ def _polish_crossings(
         if active.size == 0:
             break
     return x
+
+
+def window_bounds(
+    p: FloatArray, v: FloatArray, a: FloatArray | None, T: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Cheap bounds of the distance on each window: ``(lower, upper)``, each (m,).
+
+    With ``d`` the relative position at the window's midpoint, ``u`` the relative velocity
+    there and ``|a|`` the relative acceleration, every point of the window is within
+    ``r = |u| T/2 + |a| T²/8`` of ``d``, so the distance is at least ``|d| - r``; the upper
+    bound is the smallest distance at the window's start, midpoint and end.
+    """
+    h = 0.5 * T
+    if a is None:
+        mx, my = p[:, 0] + h * v[:, 0], p[:, 1] + h * v[:, 1]
+        ux, uy = v[:, 0], v[:, 1]
+        reach = _norm(ux, uy) * h
+        ex, ey = p[:, 0] + T * v[:, 0], p[:, 1] + T * v[:, 1]
+    else:
+        mx = p[:, 0] + h * (v[:, 0] + h * 0.5 * a[:, 0])
+        my = p[:, 1] + h * (v[:, 1] + h * 0.5 * a[:, 1])
+        ux, uy = v[:, 0] + h * a[:, 0], v[:, 1] + h * a[:, 1]
+        reach = _norm(ux, uy) * h + 0.5 * _norm(a[:, 0], a[:, 1]) * h * h
+        ex = p[:, 0] + T * (v[:, 0] + T * 0.5 * a[:, 0])
+        ey = p[:, 1] + T * (v[:, 1] + T * 0.5 * a[:, 1])
+    mid = _norm(mx, my)
+    upper = np.minimum(np.minimum(_norm(p[:, 0], p[:, 1]), mid), _norm(ex, ey))
+    # the rounding of the bound itself: never prune a row the exact solver would keep
+    lower = mid - reach * (1.0 + 1e-12) - 8.0 * _EPS * (mid + reach)
+    return lower, upper
+
+
+def needed_windows(
+    p: FloatArray,
+    v: FloatArray,
+    a: FloatArray | None,
+    R: FloatArray,
+    T: FloatArray,
+    group: IntArray,
+    n_groups: int,
+) -> NDArray[np.intp]:
+    """Rows whose exact solution can matter to a per-group minimum and its conflicts.
+
+    A row is needed when it can hold a conflict (its lower bound is below ``R``) or the
+    group's minimum clearance (its lower bound minus ``R`` is below the smallest upper bound
+    of the group's clearances). The other rows provably change neither answer.
+    """
+    lower, upper = window_bounds(p, v, a, T)
+    best = np.full(n_groups, np.inf)
+    np.minimum.at(best, group, upper - R)
+    need = (lower < R) | (lower - R <= best[group])
+    return np.flatnonzero(need)
