@@ -26,6 +26,7 @@ from ptcot_opt.reference.position import (
     ThesisPosition,
     _search,
     _setup,
+    position_change,
     turn_side,
 )
 
@@ -188,10 +189,11 @@ def test_other_heading_changes_are_mirror_symmetric(dth):
     assert m.t4 - m.t3 == pytest.approx(m.t2 - m.t1)
 
 
-def test_too_small_a_heading_change_is_infeasible_with_a_reason():
-    """15° cannot open the 2 km gap before t_a in case 3: no candidate is clear."""
+def test_too_small_a_heading_change_is_not_found_with_a_reason():
+    """15° cannot open the 2 km gap before t_a in case 3: no candidate is clear. A search that
+    ends without a plan is not-found, not infeasible (issue 11: infeasible needs a proof)."""
     plan = avoid(scenarios.thesis("5.1", 3), "thesis-position", delta_theta_deg=15.0)
-    assert plan.status is Status.INFEASIBLE
+    assert plan.status is Status.NOT_FOUND
     assert "no turn time t1 in [0, 100) s on the left side" in plan.message
     assert plan.stats.extra["candidates"] == 999_999
 
@@ -201,8 +203,12 @@ def test_reaction_time_and_margin():
     assert avoid(enc, "thesis-position", limits=Limits(v_min=50, v_max=200,
                  reaction_time=30.0)).manoeuvre.t1 == pytest.approx(63.0448)  # fmt: skip
     late = avoid(enc, "thesis-position", limits=Limits(reaction_time=70.0))
-    assert late.status is Status.INFEASIBLE and "no turn time t1" in late.message
+    assert late.status is Status.NOT_FOUND and "no turn time t1" in late.message
     assert late.trajectory is not None
+    # after t_a no turn can help, and that is a proof
+    too_late = avoid(enc, "thesis-position", limits=Limits(reaction_time=90.0))
+    assert too_late.status is Status.INFEASIBLE and "proof" in too_late.message
+    assert "reaction_time=90" in too_late.message
     wide = avoid(enc, "thesis-position", limits=Limits(margin=100.0))
     assert wide.safe and wide.min_separation >= 2100 - 1e-6
     assert wide.manoeuvre.t1 < 63.0448
@@ -227,7 +233,8 @@ def test_accelerating_uav_rotates_its_acceleration():
     curved = enc.replace(own=uav.replace(acceleration=(0.0, 0.1)))
     if curved.conflict().conflict:
         p = avoid(curved, "thesis-position")
-        assert p.status is Status.INFEASIBLE and "straight nominal path" in p.message
+        # a limitation of the command, not a proof: not-found, naming it
+        assert p.status is Status.NOT_FOUND and "straight nominal path" in p.message
 
 
 def test_accelerating_intruder_is_tested_exactly():
@@ -262,8 +269,9 @@ def test_errors():
     for bad in (0.0, -1e-4, math.inf):
         with pytest.raises(FormulationError, match="step"):
             avoid(enc, "thesis-position", step=bad)
-    with pytest.raises(FormulationError, match="coarser step"):
-        avoid(enc, "thesis-position", step=1e-7)
+    # a grid too fine for this encounter is a status, not a bad option (issue 11 item 8)
+    fine = avoid(enc, "thesis-position", step=1e-7)
+    assert fine.status is Status.NOT_FOUND and "coarser step" in fine.message
     with pytest.raises(FormulationError, match="bogus"):
         avoid(enc, "thesis-position", bogus=1)
     with pytest.raises(BackendNotFound, match="available"):
@@ -305,9 +313,12 @@ def encounters(draw):
 @given(enc=encounters(), side=st.sampled_from(["auto", "left", "right"]))
 def test_random_encounters_certified_or_explained(enc, side):
     plan = avoid(enc, "thesis-position", side=side, step=0.01)
-    assert plan.status in (Status.FEASIBLE, Status.INFEASIBLE, Status.NO_CONFLICT)
+    assert plan.status in (Status.FEASIBLE, Status.NOT_FOUND, Status.INFEASIBLE, Status.NO_CONFLICT)
     assert plan.message
     if plan.status is Status.INFEASIBLE:
+        assert "proof" in plan.message
+        return
+    if plan.status is Status.NOT_FOUND:
         assert "no turn time" in plan.message or "straight" in plan.message
         return
     cert = plan.certificate
@@ -342,3 +353,12 @@ def test_rotation_and_translation_invariance(angle, shift, case):
     assert m1.t1 == pytest.approx(m0.t1, abs=0.0100001)
     if m1.t1 == pytest.approx(m0.t1, abs=1e-9):
         assert np.allclose(Rm @ np.array(m0.U3p) + b, m1.U3p, atol=1e-5)
+
+
+def test_time_limit_and_work_bound():
+    enc = scenarios.thesis("5.1", 1)
+    plan = avoid(enc, "thesis-position", time_limit=1e-6)
+    assert plan.status is Status.NOT_FOUND and "time limit of 1e-06 s reached" in plan.message
+    cut = position_change(enc, enc.limits, side="left", budget=50)
+    assert cut.status is Status.NOT_FOUND and cut.stats.iterations <= 50
+    assert "work bound of 50 exact tests" in cut.message

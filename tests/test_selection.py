@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
-from ptcot_opt import FormulationError, Limits, Status, avoid, scenarios
+from ptcot_opt import Aircraft, Encounter, FormulationError, Limits, Status, avoid, scenarios
 from ptcot_opt.reference.position import PositionChange
 from ptcot_opt.reference.selection import BRANCH_ORDER, Selection, ThesisSelection
 from ptcot_opt.reference.speed import SpeedChange
@@ -42,7 +43,8 @@ def test_thesis_cases(table, case, plans) -> None:
     assert sel.tried == BRANCH_ORDER[: BRANCH_ORDER.index(sel.branch) + 1]
     assert set(sel.reasons) == set(sel.tried[:-1])
     if sel.branch == "decelerate":
-        assert sel.reasons["accelerate"].startswith("accelerate: no start t1")
+        assert sel.reasons["accelerate"].startswith("accelerate: no profile of this branch")
+        assert "proof" in sel.reasons["accelerate"]
         assert "v_max=250" in sel.reasons["accelerate"]
         assert "accelerate rejected" not in plan.message and "rejected: accelerate" in plan.message
     # the same trajectory as thesis-speed with the same branch
@@ -116,7 +118,7 @@ def test_options_reach_the_commands() -> None:
     enc = scenarios.thesis("5.1", 5)
     plan = avoid(enc, "thesis", a_cap=2.0)  # acceleration needs 3 m/s² (test_speed.py)
     sel = plan.manoeuvre
-    assert sel.branch == "decelerate" and "a = 1..2 m/s²" in sel.reasons["accelerate"]
+    assert sel.branch == "decelerate" and "increments up to 2 m/s²" in sel.reasons["accelerate"]
     plan = avoid(enc, "thesis", a_cap=2.0, limits=enc.limits.replace(v_min=95.0))
     sel = plan.manoeuvre
     assert sel.branch == "position" and sel.chosen.side == "left"
@@ -146,3 +148,23 @@ def test_planner_object() -> None:
     plan = avoid(scenarios.thesis("5.1", 2), p)
     assert plan.method == "thesis" and plan.manoeuvre.branch == "accelerate"
     assert avoid(scenarios.thesis("5.1", 2)).method == "thesis"  # the default method
+
+
+def test_near_tangent_head_on_finishes_quickly() -> None:
+    """issue 11 item 2: both speed branches are proven infeasible at once (they used to search
+    for minutes); the position change then solves it."""
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)
+    intr = Aircraft((20_000.0, 2000.0 * (1.0 - 1e-7)), (-100.0, 0.0), 1000.0)
+    enc = Encounter(own, intr, 300.0)
+    t0 = time.perf_counter()
+    plan = avoid(enc, "thesis")
+    assert time.perf_counter() - t0 < 5.0  # generous: it used to take minutes
+    assert plan.safe and plan.manoeuvre.branch == "position", plan.message
+    for b in ("accelerate", "decelerate"):
+        assert "proof" in plan.manoeuvre.reasons[b]
+
+
+def test_time_limit_is_honoured_and_not_found_is_not_infeasible() -> None:
+    plan = avoid(scenarios.thesis("5.1", 1), "thesis", time_limit=1e-6)
+    assert plan.status is Status.NOT_FOUND
+    assert "time limit of 1e-06 s reached" in plan.message

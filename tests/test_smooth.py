@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from ptcot_opt import FormulationError, Status, avoid, scenarios
+from ptcot_opt import FormulationError, Limits, Status, avoid, scenarios
 from ptcot_opt.reference.position import PositionChange
 from ptcot_opt.reference.smooth import (
     THESIS_KNOTS,
@@ -108,7 +108,11 @@ def test_repair_can_fail_and_says_so():
 
 def test_infeasible_dogleg_propagates():
     plan = avoid(scenarios.thesis("5.1", 3), "thesis-position-smooth", delta_theta_deg=15.0)
-    assert plan.status is Status.INFEASIBLE and plan.message.startswith("no dog-leg to smooth")
+    # the dog-leg search found no clear turn time: not-found, not a proof (issue 11)
+    assert plan.status is Status.NOT_FOUND and plan.message.startswith("no dog-leg to smooth")
+    late = avoid(scenarios.thesis("5.1", 3), "thesis-position-smooth",
+                 limits=Limits(reaction_time=150.0))  # fmt: skip
+    assert late.status is Status.INFEASIBLE and "proof" in late.message
 
 
 def test_option_errors():
@@ -124,3 +128,9 @@ def test_option_errors():
     with pytest.raises(FormulationError, match="knots"):
         avoid(enc, "thesis-position-smooth", knots=(0, 1))
     assert math.isfinite(avoid(enc, "thesis-position-smooth", side="right").min_separation)
+
+
+def test_time_limit_is_honoured():
+    plan = avoid(scenarios.thesis("5.1", 1), "thesis-position-smooth", time_limit=1e-6)
+    assert plan.status is Status.NOT_FOUND
+    assert plan.message.startswith("no dog-leg to smooth") and "time limit" in plan.message

@@ -7,6 +7,7 @@ import importlib.util
 import json
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -110,9 +111,10 @@ def test_branches_chosen_on_the_thesis_cases(plans) -> None:
     want |= {("5.5", 1): "decelerate", ("5.5", 2): "decelerate", ("5.5", 5): "decelerate"}
     want |= {("5.5", 3): "accelerate", ("5.5", 4): "accelerate"}
     assert got == want
-    for c in (1, 2, 5):
+    for c in (1, 2, 5):  # ruled out with a proof: even 10 m/s² up to v_max cannot pass first
         m = plans[("5.5", c)].manoeuvre
-        assert m.rejected.startswith("accelerate: no start t1")
+        assert m.rejected.startswith("accelerate: no profile of this branch")
+        assert "proof: in the overlap window" in m.rejected
     assert "not tried" in plans[("5.1", 1)].manoeuvre.rejected
 
 
@@ -291,7 +293,10 @@ def test_infeasible_messages() -> None:
     enc = scenarios.thesis("5.1", 1)
     plan = avoid(enc, "thesis-speed", limits=Limits(v_min=99.0, v_max=101.0))
     assert plan.status is Status.INFEASIBLE and not plan.safe
-    assert "accelerate: no start t1 in [0, 85.86) s" in plan.message
+    # issue 11: infeasible only with a proof, the reachable envelope of each branch
+    assert "accelerate: no profile of this branch" in plan.message
+    assert "decelerate: no profile of this branch" in plan.message
+    assert plan.message.count("proof: in the overlap window") == 2
     assert "v_max=101" in plan.message and "v_min=99" in plan.message
     plan = avoid(enc, "thesis-speed", limits=Limits(v_min=50.0, v_max=100.0), branch="accelerate")
     assert plan.status is Status.INFEASIBLE
@@ -301,14 +306,94 @@ def test_infeasible_messages() -> None:
     assert "not after reaction_time=86" in plan.message
     own = enc.own.replace(acceleration=(0.5, 0.0))
     plan = avoid(enc.replace(own=own), "thesis-speed")
-    assert plan.status is Status.INFEASIBLE and "constant-velocity" in plan.message
+    # a limitation of the command, not a proof (issue 11): not-found, naming it
+    assert plan.status is Status.NOT_FOUND and "constant-velocity" in plan.message
+    assert "not handled" in plan.message
+
+
+def _near_tangent_head_on() -> Encounter:
+    """issue 11 item 2: parallel tracks 2000·(1 - 1e-7) m apart, head-on, radii 1000 m: the
+    circles overlap by 0.2 mm at the pass. No speed profile can avoid it; the old search
+    tested every one of the 10^6 start times for each increment and branch (170 s)."""
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)
+    intr = Aircraft((20_000.0, 2000.0 * (1.0 - 1e-7)), (-100.0, 0.0), 1000.0)
+    return Encounter(own, intr, 300.0)
+
+
+def test_near_tangent_head_on_is_proven_infeasible_quickly() -> None:
+    enc = _near_tangent_head_on()
+    assert enc.conflict().conflict
+    t0 = time.perf_counter()
+    plan = avoid(enc, "thesis-speed")
+    assert time.perf_counter() - t0 < 5.0  # generous: it used to take 170 s
+    assert plan.status is Status.INFEASIBLE, plan.message
+    assert plan.message.count("proof: in the overlap window") == 2  # one per branch
+    # the proof is true: a dense family of speed changes all conflict
+    S = sp._setup(enc, enc.limits)
+    for sign, dv in ((1.0, S.v_hi - S.V), (-1.0, S.V - S.v_lo)):
+        for a in (1.0, 10.0):
+            t1 = np.linspace(0.0, S.t_a - 1e-3, 2001)
+            clear, _, _ = S.evaluate(t1, t1 + dv / a, sign * a)
+            assert not clear.any()
+
+
+def test_near_tangent_pass_rules_out_neighbours() -> None:
+    """Overtaking on tracks 2000·(1 - 1e-9) m apart: a plan exists (slow to 95 m/s). Every
+    unsafe candidate misses by 2 µm, but the exclusion bound uses sqrt(R² - dmin²) across
+    the track (a 9 cm along-track shift), so the search stays small."""
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)
+    intr = Aircraft((5000.0, 2000.0 * (1.0 - 1e-9)), (95.0, 0.0), 1000.0)
+    enc = Encounter(own, intr, 1400.0)
+    t0 = time.perf_counter()
+    plan = avoid(enc, "thesis-speed")
+    assert time.perf_counter() - t0 < 5.0
+    assert plan.safe and plan.manoeuvre.branch == "decelerate", plan.message
+    assert plan.stats.iterations < 5000
+    assert "proof" in plan.manoeuvre.rejected  # acceleration cannot pass first
+
+
+def test_allowed_shift_is_the_exact_chord() -> None:
+    R = 2000.0
+    dmin = np.array([1999.0, 1999.0, 1500.0])
+    along = np.array([0.0, 1999.0, 300.0])
+    D = sp._allowed_shift(R, dmin, along, 0.0)
+    assert D[0] == pytest.approx(math.sqrt(R * R - 1999.0**2))  # across the track
+    assert D[1] == pytest.approx(1.0)  # along the track: the margin
+    cross = math.sqrt(1500.0**2 - 300.0**2)  # the shifted point is on the circle
+    assert math.hypot(300.0 + D[2], cross) == pytest.approx(R)
+
+
+def test_time_limit_is_honoured() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    t0 = time.perf_counter()
+    plan = avoid(enc, "thesis-speed", time_limit=1e-6)
+    assert time.perf_counter() - t0 < 5.0
+    assert plan.status is Status.NOT_FOUND
+    assert "time limit of 1e-06 s reached" in plan.message and "no proof" in plan.message
+
+
+def test_work_is_bounded() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    plan = speed_change(enc, enc.limits, branch="accelerate", budget=100)
+    assert plan.status is Status.NOT_FOUND and plan.stats.iterations <= 100
+    assert "work bound of 100 exact tests" in plan.message
+    # a bound met after a clear start was found: a safe plan that says it is not the rule's
+    full = speed_change(enc, enc.limits, branch="accelerate")
+    cut = speed_change(enc, enc.limits, branch="accelerate", budget=full.stats.iterations - 1)
+    if cut.status is Status.FEASIBLE:
+        assert "not proven the rule's" in cut.message
+    else:
+        assert cut.status is Status.NOT_FOUND
 
 
 def test_increment_cap() -> None:
     enc = scenarios.thesis("5.1", 5)
     plan = avoid(enc, "thesis-speed", branch="accelerate", a_cap=2.0)
-    assert plan.status is Status.INFEASIBLE
-    assert "a = 1..2 m/s²" in plan.message
+    assert plan.status is Status.INFEASIBLE  # proven: even 2 m/s² to v_max is too slow
+    assert "increments up to 2 m/s²" in plan.message and "proof" in plan.message
+    S = sp._setup(enc, enc.limits)  # the search agrees with the proof
+    for a in (1.0, 2.0):
+        assert sp._latest_start(S, a, S.v_hi - S.V, 1e-2, 0.0, S.t_a)[0] is None
     half = avoid(enc, "thesis-speed", a_step=0.5, a_cap=4.0)
     assert half.safe
     assert half.manoeuvre.increments == (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
@@ -326,13 +411,19 @@ def test_increment_cap() -> None:
         ("a_cap", 5000.0),
         ("a_cap", "big"),
         ("step", math.nan),
-        ("step", 1e-9),
         ("order", "decelerate-first"),
     ],
 )
 def test_bad_options_raise_formulation_error(option, value) -> None:
     with pytest.raises(FormulationError, match=option if option != "a_cap" else "a_cap"):
         avoid(scenarios.thesis("5.1", 1), "thesis-speed", **{option: value})
+
+
+def test_a_grid_too_fine_for_the_encounter_is_a_status_not_an_error() -> None:
+    """issue 11 item 8: step=1e-9 s is a valid option; 8.6e10 start candidates before t_a are
+    more than the search takes, so the plan says so (no FormulationError)."""
+    plan = avoid(scenarios.thesis("5.1", 1), "thesis-speed", step=1e-9)
+    assert plan.status is Status.NOT_FOUND and "coarser step" in plan.message
 
 
 def test_speed_change_rejects_an_unknown_branch() -> None:
@@ -382,8 +473,18 @@ def test_random_crossings_against_sampling(enc) -> None:
     if not enc.conflict().conflict:
         return
     plan = avoid(enc, "thesis-speed", step=1e-3)
+    if plan.status is Status.NOT_FOUND:
+        assert "no start t1" in plan.message
+        return
     if plan.status is Status.INFEASIBLE:
-        assert "no start t1" in plan.message or "reaction_time" in plan.message
+        assert plan.message.count("proof") == 2  # one per branch
+        # the proof agrees with the search: no increment has a clear start on a 0.01 s grid
+        S = sp._setup(enc, enc.limits)
+        t_min = enc.limits.reaction_time
+        for sign, dv in ((1.0, S.v_hi - S.V), (-1.0, S.V - S.v_lo)):
+            for a in (1.0, 4.0, 10.0):
+                if t_min < S.t_a:
+                    assert sp._latest_start(S, sign * a, dv, 1e-2, t_min, S.t_a)[0] is None
         return
     assert plan.safe, plan.message
     _check_profile(enc, plan)

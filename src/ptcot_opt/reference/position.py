@@ -52,6 +52,7 @@ from ..exceptions import FormulationError
 from ..kinematics import Segment, Trajectory
 from ..planning import (
     DEFAULT_TIME_LIMIT,
+    Deadline,
     Encounter,
     Limits,
     Manoeuvre,
@@ -71,6 +72,9 @@ IntArray = NDArray[np.int64]
 SIDES = ("auto", "left", "right", "best")
 _IP_TOL = 1e-6  # relative to rU + rT: "the nominal paths meet at distance 0"
 _MAX_CANDIDATES = 10**8
+MAX_TESTS = 250_000
+"""Work bound of one search: exact candidate tests (about 2-3 s)."""
+_CHUNK = 32_768  # candidates per vectorised evaluation (the deadline is polled in between)
 
 
 # --------------------------------------------------------------------------- manoeuvre
@@ -303,25 +307,40 @@ class _Setup:
         return ~bad.any(axis=1), dmin
 
 
-def _setup(encounter: Encounter, limits: Limits, dth: float) -> _Setup | str:
-    """Precompute the search; a string is the reason the command cannot be applied."""
+def _setup(encounter: Encounter, limits: Limits, dth: float) -> _Setup | tuple[Status, str]:
+    """Precompute the search; otherwise ``(status, reason)``: why the command cannot be applied
+    (``infeasible`` only with a proof, ``not-found`` for a limitation of the command)."""
     own, intr = encounter.own, encounter.intruder
     v0, a0 = own.v, own.a
     speed0 = float(np.hypot(*v0))
     u = v0 / speed0
     cross = float(u[0] * a0[1] - u[1] * a0[0])
     if abs(cross) > 1e-9 * max(1.0, float(np.hypot(*a0))):
-        return (
+        return Status.NOT_FOUND, (
             "the position change command needs a straight nominal path: the UAV's "
-            f"acceleration has a cross-track component ({cross:.3g} m/s²)"
+            f"acceleration has a cross-track component ({cross:.3g} m/s²): not handled"
         )
     along = float(u @ a0)
     R = encounter.required_separation + limits.margin
     H = encounter.horizon
     c = detect(own, intr, H, separation=R)
     if not c.intervals:
-        return "no conflict with the planning separation"
+        return Status.NOT_FOUND, (
+            f"the nominal flight has no conflict with the planning separation {R:g} m: "
+            "no dog-leg to plan"
+        )
     t_a, t_b = c.intervals[0]
+    if t_a <= 0.0:
+        return Status.INFEASIBLE, (
+            f"proof: the circles (separation {R:g} m) already overlap at t = 0, before any "
+            "turn can act"
+        )
+    if limits.reaction_time >= t_a:
+        return Status.INFEASIBLE, (
+            f"proof: the conflict starts at t_a={t_a:.4g} s, not after "
+            f"reaction_time={limits.reaction_time:g} s, and the nominal flight cannot change "
+            "before it (eq. 4.18)"
+        )
     t_ip = math.nan
     if c.min_separation <= _IP_TOL * R and t_a <= c.t_min_separation <= t_b:
         t_ip = float(c.t_min_separation)
@@ -351,9 +370,9 @@ def _setup(encounter: Encounter, limits: Limits, dth: float) -> _Setup | str:
         # the speed must stay positive until the latest possible rejoin t4 (from t1 = 0)
         s_needed = float(S.s(np.array(S.t2))) * (2.0 + K)
         if speed0**2 + 2.0 * along * s_needed <= 0.0:
-            return (
+            return Status.NOT_FOUND, (
                 "the UAV decelerates to a stop before the manoeuvre could end "
-                f"(along-track acceleration {along:.3g} m/s²)"
+                f"(along-track acceleration {along:.3g} m/s²): not handled"
             )
     return S
 
@@ -365,22 +384,35 @@ class _Search:
     evaluated: int
     rounds: int
     n_candidates: int
+    stopped: str = ""  # why the search stopped before it was complete: "work", "time" or ""
 
 
-def _search(S: _Setup, step: float, t_earliest: float, t_latest: float) -> _Search:
+def _search(
+    S: _Setup,
+    step: float,
+    t_earliest: float,
+    t_latest: float,
+    *,
+    budget: int = MAX_TESTS,
+    deadline: Deadline | None = None,
+) -> _Search:
     """Latest clear grid time ``t1 = n·step`` in ``[t_earliest, t_latest)``.
 
     Vectorised branch and bound over the index ``j = n_max - n`` (j = 0 is the latest
     candidate): every round evaluates a subset of the unknown indices exactly; a bad candidate
     with margin ``m = R - dmin > 0`` proves every index within ``m / (L step)`` bad as well
     (Lipschitz bound ``L``); indices after the best clear one are dropped. The last round has
-    spacing 1, so the result equals an exhaustive backward scan.
+    spacing 1, so the result equals an exhaustive backward scan. The work is bounded: at most
+    ``budget`` candidates are tested and the ``deadline`` is polled between chunks; a search
+    stopped early says why (``stopped``) and returns the latest clear time it found, which is
+    then not proven the latest.
     """
     n_max = math.ceil(t_latest / step - 1e-9) - 1
     n_min = max(1, math.ceil(t_earliest / step - 1e-9))
     J = n_max - n_min + 1
     if J <= 0:
         return _Search(None, 0, 0, 0)
+    stopped = ""
     L = S.lipschitz() * (1.0 + 1e-9)
     guard = 1e-7 * S.R  # margins this small are re-tested, never used to exclude
     lo = np.array([0], dtype=np.int64)
@@ -401,11 +433,24 @@ def _search(S: _Setup, step: float, t_earliest: float, t_latest: float) -> _Sear
         owner = np.concatenate([owner, np.flatnonzero(tail)])
         order = np.lexsort((js, owner))
         js, owner = js[order], owner[order]
-        t1 = (n_max - js) * step
-        clear, dmin = S.evaluate(t1.astype(float))
-        evaluated += js.size
-        if np.any(clear):
-            best = min(best, int(js[clear].min()))
+        if evaluated + js.size > budget:  # test the most wanted (latest) times, then stop
+            js = np.sort(js)[: max(budget - evaluated, 0)]
+            stopped = "work"
+        parts = []
+        for c in range(0, js.size, _CHUNK):
+            if deadline is not None and deadline.expired():
+                stopped = "time"
+                break
+            parts.append(S.evaluate(((n_max - js[c : c + _CHUNK]) * step).astype(float)))
+        n_done = sum(p[0].size for p in parts)
+        evaluated += n_done
+        if n_done:
+            clear = np.concatenate([p[0] for p in parts])
+            dmin = np.concatenate([p[1] for p in parts])
+            if np.any(clear):
+                best = min(best, int(js[:n_done][clear].min()))
+        if stopped:
+            break
         margin = S.R - dmin
         radius = np.where(
             clear | (margin <= guard), 0, np.floor((margin - guard) / (L * step))
@@ -420,8 +465,8 @@ def _search(S: _Setup, step: float, t_earliest: float, t_latest: float) -> _Sear
         lo, hi = lo[keep], hi[keep]
         spacing = 1 if spacing <= 32 else max(1, spacing // 32)
     if best >= J:
-        return _Search(None, evaluated, rounds, J)
-    return _Search(float((n_max - best) * step), evaluated, rounds, J)
+        return _Search(None, evaluated, rounds, J, stopped)
+    return _Search(float((n_max - best) * step), evaluated, rounds, J, stopped)
 
 
 # --------------------------------------------------------------------------- building
@@ -474,36 +519,56 @@ def position_change(
     step: float = 1e-4,
     side_reason: str = "",
     theta_rel_deg: float = math.nan,
+    deadline: Deadline | None = None,
+    budget: int = MAX_TESTS,
 ) -> Plan:
-    """One dog-leg on a given ``side`` ("left" or "right"); see :class:`ThesisPosition`."""
+    """One dog-leg on a given ``side`` ("left" or "right"); see :class:`ThesisPosition`.
+
+    A plan without a dog-leg is ``infeasible`` only with a proof (circles overlapping at t = 0,
+    a conflict before the reaction time) and ``not-found`` otherwise: no clear turn time on
+    the grid, the work bound ``budget`` or the ``deadline`` reached, or a nominal flight the
+    command does not handle; the message says which.
+    """
     t0 = time.perf_counter()
     dth = math.radians(delta_theta_deg) * (1.0 if side == "left" else -1.0)
     S = _setup(encounter, limits, dth)
     nominal = encounter.nominal()
-    if isinstance(S, str):
+    if isinstance(S, tuple):
         return Plan(
-            status=Status.INFEASIBLE,
-            message=S,
+            status=S[0],
+            message=S[1],
             trajectory=nominal,
-            manoeuvre=NoManoeuvre(reason=S),
+            manoeuvre=NoManoeuvre(reason=S[1]),
             certificate=None,
         )
     t_build = time.perf_counter()
     earliest = limits.reaction_time
     latest = min(S.t_a, S.t2)
-    if latest / step > _MAX_CANDIDATES:
-        raise FormulationError(
-            f"step: {step:g} s gives more than {_MAX_CANDIDATES:.0e} candidates before "
-            f"t={latest:.4g} s; use a coarser step"
+    if (latest - earliest) / step > _MAX_CANDIDATES:
+        msg = (
+            f"step={step:g} s gives more than {_MAX_CANDIDATES:.0e} turn-time candidates in "
+            f"[{earliest:g}, {latest:.4g}) s, more than this search takes; use a coarser step"
+        )
+        return Plan(
+            status=Status.NOT_FOUND,
+            message=msg,
+            trajectory=nominal,
+            manoeuvre=NoManoeuvre(reason=msg),
+            certificate=None,
         )
     evaluated = rounds = n_cand = 0
+    stopped = ""
     found: tuple[float, Trajectory, dict[str, Any], Any] | None = None
     for _ in range(4):
-        res = _search(S, step, earliest, latest)
+        res = _search(S, step, earliest, latest, budget=budget - evaluated, deadline=deadline)
         evaluated += res.evaluated
         rounds += res.rounds
         n_cand = max(n_cand, res.n_candidates)
-        if res.t1 is None:
+        stopped = stopped or res.stopped
+        if res.t1 is None or stopped:
+            if res.t1 is not None:
+                traj, info = _build(S, res.t1, encounter)
+                found = (res.t1, traj, info, verify(traj, encounter, limits))
             break
         traj, info = _build(S, res.t1, encounter)
         cert = verify(traj, encounter, limits)
@@ -520,17 +585,28 @@ def position_change(
         "iterations": evaluated,
         "backend": "numpy",
         "rounds": rounds,
-        "extra": {"candidates": n_cand, "step": step},
+        "extra": {"candidates": n_cand, "step": step, "stopped": stopped},
     }
     side_word = f"{side} {abs(delta_theta_deg):g}°"
+    why_stopped = {
+        "work": f"the search stopped at its work bound of {budget} exact tests",
+        "time": deadline.message() if deadline is not None else "",
+    }.get(stopped, "")
     if found is None:
         window = f"[{earliest:.4g}, {min(S.t_a, S.t2):.4g}) s"
-        msg = (
-            f"no turn time t1 in {window} on the {side} side gives a clear dog-leg "
-            f"(turning {side_word}, step {step:g} s, {n_cand} candidates)"
-        )
+        if stopped:
+            msg = (
+                f"{why_stopped} before a turn time t1 in {window} on the {side} side gave a "
+                f"clear dog-leg (turning {side_word}, step {step:g} s); no proof that none does"
+            )
+        else:
+            msg = (
+                f"no turn time t1 in {window} on the {side} side gives a clear dog-leg "
+                f"(turning {side_word}, step {step:g} s, {n_cand} candidates; a search of "
+                "this grid, not a proof that no avoidance exists)"
+            )
         return Plan(
-            status=Status.INFEASIBLE,
+            status=Status.NOT_FOUND,
             message=msg,
             trajectory=nominal,
             manoeuvre=NoManoeuvre(reason=msg),
@@ -570,6 +646,8 @@ def position_change(
     )
     if info["goal_note"]:
         msg += f"; {info['goal_note']}"
+    if stopped:
+        msg += f"; {why_stopped}: the latest clear turn time found, not proven the rule's"
     if not cert.ok:
         msg += (
             f"; the exact certificate disagrees with the search near a tangency (min "
@@ -633,49 +711,81 @@ class ThesisPosition:
     def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
         opts = {**self.options, **options}
         side, dth, step = _check(opts)
+        deadline = Deadline(option_number(opts, "time_limit"))
+        return self.run(encounter, limits, side=side, dth=dth, step=step, deadline=deadline)
+
+    def run(
+        self,
+        encounter: Encounter,
+        limits: Limits,
+        *,
+        side: str,
+        dth: float,
+        step: float,
+        deadline: Deadline | None = None,
+    ) -> Plan:
+        """:meth:`plan` with checked options and a running :class:`Deadline` (the callers
+        ``thesis`` and ``thesis-position-smooth`` share theirs)."""
         t0 = time.perf_counter()
         auto_side, rel, reason = turn_side(encounter)
+        kw: dict[str, Any] = {"delta_theta_deg": dth, "step": step, "deadline": deadline}
         if side == "auto":
             plan = position_change(
                 encounter,
                 limits,
                 side=auto_side,
-                delta_theta_deg=dth,
-                step=step,
                 side_reason=f"auto: {reason}",
                 theta_rel_deg=rel,
+                **kw,
             )
         elif side in ("left", "right"):
             plan = position_change(
                 encounter,
                 limits,
                 side=side,
-                delta_theta_deg=dth,
-                step=step,
                 side_reason=f"{side}: requested (the thesis's rule would turn {auto_side})",
                 theta_rel_deg=rel,
+                **kw,
             )
         else:
-            plan = _best(encounter, limits, dth, step, auto_side, rel)
+            plan = _best(encounter, limits, dth, step, auto_side, rel, deadline)
         total = time.perf_counter() - t0
         return plan.replace(stats=dc_replace(plan.stats, total_time=total))
 
 
 def _best(
-    encounter: Encounter, limits: Limits, dth: float, step: float, auto_side: str, rel: float
+    encounter: Encounter,
+    limits: Limits,
+    dth: float,
+    step: float,
+    auto_side: str,
+    rel: float,
+    deadline: Deadline | None = None,
 ) -> Plan:
     plans = {
         s: position_change(
-            encounter, limits, side=s, delta_theta_deg=dth, step=step, theta_rel_deg=rel
+            encounter,
+            limits,
+            side=s,
+            delta_theta_deg=dth,
+            step=step,
+            theta_rel_deg=rel,
+            deadline=deadline,
         )
         for s in ("left", "right")
     }
     ok = {s: p for s, p in plans.items() if p.status is Status.FEASIBLE}
     if not ok:
         p = plans[auto_side]
+        statuses = {q.status for q in plans.values()}
+        status = p.status if len(statuses) == 1 else Status.NOT_FOUND
+        if Status.UNCERTIFIED in statuses:
+            p = next(q for q in plans.values() if q.status is Status.UNCERTIFIED)
+            status = Status.UNCERTIFIED
         return p.replace(
+            status=status,
             message=f"neither side works: left: {plans['left'].message}; "
-            f"right: {plans['right'].message}"
+            f"right: {plans['right'].message}",
         )
     devs = {
         s: p.manoeuvre.max_deviation  # type: ignore[attr-defined]

@@ -24,6 +24,7 @@ from typing import Any
 
 from ..planning import (
     DEFAULT_TIME_LIMIT,
+    Deadline,
     Encounter,
     Limits,
     Manoeuvre,
@@ -31,6 +32,7 @@ from ..planning import (
     Plan,
     SolveStats,
     Status,
+    option_number,
 )
 from .position import ThesisPosition
 from .position import _check as _check_position
@@ -112,17 +114,19 @@ class ThesisSelection:
         opts = {**self.options, **options}
         a_step, a_cap, step = check_speed_options(opts)
         side, dth, pos_step = _check_position(opts)
+        deadline = Deadline(option_number(opts, "time_limit"))
         t0 = time.perf_counter()
         reasons: dict[str, str] = {}
         timings: dict[str, float] = {}
         build = solve = 0.0
         iterations = rounds = 0
         chosen: tuple[str, Plan] | None = None
+        statuses: dict[str, Status] = {}
         for branch in BRANCH_ORDER:
             tb = time.perf_counter()
             if branch == "position":
-                plan = ThesisPosition().plan(
-                    encounter, limits, delta_theta_deg=dth, side=side, step=pos_step
+                plan = ThesisPosition().run(
+                    encounter, limits, side=side, dth=dth, step=pos_step, deadline=deadline
                 )
             else:
                 plan = speed_change(
@@ -134,6 +138,7 @@ class ThesisSelection:
                     step=step,
                     rejected=_joined(reasons)
                     or "decelerate: not tried (Fig 4.18 tries acceleration first)",
+                    deadline=deadline,
                 )
             timings[branch] = time.perf_counter() - tb
             build += plan.stats.build_time
@@ -144,6 +149,7 @@ class ThesisSelection:
                 chosen = (branch, plan)
                 break
             reasons[branch] = plan.message
+            statuses[branch] = plan.status
         tried = tuple(timings)
         stats = SolveStats(
             build_time=build,
@@ -156,9 +162,12 @@ class ThesisSelection:
             extra={"branch_time": timings},
         )
         if chosen is None:
+            # infeasible only when every command is proven infeasible (each message gives its
+            # proof); a search that ended without a plan makes the whole rule not-found
+            proven = set(statuses.values()) == {Status.INFEASIBLE}
             msg = "no command of Fig 4.18 is suitable: " + _joined(reasons)
             return Plan(
-                status=Status.INFEASIBLE,
+                status=Status.INFEASIBLE if proven else Status.NOT_FOUND,
                 message=msg,
                 trajectory=encounter.nominal(),
                 manoeuvre=Selection(

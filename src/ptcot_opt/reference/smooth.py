@@ -41,9 +41,19 @@ from scipy.interpolate import BSpline
 
 from ..exceptions import FormulationError
 from ..kinematics import Trajectory
-from ..planning import Encounter, Limits, Manoeuvre, Plan, SolveStats, Status, option_number
+from ..planning import (
+    Deadline,
+    Encounter,
+    Limits,
+    Manoeuvre,
+    Plan,
+    SolveStats,
+    Status,
+    option_number,
+)
 from ..verification import Certificate, verify
 from .position import PositionChange, ThesisPosition
+from .position import _check as _check_position
 
 __all__ = ["THESIS_KNOTS", "SmoothPositionChange", "ThesisPositionSmooth", "smooth_path"]
 
@@ -194,11 +204,11 @@ class ThesisPositionSmooth:
     def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
         opts = {**self.options, **options}
         tol, repair, fmax = _check(opts)
+        side, dth, step = _check_position(opts)
+        deadline = Deadline(option_number(opts, "time_limit"))
         t0 = time.perf_counter()
-        base = ThesisPosition().plan(
-            encounter,
-            limits,
-            **{k: opts[k] for k in ThesisPosition.options},
+        base = ThesisPosition().run(
+            encounter, limits, side=side, dth=dth, step=step, deadline=deadline
         )
         dog = base.manoeuvre
         if base.status is not Status.FEASIBLE or not isinstance(dog, PositionChange):
@@ -224,7 +234,7 @@ class ThesisPositionSmooth:
             lo, hi = 1.0, None
             f = 1.0
             best = None
-            while f < fmax:
+            while f < fmax and not deadline.expired():
                 f = min(fmax, f * 1.25)
                 res = attempt(f)
                 if res[3].ok:
@@ -233,6 +243,8 @@ class ThesisPositionSmooth:
                 lo = f
             if hi is not None and best is not None:
                 for _ in range(14):
+                    if deadline.expired():  # keep the certified factor found so far
+                        break
                     mid = 0.5 * (lo + hi)
                     res = attempt(mid)
                     if res[3].ok:
@@ -247,6 +259,10 @@ class ThesisPositionSmooth:
                     f"; repaired: lateral offset x{factor:.4f} (unscaled spline min "
                     f"{first.min_separation:.1f} m < {first.required_separation:.0f} m)"
                 )
+                if deadline.expired():
+                    note += f"; bisection stopped ({deadline.message()}): not the smallest"
+            elif deadline.expired():
+                note = f"; repair stopped: {deadline.message()} at lateral factor {f:.4g}"
             else:
                 note = f"; repair failed: not certified up to lateral factor {fmax:g}"
         t_solve = time.perf_counter()

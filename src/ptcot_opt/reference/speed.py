@@ -40,6 +40,7 @@ within ``m / L`` unsafe too. The answer equals an exhaustive scan of the grid.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -56,6 +57,7 @@ from ..exceptions import FormulationError
 from ..kinematics import Trajectory
 from ..planning import (
     DEFAULT_TIME_LIMIT,
+    Deadline,
     Encounter,
     Limits,
     Manoeuvre,
@@ -67,16 +69,27 @@ from ..planning import (
 )
 from ..verification import verify
 
-__all__ = ["SpeedChange", "ThesisSpeed", "speed_change"]
+__all__ = [
+    "EnvelopeGap",
+    "SpeedChange",
+    "ThesisSpeed",
+    "envelope_gaps",
+    "path_windows",
+    "ramp_distance",
+    "speed_change",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
 BRANCHES = ("auto", "accelerate", "decelerate")
-_MAX_CANDIDATES = 10**8
 _MAX_INCREMENTS = 1000
+_MAX_CANDIDATES = 10**8  # grid points of the start search (n·step stays exact far beyond)
 _RETRIES = 4
+MAX_TESTS = 250_000
+"""Work bound of one branch: exact candidate tests over all its increments and searches."""
+_CHUNK = 32_768  # candidates per vectorised evaluation (the deadline is polled in between)
 
 
 # --------------------------------------------------------------------------- manoeuvre
@@ -166,12 +179,21 @@ class _Setup:
     t_cross: float
     v_lo: float
     v_hi: float
+    guard: float  # rounding allowance of a computed distance (m)
 
     def evaluate(
         self, t1: FloatArray, t_stop: FloatArray, acc: float
     ) -> tuple[BoolArray, FloatArray, FloatArray]:
         """Exact test of candidates (``t1``, ``t_stop``) at signed acceleration ``acc``:
         (clear over [0, H], minimum distance over [0, H], the time of that minimum)."""
+        clear, dmin, tmin, _ = self.evaluate_full(t1, t_stop, acc)
+        return clear, dmin, tmin
+
+    def evaluate_full(
+        self, t1: FloatArray, t_stop: FloatArray, acc: float
+    ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
+        """:meth:`evaluate`, plus the along-track component ``(own - intruder) · u`` of the
+        relative position at the minimum (m), which the searches' exclusion bound uses."""
         n = t1.size
         tau = t_stop - t1
         zero = np.zeros(n)
@@ -189,19 +211,30 @@ class _Setup:
         Vr = own_v[:, None] * self.u - (self.vT + self.aT * ts)
         A = own_a[:, None] * self.u - self.aT
         T = np.where(live, ends - starts, 1.0).ravel()
-        d, tm = _window_min_distance(P, Vr, A, T)
+        d, tm, rel = _window_min(P, Vr, A, T)
         d = np.where(live.ravel(), d, np.inf).reshape(n, 3)
         k = np.argmin(d, axis=1)
         rows = np.arange(n)
         dmin = d[rows, k]
         tmin = starts[rows, k] + tm.reshape(n, 3)[rows, k]
-        return dmin >= self.R, dmin, tmin
+        along = (rel @ self.u).reshape(n, 3)[rows, k]
+        return dmin >= self.R, dmin, tmin, along
 
 
 def _window_min_distance(
     P: FloatArray, V: FloatArray, A: FloatArray, T: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """Exact minimum of ``|P + V τ + A τ²/2|`` over ``τ`` in ``[0, T]`` per row, and where.
+    """Exact minimum of ``|P + V τ + A τ²/2|`` over ``τ`` in ``[0, T]`` per row, and where
+    (see :func:`_window_min`)."""
+    d, tm, _ = _window_min(P, V, A, T)
+    return d, tm
+
+
+def _window_min(
+    P: FloatArray, V: FloatArray, A: FloatArray, T: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Exact minimum of ``|P + V τ + A τ²/2|`` over ``τ`` in ``[0, T]`` per row, where, and
+    the vector there (shape (m, 2)).
 
     The minimum of the distance is at a window end or at a real critical point of the squared
     distance, a cubic (the derivative of the PTCOT quartic, eq. 3.19), solved in closed form by
@@ -229,7 +262,7 @@ def _window_min_distance(
     dist = np.sqrt(x * x + y * y)
     k = np.argmin(dist, axis=1)
     rows = np.arange(P.shape[0])
-    return dist[rows, k], sig[rows, k] * T
+    return dist[rows, k], sig[rows, k] * T, np.stack([x[rows, k], y[rows, k]], axis=1)
 
 
 def _crossing_time(own_p: FloatArray, own_v: FloatArray, pT: FloatArray, vT: FloatArray) -> float:
@@ -240,13 +273,14 @@ def _crossing_time(own_p: FloatArray, own_v: FloatArray, pT: FloatArray, vT: Flo
     return float((d[0] * vT[1] - d[1] * vT[0]) / den)
 
 
-def _setup(encounter: Encounter, limits: Limits) -> _Setup | str:
-    """Precompute the search; a string is the reason the command cannot be applied."""
+def _setup(encounter: Encounter, limits: Limits) -> _Setup | tuple[Status, str]:
+    """Precompute the search; otherwise ``(status, reason)``: why the command cannot be applied
+    (``infeasible`` only with a proof, ``not-found`` for a limitation of the command)."""
     own, intr = encounter.own, encounter.intruder
     if float(np.hypot(*own.a)) > 0.0:
-        return (
+        return Status.NOT_FOUND, (
             "the speed change command needs a constant-velocity nominal flight (eq. 3.16 with "
-            f"a_U = 0 before the command); own.acceleration is {own.acceleration}"
+            f"a_U = 0 before the command); own.acceleration is {own.acceleration}: not handled"
         )
     V = own.speed
     u = own.v / V
@@ -254,11 +288,23 @@ def _setup(encounter: Encounter, limits: Limits) -> _Setup | str:
     H = encounter.horizon
     c = detect(own, intr, H, separation=R)
     if not c.intervals:
-        return "no conflict with the planning separation"
+        return Status.NOT_FOUND, (
+            f"the nominal flight has no conflict with the planning separation {R:g} m: "
+            "no speed change to plan"
+        )
     t_a, t_b = c.intervals[0]
     if t_a <= 0.0:
-        return "the circles already overlap at t = 0: no speed change can separate them"
+        return Status.INFEASIBLE, (
+            f"proof: the circles (separation {R:g} m) already overlap at t = 0, before any "
+            "command can act"
+        )
     v_lo, v_hi = limits.speed_bounds(V)
+    scale = (
+        R
+        + float(np.hypot(*(own.p - intr.p)))
+        + (v_hi + float(np.hypot(*intr.v))) * H
+        + float(np.hypot(*intr.a)) * H * H
+    )
     return _Setup(
         p0=own.p,
         u=u,
@@ -273,41 +319,255 @@ def _setup(encounter: Encounter, limits: Limits) -> _Setup | str:
         t_cross=_crossing_time(own.p, own.v, intr.p, intr.v),
         v_lo=v_lo,
         v_hi=v_hi,
+        guard=1e-13 * scale,
     )
+
+
+# --------------------------------------------------------------------------- envelope proof
+def _cross2(u: FloatArray, w: FloatArray) -> float:
+    return float(u[0] * w[1] - u[1] * w[0])
+
+
+def path_windows(
+    intruder: Trajectory, origin: FloatArray, u: FloatArray, R: float, H: float
+) -> list[tuple[float, float]]:
+    """Maximal intervals of ``[0, H]`` where the circle of radius ``R`` about the intruder
+    cuts the line ``origin + s u`` (exact).
+
+    On every constant-acceleration piece of the intruder the cross-track offset is a quadratic
+    in time, so the edges are roots of ``cross(t) = ±R``.
+    """
+    edges = intruder.windows(H)
+    out: list[list[float]] = []
+    for t0, t1 in itertools.pairwise(edges):
+        p0 = intruder.position(float(t0)) - origin
+        v0 = intruder.velocity(float(t0))
+        a = intruder.acceleration(float(t0))
+        c0, c1, c2 = _cross2(u, p0), _cross2(u, v0), 0.5 * _cross2(u, a)
+        T = float(t1 - t0)
+        cand = [0.0, T]
+        for rhs in (R, -R):
+            coef = [c2, c1, c0 - rhs] if c2 != 0.0 else [c1, c0 - rhs]
+            if all(c == 0.0 for c in coef[:-1]):
+                continue
+            for r in np.roots(coef):
+                if abs(r.imag) < 1e-12 * (1.0 + abs(r.real)) and 0.0 < r.real < T:
+                    cand.append(float(r.real))
+        cand = sorted(set(cand))
+        for lo, hi in itertools.pairwise(cand):
+            m = 0.5 * (lo + hi)
+            if abs(c0 + c1 * m + c2 * m * m) < R:
+                a_lo, a_hi = float(t0) + lo, float(t0) + hi
+                if out and abs(out[-1][1] - a_lo) <= 1e-9 * (1.0 + H):
+                    out[-1][1] = a_hi
+                else:
+                    out.append([a_lo, a_hi])
+    return [(lo, hi) for lo, hi in out if hi > lo]
+
+
+def ramp_distance(tau: FloatArray, v0: float, a: float, v_cap: float) -> FloatArray:
+    """Distance flown in ``tau >= 0`` seconds from speed ``v0``, changing the speed at the rate
+    ``a >= 0`` (``inf``: at once) towards ``v_cap`` (``±inf``: no cap), then holding it."""
+    tau = np.maximum(np.asarray(tau, dtype=float), 0.0)
+    dv = v_cap - v0
+    if dv == 0.0 or a == 0.0:
+        return v0 * tau
+    if math.isinf(a):
+        return v_cap * tau  # an infinite v_cap with an infinite rate is not a bound
+    sa = math.copysign(a, dv)
+    t_sat = abs(dv) / a
+    ramp = v0 * tau + 0.5 * sa * tau * tau
+    if math.isinf(t_sat):
+        return ramp
+    held = v0 * t_sat + 0.5 * sa * t_sat * t_sat + v_cap * (tau - t_sat)
+    return np.where(tau <= t_sat, ramp, held)
+
+
+@dataclass(frozen=True, slots=True)
+class EnvelopeGap:
+    """One overlap window and how far the reachable along-track interval misses each side.
+
+    ``before`` / ``after`` (m) is the largest shortfall over the window of passing ahead of
+    the circle (its front ``s_hi`` minus the upper bound of ``s``) / behind it (the lower
+    bound of ``s`` minus its back ``s_lo``), at the times ``t_before`` / ``t_after``; a
+    positive value at some time proves that side impossible (``s`` is continuous and the chord
+    ``(s_lo, s_hi)`` is never empty inside the window, so a safe flight stays on one side).
+    ``t_inside`` is a time at or before ``t_fixed`` where the (fixed) flight is inside the
+    circle, or NaN.
+    """
+
+    window: tuple[float, float]
+    before: float
+    t_before: float
+    after: float
+    t_after: float
+    t_inside: float = math.nan
+
+    def blocked(self, tol: float) -> bool:
+        return self.before > tol and self.after > tol
+
+
+def envelope_gaps(
+    intruder: Trajectory,
+    origin: FloatArray,
+    u: FloatArray,
+    R: float,
+    H: float,
+    lower: Callable[[FloatArray], FloatArray],
+    upper: Callable[[FloatArray], FloatArray],
+    *,
+    t_fixed: float = 0.0,
+    n: int = 2049,
+) -> list[EnvelopeGap]:
+    """:class:`EnvelopeGap` of every window of :func:`path_windows`, for the along-track
+    bounds ``lower(t) <= s(t) <= upper(t)`` of every flight of a family (m from ``origin``).
+
+    The largest shortfalls are found on ``n`` interior samples of the window, refined around
+    the best one; a sampled shortfall is an exact witness (the proof needs one time only).
+    """
+
+    def chord(tau: FloatArray) -> tuple[FloatArray, FloatArray]:
+        rel = intruder.position(tau) - origin
+        along = rel @ u
+        ac = np.abs(u[0] * rel[:, 1] - u[1] * rel[:, 0])
+        half = np.sqrt(np.maximum((R - ac) * (R + ac), 0.0))
+        return along - half, along + half
+
+    def worst(tau: FloatArray, gap: Callable[[FloatArray], FloatArray]) -> tuple[float, float]:
+        g = gap(tau)
+        j = int(np.argmax(g))
+        fine = np.linspace(tau[max(j - 1, 0)], tau[min(j + 1, tau.size - 1)], 257)
+        gf = gap(fine)
+        k = int(np.argmax(gf))
+        return (float(gf[k]), float(fine[k])) if gf[k] > g[j] else (float(g[j]), float(tau[j]))
+
+    def before(tau: FloatArray) -> FloatArray:
+        return chord(tau)[1] - upper(tau)
+
+    def after(tau: FloatArray) -> FloatArray:
+        return lower(tau) - chord(tau)[0]
+
+    out = []
+    for w0, w1 in path_windows(intruder, origin, u, R, H):
+        tau = np.linspace(w0, w1, n)[1:-1]
+        if tau.size == 0:
+            continue
+        b, tb = worst(tau, before)
+        a, ta = worst(tau, after)
+        t_in = math.nan
+        fixed = tau[tau <= t_fixed]
+        if fixed.size:
+            inside = np.minimum(before(fixed), after(fixed))
+            j = int(np.argmax(inside))
+            if inside[j] > 0.0:
+                t_in = float(fixed[j])
+        out.append(EnvelopeGap((w0, w1), b, tb, a, ta, t_in))
+    return out
+
+
+def proof_tolerance(R: float) -> float:
+    """A shortfall must exceed this (m) to count as a proof: far above rounding."""
+    return 1e-6 * R
+
+
+def _branch_proof(
+    encounter: Encounter, S: _Setup, sign: float, a_top: float, t_min: float, v_lim: float
+) -> str:
+    """A proof that no profile of the branch is clear, or "": every profile of the branch
+    lies between the nominal and the extreme one (the largest increment from ``t_min`` up to
+    the limit, then held), so a window where neither side is reachable blocks them all."""
+    V = S.V
+
+    def nominal(t: FloatArray) -> FloatArray:
+        return V * t
+
+    def extreme(t: FloatArray) -> FloatArray:
+        return np.where(t <= t_min, V * t, V * t_min + ramp_distance(t - t_min, V, a_top, v_lim))
+
+    lower, upper = (nominal, extreme) if sign > 0 else (extreme, nominal)
+    tol = proof_tolerance(S.R)
+    gaps = envelope_gaps(
+        encounter.intruder_trajectory(), S.p0, S.u, S.R, S.H, lower, upper, t_fixed=t_min
+    )
+    for g in gaps:
+        if not g.blocked(tol):
+            continue
+        lim = "v_max" if sign > 0 else "v_min"
+        change = (
+            f"{'accelerating' if sign > 0 else 'decelerating'} at {a_top:g} m/s² from "
+            f"t_min={t_min:g} s to {lim}={v_lim:g} m/s"
+        )
+        ext_b = change if sign > 0 else "the nominal speed (this branch never speeds up)"
+        ext_a = "the nominal speed (this branch never slows down)" if sign > 0 else change
+        return (
+            f"proof: in the overlap window {g.window[0]:.2f}-{g.window[1]:.2f} s the circle "
+            f"(separation {S.R:g} m) cuts the path; passing before it, even {ext_b} is "
+            f"{g.before:.3f} m short at t={g.t_before:.2f} s; passing after it, even "
+            f"{ext_a} is {g.after:.3f} m too far at t={g.t_after:.2f} s"
+        )
+    return ""
 
 
 # --------------------------------------------------------------------------- search
 @dataclass(frozen=True, slots=True)
 class _Found:
-    index: int | None  # smallest clear index, None if none
+    index: int | None  # smallest clear index found, None if none
     evaluated: int
     rounds: int
     best_dmin: float  # the largest minimum distance seen (how close a failure came)
+    stopped: str = ""  # why the search stopped before it was complete: "work", "time" or ""
+
+
+Evaluator = Callable[[IntArray], tuple[BoolArray, FloatArray, FloatArray, FloatArray]]
+
+
+def _allowed_shift(R: float, dmin: FloatArray, along: FloatArray, guard: float) -> FloatArray:
+    """The along-track shift ``D`` of the own position at the time ``t*`` of a minimum that
+    provably keeps it inside the circle (0 where the candidate is clear).
+
+    With ``r`` the relative position at ``t*`` (``|r| = dmin``, ``c = |r · u|``), a shift
+    ``Δ`` along ``u`` gives ``|r + Δ u|² = dmin² + 2 Δ (r·u) + Δ² <= dmin² + 2|Δ| c + Δ²``,
+    which stays below ``R²`` while ``|Δ| < sqrt(c² + R² - dmin²) - c``. Across the track
+    (``c ≈ 0``, a near-tangent pass) this is ``sqrt(R² - dmin²)``, far more than the margin
+    ``R - dmin``: so candidates that miss by a hair still rule out their neighbours. ``dmin``
+    and ``c`` are taken ``guard`` larger (rounding)."""
+    d = dmin + guard
+    c = np.abs(along) + guard
+    gap = (R - d) * (R + d)
+    return np.where(gap > 0.0, gap / (np.sqrt(c * c + np.maximum(gap, 0.0)) + c), 0.0)
 
 
 def _first_clear(
-    evaluate: Callable[[IntArray], tuple[BoolArray, FloatArray, FloatArray]],
+    evaluate: Evaluator,
     J: int,
     radius: Callable[[IntArray, FloatArray, FloatArray], FloatArray],
     R: float,
+    *,
+    guard: float = 0.0,
+    budget: int = MAX_TESTS,
+    deadline: Deadline | None = None,
 ) -> _Found:
     """The smallest index ``j`` in ``[0, J)`` whose candidate is clear, exactly on the grid.
 
-    ``evaluate(js)`` gives (clear, minimum distance, its time) per index; ``radius(js, margin,
-    tmin)`` gives, for unsafe candidates with ``margin = R - dmin > 0``, how many indices on
-    either side are provably unsafe too (a Lipschitz bound). Each round samples the unknown
-    index intervals, evaluates them at once, drops the proven-unsafe indices and every index
-    above the best clear one; the last round has spacing 1, so nothing is skipped.
+    ``evaluate(js)`` gives (clear, minimum distance, its time, the along-track component of the
+    relative position there) per index; ``radius(js, D, tmin)`` gives, for unsafe candidates,
+    how many indices on either side move the own position at ``tmin`` by less than ``D``
+    (:func:`_allowed_shift`), so are provably unsafe too (a Lipschitz bound). Each round
+    samples the unknown index intervals, evaluates them at once, drops the proven-unsafe
+    indices and every index above the best clear one; the last round has spacing 1, so nothing
+    is skipped. The work is bounded: at most ``budget`` candidates are tested, and the
+    ``deadline`` is polled between chunks; a search stopped early says why (``stopped``) and
+    returns the smallest clear index it found, which is then not proven the smallest.
     """
     if J <= 0:
         return _Found(None, 0, 0, -math.inf)
-    guard = 1e-7 * R  # margins this small never exclude neighbours
     lo = np.array([0], dtype=np.int64)
     hi = np.array([J - 1], dtype=np.int64)
     best = J
     best_dmin = -math.inf
     spacing = max(1, J // 256)
     evaluated = rounds = 0
+    stopped = ""
     while lo.size:
         rounds += 1
         counts = (hi - lo) // spacing + 1
@@ -319,16 +579,30 @@ def _first_clear(
         owner = np.concatenate([owner, np.flatnonzero(tail)])
         order = np.lexsort((js, owner))
         js, owner = js[order], owner[order]
-        clear, dmin, tmin = evaluate(js)
-        evaluated += int(js.size)
-        best_dmin = max(best_dmin, float(dmin.max()))
-        if np.any(clear):
-            best = min(best, int(js[clear].min()))
-        margin = R - dmin
-        unsafe = ~clear & (margin > guard)
+        if evaluated + js.size > budget:  # test the most wanted (smallest) indices, then stop
+            js = np.sort(js)[: max(budget - evaluated, 0)]
+            stopped = "work"
+        parts = []
+        for c in range(0, js.size, _CHUNK):
+            if deadline is not None and deadline.expired():
+                stopped = "time"
+                break
+            parts.append(evaluate(js[c : c + _CHUNK]))
+        n_done = sum(p[0].size for p in parts)
+        evaluated += n_done
+        if n_done:
+            clear, dmin, tmin, along = (np.concatenate(x) for x in zip(*parts, strict=True))
+            best_dmin = max(best_dmin, float(dmin.max()))
+            done = js[:n_done]
+            if np.any(clear):
+                best = min(best, int(done[clear].min()))
+        if stopped:
+            break
+        shift = _allowed_shift(R, dmin, along, guard)
+        unsafe = ~clear & (shift > 0.0)
         rad = np.zeros(js.size, dtype=np.int64)
         if np.any(unsafe):
-            r = radius(js[unsafe], margin[unsafe] - guard, tmin[unsafe])
+            r = radius(js[unsafe], shift[unsafe], tmin[unsafe])
             rad[unsafe] = np.floor(np.minimum(r * (1.0 - 1e-9), 4.0 * J)).astype(np.int64)
         same = owner[1:] == owner[:-1]
         g_lo = js[:-1] + rad[:-1] + 1
@@ -338,7 +612,7 @@ def _first_clear(
         keep = lo <= hi
         lo, hi = lo[keep], hi[keep]
         spacing = 1 if spacing <= 16 else max(1, spacing // 16)
-    return _Found(best if best < J else None, evaluated, rounds, best_dmin)
+    return _Found(best if best < J else None, evaluated, rounds, best_dmin, stopped)
 
 
 def _quad_radius(a: float, lead: FloatArray, m: FloatArray) -> FloatArray:
@@ -351,7 +625,15 @@ def _quad_radius(a: float, lead: FloatArray, m: FloatArray) -> FloatArray:
 
 
 def _latest_start(
-    S: _Setup, acc: float, dv: float, step: float, t_earliest: float, t_latest: float
+    S: _Setup,
+    acc: float,
+    dv: float,
+    step: float,
+    t_earliest: float,
+    t_latest: float,
+    *,
+    budget: int = MAX_TESTS,
+    deadline: Deadline | None = None,
 ) -> tuple[float | None, _Found]:
     """Latest grid ``t1 = n·step`` in ``[t_earliest, t_latest)`` with a clear saturating profile.
 
@@ -364,23 +646,30 @@ def _latest_start(
     J = n_max - n_min + 1
     a = abs(acc)
 
-    def ev(js: IntArray) -> tuple[BoolArray, FloatArray, FloatArray]:
+    def ev(js: IntArray) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         t1 = ((n_max - js) * step).astype(float)
-        return S.evaluate(t1, t1 + dv / a, acc)
+        return S.evaluate_full(t1, t1 + dv / a, acc)
 
     def radius(js: IntArray, m: FloatArray, tmin: FloatArray) -> FloatArray:
         x = (n_max - js) * step
         lead = np.maximum(tmin - x, 0.0)
         return np.maximum(_quad_radius(a, lead, m), m / dv) / step
 
-    found = _first_clear(ev, J, radius, S.R)
+    found = _first_clear(ev, J, radius, S.R, guard=S.guard, budget=budget, deadline=deadline)
     if found.index is None:
         return None, found
     return float((n_max - found.index) * step), found
 
 
 def _earliest_stop(
-    S: _Setup, acc: float, dv: float, t1: float, step: float
+    S: _Setup,
+    acc: float,
+    dv: float,
+    t1: float,
+    step: float,
+    *,
+    budget: int = MAX_TESTS,
+    deadline: Deadline | None = None,
 ) -> tuple[float, _Found]:
     """Earliest grid ``t_stop = t1 + n·step`` (n >= 1) whose profile is clear; the last
     candidate is the saturation time (or the horizon), whose profile the start search cleared.
@@ -392,16 +681,16 @@ def _earliest_stop(
     t_last = min(t1 + dv / a, S.H)
     J = max(1, math.ceil((t_last - t1) / step - 1e-9))
 
-    def ev(js: IntArray) -> tuple[BoolArray, FloatArray, FloatArray]:
+    def ev(js: IntArray) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         ts = np.minimum(t1 + (js + 1) * step, t_last).astype(float)
-        return S.evaluate(np.full(js.size, t1), ts, acc)
+        return S.evaluate_full(np.full(js.size, t1), ts, acc)
 
     def radius(js: IntArray, m: FloatArray, tmin: FloatArray) -> FloatArray:
         x = t1 + (js + 1) * step
         return _quad_radius(a, np.maximum(tmin - x, 0.0), m) / step
 
-    found = _first_clear(ev, J, radius, S.R)
-    if found.index is None:  # the saturating profile itself was not clear (rounding)
+    found = _first_clear(ev, J, radius, S.R, guard=S.guard, budget=budget, deadline=deadline)
+    if found.index is None:  # the saturating profile itself (cleared by the start search)
         return t_last, found
     return float(min(t1 + (found.index + 1) * step, t_last)), found
 
@@ -451,9 +740,13 @@ def _mean_speed(t_read: float, V: float, t1: float, t_stop: float, acc: float) -
     return (s(t_read) - s(t1)) / (t_read - t1)
 
 
-def _infeasible(message: str, encounter: Encounter, stats: SolveStats | None = None) -> Plan:
+def _no_plan(
+    status: Status, message: str, encounter: Encounter, stats: SolveStats | None = None
+) -> Plan:
+    """A plan without a manoeuvre: ``infeasible`` (a proof is in the message) or
+    ``not-found`` (the message says why)."""
     return Plan(
-        status=Status.INFEASIBLE,
+        status=status,
         message=message,
         trajectory=encounter.nominal(),
         manoeuvre=NoManoeuvre(reason=message),
@@ -476,69 +769,99 @@ def speed_change(
     a_cap: float = 10.0,
     step: float = 1e-4,
     rejected: str = "",
+    deadline: Deadline | None = None,
+    budget: int = MAX_TESTS,
 ) -> Plan:
     """One branch (``"accelerate"`` or ``"decelerate"``) of the speed change command.
 
-    Returns a ``feasible`` plan with a :class:`SpeedChange` manoeuvre, or an ``infeasible``
-    plan whose message says why (the limits, the reaction time, or no clear start for any
-    increment). See the module docstring for the rule.
+    Returns a ``feasible`` plan with a :class:`SpeedChange` manoeuvre, or a plan without one:
+    ``infeasible`` when a proof stands behind it (the message gives it: a limit the nominal
+    speed is already at, a conflict before the reaction time, circles overlapping at t = 0,
+    or the reachable envelope of the branch, :func:`envelope_gaps`), ``not-found`` when the
+    search ended without a clear plan (no clear start for any increment, the work bound
+    ``budget`` or the ``deadline`` reached) or the command does not apply. See the module
+    docstring for the rule.
     """
     if branch not in ("accelerate", "decelerate"):
         raise FormulationError(f"branch: expected 'accelerate' or 'decelerate', got {branch!r}")
     t0 = time.perf_counter()
     S = _setup(encounter, limits)
-    if isinstance(S, str):
-        return _infeasible(f"{branch}: {S}", encounter)
+    if isinstance(S, tuple):
+        return _no_plan(S[0], f"{branch}: {S[1]}", encounter)
     sign = 1.0 if branch == "accelerate" else -1.0
     v_lim = S.v_hi if sign > 0 else S.v_lo
     lim_name = "v_max" if sign > 0 else "v_min"
     dv = (v_lim - S.V) * sign
     if dv <= 0.0:
-        return _infeasible(
-            f"{branch}: the nominal speed {S.V:g} m/s is already at or beyond "
+        return _no_plan(
+            Status.INFEASIBLE,
+            f"{branch}: proof: the nominal speed {S.V:g} m/s is already at or beyond "
             f"{lim_name}={v_lim:g} m/s (eq. {'4.17' if sign > 0 else '4.16'})",
             encounter,
         )
     t_min = limits.reaction_time
     if t_min >= S.t_a:
-        return _infeasible(
-            f"{branch}: the conflict starts at t_a={S.t_a:.4g} s, not after "
-            f"reaction_time={t_min:g} s (eq. 4.18: t1 >= t_min)",
+        return _no_plan(
+            Status.INFEASIBLE,
+            f"{branch}: proof: the conflict starts at t_a={S.t_a:.4g} s, not after "
+            f"reaction_time={t_min:g} s (eq. 4.18: t1 >= t_min), and the nominal flight "
+            "cannot change before t_min",
             encounter,
         )
-    if (S.t_a - t_min) / step > _MAX_CANDIDATES:
-        raise FormulationError(
-            f"step: {step:g} s gives more than {_MAX_CANDIDATES:.0e} start candidates; "
-            "use a coarser step"
-        )
     incs = _increments(a_step, a_cap)
+    proof = _branch_proof(encounter, S, sign, incs[-1], t_min, v_lim)
+    if proof:
+        return _no_plan(
+            Status.INFEASIBLE,
+            f"{branch}: no profile of this branch (increments up to {incs[-1]:g} m/s², "
+            f"speed held at {lim_name}={v_lim:g} m/s) is clear; {proof}",
+            encounter,
+            SolveStats(backend="numpy", raw_status="envelope proof"),
+        )
+    if (S.t_a - t_min) / step > _MAX_CANDIDATES:
+        return _no_plan(
+            Status.NOT_FOUND,
+            f"{branch}: step={step:g} s gives more than {_MAX_CANDIDATES:.0e} start candidates "
+            f"in [{t_min:g}, {S.t_a:.4g}) s, more than this search takes; use a coarser step",
+            encounter,
+        )
     t_build = time.perf_counter()
     tests = rounds = 0
     tried: list[float] = []
     closest = -math.inf
     latest = S.t_a
+    stopped = ""
     chosen: tuple[float, float, float, Trajectory, Any] | None = None
     for a in incs:
+        if deadline is not None and deadline.expired():
+            stopped = "time"
+            break
         tried.append(a)
         acc = sign * a
         latest = S.t_a
         for _ in range(_RETRIES):
-            t1, f1 = _latest_start(S, acc, dv, step, t_min, latest)
+            t1, f1 = _latest_start(
+                S, acc, dv, step, t_min, latest, budget=budget - tests, deadline=deadline
+            )
             tests += f1.evaluated
             rounds += f1.rounds
             closest = max(closest, f1.best_dmin)
+            stopped = stopped or f1.stopped
             if t1 is None:
                 break
-            t_stop, f2 = _earliest_stop(S, acc, dv, t1, step)
+            t_stop, f2 = _earliest_stop(
+                S, acc, dv, t1, step, budget=max(budget - tests, 1), deadline=deadline
+            )
             tests += f2.evaluated
             rounds += f2.rounds
+            stopped = stopped or f2.stopped
             traj = _trajectory(encounter, S, t1, t_stop, acc)
             cert = verify(traj, encounter, limits)
             chosen = (a, t1, t_stop, traj, cert)
-            if cert.ok:
+            if cert.ok or stopped:
                 break
             latest = t1  # the search and the certificate disagree at a tangency: go earlier
-        if chosen is not None:
+        if chosen is not None or stopped:
             break
     t_solve = time.perf_counter()
     stats_kw: dict[str, Any] = {
@@ -547,20 +870,33 @@ def speed_change(
         "iterations": tests,
         "backend": "numpy",
         "rounds": rounds,
-        "extra": {"increments_tried": list(tried), "step": step},
+        "extra": {"increments_tried": list(tried), "step": step, "stopped": stopped},
     }
+    why_stopped = {
+        "work": f"the search stopped at its work bound of {budget} exact tests",
+        "time": deadline.message() if deadline is not None else "",
+    }.get(stopped, "")
     if chosen is None:
         inc_text = (
             f"{incs[0]:g}..{incs[-1]:g} m/s² in steps of {a_step:g}"
             if len(incs) > 1
             else f"{a_step:g} m/s²"
         )
-        msg = (
-            f"{branch}: no start t1 in [{t_min:g}, {S.t_a:.4g}) s is clear for any increment "
-            f"a = {inc_text}, with the speed held at {lim_name}={v_lim:g} m/s; the best "
-            f"candidate tested keeps only {closest:.1f} m < {S.R:.0f} m"
-        )
-        return _infeasible(msg, encounter, SolveStats(raw_status="no clear start", **stats_kw))
+        if stopped:
+            msg = (
+                f"{branch}: {why_stopped} after increments {', '.join(f'{x:g}' for x in tried)}"
+                f" m/s² without a clear start (no proof that none exists)"
+            )
+            raw = f"stopped: {stopped}"
+        else:
+            msg = (
+                f"{branch}: no start t1 in [{t_min:g}, {S.t_a:.4g}) s on the {step:g} s grid is "
+                f"clear for any increment a = {inc_text}, with the speed held at "
+                f"{lim_name}={v_lim:g} m/s; the best candidate tested keeps only "
+                f"{closest:.1f} m < {S.R:.0f} m (no proof that no speed change exists)"
+            )
+            raw = "no clear start"
+        return _no_plan(Status.NOT_FOUND, msg, encounter, SolveStats(raw_status=raw, **stats_kw))
     a, t1, t_stop, traj, cert = chosen
     acc = sign * a
     v_new = S.V + acc * (t_stop - t1)
@@ -601,6 +937,11 @@ def speed_change(
         f"{S.V:g} -> {v_new:.3f} m/s{f' (held at {lim_name})' if at_limit else ''}, "
         f"{abs(man.delay):.2f} s {'early' if man.delay < 0 else 'late'} at the goal"
     )
+    if stopped:
+        msg += (
+            f"; {why_stopped}: this is the latest clear start and earliest stop found, "
+            "not proven the rule's"
+        )
     if not cert.ok:
         msg += (
             f"; the exact certificate disagrees with the search near a tangency (min "
@@ -671,8 +1012,9 @@ class ThesisSpeed:
         if branch not in BRANCHES:
             raise FormulationError(f"branch: expected one of {', '.join(BRANCHES)}, got {branch!r}")
         a_step, a_cap, step = check_speed_options(opts)
+        deadline = Deadline(option_number(opts, "time_limit"))
         t0 = time.perf_counter()
-        kw = {"a_step": a_step, "a_cap": a_cap, "step": step}
+        kw: dict[str, Any] = {"a_step": a_step, "a_cap": a_cap, "step": step, "deadline": deadline}
         if branch != "auto":
             other = "decelerate" if branch == "accelerate" else "accelerate"
             plan = speed_change(
@@ -683,28 +1025,47 @@ class ThesisSpeed:
                 **kw,
             )
         else:
-            plan = speed_change(
+            first = speed_change(
                 encounter,
                 limits,
                 branch="accelerate",
                 rejected="decelerate: not tried (Fig 4.18 tries acceleration first)",
                 **kw,
             )
-            if plan.status is not Status.FEASIBLE:
-                first = plan
-                plan = speed_change(
+            plan = first
+            if first.status is not Status.FEASIBLE:
+                second = speed_change(
                     encounter, limits, branch="decelerate", rejected=first.message, **kw
                 )
-                if plan.status is not Status.FEASIBLE:
-                    plan = plan.replace(message=f"{first.message}; {plan.message}")
+                plan = combine_branches(first, second)
                 plan = plan.replace(
                     stats=dc_replace(
                         plan.stats,
-                        build_time=plan.stats.build_time + first.stats.build_time,
-                        solve_time=plan.stats.solve_time + first.stats.solve_time,
-                        iterations=(plan.stats.iterations or 0) + (first.stats.iterations or 0),
-                        rounds=plan.stats.rounds + first.stats.rounds,
+                        build_time=first.stats.build_time + second.stats.build_time,
+                        solve_time=first.stats.solve_time + second.stats.solve_time,
+                        iterations=(first.stats.iterations or 0) + (second.stats.iterations or 0),
+                        rounds=first.stats.rounds + second.stats.rounds,
                     )
                 )
         total = time.perf_counter() - t0
         return plan.replace(stats=dc_replace(plan.stats, total_time=total))
+
+
+def combine_branches(first: Plan, second: Plan) -> Plan:
+    """The outcome of trying ``first`` then ``second`` (Fig 4.18's order): a feasible plan
+    wins; then an uncertified plan (a plan exists, its certificate failed); ``infeasible`` only
+    when both branches are proven infeasible; otherwise ``not-found`` (or a solver error)."""
+    for p in (first, second):
+        if p.status is Status.FEASIBLE:
+            return p
+    for p in (first, second):
+        if p.status is Status.UNCERTIFIED:
+            other = second if p is first else first
+            return p.replace(message=f"{p.message}; {other.message}")
+    msg = f"{first.message}; {second.message}"
+    statuses = {first.status, second.status}
+    if statuses == {Status.INFEASIBLE}:
+        return second.replace(message=msg)
+    if Status.SOLVER_ERROR in statuses:
+        return second.replace(status=Status.SOLVER_ERROR, message=msg)
+    return second.replace(status=Status.NOT_FOUND, message=msg)
