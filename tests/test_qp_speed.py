@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import time
 
 import numpy as np
 import pytest
@@ -168,7 +169,6 @@ def test_reaction_time_is_respected() -> None:
         ("objective", "fastest"),
         ("dt", -1.0),
         ("dt", 0.0),
-        ("dt", 1e4),
         ("dt", math.nan),
         ("w_a", -0.1),
         ("w_T", "big"),
@@ -186,11 +186,16 @@ def test_bad_options_raise_formulation_error(option, value) -> None:
         avoid(scenarios.thesis("5.1", 1), "qp-speed", **{option: value})
 
 
-def test_cross_track_own_acceleration_is_a_formulation_error() -> None:
+def test_cross_track_own_acceleration_is_a_status_naming_the_limitation() -> None:
+    """issue 11 item 8: a valid encounter the method cannot handle gets a status, not an
+    error (build_problem, the lower-level API, still refuses it)."""
     enc = scenarios.thesis("5.1", 1)
     own = enc.own.replace(acceleration=(0.0, 0.5))
+    plan = avoid(enc.replace(own=own), "qp-speed")
+    assert plan.status is Status.NOT_FOUND and "not handled" in plan.message
+    assert "cross-track" in plan.message
     with pytest.raises(FormulationError, match="own.acceleration"):
-        avoid(enc.replace(own=own), "qp-speed")
+        qp.build_problem(enc.replace(own=own), enc.limits)
 
 
 def test_status_table_covers_every_clarabel_status() -> None:
@@ -433,3 +438,194 @@ def test_uncertified_when_rounds_run_out_and_rounds_reported_when_they_do_not() 
     assert fixed.stats.rounds >= 1
     chosen = [o for o in fixed.stats.extra["orders"] if o["certified"]]
     assert chosen and chosen[0]["samples_added"] >= 1
+
+
+# ----------------------------------------------------------------- issue 11
+def test_near_tangent_head_on_is_proven_infeasible_quickly() -> None:
+    """issue 11 item 2: it ran for more than 60 s (the thesis-speed reference searched every
+    start time). Parallel head-on tracks 0.2 mm inside the circle: no speed profile helps."""
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)
+    intr = Aircraft((20_000.0, 2000.0 * (1.0 - 1e-7)), (-100.0, 0.0), 1000.0)
+    enc = Encounter(own, intr, 300.0)
+    t0 = time.perf_counter()
+    plan = avoid(enc, "qp-speed")
+    assert time.perf_counter() - t0 < 5.0  # generous
+    assert plan.status is Status.INFEASIBLE
+    assert "(proof)" in plan.message and "overlap window" in plan.message
+    assert "before: needs v > v_max=200 m/s" in plan.message
+    assert "after: needs v < v_min=50 m/s" in plan.message
+
+
+def test_overtaking_encounter_is_solved_not_called_infeasible() -> None:
+    """issue 11 item 3: Clarabel reported PrimalInfeasible at its first iteration; min-peak,
+    dt=2 and thesis-speed all found plans. The solve is retried (refinement, tight
+    infeasibility tolerances, no equilibration) and a claim is trusted only when its Farkas
+    certificate checks."""
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)
+    intr = Aircraft((5000.0, 100.0), (95.0, 0.0), 1000.0)
+    enc = Encounter(own, intr, 1400.0)
+    plan = avoid(enc, "qp-speed")
+    assert plan.safe and plan.status is Status.OPTIMAL, plan.message
+    assert plan.manoeuvre.orders == ("after",)
+    assert "smaller dt" not in plan.message
+
+
+def test_an_unchecked_infeasibility_verdict_is_not_trusted(monkeypatch) -> None:
+    """A solver that says "infeasible" without a certificate that checks: not-found, never
+    infeasible (plans exist: thesis-speed's is within the limits)."""
+    real = qp._run_clarabel
+
+    def liar(*args, **kwargs):
+        out = real(*args, **kwargs)
+        out.raw, out.x, out.z = "PrimalInfeasible", None, None
+        return out
+
+    monkeypatch.setattr(qp, "_run_clarabel", liar)
+    plan = avoid(scenarios.thesis("5.1", 1), "qp-speed")
+    assert plan.status is Status.NOT_FOUND, plan.message
+    assert "not confirmed by its certificate" in plan.message
+    assert "thesis-speed found a certified plan" in plan.message
+    assert "smaller dt" not in plan.message
+
+
+def test_farkas_certificates_are_checked() -> None:
+    import scipy.sparse as sparse
+
+    enc = scenarios.thesis("5.1", 1)
+    prob = qp.build_problem(enc, Limits(v_min=95.0, v_max=105.0))
+    for order in qp._orders(prob, "default"):
+        assert order.reason  # the sampled envelope already rules it out
+        sol = qp.solve_sides(prob, order.rows)
+        assert sol.status is Status.INFEASIBLE and sol.verified
+    # x in [-1, 1] with x <= -2 is empty (z = 1 proves it); with x <= 2 it is not
+    A = sparse.csc_matrix(np.array([[1.0]]))
+    box = np.ones(1)
+    assert qp._farkas_holds(A, np.array([-2.0]), 0, np.array([1.0]), box)
+    assert not qp._farkas_holds(A, np.array([2.0]), 0, np.array([1.0]), box)
+    assert not qp._farkas_holds(A, np.array([-2.0]), 0, np.array([-1.0]), box)  # clipped
+    assert not qp._farkas_holds(A, np.array([-0.5]), 0, np.array([1.0]), box)  # x = -1 works
+    assert not qp._farkas_holds(A, np.array([-2.0]), 0, None, box)
+
+
+@pytest.mark.parametrize(("table", "case"), [("5.1", 1), ("5.1", 3), ("5.5", 1), ("5.5", 4)])
+def test_relaxing_a_limit_never_loses_a_plan(table, case) -> None:
+    """issue 11 item 3: with a_max = 1e6 the inflation by a_max + a_intruder made the planning
+    circle cover the own aircraft at t = 0. The first inflation guess is capped (2 m/s², twice
+    the nominal speed): above 2 m/s², a_max no longer changes the sampled rows, so it only
+    enlarges the feasible set and the optimum does not get worse; v_max moves the guess up to
+    twice the nominal speed at most, and the plan stays certified."""
+    enc = scenarios.thesis(table, case)
+    lo, hi = enc.limits.speed_bounds(enc.own.speed)
+    for objective in ("default", "min-peak"):
+        base = avoid(enc, "qp-speed", objective=objective)
+        assert base.safe
+        for lim in (Limits(v_min=lo, v_max=hi, a_max=1e6), Limits(v_min=lo, v_max=10 * hi)):
+            plan = avoid(enc, "qp-speed", limits=lim, objective=objective)
+            assert plan.safe and plan.status is Status.OPTIMAL, plan.message
+            if lim.a_max > 2.0:
+                assert plan.stats.extra["inflation"] == base.stats.extra["inflation"]
+                if objective == "min-peak":
+                    assert plan.objective <= base.objective + 1e-6
+
+
+def test_a_fast_accelerating_intruder_does_not_blow_the_circle_up() -> None:
+    """The intruder's speed and acceleration enter the inflation near the overlap windows
+    only (an intruder accelerating at 50 m/s² reaches 15 km/s by the horizon)."""
+    enc = scenarios.thesis("5.1", 1)
+    acc = 50.0
+    intr = enc.intruder.replace(
+        position=(0.0, 10_000.0 + 100.0 * 90.0 + 0.5 * acc * 90.0**2), acceleration=(0.0, -acc)
+    )
+    enc = enc.replace(intruder=intr)
+    assert enc.conflict().conflict
+    plan = avoid(enc, "qp-speed")
+    assert plan.safe, plan.message
+    assert plan.stats.extra["inflation"] < 200.0  # 768 m with the whole horizon's speed
+
+
+def test_horizons_short_and_long_get_a_status_not_an_error() -> None:
+    """issue 11 item 8: horizon < 1 s (dt = 1 s) and 1e6 s (over 50 000 steps) raised."""
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)
+    intr = Aircraft((1900.0, 900.0), (-100.0, 0.0), 1000.0)
+    short = Encounter(own, intr, 0.9)
+    assert short.conflict().conflict
+    plan = avoid(short, "qp-speed")
+    assert plan.status is Status.INFEASIBLE and "(proof)" in plan.message
+    long = scenarios.thesis("5.1", 1).replace(horizon=1e6)
+    t0 = time.perf_counter()
+    plan = avoid(long, "qp-speed")
+    assert time.perf_counter() - t0 < 10.0
+    assert plan.safe and plan.status is Status.OPTIMAL, plan.message
+    grid = plan.stats.extra["grid"]
+    assert grid["N"] <= qp.MAX_STEPS and grid["h"] == 1.0 and grid["t_end"] < 1e6
+    assert "speed held from" in plan.message
+    # the held tail is in the objective: the same plan as on the 300 s horizon, nearly
+    assert plan.manoeuvre.peak_change == pytest.approx(
+        avoid(scenarios.thesis("5.1", 1), "qp-speed").manoeuvre.peak_change, abs=1.0
+    )
+    one_step = avoid(scenarios.thesis("5.1", 1), "qp-speed", dt=1e4)  # dt > horizon: one step
+    assert one_step.stats.extra["grid"]["N"] == 1 and one_step.status in set(Status)
+
+
+def test_held_tail_cost_is_exact() -> None:
+    """profile_cost with a held tail equals the cost of the same plan gridded to the end."""
+    enc = scenarios.thesis("5.1", 1).replace(horizon=9000.0)
+    prob = qp.build_problem(enc, enc.limits)
+    assert prob.tail > 0.0 and prob.h == 1.0
+    plan = avoid(enc, "qp-speed")
+    alpha = qp.QPSpeed._grid_alpha(prob, plan.trajectory)
+    full = qp.build_problem(enc, enc.limits, dt=prob.tail + prob.t_end)  # one step (no tail)
+    assert full.tail == 0.0
+    # integrate the trajectory's speed error and lag directly
+    t = np.linspace(0.0, enc.horizon, 900_001)
+    e = np.hypot(*plan.trajectory.velocity(t).T) - enc.own.speed
+    T = enc.horizon
+    speed = np.trapezoid(e * e, t) / (prob.V**2 * T)
+    acc = prob.h * float(np.sum(alpha**2)) / (prob.a_max**2 * T)
+    s = (plan.trajectory.position(np.array([T]))[0] - enc.own.p) @ prob.direction
+    lag = (enc.own.speed * T - s) / (prob.V * T)
+    want = speed + 0.01 * acc + 0.1 * lag * lag
+    assert qp.profile_cost(prob, alpha, w_a=0.01, w_T=0.1) == pytest.approx(want, rel=1e-5)
+
+
+def test_time_limit_is_honoured() -> None:
+    t0 = time.perf_counter()
+    plan = avoid(scenarios.thesis("5.1", 1), "qp-speed", time_limit=1e-6)
+    assert time.perf_counter() - t0 < 5.0
+    assert plan.status is Status.NOT_FOUND
+    assert "time limit of 1e-06 s reached" in plan.message
+
+
+def test_optimal_only_when_every_order_is_resolved(monkeypatch) -> None:
+    """issue 11 item 5: an order whose solve failed (or ran out of time) leaves the best one
+    feasible, not optimal. Table 5.1 case 3: both orders are solved without pruning."""
+    enc = scenarios.thesis("5.1", 3)
+    good = avoid(enc, "qp-speed", prune=False)
+    assert good.status is Status.OPTIMAL and len(good.stats.extra["orders"]) == 2
+    best = ",".join(good.manoeuvre.orders)
+    real = qp.QPSpeed._attempt
+
+    def failing(self, prob, order, *args, **kwargs):
+        att = real(self, prob, order, *args, **kwargs)
+        if order.name != best:
+            att.status, att.raw_status, att.note = Status.SOLVER_ERROR, "MaxTime", "solver: MaxTime"
+            att.certified, att.trajectory = False, None
+        return att
+
+    monkeypatch.setattr(qp.QPSpeed, "_attempt", failing)
+    plan = avoid(enc, "qp-speed", prune=False)
+    assert plan.status is Status.FEASIBLE and plan.safe, plan.message
+    assert "not proven optimal" in plan.message and "unresolved" in plan.message
+    assert plan.trajectory is not None and plan.manoeuvre.orders == good.manoeuvre.orders
+
+
+def test_a_failed_first_inflation_is_replanned_with_the_flights_own_motion(monkeypatch) -> None:
+    """If the first guess of the inflation leaves no certified plan (here forced: a guess of
+    1e6 m/s² covers the own aircraft at t = 0), the problem is sampled again with the
+    inflation of what the flights actually do near the windows, and certified."""
+    monkeypatch.setattr(qp, "inflation_guess", lambda v0, a_nom, H, v_hi, a_max: (v_hi, 1e6))
+    plan = avoid(scenarios.thesis("5.1", 1), "qp-speed")
+    assert plan.safe and plan.status is Status.OPTIMAL, plan.message
+    assert "the first guess" in plan.message and "left no certified plan" in plan.message
+    extra = plan.stats.extra
+    assert extra["problems_sampled"] >= 2 and extra["inflation"] < 1.0 < extra["inflation_first"]

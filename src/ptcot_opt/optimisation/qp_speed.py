@@ -31,6 +31,7 @@ from ..exceptions import FormulationError
 from ..kinematics import Trajectory
 from ..planning import (
     DEFAULT_TIME_LIMIT,
+    Deadline,
     Encounter,
     Limits,
     Manoeuvre,
@@ -40,6 +41,7 @@ from ..planning import (
     Status,
     available_methods,
 )
+from ..reference.speed import envelope_gaps, path_windows, proof_tolerance, ramp_distance
 from ..verification import Certificate, verify
 
 __all__ = [
@@ -53,6 +55,7 @@ __all__ = [
     "problem_rows",
     "profile_cost",
     "solve_sides",
+    "speed_envelope_proof",
     "speed_peak",
     "window_violations",
 ]
@@ -63,8 +66,10 @@ IntArray = NDArray[Any]  # int64 arrays
 BEFORE, AFTER = 1, -1
 ORDER_NAME = {BEFORE: "before", AFTER: "after"}
 OBJECTIVES = ("default", "min-peak")
-_INF = 1e20  # Clarabel's infinity: rows with b >= 1e20 are dropped by its presolve
 _SHRINK = 1e-6  # relative back-off of v and a bounds, so solver tolerance never exceeds a limit
+MAX_STEPS = 4000
+"""Largest grid: a longer horizon gets a coarser step ``h = T / MAX_STEPS`` (``dt`` grows)."""
+_SOLVER_TIME = 10.0  # Clarabel's own time limit per solve (s), within the remaining budget
 
 # Clarabel SolverStatus name -> our status (one table; anything else is a solver error)
 CLARABEL_STATUS: dict[str, Status] = {
@@ -128,7 +133,8 @@ class SpeedProfile(Manoeuvre):
 class SpeedProblem:
     """One encounter's sampled speed problem, in deviation form (see :func:`build_structure`).
 
-    Grid ``t_k = t_r + k h``, ``k = 0..N``, from the reaction time to the horizon. Separation
+    Grid ``t_k = t_r + k h``, ``k = 0..N``, from the reaction time to ``t_end`` (the horizon,
+    or earlier on a long horizon: the speed is then held from ``t_end`` on). Separation
     rows sit at the sample times ``row_tau`` (``substeps`` per step inside the overlap
     windows): ``row_k`` is the step holding the sample, ``row_d`` its offset as a fraction of
     ``h``, ``row_lo``/``row_hi`` the arc-length interval that the planning circle covers on the
@@ -161,6 +167,17 @@ class SpeedProblem:
     row_hi: FloatArray = field(default_factory=lambda: np.empty(0))
     row_window: IntArray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
     infeasible: str = ""
+    coarsened: str = ""  # why the grid step is larger than dt, or ""
+
+    @property
+    def t_end(self) -> float:
+        """The grid's last time; after it the plan holds its speed to the horizon."""
+        return float(self.t[-1])
+
+    @property
+    def tail(self) -> float:
+        """``H - t_end`` (s): the held tail, 0 when the grid reaches the horizon."""
+        return self.horizon - self.t_end
 
     @property
     def N(self) -> int:
@@ -213,40 +230,28 @@ def _cross2(u: FloatArray, w: FloatArray) -> float:
     return float(u[0] * w[1] - u[1] * w[0])
 
 
-def _windows(
-    intruder: Trajectory, origin: FloatArray, u: FloatArray, R: float, H: float
-) -> list[tuple[float, float]]:
-    """Maximal intervals of ``[0, H]`` where the circle of radius R cuts the path line (exact).
+_windows = path_windows  # the exact overlap windows (shared with thesis-speed's proof)
 
-    On every constant-acceleration piece of the intruder the cross-track offset is a quadratic
-    in time, so the edges are roots of ``cross(t) = ±R``.
-    """
-    edges = intruder.windows(H)
-    out: list[list[float]] = []
-    for t0, t1 in itertools.pairwise(edges):
-        p0 = intruder.position(float(t0)) - origin
-        v0 = intruder.velocity(float(t0))
-        a = intruder.acceleration(float(t0))
-        c0, c1, c2 = _cross2(u, p0), _cross2(u, v0), 0.5 * _cross2(u, a)
-        T = float(t1 - t0)
-        cand = [0.0, T]
-        for rhs in (R, -R):
-            coef = [c2, c1, c0 - rhs] if c2 != 0.0 else [c1, c0 - rhs]
-            if all(c == 0.0 for c in coef[:-1]):
-                continue
-            for r in np.roots(coef):
-                if abs(r.imag) < 1e-12 * (1.0 + abs(r.real)) and 0.0 < r.real < T:
-                    cand.append(float(r.real))
-        cand = sorted(set(cand))
-        for lo, hi in itertools.pairwise(cand):
-            m = 0.5 * (lo + hi)
-            if abs(c0 + c1 * m + c2 * m * m) < R:
-                a_lo, a_hi = float(t0) + lo, float(t0) + hi
-                if out and abs(out[-1][1] - a_lo) <= 1e-9 * (1.0 + H):
-                    out[-1][1] = a_hi
-                else:
-                    out.append([a_lo, a_hi])
-    return [(lo, hi) for lo, hi in out if hi > lo]
+
+def _intruder_bounds(
+    intruder: Trajectory, windows: Sequence[tuple[float, float]], pad: float, H: float
+) -> tuple[float, float]:
+    """Largest intruder speed and acceleration (m/s, m/s²) over the windows padded by ``pad``
+    (exact: on a constant-acceleration piece the speed is convex in time, so its largest value
+    is at a piece end or a window end). 0 without windows."""
+    ts: list[FloatArray] = []
+    bps = intruder.windows(H)
+    for lo, hi in windows:
+        a, b = max(0.0, lo - pad), min(H, hi + pad)
+        inner = bps[(bps > a) & (bps < b)]
+        ts.append(np.concatenate([[a, b], inner, np.maximum(inner - 1e-9 * (1.0 + H), a)]))
+    if not ts:
+        return 0.0, 0.0
+    tt = np.concatenate(ts)
+    return (
+        float(np.max(np.hypot(*intruder.velocity(tt).T))),
+        float(np.max(np.hypot(*intruder.acceleration(tt).T))),
+    )
 
 
 def _inflation(R: float, spacing: float, v_rel: float, a_rel: float) -> float:
@@ -262,6 +267,24 @@ def _inflation(R: float, spacing: float, v_rel: float, a_rel: float) -> float:
     return math.sqrt(R * R + M * spacing * spacing / 8.0) - R
 
 
+A_GUESS = 2.0
+"""The own acceleration (m/s²) the first inflation assumes at most (``Limits``' default)."""
+
+
+def inflation_guess(
+    v0: float, a_nom: float, H: float, v_hi: float, a_max: float
+) -> tuple[float, float]:
+    """The own speed and acceleration bounds (m/s, m/s²) of the first inflation guess: at most
+    the limits, and at most twice the nominal speed (the default ``v_max``) and ``A_GUESS``.
+
+    Capped, so that relaxing ``v_max`` or ``a_max`` never enlarges the planning circle (a
+    relaxed limit must never lose a plan); a plan that moves faster is certified exactly, and
+    re-planned with the inflation of its own motion if it fails (:meth:`QPSpeed.plan`).
+    """
+    v_own = min(v_hi, max(2.0 * v0, abs(v0 + a_nom * H)))
+    return v_own, min(a_max, max(A_GUESS, abs(a_nom)))
+
+
 def build_problem(
     encounter: Encounter,
     limits: Limits,
@@ -270,13 +293,18 @@ def build_problem(
     buffer: float = 0.01,
     substeps: int = 4,
     inflate: bool = True,
+    inflation: float | None = None,
 ) -> SpeedProblem:
     """Sample ``encounter`` on a grid of step <= ``dt`` from ``reaction_time`` to the horizon.
 
-    The planning circle has radius ``rU + rT + limits.margin + buffer`` (+ the inflation of
-    :func:`_inflation` when ``inflate``); ``buffer`` (m) absorbs the solver's tolerance, so a
-    plan tight on the circle is still certified against ``rU + rT``. Inside the overlap windows
-    separation is sampled ``substeps`` times per step.
+    The grid has ``N = min(ceil(T / dt), MAX_STEPS)`` steps of ``h = T / N``: a horizon too
+    long for ``dt`` gets a coarser step, and a horizon shorter than ``dt`` one step. The
+    planning circle has radius ``rU + rT + limits.margin + buffer``, plus, when ``inflate``, the
+    ``inflation`` given or else the first guess of :func:`_inflation` (own speed and
+    acceleration of :func:`inflation_guess`, the intruder's largest speed and acceleration
+    near the overlap windows); ``buffer`` (m) absorbs the solver's
+    tolerance, so a plan tight on the circle is still certified against ``rU + rT``. Inside the
+    overlap windows separation is sampled ``substeps`` times per step.
     """
     own = encounter.own
     H = encounter.horizon
@@ -295,21 +323,39 @@ def build_problem(
     if t_r >= H:
         infeasible = f"reaction_time={t_r:g} s is not before the horizon {H:g} s"
         t_r = H - min(dt, 0.5 * H)
-    N = max(1, math.ceil((H - t_r) / dt - 1e-9))
-    h = (H - t_r) / N
-    t = t_r + h * np.arange(N + 1)
     intruder = encounter.intruder_trajectory()
-    R0 = encounter.required_separation + limits.margin + buffer
-    infl = 0.0
-    if inflate:
-        tb = intruder.windows(H)
-        v_int = float(np.max(np.hypot(*intruder.velocity(tb).T)))
-        a_int = float(np.max(np.hypot(*intruder.acceleration(tb).T)))
-        v_own = max(v_hi, abs(v0 + a_nom * H))
-        infl = _inflation(R0, h / substeps, v_own + v_int, limits.a_max + a_int)
-    R = R0 + infl
     origin = own.p
-    wins = _windows(intruder, origin, u, R, H)
+    R0 = encounter.required_separation + limits.margin + buffer
+    t_end = H
+    coarsened = ""
+    if (H - t_r) / dt > MAX_STEPS + 1e-9 and a_nom == 0.0:
+        # a long horizon: grid the conflict and as long again to recover, at dt if the
+        # steps allow, and hold the speed from t_end on (exact in the objective)
+        wide = _windows(intruder, origin, u, 2.0 * R0, H)
+        last = max([t_r, *(hi for _, hi in wide)])
+        t_end = min(H, max(t_r + 2.0 * (last - t_r) + dt, t_r + MAX_STEPS * dt))
+    for _ in range(2):
+        N = min(max(1, math.ceil((t_end - t_r) / dt - 1e-9)), MAX_STEPS)
+        h = (t_end - t_r) / N
+        t = t_r + h * np.arange(N + 1)
+        infl = 0.0
+        if inflate and inflation is not None:
+            infl = float(inflation)
+        elif inflate:  # the first guess: see inflation_guess
+            near = _windows(intruder, origin, u, R0, H)
+            v_int, a_int = _intruder_bounds(intruder, near, h, H)
+            v_own, a_own = inflation_guess(v0, a_nom, H, v_hi, limits.a_max)
+            infl = _inflation(R0, h / substeps, v_own + v_int, a_own + a_int)
+        R = R0 + infl
+        wins = _windows(intruder, origin, u, R, H)
+        if t_end >= H or all(hi < t_end for _, hi in wins):
+            break
+        t_end = H  # the circle still cuts the path at the grid's end: grid the horizon
+    if h > dt * (1.0 + 1e-9):
+        coarsened = (
+            f"the grid step was coarsened from dt={dt:g} s to h={h:.4g} s so that "
+            f"[{t_r:g}, {t_end:.6g}] s has at most MAX_STEPS={MAX_STEPS} steps"
+        )
     base = SpeedProblem(
         t=t,
         h=h,
@@ -374,6 +420,7 @@ def build_problem(
         row_hi=s_hi,
         row_window=win,
         infeasible=infeasible,
+        coarsened=coarsened,
     )
 
 
@@ -397,14 +444,14 @@ class _Structure:
     n_fixed: int
     rows: Mapping[str, slice]
     P_pattern: sp.csc_matrix
-    P_terms: tuple[FloatArray, FloatArray, FloatArray]
+    P_terms: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
     build_time: float
 
 
-_CACHE: dict[tuple[int, str], _Structure] = {}
+_CACHE: dict[tuple[int, str, bool], _Structure] = {}
 
 
-def build_structure(N: int, objective: str = "default") -> _Structure:
+def build_structure(N: int, objective: str = "default", held: bool = False) -> _Structure:
     r"""Assemble (once per grid size and objective) the fixed part of the speed QP's matrices.
 
     **Variables** (deviation form, scaled): on the grid :math:`t_k = t_r + k h`,
@@ -441,7 +488,7 @@ def build_structure(N: int, objective: str = "default") -> _Structure:
     linear, so the sampled peak is the continuous one), then :math:`J` is minimised among the
     plans within that peak. See ``formulations/qp-speed.md``.
     """
-    key = (int(N), objective)
+    key = (int(N), objective, bool(held))
     if key in _CACHE:
         return _CACHE[key]
     t0 = time.perf_counter()
@@ -486,11 +533,20 @@ def build_structure(N: int, objective: str = "default") -> _Structure:
     diag_e[-1] = 2.0 / 3.0
     diag_a = np.full(N, 4.0)
     diag_a[-1] = 2.0
-    pr = np.concatenate([iE, iE[:-1], [iS[-1]]])
-    pc = np.concatenate([iE, iE[1:], [iS[-1]]])
-    term_e = np.concatenate([diag_e, np.full(N - 1, 1.0 / 3.0), [0.0]])
-    term_a = np.concatenate([diag_a, np.full(N - 1, -2.0), [0.0]])
-    term_T = np.concatenate([np.zeros(2 * N - 1), [2.0]])
+    # with a held tail (held=True) also (sigma_N, e_N): the lag at H is sigma_N + e_N L
+    extra = [iE[-1]] if held else []
+    pr = np.concatenate([iE, iE[:-1], [iS[-1]], [iS[-1]] * len(extra)])
+    pc = np.concatenate([iE, iE[1:], [iS[-1]], extra])
+    m = pr.size
+    term_e = np.concatenate([diag_e, np.full(N - 1, 1.0 / 3.0), np.zeros(m - 2 * N + 1)])
+    term_a = np.concatenate([diag_a, np.full(N - 1, -2.0), np.zeros(m - 2 * N + 1)])
+    term_T = np.zeros(m)
+    term_T[2 * N - 1] = 2.0
+    term_se = np.zeros(m)
+    if held:
+        term_se[2 * N] = 1.0
+    term_ee = np.zeros(m)
+    term_ee[N - 1] = 1.0  # e_N's diagonal
     # the permutation from our coordinate order to CSC order: new weights cost one gather
     P_idx = sp.csc_matrix((np.arange(pr.size, dtype=float) + 1.0, (pr, pc)), shape=(n, n))
     P_idx.sort_indices()
@@ -504,7 +560,7 @@ def build_structure(N: int, objective: str = "default") -> _Structure:
         n_fixed=r,
         rows=rows,
         P_pattern=P_idx,
-        P_terms=(term_e[perm], term_a[perm], term_T[perm]),
+        P_terms=(term_e[perm], term_a[perm], term_T[perm], term_se[perm], term_ee[perm]),
         build_time=time.perf_counter() - t0,
     )
     _CACHE[key] = struct
@@ -551,7 +607,12 @@ def problem_rows(prob: SpeedProblem, sides: IntArray) -> Rows:
 
 @dataclass(frozen=True, slots=True)
 class QPSolution:
-    """One solve of the sampled QP (physical units)."""
+    """One solve of the sampled QP (physical units).
+
+    ``status`` maps Clarabel's verdict (:data:`CLARABEL_STATUS`); for an infeasibility verdict
+    ``verified`` says whether its Farkas certificate was checked and holds
+    (:func:`_farkas_holds`): only then is the sampled problem proven infeasible.
+    """
 
     status: Status
     raw_status: str
@@ -562,13 +623,32 @@ class QPSolution:
     iterations: int
     build_time: float
     solve_time: float
+    verified: bool = False
+    attempts: int = 1
 
 
-def _settings(refine: bool = False) -> Any:
+_INFEASIBLE_RAW = ("PrimalInfeasible", "AlmostPrimalInfeasible")
+# the ladder of attempts: fast; iterative refinement with tight infeasibility tolerances (a
+# false "PrimalInfeasible" at iteration 1 on long, nearly redundant rows is resolved there);
+# the same without equilibration (a different scaling of the same problem)
+_LADDER: tuple[dict[str, Any], ...] = (
+    {},
+    {"iterative_refinement_enable": True, "tol_infeas_abs": 1e-12, "tol_infeas_rel": 1e-12},
+    {
+        "iterative_refinement_enable": True,
+        "tol_infeas_abs": 1e-12,
+        "tol_infeas_rel": 1e-12,
+        "equilibrate_enable": False,
+    },
+)
+_RANK = {"Solved": 0, "AlmostSolved": 1, "PrimalInfeasible": 2, "AlmostPrimalInfeasible": 3}
+
+
+def _settings(refine: bool = False, time_limit: float = _SOLVER_TIME, **extra: Any) -> Any:
     """Clarabel settings. Iterative refinement of the KKT solves is off on the first attempt:
     on these well-scaled, banded QPs it halves the solve time and changes nothing measurable
     (same objective to 6 digits on every thesis case); a solve that does not reach
-    ``Solved`` is retried with it on (see :func:`_run_clarabel`)."""
+    ``Solved`` is retried (see :func:`_run_clarabel`)."""
     import clarabel
 
     st = clarabel.DefaultSettings()
@@ -576,54 +656,117 @@ def _settings(refine: bool = False) -> Any:
     st.presolve_enable = True
     st.iterative_refinement_enable = refine
     st.max_iter = 200
-    st.time_limit = 10.0
+    st.time_limit = max(1e-3, min(_SOLVER_TIME, time_limit))
     st.max_threads = 1  # qdldl is serial; no thread pool to start
+    for k, v in extra.items():
+        setattr(st, k, v)
     return st
 
 
-def _run_clarabel(
-    P: sp.csc_matrix, q: FloatArray, A: sp.csc_matrix, b: FloatArray, n_zero: int
-) -> tuple[str, FloatArray | None, int, float, float]:
-    """Set up and solve; any backend failure becomes a status: (raw, x, iters, setup, solve).
+@dataclass(slots=True)
+class _Run:
+    raw: str = "NotRun"
+    x: FloatArray | None = None
+    z: FloatArray | None = None
+    iterations: int = 0
+    setup: float = 0.0
+    solve: float = 0.0
+    attempts: int = 0
 
-    Fast settings first; anything but ``Solved`` is retried once with iterative refinement
-    (the times and iterations of both attempts are summed)."""
-    setup_total = solve_total = 0.0
-    iters_total = 0
-    raw, x = "NotRun", None
-    for refine in (False, True):
+
+def _run_clarabel(
+    P: sp.csc_matrix,
+    q: FloatArray,
+    A: sp.csc_matrix,
+    b: FloatArray,
+    n_zero: int,
+    deadline: Deadline | None = None,
+) -> _Run:
+    """Set up and solve; any backend failure becomes a status.
+
+    The attempts of :data:`_LADDER` run in turn until one is ``Solved`` (or the ``deadline``
+    expires; each attempt gets the remaining time); the best verdict is kept (solved, almost
+    solved, infeasible, then the last failure) and the times and iterations are summed.
+    """
+    out = _Run()
+    best: tuple[int, str, FloatArray | None, FloatArray | None] | None = None
+    for extra in _LADDER:
+        remaining = deadline.remaining() if deadline is not None else _SOLVER_TIME
+        if out.attempts and remaining <= 0.0:
+            break
+        out.attempts += 1
         t0 = time.perf_counter()
         try:
             import clarabel
 
             cones = [clarabel.ZeroConeT(n_zero), clarabel.NonnegativeConeT(A.shape[0] - n_zero)]
-            solver = clarabel.DefaultSolver(P, q, A, b, cones, _settings(refine))
+            settings = _settings(bool(extra), remaining, **extra)
+            solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
         except BaseException as exc:  # pyo3 panics derive from BaseException
             if isinstance(exc, (KeyboardInterrupt, SystemExit)):
                 raise
-            setup_total += time.perf_counter() - t0
-            return (
-                f"SetupError: {type(exc).__name__}: {exc}",
-                None,
-                iters_total,
-                setup_total,
-                solve_total,
-            )
+            out.setup += time.perf_counter() - t0
+            out.raw = f"SetupError: {type(exc).__name__}: {exc}"
+            return out
         t1 = time.perf_counter()
-        setup_total += t1 - t0
+        out.setup += t1 - t0
         try:
             sol = solver.solve()
             raw = str(sol.status)
             x = np.asarray(sol.x, dtype=float)
-            iters_total += int(sol.iterations)
+            z = np.asarray(sol.z, dtype=float)
+            out.iterations += int(sol.iterations)
         except BaseException as exc:
             if isinstance(exc, (KeyboardInterrupt, SystemExit)):
                 raise
-            raw, x = f"SolveError: {type(exc).__name__}: {exc}", None
-        solve_total += time.perf_counter() - t1
+            raw, x, z = f"SolveError: {type(exc).__name__}: {exc}", None, None
+        out.solve += time.perf_counter() - t1
+        rank = _RANK.get(raw, 9)
+        if best is None or rank < best[0] or (rank == 9 and best[0] == 9):
+            best = (rank, raw, x, z)
         if raw == "Solved":
             break
-    return raw, x, iters_total, setup_total, solve_total
+    if best is not None:
+        _, out.raw, out.x, out.z = best
+    return out
+
+
+def _farkas_holds(
+    A: sp.csc_matrix, b: FloatArray, n_zero: int, z: FloatArray | None, box: FloatArray
+) -> bool:
+    """Whether ``z`` proves ``{x : A x + s = b, s_zero = 0, s_rest >= 0, |x| <= box}`` empty.
+
+    For such an ``x``, ``z'b = z'A x + z's >= (A'z)'x >= -|A'z|'box`` when the inequality part
+    of ``z`` is non-negative (it is clipped to be). So ``z'b + |A'z|'box < 0`` (with a margin
+    far above rounding) is a proof; every feasible point of the sampled QP lies in ``box``
+    (see :func:`_box`), so the sampled problem is then infeasible.
+    """
+    if z is None or z.size != A.shape[0] or not np.all(np.isfinite(z)):
+        return False
+    z = z.copy()
+    z[n_zero:] = np.maximum(z[n_zero:], 0.0)
+    r = A.T @ z
+    lhs = float(b @ z) + float(np.abs(r) @ box)
+    scale = float(np.abs(b) @ np.abs(z)) + float(np.abs(A).T @ np.abs(z) @ box)
+    return lhs < -1e-9 * scale
+
+
+def _box(prob: SpeedProblem, n: int) -> FloatArray:
+    """Bounds on the scaled variables that every feasible point satisfies (a feasible
+    ``min-peak`` problem has a feasible point with ``z = max |e|``): ``|e_k| <= E`` since
+    ``v_min <= v_k <= v_max`` (directly, or through the acceleration bound for the dropped
+    speed rows), ``|e_k| <= (a_max + |a_nom|)(t_k - t_r)`` since ``e_0 = 0``, and ``σ_k`` is
+    at most the integral of the bound on ``|e|``."""
+    N, h, amax = prob.N, prob.h, prob.a_max
+    vn = prob.v_nom
+    dev = np.maximum(prob.v_hi - vn, vn - prob.v_lo)
+    e_b = np.minimum(dev, (amax + abs(prob.a_nom)) * (prob.t - prob.t_r))
+    e_b[0] = 0.0
+    s_b = np.cumsum(0.5 * h * (e_b[:-1] + e_b[1:]))
+    out = np.full(n, float(np.max(e_b)) / (amax * h))  # the min-peak variable z
+    out[:N] = s_b / (amax * h * h)
+    out[N : 2 * N] = e_b[1:] / (amax * h)
+    return out * (1.0 + 1e-9)
 
 
 def solve_sides(
@@ -634,12 +777,13 @@ def solve_sides(
     w_a: float = 0.01,
     w_T: float = 0.1,
     peak_cap: float | None = None,
+    deadline: Deadline | None = None,
 ) -> QPSolution:
     """Solve the sampled QP with the separation ``rows`` (see :func:`problem_rows`).
 
     An order is one side for every row of a window; any per-row pattern is accepted (the
     brute-force test enumerates them). ``peak_cap`` (m/s) bounds ``|v - v_nom|`` (the second
-    stage of ``min-peak``).
+    stage of ``min-peak``). Clarabel gets the ``deadline``'s remaining time.
     """
     t0 = time.perf_counter()
     N, h, amax = prob.N, prob.h, prob.a_max
@@ -659,22 +803,43 @@ def solve_sides(
         k_up = np.flatnonzero(v_r + reach >= v_hi)
         k_lo = np.flatnonzero(v_r - reach <= v_lo)
     t_build = time.perf_counter() - t0
-    raw, x, iters, t_setup, t_solve, t_asm = _solve_once(
-        prob, rows, objective, w_a, w_T, up, lo, k_up, k_lo
+    run, t_asm, verified = _solve_once(
+        prob, rows, objective, w_a, w_T, up, lo, k_up, k_lo, deadline
     )
     t_build += t_asm
-    status = map_status(raw)
+    status = map_status(run.raw)
+    x = run.x
     if x is None or status not in (Status.OPTIMAL, Status.FEASIBLE):
         z = np.zeros(N + 1)
         return QPSolution(
-            status, raw, z, z, np.zeros(N), math.inf, iters, t_build + t_setup, t_solve
+            status,
+            run.raw,
+            z,
+            z,
+            np.zeros(N),
+            math.inf,
+            run.iterations,
+            t_build + run.setup,
+            run.solve,
+            verified,
+            run.attempts,
         )
     sigma = np.concatenate([[0.0], x[:N]]) * amax * h * h
     e_hat = np.concatenate([[0.0], x[N : 2 * N]])
     alpha = np.diff(e_hat) * amax
     value = float(x[-1] * U) if objective == "min-peak" else math.nan
     return QPSolution(
-        status, raw, sigma, e_hat * U, alpha, value, iters, t_build + t_setup, t_solve
+        status,
+        run.raw,
+        sigma,
+        e_hat * U,
+        alpha,
+        value,
+        run.iterations,
+        t_build + run.setup,
+        run.solve,
+        False,
+        run.attempts,
     )
 
 
@@ -688,12 +853,13 @@ def _solve_once(
     lo: FloatArray,
     k_up: IntArray,
     k_lo: IntArray,
-) -> tuple[str, FloatArray | None, int, float, float, float]:
-    """Assemble the QP with the speed rows ``k_up``/``k_lo`` and run Clarabel once:
-    ``(raw, x, iterations, setup, solve, assembly time)`` (scaled ``x``)."""
+    deadline: Deadline | None = None,
+) -> tuple[_Run, float, bool]:
+    """Assemble the QP with the speed rows ``k_up``/``k_lo`` and run Clarabel
+    (:func:`_run_clarabel`): ``(run, assembly time, infeasibility verified)``."""
     t0 = time.perf_counter()
     N, h, amax = prob.N, prob.h, prob.a_max
-    struct = build_structure(N, objective)
+    struct = build_structure(N, objective, prob.tail > 0.0)
     D, U = amax * h * h, amax * h
     c2 = (U / prob.V) ** 2
     fr, fc, fv = struct.fixed
@@ -742,11 +908,20 @@ def _solve_once(
         q[-1] = 1.0
     else:
         P = struct.P_pattern.copy()
-        te, ta, tT = struct.P_terms
-        P.data = te + (w_a / c2) * ta + (w_T * h / prob.T) * tT
+        te, ta, tT, tse, tee = struct.P_terms
+        lam = prob.tail / h  # the held tail in steps: speed error L e_N², lag sigma_N + L e_N
+        P.data = (
+            te
+            + (w_a / c2) * ta
+            + (w_T * h / prob.T) * (tT + 2.0 * lam * tse + 2.0 * lam * lam * tee)
+            + 2.0 * lam * tee
+        )
     t_build = time.perf_counter() - t0
-    raw, x, iters, t_setup, t_solve = _run_clarabel(P, q, A, b, struct.n_zero)
-    return raw, x, iters, t_setup, t_solve, t_build
+    run = _run_clarabel(P, q, A, b, struct.n_zero, deadline)
+    verified = run.raw in _INFEASIBLE_RAW and _farkas_holds(
+        A, b, struct.n_zero, run.z, _box(prob, struct.n)
+    )
+    return run, t_build, verified
 
 
 # --------------------------------------------------------------------------- evaluation
@@ -768,7 +943,10 @@ def profile_cost(prob: SpeedProblem, alpha: FloatArray, *, w_a: float, w_T: floa
     h, V, T = prob.h, prob.V, prob.T
     speed = h / 3.0 * float(np.sum(e[:-1] ** 2 + e[:-1] * e[1:] + e[1:] ** 2))
     acc = h * float(np.sum(alpha**2))
-    return speed / (V * V * T) + w_a * acc / (prob.a_max**2 * T) + w_T * (sigma[-1] / (V * T)) ** 2
+    L = prob.tail  # the held tail: e constant, no acceleration, the lag keeps growing
+    speed += e[-1] ** 2 * L
+    lag = sigma[-1] + e[-1] * L
+    return speed / (V * V * T) + w_a * acc / (prob.a_max**2 * T) + w_T * (lag / (V * T)) ** 2
 
 
 def _breakpoint_states(
@@ -807,6 +985,106 @@ def _arrival_time(times: FloatArray, s: FloatArray, v: FloatArray, a: FloatArray
     if v[-1] <= 0:
         return math.nan
     return float(times[-1] + (goal - s[-1]) / v[-1])
+
+
+# --------------------------------------------------------------------------- the proof
+def speed_envelope_proof(encounter: Encounter, limits: Limits) -> str:
+    """A proof that no speed profile along the nominal path is clear within the limits, or "".
+
+    Every profile flies the nominal motion until ``t_r`` and then keeps ``|a| <= a_max`` and
+    ``v_min <= v <= v_max``, so its along-track distance lies between the slowest profile
+    (decelerate at ``a_max`` to ``v_min``, hold) and the fastest (accelerate to ``v_max``,
+    hold), pointwise. Inside an overlap window of the circle of radius ``rU + rT + margin``
+    (exact, no buffer or inflation) the chord ``(s_lo, s_hi)`` that the circle covers on the
+    path is never empty and ``s`` is continuous, so a safe profile stays before the circle
+    (``s >= s_hi``) or after it (``s <= s_lo``) for the whole window. If at some time the
+    fastest profile is short of ``s_hi`` and at some time the slowest is past ``s_lo``, no
+    profile is safe: the message gives the window, the two times, the distances and the
+    binding limit (found by relaxing ``v`` or ``a`` alone, as :func:`_diagnose` does). This is
+    a statement about the continuous problem, independent of the grid.
+    """
+    own = encounter.own
+    v0 = own.speed
+    u = own.v / v0
+    a_nom = float(own.a @ u)
+    R = encounter.required_separation + limits.margin
+    H = encounter.horizon
+    t_r = float(limits.reaction_time)
+    v_lo, v_hi = limits.speed_bounds(v0)
+    if t_r >= H:
+        c = encounter.conflict()
+        t_c = c.intervals[0][0] if c.intervals else math.nan
+        return (
+            f"reaction_time={t_r:g} s is not before the horizon {H:g} s, and the nominal "
+            f"flight loses separation at t={t_c:.2f} s: no speed change can act in time"
+        )
+    v_r = v0 + a_nom * t_r
+    if not (v_lo <= v_r <= v_hi):
+        return (
+            f"the nominal speed at reaction_time, {v_r:.2f} m/s, is outside "
+            f"[v_min, v_max] = [{v_lo:g}, {v_hi:g}] m/s"
+        )
+    a_max = limits.a_max
+
+    def s_nom(t: FloatArray) -> FloatArray:
+        return v0 * t + 0.5 * a_nom * t * t
+
+    def bound(v_cap: float, acc: float) -> Any:
+        def f(t: FloatArray) -> FloatArray:
+            late = float(s_nom(np.array(t_r))) + ramp_distance(t - t_r, v_r, acc, v_cap)
+            return np.where(t <= t_r, s_nom(t), late)
+
+        return f
+
+    intruder = encounter.intruder_trajectory()
+    tol = proof_tolerance(R)
+
+    def gaps(lo_cap: float, hi_cap: float, acc: float) -> list[Any]:
+        return envelope_gaps(
+            intruder, own.p, u, R, H, bound(lo_cap, acc), bound(hi_cap, acc), t_fixed=t_r
+        )
+
+    base = gaps(v_lo, v_hi, a_max)
+    for w, g in enumerate(base):
+        if not g.blocked(tol):
+            continue
+        where = (
+            f"in the overlap window {g.window[0]:.2f}-{g.window[1]:.2f} s, where the circle "
+            f"(separation {R:g} m) cuts the path and a safe flight stays on one side of it"
+        )
+        if math.isfinite(g.t_inside):
+            return (
+                f"{where}, the circle already covers the own position at t={g.t_inside:.2f} s, "
+                f"before reaction_time={t_r:g} s: no speed change can help"
+            )
+        v_free = gaps(-math.inf, math.inf, a_max)[w]  # the speed bounds relaxed
+        a_free = gaps(v_lo, v_hi, math.inf)[w]  # the acceleration bound relaxed
+        parts = []
+        for side, gap, t_w, cap, rel, vname in (
+            ("before", g.before, g.t_before, v_hi, ">", "v_max"),
+            ("after", g.after, g.t_after, v_lo, "<", "v_min"),
+        ):
+            v_ok = getattr(v_free, side) <= tol
+            a_ok = getattr(a_free, side) <= tol
+            if v_ok and not a_ok:
+                binding = f"needs v {rel} {vname}={cap:g} m/s"
+            elif a_ok and not v_ok:
+                binding = f"needs |a| > a_max={a_max:g} m/s² (from t={t_r:g} s)"
+            elif v_ok and a_ok:
+                binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= a_max={a_max:g} m/s²"
+            else:
+                binding = f"needs v {rel} {vname}={cap:g} m/s even with an instant speed change"
+            rel_pos = intruder.position(np.array([t_w]))[0] - own.p
+            along, ac = float(rel_pos @ u), abs(_cross2(u, rel_pos))
+            half = math.sqrt(max((R - ac) * (R + ac), 0.0))
+            s_need = along + half if side == "before" else along - half
+            v_avg = (s_need - float(s_nom(np.array(t_r)))) / max(t_w - t_r, 1e-12)
+            parts.append(
+                f"{side}: {binding} by t={t_w:.1f} s (an average of {v_avg:.1f} m/s from "
+                f"t={t_r:g} s; {gap:.1f} m short)"
+            )
+        return f"{where}: " + "; ".join(parts)
+    return ""
 
 
 # --------------------------------------------------------------------------- feasibility
@@ -986,6 +1264,28 @@ class _Attempt:
     certificate: Certificate | None = None  # the exact check of ``trajectory``
     added: int = 0
     first_value: float = math.inf  # the sampled optimum before any re-sampling
+    proven_infeasible: bool = False  # the order's rows are infeasible (a checked certificate)
+    timed_out: bool = False
+
+    @property
+    def resolved(self) -> bool:
+        """Certified, proven infeasible, or bounded out by a certified plan's value (with its
+        own solve ``Solved``, so its value is a true sampled optimum)."""
+        bounded = self.note.startswith("bound") and self.status is Status.OPTIMAL
+        return self.certified or self.proven_infeasible or bounded
+
+
+@dataclass(slots=True)
+class _Solve:
+    """The outcome of one sampled problem: its orders' attempts and how each was settled."""
+
+    prob: SpeedProblem
+    t_prob: float = 0.0
+    attempts: list[_Attempt] = field(default_factory=list)
+    infeasible: list[str] = field(default_factory=list)
+    pruned: list[str] = field(default_factory=list)
+    untried: list[str] = field(default_factory=list)
+    best: _Attempt | None = None
 
 
 class QPSpeed:
@@ -997,7 +1297,9 @@ class QPSpeed:
 
     Options
     -------
-    dt : grid step (s), default 1; the grid runs from ``reaction_time`` to the horizon.
+    dt : grid step (s), default 1; the grid runs from ``reaction_time`` to the horizon. It
+        adapts: a horizon shorter than ``dt`` is one step, and a horizon longer than
+        ``MAX_STEPS · dt`` gets ``MAX_STEPS`` steps of ``T / MAX_STEPS``.
     objective : ``"default"`` (speed deviation, acceleration and arrival lag) or
         ``"min-peak"`` (minimise ``max |v - v_nom|``, then the default objective).
     w_a, w_T : weights of the acceleration and terminal-lag terms (dimensionless).
@@ -1011,6 +1313,10 @@ class QPSpeed:
     reference : run ``thesis-speed`` as reference and witness: True, False, or ``"auto"``
         (only when no order gives a certified plan). Clarabel has no warm start, so the
         reference never seeds the solver.
+    time_limit : wall-clock budget (s), default ``planning.DEFAULT_TIME_LIMIT`` (10 s). Each
+        Clarabel solve gets the remaining time, orders and rounds stop when it runs out, and
+        the ``thesis-speed`` reference gets what is left. A plan found in time is ``feasible``
+        (not ``optimal``) when an order was left unresolved; none at all is ``not-found``.
     """
 
     name = "qp-speed"
@@ -1048,13 +1354,7 @@ class QPSpeed:
                 raise FormulationError(f"{name}: expected an integer >= {lo}, got {x!r}")
             return x
 
-        out["dt"] = num("dt", 0.0, True)
-        if out["dt"] > horizon:
-            raise FormulationError(
-                f"dt: must not exceed the horizon {horizon:g} s, got {out['dt']}"
-            )
-        if horizon / out["dt"] > 50_000:
-            raise FormulationError(f"dt: {out['dt']} s gives more than 50000 steps")
+        out["dt"] = num("dt", 0.0, True)  # the grid adapts to the horizon (build_problem)
         if out["objective"] not in OBJECTIVES:
             raise FormulationError(
                 f"objective: expected one of {', '.join(OBJECTIVES)}, got {out['objective']!r}"
@@ -1103,20 +1403,41 @@ class QPSpeed:
         limits: Limits,
         opts: Mapping[str, Any],
         incumbent: float,
+        deadline: Deadline | None = None,
     ) -> _Attempt:
         """Solve one order and certify it, adding samples where separation is lost."""
         att = _Attempt(order=order)
         rows = order.rows
         objective, w_a, w_T = opts["objective"], opts["w_a"], opts["w_T"]
         for rnd in range(opts["max_rounds"] + 1):
+            if deadline is not None and deadline.expired():
+                att.timed_out = True
+                att.note = f"stopped in round {rnd}: {deadline.message()}"
+                return att
             att.rounds = rnd
-            sol = solve_sides(prob, rows, objective=objective, w_a=w_a, w_T=w_T)
+            sol = solve_sides(prob, rows, objective=objective, w_a=w_a, w_T=w_T, deadline=deadline)
             att.build_time += sol.build_time
             att.solve_time += sol.solve_time
             att.iterations += sol.iterations
             att.status, att.raw_status = sol.status, sol.raw_status
             if sol.status not in (Status.OPTIMAL, Status.FEASIBLE):
-                att.note = f"solver: {sol.raw_status}"
+                if sol.status is Status.INFEASIBLE:
+                    # proven only for the order's own rows, by a checked Farkas certificate
+                    att.proven_infeasible = rnd == 0 and sol.verified
+                    att.note = (
+                        f"Clarabel: {sol.raw_status}, "
+                        + (
+                            "its Farkas certificate checked"
+                            if sol.verified
+                            else "not confirmed by its certificate (no proof)"
+                        )
+                        + (f", after adding samples in {rnd} round(s)" if rnd else "")
+                    )
+                else:
+                    att.timed_out = sol.raw_status == "MaxTime" or (
+                        deadline is not None and deadline.expired()
+                    )
+                    att.note = f"solver: {sol.raw_status}"
                 return att
             alpha = sol.alpha
             if objective == "min-peak":  # stage 2: the default objective within the peak
@@ -1127,6 +1448,7 @@ class QPSpeed:
                     w_a=w_a,
                     w_T=w_T,
                     peak_cap=sol.value * (1.0 + 1e-6) + 1e-6 * prob.V,
+                    deadline=deadline,
                 )
                 att.build_time += sol2.build_time
                 att.solve_time += sol2.solve_time
@@ -1181,7 +1503,7 @@ class QPSpeed:
         for lo, hi in lost:
             n = max(9, math.ceil(8 * (hi - lo) / prob.h) + 1)
             tau = np.linspace(lo, hi, n)
-            tau = tau[(tau > prob.t_r) & (tau < prob.horizon)]
+            tau = tau[(tau > prob.t_r) & (tau < prob.t_end)]
             if tau.size == 0:
                 continue
             slo, shi, cuts = prob.chord(tau)
@@ -1206,14 +1528,21 @@ class QPSpeed:
             out = out + Rows(k, d, sd, bound, tau[j])
         return out
 
-    def _reference(self, encounter: Encounter, limits: Limits) -> dict[str, Any]:
-        """Run ``thesis-speed`` on the same encounter (never raises)."""
+    def _reference(
+        self, encounter: Encounter, limits: Limits, deadline: Deadline | None = None
+    ) -> dict[str, Any]:
+        """Run ``thesis-speed`` on the same encounter within the remaining budget (never
+        raises)."""
         if "thesis-speed" not in available_methods():
             return {"status": "unavailable", "message": "thesis-speed is not installed"}
+        remaining = deadline.remaining() if deadline is not None else DEFAULT_TIME_LIMIT
+        if remaining <= 0.0:
+            msg = f"not run: {deadline.message() if deadline is not None else ''}"
+            return {"status": "not-run", "message": msg}
         from ..planning import avoid
 
         try:
-            ref = avoid(encounter, "thesis-speed", limits=limits)
+            ref = avoid(encounter, "thesis-speed", limits=limits, time_limit=remaining)
         except Exception as exc:  # the reference must never break qp-speed
             return {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
         cert = ref.certificate
@@ -1225,13 +1554,18 @@ class QPSpeed:
             "message": ref.message,
         }
 
-    # ----------------------------------------------------------------- plan
-    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
-        """Plan the optimal certified speed profile (see the class docstring for options)."""
-        t_start = time.perf_counter()
-        opts = self.check_options({**self.options, **options}, encounter.horizon)
-        objective = opts["objective"]
-        n_cached = len(_CACHE)
+    # ----------------------------------------------------------------- one sampled problem
+    def _solve(
+        self,
+        encounter: Encounter,
+        limits: Limits,
+        opts: Mapping[str, Any],
+        deadline: Deadline,
+        inflation: float | None,
+    ) -> _Solve:
+        """Sample the problem (with the given inflation, or the a priori one) and solve and
+        certify its passing orders, best lower bound first."""
+        t0 = time.perf_counter()
         prob = build_problem(
             encounter,
             limits,
@@ -1239,36 +1573,116 @@ class QPSpeed:
             buffer=opts["buffer"],
             substeps=opts["substeps"],
             inflate=opts["inflate"],
+            inflation=inflation,
         )
-        t_prob = time.perf_counter() - t_start
-        attempts: list[_Attempt] = []
-        infeasible: list[str] = []
-        pruned: list[str] = []
-        best: _Attempt | None = None
-        candidates: list[_Order] = []
+        out = _Solve(prob=prob, t_prob=time.perf_counter() - t0)
         if prob.infeasible:
-            infeasible.append(prob.infeasible)
-        else:
-            candidates = sorted(_orders(prob, objective), key=lambda o: o.lower_bound)
+            out.infeasible.append(prob.infeasible)
+            return out
+        candidates = sorted(_orders(prob, opts["objective"]), key=lambda o: o.lower_bound)
         for cand in candidates:
-            if cand.reason:
-                infeasible.append(cand.reason)
+            if cand.reason:  # the envelope of the sampled problem misses a row: proven
+                out.infeasible.append(cand.reason)
                 continue
-            inc = best.value if best is not None else math.inf
+            inc = out.best.value if out.best is not None else math.inf
             if opts["prune"] and cand.lower_bound >= inc:
-                pruned.append(cand.name)
+                out.pruned.append(cand.name)
+                continue
+            if deadline.expired():
+                out.untried.append(cand.name)
                 continue
             att = self._attempt(
-                prob, cand, encounter, limits, opts, inc if opts["prune"] else math.inf
+                prob, cand, encounter, limits, opts, inc if opts["prune"] else math.inf, deadline
             )
-            attempts.append(att)
-            if att.status is Status.INFEASIBLE:
-                infeasible.append(f"{cand.name}: infeasible (Clarabel: {att.raw_status})")
-            if att.certified and (best is None or att.value < best.value):
-                best = att
+            out.attempts.append(att)
+            if att.proven_infeasible:
+                out.infeasible.append(f"{cand.name}: infeasible ({att.note})")
+            if att.certified and (out.best is None or att.value < out.best.value):
+                out.best = att
+        return out
+
+    @staticmethod
+    def _realised_inflation(
+        prob: SpeedProblem,
+        encounter: Encounter,
+        substeps: int,
+        traj: Trajectory | None,
+    ) -> float:
+        """The inflation of :func:`_inflation` for what a flight actually does near the
+        overlap windows: its largest speed and acceleration there (the nominal flight's when
+        ``traj`` is None), with the intruder's."""
+        H = encounter.horizon
+        R0 = prob.radius - prob.inflation
+        pad = prob.h
+        v_int, a_int = _intruder_bounds(prob.intruder, prob.windows, pad, H)
+        flight = traj if traj is not None else encounter.nominal()
+        ts = [np.array([0.0])]
+        bps = flight.windows(H)
+        for lo, hi in prob.windows:
+            a, b = max(0.0, lo - pad), min(H, hi + pad)
+            inner = bps[(bps > a) & (bps < b)]
+            ts.append(np.concatenate([[a, b], inner, np.maximum(inner - 1e-9 * (1.0 + H), a)]))
+        tt = np.concatenate(ts)
+        v_own = float(np.max(np.hypot(*flight.velocity(tt).T)))
+        a_own = float(np.max(np.hypot(*flight.acceleration(tt).T)))
+        return _inflation(R0, prob.h / substeps, v_own + v_int, a_own + a_int)
+
+    # ----------------------------------------------------------------- plan
+    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+        """Plan the optimal certified speed profile (see the class docstring for options)."""
+        t_start = time.perf_counter()
+        opts = self.check_options({**self.options, **options}, encounter.horizon)
+        deadline = Deadline(float(opts["time_limit"]))
+        objective = opts["objective"]
+        own = encounter.own
+        u = own.v / own.speed
+        if abs(_cross2(u, own.a)) > 1e-9 * max(1.0, float(np.hypot(*own.a))):
+            msg = (
+                "qp-speed keeps the nominal straight path, and this own aircraft's nominal "
+                f"acceleration {own.acceleration} has a cross-track component (a curved "
+                "nominal path): not handled"
+            )
+            return self._no_plan(encounter, Status.NOT_FOUND, msg, SolveStats(backend="clarabel"))
+        proof = speed_envelope_proof(encounter, limits)
+        if proof:
+            seen = self._reference(encounter, limits, deadline) if opts["reference"] else None
+            msg = "infeasible: no speed profile within the limits is clear (proof): " + proof
+            msg += _witness(seen)
+            stats = SolveStats(
+                total_time=time.perf_counter() - t_start,
+                backend="clarabel",
+                raw_status="envelope proof",
+                extra={"proof": proof},
+            )
+            return self._no_plan(encounter, Status.INFEASIBLE, msg, stats)
+        n_cached = len(_CACHE)
+        run = self._solve(encounter, limits, opts, deadline, None)
+        runs = [run]
+        first = run.prob.inflation
+        if run.best is None and opts["inflate"] and not deadline.expired():
+            # no certified plan with the first guess of the inflation: plan again with the
+            # inflation of what a flight actually does near the windows (the best uncertified
+            # plan's own speed and acceleration, or the nominal flight's when no plan came
+            # out), at most three times, and certify
+            tried = {round(first, 9)}
+            for _ in range(3):
+                flown = [a for a in run.attempts if a.trajectory is not None]
+                traj = min(flown, key=lambda a: a.value).trajectory if flown else None
+                infl = self._realised_inflation(run.prob, encounter, opts["substeps"], traj)
+                if round(infl, 9) in tried or deadline.expired():
+                    break
+                tried.add(round(infl, 9))
+                run = self._solve(encounter, limits, opts, deadline, infl)
+                runs.append(run)
+                if run.best is not None:
+                    break
+            if run.best is None:  # report the last problem with a plan, else the first
+                flew = [r for r in runs if any(a.trajectory is not None for a in r.attempts)]
+                run = flew[-1] if flew else runs[0]
+        prob, attempts, best = run.prob, run.attempts, run.best
         ref: dict[str, Any] | None = None
         if opts["reference"] is True or (opts["reference"] == "auto" and best is None):
-            ref = self._reference(encounter, limits)
+            ref = self._reference(encounter, limits, deadline)
         cert: Certificate | None = None
         t_verify = 0.0
         if best is not None and best.trajectory is not None:
@@ -1278,10 +1692,11 @@ class QPSpeed:
                 cert = verify(best.trajectory, encounter, limits)
                 t_verify = time.perf_counter() - tv
         lead = best or (attempts[0] if attempts else None)
+        all_attempts = [a for r in runs for a in r.attempts]
         stats = SolveStats(
-            build_time=t_prob + sum(a.build_time for a in attempts),
-            solve_time=sum(a.solve_time for a in attempts),
-            iterations=sum(a.iterations for a in attempts),
+            build_time=sum(r.t_prob for r in runs) + sum(a.build_time for a in all_attempts),
+            solve_time=sum(a.solve_time for a in all_attempts),
+            iterations=sum(a.iterations for a in all_attempts),
             backend="clarabel",
             raw_status=lead.raw_status if lead is not None else "",
             rounds=best.rounds
@@ -1299,35 +1714,38 @@ class QPSpeed:
                         "rounds": a.rounds,
                         "samples_added": a.added,
                         "certified": a.certified,
+                        "resolved": a.resolved,
                         "lower_bound": a.order.lower_bound,
                         "note": a.note,
                     }
                     for a in attempts
                 ],
-                "infeasible": infeasible,
-                "pruned": pruned,
+                "infeasible": list(run.infeasible),
+                "pruned": list(run.pruned),
+                "untried": list(run.untried),
                 "structure_cached": len(_CACHE) == n_cached,
-                "check_time": sum(a.check_time for a in attempts),
+                "check_time": sum(a.check_time for a in all_attempts),
                 "verify_time": t_verify,
-                "grid": {"N": prob.N, "h": prob.h, "t_r": prob.t_r, "rows": prob.row_k.size},
+                "grid": {
+                    "N": prob.N,
+                    "h": prob.h,
+                    "t_r": prob.t_r,
+                    "t_end": prob.t_end,
+                    "rows": prob.row_k.size,
+                    "coarsened": prob.coarsened,
+                },
                 "planning_radius": prob.radius,
                 "inflation": prob.inflation,
+                "inflation_first": first,
+                "problems_sampled": len(runs),
                 "warm_start": "none: Clarabel (interior point) has no warm start",
             },
         )
         if best is None or best.trajectory is None or cert is None:
-            return self._failure(
-                encounter, limits, prob, attempts, infeasible, ref, stats, objective
-            )
-        # optimal only if every other order is certified, infeasible or bounded out
-        unresolved = [
-            a.order.name
-            for a in attempts
-            if a is not best
-            and not a.certified
-            and a.status is not Status.INFEASIBLE
-            and not a.note.startswith("bound")
-        ]
+            return self._failure(encounter, limits, run, ref, stats, objective, deadline)
+        # optimal only if every other order is certified, proven infeasible or bounded out
+        unresolved = [a.order.name for a in attempts if a is not best and not a.resolved]
+        unresolved += [f"{name} (not tried)" for name in run.untried]
         optimal = best.status is Status.OPTIMAL and not unresolved and cert.ok
         status = Status.OPTIMAL if optimal else Status.FEASIBLE
         prof = self._manoeuvre(encounter, prob, best, objective, ref)
@@ -1336,10 +1754,23 @@ class QPSpeed:
             f"{prof.speed_change:+.2f} m/s, arrival delay {prof.arrival_delay:+.2f} s, "
             f"{best.rounds} re-sampling round(s)"
         )
+        if best.status is not Status.OPTIMAL:
+            msg += f"; not proven optimal: its own solve was {best.raw_status}"
         if unresolved:
             msg += f"; not proven optimal: order(s) {', '.join(unresolved)} unresolved"
-        if infeasible:
-            msg += "; infeasible: " + "; ".join(infeasible)
+            if deadline.expired():
+                msg += f" ({deadline.message()})"
+        if run is not runs[0]:
+            msg += (
+                f"; planned with the inflation of a flight's own motion ({prob.inflation:.3g} "
+                f"m): the first guess ({first:.3g} m) left no certified plan"
+            )
+        if prob.tail > 0.0:
+            msg += f"; speed held from t={prob.t_end:.6g} s to the horizon (long horizon)"
+        if prob.coarsened:
+            msg += f"; {prob.coarsened}"
+        if run.infeasible:
+            msg += "; infeasible: " + "; ".join(run.infeasible)
         if cert.exceeded:
             msg += "; bounds exceeded: " + ", ".join(str(b) for b in cert.exceeded)
         return Plan(
@@ -1349,6 +1780,23 @@ class QPSpeed:
             manoeuvre=prof,
             certificate=cert,
             objective=best.value,
+            stats=stats,
+            method=self.name,
+        )
+
+    def _no_plan(
+        self,
+        encounter: Encounter,
+        status: Status,
+        message: str,
+        stats: SolveStats,
+    ) -> Plan:
+        return Plan(
+            status=status,
+            message=message,
+            trajectory=encounter.nominal(),
+            manoeuvre=NoManoeuvre(reason=message),
+            certificate=None,
             stats=stats,
             method=self.name,
         )
@@ -1368,7 +1816,7 @@ class QPSpeed:
         speeds = np.hypot(*vel.T)
         dev = speeds - (prob.v0 + prob.a_nom * times)
         k = int(np.argmax(np.abs(dev)))
-        sigma, _ = _profile(prob, alpha)
+        sigma, e_grid = _profile(prob, alpha)
         u = prob.direction
         goal = float((encounter.goal_point - prob.origin) @ u)
         t_arr = _arrival_time(times, (pos - prob.origin) @ u, speeds, acc @ u, goal)
@@ -1380,7 +1828,7 @@ class QPSpeed:
             peak_change=float(abs(dev[k])),
             speed_change=float(dev[k]),
             arrival_delay=float(t_arr - t_nom),
-            lag=float(-sigma[-1]),
+            lag=float(-(sigma[-1] + e_grid[-1] * prob.tail)),
             orders=tuple(ORDER_NAME.get(o, "?") for o in att.order.orders),
             windows=prob.windows,
             objective=objective,
@@ -1392,23 +1840,19 @@ class QPSpeed:
         self,
         encounter: Encounter,
         limits: Limits,
-        prob: SpeedProblem,
-        attempts: list[_Attempt],
-        infeasible: list[str],
+        run: _Solve,
         ref: Mapping[str, Any] | None,
         stats: SolveStats,
         objective: str,
+        deadline: Deadline,
     ) -> Plan:
+        """No certified plan. Never ``infeasible`` here: :func:`speed_envelope_proof` found no
+        proof, so the sampled problem's verdicts (its planning radius includes ``buffer`` and
+        the inflation, its samples a grid) prove nothing about the encounter."""
+        prob, attempts, infeasible = run.prob, run.attempts, run.infeasible
         nominal = encounter.nominal()
-        witness = ""
-        if ref is not None and ref.get("status") in ("feasible", "optimal"):
-            witness = f"; thesis-speed found a safe plan (peak change {ref['peak_change']:.2f} m/s)"
-            witness += (
-                " within the limits: the grid may be too coarse, try a smaller dt"
-                if ref.get("within_limits")
-                else " that exceeds the limits"
-            )
-        errors = [a for a in attempts if a.status is Status.SOLVER_ERROR]
+        witness = _witness(ref)
+        errors = [a for a in attempts if a.status is Status.SOLVER_ERROR and not a.timed_out]
         uncert = [a for a in attempts if a.trajectory is not None and not a.certified]
         if uncert and not errors:
             a = min(uncert, key=lambda x: x.value)
@@ -1425,30 +1869,38 @@ class QPSpeed:
                 stats=stats,
                 method=self.name,
             )
-        if errors:
-            msg = "; ".join(f"{a.order.name}: {a.note}" for a in errors)
-            if infeasible:
-                msg += "; infeasible: " + "; ".join(infeasible)
-            return Plan(
-                status=Status.SOLVER_ERROR,
-                message=msg + witness,
-                trajectory=nominal,
-                manoeuvre=NoManoeuvre(reason="solver error"),
-                certificate=None,
-                stats=stats,
-                method=self.name,
-            )
-        return Plan(
-            status=Status.INFEASIBLE,
-            message="no passing order is feasible within the limits: "
-            + "; ".join(infeasible)
-            + witness,
-            trajectory=nominal,
-            manoeuvre=NoManoeuvre(reason="infeasible"),
-            certificate=None,
-            stats=stats,
-            method=self.name,
+        notes = [f"{a.order.name}: {a.note}" for a in attempts if not a.proven_infeasible]
+        if run.untried:
+            notes.append(f"not tried: {', '.join(run.untried)}")
+        if prob.coarsened:
+            notes.append(f"{prob.coarsened}, which may be too coarse for this conflict")
+        sampled = (
+            f" (sampled problem: planning radius {prob.radius:.2f} m, step {prob.h:.3g} s)"
+            if infeasible
+            else ""
         )
+        detail = "; ".join(notes + ([f"infeasible{sampled}: " + "; ".join(infeasible)]
+                                    if infeasible else []))  # fmt: skip
+        if errors:
+            return self._no_plan(encounter, Status.SOLVER_ERROR, detail + witness, stats)
+        timed = any(a.timed_out for a in attempts) or bool(run.untried)
+        head = (
+            f"not found: {deadline.message()} before any passing order gave a certified plan"
+            if timed
+            else "not found: no passing order gave a certified plan, and no proof that none "
+            "exists (the reachable speed envelope does not rule the encounter out)"
+        )
+        return self._no_plan(encounter, Status.NOT_FOUND, f"{head}: {detail}" + witness, stats)
+
+
+def _witness(ref: Mapping[str, Any] | None) -> str:
+    """What the ``thesis-speed`` reference says, for a message without a plan."""
+    if ref is None or ref.get("status") not in ("feasible", "optimal"):
+        return ""
+    out = f"; thesis-speed found a certified plan (peak change {ref['peak_change']:.2f} m/s)"
+    if ref.get("within_limits"):
+        return out + " within the limits, so speed plans exist"
+    return out + " that exceeds the limits (it ignores a_max), which a proof does not contradict"
 
 
 def speed_peak(traj: Trajectory, encounter: Encounter) -> float:
