@@ -31,7 +31,8 @@ flow chart's ``t1 = t1 - 0.0001`` loop). Instead of testing the 10⁶ candidates
 vectorised branch and bound evaluates a coarse subset exactly and discards every candidate that
 the Lipschitz bound of the minimum distance proves unsafe (``|∂U(t)/∂t1| <= 4 sin(Δθ/2)(1 + K)
 max V``, see the formulation file); the survivors are refined down to the grid step. The answer
-is the same as the exhaustive scan's.
+is the same as the exhaustive scan's. The work is bounded (``MAX_TESTS``) and the
+``time_limit`` is polled between chunks.
 """
 
 from __future__ import annotations
@@ -698,6 +699,11 @@ class ThesisPosition:
     step : the t1 search resolution (s), default 1e-4 as eq. 4.6 prints. Table 5.3 printed
         t1 truncated to 2 dp and computed t3/t4 from it, which ``step=0.01`` reproduces
         digit for digit (see REPRODUCTION.md).
+    time_limit : wall-clock budget (s, default ``planning.DEFAULT_TIME_LIMIT``), polled by the
+        search; a search stopped by it (or by the work bound ``MAX_TESTS``) says so.
+
+    No clear turn time is ``not-found`` (a search, not a proof); ``infeasible`` only with a
+    proof: the circles overlap at t = 0, or the conflict starts before ``reaction_time``.
     """
 
     name = "thesis-position"

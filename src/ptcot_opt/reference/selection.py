@@ -98,6 +98,10 @@ class ThesisSelection:
     step : the time grid of every search (s, default 1e-4, eq. 4.6).
     delta_theta_deg, side : the position change's heading change (default 45°) and turn side
         (default "auto", the thesis's rule).
+    time_limit : one wall-clock budget (s) shared by the three commands.
+
+    When no command is suitable the plan is ``infeasible`` only if all three are proven
+    infeasible (each message gives its proof), else ``not-found``.
     """
 
     name = "thesis"

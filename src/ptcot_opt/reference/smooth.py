@@ -191,6 +191,7 @@ class ThesisPositionSmooth:
     tolerance : chord tolerance (m), default 1.
     repair : scale the lateral offset until the path is certified (default False).
     max_factor : the largest scale tried by ``repair`` (default 4).
+    time_limit : one wall-clock budget (s) for the dog-leg's search and the repair.
     """
 
     name = "thesis-position-smooth"

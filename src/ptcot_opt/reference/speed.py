@@ -32,10 +32,19 @@ and ``benchmarks/REPRODUCTION.md``, section "speed"):
   ``rU + rT + margin``. For deceleration this contains the thesis's two overlap tests (§4.4.2):
   ``[t1, t2]`` and ``[t2, t3]`` with ``t2 = t_a`` and ``t3 = t_b`` are sub-windows of it.
 
-Both searches are vectorised branch and bounds over the grid: the minimum distance over the
-horizon is Lipschitz in ``t1`` (constant ``|v_lim - V|``: ``∂s(t)/∂t1 = -(v(t) - V)``) and in
-``t_stop`` (constant ``a (H - t1)``), so a candidate with margin ``m`` proves every candidate
-within ``m / L`` unsafe too. The answer equals an exhaustive scan of the grid.
+Both searches are vectorised branch and bounds over the grid: the along-track position at
+the time of a candidate's minimum moves at most ``|v_lim - V|`` per second of ``t1``
+(``∂s(t)/∂t1 = -(v(t) - V)``) and ``a (t - t_stop)+`` per second of ``t_stop``, and a shift
+``Δ`` along the track keeps the own aircraft inside the circle while
+``|Δ| < sqrt(c² + R² - dmin²) - c`` (``c``: the along-track part of the relative position;
+:func:`_allowed_shift`), so an unsafe candidate proves its neighbours unsafe too, even at a
+near-tangency. The answer equals an exhaustive scan of the grid. The work is bounded
+(``MAX_TESTS`` per branch) and the ``time_limit`` is polled; a search stopped early says so.
+
+Before searching, each branch tries a proof that none of its profiles is clear (the reachable
+envelope, :func:`envelope_gaps`): ``infeasible`` always comes with a proof in the message; a
+search that ends without a plan is ``not-found``. The rule and the proofs are in
+``formulations/thesis-speed.md``.
 """
 
 from __future__ import annotations
@@ -995,6 +1004,8 @@ class ThesisSpeed:
     a_step : the increment of the acceleration magnitude (m/s², default 1, §4.4.1).
     a_cap : the largest magnitude tried (m/s², default 10, about 1 g; the thesis gives none).
     step : the grid of the start and stop times (s, default 1e-4, as eq. 4.6 for t1).
+    time_limit : wall-clock budget (s, default ``planning.DEFAULT_TIME_LIMIT``), polled by the
+        searches of both branches; a branch stopped by it is ``not-found``.
     """
 
     name = "thesis-speed"
