@@ -204,3 +204,40 @@ def test_bad_options(tmp_path):
         dump_daa(enc, units="furlongs")
     with pytest.raises(ScenarioError, match="steps:"):
         dump_daa(enc, steps=0)
+
+
+@pytest.mark.parametrize(
+    ("rows", "match"),
+    [
+        ("A 1e300 0 1 1 0\nB 5000 0 1 1 0\n", r"enc.daa:\d: position: magnitude must be at most"),
+        ("A 0 0 1e300 1 0\nB 5000 0 1 1 0\n", r"enc.daa:\d: velocity: magnitude must be at most"),
+    ],
+)
+def test_values_beyond_the_sanity_bounds(tmp_path, rows, match):
+    with pytest.raises(ScenarioError, match=match):
+        load_daa(_write(tmp_path, HDR + rows), radius=500.0)
+    p = _write(tmp_path, HDR + "A 0 0 1 1 0\nB 5000 0 1 1 0\n", "ok.daa")
+    with pytest.raises(ScenarioError, match="radius: must be at most"):
+        load_daa(p, radius=1e300)
+    with pytest.raises(ScenarioError, match="horizon: must be at most"):
+        load_daa(p, radius=5.0, horizon=1e300)
+
+
+def test_geodetic_traffic_beyond_the_plane_is_an_error(tmp_path):
+    far = (
+        "NAME lat lon alt trk gs vs time\n[none] [deg] [deg] [ft] [deg] [knot] [fpm] [s]\n"
+        "Own, 0, 0, 0, 90, 100, 0, 0\nFar, 0, 180, 0, 0, 100, 0, 0\n"
+    )
+    with pytest.raises(ScenarioError, match=r"far.daa:4: 'Far' is 200\d\d km from the ownship"):
+        load_daa(_write(tmp_path, far, "far.daa"), radius=500.0, projection="sphere")
+    near = far.replace("Far, 0, 180", "Far, 0, 10")  # about 1100 km: allowed
+    assert load_daa(_write(tmp_path, near, "near.daa"), radius=500.0, projection="sphere")
+
+
+def test_not_utf8(tmp_path):
+    p = tmp_path / "bin.daa"
+    p.write_bytes(b"NAME sx sy vx vy\n\xff\xfe\n")
+    with pytest.raises(ScenarioError, match=r"bin.daa: not a UTF-8 text file \(byte 17 is 0xff\)"):
+        read_daa_table(p)
+    with pytest.raises(ScenarioError, match="is a directory"):
+        read_daa_table(tmp_path)

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -156,3 +158,101 @@ def test_cli_detect_bad_file_exit_2(tmp_path: Path) -> None:
         check=False,
     )
     assert proc.returncode == 2 and "suite" in proc.stderr
+
+
+# --------------------------------------------------------------------------- numbers only
+@pytest.mark.parametrize(
+    ("build", "match"),
+    [
+        (lambda: Aircraft((0, 0), (100, 0), "5"), "radius: expected a number, got '5'"),
+        (lambda: Aircraft((0, 0), (100, 0), True), "radius: expected a number"),
+        (lambda: Aircraft(("0", 0), (100, 0), 5), "position"),
+        (lambda: Aircraft((True, 0), (100, 0), 5), "position"),
+        (lambda: Aircraft((0, 0), (100, 0), 5, acceleration=(b"1", 0)), "acceleration"),
+        (lambda: Aircraft((10**400, 0), (100, 0), 5), "position"),
+        (lambda: Limits(v_max="200"), "v_max: expected a number"),
+        (lambda: Limits(a_max=1 + 2j), "a_max: expected a number"),
+        (lambda: scenarios.thesis("5.1", 1).replace(horizon="300"), "horizon: expected a number"),
+    ],
+)
+def test_library_validators_take_numbers_only(build, match) -> None:
+    with pytest.raises(ScenarioError, match=re.escape(match)):
+        build()
+
+
+def test_numpy_numbers_are_numbers() -> None:
+    import numpy as np
+
+    ac = Aircraft(np.array([1.0, 2.0]), (np.float32(100), np.int64(0)), np.float64(5))
+    assert ac.radius == 5.0 and ac.velocity == (100.0, 0.0)
+    assert Limits(v_max=np.array(200.0)).v_max == 200.0
+
+
+def test_trajectory_input_errors_name_the_field() -> None:
+    from ptcot_opt.kinematics import Trajectory
+
+    with pytest.raises(ScenarioError, match="^t: expected numbers"):
+        Trajectory(t=["a", "b"], p=[[0, 0]], v=[[1, 0]], a=[[0, 0]])
+    with pytest.raises(ScenarioError, match="^t: expected numbers"):
+        Trajectory(t=["0", "1"], p=[[0, 0]], v=[[1, 0]], a=[[0, 0]])
+    with pytest.raises(ScenarioError, match="^name: expected a string"):
+        Trajectory(t=[0, 1], p=[[0, 0]], v=[[1, 0]], a=[[0, 0]], name=3)
+    tr = Trajectory(t=[0, math.inf], p=[[0, 0]], v=[[1, 0]], a=[[0, 0]])
+    for bad in ("x", ["1"], [True], None):
+        with pytest.raises(ScenarioError, match="^t: expected numbers"):
+            tr.position(bad)
+    with pytest.raises(ScenarioError, match="^t: expected numbers"):
+        tr.velocity("x")
+    assert tr.position(3).tolist() == [3.0, 0.0]
+
+
+def test_non_utf8_and_bom_files(tmp_path: Path) -> None:
+    f = tmp_path / "latin1.toml"
+    f.write_bytes(GOOD.replace("UAV", "UAVé").encode("latin-1"))
+    with pytest.raises(
+        ScenarioError, match=r"latin1.toml: not a UTF-8 text file \(byte \d+ is 0xe9\)"
+    ):
+        scenarios.load_toml(f)
+    f = tmp_path / "bom.toml"
+    f.write_text("\ufeff" + GOOD, encoding="utf-8")
+    assert scenarios.load_toml(f).name == "crossing"
+    with pytest.raises(ScenarioError, match="is a directory"):
+        scenarios.load_toml(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        ("horizon = 300", 'horizon = "300"', "horizon: expected a number, got '300'"),
+        ("radius = 1000\n", 'radius = "5"\n', "aircraft[0].radius: expected a number, got '5'"),
+        ("speed = 100", 'speed = "100"', "aircraft[1].speed: expected a number"),
+        ("horizon = 300", "horizon = 1e10", "horizon: must be at most 1e+09 s"),
+        ('name = "UAV"', "name = 7", "aircraft[0].name: expected a string, got 7"),
+    ],
+)
+def test_scenario_numbers_only(tmp_path: Path, old: str, new: str, match: str) -> None:
+    assert old in GOOD
+    f = tmp_path / "bad.toml"
+    f.write_text(GOOD.replace(old, new, 1))
+    with pytest.raises(ScenarioError, match=re.escape(match)):
+        scenarios.load_toml(f)
+
+
+def test_max_heading_change_deg_is_checked_in_degrees() -> None:
+    base = scenarios.thesis("5.1", 1)
+    data = tomllib.loads(scenarios.dump_toml(base))
+    data["limits"]["max_heading_change_deg"] = 400
+    with pytest.raises(
+        ScenarioError, match=r"^limits\.max_heading_change_deg: must be <= 180, got 400$"
+    ):
+        scenarios.encounter_from_dict(data)
+    data["limits"]["max_heading_change_deg"] = 180
+    assert scenarios.encounter_from_dict(data).limits.max_heading_change == pytest.approx(math.pi)
+
+
+def test_load_suite_reports_a_missing_daa_file_before_the_radius(tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="cannot read"):
+        scenarios.load_suite(tmp_path / "missing.daa")
+    (tmp_path / "notes.txt").write_text("x")
+    with pytest.raises(ScenarioError, match="not a .toml or .daa file"):
+        scenarios.load_suite(tmp_path / "notes.txt")

@@ -133,6 +133,10 @@ def test_limits_override():
         ({"n": 2, "miss_fraction": (0.0, 1.5)}, "miss_fraction:"),
         ({"n": 2, "accel_along": -1.0}, "accel_along:"),
         ({"n": 2, "limits": "fast"}, "limits:"),
+        ({"n": 2, "own_speed": ("50", "200")}, "own_speed: expected a .* pair of numbers"),
+        ({"n": 2, "own_speed": (50.0, math.nan)}, "own_speed:"),
+        ({"n": 2, "own_speed": 5.0}, "own_speed: expected a"),
+        ({"n": 2, "horizon": "300"}, "horizon: expected a number"),
     ],
 )
 def test_bad_arguments_name_the_field(kwargs, match):

@@ -2,11 +2,16 @@
 
 Each helper raises :class:`~ptcot_opt.exceptions.ScenarioError` naming the field and the bad
 value. They never use ``assert`` (which ``python -O`` strips).
+
+A number is an ``int``, a ``float`` or a numpy number (or any other real number type):
+strings (``"5"``), bytes and booleans are rejected, even where ``float()`` would parse them,
+so a scenario file's ``radius = "5"`` is an error and not a silent conversion.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import numpy as np
@@ -22,13 +27,22 @@ def _short(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def _not_a_number(value: Any) -> bool:
+    """Strings, bytes, booleans and non-real objects are not numbers here."""
+    return isinstance(value, (str, bytes, bytearray, bool, np.bool_)) or not isinstance(
+        value, (numbers.Real, np.number)
+    )
+
+
 def finite_float(value: Any, field: str) -> float:
     """Return ``value`` as a finite float, or raise naming ``field``."""
-    if isinstance(value, bool):
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if _not_a_number(value) or isinstance(value, np.complexfloating):
         raise ScenarioError(f"{field}: expected a number, got {_short(value)}")
     try:
         out = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ScenarioError(f"{field}: expected a number, got {_short(value)}") from None
     if not math.isfinite(out):
         raise ScenarioError(f"{field}: must be finite, got {out}")
@@ -51,11 +65,49 @@ def nonnegative_float(value: Any, field: str) -> float:
     return out
 
 
+def _has_non_number(items: list[Any] | tuple[Any, ...]) -> bool:
+    """A string or boolean anywhere in nested lists (numpy would coerce ``[True, 2]``)."""
+    for x in items:
+        if isinstance(x, (list, tuple)):
+            if _has_non_number(x):
+                return True
+        elif isinstance(x, (str, bytes, bytearray, bool, np.bool_)):
+            return True
+    return False
+
+
+def numbers_array(value: Any, field: str) -> FloatArray:
+    """``value`` as a float array of any shape; non-finite entries are kept (the caller checks).
+
+    Strings, booleans and other non-numbers are rejected, as in :func:`finite_float`.
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":  # the common, fast case
+        return np.asarray(value, dtype=float)
+    if type(value) is float:
+        return np.asarray(value)
+    if isinstance(value, (list, tuple)) and _has_non_number(value):
+        raise ScenarioError(f"{field}: expected numbers, got {_short(value)}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{field}: expected numbers, got {_short(value)}") from None
+    kind = raw.dtype.kind
+    if kind == "O":
+        if any(_not_a_number(x) for x in raw.ravel()):
+            raise ScenarioError(f"{field}: expected numbers, got {_short(value)}")
+    elif kind not in "iuf":
+        raise ScenarioError(f"{field}: expected numbers, got {_short(value)}")
+    try:
+        return np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ScenarioError(f"{field}: expected numbers, got {_short(value)}") from None
+
+
 def vec2(value: Any, field: str) -> tuple[float, float]:
     """A finite 2-vector as a tuple of floats."""
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+        arr = numbers_array(value, field)
+    except ScenarioError:
         raise ScenarioError(
             f"{field}: expected a 2-vector of numbers, got {_short(value)}"
         ) from None
@@ -69,8 +121,8 @@ def vec2(value: Any, field: str) -> tuple[float, float]:
 def array(value: Any, field: str, shape: tuple[int | None, ...]) -> FloatArray:
     """A finite float array whose shape matches ``shape`` (None is any length)."""
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+        arr = numbers_array(value, field)
+    except ScenarioError:
         raise ScenarioError(f"{field}: expected an array of numbers, got {_short(value)}") from None
     if arr.ndim != len(shape) or any(
         want is not None and got != want for got, want in zip(arr.shape, shape, strict=True)
@@ -86,3 +138,24 @@ def array(value: Any, field: str, shape: tuple[int | None, ...]) -> FloatArray:
 def horizon(value: Any, field: str = "horizon") -> float:
     """A planning or detection horizon: finite and > 0 seconds."""
     return positive_float(value, field)
+
+
+# Physical sanity bounds of the scenario readers (TOML and .daa files, the CLI): generous for
+# any aircraft encounter, and small enough that squares and fourth powers of the inputs (the
+# PTCOT polynomial's coefficients) stay far from floating-point overflow.
+MAX_DISTANCE = 1e9
+"""Largest coordinate, radius, goal or margin (m) a scenario file may give."""
+MAX_SPEED = 1e5
+"""Largest speed or speed limit (m/s) a scenario file may give."""
+MAX_ACCELERATION = 1e4
+"""Largest acceleration or acceleration limit (m/s²) a scenario file may give."""
+MAX_HORIZON = 1e9
+"""Longest horizon or reaction time (s) a scenario file may give."""
+
+
+def at_most(value: Any, cap: float, field: str, unit: str) -> None:
+    """Raise naming ``field`` when a number (or the norm of a vector) exceeds ``cap``."""
+    size = float(np.hypot(*value)) if isinstance(value, tuple) else abs(float(value))
+    if size > cap:
+        what = "magnitude " if isinstance(value, tuple) else ""
+        raise ScenarioError(f"{field}: {what}must be at most {cap:g} {unit}, got {size:.3g}")

@@ -21,6 +21,9 @@ The encounter is the **first time step** (the rows whose time equals the first r
 first row is the own aircraft, the others are traffic. Time is shifted so that this step is
 t = 0. The encounter is horizontal: altitudes and vertical speeds are read (and their units
 checked) but not used. A ``.daa`` file carries no protective radius: pass ``radius``.
+Values beyond physical sanity bounds (:data:`~ptcot_opt._validation.MAX_DISTANCE` and the
+like: 10⁶ km, 10⁵ m/s, 10⁴ m/s²) are errors naming the file and line, and so is geodetic
+traffic farther than :data:`MAX_GEODETIC_RANGE` (2000 km) from the ownship.
 
 Geodetic files are projected to a local plane (x east, y north, metres) centred on the
 ownship: ``projection="aeqd"`` (default) is pyproj's azimuthal equidistant projection on WGS84
@@ -49,6 +52,9 @@ from .planning import Encounter, Limits
 __all__ = ["daa_encounters", "dump_daa", "load_daa", "read_daa_table"]
 
 EARTH_RADIUS = 6_371_008.8  # mean Earth radius (m), IUGG
+MAX_GEODETIC_RANGE = 2_000_000.0
+"""Farthest traffic (m, from the ownship) of a geodetic file: the plane's scale error across
+the line of sight is below 1.7 % there (``c / sin c - 1`` for ``c`` = range / Earth radius)."""
 
 # --------------------------------------------------------------------------- units
 _LENGTH = {"m": 1.0, "km": 1000.0, "ft": 0.3048, "nmi": 1852.0, "nm": 1852.0, "mi": 1609.344}
@@ -148,11 +154,15 @@ def read_daa_table(path: str | Path) -> DaaTable:
     """Parse a ``.daa`` file into SI columns. Errors name the file, line and column."""
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")
+    except IsADirectoryError:
+        raise ScenarioError(f"{p}: is a directory, not a .daa file") from None
     except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read .daa file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{p}: not a text file") from None
+        raise ScenarioError(f"{p}: cannot read .daa file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{p}: not a UTF-8 text file (byte {exc.start} is {exc.object[exc.start]:#04x})"
+        ) from None
     rows: list[tuple[int, list[str]]] = []
     for k, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
@@ -404,6 +414,9 @@ def daa_encounters(
         r_own if intruder_radius is None else val.positive_float(intruder_radius, "intruder_radius")
     )
     H = val.horizon(horizon)
+    val.at_most(r_own, val.MAX_DISTANCE, "radius", "m")
+    val.at_most(r_int, val.MAX_DISTANCE, "intruder_radius", "m")
+    val.at_most(H, val.MAX_HORIZON, "horizon", "s")
     if limits is not None and not isinstance(limits, Limits):
         raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
     table = read_daa_table(path)
@@ -419,6 +432,17 @@ def daa_encounters(
         dup = next(n for n in names if names.count(n) > 1)
         raise ScenarioError(f"{table.path}: aircraft {dup!r} appears twice in the first time step")
     pos, vel, acc = _states(table, rows, projection)
+    for k, row in enumerate(rows):
+        where = f"{table.path}:{table.lines[row]}"
+        if table.geodetic and k > 0 and float(np.hypot(*pos[k])) > MAX_GEODETIC_RANGE:
+            raise ScenarioError(
+                f"{where}: {table.names[row]!r} is {np.hypot(*pos[k]) / 1000.0:.0f} km from "
+                f"the ownship; a geodetic .daa encounter is projected on a plane around the "
+                f"ownship, which holds within {MAX_GEODETIC_RANGE / 1000.0:.0f} km"
+            )
+        val.at_most(tuple(pos[k]), val.MAX_DISTANCE, f"{where}: position", "m")
+        val.at_most(tuple(vel[k]), val.MAX_SPEED, f"{where}: velocity", "m/s")
+        val.at_most(tuple(acc[k]), val.MAX_ACCELERATION, f"{where}: acceleration", "m/s²")
     out = []
     try:
         own = Aircraft(tuple(pos[0]), tuple(vel[0]), r_own, tuple(acc[0]), name=names[0])

@@ -236,7 +236,7 @@ class Segment:
 
 
 def _as_times(t: ArrayLike) -> tuple[FloatArray, bool]:
-    arr = np.asarray(t, dtype=float)
+    arr = val.numbers_array(t, "t")
     scalar = arr.ndim == 0
     arr = np.atleast_1d(arr)
     if arr.ndim != 1:
@@ -268,9 +268,11 @@ class Trajectory:
     name: str = field(default="")
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.t, dtype=float)
+        t = val.numbers_array(self.t, "t")
         if t.ndim != 1 or t.size < 2:
             raise ScenarioError("t: a trajectory needs at least one segment (two breakpoints)")
+        if not isinstance(self.name, str):
+            raise ScenarioError(f"name: expected a string, got {self.name!r}")
         k = t.size - 1
         p = val.array(self.p, "p", (k, 2))
         v = val.array(self.v, "v", (k, 2))

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from . import _validation as val
-from .daa import daa_encounters, dump_daa, load_daa
+from .daa import daa_encounters, dump_daa, load_daa, read_daa_table
 from .exceptions import ScenarioError
 from .kinematics import Aircraft, velocity_from_heading, velocity_from_track
 from .planning import Encounter, Limits
@@ -164,7 +164,7 @@ def _aircraft_from_dict(d: Mapping[str, Any], where: str) -> Aircraft:
     for req in ("position", "radius"):
         if req not in d:
             raise ScenarioError(f"{where}.{req}: missing")
-    name = str(d.get("name", ""))
+    name = _name(d.get("name", ""), f"{where}.name")
     position = val.vec2(d["position"], f"{where}.position")
     if "velocity" in d:
         if any(k in d for k in ("speed", "heading_deg", "track_deg")):
@@ -188,6 +188,13 @@ def _aircraft_from_dict(d: Mapping[str, Any], where: str) -> Aircraft:
         raise ScenarioError(f"{where}.velocity: missing (or give speed + heading_deg)")
     acceleration = val.vec2(d.get("acceleration", (0.0, 0.0)), f"{where}.acceleration")
     radius = val.positive_float(d["radius"], f"{where}.radius")
+    for field, value, cap, unit in (
+        ("position", position, val.MAX_DISTANCE, "m"),
+        ("velocity" if "velocity" in d else "speed", velocity, val.MAX_SPEED, "m/s"),
+        ("acceleration", acceleration, val.MAX_ACCELERATION, "m/s²"),
+        ("radius", radius, val.MAX_DISTANCE, "m"),
+    ):
+        val.at_most(value, cap, f"{where}.{field}", unit)
     return Aircraft(position, velocity, radius, acceleration, name)
 
 
@@ -231,17 +238,37 @@ def _limits_from_dict(d: Mapping[str, Any]) -> Limits:
     elif "instantaneous_turns" in d and d["instantaneous_turns"] is not False:
         raise ScenarioError("limits.instantaneous_turns: expected true or false")
     if "max_heading_change_deg" in d:
-        kw["max_heading_change"] = math.radians(
-            val.positive_float(d["max_heading_change_deg"], "limits.max_heading_change_deg")
-        )
+        deg = val.positive_float(d["max_heading_change_deg"], "limits.max_heading_change_deg")
+        if deg > 180.0:
+            raise ScenarioError(f"limits.max_heading_change_deg: must be <= 180, got {deg:g}")
+        kw["max_heading_change"] = math.radians(deg)
     try:
-        return Limits(**kw)
+        limits = Limits(**kw)
     except ScenarioError as exc:
         raise ScenarioError(f"limits.{exc}") from None
+    for field, cap, unit in (
+        ("v_min", val.MAX_SPEED, "m/s"),
+        ("v_max", val.MAX_SPEED, "m/s"),
+        ("a_max", val.MAX_ACCELERATION, "m/s²"),
+        ("margin", val.MAX_DISTANCE, "m"),
+        ("reaction_time", val.MAX_HORIZON, "s"),
+    ):
+        value = getattr(limits, field)
+        if value is not None:
+            val.at_most(value, cap, f"limits.{field}", unit)
+    return limits
+
+
+def _name(value: Any, field: str) -> str:
+    if not isinstance(value, str):
+        raise ScenarioError(f"{field}: expected a string, got {value!r}")
+    return value
 
 
 def encounter_from_dict(data: Mapping[str, Any], name: str = "") -> Encounter:
     """Build an Encounter from the scenario-file structure (see README, "Scenario files")."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError(f"scenario: expected a table of fields, got {type(data).__name__}")
     known = {"name", "horizon", "aircraft", "limits", "goal", "intruder_goal"}
     extra = sorted(set(data) - known)
     if extra:
@@ -251,6 +278,7 @@ def encounter_from_dict(data: Mapping[str, Any], name: str = "") -> Encounter:
     if "horizon" not in data:
         raise ScenarioError("horizon: missing (seconds)")
     horizon = val.horizon(data["horizon"])
+    val.at_most(horizon, val.MAX_HORIZON, "horizon", "s")
     acs = data.get("aircraft")
     if not isinstance(acs, list) or len(acs) < 2:
         raise ScenarioError("aircraft: need at least two [[aircraft]] tables (own first)")
@@ -263,24 +291,41 @@ def encounter_from_dict(data: Mapping[str, Any], name: str = "") -> Encounter:
     limits = _limits_from_dict(data["limits"]) if "limits" in data else Limits()
     goal = val.vec2(data["goal"], "goal") if "goal" in data else None
     igoal = val.vec2(data["intruder_goal"], "intruder_goal") if "intruder_goal" in data else None
+    for field, point in (("goal", goal), ("intruder_goal", igoal)):
+        if point is not None:
+            val.at_most(point, val.MAX_DISTANCE, field, "m")
     return Encounter(
         own,
         intruder,
         horizon,
         limits,
-        name=str(data.get("name", name)),
+        name=_name(data.get("name", name), "name"),
         goal=goal,
         intruder_goal=igoal,
     )
 
 
 def load_toml(path: str | Path) -> Encounter:
-    """Read a scenario TOML file. Errors name the field (and the line, for syntax errors)."""
+    """Read a scenario TOML file. Errors name the field (and the line, for syntax errors).
+
+    The file is UTF-8 (a byte-order mark is allowed). Numbers must be TOML numbers (``radius =
+    "5"`` is an error), names strings, and values within the sanity bounds of
+    :mod:`ptcot_opt._validation` (coordinates, radii, goals and margins up to 10⁹ m, speeds up
+    to 10⁵ m/s, accelerations up to 10⁴ m/s², horizons and reaction times up to 10⁹ s);
+    ``max_heading_change_deg`` is in (0, 180].
+    """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = p.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is allowed
+    except IsADirectoryError:
+        raise ScenarioError(f"{p}: is a directory, not a scenario file") from None
     except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read scenario file ({exc.strerror})") from None
+        raise ScenarioError(f"{p}: cannot read scenario file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"{p}: not a UTF-8 text file (byte {exc.start} is {exc.object[exc.start]:#04x}); "
+            "scenario files are TOML, which is UTF-8"
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -346,19 +391,29 @@ def load_suite(
     p = Path(s)
 
     def one(f: Path) -> list[Encounter]:
-        if f.suffix == ".toml":
+        if f.suffix.lower() == ".toml":
             return [load_toml(f)]
         if radius is None:
-            raise ScenarioError(f"radius: {f} is a .daa file, which carries no radius; pass one")
+            read_daa_table(f)  # a missing or malformed file: the reader's error comes first
+            raise ScenarioError(
+                f"radius: {f} is a .daa file, which carries no radius; pass one (--radius)"
+            )
         return daa_encounters(f, radius=radius, **daa_options)
 
     if p.is_dir():
-        files = sorted(f for f in p.iterdir() if f.suffix in (".toml", ".daa") and f.is_file())
+        try:
+            files = sorted(
+                f for f in p.iterdir() if f.suffix.lower() in (".toml", ".daa") and f.is_file()
+            )
+        except OSError as exc:
+            raise ScenarioError(f"{p}: cannot list directory ({exc.strerror or exc})") from None
         if not files:
             raise ScenarioError(f"{p}: directory holds no *.toml or *.daa scenario files")
         return [e for f in files for e in one(f)]
-    if p.suffix in (".toml", ".daa"):
-        return one(p)  # a missing file gets the reader's "cannot read" error
+    if p.suffix.lower() in (".toml", ".daa"):
+        return one(p)
+    if p.exists():
+        raise ScenarioError(f"suite: {s!r} is not a .toml or .daa file, nor a directory of them")
     raise ScenarioError(
         f"suite: unknown suite or path {s!r} (try 'thesis', or a .toml/.daa file or directory)"
     )

@@ -64,10 +64,12 @@ def random_limits(own_speed: float) -> Limits:
 
 def _range(value: tuple[float, float], field: str, *, lo: float = 0.0) -> tuple[float, float]:
     try:
-        a, b = (float(x) for x in value)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{field}: expected a (low, high) pair, got {value!r}") from None
-    if not (math.isfinite(a) and math.isfinite(b)) or a < lo or b < a:
+        a, b = (val.finite_float(x, field) for x in value)
+    except (TypeError, ValueError):  # ScenarioError is a ValueError
+        raise ScenarioError(
+            f"{field}: expected a (low, high) pair of numbers, got {value!r}"
+        ) from None
+    if a < lo or b < a:
         raise ScenarioError(f"{field}: need {lo} <= low <= high (finite), got ({a}, {b})")
     return a, b
 
