@@ -200,3 +200,47 @@ def test_cli(tmp_path, capsys):
     assert "radius" in capsys.readouterr().err
     rc = main(["bench", "--suite", str(daa), "--radius", "1000", "--methods", "thesis-position"])
     assert rc == 0
+
+
+class Delegates:
+    """Re-labels thesis-position's certified plan with a fixed status (not-found keeps the
+    nominal path): the campaign must count by status, whoever returns which."""
+
+    options: dict = {}
+
+    def __init__(self, name, status):
+        self.name, self.status = name, status
+
+    def plan(self, encounter, limits, **options):
+        from ptcot_opt import avoid
+
+        traj = (
+            encounter.nominal()
+            if self.status is Status.NOT_FOUND
+            else avoid(encounter, "thesis-position", limits=limits).trajectory
+        )
+        return Plan(self.status, "by design", traj, NoManoeuvre(reason="test"), None)
+
+
+def test_locally_optimal_counts_as_success_and_not_found_does_not(tmp_path, capsys):
+    names = {"test-local": Status.LOCALLY_OPTIMAL, "test-lost": Status.NOT_FOUND}
+    for name, status in names.items():
+        register_method(name, Delegates(name, status))
+    try:
+        res = run_campaign(random_suite(2, seed=3), list(names))
+    finally:
+        for name in names:
+            _REGISTRY.pop(name, None)
+            _LOADED.pop(name, None)
+    local, lost = res.summary["test-local"], res.summary["test-lost"]
+    assert local["statuses"] == {"locally-optimal": 2} and local["success_rate"] == 1.0
+    assert lost["statuses"] == {"not-found": 2} and lost["success_rate"] == 0.0
+    assert lost["false_safe"] == 0
+    res.write(tmp_path)
+    saved = json.loads((tmp_path / "summary.json").read_text())["methods"]
+    assert saved["test-local"]["statuses"] == {"locally-optimal": 2}
+    assert saved["test-lost"]["statuses"] == {"not-found": 2}
+    lines = res.table().splitlines()
+    assert lines[0].endswith("statuses")
+    assert next(ln for ln in lines if ln.startswith("test-local")).endswith("locally-optimal 2")
+    assert next(ln for ln in lines if ln.startswith("test-lost")).endswith("not-found 2")

@@ -230,7 +230,7 @@ def test_load_results_errors(tmp_path):
     with pytest.raises(ScenarioError, match="format"):
         load_results(tmp_path)
     (tmp_path / "plans.json").write_text("{not json")
-    with pytest.raises(ScenarioError, match="cannot read"):
+    with pytest.raises(ScenarioError, match="plans.json' is not valid JSON"):
         load_results(tmp_path)
 
 
@@ -250,3 +250,124 @@ def test_thesis_suite_every_available_method_has_no_false_safe():
     for m, row in tab.summary().items():
         assert row["false_safe"] == 0, m
         assert row["crosscheck_failures"] == 0, m
+
+
+class _Returns:
+    """Returns a fixed status with a given trajectory (the harness must not care who says it)."""
+
+    options: dict[str, Any] = {}
+
+    def __init__(self, name: str, status: Status, trajectory: Any) -> None:
+        self.name, self.status, self.trajectory = name, status, trajectory
+
+    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+        return Plan(self.status, f"{self.status.value} by design", self.trajectory(encounter),
+                    NoManoeuvre(), None)  # fmt: skip
+
+
+def _safe_path(encounter: Encounter) -> Any:
+    from ptcot_opt import avoid
+
+    return avoid(encounter, "thesis-position").trajectory
+
+
+def test_locally_optimal_is_a_success_and_not_found_is_not(tmp_path):
+    encs = [scenarios.thesis("5.1", 1), scenarios.thesis("5.1", 3)]
+    methods = [
+        _Returns("local", Status.LOCALLY_OPTIMAL, _safe_path),
+        _Returns("global", Status.OPTIMAL, _safe_path),
+        _Returns("lost", Status.NOT_FOUND, lambda e: e.nominal()),
+    ]
+    tab = compare(encs, methods)
+    by = {r["method"]: r for r in tab.records}
+    assert by["local"]["status"] == "locally-optimal" and by["local"]["safe"] is True
+    assert by["lost"]["status"] == "not-found" and by["lost"]["safe"] is False
+    assert harness.is_success(by["local"]) and not harness.is_success(by["lost"])
+    s = tab.summary()
+    assert s["local"]["statuses"] == {"locally-optimal": 2}
+    assert s["local"]["successes"] == 2 and s["local"]["success_rate"] == 1.0
+    assert s["global"]["statuses"] == {"optimal": 2} and s["global"]["success_rate"] == 1.0
+    assert s["lost"]["statuses"] == {"not-found": 2}
+    assert s["lost"]["successes"] == 0 and s["lost"]["success_rate"] == 0.0
+    # not-found flies the nominal path into the conflict: a violation, not a false safe
+    assert s["lost"]["violations"] == 2 and s["lost"]["false_safe"] == 0
+    # a locally-optimal plan has ratios like any certified plan; a not-found one has none
+    assert by["local"]["cross_track_ratio"] is None  # no thesis-position in this table
+    again = harness.summarise(tab.records, reference="global")
+    assert again["local"]["ratios"]["cross_track_ratio"]["median"] == pytest.approx(1.0)
+    assert again["lost"]["ratios"]["cross_track_ratio"]["n"] == 0
+    # the counts by status are in summary.json, optimal and locally-optimal apart
+    tab.write(tmp_path)
+    saved = json.loads((tmp_path / "summary.json").read_text())["methods"]
+    assert saved["local"]["statuses"] == {"locally-optimal": 2}
+    assert saved["global"]["statuses"] == {"optimal": 2}
+    assert saved["lost"]["statuses"] == {"not-found": 2} and saved["lost"]["successes"] == 0
+    # ... and in the printed summary table, one row per status
+    text = format_comparison(tab)
+    rows = {line.split()[0]: line.split()[1:] for line in text.splitlines()
+            if line.startswith("  ")}  # fmt: skip
+    assert rows["locally-optimal"] == ["2", "0", "0"]
+    assert rows["optimal"] == ["0", "2", "0"]
+    assert rows["not-found"] == ["0", "0", "2"]
+
+
+def test_status_counts_follow_the_status_order():
+    recs = [{"status": s} for s in ("not-found", "optimal", "locally-optimal", "optimal", "x")]
+    assert list(harness.status_counts(recs).items()) == [
+        ("optimal", 2), ("locally-optimal", 1), ("not-found", 1), ("x", 1)
+    ]  # fmt: skip
+    # a record that says safe with a status that does not claim safety is no success
+    assert not harness.is_success({"status": "not-found", "safe": True})
+    assert harness.is_success({"status": "no-conflict", "safe": True})
+
+
+def test_compare_refuses_a_sampling_grid_too_fine_before_planning():
+    enc = scenarios.thesis("5.1", 1).replace(horizon=1e9)
+    calls = []
+
+    class _Counts(_Raises):
+        def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+            calls.append(1)
+            raise RuntimeError("not reached")
+
+    with pytest.raises(ScenarioError, match=r"sample_dt: .*\(at most 1,000,000\)"):
+        compare([enc], [_Counts(RuntimeError())])
+    assert calls == []
+
+
+def test_load_results_rejects_malformed_entries(small, tmp_path):
+    small.write(tmp_path)
+    plans = json.loads((tmp_path / "plans.json").read_text())
+    records = json.loads((tmp_path / "results.json").read_text())
+
+    def broken(plans_doc: Any, records_doc: Any, match: str) -> None:
+        (tmp_path / "plans.json").write_text(json.dumps(plans_doc))
+        (tmp_path / "results.json").write_text(json.dumps(records_doc))
+        with pytest.raises(ScenarioError, match=match):
+            load_results(tmp_path)
+
+    broken(plans, [1], r"results.json\[0\]: expected an object")
+    broken(plans, [{"encounter": "x"}], r"results.json\[0\].method: missing")
+    broken(plans, [], "holds no records")
+    broken([], records, "plans.json: expected an object")
+    broken({**plans, "encounters": 5}, records, "plans.json encounters: expected a list")
+    broken({**plans, "encounters": [{"name": "x", "toml": 5}]}, records, r"toml: missing")
+    broken({**plans, "plans": [5]}, records, r"plans.json plans\[0\]: expected an object")
+    bad = json.loads(json.dumps(plans))
+    del bad["plans"][0]["method"]
+    broken(bad, records, r"plans\[0\].method: missing")
+    bad = json.loads(json.dumps(plans))
+    bad["plans"][0]["stats"] = "x"
+    broken(bad, records, "malformed plan record")
+    (tmp_path / "plans.json").write_bytes(b"\xff")
+    with pytest.raises(ScenarioError, match="plans.json' is not"):
+        load_results(tmp_path)
+
+
+def test_a_rejected_option_value_is_bad_input_not_a_status():
+    enc = scenarios.thesis("5.1", 1)
+    with pytest.raises(FormulationError, match="^thesis-position: step: expected a number"):
+        run_one(enc, "thesis-position", options={"step": "abc"})
+    # an error naming an option the caller did not give stays a status of this run
+    rec, _ = run_one(enc, _Raises(ScenarioError("dt: too many steps for this horizon")))
+    assert rec["status"] == "solver-error" and "too many steps" in rec["message"]

@@ -266,3 +266,24 @@ def test_a_velocity_change_at_t0_is_an_instantaneous_turn_and_impulse() -> None:
     assert m["velocity_jumps"] == 1
     assert m["impulse_dv"] == pytest.approx(2 * V * math.sin(math.radians(10)))
     assert m["within_limits"] is False
+
+
+def test_the_sampling_grid_is_capped():
+    """A 1e9 s horizon at 0.05 s used to allocate 2e10 samples (MemoryError): now an error
+    naming sample_dt and the smallest step allowed, before any allocation."""
+    enc = scenarios.thesis("5.1", 1)
+    plan = avoid(enc, "thesis-position")
+    long = enc.replace(horizon=1e9)
+    with pytest.raises(ScenarioError, match=r"^sample_dt: 0.05 s over T5.1-c1's 1e\+09 s horizon"):
+        plan_metrics(long, plan)
+    with pytest.raises(ScenarioError, match=r"use sample_dt >= 1e\+03"):
+        sampled_separation(long, plan.trajectory)
+    with pytest.raises(ScenarioError, match="sample_dt"):
+        plan_metrics(enc, plan, sample_dt=1e-9)
+    for bad in (math.nan, math.inf, -1.0, "0.05", True):
+        with pytest.raises(ScenarioError, match="sample_dt: expected a positive number"):
+            metrics_mod.check_sampling(enc, bad)
+    # at the cap it still runs (and a coarse step is fine)
+    dt = enc.horizon / (metrics_mod.MAX_SAMPLES - 1)
+    assert metrics_mod.check_sampling(enc, dt) == dt
+    assert plan_metrics(long, plan, sample_dt=1e4)["certified"] is True

@@ -58,6 +58,8 @@ from ..planning import Encounter, Limits, available_methods, check_options, get_
 from ..suites import random_suite
 from .harness import REFERENCES, Record, run_one, summarise
 from .machine import machine_info
+from .metrics import check_sampling
+from .tables import status_text
 
 __all__ = [
     "TIMING_FIELDS",
@@ -289,6 +291,8 @@ def run_campaign(
     if len(set(labels)) != len(labels):
         dup = next(n for n in labels if labels.count(n) > 1)
         raise ScenarioError(f"methods: {dup!r} given twice")
+    for e in encs:  # before any work: a sampling grid too fine for a horizon fails now
+        sample_dt = check_sampling(e, sample_dt)
     method_specs = tuple(specs)
     tasks: list[Task] = [(i, e, method_specs, limits, float(sample_dt)) for i, e in enumerate(encs)]
     bar = _progress_bar(len(tasks) * len(specs), progress)
@@ -361,7 +365,7 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
     head = (
         f"{'method':<28} {'n':>5} {'success':>8} {'viol.':>6} {'false_safe':>10} "
         f"{'xtrack/tp':>9} {'path/tp':>8} {'dv/ts':>6} {'solve p50':>10} {'p95':>8} "
-        f"{'total p50':>10} {'p95':>8}"
+        f"{'total p50':>10} {'p95':>8}  statuses"
     )
     lines = [head, "-" * len(head)]
     for m, s in summary.items():
@@ -373,7 +377,8 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
             f"{_fmt(r['path_length_ratio']['median']):>8} "
             f"{_fmt(r['speed_change_ratio']['median']):>6} "
             f"{_fmt(tp['solve_time']['p50']):>10} {_fmt(tp['solve_time']['p95']):>8} "
-            f"{_fmt(tp['total_time']['p50']):>10} {_fmt(tp['total_time']['p95']):>8}"
+            f"{_fmt(tp['total_time']['p50']):>10} {_fmt(tp['total_time']['p95']):>8}  "
+            f"{status_text(s['statuses'])}"
         )
     mach = meta.get("machine", {})
     where = (
@@ -396,8 +401,10 @@ def run_cli(args: argparse.Namespace) -> int:
     certificate disagrees with the sampling check: both would be bugs.
     """
     encs, desc = load_campaign_suite(args.suite, n=args.n, seed=args.seed, radius=args.radius)
-    say: Callable[[str], None] = lambda msg: print(f"... {msg}", file=sys.stderr, flush=True)  # noqa: E731
     methods = args.methods
+    for m in methods or ():
+        parse_method(m)  # an unknown method or option fails before any output
+    say: Callable[[str], None] = lambda msg: print(f"... {msg}", file=sys.stderr, flush=True)  # noqa: E731
     say(
         f"{len(encs)} encounters × {len(methods) if methods else len(available_methods())} "
         f"methods ({'Dask ' + args.scheduler if args.scheduler else f'{args.workers} worker(s)'})"

@@ -27,10 +27,13 @@ None); non-finite floats are None.
 
 Summaries
 ---------
-Per method: ``n``; ``statuses`` (counts); ``success_rate`` (fraction certified safe,
-no-conflict included); ``violations`` (flown plans of *any* status whose sampled separation
-falls below ``rU + rT``: the metric ``violates``); ``false_safe`` (plans whose status claims
-safety, i.e. optimal, feasible or no-conflict, that violate: must be 0);
+Per method: ``n``; ``statuses`` (the count of each status that occurs, in the order of
+:class:`~ptcot_opt.Status`: ``optimal`` and ``locally-optimal`` apart); ``successes`` and
+``success_rate`` (plans certified safe: a safe status, i.e. optimal, locally-optimal, feasible
+or no-conflict, with an ``ok`` certificate; ``not-found``, ``infeasible``, ``uncertified`` and
+``solver-error`` are not successes); ``violations`` (flown plans of *any* status whose sampled
+separation falls below ``rU + rT``: the metric ``violates``); ``false_safe`` (plans whose
+status claims safety that violate: must be 0);
 ``crosscheck_failures`` (certificate and sampling disagree: must be 0); ``instantaneous`` (plans
 with instantaneous turns); ``metrics``: per numeric metric ``{n, median, p10, p90, min,
 max}`` over the certified-safe plans; ``ratios``: the same for each ratio; ``time``: median,
@@ -62,7 +65,7 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import BackendNotFound, PtcotError, ScenarioError
+from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
 from ..kinematics import Trajectory
 from ..planning import (
     Encounter,
@@ -81,18 +84,21 @@ from ..planning import (
 )
 from ..scenarios import dump_toml, encounter_from_dict
 from .machine import machine_info
-from .metrics import METRICS, plan_metrics
+from .metrics import METRICS, check_sampling, plan_metrics
 
 __all__ = [
     "RATIOS",
     "REFERENCES",
+    "STATUS_ORDER",
     "ComparisonTable",
     "SavedManoeuvre",
     "compare",
+    "is_success",
     "load_results",
     "plan_from_dict",
     "plan_to_dict",
     "run_one",
+    "status_counts",
     "summarise",
 ]
 
@@ -135,9 +141,11 @@ def run_one(
     """Plan ``encounter`` with ``method`` and measure the flown plan: ``(record, plan)``.
 
     Raises :class:`BackendNotFound` (unknown method), :class:`FormulationError` (unknown
-    option) or :class:`ScenarioError` (bad encounter or limits) before planning. A planner's
-    failure, including a :class:`~ptcot_opt.exceptions.PtcotError` raised while planning, is
-    a ``solver-error`` record flying the nominal path.
+    option) or :class:`ScenarioError` (bad encounter or limits) before planning, and
+    :class:`FormulationError` (prefixed with the method) when the planner rejects the value of
+    an option the caller gave (``step="abc"``). Any other failure of the planner, including a
+    :class:`~ptcot_opt.exceptions.PtcotError` raised while planning, is a ``solver-error``
+    record flying the nominal path.
     """
     if not isinstance(encounter, Encounter):
         raise ScenarioError(f"encounter: expected an Encounter, got {type(encounter).__name__}")
@@ -151,6 +159,9 @@ def run_one(
     try:
         plan = avoid(encounter, planner, limits=limits, **opts)
     except PtcotError as exc:  # raised inside the planner: a failure of this run, not of input
+        bad = _option_named(exc, opts)
+        if bad is not None:  # ... unless it names an option the caller gave: bad input
+            raise FormulationError(f"{planner.name}: {exc}") from None
         plan = certify(
             Plan(
                 status=Status.SOLVER_ERROR,
@@ -176,6 +187,12 @@ def run_one(
     return {k: _clean(v) for k, v in record.items()}, plan
 
 
+def _option_named(exc: Exception, options: Mapping[str, Any]) -> str | None:
+    """The caller's option that a planner's error message starts with (``"step: ..."``)."""
+    head = str(exc).split(":", 1)[0].strip()
+    return head if head in options else None
+
+
 # --------------------------------------------------------------------------- ratios
 def add_ratios(records: Sequence[Record], reference: str | Mapping[str, str] = REFERENCES) -> None:
     """Set each record's ratio fields against the reference method on the same encounter.
@@ -190,7 +207,7 @@ def add_ratios(records: Sequence[Record], reference: str | Mapping[str, str] = R
         for ratio, (metric, _) in RATIOS.items():
             ref = by_key.get((r["encounter"], refs[ratio]))
             val = None
-            if ref is not None and r.get("safe") and ref.get("safe"):
+            if ref is not None and is_success(r) and is_success(ref):
                 a, b = r.get(metric), ref.get(metric)
                 if isinstance(a, (int, float)) and isinstance(b, (int, float)) and b > 0:
                     val = float(a) / float(b)
@@ -381,53 +398,88 @@ def plan_from_dict(d: Mapping[str, Any], encounter: Encounter) -> Plan:
             stats=stats,
             method=str(d.get("plan_method") or d.get("method") or ""),
         )
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
         raise ScenarioError(f"plans: malformed plan record ({type(exc).__name__}: {exc})") from None
     # re-verify: keeps the saved status, attaches the exact certificate
     recert = certify(plan, encounter, encounter.limits)
     return recert.replace(status=plan.status, message=plan.message)
 
 
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(
+            f"results: missing {str(path)!r} (write it with ptcot compare --out)"
+        ) from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"results: {str(path)!r} is not a UTF-8 text file") from None
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"results: {str(path)!r} is not valid JSON ({exc})") from None
+    except OSError as exc:
+        raise ScenarioError(f"results: cannot read {str(path)!r} ({exc.strerror or exc})") from None
+
+
+def _check_entries(items: Any, where: str, keys: Sequence[str]) -> list[dict[str, Any]]:
+    """``items`` is a list of objects, each with string values for ``keys``."""
+    if not isinstance(items, list):
+        raise ScenarioError(f"{where}: expected a list, got {type(items).__name__}")
+    for k, item in enumerate(items):
+        if not isinstance(item, dict):
+            raise ScenarioError(f"{where}[{k}]: expected an object, got {type(item).__name__}")
+        for key in keys:
+            if not isinstance(item.get(key), str):
+                raise ScenarioError(f"{where}[{k}].{key}: missing, or not a string")
+    return items
+
+
 def load_results(directory: str | Path) -> ComparisonTable:
-    """Reload a table written by :meth:`ComparisonTable.write` (records, encounters, plans)."""
+    """Reload a table written by :meth:`ComparisonTable.write` (records, encounters, plans).
+
+    A missing, unreadable or malformed file raises :class:`ScenarioError` naming the file and
+    the entry."""
     root = Path(directory)
     if not root.is_dir():
         raise ScenarioError(f"results: {str(root)!r} is not a directory")
-    try:
-        records = json.loads((root / "results.json").read_text(encoding="utf-8"))
-        saved = json.loads((root / "plans.json").read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ScenarioError(
-            f"results: missing {exc.filename!r} (write it with ptcot compare --out)"
-        ) from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ScenarioError(f"results: cannot read {str(root)!r} ({exc})") from None
-    if not isinstance(records, list) or not isinstance(saved, dict):
-        raise ScenarioError("results: results.json must be a list and plans.json an object")
+    records = _check_entries(
+        _read_json(root / "results.json"), "results.json", ("encounter", "method", "status")
+    )
+    saved = _read_json(root / "plans.json")
+    if not isinstance(saved, dict):
+        raise ScenarioError(f"plans.json: expected an object, got {type(saved).__name__}")
     if saved.get("format") != PLANS_FORMAT:
         raise ScenarioError(
             f"plans: unknown format {saved.get('format')!r}, expected {PLANS_FORMAT}"
         )
+    if not records:
+        raise ScenarioError("results.json: holds no records")
     encounters: list[Encounter] = []
-    for e in saved.get("encounters", []):
+    saved_encounters = _check_entries(
+        saved.get("encounters"), "plans.json encounters", ("name", "toml")
+    )
+    for k, e in enumerate(saved_encounters):
         try:
             data = tomllib.loads(e["toml"])
-        except (KeyError, TypeError, tomllib.TOMLDecodeError) as exc:
-            raise ScenarioError(f"plans: malformed encounter ({exc})") from None
-        encounters.append(encounter_from_dict(data, name=str(e.get("name", ""))))
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"plans.json encounters[{k}]: malformed TOML ({exc})") from None
+        try:
+            encounters.append(encounter_from_dict(data, name=e["name"]))
+        except ScenarioError as exc:
+            raise ScenarioError(f"plans.json encounters[{k}]: {exc}") from None
     by_name = {e.name: e for e in encounters}
     plans: dict[tuple[str, str], Plan] = {}
-    for d in saved.get("plans", []):
-        enc = by_name.get(d.get("encounter"))
+    for d in _check_entries(saved.get("plans"), "plans.json plans", ("encounter", "method")):
+        enc = by_name.get(d["encounter"])
         if enc is None:
-            raise ScenarioError(f"plans: plan for unknown encounter {d.get('encounter')!r}")
-        plans[(enc.name, str(d["method"]))] = plan_from_dict(d, enc)
+            raise ScenarioError(f"plans: plan for unknown encounter {d['encounter']!r}")
+        plans[(enc.name, d["method"])] = plan_from_dict(d, enc)
     meta: dict[str, Any] = {}
     summary = root / "summary.json"
     if summary.exists():
         try:
-            meta = json.loads(summary.read_text(encoding="utf-8")).get("meta", {})
-        except (OSError, json.JSONDecodeError):
+            doc = json.loads(summary.read_text(encoding="utf-8"))
+            meta = doc.get("meta", {}) if isinstance(doc, dict) else {}
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
             meta = {}
     return ComparisonTable(records=records, plans=plans, encounters=encounters, meta=meta)
 
@@ -483,6 +535,8 @@ def compare(
         check_options(p, opts.get(p.name, {}))
     if limits is not None and not isinstance(limits, Limits):
         raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
+    for enc in encs:  # before any planning: a grid too fine for a horizon fails now
+        sample_dt = check_sampling(enc, sample_dt)
     bar = None
     say: Callable[[str], None] | None = None
     if progress is True:
@@ -524,6 +578,23 @@ def compare(
 
 # --------------------------------------------------------------------------- summaries
 _CLAIMS_SAFE = {s.value for s in Status if s.safe}
+STATUS_ORDER: tuple[str, ...] = tuple(s.value for s in Status)
+"""Every status value, in the order summaries and tables list them."""
+
+
+def status_counts(records: Iterable[Mapping[str, Any]]) -> dict[str, int]:
+    """How many records have each status, in :data:`STATUS_ORDER` (unknown values last)."""
+    counts: dict[str, int] = {}
+    for r in records:
+        key = str(r.get("status"))
+        counts[key] = counts.get(key, 0) + 1
+    rank = {v: k for k, v in enumerate(STATUS_ORDER)}
+    return dict(sorted(counts.items(), key=lambda kv: (rank.get(kv[0], len(rank)), kv[0])))
+
+
+def is_success(record: Mapping[str, Any]) -> bool:
+    """A record's plan is certified safe: a status that claims safety and ``safe`` True."""
+    return bool(record.get("safe")) and record.get("status") in _CLAIMS_SAFE
 
 
 def _stats(values: Sequence[float]) -> dict[str, float | int | None]:
@@ -567,15 +638,13 @@ def summarise(
     out: dict[str, dict[str, Any]] = {}
     for m in methods:
         rs = [r for r in recs if r["method"] == m]
-        safe = [r for r in rs if r.get("safe")]
-        statuses: dict[str, int] = {}
-        for r in rs:
-            statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+        safe = [r for r in rs if is_success(r)]
         times = np.array(_numbers(rs, "total_time"))
         shgeom = float(np.exp(np.mean(np.log(times + _SHIFT))) - _SHIFT) if times.size else None
         out[m] = {
             "n": len(rs),
-            "statuses": statuses,
+            "statuses": status_counts(rs),
+            "successes": len(safe),
             "success_rate": len(safe) / len(rs) if rs else None,
             "violations": sum(1 for r in rs if r.get("violates")),
             "false_safe": sum(

@@ -83,10 +83,12 @@ from ..verification import Certificate, verify
 
 __all__ = [
     "CROSSCHECK_RTOL",
+    "MAX_SAMPLES",
     "METRICS",
     "VIOLATION_RTOL",
     "MetricInfo",
     "bounds_summary",
+    "check_sampling",
     "plan_metrics",
     "sampled_separation",
 ]
@@ -99,6 +101,8 @@ VIOLATION_RTOL = 1e-9  # of rU + rT: rounding in a tangent plan is not a loss of
 _TURN_EPS = 1e-7  # rad: a direction change at a breakpoint larger than this is a turn
 _JUMP_RTOL = 1e-7  # relative speed jump at a breakpoint that counts as a velocity jump
 _N_REFINE = 8  # local minima of the samples refined by minimize_scalar
+MAX_SAMPLES = 1_000_000
+"""Most samples the cross-check takes over a horizon (``horizon / sample_dt + 1``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,6 +154,27 @@ METRICS: dict[str, MetricInfo] = {
 
 
 # --------------------------------------------------------------------------- helpers
+def check_sampling(encounter: Encounter, sample_dt: Any, *, field: str = "sample_dt") -> float:
+    """``sample_dt`` as a float, checked for ``encounter``: positive, finite, and giving at most
+    :data:`MAX_SAMPLES` samples over the horizon (else a :class:`ScenarioError` naming ``field``
+    and the smallest step allowed). The cross-check's memory grows with the sample count."""
+    if isinstance(sample_dt, (bool, str)) or not isinstance(sample_dt, (int, float, np.number)):
+        raise ScenarioError(f"{field}: expected a positive number of seconds, got {sample_dt!r}")
+    dt = float(sample_dt)
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ScenarioError(f"{field}: expected a positive number of seconds, got {sample_dt!r}")
+    H = encounter.horizon
+    n = math.ceil(H / dt) + 1
+    if n > MAX_SAMPLES:
+        least = H / (MAX_SAMPLES - 1)
+        raise ScenarioError(
+            f"{field}: {dt:g} s over {encounter.name or 'the encounter'}'s {H:g} s horizon is "
+            f"{n:.3g} samples (at most {MAX_SAMPLES:,}); use {field} >= {least:.3g} "
+            "or a shorter horizon"
+        )
+    return dt
+
+
 def _window_states(
     traj: Trajectory, starts: FloatArray, ends: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -183,6 +208,7 @@ def sampled_separation(
     with ``L_i`` the largest relative speed on interval ``i`` (the distance is ``L_i``-Lipschitz
     there); it holds for the continuous minimum whatever the sampling missed.
     """
+    sample_dt = check_sampling(encounter, sample_dt)
     intr = encounter.intruder_trajectory()
     t = _grid(encounter, traj, sample_dt)
     d = np.hypot(*(traj.position(t) - intr.position(t)).T)
@@ -326,12 +352,7 @@ def plan_metrics(
         raise ScenarioError(f"plan: expected a Plan, got {type(plan).__name__}")
     if limits is not None and not isinstance(limits, Limits):
         raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
-    try:
-        dt_ok = float(sample_dt) > 0.0 and math.isfinite(float(sample_dt))
-    except (TypeError, ValueError):
-        dt_ok = False
-    if not dt_ok:
-        raise ScenarioError(f"sample_dt: expected a positive number of seconds, got {sample_dt!r}")
+    sample_dt = check_sampling(encounter, sample_dt)
     lim = encounter.limits if limits is None else limits
     traj = plan.trajectory
     H = encounter.horizon

@@ -2,9 +2,9 @@
 
 :func:`case_table` puts every method of one encounter in its own column, with the metrics of
 :mod:`.metrics` as rows; :func:`summary_table` has one column per method with the
-:func:`~.harness.summarise` figures (success rate, violations, false_safe, median ratios
-against the references, times). :func:`format_comparison` is both, as ``ptcot compare``
-prints them.
+:func:`~.harness.summarise` figures (success rate, the count of each status, violations,
+false_safe, median ratios against the references, times). :func:`format_comparison` is both,
+as ``ptcot compare`` prints them.
 """
 
 from __future__ import annotations
@@ -14,13 +14,14 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..reporting import text_table
-from .harness import REFERENCES, ComparisonTable, summarise
+from .harness import REFERENCES, STATUS_ORDER, ComparisonTable, summarise
 
 __all__ = [
     "case_table",
     "format_comparison",
     "markdown_records",
     "markdown_summary",
+    "status_text",
     "summary_table",
 ]
 
@@ -117,7 +118,11 @@ def summary_table(
 
     rows = [
         row("plans", lambda s: str(s["n"])),
-        row("certified safe", lambda s: _pct(s["success_rate"])),
+        row("certified safe", lambda s: f"{_pct(s['success_rate'])} ({s.get('successes', '?')})"),
+    ]
+    for status in _statuses(summary):
+        rows.append(row(f"  {status}", lambda s, st=status: str(s["statuses"].get(st, 0))))
+    rows += [
         row("violations", lambda s: str(s["violations"])),
         row("false_safe (must be 0)", lambda s: str(s["false_safe"])),
         row("cross-check failures", lambda s: str(s["crosscheck_failures"])),
@@ -143,6 +148,18 @@ def summary_table(
         row("p90 time (s)", lambda s: _f(s["time"]["p90"], 3)),
     ]
     return text_table([""] + methods, rows, title=title)
+
+
+def _statuses(summary: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """The statuses that occur in any method's summary, in :data:`STATUS_ORDER`."""
+    seen = {k for s in summary.values() for k in s.get("statuses", {})}
+    return [v for v in STATUS_ORDER if v in seen] + sorted(seen - set(STATUS_ORDER))
+
+
+def status_text(statuses: Mapping[str, int]) -> str:
+    """``{"optimal": 3, "not-found": 1}`` -> ``"optimal 3, not-found 1"`` (status order)."""
+    order = [v for v in STATUS_ORDER if v in statuses] + sorted(set(statuses) - set(STATUS_ORDER))
+    return ", ".join(f"{k} {statuses[k]}" for k in order) or "-"
 
 
 def format_comparison(table: ComparisonTable) -> str:
@@ -196,7 +213,7 @@ def markdown_summary(summary: Mapping[str, Mapping[str, Any]]) -> str:
     header = ["method", "safe", "violations", "false_safe", "cross-check fails",
               "cross-track / thesis-position", "path length / thesis-position",
               "delay / thesis-position", "Δv / thesis-speed", "median time (s)",
-              "p90 time (s)"]  # fmt: skip
+              "p90 time (s)", "statuses"]  # fmt: skip
     rows = []
     for m, s in summary.items():
         r = s["ratios"]
@@ -205,6 +222,6 @@ def markdown_summary(summary: Mapping[str, Mapping[str, Any]]) -> str:
             str(s["crosscheck_failures"]), _f(r["cross_track_ratio"]["median"], 3),
             _f(r["path_length_ratio"]["median"], 3), _f(r["delay_ratio"]["median"], 3),
             _f(r["speed_change_ratio"]["median"], 3), _f(s["time"]["median"], 3),
-            _f(s["time"]["p90"], 3),
+            _f(s["time"]["p90"], 3), status_text(s["statuses"]),
         ])  # fmt: skip
     return _md(header, rows)
