@@ -1,26 +1,104 @@
-"""Helpers shared by the subcommands."""
+"""Helpers shared by the subcommands: the scenario arguments and option checks.
+
+Every check raises :class:`~ptcot_opt.exceptions.ScenarioError` naming the option as the user
+typed it (``--sample-dt: ...``), which :func:`ptcot_opt.cli.main` prints as one line with exit
+status 2.
+"""
 
 from __future__ import annotations
 
+import argparse
+import math
+import os
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
+from .. import _validation as val
 from ..exceptions import ScenarioError
 from ..planning import Encounter
 from ..scenarios import load_suite
 
+__all__ = ["add_radius", "check_int", "check_number", "check_out_dir", "encounters_from"]
+
+
+def add_radius(p: argparse.ArgumentParser) -> None:
+    """The ``--radius`` option: the protective radius of ``.daa`` files' aircraft."""
+    p.add_argument(
+        "--radius",
+        type=float,
+        default=None,
+        metavar="M",
+        help="protective radius (m) of every aircraft of a .daa file, which carries none "
+        "(ignored for TOML files)",
+    )
+
+
+def check_number(
+    value: float, option: str, *, positive: bool = True, at_most: float | None = None
+) -> float:
+    """A finite number, ``> 0`` (``positive``) or ``>= 0`` and at most ``at_most``, else an
+    error naming ``option``."""
+    if not math.isfinite(value):
+        raise ScenarioError(f"{option}: must be a finite number, got {value}")
+    if at_most is not None and value > at_most:
+        raise ScenarioError(f"{option}: must be <= {at_most:g}, got {value:g}")
+    if positive and value <= 0.0:
+        raise ScenarioError(f"{option}: must be > 0, got {value:g}")
+    if not positive and value < 0.0:
+        raise ScenarioError(f"{option}: must be >= 0, got {value:g}")
+    return value
+
+
+def check_int(value: int, option: str, lo: int, hi: int | None = None) -> int:
+    """An integer in ``[lo, hi]`` (``hi=None``: no upper bound), else an error naming ``option``."""
+    if value < lo or (hi is not None and value > hi):
+        want = f">= {lo}" if hi is None else f"{lo}..{hi}"
+        raise ScenarioError(f"{option}: expected an integer {want}, got {value}")
+    return value
+
+
+def check_out_dir(path: Path | None, option: str = "--out") -> None:
+    """``path`` can be a results directory: not an existing file, under a writable directory.
+
+    Checked before any work, so that a long run does not fail at its end."""
+    if path is None:
+        return
+    if path.exists() and not path.is_dir():
+        raise ScenarioError(f"{option}: {str(path)!r} exists and is not a directory")
+    parent = path
+    while not parent.exists():
+        if parent.parent == parent:
+            break
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ScenarioError(f"{option}: {str(parent)!r} is not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ScenarioError(f"{option}: cannot write into {str(parent)!r} (permission denied)")
+
 
 def encounters_from(
-    scenario: Sequence[str], suite: str | None, *, aliases: dict[str, str] | None = None
+    scenario: Sequence[str],
+    suite: str | None,
+    *,
+    aliases: dict[str, str] | None = None,
+    radius: float | None = None,
+    **daa_options: Any,
 ) -> list[Encounter]:
     """The encounters named by positional scenario files or by ``--suite`` (not both).
 
-    Files may be TOML or ``.daa`` (whatever :func:`~ptcot_opt.scenarios.load_suite` reads);
-    ``aliases`` renames suites (``ptcot detect`` shows every thesis table for "thesis").
+    Files may be TOML or ``.daa`` (whatever :func:`~ptcot_opt.scenarios.load_suite` reads;
+    ``.daa`` files need ``radius``, the ``--radius`` option); ``aliases`` renames suites
+    (``ptcot detect`` shows every thesis table for "thesis").
     """
+    if radius is not None:
+        check_number(radius, "--radius", at_most=val.MAX_DISTANCE)
+    if suite is not None and not suite.strip():
+        raise ScenarioError("--suite: empty suite name (try 'thesis')")
     if suite and scenario:
         raise ScenarioError("scenario: give scenario files or --suite, not both")
     if suite:
-        return load_suite((aliases or {}).get(suite, suite))
+        return load_suite((aliases or {}).get(suite, suite), radius=radius, **daa_options)
     if not scenario:
         raise ScenarioError("scenario: give a scenario TOML file or --suite thesis")
-    return [enc for path in scenario for enc in load_suite(path)]
+    return [enc for path in scenario for enc in load_suite(path, radius=radius, **daa_options)]

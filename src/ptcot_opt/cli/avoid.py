@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +27,7 @@ import numpy as np
 from ..exceptions import ScenarioError
 from ..planning import Encounter, Plan, avoid
 from ..reporting import text_table
-from ._common import encounters_from
+from ._common import add_radius, check_int, encounters_from
 
 __all__ = ["add_parser", "parse_option", "plan_table", "run"]
 
@@ -37,11 +39,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         description="Plan an avoidance manoeuvre with a method and certify it with the exact "
         "continuous-time PTCOT test; print a Table 5.3-style summary.",
     )
-    p.add_argument("scenario", nargs="*", help="scenario TOML file(s)")
+    p.add_argument("scenario", nargs="*", help="scenario file(s): TOML or .daa")
     p.add_argument(
         "--suite",
-        help="'thesis' (Tables 5.1 and 5.5), 'thesis-all', or a directory of TOML files",
+        help="'thesis' (Tables 5.1 and 5.5), 'thesis-all', or a directory of TOML or .daa files",
     )
+    add_radius(p)
     p.add_argument(
         "--method",
         "-m",
@@ -92,7 +95,7 @@ def parse_option(text: str) -> tuple[str, Any]:
 
 
 def _encounters(args: argparse.Namespace) -> list[Encounter]:
-    return encounters_from(args.scenario, args.suite)
+    return encounters_from(args.scenario, args.suite, radius=args.radius)
 
 
 def _pt(p: Any, digits: int) -> str:
@@ -202,23 +205,31 @@ def _record(enc: Encounter, plan: Plan) -> dict[str, Any]:
 
 def _plot_paths(target: str, encounters: list[Encounter]) -> list[Path]:
     out = Path(target)
-    if out.suffix.lower() != ".png":
-        raise ScenarioError(f"plot: expected a .png path, got {target!r}")
-    if not out.parent.exists():
-        raise ScenarioError(f"plot: directory {str(out.parent)!r} does not exist")
+    if out.suffix.lower() != ".png" or not out.stem:
+        raise ScenarioError(f"--plot: expected a .png path, got {target!r}")
+    if out.is_dir():
+        raise ScenarioError(f"--plot: {target!r} is a directory")
+    if not out.parent.is_dir():
+        raise ScenarioError(f"--plot: directory {str(out.parent)!r} does not exist")
+    if not os.access(out.parent, os.W_OK | os.X_OK):
+        raise ScenarioError(f"--plot: cannot write into {str(out.parent)!r} (permission denied)")
     if len(encounters) == 1:
         return [out]
     return [
-        out.with_name(f"{out.stem}_{e.name or f'encounter{k + 1}'}{out.suffix}")
+        out.with_name(f"{out.stem}_{_file_part(e.name) or f'encounter{k + 1}'}{out.suffix}")
         for k, e in enumerate(encounters)
     ]
 
 
+def _file_part(name: str) -> str:
+    """An encounter name as part of a file name (path separators and the like become _)."""
+    return re.sub(r"[^A-Za-z0-9._+-]", "_", name)
+
+
 def run(args: argparse.Namespace) -> int:
-    encounters = _encounters(args)
+    check_int(args.digits, "--digits", 0, 8)
     options = dict(parse_option(o) for o in args.option)
-    if args.digits < 0 or args.digits > 8:
-        raise ScenarioError(f"digits: expected 0..8, got {args.digits}")
+    encounters = _encounters(args)
     paths = _plot_paths(args.plot, encounters) if args.plot else []
     plans = [avoid(e, args.method, **options) for e in encounters]
     if args.json:

@@ -3,7 +3,7 @@
 ``--suite detect`` is the detection benchmark (``comparison.detect_bench``). Planner campaigns
 (``random``, ``random-acc``, ``thesis``, a TOML or ``.daa`` file or a directory of them) run
 through ``comparison.campaign``: local processes (``--workers``) or a Dask cluster
-(``--scheduler``).
+(``--scheduler``). Every option is checked before any work starts.
 """
 
 from __future__ import annotations
@@ -15,7 +15,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .. import _validation as val
 from ..exceptions import BackendNotFound
+from ._common import add_radius, check_int, check_number, check_out_dir
+
+DETECT_DEFAULT_N = 2000
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -33,30 +37,39 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--n",
         type=int,
         default=None,
-        help="aircraft (detect, default 2000) or encounters (random, default 100)",
+        help=f"aircraft (detect, >= 2, default {DETECT_DEFAULT_N}) or encounters (random, "
+        "default 100; files: the first N)",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--repeat", type=int, default=5, help="timed repetitions (detect)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (>= 0)")
+    p.add_argument("--repeat", type=int, default=5, help="timed repetitions (detect, >= 1)")
     p.add_argument(
         "--methods",
         nargs="+",
         default=None,
         help="planner names, or name:key=value,... with options (campaigns; default: all)",
     )
-    p.add_argument("--workers", type=int, default=1, help="local worker processes")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes (>= 1)")
     p.add_argument("--scheduler", default=None, help="Dask distributed scheduler address")
-    p.add_argument(
-        "--radius",
-        type=float,
-        default=None,
-        help="protective radius (m) for .daa encounters, which carry none",
-    )
+    add_radius(p)
     p.add_argument("--no-bluesky", action="store_true", help="skip the BlueSky comparison")
     p.add_argument("--out", type=Path, default=None, help="directory for summary.json etc.")
     return p
 
 
+def _check(args: argparse.Namespace) -> None:
+    """Every numeric option, before any work (and before any progress line)."""
+    if args.n is not None:
+        check_int(args.n, "--n", 2 if args.suite == "detect" else 1)
+    check_int(args.seed, "--seed", 0)
+    check_int(args.repeat, "--repeat", 1)
+    check_int(args.workers, "--workers", 1)
+    if args.radius is not None:
+        check_number(args.radius, "--radius", at_most=val.MAX_DISTANCE)
+    check_out_dir(args.out)
+
+
 def run(args: argparse.Namespace) -> int:
+    _check(args)
     if args.suite == "detect":
         return _run_detect(args)
     try:
@@ -73,9 +86,9 @@ def _run_detect(args: argparse.Namespace) -> int:
         print(f"... {msg}", file=sys.stderr, flush=True)
 
     rec = run_detect_benchmark(
-        n=args.n or 2000,
+        n=DETECT_DEFAULT_N if args.n is None else args.n,
         seed=args.seed,
-        repeat=max(1, args.repeat),
+        repeat=args.repeat,
         with_bluesky=not args.no_bluesky,
         progress=say,
     )

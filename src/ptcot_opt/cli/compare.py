@@ -23,8 +23,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..comparison.metrics import MAX_SAMPLES, check_sampling
 from ..exceptions import ScenarioError
-from ..scenarios import load_suite
+from ._common import add_radius, check_number, check_out_dir, encounters_from
 from .avoid import parse_option
 
 __all__ = ["add_parser", "parse_method_option", "run"]
@@ -41,9 +42,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--suite",
         default="thesis",
-        help="'thesis' (Tables 5.1 and 5.5, the default), 'thesis-all', a scenario TOML file "
-        "or a directory of them",
+        help="'thesis' (Tables 5.1 and 5.5, the default), 'thesis-all', a scenario file "
+        "(TOML or .daa) or a directory of them",
     )
+    add_radius(p)
     p.add_argument(
         "--methods",
         "-m",
@@ -66,7 +68,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--sample-dt",
         type=float,
         default=0.05,
-        help="step (s) of the sampling cross-check of separation (default 0.05)",
+        help="step (s) of the sampling cross-check of separation (default 0.05; at most "
+        f"{MAX_SAMPLES:,} samples per horizon)",
     )
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar on stderr")
     return p
@@ -87,17 +90,15 @@ def parse_method_option(text: str) -> tuple[str, str, Any]:
 def run(args: argparse.Namespace) -> int:
     from ..comparison.harness import compare
 
-    if not (args.sample_dt > 0.0):
-        raise ScenarioError(
-            f"sample-dt: expected a positive number of seconds, got {args.sample_dt}"
-        )
-    encounters = load_suite(args.suite)
+    check_number(args.sample_dt, "--sample-dt")
+    check_out_dir(args.out)
     options: dict[str, dict[str, Any]] = {}
     for text in args.option:
         method, key, value = parse_method_option(text)
         options.setdefault(method, {})[key] = value
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise ScenarioError(f"out: {str(args.out)!r} exists and is not a directory")
+    encounters = encounters_from([], args.suite, radius=args.radius)
+    for enc in encounters:
+        check_sampling(enc, args.sample_dt, field="--sample-dt")
     table = compare(
         encounters,
         args.methods,

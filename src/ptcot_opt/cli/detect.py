@@ -6,9 +6,10 @@ import argparse
 import json
 from typing import Any
 
+from .. import _validation as val
 from ..planning import Encounter
 from ..reporting import conflict_table
-from ._common import encounters_from
+from ._common import add_radius, check_number, encounters_from
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -18,22 +19,27 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         description="Print conflict intervals, roots and positions in the style "
         "of the thesis's Tables 3.3 and 5.2.",
     )
-    p.add_argument("scenario", nargs="*", help="scenario TOML file(s)")
+    p.add_argument("scenario", nargs="*", help="scenario file(s): TOML or .daa")
     p.add_argument(
         "--suite",
         help="'thesis' (Tables 5.1 and 5.5), 'thesis-all' (also 3.2, "
-        "3.4), or a directory of TOML files",
+        "3.4), or a directory of TOML or .daa files",
     )
+    add_radius(p)
     p.add_argument("--horizon", type=float, help="override the scenario horizon (s)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return p
 
 
 def _encounters(args: argparse.Namespace) -> list[Encounter]:
-    return encounters_from(args.scenario, args.suite, aliases={"thesis": "thesis-all"})
+    return encounters_from(
+        args.scenario, args.suite, aliases={"thesis": "thesis-all"}, radius=args.radius
+    )
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.horizon is not None:
+        check_number(args.horizon, "--horizon", at_most=val.MAX_HORIZON)
     encounters = _encounters(args)
     if args.horizon is not None:
         encounters = [e.replace(horizon=args.horizon) for e in encounters]

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ScenarioError
+from ._common import check_int, check_out_dir
 
 __all__ = ["add_parser", "run"]
 
@@ -39,8 +40,8 @@ def run(args: argparse.Namespace) -> int:
     from ..comparison.figures import write_figures
     from ..comparison.harness import load_results
 
-    if args.dpi < 20 or args.dpi > 600:
-        raise ScenarioError(f"dpi: expected 20..600, got {args.dpi}")
+    check_int(args.dpi, "--dpi", 20, 600)
+    check_out_dir(args.out)
     table = load_results(args.directory)
     if args.case:
         names = {e.name for e in table.encounters}
