@@ -241,3 +241,55 @@ def test_no_traceback_through_the_real_command(files):
     )
     assert proc.returncode == 2
     assert proc.stderr.strip() == "ptcot bench: error: --n: expected an integer >= 2, got -3"
+
+
+# --------------------------------------------------------------------------- statuses
+class _Relabels:
+    """thesis-position's certified path under another status (not-found keeps the nominal)."""
+
+    options: dict = {}
+
+    def __init__(self, name, status):
+        self.name, self.status = name, status
+
+    def plan(self, encounter, limits, **options):
+        from ptcot_opt import Plan, Status, avoid
+        from ptcot_opt.planning import NoManoeuvre
+
+        traj = (
+            encounter.nominal()
+            if self.status is Status.NOT_FOUND
+            else avoid(encounter, "thesis-position", limits=limits).trajectory
+        )
+        return Plan(self.status, "by design", traj, NoManoeuvre(reason="test"), None)
+
+
+@pytest.fixture
+def relabelled():
+    from ptcot_opt import Status, register_method
+    from ptcot_opt.planning import _LOADED, _REGISTRY
+
+    names = {"test-local": Status.LOCALLY_OPTIMAL, "test-lost": Status.NOT_FOUND}
+    for name, status in names.items():
+        register_method(name, _Relabels(name, status))
+    yield list(names)
+    for name in names:
+        _REGISTRY.pop(name, None)
+        _LOADED.pop(name, None)
+
+
+def test_cli_counts_locally_optimal_as_safe_and_not_found_as_not(files, capsys, relabelled):
+    assert main(["avoid", "good.toml", "-m", "test-local"]) == 0
+    assert "locally-optimal" in capsys.readouterr().out
+    assert main(["avoid", "good.toml", "-m", "test-lost"]) == 1
+    assert "not-found" in capsys.readouterr().out
+    rc = main(["compare", "--suite", "good.toml", "--methods", *relabelled, "-q", "--no-figures",
+               "--out", "res"])  # fmt: skip
+    assert rc == 0  # not-found is honest: no false safe, so no bug
+    out = capsys.readouterr().out
+    rows = {ln.split()[0]: ln.split()[1:] for ln in out.splitlines() if ln.startswith("  ")}
+    assert rows["locally-optimal"] == ["1", "0"] and rows["not-found"] == ["0", "1"]
+    assert "100% (1)" in out and "0% (0)" in out
+    summary = json.loads((files / "res" / "summary.json").read_text())["methods"]
+    assert summary["test-local"]["statuses"] == {"locally-optimal": 1}
+    assert summary["test-lost"]["statuses"] == {"not-found": 1}

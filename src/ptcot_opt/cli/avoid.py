@@ -73,10 +73,10 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def parse_option(text: str) -> tuple[str, Any]:
     """``"key=value"`` -> ``(key, value)``; values become bool, int, float or str."""
     if "=" not in text:
-        raise ScenarioError(f"option: expected KEY=VALUE, got {text!r}")
+        raise ScenarioError(f"--option: expected KEY=VALUE, got {text!r}")
     key, raw = (s.strip() for s in text.split("=", 1))
     if not key:
-        raise ScenarioError(f"option: empty option name in {text!r}")
+        raise ScenarioError(f"--option: empty option name in {text!r}")
     low = raw.lower()
     value: Any
     if low in ("true", "false"):

@@ -78,11 +78,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def parse_method_option(text: str) -> tuple[str, str, Any]:
     """``"method:key=value"`` -> ``(method, key, value)`` (values as in ``ptcot avoid``)."""
     if ":" not in text:
-        raise ScenarioError(f"option: expected METHOD:KEY=VALUE, got {text!r}")
+        raise ScenarioError(f"--option: expected METHOD:KEY=VALUE, got {text!r}")
     method, rest = text.split(":", 1)
     method = method.strip()
     if not method:
-        raise ScenarioError(f"option: empty method name in {text!r}")
+        raise ScenarioError(f"--option: empty method name in {text!r}")
     key, value = parse_option(rest)
     return method, key, value
 
