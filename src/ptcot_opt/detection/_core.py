@@ -157,15 +157,15 @@ def _cubic_points(d: FloatArray) -> FloatArray:
         out[cubic] = r
     # two Newton steps on the original cubic, kept only where they reduce |residual|
     dd = np.stack([d[:, 1], 2.0 * d[:, 2], 3.0 * d[:, 3]], axis=1)
-    for _ in range(2):
-        fin = np.isfinite(out)
-        x = np.where(fin, out, 0.0)
-        f = _horner(d, x)
-        df = _horner(dd, x)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for _ in range(2):
+            fin = np.isfinite(out)
+            x = np.where(fin, out, 0.0)
+            f = _horner(d, x)
+            df = _horner(dd, x)
             xn = x - f / df
-        better = fin & np.isfinite(xn) & (np.abs(_horner(d, xn)) <= np.abs(f))
-        out = np.where(better, xn, out)
+            better = fin & np.isfinite(xn) & (np.abs(_horner(d, xn)) <= np.abs(f))
+            out = np.where(better, xn, out)
     return out
 
 
