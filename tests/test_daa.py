@@ -143,10 +143,16 @@ def test_several_intruders(tmp_path):
     # a directory of .daa and .toml files is a suite
     (tmp_path / "c.toml").write_text(scenarios.dump_toml(scenarios.thesis("5.1", 1)))
     suite = scenarios.load_suite(tmp_path, radius=500.0)
-    assert [e.name for e in suite] == ["T5.1-c1", "multi:A", "multi:B"]
+    # a file with several intruders is one situation (issue 12); daa_split keeps the old way
+    assert [e.name for e in suite] == ["T5.1-c1", "multi"]
+    assert [x.name for x in suite[1].intruders] == ["A", "B"]
+    split = scenarios.load_suite(tmp_path, radius=500.0, daa_split=True)
+    assert [e.name for e in split] == ["T5.1-c1", "multi:A", "multi:B"]
     with pytest.raises(ScenarioError, match="radius: .*carries no radius"):
         scenarios.load_suite(tmp_path)
-    assert len(scenarios.load_suite(p, radius=500.0)) == 2
+    assert len(scenarios.load_suite(p, radius=500.0)) == 1
+    sit = scenarios.daa_situation(p, radius=500.0)
+    assert sit.own.name == "own" and len(sit.intruders) == 2 and sit.horizon == 300.0
 
 
 HDR = "NAME sx sy vx vy time\n[none] [m] [m] [m/s] [m/s] [s]\n"

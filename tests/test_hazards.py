@@ -99,10 +99,10 @@ def test_smallest_enclosing_circle() -> None:
 def polygon(draw: st.DrawFn) -> Zone:
     """A random star-shaped (often non-convex) simple polygon around a random centre."""
     n = draw(st.integers(3, 9))
-    angles = sorted(draw(st.lists(st.floats(0, 2 * math.pi), min_size=n, max_size=n, unique=True)))
-    gaps = np.diff([*angles, angles[0] + 2 * math.pi])
-    if min(gaps) < 0.05:
-        angles = list(np.linspace(0, 2 * math.pi, n, endpoint=False))
+    # evenly spread angles, each jittered by under half a step: every edge subtends less than
+    # pi around the centre, so the polygon is simple (star-shaped), and often not convex
+    step = 2 * math.pi / n
+    angles = [k * step + draw(st.floats(-0.4, 0.4)) * step for k in range(n)]
     radii = [draw(st.floats(1000, 5000)) for _ in range(n)]
     cx, cy = draw(st.floats(-3000, 3000)), draw(st.floats(-3000, 3000))
     pts = [(cx + r * math.cos(a), cy + r * math.sin(a)) for r, a in zip(radii, angles, strict=True)]

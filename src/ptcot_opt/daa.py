@@ -47,9 +47,9 @@ import numpy as np
 from . import _validation as val
 from .exceptions import BackendNotFound, ScenarioError
 from .kinematics import Aircraft
-from .planning import Encounter, Limits
+from .situation import Encounter, Limits, Situation
 
-__all__ = ["daa_encounters", "dump_daa", "load_daa", "read_daa_table"]
+__all__ = ["daa_encounters", "daa_situation", "dump_daa", "load_daa", "read_daa_table"]
 
 EARTH_RADIUS = 6_371_008.8  # mean Earth radius (m), IUGG
 MAX_GEODETIC_RANGE = 2_000_000.0
@@ -396,19 +396,15 @@ def _states(
     return np.stack([x, y], axis=1), vel, acc
 
 
-def daa_encounters(
+def _first_step_aircraft(
     path: str | Path,
-    *,
     radius: float,
-    intruder_radius: float | None = None,
-    horizon: float = 300.0,
-    limits: Limits | None = None,
-    projection: str = "aeqd",
-) -> list[Encounter]:
-    """One encounter per traffic aircraft of the first time step (own vs each), file order.
-
-    Names are ``"<stem>"`` when there is one intruder and ``"<stem>:<intruder name>"`` else.
-    """
+    intruder_radius: float | None,
+    horizon: float,
+    limits: Limits | None,
+    projection: str,
+) -> tuple[list[Aircraft], float, Limits, str]:
+    """The aircraft of a file's first time step (ownship first), validated."""
     r_own = val.positive_float(radius, "radius")
     r_int = (
         r_own if intruder_radius is None else val.positive_float(intruder_radius, "intruder_radius")
@@ -421,7 +417,6 @@ def daa_encounters(
         raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
     table = read_daa_table(path)
     rows = _first_step(table)
-    stem = Path(path).stem
     if rows.size < 2:
         raise ScenarioError(
             f"{table.path}:{table.lines[rows[0]]}: the first time step has only the ownship "
@@ -443,23 +438,67 @@ def daa_encounters(
         val.at_most(tuple(pos[k]), val.MAX_DISTANCE, f"{where}: position", "m")
         val.at_most(tuple(vel[k]), val.MAX_SPEED, f"{where}: velocity", "m/s")
         val.at_most(tuple(acc[k]), val.MAX_ACCELERATION, f"{where}: acceleration", "m/s²")
-    out = []
     try:
-        own = Aircraft(tuple(pos[0]), tuple(vel[0]), r_own, tuple(acc[0]), name=names[0])
-        for k in range(1, rows.size):
-            intr = Aircraft(tuple(pos[k]), tuple(vel[k]), r_int, tuple(acc[k]), name=names[k])
-            out.append(
-                Encounter(
-                    own,
-                    intr,
-                    H,
-                    Limits() if limits is None else limits,
-                    name=stem if rows.size == 2 else f"{stem}:{names[k]}",
-                )
+        acs = [
+            Aircraft(
+                tuple(pos[k]), tuple(vel[k]), r_own if k == 0 else r_int, tuple(acc[k]),
+                name=names[k],
             )
+            for k in range(rows.size)
+        ]  # fmt: skip
     except ScenarioError as exc:
         raise ScenarioError(f"{table.path}: {exc}") from None
-    return out
+    return acs, H, Limits() if limits is None else limits, str(table.path)
+
+
+def daa_situation(
+    path: str | Path,
+    *,
+    radius: float,
+    intruder_radius: float | None = None,
+    horizon: float = 300.0,
+    limits: Limits | None = None,
+    projection: str = "aeqd",
+) -> Situation:
+    """The first time step of a ``.daa`` file as one situation: the ownship against every
+    traffic aircraft (an :class:`~ptcot_opt.Encounter` when there is one). Named by the
+    file's stem."""
+    acs, H, lim, where = _first_step_aircraft(
+        path, radius, intruder_radius, horizon, limits, projection
+    )
+    stem = Path(path).stem
+    try:
+        if len(acs) == 2:
+            return Encounter(acs[0], acs[1], H, lim, name=stem)
+        return Situation(acs[0], acs[1:], horizon=H, limits=lim, name=stem)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+
+
+def daa_encounters(
+    path: str | Path,
+    *,
+    radius: float,
+    intruder_radius: float | None = None,
+    horizon: float = 300.0,
+    limits: Limits | None = None,
+    projection: str = "aeqd",
+) -> list[Encounter]:
+    """One encounter per traffic aircraft of the first time step (own vs each), file order.
+
+    Names are ``"<stem>"`` when there is one intruder and ``"<stem>:<intruder name>"`` else.
+    """
+    acs, H, lim, where = _first_step_aircraft(
+        path, radius, intruder_radius, horizon, limits, projection
+    )
+    stem = Path(path).stem
+    try:
+        return [
+            Encounter(acs[0], x, H, lim, name=stem if len(acs) == 2 else f"{stem}:{x.name}")
+            for x in acs[1:]
+        ]
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
 
 
 def load_daa(

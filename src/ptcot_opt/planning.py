@@ -351,7 +351,7 @@ def option_number(options: Mapping[str, Any], name: str) -> float:
         raise FormulationError(f"{name}: expected a number, got {value!r}") from None
 
 
-def certify(plan: Plan, encounter: Encounter, limits: Limits) -> Plan:
+def certify(plan: Plan, encounter: Situation, limits: Limits) -> Plan:
     """Attach the exact certificate and make the status honest about it.
 
     A certificate that the planner already obtained from :func:`verify` for this very
@@ -364,14 +364,16 @@ def certify(plan: Plan, encounter: Encounter, limits: Limits) -> Plan:
     status, message = plan.status, plan.message
     if status.solved and not cert.ok:
         status = Status.UNCERTIFIED
+        worst = cert.binding
+        where = f" from {worst.name}" if worst is not None and encounter.n_hazards > 1 else ""
         message = (
-            f"{message}; the exact check found separation lost "
-            f"(min {cert.min_separation:.1f} m < {cert.required_separation:.1f} m)"
+            f"{message}; the exact check found separation lost{where} "
+            f"(clearance {cert.min_clearance:.1f} m)"
         ).lstrip("; ")
     return plan.replace(status=status, message=message, certificate=cert)
 
 
-def no_conflict_plan(encounter: Encounter, limits: Limits, method: str) -> Plan:
+def no_conflict_plan(encounter: Situation, limits: Limits, method: str) -> Plan:
     nominal = encounter.nominal()
     plan = Plan(
         status=Status.NO_CONFLICT,
@@ -385,7 +387,7 @@ def no_conflict_plan(encounter: Encounter, limits: Limits, method: str) -> Plan:
 
 
 def avoid(
-    encounter: Encounter,
+    encounter: Situation,
     method: str | Planner = "thesis",
     *,
     limits: Limits | None = None,
@@ -398,8 +400,8 @@ def avoid(
     :class:`~ptcot_opt.exceptions.BackendNotFound` (see :func:`available_methods`). The result
     is always certified by the exact continuous-time check.
     """
-    if not isinstance(encounter, Encounter):
-        raise ScenarioError(f"encounter: expected an Encounter, got {type(encounter).__name__}")
+    if not isinstance(encounter, Situation):
+        raise ScenarioError(f"situation: expected a Situation, got {type(encounter).__name__}")
     if limits is not None and not isinstance(limits, Limits):
         raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
     lim = encounter.limits if limits is None else limits
@@ -407,8 +409,19 @@ def avoid(
     opts = check_options(planner, options)
     name = planner.name
     t0 = time.perf_counter()
-    if not encounter.conflict().conflict:
+    if not encounter.conflicts():
         plan = no_conflict_plan(encounter, lim, name)
+    elif not isinstance(encounter, Encounter):
+        plan = Plan(
+            status=Status.NOT_FOUND,
+            message=f"{name} plans against one intruder; this situation has "
+            f"{len(encounter.intruders)} intruders and {len(encounter.zones)} zones",
+            trajectory=encounter.nominal(),
+            manoeuvre=NoManoeuvre(reason="several hazards"),
+            certificate=None,
+            method=name,
+        )
+        plan = certify(plan, encounter, lim)
     else:
         try:
             if "time_limit" not in planner.options:  # a user planner that does not take it

@@ -32,12 +32,16 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 from numpy.typing import NDArray
 
+from .certify import verify
 from .exceptions import ScenarioError
+from .hazards import Zone
 from .kinematics import Trajectory
-from .planning import Encounter, Limits, Plan
+from .planning import Plan
+from .situation import Encounter, Limits, Situation
 
 __all__ = [
     "as_plan_dict",
+    "clearances",
     "plot_heading_sweep",
     "plot_plan",
     "plot_plane",
@@ -89,16 +93,159 @@ def as_plan_dict(plans: PlansLike) -> dict[str, Plan]:
     raise ScenarioError(f"plans: expected a Plan, a list or a dict, got {type(plans).__name__}")
 
 
-def separation(encounter: Encounter, trajectory: Trajectory, t: FloatArray) -> FloatArray:
+def separation(encounter: Situation, trajectory: Trajectory, t: FloatArray) -> FloatArray:
     """Centre distance (m) between ``trajectory`` and the encounter's intruder at times ``t``."""
     return np.asarray(
         np.hypot(*(trajectory.position(t) - encounter.intruder_trajectory().position(t)).T)
     )
 
 
-def _times(encounter: Encounter, trajs: Iterable[Trajectory], n: int) -> FloatArray:
+def clearances(situation: Situation, trajectory: Trajectory, t: FloatArray) -> FloatArray:
+    """Clearance (m) of ``trajectory`` from each hazard at times ``t``: shape (hazards, t).
+
+    For figures only (sampled); the certificate (:func:`~ptcot_opt.certify.verify`) is exact.
+    """
+    x = trajectory.position(t)
+    rows = []
+    for i in range(len(situation.intruders)):
+        y = situation.intruder_trajectory(i).position(t)
+        rows.append(np.hypot(*(x - y).T) - situation.separation_to(i))
+    for z in situation.zones:
+        rows.append(z.clearance(x, situation.own.radius))
+    return np.array(rows).reshape(len(rows), len(t))
+
+
+def _plot_clearance(
+    situation: Situation,
+    pd: Mapping[str, Plan],
+    ax: Axes,
+    *,
+    n: int,
+    nominal: bool,
+    ymax: float | str | None,
+) -> Axes:
+    """Several hazards: the smallest clearance over all hazards against time, per plan, with
+    each plan's exact minimum per hazard marked (from its certificate)."""
+    t = _times(situation, [p.trajectory for p in pd.values()], n)
+    names = situation.hazard_names
+    scale = max(situation.own.radius, 1.0)
+    if nominal:
+        c = clearances(situation, situation.nominal(), t)
+        ax.plot(t, c.min(axis=0), color=_NOMINAL, ls="--", lw=1.4,
+                label="nominal (no avoidance)")  # fmt: skip
+        spans = [iv for cf in situation.conflicts() for iv in cf.intervals]
+        for k, (a, b) in enumerate(sorted(spans)):
+            ax.axvspan(a, b, color=_TARGET, alpha=0.08, lw=0,
+                       label="nominal conflicts" if k == 0 else None)  # fmt: skip
+    for i, (label, plan) in enumerate(pd.items()):
+        col = _COLOURS[i % len(_COLOURS)]
+        c = clearances(situation, plan.trajectory, t)
+        cert = plan.certificate
+        extra = ""
+        if cert is not None and cert.hazards:
+            worst = min(cert.hazards, key=lambda h: h.min_clearance)
+            extra = f", min {cert.min_clearance:.0f} m from {worst.name}"
+        ax.plot(t, c.min(axis=0), color=col, lw=1.8,
+                label=f"{label} ({plan.status.value}{extra})")  # fmt: skip
+        if cert is not None:
+            for h in cert.hazards:
+                ax.plot(h.t_min, h.min_clearance, "o", color=col, ms=4, mec="k", mew=0.5)
+                ax.annotate(names[h.index], (h.t_min, h.min_clearance), fontsize=6, color=col,
+                            textcoords="offset points", xytext=(3, 3))  # fmt: skip
+        scale = max(scale, float(np.nanmax(np.abs(c.min(axis=0)))) if c.size else scale)
+    ax.axhline(0.0, color=_TARGET, lw=1.2, label="clearance 0 (loss of separation below)")
+    ax.set_xlim(0.0, situation.horizon)
+    if ymax == "auto":
+        r = max(situation.own.radius, *(x.radius for x in situation.intruders), 1.0)
+        ax.set_ylim(-2.0 * r, 6.0 * r)
+    elif ymax is not None:
+        ax.set_ylim(top=float(ymax))
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("smallest clearance over all hazards (m)")
+    ax.set_title(f"Clearance{f' — {situation.name}' if situation.name else ''}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    return ax
+
+
+def _draw_zone(ax: Axes, zone: Zone, label: str) -> None:
+    from matplotlib.patches import Polygon as PolygonPatch
+
+    if zone.kind == "circle":
+        (cx, cy), r = zone.bounding_circle()
+        ax.add_patch(Circle((cx / _KM, cy / _KM), r / _KM, fc=_TARGET, ec=_TARGET, alpha=0.25,
+                            lw=1.0, label=label))  # fmt: skip
+        if zone.margin > 0:
+            ax.add_patch(Circle((cx / _KM, cy / _KM), (r + zone.margin) / _KM, fill=False,
+                                ec=_TARGET, ls=":", lw=0.8))  # fmt: skip
+        centre = (cx, cy)
+    else:
+        v = np.array(zone.vertices) / _KM
+        ax.add_patch(PolygonPatch(v, closed=True, fc=_TARGET, ec=_TARGET, alpha=0.25, lw=1.0,
+                                  label=label))  # fmt: skip
+        centre = tuple(np.array(zone.vertices).mean(axis=0))
+    ax.annotate(label, _xy(centre), fontsize=7, ha="center", color="#7f0000")
+
+
+def _plot_plane_hazards(situation: Situation, pd: Mapping[str, Plan], ax: Axes) -> Axes:
+    """Several hazards in the plane: zones filled, intruders' paths with their start, the own
+    nominal path and each plan, and for the first plan (else the nominal path) its closest
+    approach to each hazard, exact, from the certificate."""
+    names = situation.hazard_names
+    H = situation.horizon
+    ts = np.linspace(0.0, H, 600)
+    for j, z in enumerate(situation.zones):
+        _draw_zone(ax, z, names[len(situation.intruders) + j])
+    for i in range(len(situation.intruders)):
+        tr = situation.intruder_trajectory(i)
+        path = tr.position(ts) / _KM
+        ax.plot(*path.T, color=_TARGET, lw=1.0, alpha=0.8)
+        ax.annotate("", _xy(path[-1] * _KM), _xy(path[-12] * _KM),
+                    arrowprops={"arrowstyle": "->", "color": _TARGET})  # fmt: skip
+        ax.annotate(names[i], _xy(path[0] * _KM), fontsize=7, color=_TARGET,
+                    textcoords="offset points", xytext=(4, 4))  # fmt: skip
+    ax.plot([], [], color=_TARGET, lw=1.0, label="intruders' paths")
+    nom = situation.nominal().position(ts) / _KM
+    ax.plot(*nom.T, color=_NOMINAL, ls="--", lw=1.2, label="own nominal path")
+    own = situation.own
+    ax.plot(*(own.p / _KM), "s", color="k", ms=5)
+    if situation.goal is not None:
+        ax.plot(*_xy(situation.goal), "*", color="k", ms=9, label="goal")
+    for i, (label, plan) in enumerate(pd.items()):
+        col = _COLOURS[i % len(_COLOURS)]
+        path = plan.trajectory.position(ts) / _KM
+        ax.plot(*path.T, color=col, lw=2.0, label=f"{label} path ({plan.status.value})")
+    first = next(iter(pd.values()), None)
+    traj = situation.nominal() if first is None else first.trajectory
+    cert = first.certificate if first is not None and first.certificate is not None else None
+    if cert is None:
+        cert = verify(traj, situation)
+    for h in cert.hazards:
+        p = traj.position(h.t_min)
+        col = _TARGET if h.min_clearance < 0 else "#2ca02c"
+        ax.add_patch(Circle(_xy(p), own.radius / _KM, fill=False, ec=col, lw=0.9))
+        if h.kind == "intruder":
+            q = situation.intruder_trajectory(h.index).position(h.t_min)
+            r = situation.intruders[h.index].radius
+            ax.add_patch(Circle(_xy(q), r / _KM, fill=False, ec=col, lw=0.9, ls="--"))
+            ax.plot(*zip(_xy(p), _xy(q), strict=True), color=col, lw=0.7, ls=":")
+        ax.annotate(f"{names[h.index]}: {h.min_clearance:.0f} m at {h.t_min:.0f} s", _xy(p),
+                    fontsize=6, color=col, textcoords="offset points",
+                    xytext=(5, -9 - 9 * (h.index % 4)))  # fmt: skip
+    ax.plot([], [], color="#2ca02c", lw=0.9,
+            label="closest approach per hazard (own circle; intruder dashed)")  # fmt: skip
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (km)")
+    ax.set_ylabel("y (km)")
+    ax.set_title(f"Situation{f' — {situation.name}' if situation.name else ''}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best", framealpha=0.85)
+    return ax
+
+
+def _times(encounter: Situation, trajs: Iterable[Trajectory], n: int) -> FloatArray:
     H = encounter.horizon
-    extra = [encounter.conflict().t_min_separation]
+    extra = [c.t_min for c in encounter.conflicts()]
     for tr in trajs:
         extra.extend(float(x) for x in tr.t if 0.0 <= x <= H)
     return np.unique(np.concatenate([np.linspace(0.0, H, n), np.clip(extra, 0.0, H)]))
@@ -112,7 +259,7 @@ def _new_axes(ax: Axes | None, figsize: tuple[float, float] = (7.0, 4.5)) -> Axe
 
 
 def plot_separation(
-    encounter: Encounter,
+    encounter: Situation,
     plans: PlansLike = None,
     ax: Axes | None = None,
     *,
@@ -129,6 +276,8 @@ def plot_separation(
     """
     ax = _new_axes(ax)
     pd = as_plan_dict(plans)
+    if not encounter.single:
+        return _plot_clearance(encounter, pd, ax, n=n, nominal=nominal, ymax=ymax)
     t = _times(encounter, [p.trajectory for p in pd.values()], n)
     R = encounter.required_separation
     if nominal:
@@ -200,7 +349,7 @@ def _control_points(plan: Plan) -> dict[str, tuple[float, float]]:
 
 
 def plot_plane(
-    encounter: Encounter,
+    encounter: Situation,
     plans: PlansLike = None,
     ax: Axes | None = None,
     *,
@@ -217,6 +366,8 @@ def plot_plane(
     """
     ax = _new_axes(ax, (7.0, 6.0))
     pd = as_plan_dict(plans)
+    if not isinstance(encounter, Encounter):
+        return _plot_plane_hazards(encounter, pd, ax)
     own, intr = encounter.own, encounter.intruder
     goal_m = encounter.goal_point
     # draw each path until it reaches its goal (the thesis's frame), not to the horizon
@@ -311,7 +462,7 @@ def plot_plane(
 
 
 def plot_plan(
-    encounter: Encounter,
+    encounter: Situation,
     plan_or_plans: PlansLike,
     path: str | Path | None = None,
     *,
@@ -340,7 +491,7 @@ def plot_plan(
 
 
 def plot_speed_profile(
-    encounter: Encounter,
+    encounter: Situation,
     plans: PlansLike = None,
     ax: Axes | None = None,
     *,
@@ -362,7 +513,8 @@ def plot_speed_profile(
     if nominal:
         v_nom = np.hypot(*encounter.nominal().velocity(t).T)
         ax.plot(t, v_nom, color=_NOMINAL, ls="--", lw=1.4, label="nominal (no avoidance)")
-        for k, (a, b) in enumerate(encounter.conflict().intervals):
+        spans = [iv for c in encounter.conflicts() for iv in c.intervals]
+        for k, (a, b) in enumerate(sorted(spans)):
             ax.axvspan(a, b, color=_TARGET, alpha=0.08, lw=0,
                        label=f"nominal conflict {a:.2f}-{b:.2f} s" if k == 0 else None)  # fmt: skip
     for i, (label, plan) in enumerate(pd.items()):
@@ -391,7 +543,7 @@ def plot_speed_profile(
 
 
 def plot_heading_sweep(
-    encounter: Encounter,
+    encounter: Situation,
     deltas_deg: Sequence[float] = (-45.0, -30.0, -15.0, 15.0, 30.0, 45.0),
     ax: Axes | None = None,
     *,

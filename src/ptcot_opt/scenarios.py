@@ -28,15 +28,24 @@ from typing import Any
 import numpy as np
 
 from . import _validation as val
-from .daa import daa_encounters, dump_daa, load_daa, read_daa_table
+from .daa import daa_encounters, daa_situation, dump_daa, load_daa, read_daa_table
 from .exceptions import ScenarioError
+from .hazards import Zone
 from .kinematics import Aircraft, velocity_from_heading, velocity_from_track
-from .planning import Encounter, Limits
-from .suites import random_encounter, random_limits, random_suite
+from .situation import Encounter, Limits, Situation
+from .suites import (
+    random_encounter,
+    random_limits,
+    random_multi,
+    random_suite,
+    super_conflict,
+    zones_suite,
+)
 
 __all__ = [
     "THESIS_TABLES",
     "daa_encounters",
+    "daa_situation",
     "dump_daa",
     "dump_toml",
     "encounter_from_dict",
@@ -45,9 +54,13 @@ __all__ = [
     "load_toml",
     "random_encounter",
     "random_limits",
+    "random_multi",
     "random_suite",
+    "situation_from_dict",
+    "super_conflict",
     "thesis",
     "thesis_suite",
+    "zones_suite",
 ]
 
 THESIS_HORIZON = 300.0
@@ -265,11 +278,55 @@ def _name(value: Any, field: str) -> str:
     return value
 
 
-def encounter_from_dict(data: Mapping[str, Any], name: str = "") -> Encounter:
-    """Build an Encounter from the scenario-file structure (see README, "Scenario files")."""
+def _zone_from_dict(d: Mapping[str, Any], where: str) -> Zone:
+    if not isinstance(d, Mapping):
+        raise ScenarioError(f"{where}: expected a table")
+    kind = d.get("type")
+    known = {"type", "name", "margin"} | (
+        {"centre", "radius"} if kind == "circle" else {"vertices"} if kind == "polygon" else set()
+    )
+    if kind not in ("circle", "polygon"):
+        raise ScenarioError(f'{where}.type: expected "circle" or "polygon", got {kind!r}')
+    extra = sorted(set(d) - known)
+    if extra:
+        raise ScenarioError(
+            f"{where}.{extra[0]}: unknown field for a {kind} (known: {', '.join(sorted(known))})"
+        )
+    name = _name(d.get("name", ""), f"{where}.name")
+    margin = val.nonnegative_float(d.get("margin", 0.0), f"{where}.margin")
+    val.at_most(margin, val.MAX_DISTANCE, f"{where}.margin", "m")
+    try:
+        if kind == "circle":
+            for req in ("centre", "radius"):
+                if req not in d:
+                    raise ScenarioError(f"{req}: missing")
+            centre = val.vec2(d["centre"], "centre")
+            radius = val.positive_float(d["radius"], "radius")
+            val.at_most(centre, val.MAX_DISTANCE, "centre", "m")
+            val.at_most(radius, val.MAX_DISTANCE, "radius", "m")
+            return Zone.circle(centre, radius, margin=margin, name=name)
+        if "vertices" not in d:
+            raise ScenarioError("vertices: missing (a list of [x, y] points)")
+        verts = val.array(d["vertices"], "vertices", (None, 2))
+        if verts.size:
+            val.at_most(float(np.abs(verts).max()), val.MAX_DISTANCE, "vertices", "m")
+        return Zone.polygon(verts, margin=margin, name=name)
+    except ScenarioError as exc:
+        text = str(exc)
+        if name and text.startswith(f"{name}."):
+            text = text[len(name) + 1 :]
+        raise ScenarioError(f"{where}.{text}") from None
+
+
+def situation_from_dict(data: Mapping[str, Any], name: str = "") -> Situation:
+    """Build a :class:`Situation` from the scenario-file structure (README, "Scenario files").
+
+    One own aircraft (the first ``[[aircraft]]``), any number of intruders (the others) and
+    of ``[[zone]]`` tables. Exactly one intruder and no zone make an :class:`Encounter`.
+    """
     if not isinstance(data, Mapping):
         raise ScenarioError(f"scenario: expected a table of fields, got {type(data).__name__}")
-    known = {"name", "horizon", "aircraft", "limits", "goal", "intruder_goal"}
+    known = {"name", "horizon", "aircraft", "zone", "limits", "goal", "intruder_goal"}
     extra = sorted(set(data) - known)
     if extra:
         raise ScenarioError(
@@ -280,33 +337,40 @@ def encounter_from_dict(data: Mapping[str, Any], name: str = "") -> Encounter:
     horizon = val.horizon(data["horizon"])
     val.at_most(horizon, val.MAX_HORIZON, "horizon", "s")
     acs = data.get("aircraft")
-    if not isinstance(acs, list) or len(acs) < 2:
-        raise ScenarioError("aircraft: need at least two [[aircraft]] tables (own first)")
-    if len(acs) > 2:
-        raise ScenarioError(
-            f"aircraft: one own aircraft and one intruder are supported, got {len(acs)}"
-        )
-    own = _aircraft_from_dict(acs[0], "aircraft[0]")
-    intruder = _aircraft_from_dict(acs[1], "aircraft[1]")
+    if not isinstance(acs, list) or len(acs) < 1:
+        raise ScenarioError("aircraft: need at least one [[aircraft]] table (the own aircraft)")
+    aircraft = [_aircraft_from_dict(ac, f"aircraft[{i}]") for i, ac in enumerate(acs)]
+    zs = data.get("zone", [])
+    if not isinstance(zs, list):
+        raise ScenarioError("zone: expected [[zone]] tables")
+    zones = [_zone_from_dict(z, f"zone[{j}]") for j, z in enumerate(zs)]
     limits = _limits_from_dict(data["limits"]) if "limits" in data else Limits()
     goal = val.vec2(data["goal"], "goal") if "goal" in data else None
     igoal = val.vec2(data["intruder_goal"], "intruder_goal") if "intruder_goal" in data else None
     for field, point in (("goal", goal), ("intruder_goal", igoal)):
         if point is not None:
             val.at_most(point, val.MAX_DISTANCE, field, "m")
-    return Encounter(
-        own,
-        intruder,
-        horizon,
-        limits,
-        name=_name(data.get("name", name), "name"),
-        goal=goal,
-        intruder_goal=igoal,
+    label = _name(data.get("name", name), "name")
+    if len(aircraft) == 2 and not zones:
+        return Encounter(
+            aircraft[0], aircraft[1], horizon, limits, name=label, goal=goal, intruder_goal=igoal
+        )
+    if igoal is not None:
+        raise ScenarioError("intruder_goal: only for one intruder and no zones (an encounter)")
+    return Situation(
+        aircraft[0], aircraft[1:], zones, horizon=horizon, limits=limits, goal=goal, name=label
     )
 
 
-def load_toml(path: str | Path) -> Encounter:
-    """Read a scenario TOML file. Errors name the field (and the line, for syntax errors).
+def encounter_from_dict(data: Mapping[str, Any], name: str = "") -> Situation:
+    """Kept name of :func:`situation_from_dict` (an :class:`Encounter` for two aircraft)."""
+    return situation_from_dict(data, name)
+
+
+def load_toml(path: str | Path) -> Situation:
+    """Read a scenario TOML file: a :class:`Situation` (an :class:`Encounter` for one own
+    aircraft, one intruder and no zone). Errors name the field (and the line, for syntax
+    errors).
 
     The file is UTF-8 (a byte-order mark is allowed). Numbers must be TOML numbers (``radius =
     "5"`` is an error), names strings, and values within the sanity bounds of
@@ -331,7 +395,7 @@ def load_toml(path: str | Path) -> Encounter:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{p}: TOML syntax error: {exc}") from None
     try:
-        return encounter_from_dict(data, name=p.stem)
+        return situation_from_dict(data, name=p.stem)
     except ScenarioError as exc:
         raise ScenarioError(f"{p}: {exc}") from None
 
@@ -340,26 +404,43 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
-def dump_toml(enc: Encounter) -> str:
-    """Serialise an Encounter to the scenario TOML format (round-trips with load_toml)."""
-    lines = [f'name = "{enc.name}"', f"horizon = {_fmt(enc.horizon)}"]
-    if enc.goal is not None:
-        lines.append(f"goal = [{_fmt(enc.goal[0])}, {_fmt(enc.goal[1])}]")
-    if enc.intruder_goal is not None:
-        lines.append(
-            f"intruder_goal = [{_fmt(enc.intruder_goal[0])}, {_fmt(enc.intruder_goal[1])}]"
-        )
-    for ac in (enc.own, enc.intruder):
+def dump_toml(situation: Situation) -> str:
+    """Serialise a Situation to the scenario TOML format (round-trips with :func:`load_toml`).
+
+    Intruders must be :class:`Aircraft` (a :class:`~ptcot_opt.hazards.Traffic` plan has no
+    TOML form).
+    """
+    sit = situation
+    lines = [f"name = {_toml_str(sit.name)}", f"horizon = {_fmt(sit.horizon)}"]
+    if sit.goal is not None:
+        lines.append(f"goal = [{_fmt(sit.goal[0])}, {_fmt(sit.goal[1])}]")
+    igoal = getattr(sit, "intruder_goal", None)
+    if igoal is not None:
+        lines.append(f"intruder_goal = [{_fmt(igoal[0])}, {_fmt(igoal[1])}]")
+    for i, ac in enumerate((sit.own, *sit.intruders)):
+        if not isinstance(ac, Aircraft):
+            raise ScenarioError(
+                f"intruders[{i - 1}]: a Traffic intruder (a piecewise plan) has no TOML form"
+            )
         lines += [
             "",
             "[[aircraft]]",
-            f'name = "{ac.name}"',
+            f"name = {_toml_str(ac.name)}",
             f"position = [{_fmt(ac.position[0])}, {_fmt(ac.position[1])}]",
             f"velocity = [{_fmt(ac.velocity[0])}, {_fmt(ac.velocity[1])}]",
             f"acceleration = [{_fmt(ac.acceleration[0])}, {_fmt(ac.acceleration[1])}]",
             f"radius = {_fmt(ac.radius)}",
         ]
-    lim = enc.limits
+    for z in sit.zones:
+        lines += ["", "[[zone]]", f'type = "{z.kind}"', f"name = {_toml_str(z.name)}"]
+        if z.kind == "circle":
+            (cx, cy), r = z.bounding_circle()
+            lines += [f"centre = [{_fmt(cx)}, {_fmt(cy)}]", f"radius = {_fmt(r)}"]
+        else:
+            pts = ", ".join(f"[{_fmt(x)}, {_fmt(y)}]" for x, y in z.vertices)
+            lines.append(f"vertices = [{pts}]")
+        lines.append(f"margin = {_fmt(z.margin)}")
+    lim = sit.limits
     lines += ["", "[limits]"]
     for key in ("v_min", "v_max", "a_max", "reaction_time", "margin"):
         value = getattr(lim, key)
@@ -373,24 +454,54 @@ def dump_toml(enc: Encounter) -> str:
     return "\n".join(lines) + "\n"
 
 
-def load_suite(
-    spec: str | Path, *, radius: float | None = None, **daa_options: Any
-) -> list[Encounter]:
-    """A named suite ("thesis", "thesis-all"), or a TOML or ``.daa`` file, or a directory.
+def _toml_str(text: str) -> str:
+    """A TOML basic string (quotes, backslashes and control characters escaped)."""
+    out = text.replace("\\", "\\\\").replace('"', '\\"')
+    out = "".join(c if ord(c) >= 0x20 and c != "\x7f" else f"\\u{ord(c):04x}" for c in out)
+    return f'"{out}"'
 
-    A directory's ``*.toml`` and ``*.daa`` files are read in name order. ``.daa`` files carry
-    no radius: pass ``radius`` (m); each gives one encounter per traffic aircraft (see
+
+SUITE_NAMES = ("thesis", "thesis-all", "super-N", "random-multi", "zones")
+
+
+def load_suite(
+    spec: str | Path,
+    *,
+    radius: float | None = None,
+    daa_split: bool = False,
+    n: int | None = None,
+    seed: int = 0,
+    **daa_options: Any,
+) -> list[Situation]:
+    """A named suite, a TOML or ``.daa`` file, or a directory of them.
+
+    Named suites: ``thesis`` (Tables 5.1 and 5.5), ``thesis-all`` (3.2, 3.4, 5.1, 5.5),
+    ``super-N`` (:func:`super_conflict` with ``N`` aircraft, e.g. ``super-8``), ``random-multi``
+    (:func:`random_multi`, ``n`` situations, default 20, with ``seed``) and ``zones``
+    (:func:`zones_suite`). A directory's ``*.toml`` and ``*.daa`` files are read in name order.
+    ``.daa`` files carry no radius: pass ``radius`` (m). A ``.daa`` file is one situation with
+    every traffic aircraft of its first time step (an Encounter if there is one); with
+    ``daa_split=True`` it gives one encounter per traffic aircraft instead (see
     :func:`~ptcot_opt.daa.daa_encounters`, which also takes ``daa_options`` such as
     ``horizon``, ``limits``, ``projection``).
     """
     s = str(spec)
     if s == "thesis":
-        return thesis_suite()
+        return list(thesis_suite())
     if s == "thesis-all":
-        return thesis_suite(("3.2", "3.4", "5.1", "5.5"))
+        return list(thesis_suite(("3.2", "3.4", "5.1", "5.5")))
+    if s == "zones":
+        return zones_suite()
+    if s == "random-multi":
+        return random_multi(20 if n is None else n, seed)
+    if s.startswith("super-"):
+        tail = s[len("super-") :]
+        if not tail.isdigit() or int(tail) < 2:
+            raise ScenarioError(f"suite: {s!r}: expected super-N with an integer N >= 2")
+        return [super_conflict(int(tail))]
     p = Path(s)
 
-    def one(f: Path) -> list[Encounter]:
+    def one(f: Path) -> list[Situation]:
         if f.suffix.lower() == ".toml":
             return [load_toml(f)]
         if radius is None:
@@ -398,7 +509,9 @@ def load_suite(
             raise ScenarioError(
                 f"radius: {f} is a .daa file, which carries no radius; pass one (--radius)"
             )
-        return daa_encounters(f, radius=radius, **daa_options)
+        if daa_split:
+            return list(daa_encounters(f, radius=radius, **daa_options))
+        return [daa_situation(f, radius=radius, **daa_options)]
 
     if p.is_dir():
         try:
@@ -415,7 +528,8 @@ def load_suite(
     if p.exists():
         raise ScenarioError(f"suite: {s!r} is not a .toml or .daa file, nor a directory of them")
     raise ScenarioError(
-        f"suite: unknown suite or path {s!r} (try 'thesis', or a .toml/.daa file or directory)"
+        f"suite: unknown suite or path {s!r} (named suites: {', '.join(SUITE_NAMES)}; "
+        "or a .toml/.daa file or directory)"
     )
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import KW_ONLY, FrozenInstanceError, dataclass, field, fields, replace
 from typing import Any
 
@@ -145,8 +145,8 @@ class Situation:
     """
 
     own: Aircraft
-    intruders: tuple[Intruder, ...] = ()
-    zones: tuple[Zone, ...] = ()
+    intruders: Sequence[Intruder] = ()
+    zones: Sequence[Zone] = ()
     _: KW_ONLY
     horizon: float
     limits: Limits = field(default_factory=Limits)

@@ -1,4 +1,8 @@
-"""Seeded random encounter suites, built from closest-approach geometry.
+"""Seeded random suites built from closest-approach geometry, and the multi-hazard suites.
+
+:func:`super_conflict` (the ring of BlueSky's ``SYN SUPER``), :func:`random_multi` (2-5
+intruders) and :func:`zones_suite` (corridors between no-fly zones) are documented where
+they are defined; the single-intruder suite is documented here.
 
 :func:`random_suite` draws ``n`` encounters. Encounter ``i`` of seed ``s`` comes from its own
 generator ``numpy.random.default_rng([s, i])``, so a suite is deterministic, a suite of ``n``
@@ -47,10 +51,19 @@ import numpy as np
 
 from . import _validation as val
 from .exceptions import ScenarioError
+from .hazards import Zone
 from .kinematics import Aircraft
-from .planning import Encounter, Limits
+from .situation import Encounter, Limits, Situation
 
-__all__ = ["RANDOM_HORIZON", "random_encounter", "random_limits", "random_suite"]
+__all__ = [
+    "RANDOM_HORIZON",
+    "random_encounter",
+    "random_limits",
+    "random_multi",
+    "random_suite",
+    "super_conflict",
+    "zones_suite",
+]
 
 RANDOM_HORIZON = 300.0
 _MAX_DRAWS = 1000
@@ -222,3 +235,228 @@ def random_suite(
         )
         for i in range(int(n))
     ]
+
+
+# --------------------------------------------------------------------------- situations
+def super_conflict(
+    n: int,
+    ring_radius: float = 50_000.0,
+    speed: float = 100.0,
+    radius: float = 1000.0,
+    *,
+    horizon: float | None = None,
+    limits: Limits | None = None,
+) -> Situation:
+    """``n`` aircraft evenly spaced on a circle, all flying to its centre: the ring layout of
+    BlueSky's ``SYN SUPER`` and of acrp-lib's CP instances, with our numbers.
+
+    Aircraft ``k`` starts at angle ``2πk/n`` on a circle of ``ring_radius`` m around the
+    origin and flies to the centre at ``speed`` m/s, with protective radius ``radius`` m.
+    Aircraft 0 is the own aircraft; its goal is its antipode. The horizon defaults to the time
+    to reach the antipode, ``2 ring_radius / speed`` (1000 s).
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise ScenarioError(f"n: expected an integer >= 2, got {n!r}")
+    ring = val.positive_float(ring_radius, "ring_radius")
+    v = val.positive_float(speed, "speed")
+    r = val.positive_float(radius, "radius")
+    H = 2.0 * ring / v if horizon is None else val.horizon(horizon)
+    acs = []
+    for k in range(int(n)):
+        ang = 2.0 * math.pi * k / int(n)
+        e = np.array([math.cos(ang), math.sin(ang)])
+        acs.append(Aircraft(tuple(ring * e + 0.0), tuple(-v * e + 0.0), r, name=f"AC{k}"))
+    return Situation(
+        acs[0],
+        acs[1:],
+        horizon=H,
+        limits=Limits() if limits is None else limits,
+        goal=(-ring, 0.0),
+        name=f"super-{int(n)}",
+    )
+
+
+def random_multi(
+    n: int,
+    seed: int = 0,
+    *,
+    intruders: tuple[int, int] = (2, 5),
+    horizon: float = RANDOM_HORIZON,
+    own_speed: tuple[float, float] = (50.0, 200.0),
+    intruder_speed: tuple[float, float] = (50.0, 250.0),
+    crossing_deg: tuple[float, float] = (10.0, 180.0),
+    radius: tuple[float, float] = (500.0, 1000.0),
+    t_cpa: tuple[float, float] = (60.0, 240.0),
+    accelerating: bool = False,
+) -> list[Situation]:
+    """``n`` random situations with several intruders each (seeded, order-independent).
+
+    Situation ``i`` of ``seed`` uses ``numpy.random.default_rng([seed, i, 1])``. Its number of
+    intruders is uniform in ``intruders`` (inclusive, default 2-5). The own aircraft starts at
+    the origin with speed in ``own_speed`` and a uniform heading, radius in ``radius``. Each
+    intruder is drawn from the closest-approach geometry of :func:`random_encounter`: speed in
+    ``intruder_speed``, crossing angle ``|θ|`` in ``crossing_deg`` with a random sign, radius
+    in ``radius``, closest approach at ``t_c`` in ``t_cpa`` with a miss distance of ``m (r_U +
+    r_T)`` perpendicular to the relative velocity, where ``m`` is uniform in [0, 0.9] for the
+    first intruder (so every situation has a nominal conflict) and in [0, 2] for the others
+    (some conflict, some pass clear). With ``accelerating``, each intruder has the along- and
+    cross-track acceleration of :func:`random_encounter` (±0.3 and ±0.1 m/s²). A draw is redrawn
+    when an intruder starts within twice the sum of the radii of the own aircraft. Limits:
+    :func:`random_limits`.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ScenarioError(f"n: expected a non-negative integer, got {n!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ScenarioError(f"seed: expected a non-negative integer, got {seed!r}")
+    k_lo, k_hi = (int(x) for x in _range(intruders, "intruders", lo=1.0))
+    H = val.horizon(horizon)
+    vu_r, vt_r = _range(own_speed, "own_speed"), _range(intruder_speed, "intruder_speed")
+    th_r, r_r = _range(crossing_deg, "crossing_deg"), _range(radius, "radius")
+    tc_r = _range(t_cpa, "t_cpa")
+    if tc_r[1] >= H:
+        raise ScenarioError(f"t_cpa: must end before the horizon {H} s, got {tc_r}")
+    out: list[Situation] = []
+    for i in range(int(n)):
+        rng = np.random.default_rng([int(seed), i, 1])
+        k = int(rng.integers(k_lo, k_hi + 1))
+        vu = rng.uniform(*vu_r)
+        psi = rng.uniform(-math.pi, math.pi)
+        ru = float(rng.uniform(*r_r))
+        v_own = vu * _unit(psi)
+        own = Aircraft((0.0, 0.0), tuple(v_own), ru, name="UAV")
+        intr: list[Aircraft] = []
+        for j in range(k):
+            for _ in range(_MAX_DRAWS):
+                vt = rng.uniform(*vt_r)
+                theta = math.radians(rng.uniform(*th_r)) * (1.0 if rng.random() < 0.5 else -1.0)
+                rt = float(rng.uniform(*r_r))
+                tc = rng.uniform(*tc_r)
+                m = rng.uniform(0.0, 0.9) if j == 0 else rng.uniform(0.0, 2.0)
+                side = 1.0 if rng.random() < 0.5 else -1.0
+                e_t = _unit(psi + theta)
+                if accelerating:
+                    a_al, a_cr = rng.uniform(-0.3, 0.3), rng.uniform(-0.1, 0.1)
+                else:
+                    a_al = a_cr = 0.0
+                v_tc = vt * e_t
+                v_rel = v_tc - v_own
+                s_rel = float(np.hypot(*v_rel))
+                if s_rel < 1e-6:
+                    continue
+                normal = np.array([-v_rel[1], v_rel[0]]) / s_rel
+                p_tc = v_own * tc + side * m * (ru + rt) * normal
+                acc = a_al * e_t + a_cr * np.array([-e_t[1], e_t[0]]) + 0.0
+                v0 = v_tc - acc * tc
+                p0 = p_tc - v_tc * tc + 0.5 * acc * tc * tc
+                if float(np.hypot(*p0)) < 2.0 * (ru + rt):
+                    continue
+                intr.append(Aircraft(tuple(p0), tuple(v0), rt, tuple(acc), name=f"T{j}"))
+                break
+            else:  # pragma: no cover - only with contradictory ranges
+                raise ScenarioError("intruders: no valid intruder in 1000 draws; widen the ranges")
+        kind = "acc" if accelerating else "cv"
+        out.append(
+            Situation(
+                own,
+                intr,
+                horizon=H,
+                limits=random_limits(vu),
+                name=f"multi-{kind}-s{int(seed)}-{i:05d}",
+            )
+        )
+    return out
+
+
+_U_SHAPE = [
+    (10_000, -8000),
+    (20_000, -8000),
+    (20_000, -1500),
+    (17_000, -1500),
+    (17_000, -5000),
+    (13_000, -5000),
+    (13_000, -1500),
+    (10_000, -1500),
+]
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> list[tuple[float, float]]:
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+
+
+def zones_suite() -> list[Situation]:
+    """Hand-made situations with no-fly zones and crossing traffic (all radii 500 m unless
+    stated; the own aircraft starts at the origin flying east at 100 m/s; horizon 300 s):
+
+    * ``corridor``: two rectangles leave a 4 km corridor (``|y| < 2 km``) from x = 8 to 20 km;
+      an intruder crosses it southbound at x = 14 km, through the corridor's middle at 150 s.
+    * ``gate``: two circles of 2 km at (15 km, ±3 km) leave a 2 km gate; a head-on intruder
+      meets the own aircraft in the gate at t = 150 s (300 m radii).
+    * ``notch``: a U-shaped (non-convex) zone south of the path, its notch (x = 13-17 km) open
+      to the north under the own aircraft's path; a southbound intruder meets the own
+      aircraft above the notch at t = 150 s, so a turn to the south leads into the notch.
+    * ``wall``: a thin rectangle across the path at x = 20-21 km, from y = -6 to 6 km, and a
+      crossing intruder: no speed profile along the path avoids it within 300 s, so a
+      speed-only plan is impossible; going round is not.
+    * ``mixed``: three intruders (one accelerating), a circle and a triangle.
+    """
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 500.0, name="UAV")
+    lim = Limits(v_min=50.0, v_max=200.0)
+    H = 300.0
+    out = [
+        Situation(
+            own,
+            [Aircraft((14_000, 15_000), (0, -100), 500, name="crossing")],
+            [
+                Zone.polygon(_box(8000, 2000, 20_000, 8000), name="north"),
+                Zone.polygon(_box(8000, -8000, 20_000, -2000), name="south"),
+            ],
+            horizon=H,
+            limits=lim,
+            name="corridor",
+        ),
+        Situation(
+            own.replace(radius=300.0),
+            [Aircraft((30_000, 200), (-100, 0), 300, name="head-on")],
+            [
+                Zone.circle((15_000, 3000), 2000, name="left"),
+                Zone.circle((15_000, -3000), 2000, name="right"),
+            ],
+            horizon=H,
+            limits=lim,
+            name="gate",
+        ),
+        Situation(
+            own,
+            [Aircraft((15_000, 15_000), (0, -100), 500, name="southbound")],
+            [
+                Zone.polygon(_U_SHAPE, name="U"),
+            ],
+            horizon=H,
+            limits=lim,
+            name="notch",
+        ),
+        Situation(
+            own,
+            [Aircraft((12_000, -12_000), (0, 100), 500, name="crossing")],
+            [Zone.polygon(_box(20_000, -6000, 21_000, 6000), name="wall")],
+            horizon=H,
+            limits=lim,
+            name="wall",
+        ),
+        Situation(
+            own,
+            [
+                Aircraft((10_000, -10_000), (0, 100), 500, name="south"),
+                Aircraft((25_000, 300), (-100, 0), 500, name="head-on"),
+                Aircraft((16_000, 9000), (0, -60), 500, (0.0, -0.2), name="descending"),
+            ],
+            [
+                Zone.circle((6000, 3500), 1500, name="hill"),
+                Zone.polygon([(18_000, -4000), (22_000, -4000), (20_000, -1200)], name="tri"),
+            ],
+            horizon=H,
+            limits=lim,
+            name="mixed",
+        ),
+    ]
+    return out

@@ -16,8 +16,8 @@ from typing import Any
 
 from .. import _validation as val
 from ..exceptions import ScenarioError
-from ..planning import Encounter
 from ..scenarios import load_suite
+from ..situation import Situation
 
 __all__ = ["add_radius", "check_int", "check_number", "check_out_dir", "encounters_from"]
 
@@ -84,7 +84,7 @@ def encounters_from(
     aliases: dict[str, str] | None = None,
     radius: float | None = None,
     **daa_options: Any,
-) -> list[Encounter]:
+) -> list[Situation]:
     """The encounters named by positional scenario files or by ``--suite`` (not both).
 
     Files may be TOML or ``.daa`` (whatever :func:`~ptcot_opt.scenarios.load_suite` reads;

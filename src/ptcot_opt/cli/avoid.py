@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ScenarioError
-from ..planning import Encounter, Plan, avoid
+from ..planning import Plan, avoid
 from ..reporting import text_table
+from ..situation import Situation
 from ._common import add_radius, check_int, encounters_from
 
 __all__ = ["add_parser", "parse_option", "plan_table", "run"]
@@ -94,7 +95,7 @@ def parse_option(text: str) -> tuple[str, Any]:
     return key, value
 
 
-def _encounters(args: argparse.Namespace) -> list[Encounter]:
+def _encounters(args: argparse.Namespace) -> list[Situation]:
     return encounters_from(args.scenario, args.suite, radius=args.radius)
 
 
@@ -187,7 +188,7 @@ def _json_safe(x: Any) -> Any:
     return x
 
 
-def _record(enc: Encounter, plan: Plan) -> dict[str, Any]:
+def _record(enc: Situation, plan: Plan) -> dict[str, Any]:
     return _json_safe(
         {
             "encounter": enc.name,
@@ -203,7 +204,7 @@ def _record(enc: Encounter, plan: Plan) -> dict[str, Any]:
     )
 
 
-def _plot_paths(target: str, encounters: list[Encounter]) -> list[Path]:
+def _plot_paths(target: str, encounters: list[Situation]) -> list[Path]:
     out = Path(target)
     if out.suffix.lower() != ".png" or not out.stem:
         raise ScenarioError(f"--plot: expected a .png path, got {target!r}")
@@ -259,7 +260,7 @@ def run(args: argparse.Namespace) -> int:
     return 0 if all(p.safe for p in plans) else 1
 
 
-def _changes_speed(encounter: Encounter, plan: Plan) -> bool:
+def _changes_speed(encounter: Situation, plan: Plan) -> bool:
     """Whether the plan's speed varies (then the figure gets the speed-profile panel)."""
     t = np.linspace(0.0, encounter.horizon, 601)
     speed = np.hypot(*plan.trajectory.velocity(t).T)

@@ -7,8 +7,8 @@ import json
 from typing import Any
 
 from .. import _validation as val
-from ..planning import Encounter
 from ..reporting import conflict_table
+from ..situation import Situation
 from ._common import add_radius, check_number, encounters_from
 
 
@@ -31,7 +31,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     return p
 
 
-def _encounters(args: argparse.Namespace) -> list[Encounter]:
+def _encounters(args: argparse.Namespace) -> list[Situation]:
     return encounters_from(
         args.scenario, args.suite, aliases={"thesis": "thesis-all"}, radius=args.radius
     )

@@ -54,8 +54,9 @@ import numpy as np
 
 from .. import scenarios
 from ..exceptions import BackendNotFound, FormulationError, ScenarioError
-from ..planning import Encounter, Limits, available_methods, check_options, get_planner
-from ..suites import random_suite
+from ..planning import available_methods, check_options, get_planner
+from ..situation import Limits, Situation
+from ..suites import random_multi, random_suite
 from .harness import REFERENCES, Record, run_one, summarise
 from .machine import machine_info
 from .metrics import check_sampling
@@ -74,7 +75,7 @@ __all__ = [
 TIMING_FIELDS = ("build_time", "solve_time", "total_time")
 _CONNECT_TIMEOUT = 10  # s, to reach a Dask scheduler
 
-Task = tuple[int, Encounter, tuple[tuple[str, str, dict[str, Any]], ...], Limits | None, float]
+Task = tuple[int, Situation, tuple[tuple[str, str, dict[str, Any]], ...], Limits | None, float]
 
 
 # --------------------------------------------------------------------------- methods
@@ -245,7 +246,7 @@ def _run_dask(tasks: list[Task], scheduler: Any, bar: Any, n_methods: int) -> di
 
 
 def run_campaign(
-    encounters: Sequence[Encounter],
+    encounters: Sequence[Situation],
     methods: Sequence[str] | None = None,
     *,
     workers: int = 1,
@@ -274,8 +275,8 @@ def run_campaign(
     if not encs:
         raise ScenarioError("encounters: the suite is empty")
     for k, e in enumerate(encs):
-        if not isinstance(e, Encounter):
-            raise ScenarioError(f"encounters[{k}]: expected an Encounter, got {type(e).__name__}")
+        if not isinstance(e, Situation):
+            raise ScenarioError(f"encounters[{k}]: expected a Situation, got {type(e).__name__}")
     names = [e.name for e in encs]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
@@ -335,16 +336,23 @@ def run_campaign(
 # --------------------------------------------------------------------------- suites
 def load_campaign_suite(
     suite: str, *, n: int | None = None, seed: int = 0, radius: float | None = None
-) -> tuple[list[Encounter], dict[str, Any]]:
+) -> tuple[list[Situation], dict[str, Any]]:
     """The encounters of ``ptcot bench --suite`` and a description for summary.json.
 
     ``random`` (``n`` encounters, default 100, constant-velocity intruders), ``random-acc``
-    (accelerating intruders), ``thesis`` (Tables 5.1 and 5.5), ``thesis-all``, or a path (a
-    TOML or ``.daa`` file or a directory of them; ``.daa`` needs ``radius``).
+    (accelerating intruders), ``random-multi`` / ``random-multi-acc`` (``n`` situations of 2-5
+    intruders), any named suite of :func:`~ptcot_opt.scenarios.load_suite` (``thesis``,
+    ``thesis-all``, ``super-N``, ``zones``), or a path (a TOML or ``.daa`` file or a directory
+    of them; ``.daa`` needs ``radius``).
     """
-    if suite in ("random", "random-acc"):
+    encs: list[Situation]
+    if suite in ("random", "random-acc", "random-multi", "random-multi-acc"):
         count = 100 if n is None else n
-        encs = random_suite(count, seed, accelerating=suite == "random-acc")
+        acc = suite.endswith("-acc")
+        if suite.startswith("random-multi"):
+            encs = list(random_multi(count, seed, accelerating=acc))
+        else:
+            encs = list(random_suite(count, seed, accelerating=acc))
         desc = {"suite": suite, "n": count, "seed": seed, "generator": "ptcot_opt.suites"}
         return encs, desc
     encs = scenarios.load_suite(suite, radius=radius)

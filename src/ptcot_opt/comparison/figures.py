@@ -27,8 +27,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..planning import Encounter, Plan
+from ..planning import Plan
 from ..plotting import _COLOURS, plot_plane, plot_separation
+from ..situation import Situation
 from .harness import ComparisonTable, summarise
 
 __all__ = ["case_figure", "plane_figure", "ratio_figure", "separation_figure", "write_figures"]
@@ -56,7 +57,7 @@ def _ordered(plans: Mapping[str, Plan], methods: Sequence[str] | None) -> dict[s
     return {m: plans[m] for m in methods if m in plans}
 
 
-def _separation_axes(ax: Any, encounter: Encounter, plans: Mapping[str, Plan]) -> None:
+def _separation_axes(ax: Any, encounter: Situation, plans: Mapping[str, Plan]) -> None:
     plot_separation(encounter, plans, ax)
     R = encounter.required_separation
     # zoom in time on where some curve is below the figure's top (4 R), padded
@@ -74,7 +75,7 @@ def _separation_axes(ax: Any, encounter: Encounter, plans: Mapping[str, Plan]) -
 
 
 def separation_figure(
-    encounter: Encounter, plans: Mapping[str, Plan], *, size: tuple[float, float] = (11.0, 5.0)
+    encounter: Situation, plans: Mapping[str, Plan], *, size: tuple[float, float] = (11.0, 5.0)
 ) -> Figure:
     """Separation against time for every method, zoomed on where the plans differ."""
     fig = Figure(figsize=size, layout="constrained")
@@ -82,7 +83,7 @@ def separation_figure(
     return fig
 
 
-def _plane_axes(ax: Any, encounter: Encounter, plans: Mapping[str, Plan]) -> float:
+def _plane_axes(ax: Any, encounter: Situation, plans: Mapping[str, Plan]) -> float:
     """Draw the plane panel; return the framed data's width / height."""
     plot_plane(encounter, plans, ax, circles=False)
     labels = [f"{m} path" for m in plans]
@@ -137,7 +138,7 @@ def _plane_size(ratio: float) -> tuple[float, float]:
     return w_ax, min(7.0, max(3.0, w_ax / ratio))
 
 
-def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
+def plane_figure(encounter: Situation, plans: Mapping[str, Plan]) -> Figure:
     """Paths in the plane; each method's circles at its own closest approach."""
     fig = Figure(figsize=(13.0, 5.2), layout="constrained")
     ratio = _plane_axes(fig.add_subplot(), encounter, plans)
@@ -146,7 +147,7 @@ def plane_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
     return fig
 
 
-def case_figure(encounter: Encounter, plans: Mapping[str, Plan]) -> Figure:
+def case_figure(encounter: Situation, plans: Mapping[str, Plan]) -> Figure:
     """Both panels stacked: separation against time above, the plane below."""
     w_ax, h_ax = 10.0, 4.0
     fig = Figure(figsize=(w_ax + 5.0, 4.8 + h_ax + 1.2), layout="constrained")

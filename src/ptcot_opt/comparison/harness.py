@@ -68,8 +68,6 @@ import numpy as np
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
 from ..kinematics import Trajectory
 from ..planning import (
-    Encounter,
-    Limits,
     Manoeuvre,
     NoManoeuvre,
     Plan,
@@ -83,6 +81,7 @@ from ..planning import (
     get_planner,
 )
 from ..scenarios import dump_toml, encounter_from_dict
+from ..situation import Limits, Situation
 from .machine import machine_info
 from .metrics import METRICS, check_sampling, plan_metrics
 
@@ -131,7 +130,7 @@ def _clean(x: Any) -> Any:
 
 
 def run_one(
-    encounter: Encounter,
+    encounter: Situation,
     method: str | Planner,
     *,
     limits: Limits | None = None,
@@ -147,8 +146,8 @@ def run_one(
     :class:`~ptcot_opt.exceptions.PtcotError` raised while planning, is a ``solver-error``
     record flying the nominal path.
     """
-    if not isinstance(encounter, Encounter):
-        raise ScenarioError(f"encounter: expected an Encounter, got {type(encounter).__name__}")
+    if not isinstance(encounter, Situation):
+        raise ScenarioError(f"encounter: expected a Situation, got {type(encounter).__name__}")
     if limits is not None and not isinstance(limits, Limits):
         raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
     opts = dict(options or {})
@@ -230,7 +229,7 @@ class ComparisonTable:
 
     records: list[Record]
     plans: dict[tuple[str, str], Plan]
-    encounters: list[Encounter]
+    encounters: list[Situation]
     meta: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -241,7 +240,7 @@ class ComparisonTable:
                 out.append(r["method"])
         return out
 
-    def encounter(self, name: str) -> Encounter:
+    def encounter(self, name: str) -> Situation:
         for e in self.encounters:
             if e.name == name:
                 return e
@@ -360,7 +359,7 @@ def _clean_tree(x: Any) -> Any:
     return _clean(x)
 
 
-def plan_from_dict(d: Mapping[str, Any], encounter: Encounter) -> Plan:
+def plan_from_dict(d: Mapping[str, Any], encounter: Situation) -> Plan:
     """Rebuild a :class:`Plan` saved by :func:`plan_to_dict`; its certificate is recomputed."""
     try:
         tr = d["trajectory"]
@@ -453,7 +452,7 @@ def load_results(directory: str | Path) -> ComparisonTable:
         )
     if not records:
         raise ScenarioError("results.json: holds no records")
-    encounters: list[Encounter] = []
+    encounters: list[Situation] = []
     saved_encounters = _check_entries(
         saved.get("encounters"), "plans.json encounters", ("name", "toml")
     )
@@ -485,11 +484,11 @@ def load_results(directory: str | Path) -> ComparisonTable:
 
 
 # --------------------------------------------------------------------------- compare
-def _unique_names(encounters: Sequence[Encounter]) -> list[Encounter]:
+def _unique_names(encounters: Sequence[Situation]) -> list[Situation]:
     out, seen = [], set()
     for k, e in enumerate(encounters):
-        if not isinstance(e, Encounter):
-            raise ScenarioError(f"encounters[{k}]: expected an Encounter, got {type(e).__name__}")
+        if not isinstance(e, Situation):
+            raise ScenarioError(f"encounters[{k}]: expected a Situation, got {type(e).__name__}")
         name = e.name or f"encounter-{k + 1}"
         if name in seen:
             name = f"{name}#{k + 1}"
@@ -499,7 +498,7 @@ def _unique_names(encounters: Sequence[Encounter]) -> list[Encounter]:
 
 
 def compare(
-    encounters: Iterable[Encounter],
+    encounters: Iterable[Situation],
     methods: Sequence[str | Planner] | None = None,
     limits: Limits | None = None,
     *,

@@ -78,7 +78,8 @@ from scipy.optimize import minimize_scalar
 
 from ..exceptions import ScenarioError
 from ..kinematics import Trajectory
-from ..planning import Encounter, Limits, Plan
+from ..planning import Plan
+from ..situation import Limits, Situation
 from ..verification import Certificate, verify
 
 __all__ = [
@@ -154,7 +155,7 @@ METRICS: dict[str, MetricInfo] = {
 
 
 # --------------------------------------------------------------------------- helpers
-def check_sampling(encounter: Encounter, sample_dt: Any, *, field: str = "sample_dt") -> float:
+def check_sampling(encounter: Situation, sample_dt: Any, *, field: str = "sample_dt") -> float:
     """``sample_dt`` as a float, checked for ``encounter``: positive, finite, and giving at most
     :data:`MAX_SAMPLES` samples over the horizon (else a :class:`ScenarioError` naming ``field``
     and the smallest step allowed). The cross-check's memory grows with the sample count."""
@@ -191,14 +192,14 @@ def _window_states(
     return ps, vs, a, ve
 
 
-def _grid(encounter: Encounter, traj: Trajectory, sample_dt: float) -> FloatArray:
+def _grid(encounter: Situation, traj: Trajectory, sample_dt: float) -> FloatArray:
     H = encounter.horizon
     n = max(2, math.ceil(H / sample_dt) + 1)
     return np.unique(np.concatenate([np.linspace(0.0, H, n), traj.windows(H)]))
 
 
 def sampled_separation(
-    encounter: Encounter, traj: Trajectory, sample_dt: float = 0.05
+    encounter: Situation, traj: Trajectory, sample_dt: float = 0.05
 ) -> tuple[float, float, float]:
     """Independent separation check: ``(refined sampled minimum, its time, lower bound)``.
 
@@ -329,7 +330,7 @@ def _num(x: Any) -> float | None:
 
 # --------------------------------------------------------------------------- metrics
 def plan_metrics(
-    encounter: Encounter,
+    encounter: Situation,
     plan: Plan,
     *,
     limits: Limits | None = None,
@@ -346,8 +347,8 @@ def plan_metrics(
     >>> m["certified"], m["crosscheck_ok"], m["peak_turn_rate_deg_s"]
     (True, True, 'instantaneous')
     """
-    if not isinstance(encounter, Encounter):
-        raise ScenarioError(f"encounter: expected an Encounter, got {type(encounter).__name__}")
+    if not isinstance(encounter, Situation):
+        raise ScenarioError(f"encounter: expected a Situation, got {type(encounter).__name__}")
     if not isinstance(plan, Plan):
         raise ScenarioError(f"plan: expected a Plan, got {type(plan).__name__}")
     if limits is not None and not isinstance(limits, Limits):
