@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from functools import cache
 
 import numpy as np
@@ -55,18 +56,21 @@ def cross_track(plan: object, enc: Encounter, t: np.ndarray) -> np.ndarray:
 def test_registered_and_available() -> None:
     names = available_methods()
     assert "nlp-heading" in names and "nlp-path" in names
-    assert casadi_.map_status("Solve_Succeeded") is Status.OPTIMAL
+    # a converged NLP is a local optimum; "infeasible" is local infeasibility (issue 11, 4-5)
+    assert casadi_.map_status("Solve_Succeeded") is Status.LOCALLY_OPTIMAL
     assert casadi_.map_status("Solved_To_Acceptable_Level") is Status.FEASIBLE
-    assert casadi_.map_status("Infeasible_Problem_Detected") is Status.INFEASIBLE
+    assert casadi_.map_status("Infeasible_Problem_Detected") is Status.NOT_FOUND
     assert casadi_.map_status("Restoration_Failed") is Status.SOLVER_ERROR
     assert casadi_.map_status("something new") is Status.SOLVER_ERROR
     # fatrop's return flags through the same table, its raw names kept
-    assert casadi_.map_status("Success", "fatrop") is Status.OPTIMAL
+    assert casadi_.map_status("Success", "fatrop") is Status.LOCALLY_OPTIMAL
     assert casadi_.map_status("StopAtAcceptablePoint", "fatrop") is Status.FEASIBLE
-    assert casadi_.map_status("LocalInfeasibility", "fatrop") is Status.INFEASIBLE
-    for raw in ("MaxIterExceeded", "LineSearchFailed", "Exception", "Solve_Succeeded"):
+    assert casadi_.map_status("LocalInfeasibility", "fatrop") is Status.NOT_FOUND
+    for raw in ("MaxIterExceeded", "LineSearchFailed", "Exception", "Solve_Succeeded", "TimeLimit"):
         assert casadi_.map_status(raw, "fatrop") is Status.SOLVER_ERROR
     assert casadi_.map_status("Success") is Status.SOLVER_ERROR  # not an IPOPT status
+    assert casadi_.map_status("User_Requested_Stop") is Status.SOLVER_ERROR
+    assert not any(s is Status.OPTIMAL for t in casadi_.SOLVER_STATUS.values() for s in t.values())
     assert set(casadi_.SOLVER_STATUS) == set(casadi_.BACKENDS) == {"ipopt", "fatrop"}
 
 
@@ -76,7 +80,7 @@ def test_registered_and_available() -> None:
 def test_thesis_cases_certified(method: str, case: int) -> None:
     enc = scenarios.thesis("5.1", case)
     plan = solved(method, case)
-    assert plan.status in (Status.OPTIMAL, Status.FEASIBLE), plan.message
+    assert plan.status is Status.LOCALLY_OPTIMAL, plan.message
     assert plan.safe
     assert plan.stats.backend == "casadi-fatrop"  # the default backend
     assert plan.stats.raw_status in casadi_.FATROP_STATUS
@@ -263,7 +267,8 @@ def test_impossible_limits_are_not_claimed_safe(method: str, backend: str) -> No
     enc = scenarios.thesis("5.1", 1)
     lim = enc.limits.replace(max_heading_change=math.radians(1.0), v_min=99.0, v_max=101.0)
     plan = avoid(enc, method, limits=lim, n_steps=40, max_iter=300, backend=backend)
-    assert plan.status in (Status.INFEASIBLE, Status.SOLVER_ERROR, Status.UNCERTIFIED)
+    # a local solver proves nothing: never "infeasible" (issue 11, item 4)
+    assert plan.status in (Status.NOT_FOUND, Status.SOLVER_ERROR, Status.UNCERTIFIED)
     assert not plan.safe
     assert plan.stats.raw_status  # IPOPT's own word is kept
 
@@ -273,7 +278,7 @@ def test_cold_start_reports_honestly() -> None:
     plan = avoid(enc, "nlp-heading", warm_start=False, n_steps=60)
     assert plan.manoeuvre.warm_start.startswith("nominal")
     assert len(plan.manoeuvre.sides) == 1
-    if plan.status in (Status.OPTIMAL, Status.FEASIBLE):
+    if plan.status.solved:
         assert verify(plan.trajectory, enc).ok
 
 
@@ -306,10 +311,14 @@ def test_ipopt_options_alone_select_ipopt() -> None:
 
 
 @pytest.mark.parametrize("method", MODES)
-def test_stagewise_structure_detected(method: str) -> None:
-    """fatrop sees N stages with the formulation's state and control sizes."""
+def test_stagewise_structure_detected(method: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """fatrop sees N stages with the formulation's state and control sizes (solved in-process,
+    without the forked child, so that this process's solver has the stats)."""
     N = 30
+    monkeypatch.setattr(casadi_, "can_fork", lambda: False)
+    casadi_.cache_clear()
     plan = avoid(scenarios.thesis("5.1", 1), method, n_steps=N)
+    assert plan.stats.extra["guarded"] is False
     assert plan.safe
     mode = method.removeprefix("nlp-")
     built = next(b for k, b in casadi_._CACHE.items() if k[0] == "fatrop" and k[1][:2] == (mode, N))
@@ -393,8 +402,125 @@ def test_random_encounters_certified_or_honest(enc: Encounter, method: str) -> N
     cert = verify(plan.trajectory, enc)
     sampled = sampled_min_distance(plan, enc, n=4001)
     assert sampled >= cert.min_separation - 1e-6  # the exact minimum is a true lower bound
-    if plan.status in (Status.OPTIMAL, Status.FEASIBLE):
+    assert plan.status not in (Status.OPTIMAL, Status.INFEASIBLE)  # no global claim, no proof
+    if plan.status.solved:
         assert cert.ok and sampled >= enc.required_separation - 1e-6
         assert abs(cross_track(plan, enc, np.array([enc.horizon]))[0]) < 1e-3
     else:
         assert not plan.safe
+
+
+# --------------------------------------------------------------------------- issue 11 regressions
+def crossing(
+    miss: float,
+    t_cpa: float,
+    *,
+    radius: float = 1000.0,
+    horizon: float = 300.0,
+    limits: Limits | None = None,
+) -> Encounter:
+    """Issue 11's "crossing": own from (0, 0) east at 100 m/s, intruder at 100 m/s flying
+    north, closest approach at ``t_cpa`` with ``miss`` measured normal to the relative
+    velocity."""
+    own_v, int_v = np.array([100.0, 0.0]), np.array([0.0, 100.0])
+    rel = own_v - int_v
+    n = np.array([-rel[1], rel[0]]) / np.hypot(*rel)
+    p_int = own_v * t_cpa + miss * n - int_v * t_cpa
+    own = Aircraft(position=(0.0, 0.0), velocity=tuple(own_v), radius=radius)
+    intr = Aircraft(position=tuple(p_int), velocity=tuple(int_v), radius=radius)
+    return Encounter(own=own, intruder=intr, horizon=horizon, limits=limits or Limits())
+
+
+def test_doctests_of_the_backend_adapter() -> None:
+    import doctest
+
+    assert doctest.testmod(casadi_, raise_on_error=True).failed == 0
+
+
+@pytest.mark.parametrize("method", MODES)
+def test_small_radii_solve_quickly(method: str) -> None:
+    """1 m radii, 0.5 m miss: nlp-path on fatrop ran for more than 600 s. The NLP's length unit
+    was rU + rT = 2 m (coordinates of 10⁴ units, a sampled radius of 150 units): fatrop looped
+    inside its first iteration. The unit is now the step's chord when that is longer."""
+    enc = crossing(0.5, 100.0, radius=1.0)
+    t0 = time.perf_counter()
+    plan = avoid(enc, method)
+    assert time.perf_counter() - t0 < 8.0
+    assert plan.status is Status.LOCALLY_OPTIMAL and plan.safe, plan.message
+    assert plan.stats.extra["length_unit"] > 100.0 * enc.required_separation
+    assert sampled_min_distance(plan, enc) >= enc.required_separation - 1e-6
+
+
+@pytest.mark.parametrize("backend", ["fatrop", "ipopt"])
+def test_time_limit_stops_a_hanging_solver(backend: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The old length unit makes fatrop hang for minutes: the budget must still hold. fatrop
+    runs in a forked child that is killed; IPOPT is stopped by its iteration callback."""
+    from ptcot_opt.optimisation import nlp
+
+    monkeypatch.setattr(nlp, "_length_unit", lambda r_base, chord: r_base)  # the 600 s hang
+    t0 = time.perf_counter()
+    plan = avoid(crossing(0.5, 100.0, radius=1.0), "nlp-path", time_limit=1.5, backend=backend)
+    elapsed = time.perf_counter() - t0
+    assert elapsed < 4.0, elapsed
+    assert plan.status is Status.NOT_FOUND and not plan.safe
+    assert "time limit of 1.5 s" in plan.message
+    assert plan.stats.extra["timed_out"] is True
+    assert plan.stats.raw_status == casadi_.TIME_LIMIT_STATUS[backend]
+
+
+@pytest.mark.parametrize("method", MODES)
+def test_time_limit_covers_every_side(method: str) -> None:
+    """One budget for the whole planner: a tiny one ends the search early, honestly."""
+    t0 = time.perf_counter()
+    plan = avoid(scenarios.thesis("5.1", 1), method, time_limit=0.05)
+    assert time.perf_counter() - t0 < 2.0
+    assert plan.status in (Status.NOT_FOUND, Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
+    if plan.status is Status.NOT_FOUND:
+        assert "time limit" in plan.message
+
+
+@pytest.mark.parametrize("in_process", [False, True])
+@pytest.mark.parametrize("method", MODES)
+def test_same_input_same_plan(
+    method: str, in_process: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 11, item 6: a plan after another one (turn_rate_max=None: another bound pattern,
+    for which CasADi's fatrop interface rebuilt its solver with default options) is the fresh
+    plan, bit for bit; in-process too (the cache is keyed by the bound pattern)."""
+    from ptcot_opt import suites
+
+    if in_process:
+        monkeypatch.setattr(casadi_, "can_fork", lambda: False)
+    enc = suites.random_encounter(7, 3)
+    t = np.linspace(0.0, enc.horizon, 1201)
+    casadi_.cache_clear()
+    fresh = avoid(enc, method)
+    avoid(scenarios.thesis("5.1", 1), method, limits=Limits(turn_rate_max=None))
+    avoid(scenarios.thesis("5.1", 4), method)
+    again = avoid(enc, method)
+    assert fresh.status is again.status is Status.LOCALLY_OPTIMAL
+    assert np.array_equal(fresh.trajectory.position(t), again.trajectory.position(t))
+    assert fresh.objective == again.objective
+    assert fresh.stats.iterations == again.stats.iterations
+
+
+@pytest.mark.parametrize("method", [*MODES, "scp-path"])
+def test_speed_outside_the_bounds_is_a_proved_status(method: str) -> None:
+    """Issue 11, item 8: v_min above the current speed is a valid encounter; the speed at
+    t = 0 is the current one whatever the plan, so no plan within the limits exists."""
+    enc = crossing(500.0, 100.0, limits=Limits(v_min=150.0, v_max=250.0))
+    plan = avoid(enc, method)
+    assert plan.status is Status.INFEASIBLE and not plan.safe
+    assert "v_min" in plan.message and "t = 0" in plan.message
+    fast = avoid(enc, method, limits=Limits(v_min=20.0, v_max=80.0))
+    assert fast.status is Status.INFEASIBLE and "v_max" in fast.message
+
+
+@pytest.mark.parametrize("method", [*MODES, "scp-path"])
+def test_long_horizon_plans_on_a_window(method: str) -> None:
+    """A horizon of 1e6 s put 6667 s steps on the grid (a 1000 km sampling margin): the plan
+    is now made on a window that ends 300 s after the conflict, then flies nominal."""
+    enc = crossing(500.0, 100.0, horizon=1e6)
+    plan = avoid(enc, method, n_steps=60)
+    assert plan.status in (Status.LOCALLY_OPTIMAL, Status.FEASIBLE) and plan.safe, plan.message
+    assert plan.manoeuvre.dt < 10.0

@@ -9,22 +9,28 @@ import pytest
 
 from ptcot_opt import FormulationError, Status, available_methods, avoid, scenarios, verify
 from ptcot_opt.optimisation.nlp import NLPManoeuvre
-from ptcot_opt.optimisation.scp import CLARABEL_STATUS
+from ptcot_opt.optimisation.scp import CLARABEL_STATUS, SCP_STATUS
 
 N = 60  # a modest grid keeps the convex subproblems quick
 
 
 def test_registered() -> None:
     assert "scp-path" in available_methods()
-    assert CLARABEL_STATUS["optimal"] is Status.OPTIMAL
+    assert CLARABEL_STATUS["optimal"] is Status.OPTIMAL  # of one convex subproblem
     assert CLARABEL_STATUS["infeasible"] is Status.INFEASIBLE
+    # a plan's status: local method, no global claim and no proof (issue 11, items 4-5)
+    assert SCP_STATUS["converged"] is Status.LOCALLY_OPTIMAL
+    assert Status.OPTIMAL not in SCP_STATUS.values()
+    assert Status.INFEASIBLE not in SCP_STATUS.values()
+    assert SCP_STATUS["max_iter with separation slack"] is Status.NOT_FOUND
+    assert SCP_STATUS["subproblem infeasible"] is Status.NOT_FOUND
 
 
 @pytest.mark.parametrize("case", [1, 3])
 def test_certified_within_bounds_and_agrees_with_ipopt(case: int) -> None:
     enc = scenarios.thesis("5.1", case)
     plan = avoid(enc, "scp-path", n_steps=N)
-    assert plan.status is Status.OPTIMAL, plan.message
+    assert plan.status is Status.LOCALLY_OPTIMAL, plan.message
     assert plan.safe and verify(plan.trajectory, enc).ok
     assert plan.certificate.exceeded == (), [str(b) for b in plan.certificate.exceeded]
     assert isinstance(plan.manoeuvre, NLPManoeuvre) and len(plan.manoeuvre.sides) == 2
@@ -40,7 +46,7 @@ def test_certified_within_bounds_and_agrees_with_ipopt(case: int) -> None:
 def test_iteration_limit_is_honest() -> None:
     enc = scenarios.thesis("5.1", 5)
     plan = avoid(enc, "scp-path", n_steps=N, max_iter=1, sides="thesis")
-    assert plan.status is not Status.OPTIMAL  # one SCP step is not a converged optimum
+    assert plan.status not in (Status.OPTIMAL, Status.LOCALLY_OPTIMAL)  # one step: no optimum
     if plan.status.safe:
         assert plan.certificate.ok
 
@@ -50,7 +56,7 @@ def test_impossible_limits_not_claimed_safe() -> None:
     lim = enc.limits.replace(max_heading_change=math.radians(1.0), v_min=99.0, v_max=101.0)
     plan = avoid(enc, "scp-path", limits=lim, n_steps=40, max_iter=15)
     assert not plan.safe
-    assert plan.status in (Status.INFEASIBLE, Status.SOLVER_ERROR, Status.UNCERTIFIED)
+    assert plan.status in (Status.NOT_FOUND, Status.SOLVER_ERROR, Status.UNCERTIFIED)
 
 
 @pytest.mark.parametrize(

@@ -17,10 +17,38 @@ Two backends (``BACKENDS``):
   each stage's gap-closing dynamics ``x_{k+1} - F(x_k, u_k)`` (tagged ``True`` in
   ``equality``) followed by that stage's path rows, which depend on ``(x_k, u_k)`` only. CasADi
   detects the stage sizes itself (``structure_detection="auto"``).
+
+Two properties the planners rely on:
+
+* **Same input, same answer.** CasADi's fatrop interface (3.8) keeps one fatrop solver per
+  ``nlpsol`` and rebuilds it when the *bound pattern* changes (which rows and variables are
+  equalities, inequalities, or free: ``lb == ub``, finite, or ``±inf`` on both sides), and the
+  rebuilt solver runs with fatrop's *default* options instead of the ones given to
+  :func:`build` (its ``max_iter``, ``tol``, ...). A cached solver then answered differently
+  after a plan with another pattern (e.g. ``turn_rate_max=None``, which frees the turn rows).
+  :func:`build` therefore keys a fatrop solver by its bound pattern too (``bounds=``), so a
+  cached solver never meets a second pattern; and every fatrop solve runs in a forked child
+  (below), so nothing a solve changes survives it.
+* **A wall-clock budget** (``time_limit`` of :func:`solve`). IPOPT gets an iteration callback
+  that stops it when the budget is spent (``User_Requested_Stop``). fatrop 1.1.8 has no
+  wall-time option and ignores CasADi's ``iteration_callback``, and it can loop for ever inside
+  one iteration (its inertia correction has no upper bound on the regularisation); so a
+  fatrop solve runs in a ``fork()``-ed child that is killed when the budget is spent (raw
+  status ``"TimeLimit"``). The fork costs a few milliseconds per solve (see
+  ``benchmarks/RESULTS.md``). Where ``fork`` is unavailable, or other Python threads are
+  running (forking them is unsafe), fatrop runs in-process and the budget is only checked
+  between solves (``NLPResult.guarded`` is False).
 """
 
 from __future__ import annotations
 
+import hashlib
+import math
+import os
+import pickle
+import select
+import signal
+import threading
 import time
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass
@@ -38,10 +66,13 @@ __all__ = [
     "FATROP_STATUS",
     "IPOPT_STATUS",
     "SOLVER_STATUS",
+    "TIME_LIMIT_STATUS",
     "BuiltNLP",
     "NLPResult",
+    "bound_pattern",
     "build",
     "cache_clear",
+    "can_fork",
     "map_status",
     "solve",
 ]
@@ -51,10 +82,13 @@ FloatArray = NDArray[np.float64]
 BACKENDS = ("fatrop", "ipopt")
 
 #: IPOPT ``return_status`` -> :class:`Status`. Anything not listed is a solver error.
+#: A converged interior-point method gives a *local* optimum (``locally-optimal``); its
+#: "infeasible" is local infeasibility (a point where the constraint violation is locally
+#: minimal), not a proof that no plan exists: ``not-found``.
 IPOPT_STATUS: Mapping[str, Status] = {
-    "Solve_Succeeded": Status.OPTIMAL,
+    "Solve_Succeeded": Status.LOCALLY_OPTIMAL,
     "Solved_To_Acceptable_Level": Status.FEASIBLE,
-    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Infeasible_Problem_Detected": Status.NOT_FOUND,
 }
 
 #: fatrop's return flag (``stats()["fatrop"]["return_flag"]``, its ``IpSolverReturnFlag``
@@ -71,11 +105,15 @@ FATROP_FLAGS: Mapping[int, str] = {
     6: "Unknown",
 }
 
+#: The raw status of a solve stopped by :func:`solve`'s ``time_limit``: IPOPT's own word for
+#: a stop requested by the iteration callback, and this module's for a killed fatrop child.
+TIME_LIMIT_STATUS: Mapping[str, str] = {"ipopt": "User_Requested_Stop", "fatrop": "TimeLimit"}
+
 #: fatrop's raw status -> :class:`Status`. Anything not listed is a solver error.
 FATROP_STATUS: Mapping[str, Status] = {
-    "Success": Status.OPTIMAL,
+    "Success": Status.LOCALLY_OPTIMAL,
     "StopAtAcceptablePoint": Status.FEASIBLE,
-    "LocalInfeasibility": Status.INFEASIBLE,
+    "LocalInfeasibility": Status.NOT_FOUND,
 }
 
 #: The one status table: backend -> raw status -> :class:`Status`.
@@ -89,9 +127,11 @@ def map_status(raw: str, backend: str = "ipopt") -> Status:
     """A backend's raw status to a :class:`Status` (unknown statuses are ``SOLVER_ERROR``).
 
     >>> map_status("Solve_Succeeded").value, map_status("Maximum_Iterations_Exceeded").value
-    ('optimal', 'solver-error')
+    ('locally-optimal', 'solver-error')
     >>> map_status("Success", "fatrop").value, map_status("LineSearchFailed", "fatrop").value
-    ('optimal', 'solver-error')
+    ('locally-optimal', 'solver-error')
+    >>> map_status("LocalInfeasibility", "fatrop").value
+    'not-found'
     """
     return SOLVER_STATUS.get(backend, {}).get(raw, Status.SOLVER_ERROR)
 
@@ -106,7 +146,11 @@ def _casadi() -> Any:
 
 @dataclass(frozen=True, slots=True)
 class BuiltNLP:
-    """A built ``nlpsol`` and its sizes; ``build_time`` is the one-off construction cost (s)."""
+    """A built ``nlpsol`` and its sizes; ``build_time`` is the one-off construction cost (s).
+
+    ``deadline`` is the IPOPT iteration callback that enforces :func:`solve`'s time limit
+    (None for fatrop, which is guarded by a forked child instead).
+    """
 
     solver: Any
     n_x: int
@@ -114,12 +158,18 @@ class BuiltNLP:
     n_p: int
     build_time: float
     backend: str = "ipopt"
+    deadline: Any = None
 
 
 @dataclass(frozen=True, slots=True)
 class NLPResult:
     """One solver run. ``raw_status`` is the solver's own status, kept verbatim (IPOPT's
-    ``return_status``; for fatrop the name of its return flag, see :data:`FATROP_FLAGS`)."""
+    ``return_status``; for fatrop the name of its return flag, see :data:`FATROP_FLAGS`).
+
+    ``timed_out``: stopped by the time limit (raw status :data:`TIME_LIMIT_STATUS`).
+    ``guarded``: the time limit was enforced inside the solve (IPOPT's callback, or fatrop in a
+    child process); False when fatrop ran in-process (no ``fork``, or other threads running).
+    """
 
     x: FloatArray
     lam_g: FloatArray
@@ -129,6 +179,8 @@ class NLPResult:
     raw_status: str
     iterations: int
     solve_time: float
+    timed_out: bool = False
+    guarded: bool = True
 
 
 _CACHE: dict[Hashable, BuiltNLP] = {}
@@ -139,6 +191,60 @@ def cache_clear() -> None:
     _CACHE.clear()
 
 
+def bound_pattern(*bounds: FloatArray) -> str:
+    """A digest of which entries of ``(lbx, ubx, lbg, ubg)`` make equalities, inequalities or
+    free rows: the structure CasADi's fatrop interface derives from the bounds.
+
+    >>> import numpy as np
+    >>> a = bound_pattern(np.zeros(2), np.ones(2), np.zeros(1), np.zeros(1))
+    >>> a == bound_pattern(np.zeros(2), 2 * np.ones(2), np.ones(1), np.ones(1))
+    True
+    >>> a == bound_pattern(np.zeros(2), np.ones(2), np.zeros(1), np.full(1, np.inf))
+    False
+    """
+    if len(bounds) % 2:
+        raise ValueError("bound_pattern: expected (lower, upper) pairs")
+    codes = []
+    for lo, hi in zip(bounds[::2], bounds[1::2], strict=True):
+        lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        free = np.isneginf(lo) & np.isposinf(hi)
+        codes.append(np.where(lo == hi, 1, np.where(free, 0, 2)).astype(np.int8))
+    return hashlib.sha1(np.concatenate(codes).tobytes()).hexdigest()
+
+
+def _deadline_callback(ca: Any, n_x: int, n_g: int, n_p: int) -> Any:
+    """An ``iteration_callback`` that asks IPOPT to stop once ``perf_counter()`` passes its
+    ``stop_at`` attribute (set by :func:`solve` before each run)."""
+
+    class _Deadline(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.stop_at = math.inf
+            self.construct("ptcot_deadline", {})
+
+        def get_n_in(self) -> int:
+            return int(ca.nlpsol_n_out())
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_name_in(self, i: int) -> str:
+            return str(ca.nlpsol_out(i))
+
+        def get_name_out(self, i: int) -> str:
+            return "ret"
+
+        def get_sparsity_in(self, i: int) -> Any:
+            n = ca.nlpsol_out(i)
+            size = {"f": 1, "x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p}
+            return ca.Sparsity.dense(size[n]) if n in size else ca.Sparsity(0, 0)
+
+        def eval(self, arg: Any) -> list[int]:
+            return [1 if time.perf_counter() >= self.stop_at else 0]
+
+    return _Deadline()
+
+
 def build(
     key: Hashable,
     make: Callable[[], Sequence[Any]],
@@ -146,17 +252,24 @@ def build(
     ipopt: Mapping[str, Any] | None = None,
     backend: str = "ipopt",
     options: Mapping[str, Any] | None = None,
+    bounds: Sequence[FloatArray] | None = None,
 ) -> tuple[BuiltNLP, bool]:
     """Return the solver cached under ``(backend, key)``, building it with ``make()`` if needed.
 
     ``make`` returns SX expressions ``(x, p, f, g)``, or ``(x, p, f, g, equality)`` where
     ``equality`` tags each row of ``g`` that is a gap-closing dynamics row (required by
     ``backend="fatrop"``). ``options`` are the backend's own options (``ipopt`` is the older
-    spelling for IPOPT's). Returns ``(built, cached)``.
+    spelling for IPOPT's). ``bounds = (lbx, ubx, lbg, ubg)``, the bounds the solver will be
+    called with: for fatrop their :func:`bound_pattern` joins the key (see the module
+    docstring); required for fatrop. Returns ``(built, cached)``.
     """
     if backend not in BACKENDS:
         raise FormulationError(f"backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
-    full_key = (backend, key)
+    full_key: Hashable = (backend, key)
+    if backend == "fatrop":
+        if bounds is None:
+            raise FormulationError("bounds: a fatrop solver is keyed by its bound pattern")
+        full_key = (backend, key, bound_pattern(*bounds))
     hit = _CACHE.get(full_key)
     if hit is not None:
         return hit, True
@@ -168,11 +281,14 @@ def build(
     solver_opts = dict(ipopt or {})
     solver_opts.update(options or {})
     opts: dict[str, Any] = {"expand": True, "print_time": False, "error_on_fail": False}
+    deadline = None
     if backend == "ipopt":
         opts["ipopt.print_level"] = 0
         opts["ipopt.sb"] = "yes"
         for name, value in solver_opts.items():
             opts[f"ipopt.{name}"] = value
+        deadline = _deadline_callback(ca, int(x.numel()), int(g.numel()), int(p.numel()))
+        opts["iteration_callback"] = deadline
     else:
         if equality is None:
             raise FormulationError("backend: fatrop needs the stage-wise form (equality tags)")
@@ -187,6 +303,7 @@ def build(
         n_p=int(p.numel()),
         build_time=time.perf_counter() - t0,
         backend=backend,
+        deadline=deadline,
     )
     _CACHE[full_key] = built
     return built, False
@@ -208,6 +325,81 @@ def _raw_status(backend: str, st: Mapping[str, Any]) -> str:
     return FATROP_FLAGS.get(int(flag), f"return_flag {int(flag)}")
 
 
+def _run(built: BuiltNLP, args: Mapping[str, FloatArray]) -> tuple[Any, ...]:
+    """One solve: ``(x, lam_g, lam_x, f, raw status, iterations)`` as plain numbers."""
+    sol = built.solver(**args)
+    st = built.solver.stats()
+    return (
+        np.asarray(sol["x"], dtype=float).ravel(),
+        np.asarray(sol["lam_g"], dtype=float).ravel(),
+        np.asarray(sol["lam_x"], dtype=float).ravel(),
+        float(sol["f"]),
+        _raw_status(built.backend, st),
+        int(st.get("iter_count", 0)),
+    )
+
+
+class _TimedOut(Exception):
+    pass
+
+
+class _ChildError(Exception):
+    """An exception inside the forked child; its text is ``"Type: message"``."""
+
+
+def can_fork() -> bool:
+    """Whether a fatrop solve can run in a forked child (POSIX ``fork``, no other threads)."""
+    return hasattr(os, "fork") and threading.active_count() == 1
+
+
+def _run_forked(built: BuiltNLP, args: Mapping[str, FloatArray], timeout: float) -> tuple[Any, ...]:
+    """:func:`_run` in a forked child, killed after ``timeout`` seconds (raises _TimedOut).
+
+    The child starts from this process's solver as it is and its changes die with it: the
+    parent's cached solver is never advanced by a solve.
+    """
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child (coverage does not follow it)
+        try:
+            os.close(r)
+            try:
+                out: tuple[str, Any] = ("ok", _run(built, args))
+            except BaseException as exc:
+                out = ("error", f"{type(exc).__name__}: {exc}")
+            data = pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL)
+            view = memoryview(data)
+            while view:
+                view = view[os.write(w, view) :]
+        finally:
+            os._exit(0)
+    os.close(w)
+    chunks: list[bytes] = []
+    done = False
+    try:
+        end = time.perf_counter() + timeout
+        while True:
+            left = end - time.perf_counter()
+            if left <= 0.0 or not select.select([r], [], [], left)[0]:
+                raise _TimedOut
+            chunk = os.read(r, 1 << 20)
+            if not chunk:
+                break
+            chunks.append(chunk)
+        done = True
+    finally:
+        if not done:
+            os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        os.close(r)
+    if not chunks:
+        raise _ChildError("ChildProcessError: the fatrop child process died without an answer")
+    kind, payload = pickle.loads(b"".join(chunks))
+    if kind != "ok":
+        raise _ChildError(payload)
+    return tuple(payload)
+
+
 def solve(
     built: BuiltNLP,
     *,
@@ -217,37 +409,64 @@ def solve(
     ubx: FloatArray,
     lbg: FloatArray,
     ubg: FloatArray,
+    time_limit: float = math.inf,
 ) -> NLPResult:
-    """Run the solver once. Exceptions inside CasADi become a ``SOLVER_ERROR`` result.
+    """Run the solver once, within ``time_limit`` seconds of wall clock.
 
-    A fatrop solver that raised (e.g. an option fatrop rejects) is left in an undefined state
-    by CasADi's interface: later calls ignore the options. It is dropped from the cache, so
-    the next :func:`build` with its key builds a fresh one.
+    Exceptions inside CasADi become a ``SOLVER_ERROR`` result; so does a run stopped by the
+    time limit (``timed_out``). IPOPT stops at the first iteration past the limit; fatrop runs
+    in a forked child that is killed at the limit (see the module docstring). A fatrop solver
+    that raised in-process is left in an undefined state by CasADi's interface (later calls
+    ignore the options), so it is dropped from the cache and the next :func:`build` with its
+    key builds a fresh one.
     """
     t0 = time.perf_counter()
+    args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+    guarded = True
+    timed_out = False
     try:
-        sol = built.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        st = built.solver.stats()
-        raw = _raw_status(built.backend, st)
-        iters = int(st.get("iter_count", 0))
-        x = np.asarray(sol["x"], dtype=float).ravel()
-        lam_g = np.asarray(sol["lam_g"], dtype=float).ravel()
-        lam_x = np.asarray(sol["lam_x"], dtype=float).ravel()
-        f = float(sol["f"])
-    except Exception as exc:  # CasADi raises RuntimeError on evaluation failures
         if built.backend == "fatrop":
-            _evict(built)
+            guarded = can_fork()
+            if guarded:
+                x, lam_g, lam_x, f, raw, iters = _run_forked(built, args, max(time_limit, 0.0))
+            else:
+                x, lam_g, lam_x, f, raw, iters = _run(built, args)
+        else:
+            built.deadline.stop_at = t0 + time_limit
+            try:
+                x, lam_g, lam_x, f, raw, iters = _run(built, args)
+            finally:
+                built.deadline.stop_at = math.inf
+            timed_out = raw == TIME_LIMIT_STATUS["ipopt"]
+    except _TimedOut:
         return NLPResult(
             x=np.asarray(x0, dtype=float),
             lam_g=np.zeros(built.n_g),
             lam_x=np.zeros(built.n_x),
             objective=float("nan"),
             status=Status.SOLVER_ERROR,
-            raw_status=f"exception: {type(exc).__name__}: {exc}",
+            raw_status=TIME_LIMIT_STATUS["fatrop"],
             iterations=0,
             solve_time=time.perf_counter() - t0,
+            timed_out=True,
+            guarded=True,
         )
-    if not (np.all(np.isfinite(x)) and np.isfinite(f)):
+    except Exception as exc:  # CasADi raises RuntimeError on evaluation failures
+        if built.backend == "fatrop" and not guarded:
+            _evict(built)
+        text = str(exc) if isinstance(exc, _ChildError) else f"{type(exc).__name__}: {exc}"
+        return NLPResult(
+            x=np.asarray(x0, dtype=float),
+            lam_g=np.zeros(built.n_g),
+            lam_x=np.zeros(built.n_x),
+            objective=float("nan"),
+            status=Status.SOLVER_ERROR,
+            raw_status=f"exception: {text}",
+            iterations=0,
+            solve_time=time.perf_counter() - t0,
+            guarded=guarded,
+        )
+    if timed_out or not (np.all(np.isfinite(x)) and np.isfinite(f)):
         status = Status.SOLVER_ERROR
     else:
         status = map_status(raw, built.backend)
@@ -260,4 +479,6 @@ def solve(
         raw_status=raw,
         iterations=iters,
         solve_time=time.perf_counter() - t0,
+        timed_out=timed_out,
+        guarded=guarded,
     )

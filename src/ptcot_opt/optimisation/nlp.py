@@ -67,6 +67,7 @@ from ..exceptions import FormulationError, PtcotError
 from ..kinematics import Trajectory
 from ..planning import (
     DEFAULT_TIME_LIMIT,
+    Deadline,
     Encounter,
     Limits,
     Manoeuvre,
@@ -90,7 +91,7 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-_OK = (Status.OPTIMAL, Status.FEASIBLE)
+_OK = (Status.OPTIMAL, Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
 _SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
 
 
@@ -254,16 +255,19 @@ def _fallback_dogleg(enc: Encounter, side: int, step: float = 0.25) -> Trajector
     return best
 
 
-def thesis_warm_start(enc: Encounter, limits: Limits) -> tuple[Trajectory, int, str]:
+def thesis_warm_start(
+    enc: Encounter, limits: Limits, time_limit: float | None = None
+) -> tuple[Trajectory, int, str]:
     """The thesis dog-leg for ``enc``: ``(trajectory, side, source)``.
 
     Uses the registered ``thesis-position`` planner when it is installed (its manoeuvre's
     ``side`` gives the thesis's choice), else a dog-leg built here by the thesis's timing rule
-    (``source`` says which).
+    (``source`` says which). ``time_limit`` (s) is handed to ``thesis-position``.
     """
     if "thesis-position" in available_methods():
+        extra = {} if time_limit is None else {"time_limit": max(float(time_limit), 1e-3)}
         try:
-            plan = avoid(enc, "thesis-position", limits=limits)
+            plan = avoid(enc, "thesis-position", limits=limits, **extra)
         except PtcotError:
             plan = None
         if plan is not None and plan.trajectory is not None:
@@ -327,6 +331,7 @@ class _Options:
     ipopt: tuple[tuple[str, Any], ...]
     backend: str = "fatrop"  # resolved: never None here
     fatrop: tuple[tuple[str, Any], ...] = ()
+    time_limit: float = DEFAULT_TIME_LIMIT
 
     @classmethod
     def parse(cls, opts: Mapping[str, Any]) -> _Options:
@@ -365,8 +370,18 @@ class _Options:
             ipopt=tuple(sorted(extra.items())),
             backend=backend,
             fatrop=tuple(sorted(extra_f.items())),
+            time_limit=_opt_time_limit(opts),
         )
         return out
+
+
+def _opt_time_limit(opts: Mapping[str, Any]) -> float:
+    """``time_limit`` (s): finite and > 0 (``avoid`` checks it too; a direct ``plan`` call
+    does not go through ``avoid``)."""
+    out = option_number(opts, "time_limit")
+    if not (math.isfinite(out) and out > 0.0):
+        raise FormulationError(f"time_limit: must be a finite number of seconds > 0, got {out}")
+    return out
 
 
 def _solver_dict(
@@ -428,7 +443,15 @@ _COMMON_OPTIONS: dict[str, Any] = {
 # --------------------------------------------------------------------------- problem data
 @dataclass(frozen=True, slots=True)
 class _Setup:
-    """One encounter on one grid, in the nondimensional nominal frame."""
+    """One encounter on one grid, in the nondimensional nominal frame.
+
+    ``L`` is the length unit of the decision variables: ``max(rU + rT + margin, c)`` with ``c``
+    the largest relative displacement over one step (the chord of the sampling margin). The
+    objective's lengths are in units of ``R = rU + rT``; the NLP minimises ``J / kappa`` with
+    ``kappa = (L / R)²`` (same minimiser), and the objective is reported as ``J``. On the
+    thesis suite ``L = R`` (``kappa = 1``); with 1 m radii and a 2 s step, ``L`` is the 600 m
+    chord instead of 2 m (coordinates stay O(N), not O(10⁴)).
+    """
 
     enc: Encounter
     limits: Limits
@@ -446,6 +469,7 @@ class _Setup:
     s_nom: float  # nominal along-track progress at T, units of L
     r_base: float  # rU + rT + limits.margin (m)
     chord_margin: float  # sampling margin that covers straight relative chords (m)
+    kappa: float = 1.0  # (L / (rU + rT))²: the objective in units of rU + rT is kappa * J_nlp
 
     @property
     def dth(self) -> float:
@@ -466,21 +490,56 @@ class _Setup:
         return unit * (np.outer(vx, self.e1) + np.outer(vy, self.e2))
 
 
-def _setup(enc: Encounter, limits: Limits, N: int, own_speed_max: float) -> _Setup:
+def _length_unit(r_base: float, chord: float) -> float:
+    """The NLP's length unit (m): the separation radius ``r_base``, or the step's relative
+    chord ``c`` when that is longer (small radii, long steps), so that the sampled radius
+    (``r_base + δ``, about ``c/2`` then), a step and the separation rows are all O(1).
+
+    With ``r_base`` alone, 1 m radii put the coordinates at O(10⁴) units and the sampled
+    radius at 150 units: fatrop then looped for ever inside its first iteration (an
+    inertia correction without an upper bound) and IPOPT hit its iteration limit.
+    """
+    return max(r_base, chord)
+
+
+#: The planning window ends this long (s) after the nominal conflict, at the least.
+WINDOW_PAD = 300.0
+
+
+def planning_window(enc: Encounter) -> float:
+    """The time (s) by which the plan is back on the nominal path: the horizon, capped at
+    ``t_out + max(t_out, WINDOW_PAD)`` (``t_out`` the end of the nominal plan's last conflict).
+
+    A horizon of 300 s or less is never capped (the thesis and random suites). A long horizon
+    (1e6 s) would otherwise put a 6667 s step on the 150-step grid, and a sampling margin of
+    1000 km. After the window the own aircraft flies its nominal velocity; the certificate
+    still covers the whole horizon.
+    """
     T = enc.horizon
+    intervals = enc.conflict().intervals
+    if not intervals:
+        return T
+    t_out = float(intervals[-1][1])
+    return min(T, t_out + max(t_out, WINDOW_PAD))
+
+
+def _setup(enc: Encounter, limits: Limits, N: int, own_speed_max: float) -> _Setup:
+    T = planning_window(enc)
     dt = T / N
     V = enc.own.speed
-    L = enc.required_separation
+    R = enc.required_separation
     origin, e1, e2 = _frame(enc)
     t = np.linspace(0.0, T, N + 1)
     intr = enc.intruder_trajectory()
-    q = (intr.position(t) - origin) / L
-    k_start = math.ceil(limits.reaction_time / dt - 1e-9)
-    s_nom = float((enc.nominal().position(T) - origin) @ e1) / L
-    r_base = enc.required_separation + limits.margin
+    r_base = R + limits.margin
     v_intr = float(np.hypot(*intr.velocity(t).T).max())
     chord = (own_speed_max + v_intr) * dt
     chord_margin = math.sqrt(r_base * r_base + 0.25 * chord * chord) - r_base
+    L = _length_unit(r_base, chord)
+    kappa = 1.0 if L == R else (L / R) ** 2
+    q = (intr.position(t) - origin) / L
+    k_start = math.ceil(limits.reaction_time / dt - 1e-9)
+    s_nom = float((enc.nominal().position(T) - origin) @ e1) / L
     return _Setup(
         enc=enc,
         limits=limits,
@@ -498,6 +557,7 @@ def _setup(enc: Encounter, limits: Limits, N: int, own_speed_max: float) -> _Set
         s_nom=s_nom,
         r_base=r_base,
         chord_margin=chord_margin,
+        kappa=kappa,
     )
 
 
@@ -627,7 +687,7 @@ class _HeadingForm:
         w_ref = (lim.turn_rate_max if lim.turn_rate_max is not None else math.radians(3.0)) * (
             s.L / s.V
         )
-        head = [s.dth, r / s.L, o.w_cross_track, o.w_peak, o.w_lag, o.w_effort, w_ref]
+        head = [s.dth, r / s.L, o.w_cross_track, o.w_peak, o.w_lag, o.w_effort / s.kappa, w_ref]
         return np.concatenate([head, s.qx, s.qy])
 
     @staticmethod
@@ -784,7 +844,7 @@ class _PathForm:
             o.w_cross_track,
             o.w_peak,
             o.w_lag,
-            o.w_effort,
+            o.w_effort / s.kappa,
             lim.a_max / acc_unit,
             om,
             math.cos(lim.max_heading_change),
@@ -888,6 +948,8 @@ class _Attempt:
     margin: float
     x: FloatArray
     side: int = 0
+    timed_out: bool = False
+    guarded: bool = True
 
     @property
     def certified(self) -> bool:
@@ -906,6 +968,7 @@ class _Attempt:
             "rounds": self.rounds,
             "margin": self.margin,
             "min_separation": self.certificate.min_separation,
+            "timed_out": self.timed_out,
         }
 
 
@@ -921,7 +984,11 @@ class _NLPBase:
         return None
 
     def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
-        """Solve the formulation from both turn sides and return the better certified plan."""
+        """Solve the formulation from both turn sides and return the better certified plan.
+
+        The whole call (warm start, every side and certification round) shares one
+        ``time_limit`` budget; each solve gets what is left of it.
+        """
         t_begin = time.perf_counter()
         merged = dict(self.options)
         unknown = sorted(set(options) - set(merged))
@@ -929,7 +996,14 @@ class _NLPBase:
             raise FormulationError(f"{unknown[0]}: unknown option for method {self.name!r}")
         merged.update(options)
         o = _Options.parse(merged)
+        deadline = Deadline(o.time_limit)
+        deadline.start = t_begin
         self._check(o, encounter, limits)
+        refusal = _speed_refusal(encounter, limits)
+        if refusal is not None:
+            return self._give_up(
+                encounter, limits, Status.INFEASIBLE, refusal, deadline.elapsed(), o.backend
+            )
         s = _setup(encounter, limits, o.n_steps, self._own_speed_max(encounter, limits))
         # a conflict before the manoeuvre may start cannot be avoided
         t_free = s.k_start * s.dt
@@ -947,12 +1021,13 @@ class _NLPBase:
                     Status.INFEASIBLE,
                     f"separation is lost at t={pre.intervals[0][0]:.2f} s, before the manoeuvre "
                     f"can start (t={t_free:.2f} s, reaction_time={limits.reaction_time} s)",
-                    time.perf_counter() - t_begin,
+                    deadline.elapsed(),
                     o.backend,
                 )
         solver_opts = _solver_options(o)
         struct = self.form.structure(s)
         key = (self.form.mode, o.n_steps, struct, tuple(sorted(solver_opts.items())))
+        lbx, ubx, lbg, ubg = self.form.bounds(s, o)
 
         builds: list[float] = []
 
@@ -963,6 +1038,7 @@ class _NLPBase:
                 lambda: self.form.make(o.n_steps, *struct),
                 backend=o.backend,
                 options=solver_opts,
+                bounds=(lbx, ubx, lbg, ubg),
             )
             if not hit:
                 builds.append(got.build_time)
@@ -970,10 +1046,20 @@ class _NLPBase:
 
         built = get_built()
         cached = not builds
-        lbx, ubx, lbg, ubg = self.form.bounds(s, o)
 
         t_ws = time.perf_counter()
-        dogleg, thesis_side, source = thesis_warm_start(encounter, limits)
+        if deadline.expired():
+            return self._give_up(
+                encounter,
+                limits,
+                Status.NOT_FOUND,
+                f"{deadline.message()} while building the NLP",
+                deadline.elapsed(),
+                o.backend,
+            )
+        dogleg, thesis_side, source = thesis_warm_start(
+            encounter, limits, time_limit=deadline.remaining()
+        )
         warm_time = time.perf_counter() - t_ws
         starts: list[tuple[str, Trajectory]] = []
         if not o.warm_start:
@@ -984,16 +1070,33 @@ class _NLPBase:
                 starts.append(("thesis", dogleg))
             if o.sides in ("both", "mirror"):
                 starts.append(("mirror", _mirror(dogleg, encounter)))
-        attempts = [
-            self._attempt(label, traj, s, o, get_built, lbx, ubx, lbg, ubg)
-            for label, traj in starts
-        ]
+        attempts: list[_Attempt] = []
+        for label, traj in starts:
+            if deadline.expired():
+                break
+            attempts.append(
+                self._attempt(label, traj, s, o, get_built, lbx, ubx, lbg, ubg, deadline)
+            )
+        if not attempts:
+            return self._give_up(
+                encounter,
+                limits,
+                Status.NOT_FOUND,
+                f"{deadline.message()} before the first solve",
+                deadline.elapsed(),
+                o.backend,
+            )
         certified = [a for a in attempts if a.certified]
         if certified:
             best = min(certified, key=lambda a: (a.objective, a.label != "thesis"))
         else:
-            order = {Status.OPTIMAL: 0, Status.FEASIBLE: 1, Status.INFEASIBLE: 2}
-            best = min(attempts, key=lambda a: (order.get(a.plan_status, 3), a.objective))
+            order = {
+                Status.LOCALLY_OPTIMAL: 0,
+                Status.FEASIBLE: 1,
+                Status.NOT_FOUND: 2,
+                Status.SOLVER_ERROR: 3,
+            }
+            best = min(attempts, key=lambda a: (order.get(a.plan_status, 4), a.objective))
         metrics = plan_metrics(best.trajectory, encounter)
         side = metrics["side"]
         for a in attempts:
@@ -1022,6 +1125,8 @@ class _NLPBase:
             warm_start=source,
             sides=tuple(a.summary() for a in attempts),
         )
+        solver = _SOLVER_NAME[o.backend]
+        timed_out = any(a.timed_out for a in attempts) or len(attempts) < len(starts)
         if best.certified:
             status = best.plan_status
             message = (
@@ -1029,6 +1134,13 @@ class _NLPBase:
                 if side
                 else f"{best.raw_status}: certified"
             )
+            if status is Status.LOCALLY_OPTIMAL:
+                message += " (a local optimum of the sampled NLP)"
+            if timed_out:
+                message += f"; {deadline.message()}: not every start was solved"
+        elif timed_out:
+            status = Status.NOT_FOUND
+            message = f"{deadline.message()}: no certified plan yet ({solver}: {best.raw_status})"
         elif best.plan_status in _OK:
             status = Status.UNCERTIFIED
             message = (
@@ -1036,9 +1148,15 @@ class _NLPBase:
                 f"{best.rounds} round(s) (min {best.certificate.min_separation:.1f} m < "
                 f"{best.certificate.required_separation:.1f} m)"
             )
+        elif best.plan_status is Status.NOT_FOUND:
+            status = Status.NOT_FOUND
+            message = (
+                f"{solver}: {best.raw_status} (the solver stopped at a point of locally minimal "
+                "constraint violation: local infeasibility, not a proof that no plan exists)"
+            )
         else:
             status = best.plan_status
-            message = f"{_SOLVER_NAME[o.backend]}: {best.raw_status}"
+            message = f"{solver}: {best.raw_status}"
         stats = SolveStats(
             build_time=sum(builds),
             solve_time=sum(a.solve_time for a in attempts),
@@ -1052,6 +1170,10 @@ class _NLPBase:
                 "cached_build": cached,
                 "n_x": built.n_x,
                 "n_g": built.n_g,
+                "length_unit": s.L,
+                "time_limit": o.time_limit,
+                "timed_out": timed_out,
+                "guarded": all(a.guarded for a in attempts),
                 "sides": [a.summary() for a in attempts],
             },
         )
@@ -1077,37 +1199,54 @@ class _NLPBase:
         ubx: FloatArray,
         lbg: FloatArray,
         ubg: FloatArray,
+        deadline: Deadline,
     ) -> _Attempt:
         """Solve from one warm start; raise the sampling margin until certified."""
         x0 = self.form.stagewise(s, self.form.guess(s, warm))
         margin = s.chord_margin if o.sample_margin is None else o.sample_margin
         iters, solve_time, rounds = 0, 0.0, 0
+        guarded = True
         while True:
             rounds += 1
             p = self.form.params(s, s.r_base + margin, o)
-            res = casadi_.solve(get_built(), x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            res = casadi_.solve(
+                get_built(),
+                x0=x0,
+                p=p,
+                lbx=lbx,
+                ubx=ubx,
+                lbg=lbg,
+                ubg=ubg,
+                time_limit=deadline.remaining(),
+            )
             iters += res.iterations
             solve_time += res.solve_time
+            guarded = guarded and res.guarded
             traj = self.form.decode(s, res.x)
             cert = verify(traj, s.enc, s.limits)
             if res.status not in _OK or cert.ok or rounds >= o.max_rounds:
+                break
+            if deadline.expired():
                 break
             # separation lost between samples: inflate the sampled constraint and re-solve
             deficit = cert.required_separation - cert.min_separation
             margin += 2.0 * deficit + 1e-4 * s.L
             x0 = res.x
+        timed_out = res.timed_out or (res.status in _OK and not cert.ok and deadline.expired())
         return _Attempt(
             label=label,
             plan_status=res.status,
             raw_status=res.raw_status,
             trajectory=traj,
             certificate=cert,
-            objective=res.objective,
+            objective=res.objective * s.kappa,
             iterations=iters,
             solve_time=solve_time,
             rounds=rounds,
             margin=margin,
             x=res.x,
+            timed_out=timed_out,
+            guarded=guarded,
         )
 
     def _give_up(
@@ -1129,6 +1268,25 @@ class _NLPBase:
             stats=SolveStats(total_time=elapsed, backend=f"casadi-{backend}"),
             method=self.name,
         )
+
+
+def _speed_refusal(enc: Encounter, limits: Limits) -> str | None:
+    """The proof that no plan within the speed limits exists, or None.
+
+    Every plan starts at the own aircraft's current velocity, and bounded acceleration keeps
+    the speed continuous, so a current speed outside ``[v_min, v_max]`` breaks the bound at
+    t = 0 (and for a while after) whatever the plan: no plan within the limits exists.
+    """
+    v_lo, v_hi = limits.speed_bounds(enc.own.speed)
+    V = enc.own.speed
+    if v_lo <= V <= v_hi:
+        return None
+    which = "v_min" if v_lo > V else "v_max"
+    return (
+        f"{which}: the own aircraft's current speed {V:.6g} m/s is outside "
+        f"[{v_lo:.6g}, {v_hi:.6g}] m/s; every plan starts at the current velocity and, with "
+        f"|a| <= a_max, its speed is continuous, so the bound is broken at t = 0 by any plan"
+    )
 
 
 class NLPHeading(_NLPBase):
@@ -1212,11 +1370,3 @@ class NLPPath(_NLPBase):
 
     def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
         return limits.speed_bounds(enc.own.speed)[1]
-
-    def _check(self, o: _Options, enc: Encounter, limits: Limits) -> None:
-        v_lo, v_hi = limits.speed_bounds(enc.own.speed)
-        if not v_lo <= enc.own.speed <= v_hi:
-            raise FormulationError(
-                f"v_min: the nominal speed {enc.own.speed:.3g} m/s is outside "
-                f"[{v_lo:.3g}, {v_hi:.3g}] m/s, so the plan cannot start or end on it"
-            )

@@ -37,7 +37,16 @@ from numpy.typing import NDArray
 
 from ..exceptions import BackendNotFound, FormulationError
 from ..kinematics import Trajectory
-from ..planning import DEFAULT_TIME_LIMIT, Encounter, Limits, NoManoeuvre, Plan, SolveStats, Status
+from ..planning import (
+    DEFAULT_TIME_LIMIT,
+    Deadline,
+    Encounter,
+    Limits,
+    NoManoeuvre,
+    Plan,
+    SolveStats,
+    Status,
+)
 from ..verification import Certificate, verify
 from .nlp import (
     _SIDES,
@@ -46,23 +55,41 @@ from .nlp import (
     _opt_bool,
     _opt_float,
     _opt_int,
+    _opt_time_limit,
     _PathForm,
     _Setup,
     _setup,
+    _speed_refusal,
     plan_metrics,
     thesis_warm_start,
 )
 
-__all__ = ["CLARABEL_STATUS", "SCPPath"]
+__all__ = ["CLARABEL_STATUS", "SCP_STATUS", "SCPPath"]
 
 FloatArray = NDArray[np.float64]
 
-#: cvxpy problem status (Clarabel through cvxpy) -> Status of one convex subproblem.
+#: cvxpy problem status (Clarabel through cvxpy) -> Status of one *convex subproblem* (its
+#: "optimal" and "infeasible" are true of that subproblem; a plan's status is SCP_STATUS's).
+#: Anything not listed (e.g. Clarabel's time limit, "user_limit") is a solver error.
 CLARABEL_STATUS: Mapping[str, Status] = {
     "optimal": Status.OPTIMAL,
     "optimal_inaccurate": Status.FEASIBLE,
     "infeasible": Status.INFEASIBLE,
     "infeasible_inaccurate": Status.INFEASIBLE,
+}
+
+#: How an SCP run ended (the plan's ``raw_status``, after "SCP ") -> the plan's status before
+#: certification. SCP is a local method: it never proves anything, so its failures are
+#: ``not-found`` (no certified plan, no proof that none exists), never ``infeasible``.
+SCP_STATUS: Mapping[str, Status] = {
+    "converged": Status.LOCALLY_OPTIMAL,
+    "max_iter": Status.FEASIBLE,  # a slack-free iterate: separated at the samples
+    "trust region collapsed": Status.FEASIBLE,
+    "max_iter with separation slack": Status.NOT_FOUND,
+    "trust region collapsed with separation slack": Status.NOT_FOUND,
+    "subproblem infeasible": Status.NOT_FOUND,
+    "subproblem infeasible_inaccurate": Status.NOT_FOUND,
+    "time limit": Status.NOT_FOUND,
 }
 
 _OPTIONS: dict[str, Any] = {
@@ -100,6 +127,7 @@ class _SCPOptions:
     tol: float
     trust_region: float
     penalty: float
+    time_limit: float = DEFAULT_TIME_LIMIT
 
     @classmethod
     def parse(cls, o: Mapping[str, Any]) -> _SCPOptions:
@@ -123,6 +151,7 @@ class _SCPOptions:
             tol=_opt_float(o, "tol", positive=True),
             trust_region=_opt_float(o, "trust_region", positive=True),
             penalty=_opt_float(o, "penalty", positive=True),
+            time_limit=_opt_time_limit(o),
         )
 
 
@@ -254,7 +283,8 @@ class _Iterate:
 
 
 def _true_merit(s: _Setup, z: _Iterate, r: float, o: _SCPOptions) -> tuple[float, float]:
-    """(objective, penalised merit) of an iterate in the true (non-convex) problem."""
+    """(objective, penalised merit) of an iterate in the true (non-convex) problem, in the
+    NLP's units (the objective in units of rU + rT is ``s.kappa`` times it)."""
     N = s.N
     lag = s.s_nom - z.X[N]
     a_hi = s.limits.a_max * s.L / (s.V * s.V)
@@ -262,7 +292,7 @@ def _true_merit(s: _Setup, z: _Iterate, r: float, o: _SCPOptions) -> tuple[float
         o.w_cross_track * float(np.sum(z.Y[1:] ** 2)) / N
         + o.w_peak * float(np.abs(z.Y).max()) ** 2
         + o.w_lag * lag * lag
-        + o.w_effort * float(np.sum(z.AX**2 + z.AY**2)) / (a_hi * a_hi * N)
+        + o.w_effort * float(np.sum(z.AX**2 + z.AY**2)) / (a_hi * a_hi * N) / s.kappa
     )
     d = np.hypot(z.X[1:] - s.qx[1:], z.Y[1:] - s.qy[1:])
     viol = float(np.maximum(0.0, r - d).sum())
@@ -292,12 +322,12 @@ class SCPPath:
             raise FormulationError(f"{unknown[0]}: unknown option for method {self.name!r}")
         merged.update(options)
         o = _SCPOptions.parse(merged)
-        v_lo, v_hi = limits.speed_bounds(encounter.own.speed)
-        if not v_lo <= encounter.own.speed <= v_hi:
-            raise FormulationError(
-                f"v_min: the nominal speed {encounter.own.speed:.3g} m/s is outside "
-                f"[{v_lo:.3g}, {v_hi:.3g}] m/s"
-            )
+        deadline = Deadline(o.time_limit)
+        deadline.start = t_begin
+        refusal = _speed_refusal(encounter, limits)
+        if refusal is not None:
+            return self._give_up(encounter, limits, Status.INFEASIBLE, refusal, deadline)
+        v_hi = limits.speed_bounds(encounter.own.speed)[1]
         s = _setup(encounter, limits, o.n_steps, v_hi)
         (heading_rows,) = _PathForm.structure(s)
         key = (o.n_steps, heading_rows)
@@ -306,7 +336,12 @@ class SCPPath:
         if sub is None:
             sub = _CACHE[key] = _Subproblem(o.n_steps, heading_rows)
         build_time = 0.0 if cached else sub.build_time
-        dogleg, thesis_side, source = thesis_warm_start(encounter, limits)
+        if deadline.expired():
+            msg = f"{deadline.message()} while building the subproblem"
+            return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
+        dogleg, thesis_side, source = thesis_warm_start(
+            encounter, limits, time_limit=deadline.remaining()
+        )
         starts: list[tuple[str, Trajectory]]
         if not o.warm_start:
             starts = [("cold", encounter.nominal())]
@@ -317,13 +352,19 @@ class SCPPath:
                 starts.append(("thesis", dogleg))
             if o.sides in ("both", "mirror"):
                 starts.append(("mirror", _mirror(dogleg, encounter)))
-        results = [self._run(label, tr, s, o, sub) for label, tr in starts]
-        certified = [r for r in results if r["status"] in (Status.OPTIMAL, Status.FEASIBLE)]
-        certified = [r for r in certified if r["cert"].ok]
+        results = []
+        for label, tr in starts:
+            if deadline.expired():
+                break
+            results.append(self._run(label, tr, s, o, sub, deadline))
+        if not results:
+            msg = f"{deadline.message()} before the first SCP iteration"
+            return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
+        certified = [r for r in results if r["status"].solved and r["cert"].ok]
         if certified:
             best = min(certified, key=lambda r: (r["objective"], r["label"] != "thesis"))
         else:
-            order = {Status.OPTIMAL: 0, Status.FEASIBLE: 1, Status.INFEASIBLE: 2}
+            order = {Status.LOCALLY_OPTIMAL: 0, Status.FEASIBLE: 1, Status.NOT_FOUND: 2}
             best = min(results, key=lambda r: (order.get(r["status"], 3), r["objective"]))
         metrics = plan_metrics(best["traj"], encounter)
         side = metrics["side"]
@@ -335,7 +376,7 @@ class SCPPath:
                     "side": plan_metrics(r["traj"], encounter)["side"],
                     "status": r["status"].value,
                     "raw_status": r["raw"],
-                    "certified": r["status"] in (Status.OPTIMAL, Status.FEASIBLE) and r["cert"].ok,
+                    "certified": r["status"].solved and r["cert"].ok,
                     "objective": r["objective"],
                     "iterations": r["iterations"],
                     "solve_time": r["solve_time"],
@@ -363,13 +404,27 @@ class SCPPath:
             sides=tuple(summaries),
         )
         cert: Certificate = best["cert"]
+        timed_out = len(results) < len(starts) or any(r["raw"] == "time limit" for r in results)
         if ok:
             status, message = best["status"], f"SCP {best['raw']}: certified"
-        elif best["status"] in (Status.OPTIMAL, Status.FEASIBLE):
+            if status is Status.LOCALLY_OPTIMAL:
+                message += " (a local optimum of the sampled problem)"
+            if timed_out:
+                message += f"; {deadline.message()}: not every start was solved"
+        elif timed_out:
+            status = Status.NOT_FOUND
+            message = f"{deadline.message()}: no certified plan yet (SCP {best['raw']})"
+        elif best["status"].solved:
             status = Status.UNCERTIFIED
             message = (
                 f"SCP {best['raw']}, but the exact check found separation lost "
                 f"(min {cert.min_separation:.1f} m < {cert.required_separation:.1f} m)"
+            )
+        elif best["status"] is Status.NOT_FOUND:
+            status = Status.NOT_FOUND
+            message = (
+                f"SCP {best['raw']}: no separated plan found by this local method "
+                "(not a proof that none exists)"
             )
         else:
             status, message = best["status"], f"SCP {best['raw']}"
@@ -381,7 +436,13 @@ class SCPPath:
             backend="cvxpy-clarabel",
             raw_status=best["raw"],
             rounds=sum(r["rounds"] for r in results),
-            extra={"cached_build": cached, "sides": summaries},
+            extra={
+                "cached_build": cached,
+                "length_unit": s.L,
+                "time_limit": o.time_limit,
+                "timed_out": timed_out,
+                "sides": summaries,
+            },
         )
         return Plan(
             status=status,
@@ -394,9 +455,29 @@ class SCPPath:
             method=self.name,
         )
 
+    def _give_up(
+        self, enc: Encounter, limits: Limits, status: Status, message: str, deadline: Deadline
+    ) -> Plan:
+        traj = enc.nominal()
+        return Plan(
+            status=status,
+            message=message,
+            trajectory=traj,
+            manoeuvre=NoManoeuvre(reason=message),
+            certificate=verify(traj, enc, limits),
+            stats=SolveStats(total_time=deadline.elapsed(), backend="cvxpy-clarabel"),
+            method=self.name,
+        )
+
     # ----------------------------------------------------------------- one warm start
     def _run(
-        self, label: str, warm: Trajectory, s: _Setup, o: _SCPOptions, sub: _Subproblem
+        self,
+        label: str,
+        warm: Trajectory,
+        s: _Setup,
+        o: _SCPOptions,
+        sub: _Subproblem,
+        deadline: Deadline,
     ) -> dict[str, Any]:
         g = _PathForm.guess(s, warm)
         N = s.N
@@ -411,14 +492,14 @@ class SCPPath:
         while True:
             rounds += 1
             r = (s.r_base + margin) / s.L
-            z, status, raw, it, st = self._scp(s, o, sub, z, r)
+            z, status, raw, it, st = self._scp(s, o, sub, z, r, deadline)
             iters += it
             solve_time += st
             traj = _decode(s, z)
             cert = verify(traj, s.enc, s.limits)
-            if status not in (Status.OPTIMAL, Status.FEASIBLE) or cert.ok:
+            if not status.solved or cert.ok:
                 break
-            if rounds >= o.max_rounds:
+            if rounds >= o.max_rounds or deadline.expired():
                 break
             margin += 2.0 * (cert.required_separation - cert.min_separation) + 1e-4 * s.L
         J, _ = _true_merit(s, z, r, o)
@@ -428,7 +509,7 @@ class SCPPath:
             "raw": raw,
             "traj": traj,
             "cert": cert,
-            "objective": J,
+            "objective": J * s.kappa,  # in units of rU + rT (see nlp._Setup)
             "iterations": iters,
             "solve_time": solve_time,
             "rounds": rounds,
@@ -436,7 +517,13 @@ class SCPPath:
         }
 
     def _scp(
-        self, s: _Setup, o: _SCPOptions, sub: _Subproblem, z: _Iterate, r: float
+        self,
+        s: _Setup,
+        o: _SCPOptions,
+        sub: _Subproblem,
+        z: _Iterate,
+        r: float,
+        deadline: Deadline,
     ) -> tuple[_Iterate, Status, str, int, float]:
         cp = _cvxpy()
         lim = s.limits
@@ -459,30 +546,38 @@ class SCPPath:
         P["x_hi"].value = s.s_nom if o.fixed_arrival else 1e6
         W["w_ct"].value, W["w_pk"].value = o.w_cross_track, o.w_peak
         W["w_lag"].value, W["lam"].value = o.w_lag, o.penalty
-        W["w_u"].value = o.w_effort / (P["a_hi"].value ** 2)
+        W["w_u"].value = o.w_effort / (P["a_hi"].value ** 2) / s.kappa
         rho = o.trust_region
         J, merit = _true_merit(s, z, r, o)
-        raw, status = "max_iter", Status.FEASIBLE
         t_solve = 0.0
         it = 0
         for it in range(1, o.max_iter + 1):
+            if deadline.expired():
+                return z, SCP_STATUS["time limit"], "time limit", it - 1, t_solve
             self._linearise(sub, s, z, r, v_lo / s.V, om)
             P["rho"].value = rho
             t0 = time.perf_counter()
             try:
                 with warnings.catch_warnings():  # "inaccurate" is mapped to a status below
                     warnings.simplefilter("ignore", UserWarning)
-                    sub.problem.solve(solver=cp.CLARABEL, warm_start=False)
+                    sub.problem.solve(
+                        solver=cp.CLARABEL,
+                        warm_start=False,
+                        time_limit=max(deadline.remaining(), 1e-3),
+                    )
                 sp_status = str(sub.problem.status)
             except cp.error.SolverError as exc:
                 sp_status = f"solver error: {exc}"
             t_solve += time.perf_counter() - t0
             mapped = CLARABEL_STATUS.get(sp_status, Status.SOLVER_ERROR)
+            if mapped not in (Status.OPTIMAL, Status.FEASIBLE) and deadline.expired():
+                return z, SCP_STATUS["time limit"], "time limit", it, t_solve
             if mapped is Status.INFEASIBLE:
                 if rho < 64.0 * o.trust_region:  # the trust region may be what is infeasible
                     rho *= 2.0
                     continue
-                return z, Status.INFEASIBLE, f"subproblem {sp_status}", it, t_solve
+                raw = f"subproblem {sp_status}"
+                return z, SCP_STATUS.get(raw, Status.NOT_FOUND), raw, it, t_solve
             if mapped is Status.SOLVER_ERROR:
                 return z, Status.SOLVER_ERROR, f"subproblem {sp_status}", it, t_solve
             X, Y, VX, VY, AX, AY, _, _ = (np.asarray(v.value, dtype=float) for v in sub.vars)
@@ -503,15 +598,18 @@ class SCPPath:
                     step <= 1e-3 or ratio > 0.999
                 )
                 if converged and merit - J <= 1e-9:
-                    return z, Status.OPTIMAL, "converged", it, t_solve
+                    return z, SCP_STATUS["converged"], "converged", it, t_solve
             else:
                 rho *= 0.5
             if rho < 1e-6:
-                st = Status.OPTIMAL if merit - J <= 1e-9 else Status.INFEASIBLE
-                return z, st, "trust region collapsed", it, t_solve
+                raw = "trust region collapsed"
+                if merit - J > 1e-9:
+                    raw += " with separation slack"
+                return z, SCP_STATUS[raw], raw, it, t_solve
+        raw = "max_iter"
         if merit - J > 1e-9:  # separation slack left: not a feasible point of the problem
-            status, raw = Status.INFEASIBLE, "max_iter with separation slack"
-        return z, status, raw, it, t_solve
+            raw = "max_iter with separation slack"
+        return z, SCP_STATUS[raw], raw, it, t_solve
 
     @staticmethod
     def _linearise(
