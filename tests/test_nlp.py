@@ -451,21 +451,59 @@ def test_small_radii_solve_quickly(method: str) -> None:
     assert sampled_min_distance(plan, enc) >= enc.required_separation - 1e-6
 
 
-@pytest.mark.parametrize("backend", ["fatrop", "ipopt"])
-def test_time_limit_stops_a_hanging_solver(backend: str, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize(
+    ("backend", "thread"), [("fatrop", False), ("fatrop", True), ("ipopt", False)]
+)
+def test_time_limit_stops_a_hanging_solver(
+    backend: str, thread: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The old length unit makes fatrop hang for minutes: the budget must still hold. fatrop
-    runs in a forked child that is killed; IPOPT is stopped by its iteration callback."""
+    runs in a forked worker that is killed (also with another thread running, as in a dask
+    worker); IPOPT is stopped by its iteration callback."""
+    import threading
+
     from ptcot_opt.optimisation import nlp
 
+    if backend == "fatrop" and not casadi_.can_fork():
+        pytest.skip("no fork(): fatrop runs in-process, without a hard time limit")
     monkeypatch.setattr(nlp, "_length_unit", lambda r_base, chord: r_base)  # the 600 s hang
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, daemon=True)
+    if thread:
+        other.start()
     t0 = time.perf_counter()
-    plan = avoid(crossing(0.5, 100.0, radius=1.0), "nlp-path", time_limit=1.5, backend=backend)
+    try:
+        plan = avoid(crossing(0.5, 100.0, radius=1.0), "nlp-path", time_limit=1.5, backend=backend)
+    finally:
+        stop.set()
     elapsed = time.perf_counter() - t0
     assert elapsed < 4.0, elapsed
     assert plan.status is Status.NOT_FOUND and not plan.safe
     assert "time limit of 1.5 s" in plan.message
     assert plan.stats.extra["timed_out"] is True
     assert plan.stats.raw_status == casadi_.TIME_LIMIT_STATUS[backend]
+    # the killed worker is replaced: the same cached solver answers the next call
+    monkeypatch.undo()
+    again = avoid(crossing(0.5, 100.0, radius=1.0), "nlp-path", backend=backend)
+    assert again.status is Status.LOCALLY_OPTIMAL and again.safe, again.message
+
+
+def _plan_in_child(case: int) -> tuple[str, float]:
+    plan = avoid(scenarios.thesis("5.1", case), "nlp-heading", n_steps=40)
+    return plan.status.value, float(plan.objective)
+
+
+def test_fatrop_workers_survive_a_forked_caller() -> None:
+    """A process forked after this one started fatrop workers (a campaign pool) must not talk
+    to them: it forks its own, and gets the same answers."""
+    import multiprocessing
+
+    here = _plan_in_child(2)
+    assert casadi_._WORKERS  # this process has a worker now
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        there = pool.apply(_plan_in_child, (2,))
+    assert there == here == ("locally-optimal", here[1])
+    assert _plan_in_child(2) == here
 
 
 @pytest.mark.parametrize("method", MODES)

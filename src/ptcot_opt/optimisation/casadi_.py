@@ -27,21 +27,27 @@ Two properties the planners rely on:
   :func:`build` (its ``max_iter``, ``tol``, ...). A cached solver then answered differently
   after a plan with another pattern (e.g. ``turn_rate_max=None``, which frees the turn rows).
   :func:`build` therefore keys a fatrop solver by its bound pattern too (``bounds=``), so a
-  cached solver never meets a second pattern; and every fatrop solve runs in a forked child
-  (below), so nothing a solve changes survives it.
+  cached solver never meets a second pattern. With that, a solve's answer does not depend on
+  what the solver solved before (tested bit for bit, in-process and in a worker).
 * **A wall-clock budget** (``time_limit`` of :func:`solve`). IPOPT gets an iteration callback
   that stops it when the budget is spent (``User_Requested_Stop``). fatrop 1.1.8 has no
   wall-time option and ignores CasADi's ``iteration_callback``, and it can loop for ever inside
-  one iteration (its inertia correction has no upper bound on the regularisation); so a
-  fatrop solve runs in a ``fork()``-ed child that is killed when the budget is spent (raw
-  status ``"TimeLimit"``). The fork costs a few milliseconds per solve (see
-  ``benchmarks/RESULTS.md``). Where ``fork`` is unavailable, or other Python threads are
-  running (forking them is unsafe), fatrop runs in-process and the budget is only checked
-  between solves (``NLPResult.guarded`` is False).
+  one iteration (its inertia correction has no upper bound on the regularisation). So fatrop
+  solves run in a worker process, one per cached solver, ``fork()``-ed from this process
+  after the build (the build is not repeated) and fed through a pipe; a worker that overruns
+  the budget is killed (raw status ``"TimeLimit"``), and so is one whose solve raised, and
+  the next solve forks a fresh one. A pipe round trip costs well under a millisecond; the
+  first solve of a solver pays the fork (a few ms). Threads share the workers, one request
+  at a time. A worker forked while other threads run could deadlock on a lock one of them
+  held at the fork; it is then killed at the time limit like a looping fatrop, so the budget
+  holds either way. Where ``fork`` is unavailable (Windows), fatrop runs in-process and the
+  budget is only checked between solves (``NLPResult.guarded`` is False).
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import hashlib
 import math
 import os
@@ -50,6 +56,7 @@ import select
 import signal
 import threading
 import time
+import warnings
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -187,7 +194,8 @@ _CACHE: dict[Hashable, BuiltNLP] = {}
 
 
 def cache_clear() -> None:
-    """Forget every built solver (the next :func:`build` rebuilds)."""
+    """Forget every built solver (the next :func:`build` rebuilds) and stop their workers."""
+    stop_workers()
     _CACHE.clear()
 
 
@@ -312,6 +320,9 @@ def build(
 def _evict(built: BuiltNLP) -> None:
     for k in [k for k, v in _CACHE.items() if v is built]:
         del _CACHE[k]
+    w = _WORKERS.get(id(built))
+    if w is not None:
+        _stop_worker(w)
 
 
 def _raw_status(backend: str, st: Mapping[str, Any]) -> str:
@@ -348,54 +359,153 @@ class _ChildError(Exception):
 
 
 def can_fork() -> bool:
-    """Whether a fatrop solve can run in a forked child (POSIX ``fork``, no other threads)."""
-    return hasattr(os, "fork") and threading.active_count() == 1
+    """Whether fatrop solves can run in a forked worker (POSIX ``fork``)."""
+    return hasattr(os, "fork")
 
 
-def _run_forked(built: BuiltNLP, args: Mapping[str, FloatArray], timeout: float) -> tuple[Any, ...]:
-    """:func:`_run` in a forked child, killed after ``timeout`` seconds (raises _TimedOut).
+@dataclass(slots=True)
+class _Worker:
+    """A forked child serving solves of one built fatrop solver (its own copy of it)."""
 
-    The child starts from this process's solver as it is and its changes die with it: the
-    parent's cached solver is never advanced by a solve.
-    """
-    r, w = os.pipe()
-    pid = os.fork()
+    built: BuiltNLP
+    pid: int
+    send: int  # the parent writes requests here
+    recv: int  # ... and reads answers here
+
+
+_WORKERS: dict[int, _Worker] = {}  # id(built) -> its worker (the worker keeps `built` alive)
+_WORKER_LOCK = threading.Lock()  # one request at a time (threads of one process share workers)
+
+
+def _forget_workers() -> None:
+    """In a freshly forked child: the parent's workers are not ours; close their pipes."""
+    for w in _WORKERS.values():
+        for fd in (w.send, w.recv):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+    _WORKERS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_workers)
+
+
+def _stop_worker(w: _Worker) -> None:
+    """Kill ``w`` (it may be looping inside fatrop), reap it and close its pipes."""
+    if _WORKERS.get(id(w.built)) is w:
+        del _WORKERS[id(w.built)]
+    with contextlib.suppress(ProcessLookupError):  # already gone
+        os.kill(w.pid, signal.SIGKILL)
+    with contextlib.suppress(ChildProcessError):
+        os.waitpid(w.pid, 0)
+    for fd in (w.send, w.recv):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+
+
+def stop_workers() -> None:
+    """Stop every fatrop worker process (:func:`cache_clear` and interpreter exit do it)."""
+    for w in list(_WORKERS.values()):
+        _stop_worker(w)
+
+
+atexit.register(stop_workers)
+
+
+def _write_msg(fd: int, obj: Any) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    view = memoryview(len(data).to_bytes(8, "little") + data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+def _read_exact(fd: int, n: int, end: float) -> bytes | None:
+    """``n`` bytes from ``fd`` before ``perf_counter()`` reaches ``end`` (raises _TimedOut);
+    None at end of file."""
+    chunks: list[bytes] = []
+    while n > 0:
+        if end < math.inf:
+            left = end - time.perf_counter()
+            if left <= 0.0 or not select.select([fd], [], [], left)[0]:
+                raise _TimedOut
+        chunk = os.read(fd, min(n, 1 << 20))
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        n -= len(chunk)
+    return b"".join(chunks)
+
+
+def _read_msg(fd: int, end: float = math.inf) -> Any:
+    head = _read_exact(fd, 8, end)
+    if head is None:
+        return None
+    body = _read_exact(fd, int.from_bytes(head, "little"), end)
+    return None if body is None else pickle.loads(body)
+
+
+def _serve(built: BuiltNLP, recv: int, send: int) -> None:  # pragma: no cover - in the child
+    while True:
+        args = _read_msg(recv)
+        if args is None:  # the parent closed the pipe (or exited)
+            return
+        try:
+            out: tuple[str, Any] = ("ok", _run(built, args))
+        except BaseException as exc:  # reported to the parent
+            out = ("error", f"{type(exc).__name__}: {exc}")
+        _write_msg(send, out)
+
+
+def _spawn_worker(built: BuiltNLP) -> _Worker:
+    req_r, req_w = os.pipe()
+    resp_r, resp_w = os.pipe()
+    with warnings.catch_warnings():  # Python >= 3.12 warns when other threads are running
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
     if pid == 0:  # pragma: no cover - the child (coverage does not follow it)
         try:
-            os.close(r)
-            try:
-                out: tuple[str, Any] = ("ok", _run(built, args))
-            except BaseException as exc:
-                out = ("error", f"{type(exc).__name__}: {exc}")
-            data = pickle.dumps(out, protocol=pickle.HIGHEST_PROTOCOL)
-            view = memoryview(data)
-            while view:
-                view = view[os.write(w, view) :]
+            os.close(req_w)
+            os.close(resp_r)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+            _serve(built, req_r, resp_w)
         finally:
             os._exit(0)
-    os.close(w)
-    chunks: list[bytes] = []
-    done = False
+    os.close(req_r)
+    os.close(resp_w)
+    w = _Worker(built=built, pid=pid, send=req_w, recv=resp_r)
+    _WORKERS[id(built)] = w
+    return w
+
+
+def _run_in_worker(
+    built: BuiltNLP, args: Mapping[str, FloatArray], timeout: float
+) -> tuple[Any, ...]:
+    """:func:`_run` in ``built``'s worker process, which is killed after ``timeout`` seconds
+    (raises _TimedOut) or when the solve raised (CasADi's fatrop interface is then in an
+    undefined state); the next solve forks a fresh worker from this process's solver, which
+    no solve ever advances.
+    """
+    end = time.perf_counter() + timeout
+    if not _WORKER_LOCK.acquire(timeout=max(timeout, 0.0)):
+        raise _TimedOut
     try:
-        end = time.perf_counter() + timeout
-        while True:
-            left = end - time.perf_counter()
-            if left <= 0.0 or not select.select([r], [], [], left)[0]:
-                raise _TimedOut
-            chunk = os.read(r, 1 << 20)
-            if not chunk:
-                break
-            chunks.append(chunk)
-        done = True
+        w = _WORKERS.get(id(built))
+        if w is None or w.built is not built:
+            w = _spawn_worker(built)
+        try:
+            _write_msg(w.send, dict(args))
+            answer = _read_msg(w.recv, end)
+        except (_TimedOut, OSError, KeyboardInterrupt):
+            _stop_worker(w)
+            raise
     finally:
-        if not done:
-            os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
-        os.close(r)
-    if not chunks:
-        raise _ChildError("ChildProcessError: the fatrop child process died without an answer")
-    kind, payload = pickle.loads(b"".join(chunks))
+        _WORKER_LOCK.release()
+    if answer is None:
+        _stop_worker(w)
+        raise _ChildError("ChildProcessError: the fatrop worker process died without an answer")
+    kind, payload = answer
     if kind != "ok":
+        _stop_worker(w)
         raise _ChildError(payload)
     return tuple(payload)
 
@@ -428,7 +538,7 @@ def solve(
         if built.backend == "fatrop":
             guarded = can_fork()
             if guarded:
-                x, lam_g, lam_x, f, raw, iters = _run_forked(built, args, max(time_limit, 0.0))
+                x, lam_g, lam_x, f, raw, iters = _run_in_worker(built, args, max(time_limit, 0.0))
             else:
                 x, lam_g, lam_x, f, raw, iters = _run(built, args)
         else:

@@ -1310,7 +1310,9 @@ class NLPHeading(_NLPBase):
     the along-track lag, both in units of :math:`r_U + r_T`; :math:`\omega_{ref}` is
     ``turn_rate_max`` (3°/s if None).
 
-    Options: ``n_steps`` (150), ``w_cross_track`` (1), ``w_lag`` (0.05), ``w_effort`` (0.01),
+    Options: ``time_limit`` (10 s: one wall-clock budget for the whole call; running out
+    without a certified plan is ``not-found``), ``n_steps`` (150), ``w_cross_track`` (1),
+    ``w_lag`` (0.05), ``w_effort`` (0.01),
     ``sides`` ("both", "thesis", "mirror"), ``warm_start`` (True; False starts from the nominal
     path), ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
     ``max_rounds`` (5 certification rounds), ``max_iter`` (500), ``tol`` (1e-7), ``backend``

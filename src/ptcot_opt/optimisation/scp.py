@@ -308,7 +308,10 @@ class SCPPath:
     cones, ``|v| >= v_min`` and the turn rate are linearised, and a trust region (initial
     ``trust_region`` in units of ``rU + rT``) bounds the position change. Options as nlp-path,
     with ``max_iter`` the SCP iterations (40) and ``tol`` (1e-4) the relative objective change
-    that stops them.
+    that stops them, and ``time_limit`` (10 s) one budget for the whole call (polled per
+    iteration, handed to Clarabel). Statuses: :data:`SCP_STATUS` (never ``optimal`` nor
+    ``infeasible`` from the iteration; ``infeasible`` only for a current speed outside the
+    speed bounds, with the proof).
     """
 
     name = "scp-path"
