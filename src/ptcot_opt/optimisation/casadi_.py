@@ -17,11 +17,46 @@ Two backends (``BACKENDS``):
   each stage's gap-closing dynamics ``x_{k+1} - F(x_k, u_k)`` (tagged ``True`` in
   ``equality``) followed by that stage's path rows, which depend on ``(x_k, u_k)`` only. CasADi
   detects the stage sizes itself (``structure_detection="auto"``).
+
+Two properties the planners rely on:
+
+* **Same input, same answer.** CasADi's fatrop interface (3.8) keeps one fatrop solver per
+  ``nlpsol`` and rebuilds it when the *bound pattern* changes (which rows and variables are
+  equalities, inequalities, or free: ``lb == ub``, finite, or ``±inf`` on both sides), and the
+  rebuilt solver runs with fatrop's *default* options instead of the ones given to
+  :func:`build` (its ``max_iter``, ``tol``, ...). A cached solver then answered differently
+  after a plan with another pattern (e.g. ``turn_rate_max=None``, which frees the turn rows).
+  :func:`build` therefore keys a fatrop solver by its bound pattern too (``bounds=``), so a
+  cached solver never meets a second pattern. With that, a solve's answer does not depend on
+  what the solver solved before (tested bit for bit, in-process and in a worker).
+* **A wall-clock budget** (``time_limit`` of :func:`solve`). IPOPT gets an iteration callback
+  that stops it when the budget is spent (``User_Requested_Stop``). fatrop 1.1.8 has no
+  wall-time option and ignores CasADi's ``iteration_callback``, and it can loop for ever inside
+  one iteration (its inertia correction has no upper bound on the regularisation). So fatrop
+  solves run in a worker process, one per cached solver, ``fork()``-ed from this process
+  after the build (the build is not repeated) and fed through a pipe; a worker that overruns
+  the budget is killed (raw status ``"TimeLimit"``), and so is one whose solve raised, and
+  the next solve forks a fresh one. A pipe round trip costs well under a millisecond; the
+  first solve of a solver pays the fork (a few ms). Threads share the workers, one request
+  at a time. A worker forked while other threads run could deadlock on a lock one of them
+  held at the fork; it is then killed at the time limit like a looping fatrop, so the budget
+  holds either way. Where ``fork`` is unavailable (Windows), fatrop runs in-process and the
+  budget is only checked between solves (``NLPResult.guarded`` is False).
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import hashlib
+import math
+import os
+import pickle
+import select
+import signal
+import threading
 import time
+import warnings
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -38,10 +73,13 @@ __all__ = [
     "FATROP_STATUS",
     "IPOPT_STATUS",
     "SOLVER_STATUS",
+    "TIME_LIMIT_STATUS",
     "BuiltNLP",
     "NLPResult",
+    "bound_pattern",
     "build",
     "cache_clear",
+    "can_fork",
     "map_status",
     "solve",
 ]
@@ -51,10 +89,13 @@ FloatArray = NDArray[np.float64]
 BACKENDS = ("fatrop", "ipopt")
 
 #: IPOPT ``return_status`` -> :class:`Status`. Anything not listed is a solver error.
+#: A converged interior-point method gives a *local* optimum (``locally-optimal``); its
+#: "infeasible" is local infeasibility (a point where the constraint violation is locally
+#: minimal), not a proof that no plan exists: ``not-found``.
 IPOPT_STATUS: Mapping[str, Status] = {
-    "Solve_Succeeded": Status.OPTIMAL,
+    "Solve_Succeeded": Status.LOCALLY_OPTIMAL,
     "Solved_To_Acceptable_Level": Status.FEASIBLE,
-    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Infeasible_Problem_Detected": Status.NOT_FOUND,
 }
 
 #: fatrop's return flag (``stats()["fatrop"]["return_flag"]``, its ``IpSolverReturnFlag``
@@ -71,11 +112,15 @@ FATROP_FLAGS: Mapping[int, str] = {
     6: "Unknown",
 }
 
+#: The raw status of a solve stopped by :func:`solve`'s ``time_limit``: IPOPT's own word for
+#: a stop requested by the iteration callback, and this module's for a killed fatrop child.
+TIME_LIMIT_STATUS: Mapping[str, str] = {"ipopt": "User_Requested_Stop", "fatrop": "TimeLimit"}
+
 #: fatrop's raw status -> :class:`Status`. Anything not listed is a solver error.
 FATROP_STATUS: Mapping[str, Status] = {
-    "Success": Status.OPTIMAL,
+    "Success": Status.LOCALLY_OPTIMAL,
     "StopAtAcceptablePoint": Status.FEASIBLE,
-    "LocalInfeasibility": Status.INFEASIBLE,
+    "LocalInfeasibility": Status.NOT_FOUND,
 }
 
 #: The one status table: backend -> raw status -> :class:`Status`.
@@ -89,9 +134,11 @@ def map_status(raw: str, backend: str = "ipopt") -> Status:
     """A backend's raw status to a :class:`Status` (unknown statuses are ``SOLVER_ERROR``).
 
     >>> map_status("Solve_Succeeded").value, map_status("Maximum_Iterations_Exceeded").value
-    ('optimal', 'solver-error')
+    ('locally-optimal', 'solver-error')
     >>> map_status("Success", "fatrop").value, map_status("LineSearchFailed", "fatrop").value
-    ('optimal', 'solver-error')
+    ('locally-optimal', 'solver-error')
+    >>> map_status("LocalInfeasibility", "fatrop").value
+    'not-found'
     """
     return SOLVER_STATUS.get(backend, {}).get(raw, Status.SOLVER_ERROR)
 
@@ -106,7 +153,11 @@ def _casadi() -> Any:
 
 @dataclass(frozen=True, slots=True)
 class BuiltNLP:
-    """A built ``nlpsol`` and its sizes; ``build_time`` is the one-off construction cost (s)."""
+    """A built ``nlpsol`` and its sizes; ``build_time`` is the one-off construction cost (s).
+
+    ``deadline`` is the IPOPT iteration callback that enforces :func:`solve`'s time limit
+    (None for fatrop, which is guarded by a forked child instead).
+    """
 
     solver: Any
     n_x: int
@@ -114,12 +165,18 @@ class BuiltNLP:
     n_p: int
     build_time: float
     backend: str = "ipopt"
+    deadline: Any = None
 
 
 @dataclass(frozen=True, slots=True)
 class NLPResult:
     """One solver run. ``raw_status`` is the solver's own status, kept verbatim (IPOPT's
-    ``return_status``; for fatrop the name of its return flag, see :data:`FATROP_FLAGS`)."""
+    ``return_status``; for fatrop the name of its return flag, see :data:`FATROP_FLAGS`).
+
+    ``timed_out``: stopped by the time limit (raw status :data:`TIME_LIMIT_STATUS`).
+    ``guarded``: the time limit was enforced inside the solve (IPOPT's callback, or fatrop in a
+    child process); False when fatrop ran in-process (no ``fork``, or other threads running).
+    """
 
     x: FloatArray
     lam_g: FloatArray
@@ -129,14 +186,71 @@ class NLPResult:
     raw_status: str
     iterations: int
     solve_time: float
+    timed_out: bool = False
+    guarded: bool = True
 
 
 _CACHE: dict[Hashable, BuiltNLP] = {}
 
 
 def cache_clear() -> None:
-    """Forget every built solver (the next :func:`build` rebuilds)."""
+    """Forget every built solver (the next :func:`build` rebuilds) and stop their workers."""
+    stop_workers()
     _CACHE.clear()
+
+
+def bound_pattern(*bounds: FloatArray) -> str:
+    """A digest of which entries of ``(lbx, ubx, lbg, ubg)`` make equalities, inequalities or
+    free rows: the structure CasADi's fatrop interface derives from the bounds.
+
+    >>> import numpy as np
+    >>> a = bound_pattern(np.zeros(2), np.ones(2), np.zeros(1), np.zeros(1))
+    >>> a == bound_pattern(np.zeros(2), 2 * np.ones(2), np.ones(1), np.ones(1))
+    True
+    >>> a == bound_pattern(np.zeros(2), np.ones(2), np.zeros(1), np.full(1, np.inf))
+    False
+    """
+    if len(bounds) % 2:
+        raise ValueError("bound_pattern: expected (lower, upper) pairs")
+    codes = []
+    for lo, hi in zip(bounds[::2], bounds[1::2], strict=True):
+        lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        free = np.isneginf(lo) & np.isposinf(hi)
+        codes.append(np.where(lo == hi, 1, np.where(free, 0, 2)).astype(np.int8))
+    return hashlib.sha1(np.concatenate(codes).tobytes()).hexdigest()
+
+
+def _deadline_callback(ca: Any, n_x: int, n_g: int, n_p: int) -> Any:
+    """An ``iteration_callback`` that asks IPOPT to stop once ``perf_counter()`` passes its
+    ``stop_at`` attribute (set by :func:`solve` before each run)."""
+
+    class _Deadline(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.stop_at = math.inf
+            self.construct("ptcot_deadline", {})
+
+        def get_n_in(self) -> int:
+            return int(ca.nlpsol_n_out())
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_name_in(self, i: int) -> str:
+            return str(ca.nlpsol_out(i))
+
+        def get_name_out(self, i: int) -> str:
+            return "ret"
+
+        def get_sparsity_in(self, i: int) -> Any:
+            n = ca.nlpsol_out(i)
+            size = {"f": 1, "x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p}
+            return ca.Sparsity.dense(size[n]) if n in size else ca.Sparsity(0, 0)
+
+        def eval(self, arg: Any) -> list[int]:
+            return [1 if time.perf_counter() >= self.stop_at else 0]
+
+    return _Deadline()
 
 
 def build(
@@ -146,17 +260,24 @@ def build(
     ipopt: Mapping[str, Any] | None = None,
     backend: str = "ipopt",
     options: Mapping[str, Any] | None = None,
+    bounds: Sequence[FloatArray] | None = None,
 ) -> tuple[BuiltNLP, bool]:
     """Return the solver cached under ``(backend, key)``, building it with ``make()`` if needed.
 
     ``make`` returns SX expressions ``(x, p, f, g)``, or ``(x, p, f, g, equality)`` where
     ``equality`` tags each row of ``g`` that is a gap-closing dynamics row (required by
     ``backend="fatrop"``). ``options`` are the backend's own options (``ipopt`` is the older
-    spelling for IPOPT's). Returns ``(built, cached)``.
+    spelling for IPOPT's). ``bounds = (lbx, ubx, lbg, ubg)``, the bounds the solver will be
+    called with: for fatrop their :func:`bound_pattern` joins the key (see the module
+    docstring); required for fatrop. Returns ``(built, cached)``.
     """
     if backend not in BACKENDS:
         raise FormulationError(f"backend: expected one of {', '.join(BACKENDS)}, got {backend!r}")
-    full_key = (backend, key)
+    full_key: Hashable = (backend, key)
+    if backend == "fatrop":
+        if bounds is None:
+            raise FormulationError("bounds: a fatrop solver is keyed by its bound pattern")
+        full_key = (backend, key, bound_pattern(*bounds))
     hit = _CACHE.get(full_key)
     if hit is not None:
         return hit, True
@@ -168,11 +289,14 @@ def build(
     solver_opts = dict(ipopt or {})
     solver_opts.update(options or {})
     opts: dict[str, Any] = {"expand": True, "print_time": False, "error_on_fail": False}
+    deadline = None
     if backend == "ipopt":
         opts["ipopt.print_level"] = 0
         opts["ipopt.sb"] = "yes"
         for name, value in solver_opts.items():
             opts[f"ipopt.{name}"] = value
+        deadline = _deadline_callback(ca, int(x.numel()), int(g.numel()), int(p.numel()))
+        opts["iteration_callback"] = deadline
     else:
         if equality is None:
             raise FormulationError("backend: fatrop needs the stage-wise form (equality tags)")
@@ -187,6 +311,7 @@ def build(
         n_p=int(p.numel()),
         build_time=time.perf_counter() - t0,
         backend=backend,
+        deadline=deadline,
     )
     _CACHE[full_key] = built
     return built, False
@@ -195,6 +320,9 @@ def build(
 def _evict(built: BuiltNLP) -> None:
     for k in [k for k, v in _CACHE.items() if v is built]:
         del _CACHE[k]
+    w = _WORKERS.get(id(built))
+    if w is not None:
+        _stop_worker(w)
 
 
 def _raw_status(backend: str, st: Mapping[str, Any]) -> str:
@@ -208,6 +336,180 @@ def _raw_status(backend: str, st: Mapping[str, Any]) -> str:
     return FATROP_FLAGS.get(int(flag), f"return_flag {int(flag)}")
 
 
+def _run(built: BuiltNLP, args: Mapping[str, FloatArray]) -> tuple[Any, ...]:
+    """One solve: ``(x, lam_g, lam_x, f, raw status, iterations)`` as plain numbers."""
+    sol = built.solver(**args)
+    st = built.solver.stats()
+    return (
+        np.asarray(sol["x"], dtype=float).ravel(),
+        np.asarray(sol["lam_g"], dtype=float).ravel(),
+        np.asarray(sol["lam_x"], dtype=float).ravel(),
+        float(sol["f"]),
+        _raw_status(built.backend, st),
+        int(st.get("iter_count", 0)),
+    )
+
+
+class _TimedOut(Exception):
+    pass
+
+
+class _ChildError(Exception):
+    """An exception inside the forked child; its text is ``"Type: message"``."""
+
+
+def can_fork() -> bool:
+    """Whether fatrop solves can run in a forked worker (POSIX ``fork``)."""
+    return hasattr(os, "fork")
+
+
+@dataclass(slots=True)
+class _Worker:
+    """A forked child serving solves of one built fatrop solver (its own copy of it)."""
+
+    built: BuiltNLP
+    pid: int
+    send: int  # the parent writes requests here
+    recv: int  # ... and reads answers here
+
+
+_WORKERS: dict[int, _Worker] = {}  # id(built) -> its worker (the worker keeps `built` alive)
+_WORKER_LOCK = threading.Lock()  # one request at a time (threads of one process share workers)
+
+
+def _forget_workers() -> None:
+    """In a freshly forked child: the parent's workers are not ours; close their pipes."""
+    for w in _WORKERS.values():
+        for fd in (w.send, w.recv):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+    _WORKERS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_workers)
+
+
+def _stop_worker(w: _Worker) -> None:
+    """Kill ``w`` (it may be looping inside fatrop), reap it and close its pipes."""
+    if _WORKERS.get(id(w.built)) is w:
+        del _WORKERS[id(w.built)]
+    with contextlib.suppress(ProcessLookupError):  # already gone
+        os.kill(w.pid, signal.SIGKILL)
+    with contextlib.suppress(ChildProcessError):
+        os.waitpid(w.pid, 0)
+    for fd in (w.send, w.recv):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+
+
+def stop_workers() -> None:
+    """Stop every fatrop worker process (:func:`cache_clear` and interpreter exit do it)."""
+    for w in list(_WORKERS.values()):
+        _stop_worker(w)
+
+
+atexit.register(stop_workers)
+
+
+def _write_msg(fd: int, obj: Any) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    view = memoryview(len(data).to_bytes(8, "little") + data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+def _read_exact(fd: int, n: int, end: float) -> bytes | None:
+    """``n`` bytes from ``fd`` before ``perf_counter()`` reaches ``end`` (raises _TimedOut);
+    None at end of file."""
+    chunks: list[bytes] = []
+    while n > 0:
+        if end < math.inf:
+            left = end - time.perf_counter()
+            if left <= 0.0 or not select.select([fd], [], [], left)[0]:
+                raise _TimedOut
+        chunk = os.read(fd, min(n, 1 << 20))
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        n -= len(chunk)
+    return b"".join(chunks)
+
+
+def _read_msg(fd: int, end: float = math.inf) -> Any:
+    head = _read_exact(fd, 8, end)
+    if head is None:
+        return None
+    body = _read_exact(fd, int.from_bytes(head, "little"), end)
+    return None if body is None else pickle.loads(body)
+
+
+def _serve(built: BuiltNLP, recv: int, send: int) -> None:  # pragma: no cover - in the child
+    while True:
+        args = _read_msg(recv)
+        if args is None:  # the parent closed the pipe (or exited)
+            return
+        try:
+            out: tuple[str, Any] = ("ok", _run(built, args))
+        except BaseException as exc:  # reported to the parent
+            out = ("error", f"{type(exc).__name__}: {exc}")
+        _write_msg(send, out)
+
+
+def _spawn_worker(built: BuiltNLP) -> _Worker:
+    req_r, req_w = os.pipe()
+    resp_r, resp_w = os.pipe()
+    with warnings.catch_warnings():  # Python >= 3.12 warns when other threads are running
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child (coverage does not follow it)
+        try:
+            os.close(req_w)
+            os.close(resp_r)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+            _serve(built, req_r, resp_w)
+        finally:
+            os._exit(0)
+    os.close(req_r)
+    os.close(resp_w)
+    w = _Worker(built=built, pid=pid, send=req_w, recv=resp_r)
+    _WORKERS[id(built)] = w
+    return w
+
+
+def _run_in_worker(
+    built: BuiltNLP, args: Mapping[str, FloatArray], timeout: float
+) -> tuple[Any, ...]:
+    """:func:`_run` in ``built``'s worker process, which is killed after ``timeout`` seconds
+    (raises _TimedOut) or when the solve raised (CasADi's fatrop interface is then in an
+    undefined state); the next solve forks a fresh worker from this process's solver, which
+    no solve ever advances.
+    """
+    end = time.perf_counter() + timeout
+    if not _WORKER_LOCK.acquire(timeout=max(timeout, 0.0)):
+        raise _TimedOut
+    try:
+        w = _WORKERS.get(id(built))
+        if w is None or w.built is not built:
+            w = _spawn_worker(built)
+        try:
+            _write_msg(w.send, dict(args))
+            answer = _read_msg(w.recv, end)
+        except (_TimedOut, OSError, KeyboardInterrupt):
+            _stop_worker(w)
+            raise
+    finally:
+        _WORKER_LOCK.release()
+    if answer is None:
+        _stop_worker(w)
+        raise _ChildError("ChildProcessError: the fatrop worker process died without an answer")
+    kind, payload = answer
+    if kind != "ok":
+        _stop_worker(w)
+        raise _ChildError(payload)
+    return tuple(payload)
+
+
 def solve(
     built: BuiltNLP,
     *,
@@ -217,37 +519,64 @@ def solve(
     ubx: FloatArray,
     lbg: FloatArray,
     ubg: FloatArray,
+    time_limit: float = math.inf,
 ) -> NLPResult:
-    """Run the solver once. Exceptions inside CasADi become a ``SOLVER_ERROR`` result.
+    """Run the solver once, within ``time_limit`` seconds of wall clock.
 
-    A fatrop solver that raised (e.g. an option fatrop rejects) is left in an undefined state
-    by CasADi's interface: later calls ignore the options. It is dropped from the cache, so
-    the next :func:`build` with its key builds a fresh one.
+    Exceptions inside CasADi become a ``SOLVER_ERROR`` result; so does a run stopped by the
+    time limit (``timed_out``). IPOPT stops at the first iteration past the limit; fatrop runs
+    in a forked child that is killed at the limit (see the module docstring). A fatrop solver
+    that raised in-process is left in an undefined state by CasADi's interface (later calls
+    ignore the options), so it is dropped from the cache and the next :func:`build` with its
+    key builds a fresh one.
     """
     t0 = time.perf_counter()
+    args = {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+    guarded = True
+    timed_out = False
     try:
-        sol = built.solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        st = built.solver.stats()
-        raw = _raw_status(built.backend, st)
-        iters = int(st.get("iter_count", 0))
-        x = np.asarray(sol["x"], dtype=float).ravel()
-        lam_g = np.asarray(sol["lam_g"], dtype=float).ravel()
-        lam_x = np.asarray(sol["lam_x"], dtype=float).ravel()
-        f = float(sol["f"])
-    except Exception as exc:  # CasADi raises RuntimeError on evaluation failures
         if built.backend == "fatrop":
-            _evict(built)
+            guarded = can_fork()
+            if guarded:
+                x, lam_g, lam_x, f, raw, iters = _run_in_worker(built, args, max(time_limit, 0.0))
+            else:
+                x, lam_g, lam_x, f, raw, iters = _run(built, args)
+        else:
+            built.deadline.stop_at = t0 + time_limit
+            try:
+                x, lam_g, lam_x, f, raw, iters = _run(built, args)
+            finally:
+                built.deadline.stop_at = math.inf
+            timed_out = raw == TIME_LIMIT_STATUS["ipopt"]
+    except _TimedOut:
         return NLPResult(
             x=np.asarray(x0, dtype=float),
             lam_g=np.zeros(built.n_g),
             lam_x=np.zeros(built.n_x),
             objective=float("nan"),
             status=Status.SOLVER_ERROR,
-            raw_status=f"exception: {type(exc).__name__}: {exc}",
+            raw_status=TIME_LIMIT_STATUS["fatrop"],
             iterations=0,
             solve_time=time.perf_counter() - t0,
+            timed_out=True,
+            guarded=True,
         )
-    if not (np.all(np.isfinite(x)) and np.isfinite(f)):
+    except Exception as exc:  # CasADi raises RuntimeError on evaluation failures
+        if built.backend == "fatrop" and not guarded:
+            _evict(built)
+        text = str(exc) if isinstance(exc, _ChildError) else f"{type(exc).__name__}: {exc}"
+        return NLPResult(
+            x=np.asarray(x0, dtype=float),
+            lam_g=np.zeros(built.n_g),
+            lam_x=np.zeros(built.n_x),
+            objective=float("nan"),
+            status=Status.SOLVER_ERROR,
+            raw_status=f"exception: {text}",
+            iterations=0,
+            solve_time=time.perf_counter() - t0,
+            guarded=guarded,
+        )
+    if timed_out or not (np.all(np.isfinite(x)) and np.isfinite(f)):
         status = Status.SOLVER_ERROR
     else:
         status = map_status(raw, built.backend)
@@ -260,4 +589,6 @@ def solve(
         raw_status=raw,
         iterations=iters,
         solve_time=time.perf_counter() - t0,
+        timed_out=timed_out,
+        guarded=guarded,
     )
