@@ -115,6 +115,41 @@ def test_crash_becomes_solver_error_status() -> None:
     assert not plan.safe
 
 
+class _Raising(_Fixed):
+    """A planner whose own construction fails on a valid encounter."""
+
+    name = "raising"
+
+    def plan(self, encounter: Encounter, limits: Limits, claim: Status) -> Plan:
+        Trajectory(t=[0.0, 5.0, 5.0], p=[[0, 0], [1, 0]], v=[[1, 0], [1, 0]], a=[[0, 0]] * 2)
+        raise AssertionError("unreachable")  # pragma: no cover
+
+
+def test_a_package_error_inside_a_planner_is_a_status_not_an_exception() -> None:
+    # issue 11 item 8: the encounter is valid, so the planner's own failure is a status
+    plan = avoid(scenarios.thesis("5.1", 1), _Raising())
+    assert plan.status is Status.SOLVER_ERROR and not plan.safe
+    assert "raising failed on this situation: t: breakpoints must be strictly increasing" in (
+        plan.message
+    )
+
+
+def test_options_and_batch_inputs_take_numbers_only() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    with pytest.raises(FormulationError, match="step: expected a number, got '0.01'"):
+        avoid(enc, "thesis-position", step="0.01")
+    with pytest.raises(FormulationError, match="time_limit: expected a number"):
+        avoid(enc, "thesis-position", time_limit="5")
+    with pytest.raises(FormulationError, match="time_limit: must be a finite number"):
+        avoid(enc, "thesis-position", time_limit=0)
+    from ptcot_opt import ScenarioError, detect_batch
+
+    with pytest.raises(ScenarioError, match="ra: expected numbers"):
+        detect_batch([[0, 0]], [[1, 0]], [[10, 0]], [[-1, 0]], "5", 5, 100)
+    with pytest.raises(ScenarioError, match="horizon: expected numbers"):
+        detect_batch([[0, 0]], [[1, 0]], [[10, 0]], [[-1, 0]], 5, 5, "100")
+
+
 def test_limits_override() -> None:
     enc = scenarios.thesis("5.1", 1)
     plan = avoid(enc, _Fixed(), limits=Limits(v_max=150.0))

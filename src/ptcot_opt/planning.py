@@ -341,13 +341,14 @@ def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any
 
 
 def option_number(options: Mapping[str, Any], name: str) -> float:
-    """The option ``name`` as a float; a non-number (or a bool) raises FormulationError."""
+    """The option ``name`` as a float; a non-number (a string or a bool included) raises
+    FormulationError. The command line turns ``-o key=5`` into a number before this."""
     value = options[name]
     try:
-        if isinstance(value, bool):
+        if isinstance(value, (bool, str, bytes)):
             raise TypeError
         return float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise FormulationError(f"{name}: expected a number, got {value!r}") from None
 
 
@@ -427,8 +428,19 @@ def avoid(
             if "time_limit" not in planner.options:  # a user planner that does not take it
                 opts.pop("time_limit")
             plan = planner.plan(encounter, lim, **opts)
-        except PtcotError:
-            raise
+        except (FormulationError, BackendNotFound):
+            raise  # a bad option value, or a missing backend: the caller's input
+        except PtcotError as exc:
+            # the situation was validated when it was built: an error from inside a planner
+            # is the planner's failure on valid input, which is a status (issue 11, item 8)
+            plan = Plan(
+                status=Status.SOLVER_ERROR,
+                message=f"{name} failed on this situation: {exc}",
+                trajectory=encounter.nominal(),
+                manoeuvre=NoManoeuvre(reason="planner error"),
+                certificate=None,
+                method=name,
+            )
         except Exception as exc:  # a backend crash becomes a status, not a traceback
             last = traceback.extract_tb(exc.__traceback__)[-1]
             plan = Plan(

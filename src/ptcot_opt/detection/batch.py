@@ -43,7 +43,7 @@ def _pairs_array(x: Any, field: str, n: int | None) -> FloatArray:
 
 
 def _radius_array(r: Any, field: str, n: int) -> FloatArray:
-    arr = np.asarray(r, dtype=float)
+    arr = val.numbers_array(r, field)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     arr = val.array(arr, field, (n,))
@@ -54,7 +54,7 @@ def _radius_array(r: Any, field: str, n: int) -> FloatArray:
 
 
 def _horizon_array(h: Any, n: int) -> FloatArray:
-    arr = np.asarray(h, dtype=float)
+    arr = val.numbers_array(h, "horizon")
     if arr.ndim == 0:
         return np.full(n, val.horizon(float(arr)))
     arr = val.array(arr, "horizon", (n,))
