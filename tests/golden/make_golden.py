@@ -44,5 +44,5 @@ def golden() -> dict[str, dict[str, object]]:
 
 if __name__ == "__main__":
     path = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).with_name("thesis_plans.json")
-    path.write_text(json.dumps(golden(), indent=1))
+    path.write_text(json.dumps(golden(), separators=(",", ":")))
     print(f"wrote {path}")
