@@ -39,7 +39,7 @@ from typing import Any
 
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
-from ptcot_opt.optimisation.nlp import plan_metrics
+from ptcot_opt.planners.nlp.planner import plan_metrics
 
 GOAL_MS = {"nlp-heading": 200.0, "nlp-path": 300.0}
 

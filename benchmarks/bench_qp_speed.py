@@ -43,7 +43,7 @@ from typing import Any
 
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
-from ptcot_opt.optimisation import qp_speed as qp
+from ptcot_opt.planners.qp_speed import planner as qp
 from ptcot_opt.planning import available_methods
 
 PRINTED = {
@@ -84,7 +84,7 @@ def _runs(
 
 def load_baseline(path: str) -> Any:
     """A planner from another version of qp_speed.py, imported inside the package."""
-    name = "ptcot_opt.optimisation._qp_speed_baseline"
+    name = "ptcot_opt.planners._qp_speed_baseline"
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise SystemExit(f"--baseline: cannot import {path}")

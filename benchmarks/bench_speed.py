@@ -31,7 +31,7 @@ import numpy as np
 
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
-from ptcot_opt.reference import speed as sp
+from ptcot_opt.planners.rules import speed as sp
 
 
 def _median_time(fn: Any, repeat: int) -> tuple[float, Any]:

@@ -25,7 +25,7 @@ from ptcot_opt.comparison.campaign import (
     run_campaign,
     without_timings,
 )
-from ptcot_opt.planning import _LOADED, _REGISTRY, NoManoeuvre
+from ptcot_opt.planning import NoManoeuvre, unregister_method
 from ptcot_opt.suites import random_suite
 
 FAST = ["thesis-position", "qp-speed"] + (["mvp"] if "mvp" in available_methods() else [])
@@ -128,8 +128,7 @@ def test_violations_are_counted_and_not_false_safe():
     try:
         res = run_campaign(random_suite(3, seed=2), ["test-keep-nominal", "thesis-position"])
     finally:
-        _REGISTRY.pop("test-keep-nominal", None)
-        _LOADED.pop("test-keep-nominal", None)
+        unregister_method("test-keep-nominal")
     s = res.summary["test-keep-nominal"]
     assert s["violations"] == 3 and s["false_safe"] == 0 and s["success_rate"] == 0.0
     assert s["statuses"] == {"uncertified": 3}  # certify() downgraded the claim
@@ -230,8 +229,7 @@ def test_locally_optimal_counts_as_success_and_not_found_does_not(tmp_path, caps
         res = run_campaign(random_suite(2, seed=3), list(names))
     finally:
         for name in names:
-            _REGISTRY.pop(name, None)
-            _LOADED.pop(name, None)
+            unregister_method(name)
     local, lost = res.summary["test-local"], res.summary["test-lost"]
     assert local["statuses"] == {"locally-optimal": 2} and local["success_rate"] == 1.0
     assert lost["statuses"] == {"not-found": 2} and lost["success_rate"] == 0.0

@@ -11,7 +11,7 @@ import pytest
 
 from ptcot_opt import scenarios
 from ptcot_opt.cli import main
-from ptcot_opt.daa import dump_daa
+from ptcot_opt.io.daa import dump_daa
 from ptcot_opt.scenarios import dump_toml
 
 GOOD = dump_toml(scenarios.thesis("5.1", 1))
@@ -267,15 +267,14 @@ class _Relabels:
 @pytest.fixture
 def relabelled():
     from ptcot_opt import Status, register_method
-    from ptcot_opt.planning import _LOADED, _REGISTRY
+    from ptcot_opt.planning import unregister_method
 
     names = {"test-local": Status.LOCALLY_OPTIMAL, "test-lost": Status.NOT_FOUND}
     for name, status in names.items():
         register_method(name, _Relabels(name, status))
     yield list(names)
     for name in names:
-        _REGISTRY.pop(name, None)
-        _LOADED.pop(name, None)
+        unregister_method(name)
 
 
 def test_cli_counts_locally_optimal_as_safe_and_not_found_as_not(files, capsys, relabelled):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ptcot_opt import Aircraft, Encounter, ScenarioError, detect, scenarios
-from ptcot_opt.daa import daa_encounters, dump_daa, load_daa, read_daa_table
+from ptcot_opt.io.daa import daa_encounters, dump_daa, load_daa, read_daa_table
 
 pyproj = pytest.importorskip("pyproj")
 

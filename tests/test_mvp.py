@@ -19,7 +19,7 @@ from ptcot_opt import (
     avoid,
     scenarios,
 )
-from ptcot_opt.peers.mvp import bluesky_mvp_velocity
+from ptcot_opt.planners.mvp import bluesky_mvp_velocity
 from ptcot_opt.suites import random_suite
 
 

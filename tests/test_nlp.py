@@ -22,8 +22,8 @@ from ptcot_opt import (
     scenarios,
     verify,
 )
-from ptcot_opt.optimisation import casadi_
-from ptcot_opt.optimisation.nlp import NLPManoeuvre, _mirror, plan_metrics, thesis_warm_start
+from ptcot_opt.planners.nlp.planner import NLPManoeuvre, _mirror, plan_metrics, thesis_warm_start
+from ptcot_opt.solvers import casadi as casadi_
 
 MODES = ("nlp-heading", "nlp-path")
 T51 = (1, 2, 3, 4, 5)
@@ -330,7 +330,7 @@ def test_stagewise_structure_detected(method: str, monkeypatch: pytest.MonkeyPat
 
 
 def test_layout_round_trip() -> None:
-    from ptcot_opt.optimisation.nlp import _HeadingForm, _PathForm
+    from ptcot_opt.planners.nlp.planner import _HeadingForm, _PathForm
 
     for lay, n in ((_HeadingForm.layout(12), 5 * 13 - 1), (_PathForm.layout(12, True), 7 * 13 - 2)):
         v = np.arange(n, dtype=float)
@@ -462,7 +462,7 @@ def test_time_limit_stops_a_hanging_solver(
     worker); IPOPT is stopped by its iteration callback."""
     import threading
 
-    from ptcot_opt.optimisation import nlp
+    from ptcot_opt.planners.nlp import planner as nlp
 
     if backend == "fatrop" and not casadi_.can_fork():
         pytest.skip("no fork(): fatrop runs in-process, without a hard time limit")

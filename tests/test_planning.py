@@ -234,7 +234,7 @@ def test_trajectory_basics_and_errors() -> None:
 
 
 def test_a_forged_certificate_is_not_trusted() -> None:
-    from ptcot_opt.verification import Certificate
+    from ptcot_opt.certify import Certificate
 
     enc = scenarios.thesis("5.1", 1)
     forged = Certificate(

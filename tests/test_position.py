@@ -21,7 +21,7 @@ from ptcot_opt import (
     avoid,
     scenarios,
 )
-from ptcot_opt.reference.position import (
+from ptcot_opt.planners.rules.position import (
     PositionChange,
     ThesisPosition,
     _search,

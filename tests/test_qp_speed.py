@@ -13,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ptcot_opt import Aircraft, Encounter, FormulationError, Limits, Status, avoid, scenarios
-from ptcot_opt.optimisation import qp_speed as qp
+from ptcot_opt.certify import verify
+from ptcot_opt.planners.qp_speed import planner as qp
 from ptcot_opt.planning import available_methods
-from ptcot_opt.verification import verify
 
 # the thesis's printed new speeds (Tables 5.4 and 5.7), from v_old = 100 and 200 m/s
 PRINTED = {

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from ptcot_opt import FormulationError, Status, available_methods, avoid, scenarios, verify
-from ptcot_opt.optimisation.nlp import NLPManoeuvre
-from ptcot_opt.optimisation.scp import CLARABEL_STATUS, SCP_STATUS
+from ptcot_opt.planners.nlp.planner import NLPManoeuvre
+from ptcot_opt.planners.scp import CLARABEL_STATUS, SCP_STATUS
 
 N = 60  # a modest grid keeps the convex subproblems quick
 

@@ -10,8 +10,8 @@ import pytest
 from scipy.interpolate import BSpline
 
 from ptcot_opt import FormulationError, Limits, Status, avoid, scenarios
-from ptcot_opt.reference.position import PositionChange
-from ptcot_opt.reference.smooth import (
+from ptcot_opt.planners.rules.position import PositionChange
+from ptcot_opt.planners.rules.smooth import (
     THESIS_KNOTS,
     SmoothPositionChange,
     chord_points,

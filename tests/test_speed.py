@@ -25,9 +25,9 @@ from ptcot_opt import (
     detect,
     scenarios,
 )
-from ptcot_opt.reference import speed as sp
-from ptcot_opt.reference.speed import SpeedChange, ThesisSpeed, speed_change
-from ptcot_opt.verification import verify
+from ptcot_opt.certify import verify
+from ptcot_opt.planners.rules import speed as sp
+from ptcot_opt.planners.rules.speed import SpeedChange, ThesisSpeed, speed_change
 
 CASES = [(t, c) for t in ("5.1", "5.5") for c in range(1, 6)]
 ROOT = Path(__file__).resolve().parents[1]

@@ -4,6 +4,7 @@ See README.md for the conventions (SI units; headings in degrees counter-clockwi
 """
 
 from . import scenarios
+from .certify import Certificate, verify
 from .detection import (
     Conflict,
     detect,
@@ -33,7 +34,6 @@ from .planning import (
     avoid,
     register_method,
 )
-from .verification import Certificate, verify
 
 __version__ = "0.1.0"
 

@@ -12,7 +12,7 @@
 
 ``plans`` may be a :class:`~ptcot_opt.planning.Plan`, a list of plans or a ``{label: plan}``
 dict. A manoeuvre that has a ``key_times()`` method (label -> time, as
-:class:`~ptcot_opt.reference.position.PositionChange` does) gets its circles drawn at those
+:class:`~ptcot_opt.planners.rules.position.PositionChange` does) gets its circles drawn at those
 times; a ``control_points()`` method (label -> point) gets its points labelled, and a manoeuvre
 whose ``approximating`` attribute is true (a curve that only approximates its control points,
 like the B-spline) gets its control polygon drawn too. Everything uses

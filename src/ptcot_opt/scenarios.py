@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 
 from . import _validation as val
-from .daa import daa_encounters, daa_situation, dump_daa, load_daa, read_daa_table
 from .exceptions import ScenarioError
 from .hazards import Zone
+from .io.daa import daa_encounters, daa_situation, dump_daa, load_daa, read_daa_table
 from .kinematics import Aircraft, velocity_from_heading, velocity_from_track
 from .situation import Encounter, Limits, Situation
 from .suites import (
@@ -482,7 +482,7 @@ def load_suite(
     ``.daa`` files carry no radius: pass ``radius`` (m). A ``.daa`` file is one situation with
     every traffic aircraft of its first time step (an Encounter if there is one); with
     ``daa_split=True`` it gives one encounter per traffic aircraft instead (see
-    :func:`~ptcot_opt.daa.daa_encounters`, which also takes ``daa_options`` such as
+    :func:`~ptcot_opt.io.daa.daa_encounters`, which also takes ``daa_options`` such as
     ``horizon``, ``limits``, ``projection``).
     """
     s = str(spec)

@@ -60,7 +60,7 @@ Solver
     ``backend``, ``raw_status``, ``rounds`` (certification rounds), copied from the plan.
 Bounds
     ``within_limits`` and ``bounds_exceeded`` (e.g. ``"turn_rate_max (instant.) x4"``): the
-    limits the flight exceeds according to :func:`~ptcot_opt.verification.check_bounds`.
+    limits the flight exceeds according to :func:`~ptcot_opt.certify.check_bounds`.
 
 :data:`METRICS` lists the numeric metrics with their units and a one-line description (used by
 the tables and the summaries).
@@ -76,11 +76,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize_scalar
 
+from ..certify import Certificate, verify
 from ..exceptions import ScenarioError
 from ..kinematics import Trajectory
 from ..planning import Plan
 from ..situation import Limits, Situation
-from ..verification import Certificate, verify
 
 __all__ = [
     "CROSSCHECK_RTOL",

@@ -8,7 +8,7 @@ time is a linear bound on the along-track distance, so each order is one convex 
 certified order is the answer. The maths is in :func:`build_structure` and in
 ``formulations/qp-speed.md``.
 
-Every plan is certified in continuous time with the exact :func:`~ptcot_opt.verification.verify`;
+Every plan is certified in continuous time with the exact :func:`~ptcot_opt.certify.verify`;
 where separation is lost between two samples, the lost times are added as samples and the QP is
 solved again (``stats.rounds``). Only a certified plan is ``optimal`` or ``feasible``.
 """
@@ -26,10 +26,11 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from ..detection.single import detect
-from ..exceptions import FormulationError
-from ..kinematics import Trajectory
-from ..planning import (
+from ...certify import Certificate, verify
+from ...detection.single import detect
+from ...exceptions import FormulationError
+from ...kinematics import Trajectory
+from ...planning import (
     DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
@@ -41,8 +42,7 @@ from ..planning import (
     Status,
     available_methods,
 )
-from ..reference.speed import envelope_gaps, path_windows, proof_tolerance, ramp_distance
-from ..verification import Certificate, verify
+from ..rules.speed import envelope_gaps, path_windows, proof_tolerance, ramp_distance
 
 __all__ = [
     "CLARABEL_STATUS",
@@ -1230,7 +1230,7 @@ def window_violations(
 
     Outside the windows the planning circle (radius >= ``separation``) does not cut the path,
     so the own aircraft, which stays on the path, is at least ``separation`` away; inside them
-    the exact piecewise PTCOT test decides. :func:`~ptcot_opt.verification.verify` on the whole
+    the exact piecewise PTCOT test decides. :func:`~ptcot_opt.certify.verify` on the whole
     horizon gives the same answer; this is the fast check of the certification loop.
     """
     out: list[tuple[float, float]] = []
@@ -1539,7 +1539,7 @@ class QPSpeed:
         if remaining <= 0.0:
             msg = f"not run: {deadline.message() if deadline is not None else ''}"
             return {"status": "not-run", "message": msg}
-        from ..planning import avoid
+        from ...planning import avoid
 
         try:
             ref = avoid(encounter, "thesis-speed", limits=limits, time_limit=remaining)

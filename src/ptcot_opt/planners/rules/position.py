@@ -47,11 +47,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..detection._core import solve_windows
-from ..detection.single import detect
-from ..exceptions import FormulationError
-from ..kinematics import Segment, Trajectory
-from ..planning import (
+from ...certify import verify
+from ...detection._core import solve_windows
+from ...detection.single import detect
+from ...exceptions import FormulationError
+from ...kinematics import Segment, Trajectory
+from ...planning import (
     DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
@@ -63,7 +64,6 @@ from ..planning import (
     Status,
     option_number,
 )
-from ..verification import verify
 
 __all__ = ["PositionChange", "ThesisPosition", "position_change", "turn_side"]
 

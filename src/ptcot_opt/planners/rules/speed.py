@@ -60,11 +60,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..detection._core import _cubic_points
-from ..detection.single import detect
-from ..exceptions import FormulationError
-from ..kinematics import Trajectory
-from ..planning import (
+from ...certify import verify
+from ...detection._core import _cubic_points
+from ...detection.single import detect
+from ...exceptions import FormulationError
+from ...kinematics import Trajectory
+from ...planning import (
     DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
@@ -76,7 +77,6 @@ from ..planning import (
     Status,
     option_number,
 )
-from ..verification import verify
 
 __all__ = [
     "EnvelopeGap",

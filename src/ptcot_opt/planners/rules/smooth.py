@@ -1,7 +1,7 @@
 """The thesis's smoothed dog-leg (§4.3, eq. 4.12-4.15, Fig 4.13): a clamped quadratic B-spline.
 
 The control polygon is the 11 points ``U0, a, U1, b, U'2, c, U'3, d, U'4, e, U'5`` of the
-position change command (:mod:`ptcot_opt.reference.position`), where ``a..e`` are the midpoints
+position change command (:mod:`ptcot_opt.planners.rules.position`), where ``a..e`` are the midpoints
 of its five legs. The curve is
 
 .. math::
@@ -39,9 +39,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import BSpline
 
-from ..exceptions import FormulationError
-from ..kinematics import Trajectory
-from ..planning import (
+from ...certify import Certificate, verify
+from ...exceptions import FormulationError
+from ...kinematics import Trajectory
+from ...planning import (
     Deadline,
     Encounter,
     Limits,
@@ -51,7 +52,6 @@ from ..planning import (
     Status,
     option_number,
 )
-from ..verification import Certificate, verify
 from .position import PositionChange, ThesisPosition
 from .position import _check as _check_position
 

@@ -20,7 +20,7 @@ velocity that contains the whole step); the bilinear :math:`v\times a` is linear
 is second order in the trust region). The trust radius :math:`\rho` grows or shrinks with the
 ratio of actual to predicted decrease of the penalised objective. Both turn sides are solved
 from the ``thesis-position`` dog-leg and its mirror image; every plan is certified by
-:func:`~ptcot_opt.verification.verify` with the same sampling-margin loop as the NLPs.
+:func:`~ptcot_opt.certify.verify` with the same sampling-margin loop as the NLPs.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..certify import Certificate, verify
 from ..exceptions import BackendNotFound, FormulationError
 from ..kinematics import Trajectory
 from ..planning import (
@@ -47,8 +48,7 @@ from ..planning import (
     SolveStats,
     Status,
 )
-from ..verification import Certificate, verify
-from .nlp import (
+from .nlp.planner import (
     _SIDES,
     NLPManoeuvre,
     _mirror,
@@ -302,7 +302,7 @@ def _true_merit(s: _Setup, z: _Iterate, r: float, o: _SCPOptions) -> tuple[float
 class SCPPath:
     r"""``scp-path``: nlp-path by sequential convex programming (``formulations/scp-path.md``).
 
-    Objective and constraints as :class:`~ptcot_opt.optimisation.nlp.NLPPath`; per iteration the
+    Objective and constraints as :class:`~ptcot_opt.planners.nlp.planner.NLPPath`; per iteration the
     separation (eq. 3.17 at the samples) is a half-space around the previous iterate with an
     :math:`\ell_1` slack penalty ``penalty``, ``|a| <= a_max`` and ``|v| <= v_max`` are exact
     cones, ``|v| >= v_min`` and the turn rate are linearised, and a trust region (initial

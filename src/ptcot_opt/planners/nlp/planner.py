@@ -36,7 +36,7 @@ and the nominal heading. The along-track lag is free but penalised, or zero with
   sufficient smooth condition (see the formulation file). Effort :math:`u_k = |a_k| / a_{max}`.
 
 Solving: each NLP is built once per (mode, grid, backend, solver options) with parameters and
-``expand=True`` (:mod:`ptcot_opt.optimisation.casadi_`) and re-solved with new parameters. It
+``expand=True`` (:mod:`ptcot_opt.solvers.casadi`) and re-solved with new parameters. It
 is written in stage-wise form (per stage ``k`` the state, then the control; per stage the
 dynamics rows, then the path rows; see :class:`_Layout`), with the peak cross-track variable
 carried as a state :math:`E_{k+1} = E_k` and, in nlp-heading, the previous heading as a state,
@@ -46,7 +46,7 @@ per iteration on these problems); ``backend="ipopt"`` solves the same NLP with I
 turn side is a discrete choice: both the ``thesis-position`` dog-leg (resampled) and its mirror
 image about the nominal path are used as warm starts, both are solved, and the better
 *certified* solution is returned. Certification is the exact piecewise PTCOT test
-(:func:`~ptcot_opt.verification.verify`); a plan that loses separation between samples is
+(:func:`~ptcot_opt.certify.verify`); a plan that loses separation between samples is
 solved again with a larger sampling margin, and a plan that never certifies is ``uncertified``.
 """
 
@@ -62,10 +62,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..detection.single import detect
-from ..exceptions import FormulationError, PtcotError
-from ..kinematics import Trajectory
-from ..planning import (
+from ...certify import Certificate, verify
+from ...detection.single import detect
+from ...exceptions import FormulationError, PtcotError
+from ...kinematics import Trajectory
+from ...planning import (
     DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
@@ -79,8 +80,7 @@ from ..planning import (
     avoid,
     option_number,
 )
-from ..verification import Certificate, verify
-from . import casadi_
+from ...solvers import casadi as casadi_
 
 __all__ = [
     "NLPHeading",

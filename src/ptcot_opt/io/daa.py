@@ -44,10 +44,10 @@ from typing import Any
 
 import numpy as np
 
-from . import _validation as val
-from .exceptions import BackendNotFound, ScenarioError
-from .kinematics import Aircraft
-from .situation import Encounter, Limits, Situation
+from .. import _validation as val
+from ..exceptions import BackendNotFound, ScenarioError
+from ..kinematics import Aircraft
+from ..situation import Encounter, Limits, Situation
 
 __all__ = ["daa_encounters", "daa_situation", "dump_daa", "load_daa", "read_daa_table"]
 

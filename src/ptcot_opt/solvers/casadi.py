@@ -1,6 +1,6 @@
 """CasADi backend adapter: build a parametric NLP once, re-solve it many times (IPOPT or fatrop).
 
-The formulations (:mod:`ptcot_opt.optimisation.nlp`) describe their problem as CasADi SX
+The formulations (:mod:`ptcot_opt.planners.nlp.planner`) describe their problem as CasADi SX
 expressions of the decision vector ``x`` and a parameter vector ``p``. :func:`build` turns
 them into an ``nlpsol`` object (``expand=True``, solver output silenced) and caches it under a
 key the caller chooses (grid, mode, backend, solver options); :func:`solve` runs it with new

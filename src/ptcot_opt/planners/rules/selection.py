@@ -9,9 +9,9 @@ initiated." (§4.4.3)
 A branch is "suitable" when its command gives a plan that the exact certificate proves safe
 (status ``feasible``); anything else (no clear start within the speed limits, the reaction
 time, an accelerating nominal flight, a certificate that disagrees) passes to the next branch.
-The speed branches are :func:`~ptcot_opt.reference.speed.speed_change` (method
+The speed branches are :func:`~ptcot_opt.planners.rules.speed.speed_change` (method
 ``thesis-speed``) and the position change is
-:class:`~ptcot_opt.reference.position.ThesisPosition` (method ``thesis-position``). See
+:class:`~ptcot_opt.planners.rules.position.ThesisPosition` (method ``thesis-position``). See
 ``formulations/thesis-speed.md``, section "Selection".
 """
 
@@ -22,7 +22,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..planning import (
+from ...planning import (
     DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
@@ -86,8 +86,8 @@ class ThesisSelection:
     """The thesis's full selection rule (Fig 4.18), method "thesis".
 
     Objective: none (a rule). The first suitable command of: the acceleration command, the
-    deceleration command (both §4.4, eq. 4.16-4.18, ``ptcot_opt.reference.speed``) and the
-    position change command (§4.2, eq. 4.1-4.11, ``ptcot_opt.reference.position``). Each is
+    deceleration command (both §4.4, eq. 4.16-4.18, ``ptcot_opt.planners.rules.speed``) and the
+    position change command (§4.2, eq. 4.1-4.11, ``ptcot_opt.planners.rules.position``). Each is
     certified by the exact PTCOT test; ``Plan.manoeuvre`` is a :class:`Selection`. The rule is
     written down in ``formulations/thesis-speed.md``.
 

@@ -1,0 +1,1 @@
+"""Files: scenario TOML, DAIDALUS ``.daa``, and the JSON helper."""

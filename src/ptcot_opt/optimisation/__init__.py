@@ -1,1 +1,0 @@
-"""Optimal avoidance: QPs (Clarabel, cvxpy) and NLPs (CasADi with fatrop or IPOPT)."""

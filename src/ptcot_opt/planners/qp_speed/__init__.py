@@ -1,0 +1,5 @@
+"""qp-speed: the optimal speed profile along the nominal path (formulations/qp-speed.md)."""
+
+from .planner import QPSpeed
+
+__all__ = ["QPSpeed"]

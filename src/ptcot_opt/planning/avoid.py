@@ -1,0 +1,165 @@
+"""The one entry point :func:`avoid`: options checked once, the nominal conflict skipped, the
+planner run within its time limit, and its plan certified exactly, whatever it claimed."""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import replace
+from typing import Any
+
+from ..certify import verify
+from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
+from ..situation import Encounter, Limits, Situation
+from .base import DEFAULT_TIME_LIMIT, NoManoeuvre, Plan, Status
+from .registry import Planner, get_planner
+
+__all__ = ["avoid", "certify", "check_options", "no_conflict_plan", "option_number", "run_many"]
+
+
+def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any]:
+    """Merge ``options`` over the planner's defaults; unknown names raise FormulationError.
+
+    ``time_limit`` (s, > 0) is accepted by every planner: it defaults to the planner's own
+    default, or :data:`DEFAULT_TIME_LIMIT`, and is checked here once.
+    """
+    allowed = dict(planner.options)
+    allowed.setdefault("time_limit", DEFAULT_TIME_LIMIT)
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise FormulationError(
+            f"{unknown[0]}: unknown option for method {planner.name!r}; "
+            f"valid options: {', '.join(sorted(allowed)) or '(none)'}"
+        )
+    allowed.update(options)
+    limit = option_number(allowed, "time_limit")
+    if not (math.isfinite(limit) and limit > 0.0):
+        raise FormulationError(f"time_limit: must be a finite number of seconds > 0, got {limit}")
+    allowed["time_limit"] = limit
+    return allowed
+
+
+def option_number(options: Mapping[str, Any], name: str) -> float:
+    """The option ``name`` as a float; a non-number (a string or a bool included) raises
+    FormulationError. The command line turns ``-o key=5`` into a number before this."""
+    value = options[name]
+    try:
+        if isinstance(value, (bool, str, bytes)):
+            raise TypeError
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise FormulationError(f"{name}: expected a number, got {value!r}") from None
+
+
+def certify(plan: Plan, encounter: Situation, limits: Limits) -> Plan:
+    """Attach the exact certificate and make the status honest about it.
+
+    A certificate that the planner already obtained from :func:`verify` for this very
+    trajectory, encounter and limits is reused (the inputs are immutable); any other claim is
+    re-verified.
+    """
+    cert = plan.certificate
+    if cert is None or not cert.covers(plan.trajectory, encounter, limits):
+        cert = verify(plan.trajectory, encounter, limits)
+    status, message = plan.status, plan.message
+    if status.solved and not cert.ok:
+        status = Status.UNCERTIFIED
+        worst = cert.binding
+        where = f" from {worst.name}" if worst is not None and encounter.n_hazards > 1 else ""
+        message = (
+            f"{message}; the exact check found separation lost{where} "
+            f"(clearance {cert.min_clearance:.1f} m)"
+        ).lstrip("; ")
+    return plan.replace(status=status, message=message, certificate=cert)
+
+
+def no_conflict_plan(encounter: Situation, limits: Limits, method: str) -> Plan:
+    nominal = encounter.nominal()
+    plan = Plan(
+        status=Status.NO_CONFLICT,
+        message="no conflict within the horizon: keep the nominal plan",
+        trajectory=nominal,
+        manoeuvre=NoManoeuvre(reason="no conflict"),
+        certificate=None,
+        method=method,
+    )
+    return certify(plan, encounter, limits)
+
+
+def avoid(
+    encounter: Situation,
+    method: str | Planner = "thesis",
+    *,
+    limits: Limits | None = None,
+    **options: Any,
+) -> Plan:
+    """Plan an avoidance manoeuvre for ``encounter.own`` with ``method``.
+
+    ``limits`` overrides ``encounter.limits``. Unknown options raise
+    :class:`~ptcot_opt.exceptions.FormulationError`; unknown methods raise
+    :class:`~ptcot_opt.exceptions.BackendNotFound` (see :func:`available_methods`). The result
+    is always certified by the exact continuous-time check.
+    """
+    if not isinstance(encounter, Situation):
+        raise ScenarioError(f"situation: expected a Situation, got {type(encounter).__name__}")
+    if limits is not None and not isinstance(limits, Limits):
+        raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
+    lim = encounter.limits if limits is None else limits
+    planner = get_planner(method)
+    opts = check_options(planner, options)
+    name = planner.name
+    t0 = time.perf_counter()
+    if not encounter.conflicts():
+        plan = no_conflict_plan(encounter, lim, name)
+    elif not isinstance(encounter, Encounter):
+        plan = Plan(
+            status=Status.NOT_FOUND,
+            message=f"{name} plans against one intruder; this situation has "
+            f"{len(encounter.intruders)} intruders and {len(encounter.zones)} zones",
+            trajectory=encounter.nominal(),
+            manoeuvre=NoManoeuvre(reason="several hazards"),
+            certificate=None,
+            method=name,
+        )
+        plan = certify(plan, encounter, lim)
+    else:
+        try:
+            if "time_limit" not in planner.options:  # a user planner that does not take it
+                opts.pop("time_limit")
+            plan = planner.plan(encounter, lim, **opts)
+        except (FormulationError, BackendNotFound):
+            raise  # a bad option value, or a missing backend: the caller's input
+        except PtcotError as exc:
+            # the situation was validated when it was built: an error from inside a planner
+            # is the planner's failure on valid input, which is a status (issue 11, item 8)
+            plan = Plan(
+                status=Status.SOLVER_ERROR,
+                message=f"{name} failed on this situation: {exc}",
+                trajectory=encounter.nominal(),
+                manoeuvre=NoManoeuvre(reason="planner error"),
+                certificate=None,
+                method=name,
+            )
+        except Exception as exc:  # a backend crash becomes a status, not a traceback
+            last = traceback.extract_tb(exc.__traceback__)[-1]
+            plan = Plan(
+                status=Status.SOLVER_ERROR,
+                message=f"{type(exc).__name__}: {exc} (at {last.filename}:{last.lineno})",
+                trajectory=encounter.nominal(),
+                manoeuvre=NoManoeuvre(reason="solver error"),
+                certificate=None,
+                method=name,
+            )
+        plan = certify(plan.replace(method=name), encounter, lim)
+    total = time.perf_counter() - t0
+    return plan.replace(stats=replace(plan.stats, total_time=total))
+
+
+def run_many(encounters: Iterable[Encounter], method: str | Planner, **options: Any) -> list[Plan]:
+    """Convenience: :func:`avoid` over several encounters."""
+    return [avoid(e, method, **options) for e in encounters]
+
+
+PlannerFactory = Callable[[], Planner]

@@ -1,1 +1,0 @@
-"""The thesis's rule-based commands (chapter 4): position change, B-spline, speed change."""
