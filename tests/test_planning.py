@@ -140,7 +140,7 @@ def test_options_and_batch_inputs_take_numbers_only() -> None:
         avoid(enc, "thesis-position", step="0.01")
     with pytest.raises(FormulationError, match="time_limit: expected a number"):
         avoid(enc, "thesis-position", time_limit="5")
-    with pytest.raises(FormulationError, match="time_limit: must be a finite number"):
+    with pytest.raises(FormulationError, match="time_limit: must be > 0"):
         avoid(enc, "thesis-position", time_limit=0)
     from ptcot_opt import ScenarioError, detect_batch
 

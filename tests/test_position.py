@@ -21,13 +21,12 @@ from ptcot_opt import (
     avoid,
     scenarios,
 )
+from ptcot_opt.planners.rules.dogleg import setup, turn_side
 from ptcot_opt.planners.rules.position import (
     PositionChange,
     ThesisPosition,
     _search,
-    _setup,
     position_change,
-    turn_side,
 )
 
 # Table 5.3 as printed: t1, U1, t2, U'2, t3, U'3, t4, U'4 (s, km)
@@ -124,7 +123,7 @@ def test_branch_and_bound_equals_exhaustive_scan(case):
     enc = scenarios.thesis("5.1", case)
     step = 2e-3
     for dth in (math.radians(45), math.radians(-45), math.radians(20)):
-        S = _setup(enc, enc.limits, dth)
+        S = setup(enc, enc.limits, dth)
         latest = min(S.t_a, S.t2)
         res = _search(S, step, 0.0, latest)
         n = np.arange(1, math.ceil(latest / step - 1e-9))

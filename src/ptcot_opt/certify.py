@@ -28,6 +28,7 @@ from . import _validation as val
 from .detection._core import needed_windows, solve_windows
 from .detection.single import relative_windows
 from .exceptions import ScenarioError
+from .geometry import wrap_pi
 from .hazards import Traffic
 from .kinematics import Aircraft, Trajectory
 from .situation import Limits, Situation
@@ -184,10 +185,6 @@ class Certificate:
         }
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def check_bounds(
     traj: Trajectory,
     limits: Limits,
@@ -254,7 +251,7 @@ def check_bounds(
         scale = np.maximum(1.0, np.maximum(sb, sa))
         dir_b = np.arctan2(before[:, 1], before[:, 0])
         dir_a = np.arctan2(after[:, 1], after[:, 0])
-        turn = np.abs(_wrap(dir_a - dir_b))
+        turn = np.abs(wrap_pi(dir_a - dir_b))
         jump_turn = (turn > 1e-7) & (sb > 0) & (sa > 0)
         jump_speed = np.abs(sa - sb) > 1e-7 * scale
         if limits.turn_rate_max is not None:
@@ -278,7 +275,7 @@ def check_bounds(
         times = np.concatenate([starts, ends])
         moving = np.hypot(vel[:, 0], vel[:, 1]) > 0
         if np.any(moving):
-            dev = np.abs(_wrap(np.arctan2(vel[:, 1], vel[:, 0]) - nominal_heading))
+            dev = np.abs(wrap_pi(np.arctan2(vel[:, 1], vel[:, 0]) - nominal_heading))
             dev = np.where(moving, dev, 0.0)
             worst(dev, times, "heading", limits.max_heading_change, above=True)
     return tuple(out)

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _validation as val
 from .exceptions import ScenarioError
+from .geometry import wrap_deg
 
 __all__ = [
     "Aircraft",
@@ -44,16 +45,6 @@ Seconds = Annotated[float, "s"]
 Degrees = Annotated[float, "deg"]
 Vec2 = tuple[float, float]
 FloatArray = NDArray[np.float64]
-
-
-def _wrap180(deg: float) -> float:
-    """Wrap an angle in degrees to (-180, 180]."""
-    out = math.fmod(deg, 360.0)
-    if out <= -180.0:
-        out += 360.0
-    elif out > 180.0:
-        out -= 360.0
-    return out + 0.0  # normalise -0.0
 
 
 def heading_to_track(heading_deg: Degrees) -> Degrees:
@@ -74,7 +65,7 @@ def track_to_heading(track_deg: Degrees) -> Degrees:
     >>> track_to_heading(180.0), track_to_heading(270.0)
     (-90.0, 180.0)
     """
-    return _wrap180(90.0 - float(track_deg))
+    return wrap_deg(90.0 - float(track_deg))
 
 
 def velocity_from_heading(speed: MetresPerSecond, heading_deg: Degrees) -> Vec2:
@@ -187,7 +178,7 @@ class Aircraft:
     @property
     def heading_deg(self) -> Degrees:
         """Thesis heading of the velocity, degrees CCW from +x in (-180, 180]."""
-        return _wrap180(math.degrees(math.atan2(self.velocity[1], self.velocity[0])))
+        return wrap_deg(math.degrees(math.atan2(self.velocity[1], self.velocity[0])))
 
     @property
     def track_deg(self) -> Degrees:

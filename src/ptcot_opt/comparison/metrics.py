@@ -78,6 +78,7 @@ from scipy.optimize import minimize_scalar
 
 from ..certify import Certificate, verify
 from ..exceptions import ScenarioError
+from ..geometry import wrap_pi
 from ..kinematics import Trajectory
 from ..planning import Plan
 from ..situation import Limits, Situation
@@ -284,9 +285,7 @@ def _jumps(traj: Trajectory, horizon: float) -> tuple[FloatArray, FloatArray, Fl
     after = traj.v[idx + 1]
     sb, sa = np.hypot(*before.T), np.hypot(*after.T)
     turn = np.abs(
-        (np.arctan2(after[:, 1], after[:, 0]) - np.arctan2(before[:, 1], before[:, 0]) + np.pi)
-        % (2.0 * np.pi)
-        - np.pi
+        wrap_pi(np.arctan2(after[:, 1], after[:, 0]) - np.arctan2(before[:, 1], before[:, 0]))
     )
     turn = np.where((sb > 0.0) & (sa > 0.0), turn, 0.0)
     return turn, np.hypot(*(after - before).T), np.maximum(1.0, np.maximum(sa, sb))
@@ -445,9 +444,7 @@ def plan_metrics(
     turn0 = 0.0
     if s_init > 0.0 and s_first > 0.0:
         turn0 = abs(
-            math.remainder(
-                math.atan2(v_first[1], v_first[0]) - math.atan2(v_init[1], v_init[0]), 2 * math.pi
-            )
+            float(wrap_pi(math.atan2(v_first[1], v_first[0]) - math.atan2(v_init[1], v_init[0])))
         )
     turn = np.concatenate([[turn0], turn])
     jump = np.concatenate([[float(np.hypot(*(v_first - v_init)))], jump])

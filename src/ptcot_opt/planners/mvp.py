@@ -64,6 +64,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import BackendNotFound, FormulationError
+from ..geometry import wrap_deg
 from ..kinematics import Trajectory
 from ..planning import (
     DEFAULT_TIME_LIMIT,
@@ -240,10 +241,6 @@ def bluesky_mvp_velocity(
     }
 
 
-def _wrap_deg(x: float) -> float:
-    return (x + 180.0) % 360.0 - 180.0
-
-
 class MVP:
     """BlueSky's MVP as a one-shot planner (registered as ``"mvp"``; see the module doc)."""
 
@@ -328,7 +325,7 @@ class MVP:
             t1=t1,
             velocity=(float(v_new[0]), float(v_new[1])),
             dv=(float(dv[0]), float(dv[1])),
-            heading_change_deg=_wrap_deg(h_new - h_old),
+            heading_change_deg=wrap_deg(h_new - h_old),
             speed_change=float(np.hypot(*v_new) - np.hypot(*own_v)),
             track_deg=res["track_deg"],
             ground_speed=res["ground_speed"],

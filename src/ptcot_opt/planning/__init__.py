@@ -21,6 +21,7 @@ from .base import (
     SolveStats,
     Status,
 )
+from .options import Option, Options
 from .registry import (
     Planner,
     available_methods,
@@ -36,6 +37,8 @@ __all__ = [
     "Limits",
     "Manoeuvre",
     "NoManoeuvre",
+    "Option",
+    "Options",
     "Plan",
     "Planner",
     "Situation",

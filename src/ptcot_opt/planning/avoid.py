@@ -3,7 +3,6 @@ planner run within its time limit, and its plan certified exactly, whatever it c
 
 from __future__ import annotations
 
-import math
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping
@@ -14,18 +13,25 @@ from ..certify import verify
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
 from ..situation import Encounter, Limits, Situation
 from .base import DEFAULT_TIME_LIMIT, NoManoeuvre, Plan, Status
+from .options import TIME_LIMIT, Options
 from .registry import Planner, get_planner
 
 __all__ = ["avoid", "certify", "check_options", "no_conflict_plan", "option_number", "run_many"]
 
 
 def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any]:
-    """Merge ``options`` over the planner's defaults; unknown names raise FormulationError.
+    """Every option of ``planner``: the given ones checked, the others at their defaults.
 
-    ``time_limit`` (s, > 0) is accepted by every planner: it defaults to the planner's own
-    default, or :data:`DEFAULT_TIME_LIMIT`, and is checked here once.
+    A planner that declares :class:`~ptcot_opt.planning.options.Options` has them parsed
+    against the declaration (types, bounds, choices; unknown names raise
+    :class:`FormulationError`). A user planner with a plain mapping of defaults gets unknown
+    names refused and ``time_limit`` (s, > 0) checked, with :data:`DEFAULT_TIME_LIMIT` as its
+    default.
     """
-    allowed = dict(planner.options)
+    declared = planner.options
+    if isinstance(declared, Options):
+        return declared.parse(options, planner.name)
+    allowed = dict(declared)
     allowed.setdefault("time_limit", DEFAULT_TIME_LIMIT)
     unknown = sorted(set(options) - set(allowed))
     if unknown:
@@ -34,10 +40,7 @@ def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any
             f"valid options: {', '.join(sorted(allowed)) or '(none)'}"
         )
     allowed.update(options)
-    limit = option_number(allowed, "time_limit")
-    if not (math.isfinite(limit) and limit > 0.0):
-        raise FormulationError(f"time_limit: must be a finite number of seconds > 0, got {limit}")
-    allowed["time_limit"] = limit
+    allowed["time_limit"] = TIME_LIMIT.parse("time_limit", allowed["time_limit"])
     return allowed
 
 

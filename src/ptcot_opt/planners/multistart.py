@@ -1,0 +1,201 @@
+"""The one multistart loop of the optimisers: starts, margin inflation, best certified plan.
+
+nlp-heading, nlp-path, scp-path and qp-speed's passing orders all do the same three things:
+
+1. **starts** — solve the same problem from several starts (warm starts from the thesis's
+   dog-leg and its mirror image, qp-speed's profile, the nominal path, or one passing order per
+   start), ordered by a cheap lower bound of the objective each can reach;
+2. **margin inflation** — a sampled problem may lose separation between its samples, so a
+   solve whose exact certificate fails is repeated with a larger sampling margin, from its own
+   solution, up to a number of rounds;
+3. **the best certified plan** — the certified attempt of smallest objective wins; a start
+   whose bound is not below it is pruned without a solve. The time budget (a
+   :class:`~ptcot_opt.planning.Deadline`) is shared by every start and round.
+
+The planner supplies ``solve(start, margin, previous, deadline) -> Round``; this module owns
+the loops and the records (``Attempt.summary()``, which planners put in
+``plan.manoeuvre.sides`` and ``plan.stats.extra``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..certify import Certificate
+from ..kinematics import Trajectory
+from ..planning import Deadline, Status
+
+__all__ = ["Attempt", "Round", "Search", "Start", "search"]
+
+_CLAIMS = (Status.OPTIMAL, Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
+
+
+@dataclass(frozen=True, slots=True)
+class Start:
+    """One start of a multistart search.
+
+    label : a short name (``"thesis"``, ``"mirror"``, ``"qp-speed"``, ``"cold"``, an order).
+    guess : the planner's starting data (a trajectory, a side assignment, ...).
+    bound : a lower bound of the objective reachable from this start (``-inf`` if none):
+        starts are tried in increasing bound, and one whose bound is not below the best
+        certified objective is pruned.
+    source : where the guess came from, in words.
+    """
+
+    label: str
+    guess: Any = None
+    bound: float = -math.inf
+    source: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class Round:
+    """The outcome of one solve (one sampling margin) from one start."""
+
+    status: Status  # the backend's verdict through its adapter's status map
+    raw_status: str
+    trajectory: Trajectory
+    certificate: Certificate
+    objective: float
+    iterations: int = 0
+    solve_time: float = 0.0
+    timed_out: bool = False
+    state: Any = None  # the planner's solution data (a warm start for the next round)
+
+    @property
+    def claims(self) -> bool:
+        """The solver claims a solution (to be certified)."""
+        return self.status in _CLAIMS
+
+
+@dataclass(slots=True)
+class Attempt:
+    """Every round from one start, summed, with the last round as the result."""
+
+    start: Start
+    last: Round
+    rounds: int
+    margin: float
+    iterations: int
+    solve_time: float
+    timed_out: bool
+
+    @property
+    def certified(self) -> bool:
+        return self.last.claims and self.last.certificate.ok
+
+    @property
+    def objective(self) -> float:
+        return self.last.objective
+
+    @property
+    def status(self) -> Status:
+        return self.last.status
+
+    def summary(self) -> dict[str, Any]:
+        """The record of this start (``plan.manoeuvre.sides``)."""
+        c = self.last.certificate
+        return {
+            "warm_start": self.start.label,
+            "source": self.start.source,
+            "bound": self.start.bound if math.isfinite(self.start.bound) else None,
+            "status": self.last.status.value,
+            "raw_status": self.last.raw_status,
+            "certified": self.certified,
+            "objective": self.last.objective,
+            "iterations": self.iterations,
+            "solve_time": self.solve_time,
+            "rounds": self.rounds,
+            "margin": self.margin,
+            "min_clearance": c.min_clearance,
+            "min_separation": c.min_separation,
+            "timed_out": self.timed_out,
+        }
+
+
+@dataclass(slots=True)
+class Search:
+    """The result of :func:`search`."""
+
+    attempts: list[Attempt] = field(default_factory=list)
+    pruned: list[Start] = field(default_factory=list)
+    untried: list[Start] = field(default_factory=list)
+
+    @property
+    def best(self) -> Attempt | None:
+        """The certified attempt of smallest objective (the earliest start on a tie)."""
+        ok = [a for a in self.attempts if a.certified]
+        return min(ok, key=lambda a: a.objective) if ok else None
+
+    @property
+    def closest(self) -> Attempt | None:
+        """Without a certified attempt, the most useful failure: a solver claim first, then a
+        search that stopped, then an error; the smallest objective among them."""
+        if not self.attempts:
+            return None
+        rank = {Status.LOCALLY_OPTIMAL: 0, Status.OPTIMAL: 0, Status.FEASIBLE: 1,
+                Status.NOT_FOUND: 2, Status.SOLVER_ERROR: 3}  # fmt: skip
+        return min(self.attempts, key=lambda a: (rank.get(a.status, 4), a.objective))
+
+    @property
+    def timed_out(self) -> bool:
+        return bool(self.untried) or any(a.timed_out for a in self.attempts)
+
+    @property
+    def complete(self) -> bool:
+        """Every start was either solved to the end or pruned by the bound."""
+        return not self.timed_out
+
+    def summaries(self) -> list[dict[str, Any]]:
+        return [a.summary() for a in self.attempts]
+
+
+def search(
+    starts: Sequence[Start],
+    solve: Callable[[Start, float, Round | None, Deadline], Round],
+    deadline: Deadline,
+    *,
+    margin: float | Callable[[Start], float] = 0.0,
+    grow: Callable[[float, Round], float] | None = None,
+    max_rounds: int = 1,
+    prune: bool = True,
+) -> Search:
+    """Solve from every start (in increasing bound) and keep every attempt.
+
+    For each start, ``solve(start, margin, previous_round, deadline)`` runs with the start's
+    initial ``margin``; while the solver claims a solution that the exact certificate rejects,
+    the margin becomes ``grow(margin, round)`` and the start is solved again from its previous
+    round, up to ``max_rounds`` rounds in all. A start is pruned when its bound is not below the
+    best certified objective so far (``prune``), and left untried once the deadline passes.
+    """
+    out = Search()
+    order = sorted(range(len(starts)), key=lambda i: (starts[i].bound, i))
+    for i in order:
+        st = starts[i]
+        best = out.best
+        if prune and best is not None and st.bound >= best.objective:
+            out.pruned.append(st)
+            continue
+        if deadline.expired():
+            out.untried.append(st)
+            continue
+        m = margin(st) if callable(margin) else float(margin)
+        rounds, iters, spent = 0, 0, 0.0
+        prev: Round | None = None
+        while True:
+            rounds += 1
+            r = solve(st, m, prev, deadline)
+            iters += r.iterations
+            spent += r.solve_time
+            prev = r
+            if not r.claims or r.certificate.ok or rounds >= max_rounds or grow is None:
+                break
+            if deadline.expired():
+                break
+            m = grow(m, r)
+        timed_out = r.timed_out or (r.claims and not r.certificate.ok and deadline.expired())
+        out.attempts.append(Attempt(st, r, rounds, m, iters, spent, timed_out))
+    return out
