@@ -4,7 +4,7 @@ See README.md for the conventions (SI units; headings in degrees counter-clockwi
 """
 
 from . import scenarios
-from .certify import Certificate, verify
+from .certify import Certificate, HazardRecord, verify
 from .detection import (
     Conflict,
     detect,
@@ -13,6 +13,7 @@ from .detection import (
     pt_intercept,
 )
 from .exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError, SolverError
+from .hazards import Traffic, Zone
 from .kinematics import (
     Aircraft,
     Segment,
@@ -23,8 +24,6 @@ from .kinematics import (
     velocity_from_track,
 )
 from .planning import (
-    Encounter,
-    Limits,
     Manoeuvre,
     Plan,
     Planner,
@@ -34,6 +33,7 @@ from .planning import (
     avoid,
     register_method,
 )
+from .situation import Encounter, HazardConflict, Limits, Situation, conflicts
 
 __version__ = "0.1.0"
 
@@ -44,6 +44,8 @@ __all__ = [
     "Conflict",
     "Encounter",
     "FormulationError",
+    "HazardConflict",
+    "HazardRecord",
     "Limits",
     "Manoeuvre",
     "Plan",
@@ -51,13 +53,17 @@ __all__ = [
     "PtcotError",
     "ScenarioError",
     "Segment",
+    "Situation",
     "SolveStats",
     "SolverError",
     "Status",
+    "Traffic",
     "Trajectory",
+    "Zone",
     "__version__",
     "available_methods",
     "avoid",
+    "conflicts",
     "detect",
     "detect_all",
     "detect_batch",

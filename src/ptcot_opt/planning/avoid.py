@@ -116,11 +116,11 @@ def avoid(
     t0 = time.perf_counter()
     if not encounter.conflicts():
         plan = no_conflict_plan(encounter, lim, name)
-    elif not isinstance(encounter, Encounter):
+    elif not (isinstance(encounter, Encounter) or getattr(planner, "multi_hazard", False)):
         plan = Plan(
             status=Status.NOT_FOUND,
-            message=f"{name} plans against one intruder; this situation has "
-            f"{len(encounter.intruders)} intruders and {len(encounter.zones)} zones",
+            message=f"{name} plans against one Aircraft intruder and no zone; this situation "
+            f"has {len(encounter.intruders)} intruders and {len(encounter.zones)} zones",
             trajectory=encounter.nominal(),
             manoeuvre=NoManoeuvre(reason="several hazards"),
             certificate=None,

@@ -24,6 +24,10 @@ __all__ = [
 class Planner(Protocol):
     """What :func:`avoid` needs from a planner object.
 
+    A planner that sets ``multi_hazard = True`` is given any :class:`Situation` (several
+    intruders, Traffic, zones); one that does not is only given an
+    :class:`~ptcot_opt.Encounter`, and :func:`avoid` answers ``not-found`` for the rest.
+
     ``options`` maps each accepted option name to its default; :func:`avoid` rejects any other
     name with :class:`FormulationError` before calling :meth:`plan`. A planner that declares
     ``time_limit`` receives the checked budget (s) and must return within it (polling a
