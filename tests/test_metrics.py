@@ -202,8 +202,10 @@ def test_crosscheck_catches_a_wrong_certificate(monkeypatch):
 
     def pessimist(*args, **kwargs):
         c = real(*args, **kwargs)
-        return type(c)(False, c.min_separation - 50.0, c.t_min_separation, c.required_separation,
-                       (), c.exceeded, c.horizon)  # fmt: skip
+        return dataclasses.replace(
+            c, ok=False, min_separation=c.min_separation - 50.0,
+            min_clearance=c.min_clearance - 50.0, violations=(),
+        )  # fmt: skip
 
     monkeypatch.setattr(metrics_mod, "verify", pessimist)
     assert plan_metrics(enc, plan)["crosscheck_ok"] is False

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from .detection.single import Conflict
 
-__all__ = ["conflict_table", "format_root", "text_table"]
+if TYPE_CHECKING:
+    from .certify import HazardRecord
+
+__all__ = ["conflict_table", "format_root", "hazard_table", "text_table"]
 
 
 def format_root(r: complex, digits: int = 2) -> str:
@@ -71,3 +75,14 @@ def conflict_table(names: Sequence[str], conflicts: Sequence[Conflict], *, title
     rows.append(["rU + rT (m)"] + [f"{c.required_separation:.0f}" for c in conflicts])
     rows.append(["collision detected"] + ["Yes" if c.conflict else "No" for c in conflicts])
     return text_table([""] + list(names), rows, title=title)
+
+
+def hazard_table(records: Sequence[HazardRecord], *, title: str = "") -> str:
+    """One row per hazard: kind, the exact loss intervals, the minimum clearance and when."""
+    rows = []
+    for r in records:
+        ivs = ", ".join(f"{a:.2f}-{b:.2f}" for a, b in r.violations) or "-"
+        rows.append([r.name, r.kind, ivs, f"{r.min_clearance:.1f}", f"{r.t_min:.2f}",
+                     "Yes" if r.violations else "No"])  # fmt: skip
+    header = ["hazard", "kind", "loss t_in-t_out (s)", "min clearance (m)", "at t (s)", "conflict"]
+    return text_table(header, rows, title=title)

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ScenarioError
+from ..io.jsonutil import to_jsonable
 from ..planning import Plan, avoid
 from ..reporting import text_table
 from ..situation import Situation
@@ -162,14 +163,18 @@ def plan_table(names: list[str], plans: list[Plan], *, digits: int = 2, title: s
         if any(f is not None for f in factors):
             rows.append(["lateral factor"] + ["-" if f is None else f"{f:.4f}" for f in factors])
     rows.append(["status"] + [p.status.value for p in plans])
-    rows.append(["min separation (m)"] + [_num(p.min_separation, 1) for p in plans])
+    certs = [p.certificate for p in plans]
     rows.append(
-        ["rU + rT (m)"]
-        + [
-            "-" if p.certificate is None else f"{p.certificate.required_separation:.0f}"
-            for p in plans
-        ]
+        ["min clearance (m)"] + ["-" if c is None else _num(c.min_clearance, 1) for c in certs]
     )
+    rows.append(
+        ["  from"] + ["-" if c is None or c.binding is None else c.binding.name for c in certs]
+    )
+    if any(c is not None and math.isfinite(c.required_separation) for c in certs):
+        rows.append(["min separation (m)"] + [_num(p.min_separation, 1) for p in plans])
+        rows.append(
+            ["rU + rT (m)"] + ["-" if c is None else _num(c.required_separation, 0) for c in certs]
+        )
     rows.append(["bounds exceeded"] + [_bounds(p) for p in plans])
     rows.append(["planning time (ms)"] + [f"{1000 * p.stats.total_time:.1f}" for p in plans])
     table = text_table([""] + names, rows, title=title)
@@ -177,25 +182,16 @@ def plan_table(names: list[str], plans: list[Plan], *, digits: int = 2, title: s
     return f"{table}\n{notes}"
 
 
-def _json_safe(x: Any) -> Any:
-    """Non-finite floats (e.g. an instantaneous turn's rate) as strings, recursively."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    return x
-
-
 def _record(enc: Situation, plan: Plan) -> dict[str, Any]:
-    return _json_safe(
+    cert = plan.certificate
+    return to_jsonable(
         {
             "encounter": enc.name,
             "method": plan.method,
             "status": plan.status.value,
             "safe": plan.safe,
             "message": plan.message,
+            "min_clearance": None if cert is None else cert.min_clearance,
             "min_separation": plan.min_separation,
             "manoeuvre": plan.manoeuvre.as_dict(),
             "certificate": None if plan.certificate is None else plan.certificate.as_dict(),

@@ -7,7 +7,8 @@ import json
 from typing import Any
 
 from .. import _validation as val
-from ..reporting import conflict_table
+from ..certify import verify
+from ..reporting import conflict_table, hazard_table
 from ..situation import Situation
 from ._common import add_radius, check_number, encounters_from
 
@@ -22,8 +23,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("scenario", nargs="*", help="scenario file(s): TOML or .daa")
     p.add_argument(
         "--suite",
-        help="'thesis' (Tables 5.1 and 5.5), 'thesis-all' (also 3.2, "
-        "3.4), or a directory of TOML or .daa files",
+        help="'thesis' (every thesis table), 'thesis-all', 'super-N', 'random-multi', "
+        "'zones', or a directory of TOML or .daa files",
     )
     add_radius(p)
     p.add_argument("--horizon", type=float, help="override the scenario horizon (s)")
@@ -43,28 +44,39 @@ def run(args: argparse.Namespace) -> int:
     encounters = _encounters(args)
     if args.horizon is not None:
         encounters = [e.replace(horizon=args.horizon) for e in encounters]
-    conflicts = [e.conflict() for e in encounters]
+    singles = [e for e in encounters if e.single]
+    multi = [e for e in encounters if not e.single]
+    records = {e.name: verify(e.nominal(), e).hazards for e in multi}
     if args.json:
-        print(
-            json.dumps(
-                [
-                    {"encounter": e.name, **c.as_dict()}
-                    for e, c in zip(encounters, conflicts, strict=True)
-                ],
-                indent=2,
-            )
-        )
+        out: list[dict[str, Any]] = []
+        for e in encounters:
+            if e.single:
+                out.append({"encounter": e.name, **e.conflict().as_dict()})
+            else:
+                out.append(
+                    {
+                        "situation": e.name,
+                        "conflict": any(r.violations for r in records[e.name]),
+                        "horizon": e.horizon,
+                        "hazards": [r.as_dict() for r in records[e.name]],
+                    }
+                )
+        print(json.dumps(out, indent=2))
         return 0
-    groups: dict[str, list[int]] = {}
-    for k, e in enumerate(encounters):
-        groups.setdefault(e.name.split("-c")[0] if e.name.startswith("T") else "", []).append(k)
+    groups: dict[str, list[Situation]] = {}
+    for e in singles:
+        groups.setdefault(e.name.split("-c")[0] if e.name.startswith("T") else "", []).append(e)
     blocks = []
-    for key, idx in groups.items():
+    for key, encs in groups.items():
         title = f"Table {key[1:]} (thesis)" if key else "Scenarios"
         blocks.append(
-            conflict_table(
-                [encounters[k].name for k in idx], [conflicts[k] for k in idx], title=title
-            )
+            conflict_table([e.name for e in encs], [e.conflict() for e in encs], title=title)
         )
+    for e in multi:
+        head = (
+            f"{e.name}: {len(e.intruders)} intruders, {len(e.zones)} zones, "
+            f"horizon {e.horizon:g} s (nominal flight, exact)"
+        )
+        blocks.append(hazard_table(records[e.name], title=head))
     print("\n\n".join(blocks))
     return 0

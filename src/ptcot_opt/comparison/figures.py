@@ -29,7 +29,7 @@ from matplotlib.patches import Circle
 
 from ..planning import Plan
 from ..plotting import _COLOURS, plot_plane, plot_separation
-from ..situation import Situation
+from ..situation import Encounter, Situation
 from .harness import ComparisonTable, summarise
 
 __all__ = ["case_figure", "plane_figure", "ratio_figure", "separation_figure", "write_figures"]
@@ -59,6 +59,10 @@ def _ordered(plans: Mapping[str, Plan], methods: Sequence[str] | None) -> dict[s
 
 def _separation_axes(ax: Any, encounter: Situation, plans: Mapping[str, Plan]) -> None:
     plot_separation(encounter, plans, ax)
+    if not encounter.single:  # several hazards: the clearance panel frames itself
+        ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.9)
+        ax.set_title(f"Smallest clearance over every hazard, every method — {encounter.name}")
+        return
     R = encounter.required_separation
     # zoom in time on where some curve is below the figure's top (4 R), padded
     t = np.linspace(0.0, encounter.horizon, 3001)
@@ -85,6 +89,12 @@ def separation_figure(
 
 def _plane_axes(ax: Any, encounter: Situation, plans: Mapping[str, Plan]) -> float:
     """Draw the plane panel; return the framed data's width / height."""
+    if not isinstance(encounter, Encounter):  # every hazard drawn, closest approach to each
+        plot_plane(encounter, plans, ax)
+        ax.legend(fontsize=7.5, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        x0, x1 = ax.get_xlim()
+        y0, y1 = ax.get_ylim()
+        return float((x1 - x0) / max(y1 - y0, 1e-9))
     plot_plane(encounter, plans, ax, circles=False)
     labels = [f"{m} path" for m in plans]
     # overlapping paths stay visible: the first method drawn widest, the later ones thinner
@@ -207,7 +217,11 @@ def ratio_figure(
     ax.set_ylabel(f"ratio to {reference} (median, 10-90 %)")
     ax.set_title(f"Deviation against {reference} on the same encounter (certified-safe pairs only)")
     ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    if labelled:
+        ax.legend(fontsize=8, loc="upper right")
+    else:
+        ax.text(0.5, 0.5, "no certified pair of plans to compare", transform=ax.transAxes,
+                ha="center", va="center", fontsize=9, color="0.4")  # fmt: skip
     return fig
 
 

@@ -17,20 +17,25 @@ the cross-track coordinate, ``G`` the goal point (``encounter.goal_point``) and 
 p0)·u``:
 
 Separation
-    ``min_separation``: the exact minimum centre distance on ``[0, H]`` (the certificate);
-    ``separation_ratio``: that divided by ``required_separation = rU + rT``; ``certified``:
-    the certificate's verdict (the distance never drops strictly below ``rU + rT``).
+    ``min_clearance``: the exact minimum clearance over every hazard on ``[0, H]`` (the
+    certificate: distance minus both radii for an intruder, signed distance minus the own
+    radius and the margin for a zone), ``binding_hazard`` the hazard it is reached against,
+    ``clearances`` the minimum per hazard (intruders, then zones) and ``hazards_lost`` how many
+    are lost; ``certified``: the certificate's verdict (``min_clearance >= 0``). With one
+    intruder also the thesis's terms: ``min_separation`` (the exact minimum centre distance),
+    ``separation_ratio`` (that divided by ``required_separation = rU + rT``); None otherwise.
 Cross-check
-    ``sampled_min_separation``: the minimum distance on a grid of step ``sample_dt`` plus
+    ``sampled_min_clearance``: the minimum clearance on a grid of step ``sample_dt`` plus
     every breakpoint, refined by a bounded scalar minimisation around the smallest local minima
-    of the samples. It is an actual distance at an actual time, so the certificate must not
-    exceed it; the Lipschitz bound ``d(t) >= (d_i + d_{i+1} - L_i h_i) / 2`` on each sample
-    interval (``L_i`` the largest relative speed on it) gives ``sampled_lower_bound``, which
-    the certificate must not undercut. ``crosscheck_ok`` is True iff ``sampled_lower_bound -
-    tol <= min_separation <= sampled_min_separation + tol`` with ``tol = CROSSCHECK_RTOL ·
-    (rU + rT)``; ``crosscheck_gap = sampled_min_separation - min_separation``. A False is a
-    bug in the certificate or in the trajectory, and is reported, never hidden.
-    ``violates``: the sampled separation falls below ``(1 - VIOLATION_RTOL)(rU + rT)``.
+    of the samples. It is an actual clearance at an actual time, so the certificate must not
+    exceed it; the Lipschitz bound ``c(t) >= (c_i + c_{i+1} - L_i h_i) / 2`` on each sample
+    interval and hazard (``L_i`` the relative speed for an intruder, the own speed for a zone)
+    gives ``sampled_lower_bound``, which the certificate must not undercut. ``crosscheck_ok``
+    is True iff ``sampled_lower_bound - tol <= min_clearance <= sampled_min_clearance + tol``
+    with ``tol = CROSSCHECK_RTOL ·`` :func:`clearance_scale` (``rU + rT`` for one intruder);
+    ``crosscheck_gap = sampled_min_clearance - min_clearance``. A False is a bug in the
+    certificate or in the trajectory, and is reported, never hidden. ``violates``: the sampled
+    clearance falls below ``-VIOLATION_RTOL ·`` the scale.
 Deviation
     ``max_cross_track``: ``max |c(t)|`` on ``[0, H]`` (m), exact (``c`` is quadratic on each
     piece). ``arrival_time``: the first ``t <= H`` with ``s(t) = s_G`` (the plan passes abeam
@@ -91,12 +96,14 @@ __all__ = [
     "MetricInfo",
     "bounds_summary",
     "check_sampling",
+    "clearance_scale",
     "plan_metrics",
+    "sampled_clearance",
     "sampled_separation",
 ]
 
 FloatArray = NDArray[np.float64]
-Value = float | str | bool | None
+Value = float | str | bool | list[float] | None
 
 CROSSCHECK_RTOL = 1e-6  # of rU + rT: 2 mm for the thesis's 2 km
 VIOLATION_RTOL = 1e-9  # of rU + rT: rounding in a tangent plan is not a loss of separation
@@ -117,13 +124,16 @@ class MetricInfo:
 
 
 METRICS: dict[str, MetricInfo] = {
+    "min_clearance": MetricInfo(
+        "m", "min clearance (m)", "exact minimum clearance over every hazard on [0, H]"
+    ),
     "min_separation": MetricInfo("m", "min separation (m)", "exact minimum separation on [0, H]"),
     "separation_ratio": MetricInfo("", "sep / (rU+rT)", "min_separation / (rU + rT)"),
     "sampled_min_separation": MetricInfo(
         "m", "sampled min sep (m)", "minimum separation by dense sampling (cross-check)"
     ),
     "crosscheck_gap": MetricInfo(
-        "m", "cross-check gap (m)", "sampled_min_separation - min_separation"
+        "m", "cross-check gap (m)", "sampled_min_clearance - min_clearance"
     ),
     "max_cross_track": MetricInfo(
         "m", "max cross-track (m)", "largest distance from the nominal line"
@@ -199,29 +209,53 @@ def _grid(encounter: Situation, traj: Trajectory, sample_dt: float) -> FloatArra
     return np.unique(np.concatenate([np.linspace(0.0, H, n), traj.windows(H)]))
 
 
-def sampled_separation(
-    encounter: Situation, traj: Trajectory, sample_dt: float = 0.05
-) -> tuple[float, float, float]:
-    """Independent separation check: ``(refined sampled minimum, its time, lower bound)``.
-
-    The samples are a grid of step ``sample_dt`` plus every breakpoint in ``[0, H]``; the
-    smallest local minima are refined with :func:`scipy.optimize.minimize_scalar` (bounded) on
-    their two neighbouring intervals. The lower bound is ``min_i (d_i + d_{i+1} - L_i h_i)/2``
-    with ``L_i`` the largest relative speed on interval ``i`` (the distance is ``L_i``-Lipschitz
-    there); it holds for the continuous minimum whatever the sampling missed.
-    """
-    sample_dt = check_sampling(encounter, sample_dt)
-    intr = encounter.intruder_trajectory()
-    t = _grid(encounter, traj, sample_dt)
-    d = np.hypot(*(traj.position(t) - intr.position(t)).T)
+def _sampled_clearances(
+    encounter: Situation, traj: Trajectory, t: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Per hazard at times ``t``: the clearance (hazards, n) and, on each interval between
+    samples, the largest rate at which it can change (hazards, n - 1): the relative speed for
+    an intruder, the own speed for a zone (a signed distance is 1-Lipschitz)."""
     starts, ends = t[:-1], t[1:]
     _, vs_o, _, ve_o = _window_states(traj, starts, ends)
-    _, vs_i, _, ve_i = _window_states(intr, starts, ends)
-    L = np.maximum(np.hypot(*(vs_o - vs_i).T), np.hypot(*(ve_o - ve_i).T))
-    lower = float(max(0.0, np.min(0.5 * (d[:-1] + d[1:] - L * (ends - starts)))))
+    x = traj.position(t)
+    rows, rates = [], []
+    for i in range(len(encounter.intruders)):
+        intr = encounter.intruder_trajectory(i)
+        rows.append(np.hypot(*(x - intr.position(t)).T) - encounter.separation_to(i))
+        _, vs_i, _, ve_i = _window_states(intr, starts, ends)
+        rates.append(np.maximum(np.hypot(*(vs_o - vs_i).T), np.hypot(*(ve_o - ve_i).T)))
+    own_rate = np.maximum(np.hypot(*vs_o.T), np.hypot(*ve_o.T))
+    for z in encounter.zones:
+        rows.append(z.clearance(x, encounter.own.radius))
+        rates.append(own_rate)
+    return np.array(rows).reshape(-1, t.size), np.array(rates).reshape(-1, t.size - 1)
 
-    def dist(x: float) -> float:
-        return float(np.hypot(*(traj.position(x) - intr.position(x))))
+
+def sampled_clearance(
+    encounter: Situation, traj: Trajectory, sample_dt: float = 0.05
+) -> tuple[float, float, float]:
+    """Independent clearance check over every hazard: ``(refined sampled minimum, its time,
+    lower bound)`` (m, s, m).
+
+    The samples are a grid of step ``sample_dt`` plus every breakpoint in ``[0, H]``; the
+    smallest local minima of the smallest clearance are refined with
+    :func:`scipy.optimize.minimize_scalar` (bounded) on their two neighbouring intervals. The
+    lower bound is ``min_i (c_i + c_{i+1} - L_i h_i)/2`` per hazard, with ``L_i`` the largest
+    rate of change of that hazard's clearance on interval ``i``; it holds for the continuous
+    minimum whatever the sampling missed.
+    """
+    sample_dt = check_sampling(encounter, sample_dt)
+    t = _grid(encounter, traj, sample_dt)
+    if encounter.n_hazards == 0:
+        return math.inf, 0.0, math.inf
+    c, L = _sampled_clearances(encounter, traj, t)
+    h = t[1:] - t[:-1]
+    lower = float(np.min(0.5 * (c[:, :-1] + c[:, 1:] - L * h)))
+    d = c.min(axis=0)
+
+    def clear(x: float) -> float:
+        cx, _ = _sampled_clearances(encounter, traj, np.array([x, x + 1e-9]))
+        return float(cx[:, 0].min())
 
     # local minima of the samples (end points included), smallest first
     is_min = np.ones(d.size, dtype=bool)
@@ -231,14 +265,33 @@ def sampled_separation(
     cand = cand[np.argsort(d[cand])][:_N_REFINE]
     k0 = int(np.argmin(d))
     best, t_best = float(d[k0]), float(t[k0])
-    for k in (int(c) for c in cand):
+    for k in (int(q) for q in cand):
         lo, hi = float(t[max(k - 1, 0)]), float(t[min(k + 1, t.size - 1)])
         if hi <= lo:
             continue
-        res = minimize_scalar(dist, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
+        res = minimize_scalar(clear, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
         if res.success and float(res.fun) < best:
             best, t_best = float(res.fun), float(res.x)
     return best, t_best, min(lower, best)
+
+
+def sampled_separation(
+    encounter: Situation, traj: Trajectory, sample_dt: float = 0.05
+) -> tuple[float, float, float]:
+    """:func:`sampled_clearance` in centre-distance terms for a one-intruder situation:
+    ``(refined sampled minimum distance, its time, lower bound)``."""
+    if len(encounter.intruders) != 1 or encounter.zones:
+        raise ScenarioError("encounter: sampled_separation needs one intruder and no zone")
+    R = encounter.separation_to(0)
+    best, t_best, lower = sampled_clearance(encounter, traj, sample_dt)
+    return best + R, t_best, max(0.0, lower + R)
+
+
+def clearance_scale(encounter: Situation) -> float:
+    """The length that the tolerances are relative to (m): ``rU + rT`` for one intruder,
+    else the own radius plus the largest intruder radius (the own radius without intruders)."""
+    radii = [float(x.radius) for x in encounter.intruders]
+    return encounter.own.radius + (max(radii) if radii else encounter.own.radius)
 
 
 def _first_crossing(
@@ -356,24 +409,42 @@ def plan_metrics(
     lim = encounter.limits if limits is None else limits
     traj = plan.trajectory
     H = encounter.horizon
-    R = encounter.required_separation
+    c_scale = clearance_scale(encounter)
+    single = len(encounter.intruders) == 1
     out: dict[str, Value] = {}
 
     # ---- separation: certified again here, then cross-checked by sampling
     cert = verify(traj, encounter, lim)
-    smin, t_smin, lower = sampled_separation(encounter, traj, float(sample_dt))
-    tol = CROSSCHECK_RTOL * R
-    out["required_separation"] = R
-    out["min_separation"] = cert.min_separation
-    out["t_min_separation"] = cert.t_min_separation
-    out["separation_ratio"] = cert.min_separation / R
+    cmin, t_cmin, lower = sampled_clearance(encounter, traj, float(sample_dt))
+    tol = CROSSCHECK_RTOL * c_scale
+    out["min_clearance"] = _num(cert.min_clearance)
+    binding = cert.binding
+    out["binding_hazard"] = None if binding is None else binding.name
+    out["t_min_clearance"] = None if binding is None else binding.t_min
+    out["clearances"] = [h.min_clearance for h in cert.hazards]
+    out["hazards_lost"] = sum(1 for h in cert.hazards if not h.ok)
+    if single:
+        R = encounter.separation_to(0)
+        out["required_separation"] = R
+        out["min_separation"] = cert.min_separation
+        out["t_min_separation"] = cert.t_min_separation
+        out["separation_ratio"] = cert.min_separation / R
+    else:
+        for key in ("required_separation", "min_separation", "t_min_separation"):
+            out[key] = None
+        out["separation_ratio"] = None
     out["certified"] = cert.ok
-    out["sampled_min_separation"] = smin
-    out["t_sampled_min_separation"] = t_smin
-    out["sampled_lower_bound"] = lower
-    out["crosscheck_gap"] = smin - cert.min_separation
-    out["crosscheck_ok"] = bool(lower - tol <= cert.min_separation <= smin + tol)
-    out["violates"] = bool(smin < (1.0 - VIOLATION_RTOL) * R)
+    out["sampled_min_clearance"] = _num(cmin)
+    out["t_sampled_min_clearance"] = t_cmin
+    out["sampled_lower_bound"] = _num(lower)
+    out["crosscheck_gap"] = _num(cmin - cert.min_clearance) if encounter.n_hazards else 0.0
+    out["crosscheck_ok"] = (
+        bool(lower - tol <= cert.min_clearance <= cmin + tol) if encounter.n_hazards else True
+    )
+    out["violates"] = bool(cmin < -VIOLATION_RTOL * c_scale)
+    if single:  # the thesis's terms: centre distances
+        out["sampled_min_separation"] = cmin + out["required_separation"]  # type: ignore[operator]
+        out["t_sampled_min_separation"] = t_cmin
 
     # ---- deviation
     own = encounter.own

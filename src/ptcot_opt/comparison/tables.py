@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..reporting import text_table
+from ..situation import Situation
 from .harness import REFERENCES, STATUS_ORDER, ComparisonTable, summarise
 
 __all__ = [
@@ -64,6 +65,8 @@ def _check(r: Mapping[str, Any]) -> str:
 
 _ROWS: list[tuple[str, Any]] = [
     ("status", lambda r: str(r.get("status"))),
+    ("min clearance (m)", lambda r: _f(r.get("min_clearance"), 1)),
+    ("  from", lambda r: str(r.get("binding_hazard") or "-")),
     ("min separation (m)", lambda r: _f(r.get("min_separation"), 1)),
     ("  / (rU + rT)", lambda r: _f(r.get("separation_ratio"), 4)),
     ("sampled cross-check", _check),
@@ -162,18 +165,29 @@ def status_text(statuses: Mapping[str, int]) -> str:
     return ", ".join(f"{k} {statuses[k]}" for k in order) or "-"
 
 
+def situation_heading(sit: Situation) -> str:
+    """One line about a situation's nominal flight, for the per-case tables."""
+    if sit.single:
+        c = sit.conflict()
+        return (
+            f"{sit.name}: nominal min separation {c.min_separation:.1f} m "
+            f"(rU + rT = {sit.required_separation:.0f} m), horizon {sit.horizon:g} s"
+        )
+    found = sit.conflicts()
+    which = ", ".join(f"{c.name} at {c.t_in:.1f} s" for c in found) or "none"
+    return (
+        f"{sit.name}: {len(sit.intruders)} intruders, {len(sit.zones)} zones, horizon "
+        f"{sit.horizon:g} s; nominal conflicts: {which}"
+    )
+
+
 def format_comparison(table: ComparisonTable) -> str:
     """Every encounter's table, then the summary, as ``ptcot compare`` prints them."""
     parts = []
     for enc in table.encounters:
         recs = table.records_for(enc.name)
         if recs:
-            c = enc.conflict()
-            head = (
-                f"{enc.name}: nominal min separation {c.min_separation:.1f} m "
-                f"(rU + rT = {enc.required_separation:.0f} m), horizon {enc.horizon:g} s"
-            )
-            parts.append(case_table(recs, title=head))
+            parts.append(case_table(recs, title=situation_heading(enc)))
     parts.append(summary_table(summarise(table.records)))
     return "\n\n".join(parts)
 
@@ -181,7 +195,7 @@ def format_comparison(table: ComparisonTable) -> str:
 # --------------------------------------------------------------------------- markdown
 _MD_COLS: list[tuple[str, Any]] = [
     ("status", lambda r: str(r.get("status"))),
-    ("min sep (m)", lambda r: _f(r.get("min_separation"), 1)),
+    ("min clearance (m)", lambda r: _f(r.get("min_clearance"), 1)),
     ("cross-track (m)", lambda r: _f(r.get("max_cross_track"), 0)),
     ("off route (m)", lambda r: _f(r.get("final_cross_track"), 0)),
     ("extra length (m)", lambda r: _f(r.get("extra_path_length"), 0)),
