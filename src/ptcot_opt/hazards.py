@@ -187,9 +187,14 @@ class Zone:
             length = np.hypot(d[:, 0], d[:, 1])
             tangent = d / length[:, None]
             normal = np.stack([tangent[:, 1], -tangent[:, 0]], axis=1)
-            for arr in (V, tangent, normal, length):
+            B = np.roll(V, -1, axis=0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                # a horizontal edge never straddles a point's y: its slope is never read
+                slope = np.where(d[:, 1] != 0.0, d[:, 0] / d[:, 1], 0.0)
+            up = B[:, 1]
+            for arr in (V, tangent, normal, length, up, slope):
                 arr.setflags(write=False)
-            object.__setattr__(self, "_edges", (V, tangent, normal, length))
+            object.__setattr__(self, "_edges", (V, tangent, normal, length, up, slope))
         else:
             raise ScenarioError(f"kind: expected 'circle' or 'polygon', got {self.kind!r}")
 
@@ -281,23 +286,18 @@ class WindowClearance:
 def _polygon_signed_distance(edges: Any, x: FloatArray) -> FloatArray:
     """Signed distance to a polygon for points ``x`` (..., 2): the distance to the nearest
     edge segment, negative inside (even-odd crossing test on a half-open rule)."""
-    V, tangent, _, length = edges
+    V, tangent, _, length, up, slope = edges
     dx = x[..., None, 0] - V[:, 0]
     dy = x[..., None, 1] - V[:, 1]
     w = np.clip(dx * tangent[:, 0] + dy * tangent[:, 1], 0.0, length)
     ex = dx - w * tangent[:, 0]
     ey = dy - w * tangent[:, 1]
     dist = np.sqrt((ex * ex + ey * ey).min(axis=-1))
-    # crossing number: edges (A, B) with A.y <= y < B.y or B.y <= y < A.y, crossed to the right
-    B = np.roll(V, -1, axis=0)
-    ya, yb = V[:, 1], B[:, 1]
-    y = x[..., None, 1]
-    straddle = (ya <= y) != (yb <= y)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        xc = V[:, 0] + (y - ya) * (B[:, 0] - V[:, 0]) / (yb - ya)
-    crossings = np.sum(straddle & (x[..., None, 0] < xc), axis=-1)
-    inside = (crossings % 2) == 1
-    return np.where(inside, -dist, dist)
+    # crossing number: edges (A, B) with A.y <= y < B.y or B.y <= y < A.y, crossed to the
+    # right of the point: x < A.x + (y - A.y) (B.x - A.x) / (B.y - A.y)
+    straddle = (dy >= 0.0) != (x[..., None, 1] >= up)
+    crossings = np.count_nonzero(straddle & (dx < dy * slope), axis=-1)
+    return np.where(crossings % 2 == 1, -dist, dist)
 
 
 def _quad_all_roots(c0: FloatArray, c1: FloatArray, c2: FloatArray) -> FloatArray:
@@ -370,7 +370,7 @@ def _line_coefficients(
     edges: Any, p: FloatArray, v: FloatArray, a: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """q = own minus each vertex (W, E, 2), and s_e(τ) = α0 + α1 τ + α2 τ², each (W, E)."""
-    V, _, normal, _ = edges
+    V, normal = edges[0], edges[2]
     W, E = p.shape[0], V.shape[0]
     q = p[:, None, :] - V[None, :, :]
     al0 = q[..., 0] * normal[:, 0] + q[..., 1] * normal[:, 1]
