@@ -54,6 +54,7 @@ import numpy as np
 
 from .. import scenarios
 from ..exceptions import BackendNotFound, FormulationError, ScenarioError
+from ..io.jsonutil import to_jsonable
 from ..planning import available_methods, check_options, get_planner
 from ..situation import Limits, Situation
 from ..suites import random_multi, random_suite
@@ -138,8 +139,12 @@ class CampaignResult:
             raise ScenarioError(f"out: cannot create directory {str(out)!r} ({exc})") from None
         paths = [out / "summary.json", out / "records.json", out / "records.csv"]
         doc = {"meta": self.meta, "methods": self.summary}
-        paths[0].write_text(json.dumps(_jsonable(doc), indent=1, allow_nan=False) + "\n")
-        paths[1].write_text(json.dumps(_jsonable(self.records), indent=1, allow_nan=False) + "\n")
+        paths[0].write_text(
+            json.dumps(to_jsonable(doc, infinite="null"), indent=1, allow_nan=False) + "\n"
+        )
+        paths[1].write_text(
+            json.dumps(to_jsonable(self.records, infinite="null"), indent=1, allow_nan=False) + "\n"
+        )
         cols: list[str] = []
         for r in self.records:
             cols.extend(k for k in r if k not in cols)
@@ -153,18 +158,6 @@ class CampaignResult:
     def table(self) -> str:
         """The per-method summary as a text table."""
         return format_summary(self.summary, self.meta)
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, Mapping):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 def without_timings(obj: Any) -> Any:
