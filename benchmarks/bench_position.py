@@ -29,7 +29,9 @@ import numpy as np
 
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
-from ptcot_opt.planners.rules.position import _search, _setup, turn_side
+from ptcot_opt.planners.rules.dogleg import setup as _setup
+from ptcot_opt.planners.rules.dogleg import turn_side
+from ptcot_opt.planners.rules.position import _search
 
 
 def _median_time(fn: Any, repeat: int) -> tuple[float, Any]:

@@ -63,19 +63,19 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import BackendNotFound, FormulationError
+from ..exceptions import BackendNotFound
 from ..geometry import wrap_deg
 from ..kinematics import Trajectory
 from ..planning import (
-    DEFAULT_TIME_LIMIT,
     Encounter,
     Limits,
     Manoeuvre,
     NoManoeuvre,
+    Option,
+    Options,
     Plan,
     SolveStats,
     Status,
-    option_number,
 )
 
 __all__ = ["MVP", "MVPResolution", "bluesky_mvp_velocity"]
@@ -245,30 +245,40 @@ class MVP:
     """BlueSky's MVP as a one-shot planner (registered as ``"mvp"``; see the module doc)."""
 
     name = "mvp"
-    options: Mapping[str, Any] = {
-        "mode": "both",
-        "resofach": 1.01,
-        "realise": "instant",
-        "lookahead": None,
-        "time_limit": DEFAULT_TIME_LIMIT,
-    }
+    options = Options(
+        mode=Option(
+            "both", "choice", choices=_MODES, doc="heading and speed, or one only (RMETHH)"
+        ),
+        resofach=Option(
+            1.01, "float", lo=0.0, lo_open=True, doc="resolution factor on the zone (asas_marh)"
+        ),
+        realise=Option(
+            "instant", "choice", choices=_REALISE, doc="jump to the new velocity, or at a_max"
+        ),
+        lookahead=Option(
+            None,
+            "float",
+            lo=0.0,
+            lo_open=True,
+            optional=True,
+            doc="BlueSky's look-ahead (s); None: the rest of the horizon",
+        ),
+    )
 
-    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
-        mode = options.get("mode", "both")
-        realise = options.get("realise", "instant")
-        if mode not in _MODES:
-            raise FormulationError(f"mode: expected one of {_MODES}, got {mode!r}")
-        if realise not in _REALISE:
-            raise FormulationError(f"realise: expected one of {_REALISE}, got {realise!r}")
-        resofach = option_number({"resofach": options.get("resofach", 1.01)}, "resofach")
-        if not (math.isfinite(resofach) and resofach > 0.0):
-            raise FormulationError(f"resofach: must be > 0, got {resofach}")
+    def plan(
+        self,
+        encounter: Encounter,
+        limits: Limits,
+        *,
+        mode: str,
+        resofach: float,
+        realise: str,
+        lookahead: float | None,
+        time_limit: float,
+    ) -> Plan:
         H = encounter.horizon
         t0 = float(limits.reaction_time)
-        look = options.get("lookahead")
-        lookahead = H - t0 if look is None else float(look)
-        if not (math.isfinite(lookahead) and lookahead > 0.0):
-            raise FormulationError(f"lookahead: must be > 0 s, got {look!r}")
+        lookahead = H - t0 if lookahead is None else lookahead
         nominal = encounter.nominal()
         if t0 >= H:
             return Plan(

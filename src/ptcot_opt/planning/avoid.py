@@ -30,7 +30,13 @@ def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any
     """
     declared = planner.options
     if isinstance(declared, Options):
-        return declared.parse(options, planner.name)
+        unknown = sorted(set(options) - set(declared))
+        if unknown:
+            return declared.parse(options, planner.name)  # raises, naming the method
+        try:
+            return declared.parse(options, planner.name)
+        except FormulationError as exc:  # a value the declaration refuses: name the method too
+            raise FormulationError(f"{planner.name}: {exc}") from None
     allowed = dict(declared)
     allowed.setdefault("time_limit", DEFAULT_TIME_LIMIT)
     unknown = sorted(set(options) - set(allowed))

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass
 from dataclasses import replace as dc_replace
 from typing import Any
@@ -48,19 +47,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...certify import verify
-from ...exceptions import FormulationError
-from ...kinematics import Segment, Trajectory
+from ...kinematics import Trajectory
 from ...planning import (
-    DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
     Limits,
     Manoeuvre,
     NoManoeuvre,
+    Option,
+    Options,
     Plan,
     SolveStats,
     Status,
-    option_number,
 )
 from .dogleg import DoglegSetup, build, setup, turn_side
 
@@ -234,42 +232,6 @@ def _search(
 
 
 # --------------------------------------------------------------------------- building
-def _build(S: DoglegSetup, t1: float, encounter: Encounter) -> tuple[Trajectory, dict[str, Any]]:
-    L = S.legs(np.array([t1]))
-    t = L["t"][0]
-    p, v, a = L["p"][0], L["v"][0], L["a"][0]
-    ends = [*t[1:], math.inf]
-    segs = [
-        Segment(float(t[k]), float(ends[k]), tuple(p[k]), tuple(v[k]), tuple(a[k]))
-        for k in range(5)
-    ]
-    traj = Trajectory.from_segments(segs, name=encounter.own.name)
-    t3, t4 = float(t[3]), float(t[4])
-    U4 = p[4]
-    u = S.v0 / S.speed0
-    st4 = float((U4 - S.p0) @ u)  # along-track station of U'4
-    goal = encounter.goal_point
-    sg = float((goal - S.p0) @ u)
-    if sg > st4 + 1e-9:
-        t5 = float(S.s_inv(np.array(S.s(np.array(t4)) + (sg - st4))))
-        goal_note = ""
-    else:
-        t5 = t4 + (S.t2 - t1)
-        goal_note = "the goal lies before the rejoin point; U'5 is one Δt12 after U'4"
-    U5 = traj.position(t5)
-    s1, s2 = float(S.s(np.array(t1))), float(S.s(np.array(S.t2)))
-    info = {
-        "t3": t3,
-        "t4": t4,
-        "t5": t5,
-        "points": [p[0], p[1], p[2], p[3], p[4], U5],
-        "max_deviation": (s2 - s1) * math.sin(abs(S.dth)),
-        "delay": (float(S.s(np.array(t4))) - st4) / float(S.speed0 + S.along_acc * t4),
-        "goal_note": goal_note,
-    }
-    return traj, info
-
-
 def _tup(x: FloatArray) -> tuple[float, float]:
     return (float(x[0]), float(x[1]))
 
@@ -429,22 +391,6 @@ def position_change(
 
 
 # --------------------------------------------------------------------------- planner
-def _check(options: Mapping[str, Any]) -> tuple[str, float, float]:
-    side = options["side"]
-    if side not in SIDES:
-        raise FormulationError(f"side: expected one of {', '.join(SIDES)}, got {side!r}")
-    dth = option_number(options, "delta_theta_deg")
-    if not (0.0 < dth < 90.0):
-        raise FormulationError(
-            f"delta_theta_deg: the heading change must be in (0, 90) degrees (the side "
-            f"option gives its sign), got {dth}"
-        )
-    step = option_number(options, "step")
-    if not (math.isfinite(step) and step > 0.0):
-        raise FormulationError(f"step: must be a positive number of seconds, got {step}")
-    return side, dth, step
-
-
 class ThesisPosition:
     """The thesis's position change command (§4.2, eq. 4.1-4.11), method "thesis-position".
 
@@ -470,18 +416,39 @@ class ThesisPosition:
     """
 
     name = "thesis-position"
-    options: Mapping[str, Any] = {
-        "delta_theta_deg": 45.0,
-        "side": "auto",
-        "step": 1e-4,
-        "time_limit": DEFAULT_TIME_LIMIT,
-    }
+    options = Options(
+        delta_theta_deg=Option(
+            45.0,
+            "float",
+            lo=0.0,
+            hi=90.0,
+            lo_open=True,
+            hi_open=True,
+            doc="heading change magnitude (degrees; the side gives its sign), §4.2.2.1",
+        ),
+        side=Option(
+            "auto",
+            "choice",
+            choices=SIDES,
+            doc="turn side: the thesis's rule (auto), left, right, or the smaller deviation",
+        ),
+        step=Option(1e-4, "float", lo=0.0, lo_open=True, doc="grid step of the turn time t1 (s)"),
+    )
 
-    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
-        opts = {**self.options, **options}
-        side, dth, step = _check(opts)
-        deadline = Deadline(option_number(opts, "time_limit"))
-        return self.run(encounter, limits, side=side, dth=dth, step=step, deadline=deadline)
+    def plan(
+        self,
+        encounter: Encounter,
+        limits: Limits,
+        *,
+        delta_theta_deg: float,
+        side: str,
+        step: float,
+        time_limit: float,
+    ) -> Plan:
+        deadline = Deadline(time_limit)
+        return self.run(
+            encounter, limits, side=side, dth=delta_theta_deg, step=step, deadline=deadline
+        )
 
     def run(
         self,

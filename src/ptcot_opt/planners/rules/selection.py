@@ -20,10 +20,8 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
 from ...planning import (
-    DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
     Limits,
@@ -32,11 +30,9 @@ from ...planning import (
     Plan,
     SolveStats,
     Status,
-    option_number,
 )
 from .position import ThesisPosition
-from .position import _check as _check_position
-from .speed import check_speed_options, speed_change
+from .speed import ThesisSpeed, check_increments, speed_change
 
 __all__ = ["BRANCH_ORDER", "Selection", "ThesisSelection"]
 
@@ -105,20 +101,28 @@ class ThesisSelection:
     """
 
     name = "thesis"
-    options: Mapping[str, Any] = {
-        "a_step": 1.0,
-        "a_cap": 10.0,
-        "step": 1e-4,
-        "delta_theta_deg": 45.0,
-        "side": "auto",
-        "time_limit": DEFAULT_TIME_LIMIT,
-    }
+    # the position change's options (delta_theta_deg, side, step) and the speed commands'
+    # increments; ``step`` is the grid of every search
+    options = ThesisPosition.options.extend(
+        a_step=ThesisSpeed.options.spec("a_step"),
+        a_cap=ThesisSpeed.options.spec("a_cap"),
+        check=check_increments,
+    )
 
-    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
-        opts = {**self.options, **options}
-        a_step, a_cap, step = check_speed_options(opts)
-        side, dth, pos_step = _check_position(opts)
-        deadline = Deadline(option_number(opts, "time_limit"))
+    def plan(
+        self,
+        encounter: Encounter,
+        limits: Limits,
+        *,
+        a_step: float,
+        a_cap: float,
+        step: float,
+        delta_theta_deg: float,
+        side: str,
+        time_limit: float,
+    ) -> Plan:
+        dth, pos_step = delta_theta_deg, step
+        deadline = Deadline(time_limit)
         t0 = time.perf_counter()
         reasons: dict[str, str] = {}
         timings: dict[str, float] = {}

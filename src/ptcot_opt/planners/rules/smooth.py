@@ -31,29 +31,27 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import BSpline
 
 from ...certify import Certificate, verify
-from ...exceptions import FormulationError
+from ...geometry import nominal_frame
 from ...kinematics import Trajectory
 from ...planning import (
     Deadline,
     Encounter,
     Limits,
     Manoeuvre,
+    Option,
     Plan,
     SolveStats,
     Status,
-    option_number,
 )
 from .position import PositionChange, ThesisPosition
-from .position import _check as _check_position
 
 __all__ = ["THESIS_KNOTS", "SmoothPositionChange", "ThesisPositionSmooth", "smooth_path"]
 
@@ -107,8 +105,9 @@ def control_polygon(dogleg: PositionChange) -> FloatArray:
     return out
 
 
-def _scale_lateral(poly: FloatArray, origin: FloatArray, u: FloatArray, f: float) -> FloatArray:
-    n = np.array([-u[1], u[0]])
+def _scale_lateral(poly: FloatArray, origin: FloatArray, n: FloatArray, f: float) -> FloatArray:
+    """``poly`` with its offsets along the unit normal ``n`` of the nominal line through
+    ``origin`` multiplied by ``f``."""
     off = (poly - origin) @ n
     return poly + np.outer((f - 1.0) * off, n)
 
@@ -145,7 +144,7 @@ def smooth_path(
     seg = np.diff(pts, axis=0)
     sigma = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
     v0 = own.speed
-    u = own.v / v0
+    _, u, _ = nominal_frame(own.p, own.v)
     alpha = float(u @ own.a)
     disc = np.maximum(v0 * v0 + 2.0 * alpha * sigma, 0.0)
     t = 2.0 * sigma / (v0 + np.sqrt(disc))
@@ -161,19 +160,6 @@ def smooth_path(
         name=own.name,
     )
     return traj, t_end, int(seg.shape[0])
-
-
-def _check(options: Mapping[str, Any]) -> tuple[float, bool, float]:
-    tol = option_number(options, "tolerance")
-    if not (math.isfinite(tol) and tol > 0.0):
-        raise FormulationError(f"tolerance: must be a positive distance in m, got {tol}")
-    repair = options["repair"]
-    if not isinstance(repair, bool):
-        raise FormulationError(f"repair: expected true or false, got {repair!r}")
-    fmax = option_number(options, "max_factor")
-    if not (math.isfinite(fmax) and fmax > 1.0):
-        raise FormulationError(f"max_factor: must be > 1, got {fmax}")
-    return tol, repair, fmax
 
 
 class ThesisPositionSmooth:
@@ -195,34 +181,46 @@ class ThesisPositionSmooth:
     """
 
     name = "thesis-position-smooth"
-    options: Mapping[str, Any] = {
-        **ThesisPosition.options,
-        "tolerance": 1.0,
-        "repair": False,
-        "max_factor": 4.0,
-    }
+    options = ThesisPosition.options.extend(
+        tolerance=Option(
+            1.0, "float", lo=0.0, lo_open=True, doc="chord tolerance of the flown spline (m)"
+        ),
+        repair=Option(False, "bool", doc="scale the lateral offset until the path is certified"),
+        max_factor=Option(
+            4.0, "float", lo=1.0, lo_open=True, doc="the largest lateral scale repair tries"
+        ),
+    )
 
-    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
-        opts = {**self.options, **options}
-        tol, repair, fmax = _check(opts)
-        side, dth, step = _check_position(opts)
-        deadline = Deadline(option_number(opts, "time_limit"))
+    def plan(
+        self,
+        encounter: Encounter,
+        limits: Limits,
+        *,
+        delta_theta_deg: float,
+        side: str,
+        step: float,
+        tolerance: float,
+        repair: bool,
+        max_factor: float,
+        time_limit: float,
+    ) -> Plan:
+        tol, fmax = tolerance, max_factor
+        deadline = Deadline(time_limit)
         t0 = time.perf_counter()
         base = ThesisPosition().run(
-            encounter, limits, side=side, dth=dth, step=step, deadline=deadline
+            encounter, limits, side=side, dth=delta_theta_deg, step=step, deadline=deadline
         )
         dog = base.manoeuvre
         if base.status is not Status.FEASIBLE or not isinstance(dog, PositionChange):
             return base.replace(message=f"no dog-leg to smooth: {base.message}")
         t_build = time.perf_counter()
         poly0 = control_polygon(dog)
-        origin = encounter.own.p
-        u = encounter.own.v / encounter.own.speed
+        origin, _, normal = nominal_frame(encounter.own.p, encounter.own.v)
         n_verify = 0
 
         def attempt(f: float) -> tuple[Trajectory, float, int, Certificate, FloatArray]:
             nonlocal n_verify
-            poly = _scale_lateral(poly0, origin, u, f)
+            poly = _scale_lateral(poly0, origin, normal, f)
             traj, t_end, n = smooth_path(encounter, poly, tolerance=tol)
             n_verify += 1
             return traj, t_end, n, verify(traj, encounter, limits), poly

@@ -64,24 +64,26 @@ from ...certify import verify
 from ...detection._core import _cubic_points
 from ...detection.single import detect
 from ...exceptions import FormulationError
+from ...geometry import nominal_frame
 from ...kinematics import Trajectory
 from ...planning import (
-    DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
     Limits,
     Manoeuvre,
     NoManoeuvre,
+    Option,
+    Options,
     Plan,
     SolveStats,
     Status,
-    option_number,
 )
 
 __all__ = [
     "EnvelopeGap",
     "SpeedChange",
     "ThesisSpeed",
+    "check_increments",
     "envelope_gaps",
     "path_windows",
     "ramp_distance",
@@ -292,7 +294,7 @@ def _setup(encounter: Encounter, limits: Limits) -> _Setup | tuple[Status, str]:
             f"a_U = 0 before the command); own.acceleration is {own.acceleration}: not handled"
         )
     V = own.speed
-    u = own.v / V
+    _, u, _ = nominal_frame(own.p, own.v)
     R = encounter.required_separation + limits.margin
     H = encounter.horizon
     c = detect(own, intr, H, separation=R)
@@ -967,25 +969,16 @@ def speed_change(
 
 
 # --------------------------------------------------------------------------- planner
-def _number(options: Mapping[str, Any], name: str) -> float:
-    out = option_number(options, name)
-    if not (math.isfinite(out) and out > 0.0):
-        raise FormulationError(f"{name}: must be a positive finite number, got {out}")
-    return out
-
-
-def check_speed_options(options: Mapping[str, Any]) -> tuple[float, float, float]:
-    """Validate ``a_step``, ``a_cap`` and ``step``; FormulationError names the bad one."""
-    a_step = _number(options, "a_step")
-    a_cap = _number(options, "a_cap")
-    step = _number(options, "step")
+def check_increments(options: Mapping[str, Any]) -> None:
+    """The options' cross-check: ``a_cap >= a_step`` and at most ``_MAX_INCREMENTS``
+    increments; FormulationError names ``a_cap`` otherwise."""
+    a_step, a_cap = options["a_step"], options["a_cap"]
     if a_cap < a_step:
         raise FormulationError(f"a_cap: must be >= a_step={a_step:g}, got {a_cap:g}")
     if a_cap / a_step > _MAX_INCREMENTS:
         raise FormulationError(
             f"a_cap: a_cap / a_step = {a_cap / a_step:.0f} exceeds {_MAX_INCREMENTS} increments"
         )
-    return a_step, a_cap, step
 
 
 class ThesisSpeed:
@@ -1009,21 +1002,35 @@ class ThesisSpeed:
     """
 
     name = "thesis-speed"
-    options: Mapping[str, Any] = {
-        "branch": "auto",
-        "a_step": 1.0,
-        "a_cap": 10.0,
-        "step": 1e-4,
-        "time_limit": DEFAULT_TIME_LIMIT,
-    }
+    options = Options(
+        branch=Option(
+            "auto",
+            "choice",
+            choices=BRANCHES,
+            doc="accelerate, else decelerate (auto, Fig 4.18), or one branch only",
+        ),
+        a_step=Option(
+            1.0, "float", lo=0.0, lo_open=True, doc="increment of the acceleration (m/s²), §4.4.1"
+        ),
+        a_cap=Option(10.0, "float", lo=0.0, lo_open=True, doc="largest magnitude tried (m/s²)"),
+        step=Option(
+            1e-4, "float", lo=0.0, lo_open=True, doc="grid of the start and stop times (s)"
+        ),
+        check=check_increments,
+    )
 
-    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
-        opts = {**self.options, **options}
-        branch = opts["branch"]
-        if branch not in BRANCHES:
-            raise FormulationError(f"branch: expected one of {', '.join(BRANCHES)}, got {branch!r}")
-        a_step, a_cap, step = check_speed_options(opts)
-        deadline = Deadline(option_number(opts, "time_limit"))
+    def plan(
+        self,
+        encounter: Encounter,
+        limits: Limits,
+        *,
+        branch: str,
+        a_step: float,
+        a_cap: float,
+        step: float,
+        time_limit: float,
+    ) -> Plan:
+        deadline = Deadline(time_limit)
         t0 = time.perf_counter()
         kw: dict[str, Any] = {"a_step": a_step, "a_cap": a_cap, "step": step, "deadline": deadline}
         if branch != "auto":
