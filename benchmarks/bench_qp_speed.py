@@ -43,6 +43,7 @@ from typing import Any
 
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
+from ptcot_opt.planners.qp_speed import assemble
 from ptcot_opt.planners.qp_speed import planner as qp
 from ptcot_opt.planning import available_methods
 
@@ -163,9 +164,9 @@ def compare_markdown(res: dict[str, Any]) -> str:
 def bench(repeat: int) -> dict[str, Any]:
     rows = []
     have_ref = "thesis-speed" in available_methods()
-    qp._CACHE.clear()
+    assemble.CACHE.clear()
     t0 = time.perf_counter()
-    qp.build_structure(300, "default")
+    assemble.build_structure(300, "default")
     cold = time.perf_counter() - t0
     for (table, case), printed in PRINTED.items():
         enc = scenarios.thesis(table, case)

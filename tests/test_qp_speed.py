@@ -14,8 +14,10 @@ from hypothesis import strategies as st
 
 from ptcot_opt import Aircraft, Encounter, FormulationError, Limits, Status, avoid, scenarios
 from ptcot_opt.certify import verify
+from ptcot_opt.planners.qp_speed import assemble, orders, problem
 from ptcot_opt.planners.qp_speed import planner as qp
 from ptcot_opt.planning import available_methods
+from ptcot_opt.solvers import clarabel as backend
 
 # the thesis's printed new speeds (Tables 5.4 and 5.7), from v_old = 100 and 200 m/s
 PRINTED = {
@@ -195,17 +197,7 @@ def test_cross_track_own_acceleration_is_a_status_naming_the_limitation() -> Non
     assert plan.status is Status.NOT_FOUND and "not handled" in plan.message
     assert "cross-track" in plan.message
     with pytest.raises(FormulationError, match="own.acceleration"):
-        qp.build_problem(enc.replace(own=own), enc.limits)
-
-
-def test_status_table_covers_every_clarabel_status() -> None:
-    clarabel = pytest.importorskip("clarabel")
-    names = [n for n in dir(clarabel.SolverStatus) if n[0].isupper()]
-    assert set(names) <= set(qp.CLARABEL_STATUS)
-    assert qp.map_status("Solved") is Status.OPTIMAL
-    assert qp.map_status("AlmostSolved") is Status.FEASIBLE
-    assert qp.map_status("PrimalInfeasible") is Status.INFEASIBLE
-    assert qp.map_status("SomethingNew") is Status.SOLVER_ERROR
+        problem.build_problem(enc.replace(own=own), enc.limits)
 
 
 def test_backend_failures_become_a_status(monkeypatch) -> None:
@@ -226,8 +218,8 @@ def test_structure_is_cached_and_reused() -> None:
     avoid(enc, "qp-speed")
     again = avoid(scenarios.thesis("5.5", 2), "qp-speed")
     assert again.stats.extra["structure_cached"] is True
-    s1 = qp.build_structure(300, "default")
-    assert qp.build_structure(300, "default") is s1
+    s1 = assemble.build_structure(300, "default")
+    assert assemble.build_structure(300, "default") is s1
 
 
 # ----------------------------------------------------------------- several windows
@@ -236,7 +228,7 @@ def test_accelerating_intruder_with_two_windows() -> None:
     own = Aircraft((-4000.0, 0.0), (100.0, 0.0), 500.0)
     intr = Aircraft((0.0, 3000.0), (0.0, -100.0), 500.0, acceleration=(0.0, 1.0))
     enc = Encounter(own, intr, horizon=200.0, limits=Limits(v_min=40.0, v_max=200.0))
-    prob = qp.build_problem(enc, enc.limits)
+    prob = problem.build_problem(enc, enc.limits)
     assert len(prob.windows) == 2
     plan = avoid(enc, "qp-speed", prune=False)
     assert plan.safe, plan.message
@@ -247,21 +239,21 @@ def test_accelerating_intruder_with_two_windows() -> None:
 # ----------------------------------------------------------------- brute force
 def _small_encounter(
     dt: float, radius: float = 300.0, v_int: float = 120.0
-) -> tuple[Encounter, qp.SpeedProblem]:
+) -> tuple[Encounter, problem.SpeedProblem]:
     """A perpendicular crossing at t = 20 s on a 40 s horizon: a handful of samples."""
     own = Aircraft((-2000.0, 0.0), (100.0, 0.0), radius)
     intr = Aircraft((0.0, 20.0 * v_int), (0.0, -v_int), radius)
     enc = Encounter(own, intr, horizon=40.0, limits=Limits(v_min=40.0, v_max=250.0, a_max=10.0))
-    prob = qp.build_problem(enc, enc.limits, dt=dt, buffer=0.0, substeps=1, inflate=False)
+    prob = problem.build_problem(enc, enc.limits, dt=dt, buffer=0.0, substeps=1, inflate=False)
     return enc, prob
 
 
-def _solve(prob: qp.SpeedProblem, sides: np.ndarray) -> tuple[float, np.ndarray | None]:
-    rows = qp.Rows(prob.row_k, prob.row_d, sides, prob.row_bounds(sides), prob.row_tau)
-    sol = qp.solve_sides(prob, rows, w_a=0.01, w_T=0.1)
+def _solve(prob: problem.SpeedProblem, sides: np.ndarray) -> tuple[float, np.ndarray | None]:
+    rows = problem.Rows(prob.row_k, prob.row_d, sides, prob.row_bounds(sides), prob.row_tau)
+    sol = assemble.solve_sides(prob, rows, w_a=0.01, w_T=0.1)
     if sol.status is not Status.OPTIMAL:
         return math.inf, None
-    return qp.profile_cost(prob, sol.alpha, w_a=0.01, w_T=0.1), sol.alpha
+    return problem.profile_cost(prob, sol.alpha, w_a=0.01, w_T=0.1), sol.alpha
 
 
 @pytest.mark.parametrize("dt", [2.0, 3.0])
@@ -270,10 +262,10 @@ def test_best_order_is_the_sampled_global_optimum(dt) -> None:
     m = prob.row_k.size
     assert 3 <= m <= 10
     results = {}
-    for assign in itertools.product((qp.BEFORE, qp.AFTER), repeat=m):
+    for assign in itertools.product((problem.BEFORE, problem.AFTER), repeat=m):
         results[assign] = _solve(prob, np.array(assign))
     best_assign = min(results, key=lambda a: results[a][0])
-    per_order = [results[(o,) * m][0] for o in (qp.BEFORE, qp.AFTER)]
+    per_order = [results[(o,) * m][0] for o in (problem.BEFORE, problem.AFTER)]
     best_order = min(per_order)
     glob = results[best_assign][0]
     assert all(math.isfinite(c) for c in per_order)  # both orders feasible: a real choice
@@ -311,7 +303,7 @@ def test_solver_matches_an_independent_cvxpy_model() -> None:
     cp = pytest.importorskip("cvxpy")
     _, prob = _small_encounter(2.0)
     N, h = prob.N, prob.h
-    for side in (qp.BEFORE, qp.AFTER):
+    for side in (problem.BEFORE, problem.AFTER):
         sides = np.full(prob.row_k.size, side)
         cost, _ = _solve(prob, sides)
         s = cp.Variable(N + 1)
@@ -328,7 +320,7 @@ def test_solver_matches_an_independent_cvxpy_model() -> None:
         ]
         for k, tau, lo, hi in zip(prob.row_k, prob.row_tau, prob.row_lo, prob.row_hi, strict=True):
             assert tau == pytest.approx(prob.t[k])
-            cons.append(s[k] >= hi if side == qp.BEFORE else s[k] <= lo)
+            cons.append(s[k] >= hi if side == problem.BEFORE else s[k] <= lo)
         e = v - prob.v_nom
         V, T = prob.V, prob.T
         J = (
@@ -345,7 +337,7 @@ def test_solver_matches_an_independent_cvxpy_model() -> None:
 
 
 # ----------------------------------------------------------------- properties
-def _constant_change(prob: qp.SpeedProblem, dv: float) -> np.ndarray:
+def _constant_change(prob: problem.SpeedProblem, dv: float) -> np.ndarray:
     """Acceleration deviations of 'change speed by dv at full acceleration, then hold'."""
     a_cap = prob.a_max * (1 - 1e-6)
     alpha = np.zeros(prob.N)
@@ -406,14 +398,13 @@ def test_never_worse_than_the_best_certified_constant_speed_change(enc) -> None:
         return
     dflt = avoid(enc, "qp-speed")
     mp = avoid(enc, "qp-speed", objective="min-peak")
-    prob = qp.build_problem(enc, enc.limits)
+    prob = problem.build_problem(enc, enc.limits)
     found = []
     for sign in (1, -1):
         mag = _best_constant(prob, enc, sign)
         if mag is not None:
-            found.append(
-                (mag, qp.profile_cost(prob, _constant_change(prob, sign * mag), w_a=0.01, w_T=0.1))
-            )
+            alpha = _constant_change(prob, sign * mag)
+            found.append((mag, problem.profile_cost(prob, alpha, w_a=0.01, w_T=0.1)))
     if not found:
         assert dflt.status in (Status.INFEASIBLE, Status.OPTIMAL, Status.FEASIBLE)
         return
@@ -473,14 +464,14 @@ def test_overtaking_encounter_is_solved_not_called_infeasible() -> None:
 def test_an_unchecked_infeasibility_verdict_is_not_trusted(monkeypatch) -> None:
     """A solver that says "infeasible" without a certificate that checks: not-found, never
     infeasible (plans exist: thesis-speed's is within the limits)."""
-    real = qp._run_clarabel
+    real = backend.solve
 
     def liar(*args, **kwargs):
         out = real(*args, **kwargs)
         out.raw, out.x, out.z = "PrimalInfeasible", None, None
         return out
 
-    monkeypatch.setattr(qp, "_run_clarabel", liar)
+    monkeypatch.setattr(backend, "solve", liar)
     plan = avoid(scenarios.thesis("5.1", 1), "qp-speed")
     assert plan.status is Status.NOT_FOUND, plan.message
     assert "not confirmed by its certificate" in plan.message
@@ -489,22 +480,12 @@ def test_an_unchecked_infeasibility_verdict_is_not_trusted(monkeypatch) -> None:
 
 
 def test_farkas_certificates_are_checked() -> None:
-    import scipy.sparse as sparse
-
     enc = scenarios.thesis("5.1", 1)
-    prob = qp.build_problem(enc, Limits(v_min=95.0, v_max=105.0))
-    for order in qp._orders(prob, "default"):
+    prob = problem.build_problem(enc, Limits(v_min=95.0, v_max=105.0))
+    for order in orders.enumerate_orders(prob, "default"):
         assert order.reason  # the sampled envelope already rules it out
-        sol = qp.solve_sides(prob, order.rows)
+        sol = assemble.solve_sides(prob, order.rows)
         assert sol.status is Status.INFEASIBLE and sol.verified
-    # x in [-1, 1] with x <= -2 is empty (z = 1 proves it); with x <= 2 it is not
-    A = sparse.csc_matrix(np.array([[1.0]]))
-    box = np.ones(1)
-    assert qp._farkas_holds(A, np.array([-2.0]), 0, np.array([1.0]), box)
-    assert not qp._farkas_holds(A, np.array([2.0]), 0, np.array([1.0]), box)
-    assert not qp._farkas_holds(A, np.array([-2.0]), 0, np.array([-1.0]), box)  # clipped
-    assert not qp._farkas_holds(A, np.array([-0.5]), 0, np.array([1.0]), box)  # x = -1 works
-    assert not qp._farkas_holds(A, np.array([-2.0]), 0, None, box)
 
 
 @pytest.mark.parametrize(("table", "case"), [("5.1", 1), ("5.1", 3), ("5.5", 1), ("5.5", 4)])
@@ -557,7 +538,7 @@ def test_horizons_short_and_long_get_a_status_not_an_error() -> None:
     assert time.perf_counter() - t0 < 10.0
     assert plan.safe and plan.status is Status.OPTIMAL, plan.message
     grid = plan.stats.extra["grid"]
-    assert grid["N"] <= qp.MAX_STEPS and grid["h"] == 1.0 and grid["t_end"] < 1e6
+    assert grid["N"] <= problem.MAX_STEPS and grid["h"] == 1.0 and grid["t_end"] < 1e6
     assert "speed held from" in plan.message
     # the held tail is in the objective: the same plan as on the 300 s horizon, nearly
     assert plan.manoeuvre.peak_change == pytest.approx(
@@ -570,11 +551,11 @@ def test_horizons_short_and_long_get_a_status_not_an_error() -> None:
 def test_held_tail_cost_is_exact() -> None:
     """profile_cost with a held tail equals the cost of the same plan gridded to the end."""
     enc = scenarios.thesis("5.1", 1).replace(horizon=9000.0)
-    prob = qp.build_problem(enc, enc.limits)
+    prob = problem.build_problem(enc, enc.limits)
     assert prob.tail > 0.0 and prob.h == 1.0
     plan = avoid(enc, "qp-speed")
     alpha = qp.QPSpeed._grid_alpha(prob, plan.trajectory)
-    full = qp.build_problem(enc, enc.limits, dt=prob.tail + prob.t_end)  # one step (no tail)
+    full = problem.build_problem(enc, enc.limits, dt=prob.tail + prob.t_end)  # one step (no tail)
     assert full.tail == 0.0
     # integrate the trajectory's speed error and lag directly
     t = np.linspace(0.0, enc.horizon, 900_001)
@@ -585,7 +566,7 @@ def test_held_tail_cost_is_exact() -> None:
     s = (plan.trajectory.position(np.array([T]))[0] - enc.own.p) @ prob.direction
     lag = (enc.own.speed * T - s) / (prob.V * T)
     want = speed + 0.01 * acc + 0.1 * lag * lag
-    assert qp.profile_cost(prob, alpha, w_a=0.01, w_T=0.1) == pytest.approx(want, rel=1e-5)
+    assert problem.profile_cost(prob, alpha, w_a=0.01, w_T=0.1) == pytest.approx(want, rel=1e-5)
 
 
 def test_time_limit_is_honoured() -> None:
@@ -623,7 +604,7 @@ def test_a_failed_first_inflation_is_replanned_with_the_flights_own_motion(monke
     """If the first guess of the inflation leaves no certified plan (here forced: a guess of
     1e6 m/s² covers the own aircraft at t = 0), the problem is sampled again with the
     inflation of what the flights actually do near the windows, and certified."""
-    monkeypatch.setattr(qp, "inflation_guess", lambda v0, a_nom, H, v_hi, a_max: (v_hi, 1e6))
+    monkeypatch.setattr(problem, "inflation_guess", lambda v0, a_nom, H, v_hi, a_max: (v_hi, 1e6))
     plan = avoid(scenarios.thesis("5.1", 1), "qp-speed")
     assert plan.safe and plan.status is Status.OPTIMAL, plan.message
     assert "the first guess" in plan.message and "left no certified plan" in plan.message

@@ -58,7 +58,7 @@ class Round:
     status: Status  # the backend's verdict through its adapter's status map
     raw_status: str
     trajectory: Trajectory
-    certificate: Certificate
+    certificate: Certificate | None  # None: not certified (no solution, or bounded out)
     objective: float
     iterations: int = 0
     solve_time: float = 0.0
@@ -85,7 +85,8 @@ class Attempt:
 
     @property
     def certified(self) -> bool:
-        return self.last.claims and self.last.certificate.ok
+        c = self.last.certificate
+        return self.last.claims and c is not None and c.ok
 
     @property
     def objective(self) -> float:
@@ -110,8 +111,8 @@ class Attempt:
             "solve_time": self.solve_time,
             "rounds": self.rounds,
             "margin": self.margin,
-            "min_clearance": c.min_clearance,
-            "min_separation": c.min_separation,
+            "min_clearance": None if c is None else c.min_clearance,
+            "min_separation": None if c is None else c.min_separation,
             "timed_out": self.timed_out,
         }
 
@@ -166,7 +167,8 @@ def search(
     """Solve from every start (in increasing bound) and keep every attempt.
 
     For each start, ``solve(start, margin, previous_round, deadline)`` runs with the start's
-    initial ``margin``; while the solver claims a solution that the exact certificate rejects,
+    initial ``margin``; while the solver claims a solution that the exact certificate rejects
+    (a round without a certificate ends the rounds),
     the margin becomes ``grow(margin, round)`` and the start is solved again from its previous
     round, up to ``max_rounds`` rounds in all. A start is pruned when its bound is not below the
     best certified objective so far (``prune``), and left untried once the deadline passes.
@@ -191,11 +193,13 @@ def search(
             iters += r.iterations
             spent += r.solve_time
             prev = r
-            if not r.claims or r.certificate.ok or rounds >= max_rounds or grow is None:
+            rejected = r.claims and r.certificate is not None and not r.certificate.ok
+            if not rejected or rounds >= max_rounds or grow is None:
                 break
             if deadline.expired():
                 break
             m = grow(m, r)
-        timed_out = r.timed_out or (r.claims and not r.certificate.ok and deadline.expired())
+        rejected = r.claims and r.certificate is not None and not r.certificate.ok
+        timed_out = r.timed_out or (rejected and deadline.expired())
         out.attempts.append(Attempt(st, r, rounds, m, iters, spent, timed_out))
     return out
