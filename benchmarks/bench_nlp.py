@@ -39,7 +39,7 @@ from typing import Any
 
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
-from ptcot_opt.planners.nlp.planner import plan_metrics
+from ptcot_opt.measures import measure
 
 GOAL_MS = {"nlp-heading": 200.0, "nlp-path": 300.0}
 
@@ -183,7 +183,7 @@ def main() -> None:
     print("|" + "---|" * 16)
     for enc in suite:
         ref = avoid(enc, "thesis-position")
-        ref_dev = plan_metrics(ref.trajectory, enc)["max_cross_track"]
+        ref_dev = measure(ref.trajectory, enc).max_cross_track
         for method in ("nlp-heading", "nlp-path"):
             cpu: list[float] = []
             plan, times = timed(enc, method, args.repeat, cpu)

@@ -22,7 +22,9 @@ from ptcot_opt import (
     scenarios,
     verify,
 )
-from ptcot_opt.planners.nlp.planner import NLPManoeuvre, _mirror, plan_metrics, thesis_warm_start
+from ptcot_opt.measures import measure
+from ptcot_opt.planners.nlp import NLPManoeuvre
+from ptcot_opt.planners.nlp.starts import mirror, thesis_dogleg
 from ptcot_opt.solvers import casadi as casadi_
 
 MODES = ("nlp-heading", "nlp-path")
@@ -141,7 +143,7 @@ def test_deviation_goal_against_thesis_dogleg(method: str, case: int) -> None:
     ours = solved(method, case)
     ref = thesis_plan(case)
     assert ref.safe
-    ref_dev = plan_metrics(ref.trajectory, enc)["max_cross_track"]
+    ref_dev = measure(ref.trajectory, enc).max_cross_track
     assert ours.manoeuvre.max_cross_track <= 0.7 * ref_dev
     # the metric is exact: dense sampling never exceeds it, and gets close to it
     t = np.linspace(0.0, enc.horizon, 30001)
@@ -186,7 +188,14 @@ def test_fixed_arrival_path() -> None:
     enc = scenarios.thesis("5.1", 1)
     plan = avoid(enc, "nlp-path", fixed_arrival=True, n_steps=75)
     assert plan.safe, plan.message
-    assert abs(plan.manoeuvre.arrival_delay) < 1e-3
+    # on the nominal schedule at the end of the window (the formulation's x_N = s_nom(T))
+    T = enc.horizon
+    e1 = enc.own.v / enc.own.speed
+    lag = (enc.nominal().position(T) - plan.trajectory.position(T)) @ e1
+    assert abs(lag) < 1e-3 * enc.own.speed
+    # arrival_delay is measures' one definition: abeam the goal, which this case's plan
+    # passes mid-manoeuvre (the goal is at t = 200 s), so it may be late there
+    assert plan.manoeuvre.arrival_delay == pytest.approx(measure(plan.trajectory, enc).delay)
 
 
 def test_sampling_margin_repair_loop() -> None:
@@ -330,9 +339,10 @@ def test_stagewise_structure_detected(method: str, monkeypatch: pytest.MonkeyPat
 
 
 def test_layout_round_trip() -> None:
-    from ptcot_opt.planners.nlp.planner import _HeadingForm, _PathForm
+    from ptcot_opt.planners.nlp.heading import HeadingForm
+    from ptcot_opt.planners.nlp.path import PathForm
 
-    for lay, n in ((_HeadingForm.layout(12), 5 * 13 - 1), (_PathForm.layout(12, True), 7 * 13 - 2)):
+    for lay, n in ((HeadingForm.layout(12), 5 * 13 - 1), (PathForm.layout(12, True), 7 * 13 - 2)):
         v = np.arange(n, dtype=float)
         assert np.array_equal(lay.to_kinds(lay.to_stages(v)), v)
         assert sorted(lay.px) == list(range(n))
@@ -354,11 +364,11 @@ def test_solver_exception_is_a_status() -> None:
 # --------------------------------------------------------------------------- helpers
 def test_mirror_is_an_involution_and_flips_the_side() -> None:
     enc = scenarios.thesis("5.1", 5)
-    dog, side, source = thesis_warm_start(enc, enc.limits)
+    dog, side, source = thesis_dogleg(enc, enc.limits)
     assert source == "thesis-position" and side == 1
-    m = _mirror(dog, enc)
-    assert plan_metrics(m, enc)["side"] == -side
-    back = _mirror(m, enc)
+    m = mirror(dog, enc)
+    assert measure(m, enc).side == -side
+    back = mirror(m, enc)
     t = np.linspace(0, 300, 301)
     assert np.allclose(back.position(t), dog.position(t))
 
@@ -462,11 +472,11 @@ def test_time_limit_stops_a_hanging_solver(
     worker); IPOPT is stopped by its iteration callback."""
     import threading
 
-    from ptcot_opt.planners.nlp import planner as nlp
+    from ptcot_opt.planners.nlp import setup as nlp_setup
 
     if backend == "fatrop" and not casadi_.can_fork():
         pytest.skip("no fork(): fatrop runs in-process, without a hard time limit")
-    monkeypatch.setattr(nlp, "_length_unit", lambda r_base, chord: r_base)  # the 600 s hang
+    monkeypatch.setattr(nlp_setup, "length_unit", lambda r_base, chord: r_base)  # the 600 s hang
     stop = threading.Event()
     other = threading.Thread(target=stop.wait, daemon=True)
     if thread:

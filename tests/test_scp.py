@@ -8,16 +8,19 @@ import numpy as np
 import pytest
 
 from ptcot_opt import FormulationError, Status, available_methods, avoid, scenarios, verify
-from ptcot_opt.planners.nlp.planner import NLPManoeuvre
-from ptcot_opt.planners.scp import CLARABEL_STATUS, SCP_STATUS
+from ptcot_opt.planners.nlp import NLPManoeuvre
+from ptcot_opt.planners.scp import SCP_STATUS
+from ptcot_opt.solvers.cvxpy import CVXPY_STATUS, map_status
 
 N = 60  # a modest grid keeps the convex subproblems quick
 
 
 def test_registered() -> None:
     assert "scp-path" in available_methods()
-    assert CLARABEL_STATUS["optimal"] is Status.OPTIMAL  # of one convex subproblem
-    assert CLARABEL_STATUS["infeasible"] is Status.INFEASIBLE
+    assert CVXPY_STATUS["optimal"] is Status.OPTIMAL  # of one convex subproblem
+    assert CVXPY_STATUS["infeasible"] is Status.INFEASIBLE
+    assert map_status("user_limit") is Status.SOLVER_ERROR  # a time or iteration limit
+    assert map_status("something new") is Status.SOLVER_ERROR
     # a plan's status: local method, no global claim and no proof (issue 11, items 4-5)
     assert SCP_STATUS["converged"] is Status.LOCALLY_OPTIMAL
     assert Status.OPTIMAL not in SCP_STATUS.values()

@@ -31,7 +31,7 @@ Cross-check
     (rU + rT)``; ``crosscheck_gap = sampled_min_separation - min_separation``. A False is a
     bug in the certificate or in the trajectory, and is reported, never hidden.
     ``violates``: the sampled separation falls below ``(1 - VIOLATION_RTOL)(rU + rT)``.
-Deviation
+Deviation (computed by :func:`ptcot_opt.measures.measure`, the definitions the planners use too)
     ``max_cross_track``: ``max |c(t)|`` on ``[0, H]`` (m), exact (``c`` is quadratic on each
     piece). ``arrival_time``: the first ``t <= H`` with ``s(t) = s_G`` (the plan passes abeam
     the goal), else None. ``delay``: ``arrival_time`` minus the nominal flight's, or, when
@@ -78,8 +78,8 @@ from scipy.optimize import minimize_scalar
 
 from ..certify import Certificate, verify
 from ..exceptions import ScenarioError
-from ..geometry import wrap_pi
 from ..kinematics import Trajectory
+from ..measures import measure, window_states
 from ..planning import Plan
 from ..situation import Limits, Situation
 
@@ -100,8 +100,6 @@ Value = float | str | bool | None
 
 CROSSCHECK_RTOL = 1e-6  # of rU + rT: 2 mm for the thesis's 2 km
 VIOLATION_RTOL = 1e-9  # of rU + rT: rounding in a tangent plan is not a loss of separation
-_TURN_EPS = 1e-7  # rad: a direction change at a breakpoint larger than this is a turn
-_JUMP_RTOL = 1e-7  # relative speed jump at a breakpoint that counts as a velocity jump
 _N_REFINE = 8  # local minima of the samples refined by minimize_scalar
 MAX_SAMPLES = 1_000_000
 """Most samples the cross-check takes over a horizon (``horizon / sample_dt + 1``)."""
@@ -177,22 +175,6 @@ def check_sampling(encounter: Situation, sample_dt: Any, *, field: str = "sample
     return dt
 
 
-def _window_states(
-    traj: Trajectory, starts: FloatArray, ends: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Per window (inside one piece): position and velocity at its start, acceleration, and
-    velocity at its end (the left limit)."""
-    # locate each window by its midpoint: a window starting at the last finite breakpoint is
-    # in the constant-velocity tail, not in the last piece
-    mids = 0.5 * (starts + ends)
-    p0, v0, a, dtm = traj._locate(mids)
-    dt0 = dtm - (mids - starts)
-    ps = p0 + v0 * dt0[:, None] + 0.5 * a * (dt0 * dt0)[:, None]
-    vs = v0 + a * dt0[:, None]
-    ve = vs + a * (ends - starts)[:, None]
-    return ps, vs, a, ve
-
-
 def _grid(encounter: Situation, traj: Trajectory, sample_dt: float) -> FloatArray:
     H = encounter.horizon
     n = max(2, math.ceil(H / sample_dt) + 1)
@@ -215,8 +197,8 @@ def sampled_separation(
     t = _grid(encounter, traj, sample_dt)
     d = np.hypot(*(traj.position(t) - intr.position(t)).T)
     starts, ends = t[:-1], t[1:]
-    _, vs_o, _, ve_o = _window_states(traj, starts, ends)
-    _, vs_i, _, ve_i = _window_states(intr, starts, ends)
+    _, vs_o, _, ve_o = window_states(traj, starts, ends)
+    _, vs_i, _, ve_i = window_states(intr, starts, ends)
     L = np.maximum(np.hypot(*(vs_o - vs_i).T), np.hypot(*(ve_o - ve_i).T))
     lower = float(max(0.0, np.min(0.5 * (d[:-1] + d[1:] - L * (ends - starts)))))
 
@@ -239,71 +221,6 @@ def sampled_separation(
         if res.success and float(res.fun) < best:
             best, t_best = float(res.fun), float(res.x)
     return best, t_best, min(lower, best)
-
-
-def _first_crossing(
-    traj: Trajectory, origin: FloatArray, u: FloatArray, level: float, horizon: float
-) -> float | None:
-    """First ``t`` in ``[0, horizon]`` with ``(p(t) - origin)·u >= level`` (exact), else None."""
-    edges = traj.windows(horizon)
-    starts, ends = edges[:-1], edges[1:]
-    ps, vs, a, _ = _window_states(traj, starts, ends)
-    s0 = (ps - origin) @ u
-    if s0[0] >= level:
-        return 0.0
-    b, c2 = vs @ u, 0.5 * (a @ u)
-    for k in range(starts.size):
-        T = float(ends[k] - starts[k])
-        # s0 + b τ + c2 τ² = level: smallest root in [0, T]
-        roots = np.roots([c2[k], b[k], s0[k] - level]) if c2[k] != 0.0 else None
-        if roots is None:
-            taus = [(level - s0[k]) / b[k]] if b[k] != 0.0 else []
-        else:
-            taus = [r.real for r in roots if abs(r.imag) <= 1e-12 * (1.0 + abs(r.real))]
-        ok = sorted(x for x in taus if -1e-12 <= x <= T * (1.0 + 1e-12))
-        if ok:
-            return float(starts[k] + max(0.0, ok[0]))
-    return None
-
-
-def _along(traj: Trajectory, origin: FloatArray, u: FloatArray, t: float) -> float:
-    return float((traj.position(t) - origin) @ u)
-
-
-def _jumps(traj: Trajectory, horizon: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """At interior breakpoints in (0, H): direction change (rad), |Δv| (m/s), speed scale.
-
-    (The jump at t = 0 against the encounter's initial velocity is added by the caller.)"""
-    bps = traj.t[1:-1]
-    inner = bps[(bps > 0.0) & (bps < horizon)]
-    if inner.size == 0:
-        z = np.zeros(0)
-        return z, z, z
-    idx = np.searchsorted(traj.t, inner) - 1
-    dt = inner - traj.t[idx]
-    before = traj.v[idx] + traj.a[idx] * dt[:, None]
-    after = traj.v[idx + 1]
-    sb, sa = np.hypot(*before.T), np.hypot(*after.T)
-    turn = np.abs(
-        wrap_pi(np.arctan2(after[:, 1], after[:, 0]) - np.arctan2(before[:, 1], before[:, 0]))
-    )
-    turn = np.where((sb > 0.0) & (sa > 0.0), turn, 0.0)
-    return turn, np.hypot(*(after - before).T), np.maximum(1.0, np.maximum(sa, sb))
-
-
-def _polyline_rate(traj: Trajectory, horizon: float, turn: FloatArray) -> float:
-    """Largest ``jump / mean(adjacent piece durations)`` (deg/s): the turn rate of a polyline's
-    equivalent smooth path (0 when there are no direction jumps)."""
-    if turn.size == 0 or not np.any(turn > _TURN_EPS):
-        return 0.0
-    bps = traj.t[1:-1]
-    mask = (bps > 0.0) & (bps < horizon)
-    idx = np.flatnonzero(mask) + 1  # index of each inner breakpoint in traj.t
-    t = np.minimum(traj.t, horizon)
-    before = t[idx] - t[idx - 1]
-    after = np.where(idx + 1 < t.size, t[np.minimum(idx + 1, t.size - 1)] - t[idx], before)
-    after = np.where(after > 0.0, after, before)
-    return math.degrees(float(np.max(turn / (0.5 * (before + after)))))
 
 
 def bounds_summary(cert: Certificate) -> str:
@@ -375,51 +292,27 @@ def plan_metrics(
     out["crosscheck_ok"] = bool(lower - tol <= cert.min_separation <= smin + tol)
     out["violates"] = bool(smin < (1.0 - VIOLATION_RTOL) * R)
 
-    # ---- deviation
-    own = encounter.own
-    p0 = own.p
-    u = own.v / own.speed
-    n = np.array([-u[1], u[0]])
+    # ---- deviation and motion: the one definition of each (ptcot_opt.measures)
+    ms = measure(traj, encounter)
+    out["max_cross_track"] = ms.max_cross_track
+    out["arrival_time"] = ms.arrival_time
+    out["nominal_arrival_time"] = ms.nominal_arrival_time
+    out["delay"] = ms.delay
+    out["delay_at"] = ms.delay_at
+    out["extra_path_length"] = ms.extra_path_length
+    out["final_cross_track"] = ms.final_cross_track
+
+    # speed change against the nominal speed at the same times (left limits at window ends)
+    nominal = encounter.nominal()
     edges = traj.windows(H)
     starts, ends = edges[:-1], edges[1:]
-    ps, vs, acc, ve = _window_states(traj, starts, ends)
-    c0, c1, c2 = (ps - p0) @ n, vs @ n, 0.5 * (acc @ n)
-    T = ends - starts
-    cand = [np.abs(c0), np.abs(c0 + c1 * T + c2 * T * T)]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tau = np.where(c2 != 0.0, -c1 / (2.0 * c2), 0.0)
-    tau = np.clip(tau, 0.0, T)
-    cand.append(np.abs(c0 + c1 * tau + c2 * tau * tau))
-    out["max_cross_track"] = float(np.max(np.concatenate(cand)))
-
-    s_goal = float((encounter.goal_point - p0) @ u)
-    nominal = encounter.nominal()
-    t_arr = _first_crossing(traj, p0, u, s_goal, H)
-    t_arr_nom = _first_crossing(nominal, p0, u, s_goal, H)
-    out["arrival_time"] = t_arr
-    out["nominal_arrival_time"] = t_arr_nom
-    if t_arr is not None and t_arr_nom is not None:
-        out["delay"] = t_arr - t_arr_nom
-        out["delay_at"] = "goal"
-    else:
-        lag = _along(nominal, p0, u, H) - _along(traj, p0, u, H)
-        out["delay"] = lag / encounter.v_nom
-        out["delay_at"] = "horizon"
-    t_e = H if t_arr is None else t_arr
-    flown = traj.length(0.0, t_e) if t_e > 0.0 else 0.0
-    # |v| >= v·u, so the difference is >= 0 up to rounding
-    out["extra_path_length"] = max(0.0, float(flown - _along(traj, p0, u, t_e)))
-    out["final_cross_track"] = abs(float((traj.position(t_e) - p0) @ n))
-
-    # ---- motion
+    _, vs, acc, ve = window_states(traj, starts, ends)
     s_start, s_end = np.hypot(*vs.T), np.hypot(*ve.T)
     a2 = (acc * acc).sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         tv = np.where(a2 > 0.0, -(vs * acc).sum(axis=1) / a2, 0.0)
-    tv = np.clip(tv, 0.0, T)
+    tv = np.clip(tv, 0.0, ends - starts)
     s_vert = np.hypot(*(vs + acc * tv[:, None]).T)
-    sp_min = np.minimum(np.minimum(s_start, s_end), s_vert)
-    # speed change against the nominal speed at the same times (left limits at window ends)
     nom_s = np.hypot(*nominal.velocity(np.concatenate([starts, starts + tv])).T)
     nom_e = np.hypot(*nominal.velocity(ends).T)  # nominal is smooth: no left/right issue
     k = starts.size
@@ -429,38 +322,19 @@ def plan_metrics(
     tg = _grid(encounter, traj, float(sample_dt))
     dv_grid = np.abs(np.hypot(*traj.velocity(tg).T) - np.hypot(*nominal.velocity(tg).T))
     out["peak_speed_change"] = float(max(dv.max(), dv_grid.max()))
-    out["speed_min"] = float(sp_min.min())
-    out["speed_max"] = float(np.maximum(s_start, s_end).max())
+    out["speed_min"] = ms.speed_min
+    out["speed_max"] = ms.speed_max
 
-    cross = np.abs(vs[:, 0] * acc[:, 1] - vs[:, 1] * acc[:, 0])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rate = np.where(sp_min > 0.0, cross / (sp_min * sp_min), np.where(cross > 0.0, np.inf, 0.0))
-    turn, jump, scale = _jumps(traj, H)
-    polyline = _polyline_rate(traj, H, turn)
-    # a plan may also change the encounter's initial velocity at t = 0 (e.g. a one-shot
-    # resolution): that is a jump too, with no piece before it (no polyline rate)
-    v_init, v_first = encounter.own.v, traj.v[0]
-    s_init, s_first = float(np.hypot(*v_init)), float(np.hypot(*v_first))
-    turn0 = 0.0
-    if s_init > 0.0 and s_first > 0.0:
-        turn0 = abs(
-            float(wrap_pi(math.atan2(v_first[1], v_first[0]) - math.atan2(v_init[1], v_init[0])))
-        )
-    turn = np.concatenate([[turn0], turn])
-    jump = np.concatenate([[float(np.hypot(*(v_first - v_init)))], jump])
-    scale = np.concatenate([[max(1.0, s_init, s_first)], scale])
-    n_turns = int(np.count_nonzero(turn > _TURN_EPS))
-    cont = math.degrees(float(rate.max()))
+    cont = math.degrees(ms.peak_turn_rate)
     out["peak_turn_rate_continuous_deg_s"] = cont
-    out["peak_turn_rate_deg_s"] = "instantaneous" if n_turns else cont
-    out["instantaneous_turns"] = n_turns
-    out["max_heading_jump_deg"] = math.degrees(float(turn.max())) if turn.size else 0.0
-    out["polyline_turn_rate_deg_s"] = polyline
-    out["peak_acceleration"] = float(np.sqrt(a2).max())
-    out["control_effort"] = float((a2 * T).sum())
-    is_jump = jump > _JUMP_RTOL * scale
-    out["velocity_jumps"] = int(np.count_nonzero(is_jump))
-    out["impulse_dv"] = float(jump[is_jump].sum())
+    out["peak_turn_rate_deg_s"] = "instantaneous" if ms.instantaneous_turns else cont
+    out["instantaneous_turns"] = ms.instantaneous_turns
+    out["max_heading_jump_deg"] = math.degrees(ms.max_heading_jump)
+    out["polyline_turn_rate_deg_s"] = math.degrees(ms.polyline_turn_rate)
+    out["peak_acceleration"] = ms.peak_acceleration
+    out["control_effort"] = ms.control_effort
+    out["velocity_jumps"] = ms.velocity_jumps
+    out["impulse_dv"] = ms.impulse_dv
 
     # ---- bounds (from the certificate computed above)
     out["within_limits"] = cert.within_limits

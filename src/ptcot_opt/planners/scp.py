@@ -1,9 +1,10 @@
 r"""``scp-path``: the nlp-path problem by sequential convex programming (cvxpy + Clarabel).
 
 Same decision variables, dynamics, objective and limits as ``nlp-path``
-(``formulations/nlp-path.md``), same frame and units; the written maths of the convexification
-is ``formulations/scp-path.md``. Each SCP iteration solves one second-order cone program, built
-once per grid with cvxpy ``Parameter`` objects (DPP) and re-solved with new parameters:
+(``formulations/nlp-path.md``), same frame and units (:mod:`ptcot_opt.planners.nlp.setup`);
+the written maths of the convexification is ``formulations/scp-path.md``. Each SCP iteration
+solves one second-order cone program, built once per grid with cvxpy ``Parameter`` objects
+(DPP) and re-solved with new parameters through :mod:`ptcot_opt.solvers.cvxpy`:
 
 .. math::
 
@@ -18,16 +19,17 @@ where :math:`\bar n_k` is the unit vector from the intruder to the previous iter
 the turn rate are linearised conservatively around the previous iterate (a half-space in
 velocity that contains the whole step); the bilinear :math:`v\times a` is linearised (its error
 is second order in the trust region). The trust radius :math:`\rho` grows or shrinks with the
-ratio of actual to predicted decrease of the penalised objective. Both turn sides are solved
-from the ``thesis-position`` dog-leg and its mirror image; every plan is certified by
-:func:`~ptcot_opt.certify.verify` with the same sampling-margin loop as the NLPs.
+ratio of actual to predicted decrease of the penalised objective. The starts, the
+sampling-margin rounds and the best certified plan are the one multistart loop
+(:func:`ptcot_opt.planners.multistart.search`), from the warm starts of
+:mod:`ptcot_opt.planners.nlp.starts`; every plan is certified by
+:func:`~ptcot_opt.certify.verify`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -35,52 +37,38 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..certify import Certificate, verify
-from ..exceptions import BackendNotFound, FormulationError
+from ..certify import verify
+from ..geometry import side_name
 from ..kinematics import Trajectory
+from ..measures import measure
 from ..planning import (
-    DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
     Limits,
     NoManoeuvre,
+    Option,
+    Options,
     Plan,
     SolveStats,
     Status,
 )
-from .nlp.planner import (
-    _SIDES,
-    NLPManoeuvre,
-    _mirror,
-    _opt_bool,
-    _opt_float,
-    _opt_int,
-    _opt_time_limit,
-    _PathForm,
-    _Setup,
-    _setup,
-    _speed_refusal,
-    plan_metrics,
-    thesis_warm_start,
-)
+from ..solvers import cvxpy as cvxpy_
+from ..solvers.cvxpy import cvxpy_module
+from .multistart import Round, Search, Start, search
+from .nlp.path import PathForm
+from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, weights
+from .nlp.setup import Setup, Weights, setup, speed_refusal
+from .nlp.starts import mirror, thesis_dogleg
 
-__all__ = ["CLARABEL_STATUS", "SCP_STATUS", "SCPPath"]
+__all__ = ["SCP_STATUS", "SCPPath"]
 
 FloatArray = NDArray[np.float64]
 
-#: cvxpy problem status (Clarabel through cvxpy) -> Status of one *convex subproblem* (its
-#: "optimal" and "infeasible" are true of that subproblem; a plan's status is SCP_STATUS's).
-#: Anything not listed (e.g. Clarabel's time limit, "user_limit") is a solver error.
-CLARABEL_STATUS: Mapping[str, Status] = {
-    "optimal": Status.OPTIMAL,
-    "optimal_inaccurate": Status.FEASIBLE,
-    "infeasible": Status.INFEASIBLE,
-    "infeasible_inaccurate": Status.INFEASIBLE,
-}
-
 #: How an SCP run ended (the plan's ``raw_status``, after "SCP ") -> the plan's status before
 #: certification. SCP is a local method: it never proves anything, so its failures are
-#: ``not-found`` (no certified plan, no proof that none exists), never ``infeasible``.
+#: ``not-found`` (no certified plan, no proof that none exists), never ``infeasible``; one
+#: convex subproblem's status is :data:`ptcot_opt.solvers.cvxpy.CVXPY_STATUS`'s, whose
+#: "optimal" and "infeasible" are true of that subproblem only.
 SCP_STATUS: Mapping[str, Status] = {
     "converged": Status.LOCALLY_OPTIMAL,
     "max_iter": Status.FEASIBLE,  # a slack-free iterate: separated at the samples
@@ -92,84 +80,36 @@ SCP_STATUS: Mapping[str, Status] = {
     "time limit": Status.NOT_FOUND,
 }
 
-_OPTIONS: dict[str, Any] = {
-    "time_limit": DEFAULT_TIME_LIMIT,
-    "n_steps": 150,
-    "w_cross_track": 1.0,
-    "w_peak": 1.0,
-    "w_lag": 0.05,
-    "w_effort": 0.01,
-    "fixed_arrival": False,
-    "sides": "both",
-    "warm_start": True,
-    "sample_margin": None,
-    "max_rounds": 5,
-    "max_iter": 40,
-    "tol": 1e-4,
-    "trust_region": 1.0,
-    "penalty": 1e3,
-}
+_OPTIONS = Options(
+    check=None,
+    **{
+        **PROBLEM_OPTIONS,
+        "n_steps": Option(150, "int", lo=8, hi=2000, doc="steps of the uniform time grid"),
+    },
+    max_iter=Option(40, "int", lo=1, hi=10_000, doc="SCP iterations per start"),
+    tol=Option(1e-4, "float", lo=0.0, lo_open=True, doc="relative objective change that stops"),
+    trust_region=Option(1.0, "float", lo=0.0, lo_open=True, doc="initial trust radius (rU + rT)"),
+    penalty=Option(1e3, "float", lo=0.0, lo_open=True, doc="weight of the separation slack"),
+)
 
 
 @dataclass(frozen=True, slots=True)
-class _SCPOptions:
-    n_steps: int
-    w_cross_track: float
-    w_peak: float
-    w_lag: float
-    w_effort: float
+class _SCPSettings:
+    """The parsed options the iteration reads (a typed view, not a parser)."""
+
+    weights: Weights
     fixed_arrival: bool
-    sides: str
-    warm_start: bool
-    sample_margin: float | None
-    max_rounds: int
     max_iter: int
     tol: float
     trust_region: float
     penalty: float
-    time_limit: float = DEFAULT_TIME_LIMIT
-
-    @classmethod
-    def parse(cls, o: Mapping[str, Any]) -> _SCPOptions:
-        if o["sides"] not in _SIDES:
-            raise FormulationError(
-                f"sides: expected one of {', '.join(_SIDES)}, got {o['sides']!r}"
-            )
-        sm = o["sample_margin"]
-        return cls(
-            n_steps=_opt_int(o, "n_steps", 8, 2000),
-            w_cross_track=_opt_float(o, "w_cross_track"),
-            w_peak=_opt_float(o, "w_peak"),
-            w_lag=_opt_float(o, "w_lag"),
-            w_effort=_opt_float(o, "w_effort"),
-            fixed_arrival=_opt_bool(o, "fixed_arrival"),
-            sides=o["sides"],
-            warm_start=_opt_bool(o, "warm_start"),
-            sample_margin=None if sm is None else _opt_float(o, "sample_margin"),
-            max_rounds=_opt_int(o, "max_rounds", 1, 50),
-            max_iter=_opt_int(o, "max_iter", 1, 10_000),
-            tol=_opt_float(o, "tol", positive=True),
-            trust_region=_opt_float(o, "trust_region", positive=True),
-            penalty=_opt_float(o, "penalty", positive=True),
-            time_limit=_opt_time_limit(o),
-        )
-
-
-def _cvxpy() -> Any:
-    try:
-        import cvxpy
-    except ImportError as exc:  # pragma: no cover - cvxpy is a core dependency
-        raise BackendNotFound("cvxpy: the cvxpy backend is not installed") from exc
-    if "CLARABEL" not in cvxpy.installed_solvers():  # pragma: no cover
-        raise BackendNotFound("clarabel: the Clarabel solver is not installed for cvxpy")
-    return cvxpy
 
 
 class _Subproblem:
     """The convex subproblem for one grid size, with every encounter quantity a Parameter."""
 
     def __init__(self, N: int, heading_cone: bool) -> None:
-        cp = _cvxpy()
+        cp = cvxpy_module()
         t0 = time.perf_counter()
         n1 = N + 1
         self.N = N
@@ -282,17 +222,18 @@ class _Iterate:
     AY: FloatArray
 
 
-def _true_merit(s: _Setup, z: _Iterate, r: float, o: _SCPOptions) -> tuple[float, float]:
+def _true_merit(s: Setup, z: _Iterate, r: float, o: _SCPSettings) -> tuple[float, float]:
     """(objective, penalised merit) of an iterate in the true (non-convex) problem, in the
     NLP's units (the objective in units of rU + rT is ``s.kappa`` times it)."""
     N = s.N
+    w = o.weights
     lag = s.s_nom - z.X[N]
     a_hi = s.limits.a_max * s.L / (s.V * s.V)
     J = (
-        o.w_cross_track * float(np.sum(z.Y[1:] ** 2)) / N
-        + o.w_peak * float(np.abs(z.Y).max()) ** 2
-        + o.w_lag * lag * lag
-        + o.w_effort * float(np.sum(z.AX**2 + z.AY**2)) / (a_hi * a_hi * N) / s.kappa
+        w.w_cross_track * float(np.sum(z.Y[1:] ** 2)) / N
+        + w.w_peak * float(np.abs(z.Y).max()) ** 2
+        + w.w_lag * lag * lag
+        + w.w_effort * float(np.sum(z.AX**2 + z.AY**2)) / (a_hi * a_hi * N) / s.kappa
     )
     d = np.hypot(z.X[1:] - s.qx[1:], z.Y[1:] - s.qy[1:])
     viol = float(np.maximum(0.0, r - d).sum())
@@ -302,147 +243,178 @@ def _true_merit(s: _Setup, z: _Iterate, r: float, o: _SCPOptions) -> tuple[float
 class SCPPath:
     r"""``scp-path``: nlp-path by sequential convex programming (``formulations/scp-path.md``).
 
-    Objective and constraints as :class:`~ptcot_opt.planners.nlp.planner.NLPPath`; per iteration the
+    Objective and constraints as :class:`~ptcot_opt.planners.nlp.NLPPath`; per iteration the
     separation (eq. 3.17 at the samples) is a half-space around the previous iterate with an
     :math:`\ell_1` slack penalty ``penalty``, ``|a| <= a_max`` and ``|v| <= v_max`` are exact
     cones, ``|v| >= v_min`` and the turn rate are linearised, and a trust region (initial
-    ``trust_region`` in units of ``rU + rT``) bounds the position change. Options as nlp-path,
-    with ``max_iter`` the SCP iterations (40) and ``tol`` (1e-4) the relative objective change
-    that stops them, and ``time_limit`` (10 s) one budget for the whole call (polled per
-    iteration, handed to Clarabel). Statuses: :data:`SCP_STATUS` (never ``optimal`` nor
-    ``infeasible`` from the iteration; ``infeasible`` only for a current speed outside the
-    speed bounds, with the proof).
+    ``trust_region`` in units of ``rU + rT``) bounds the position change. Options as nlp-path
+    (declared in :attr:`options`), with ``max_iter`` the SCP iterations (40) and ``tol``
+    (1e-4) the relative objective change that stops them, and ``time_limit`` (10 s) one budget
+    for the whole call (polled per iteration, handed to Clarabel). Statuses:
+    :data:`SCP_STATUS` (never ``optimal`` nor ``infeasible`` from the iteration;
+    ``infeasible`` only for a current speed outside the speed bounds, with the proof).
     """
 
     name = "scp-path"
-    options: Mapping[str, Any] = dict(_OPTIONS)
+    options = _OPTIONS
 
-    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
+    def plan(self, encounter: Encounter, limits: Limits, **o: Any) -> Plan:
         t_begin = time.perf_counter()
-        merged = dict(self.options)
-        unknown = sorted(set(options) - set(merged))
-        if unknown:
-            raise FormulationError(f"{unknown[0]}: unknown option for method {self.name!r}")
-        merged.update(options)
-        o = _SCPOptions.parse(merged)
-        deadline = Deadline(o.time_limit)
+        deadline = Deadline(o["time_limit"])
         deadline.start = t_begin
-        refusal = _speed_refusal(encounter, limits)
+        settings = _SCPSettings(
+            weights=weights(o),
+            fixed_arrival=bool(o["fixed_arrival"]),
+            max_iter=int(o["max_iter"]),
+            tol=float(o["tol"]),
+            trust_region=float(o["trust_region"]),
+            penalty=float(o["penalty"]),
+        )
+        refusal = speed_refusal(encounter, limits)
         if refusal is not None:
             return self._give_up(encounter, limits, Status.INFEASIBLE, refusal, deadline)
         v_hi = limits.speed_bounds(encounter.own.speed)[1]
-        s = _setup(encounter, limits, o.n_steps, v_hi)
-        (heading_rows,) = _PathForm.structure(s)
-        key = (o.n_steps, heading_rows)
+        n_steps = int(o["n_steps"])
+        s = setup(encounter, limits, n_steps, v_hi)
+        (heading_rows,) = PathForm.structure(s)
+        key = (n_steps, heading_rows)
         sub = _CACHE.get(key)
         cached = sub is not None
         if sub is None:
-            sub = _CACHE[key] = _Subproblem(o.n_steps, heading_rows)
+            sub = _CACHE[key] = _Subproblem(n_steps, heading_rows)
         build_time = 0.0 if cached else sub.build_time
         if deadline.expired():
             msg = f"{deadline.message()} while building the subproblem"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
-        dogleg, thesis_side, source = thesis_warm_start(
+        dogleg, thesis_side, source = thesis_dogleg(
             encounter, limits, time_limit=deadline.remaining()
         )
-        starts: list[tuple[str, Trajectory]]
-        if not o.warm_start:
-            starts = [("cold", encounter.nominal())]
+        starts: list[Start] = []
+        if not o["warm_start"]:
+            starts.append(Start("cold", encounter.nominal(), source="nominal"))
             source = "nominal (cold)"
         else:
-            starts = []
-            if o.sides in ("both", "thesis"):
-                starts.append(("thesis", dogleg))
-            if o.sides in ("both", "mirror"):
-                starts.append(("mirror", _mirror(dogleg, encounter)))
-        results = []
-        for label, tr in starts:
-            if deadline.expired():
-                break
-            results.append(self._run(label, tr, s, o, sub, deadline))
-        if not results:
+            if o["sides"] in ("both", "thesis"):
+                starts.append(Start("thesis", dogleg, source=source))
+            if o["sides"] in ("both", "mirror"):
+                starts.append(Start("mirror", mirror(dogleg, encounter), source=source))
+
+        def solve(start: Start, margin: float, prev: Round | None, dl: Deadline) -> Round:
+            z = _initial(s, start.guess) if prev is None else prev.state
+            r = (s.r_base + margin) / s.L
+            z, status, raw, it, st = self._scp(s, settings, sub, z, r, dl)
+            traj = _decode(s, z)
+            J, _ = _true_merit(s, z, r, settings)
+            return Round(
+                status=status,
+                raw_status=raw,
+                trajectory=traj,
+                certificate=verify(traj, s.enc, s.limits),
+                objective=J * s.kappa,  # in units of rU + rT (see nlp.setup.Setup)
+                iterations=it,
+                solve_time=st,
+                timed_out=raw == "time limit",
+                state=z,
+            )
+
+        def grow(margin: float, r: Round) -> float:
+            return margin + 2.0 * max(0.0, -r.certificate.min_clearance) + 1e-4 * s.L
+
+        found = search(
+            starts,
+            solve,
+            deadline,
+            margin=s.chord_margin if o["sample_margin"] is None else float(o["sample_margin"]),
+            grow=grow,
+            max_rounds=int(o["max_rounds"]),
+            prune=False,
+        )
+        if not found.attempts:
             msg = f"{deadline.message()} before the first SCP iteration"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
-        certified = [r for r in results if r["status"].solved and r["cert"].ok]
-        if certified:
-            best = min(certified, key=lambda r: (r["objective"], r["label"] != "thesis"))
-        else:
-            order = {Status.LOCALLY_OPTIMAL: 0, Status.FEASIBLE: 1, Status.NOT_FOUND: 2}
-            best = min(results, key=lambda r: (order.get(r["status"], 3), r["objective"]))
-        metrics = plan_metrics(best["traj"], encounter)
-        side = metrics["side"]
+        return self._plan(
+            encounter, s, found, deadline, thesis_side, source, t_begin, build_time, cached, o
+        )
+
+    def _plan(
+        self,
+        encounter: Encounter,
+        s: Setup,
+        found: Search,
+        deadline: Deadline,
+        thesis_side: int,
+        source: str,
+        t_begin: float,
+        build_time: float,
+        cached: bool,
+        o: Mapping[str, Any],
+    ) -> Plan:
+        best = found.best or found.closest
+        assert best is not None  # at least one attempt (checked by the caller)
+        ok = best.certified
+        ms = measure(best.last.trajectory, encounter)
+        side = ms.side
         summaries = []
-        for r in results:
-            summaries.append(
-                {
-                    "warm_start": r["label"],
-                    "side": plan_metrics(r["traj"], encounter)["side"],
-                    "status": r["status"].value,
-                    "raw_status": r["raw"],
-                    "certified": r["status"].solved and r["cert"].ok,
-                    "objective": r["objective"],
-                    "iterations": r["iterations"],
-                    "solve_time": r["solve_time"],
-                    "rounds": r["rounds"],
-                    "margin": r["margin"],
-                    "min_separation": r["cert"].min_separation,
-                }
-            )
-        ok = bool(certified)
+        for a in found.attempts:
+            a_side = side if a is best else measure(a.last.trajectory, encounter).side
+            summaries.append({**a.summary(), "side": a_side})
         man = NLPManoeuvre(
             kind=self.name,
             side=side,
             thesis_side=thesis_side,
             thesis_side_better=(side in (0, thesis_side)) if ok else None,
-            max_cross_track=metrics["max_cross_track"],
-            arrival_delay=metrics["arrival_delay"],
-            path_length_increase=metrics["path_length_increase"],
-            peak_turn_rate=metrics["peak_turn_rate"],
-            min_speed=metrics["min_speed"],
-            max_speed=metrics["max_speed"],
-            margin=best["margin"],
-            n_steps=o.n_steps,
+            max_cross_track=ms.max_cross_track,
+            arrival_delay=ms.delay,
+            path_length_increase=ms.extra_path_length,
+            peak_turn_rate=ms.turn_rate,
+            min_speed=ms.speed_min,
+            max_speed=ms.speed_max,
+            margin=best.margin,
+            n_steps=s.N,
             dt=s.dt,
             warm_start=source,
             sides=tuple(summaries),
         )
-        cert: Certificate = best["cert"]
-        timed_out = len(results) < len(starts) or any(r["raw"] == "time limit" for r in results)
+        cert = best.last.certificate
+        raw = best.last.raw_status
+        timed_out = found.timed_out
         if ok:
-            status, message = best["status"], f"SCP {best['raw']}: certified"
+            status, message = best.status, f"SCP {raw}: certified"
+            if side:
+                message += f", side {side_name(side)}"
             if status is Status.LOCALLY_OPTIMAL:
                 message += " (a local optimum of the sampled problem)"
             if timed_out:
                 message += f"; {deadline.message()}: not every start was solved"
         elif timed_out:
             status = Status.NOT_FOUND
-            message = f"{deadline.message()}: no certified plan yet (SCP {best['raw']})"
-        elif best["status"].solved:
+            message = f"{deadline.message()}: no certified plan yet (SCP {raw})"
+        elif best.last.claims:
             status = Status.UNCERTIFIED
             message = (
-                f"SCP {best['raw']}, but the exact check found separation lost "
+                f"SCP {raw}, but the exact check found separation lost "
                 f"(min {cert.min_separation:.1f} m < {cert.required_separation:.1f} m)"
             )
-        elif best["status"] is Status.NOT_FOUND:
+        elif best.status is Status.NOT_FOUND:
             status = Status.NOT_FOUND
             message = (
-                f"SCP {best['raw']}: no separated plan found by this local method "
+                f"SCP {raw}: no separated plan found by this local method "
                 "(not a proof that none exists)"
             )
         else:
-            status, message = best["status"], f"SCP {best['raw']}"
+            status, message = best.status, f"SCP {raw}"
         stats = SolveStats(
             build_time=build_time,
-            solve_time=sum(r["solve_time"] for r in results),
+            solve_time=sum(a.solve_time for a in found.attempts),
             total_time=time.perf_counter() - t_begin,
-            iterations=sum(r["iterations"] for r in results),
+            iterations=sum(a.iterations for a in found.attempts),
             backend="cvxpy-clarabel",
-            raw_status=best["raw"],
-            rounds=sum(r["rounds"] for r in results),
+            raw_status=raw,
+            rounds=sum(a.rounds for a in found.attempts),
             extra={
                 "cached_build": cached,
                 "length_unit": s.L,
-                "time_limit": o.time_limit,
+                "time_limit": o["time_limit"],
                 "timed_out": timed_out,
                 "sides": summaries,
             },
@@ -450,10 +422,10 @@ class SCPPath:
         return Plan(
             status=status,
             message=message,
-            trajectory=best["traj"],
-            manoeuvre=man if results else NoManoeuvre(),
+            trajectory=best.last.trajectory,
+            manoeuvre=man,
             certificate=cert,
-            objective=best["objective"],
+            objective=best.objective,
             stats=stats,
             method=self.name,
         )
@@ -472,63 +444,16 @@ class SCPPath:
             method=self.name,
         )
 
-    # ----------------------------------------------------------------- one warm start
-    def _run(
-        self,
-        label: str,
-        warm: Trajectory,
-        s: _Setup,
-        o: _SCPOptions,
-        sub: _Subproblem,
-        deadline: Deadline,
-    ) -> dict[str, Any]:
-        g = _PathForm.guess(s, warm)
-        N = s.N
-        n1 = N + 1
-        z = _Iterate(
-            X=g[:n1], Y=g[n1 : 2 * n1], VX=g[2 * n1 : 3 * n1], VY=g[3 * n1 : 4 * n1],
-            AX=g[4 * n1 : 4 * n1 + N], AY=g[4 * n1 + N : 4 * n1 + 2 * N],
-        )  # fmt: skip
-        margin = s.chord_margin if o.sample_margin is None else o.sample_margin
-        iters, solve_time, rounds = 0, 0.0, 0
-        raw, status = "not run", Status.SOLVER_ERROR
-        while True:
-            rounds += 1
-            r = (s.r_base + margin) / s.L
-            z, status, raw, it, st = self._scp(s, o, sub, z, r, deadline)
-            iters += it
-            solve_time += st
-            traj = _decode(s, z)
-            cert = verify(traj, s.enc, s.limits)
-            if not status.solved or cert.ok:
-                break
-            if rounds >= o.max_rounds or deadline.expired():
-                break
-            margin += 2.0 * (cert.required_separation - cert.min_separation) + 1e-4 * s.L
-        J, _ = _true_merit(s, z, r, o)
-        return {
-            "label": label,
-            "status": status,
-            "raw": raw,
-            "traj": traj,
-            "cert": cert,
-            "objective": J * s.kappa,  # in units of rU + rT (see nlp._Setup)
-            "iterations": iters,
-            "solve_time": solve_time,
-            "rounds": rounds,
-            "margin": margin,
-        }
-
+    # ----------------------------------------------------------------- one start
     def _scp(
         self,
-        s: _Setup,
-        o: _SCPOptions,
+        s: Setup,
+        o: _SCPSettings,
         sub: _Subproblem,
         z: _Iterate,
         r: float,
         deadline: Deadline,
     ) -> tuple[_Iterate, Status, str, int, float]:
-        cp = _cvxpy()
         lim = s.limits
         N = s.N
         P, W = sub.P, sub.W
@@ -547,9 +472,10 @@ class SCPPath:
         P["mask"].value = mask
         P["x_lo"].value = s.s_nom if o.fixed_arrival else -1e6
         P["x_hi"].value = s.s_nom if o.fixed_arrival else 1e6
-        W["w_ct"].value, W["w_pk"].value = o.w_cross_track, o.w_peak
-        W["w_lag"].value, W["lam"].value = o.w_lag, o.penalty
-        W["w_u"].value = o.w_effort / (P["a_hi"].value ** 2) / s.kappa
+        w = o.weights
+        W["w_ct"].value, W["w_pk"].value = w.w_cross_track, w.w_peak
+        W["w_lag"].value, W["lam"].value = w.w_lag, o.penalty
+        W["w_u"].value = w.w_effort / (P["a_hi"].value ** 2) / s.kappa
         rho = o.trust_region
         J, merit = _true_merit(s, z, r, o)
         t_solve = 0.0
@@ -559,20 +485,9 @@ class SCPPath:
                 return z, SCP_STATUS["time limit"], "time limit", it - 1, t_solve
             self._linearise(sub, s, z, r, v_lo / s.V, om)
             P["rho"].value = rho
-            t0 = time.perf_counter()
-            try:
-                with warnings.catch_warnings():  # "inaccurate" is mapped to a status below
-                    warnings.simplefilter("ignore", UserWarning)
-                    sub.problem.solve(
-                        solver=cp.CLARABEL,
-                        warm_start=False,
-                        time_limit=max(deadline.remaining(), 1e-3),
-                    )
-                sp_status = str(sub.problem.status)
-            except cp.error.SolverError as exc:
-                sp_status = f"solver error: {exc}"
-            t_solve += time.perf_counter() - t0
-            mapped = CLARABEL_STATUS.get(sp_status, Status.SOLVER_ERROR)
+            res = cvxpy_.solve(sub.problem, time_limit=deadline.remaining())
+            t_solve += res.solve_time
+            sp_status, mapped = res.raw_status, res.status
             if mapped not in (Status.OPTIMAL, Status.FEASIBLE) and deadline.expired():
                 return z, SCP_STATUS["time limit"], "time limit", it, t_solve
             if mapped is Status.INFEASIBLE:
@@ -585,7 +500,7 @@ class SCPPath:
                 return z, Status.SOLVER_ERROR, f"subproblem {sp_status}", it, t_solve
             X, Y, VX, VY, AX, AY, _, _ = (np.asarray(v.value, dtype=float) for v in sub.vars)
             cand = _Iterate(X, Y, VX, VY, AX, AY)
-            predicted = merit - float(sub.problem.value)
+            predicted = merit - res.value
             J_new, merit_new = _true_merit(s, cand, r, o)
             actual = merit - merit_new
             ratio = actual / predicted if predicted > 1e-12 else 1.0
@@ -616,7 +531,7 @@ class SCPPath:
 
     @staticmethod
     def _linearise(
-        sub: _Subproblem, s: _Setup, z: _Iterate, r: float, vmin: float, om: float | None
+        sub: _Subproblem, s: Setup, z: _Iterate, r: float, vmin: float, om: float | None
     ) -> None:
         P = sub.P
         dx, dy = z.X[1:] - s.qx[1:], z.Y[1:] - s.qy[1:]
@@ -649,6 +564,17 @@ class SCPPath:
             P["t0c"].value, P["t1c"].value = om * w0 * w0, om * w1 * w1
 
 
-def _decode(s: _Setup, z: _Iterate) -> Trajectory:
+def _initial(s: Setup, warm: Trajectory) -> _Iterate:
+    """The first iterate: ``warm`` resampled as nlp-path's natural vector."""
+    g = PathForm.guess(s, warm)
+    N = s.N
+    n1 = N + 1
+    return _Iterate(
+        X=g[:n1], Y=g[n1 : 2 * n1], VX=g[2 * n1 : 3 * n1], VY=g[3 * n1 : 4 * n1],
+        AX=g[4 * n1 : 4 * n1 + N], AY=g[4 * n1 + N : 4 * n1 + 2 * N],
+    )  # fmt: skip
+
+
+def _decode(s: Setup, z: _Iterate) -> Trajectory:
     acc = s.world_vec(z.AX, z.AY, s.V * s.V / s.L)
     return Trajectory.from_controls(s.enc.own.p, s.enc.own.v, s.times, acc, name=s.enc.own.name)

@@ -1,5 +1,9 @@
-"""nlp-heading and nlp-path (formulations/nlp-heading.md, formulations/nlp-path.md)."""
+"""nlp-heading and nlp-path (formulations/nlp-heading.md, formulations/nlp-path.md).
 
-from .planner import NLPHeading, NLPPath
+:mod:`.setup` (grid, frame, units, window), :mod:`.heading` and :mod:`.path` (the two
+stage-wise formulations), :mod:`.starts` (warm starts) and :mod:`.planner` (the planners).
+"""
 
-__all__ = ["NLPHeading", "NLPPath"]
+from .planner import NLPHeading, NLPManoeuvre, NLPPath
+
+__all__ = ["NLPHeading", "NLPManoeuvre", "NLPPath"]

@@ -1,0 +1,155 @@
+"""nlp-heading's NLP in stage-wise form (``formulations/nlp-heading.md``): constant speed,
+piecewise-constant headings, exact polyline dynamics."""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from ...kinematics import Trajectory
+from .setup import FloatArray, Layout, Setup, Weights, stages
+
+__all__ = ["HeadingForm"]
+
+INF = np.inf
+
+
+class HeadingForm:
+    """nlp-heading, stage-wise: state (X, Y, Q, E), control ψ; p = [dt, r, w_ct, w_pk, w_lag,
+    w_u, ω_ref, qx, qy].
+
+    ``Q_k`` is the previous step's heading (``Q_0 = 0``, ``Q_{k+1} = ψ_k``), so that the turn
+    row ``ψ_k - Q_k`` is local to a stage, and ``E_k`` (``E_{k+1} = E_k``) carries the peak
+    cross-track epigraph variable through the stages. Kind-major vector:
+    ``[ψ (N), X, Y, Q, E (N+1 each)]``; the "natural" vector (warm starts, decoding) is
+    ``[ψ (N), X (N+1), Y (N+1), E]``.
+    """
+
+    mode = "heading"
+    n_head = 7
+
+    @staticmethod
+    def structure(s: Setup) -> tuple[()]:
+        return ()
+
+    @staticmethod
+    @cache
+    def layout(N: int) -> Layout:
+        n1 = stages(0, N + 1)
+        u = stages(0, N)
+        p1 = stages(1, N + 1)
+        xb = [(u, 4), (n1, 0), (n1, 1), (n1, 2), (n1, 3)]
+        gb = [(u, 0, True), (u, 1, True), (u, 2, True), (u, 3, True), (u, 4, False)]
+        gb += [(p1, 5, False), (p1, 6, False), (p1, 7, False)]
+        return Layout.of(xb, gb)
+
+    @staticmethod
+    def make(N: int) -> tuple[Any, ...]:
+        import casadi as ca
+
+        psi = ca.SX.sym("psi", N)
+        X = ca.SX.sym("X", N + 1)
+        Y = ca.SX.sym("Y", N + 1)
+        Q = ca.SX.sym("Q", N + 1)  # previous heading
+        E = ca.SX.sym("E", N + 1)  # peak cross-track (epigraph variable), one copy per stage
+        nh = HeadingForm.n_head
+        P = ca.SX.sym("p", nh + 2 * (N + 1))
+        dt, r, w_ct, w_pk, w_lag, w_u, w_ref = (P[i] for i in range(nh))
+        qx = P[nh : nh + N + 1]
+        qy = P[nh + N + 1 :]
+        dpsi = psi - Q[:-1]
+        sep = (X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r
+        lag = N * dt - X[N]
+        f = (
+            w_ct * ca.sumsqr(Y[1:]) / N
+            + w_pk * E[0] * E[0]
+            + w_lag * lag * lag
+            + w_u * ca.sumsqr(dpsi / (w_ref * dt)) / N
+        )
+        g = ca.vertcat(
+            X[1:] - X[:-1] - dt * ca.cos(psi),
+            Y[1:] - Y[:-1] - dt * ca.sin(psi),
+            Q[1:] - psi,
+            E[1:] - E[:-1],
+            dpsi,
+            sep,
+            E[1:] - Y[1:],
+            E[1:] + Y[1:],
+        )
+        lay = HeadingForm.layout(N)
+        w = ca.vertcat(psi, X, Y, Q, E)
+        return w[lay.px.tolist()], P, f, g[lay.pg.tolist()], lay.equality.tolist()
+
+    @staticmethod
+    def params(s: Setup, r: float, w: Weights) -> FloatArray:
+        lim = s.limits
+        w_ref = (lim.turn_rate_max if lim.turn_rate_max is not None else math.radians(3.0)) * (
+            s.L / s.V
+        )
+        head = [s.dth, r / s.L, w.w_cross_track, w.w_peak, w.w_lag, w.w_effort / s.kappa, w_ref]
+        return np.concatenate([head, s.qx, s.qy])
+
+    @staticmethod
+    def bounds(s: Setup, fixed_arrival: bool = False) -> tuple[FloatArray, ...]:
+        N, lim = s.N, s.limits
+        n1 = N + 1
+        psi_max = lim.max_heading_change
+        lbx = np.concatenate([np.full(N, -psi_max), np.full(4 * n1, -INF)])
+        ubx = np.concatenate([np.full(N, psi_max), np.full(4 * n1, INF)])
+        lbx[: s.k_start] = ubx[: s.k_start] = 0.0  # no manoeuvre before the reaction time
+        lbx[N - 1] = ubx[N - 1] = 0.0  # nominal heading on the last step
+        iX, iY, iQ, iE = N, N + n1, N + 2 * n1, N + 3 * n1
+        for i in (iX, iY, iQ, iY + N):  # start at the origin on the nominal heading; y_N = 0
+            lbx[i] = ubx[i] = 0.0
+        lbx[iE] = 0.0
+        step = INF if lim.turn_rate_max is None else lim.turn_rate_max * s.dt
+        lbg = np.concatenate([np.zeros(4 * N), np.full(N, -step), np.zeros(3 * N)])
+        ubg = np.concatenate([np.zeros(4 * N), np.full(N, step), np.full(3 * N, INF)])
+        lay = HeadingForm.layout(N)
+        return lay.to_stages(lbx), lay.to_stages(ubx), lbg[lay.pg], ubg[lay.pg]
+
+    @staticmethod
+    def guess(s: Setup, traj: Trajectory) -> FloatArray:
+        """The natural vector ``[ψ, X, Y, E]`` that flies ``traj``'s headings at constant speed."""
+        t = s.times
+        X, Y = s.local(traj.position(t))
+        psi = np.arctan2(np.diff(Y), np.diff(X))
+        psi = np.clip(psi, -s.limits.max_heading_change, s.limits.max_heading_change)
+        psi[: s.k_start] = 0.0
+        psi[-1] = 0.0
+        dth = s.dth
+        Xi = np.concatenate([[0.0], np.cumsum(dth * np.cos(psi))])
+        Yi = np.concatenate([[0.0], np.cumsum(dth * np.sin(psi))])
+        return np.concatenate([psi, Xi, Yi, [np.abs(Yi).max()]])
+
+    @staticmethod
+    def stagewise(s: Setup, nat: FloatArray) -> FloatArray:
+        N = s.N
+        psi, rest, E = nat[:N], nat[N:-1], nat[-1]
+        Q = np.concatenate([[0.0], psi])
+        kind = np.concatenate([psi, rest, Q, np.full(N + 1, E)])
+        return HeadingForm.layout(N).to_stages(kind)
+
+    @staticmethod
+    def natural(s: Setup, w: FloatArray) -> FloatArray:
+        N = s.N
+        kind = HeadingForm.layout(N).to_kinds(w)
+        return np.concatenate([kind[: N + 2 * (N + 1)], [kind[N + 3 * (N + 1)]]])
+
+    @staticmethod
+    def decode(s: Setup, w: FloatArray) -> Trajectory:
+        psi = HeadingForm.natural(s, w)[: s.N]
+        vx, vy = np.cos(psi), np.sin(psi)
+        v = s.world_vec(vx, vy, s.V)
+        t = s.times
+        steps = v * s.dt
+        p = s.enc.own.p + np.vstack([np.zeros(2), np.cumsum(steps, axis=0)[:-1]])
+        return Trajectory(t=t, p=p, v=v, a=np.zeros_like(v), name=s.enc.own.name)
+
+    @staticmethod
+    def peak_turn_rate(s: Setup, w: FloatArray) -> float:
+        psi = HeadingForm.natural(s, w)[: s.N]
+        return float(np.abs(np.diff(np.concatenate([[0.0], psi]))).max() / s.dt)

@@ -1,0 +1,203 @@
+"""nlp-path's NLP in stage-wise form (``formulations/nlp-path.md``): a point mass with
+piecewise-constant acceleration vectors, exact dynamics, every bound for every instant."""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from ...kinematics import Trajectory
+from .setup import FloatArray, Layout, Setup, Weights, stages
+
+__all__ = ["POLY_ANGLES", "POLY_FACE", "PathForm"]
+
+INF = np.inf
+# nlp-path bounds |a| <= a_max by the inscribed regular 12-gon (facets at a_max cos(pi/12),
+# 3.4 % conservative at worst): the box |ax|, |ay| <= a_face plus four more facet directions.
+# Linear rows keep IPOPT fast (a quadratic |a|² row made it take ten times the iterations).
+POLY_FACE = math.cos(math.pi / 12.0)
+POLY_ANGLES = tuple(k * math.pi / 6.0 for k in (1, 2, 4, 5))
+SMOOTH = 1e-2  # soft-min width (nondimensional v·a) in the nlp-path speed lower bound S_k
+
+
+class PathForm:
+    """nlp-path, stage-wise: state (X, Y, VX, VY, E), control (AX, AY);
+    p = [dt, r, w_ct, w_pk, w_lag, w_u, a_max, ω, cos Ψ, s_nom, qx, qy].
+
+    Kind-major vector ``[X, Y, VX, VY (N+1 each), AX, AY (N each), E (N+1)]``; the natural
+    vector (warm starts, decoding, and ``scp-path``'s guess) has one ``E`` at the end. Rows
+    (kind-major): dynamics (5N: the four of the point mass and ``E_{k+1} = E_k``), |a| polygon
+    (4N), |v_k|² <= v_max² (N), the speed lower bound S_k >= v_min² (N), turn rate
+    (ω S_k)² - (v_k × a_k)² >= 0 (N), [heading (N) when Ψ < 90°], lag (1), separation (N),
+    peak cross-track epigraph (2N).
+    """
+
+    mode = "path"
+    n_head = 10
+
+    @staticmethod
+    @cache
+    def layout(N: int, heading_rows: bool) -> Layout:
+        n1 = stages(0, N + 1)
+        u = stages(0, N)
+        p1 = stages(1, N + 1)
+        xb = [(n1, 0), (n1, 1), (n1, 2), (n1, 3), (u, 5), (u, 6), (n1, 4)]
+        gb = [(u, j, True) for j in range(5)]
+        gb += [(u, 5 + j, False) for j in range(len(POLY_ANGLES))]
+        gb += [(p1, 9, False), (u, 10, False), (u, 11, False)]
+        if heading_rows:
+            gb.append((p1, 12, False))
+        gb += [(stages(N, N + 1), 13, False), (p1, 14, False), (p1, 15, False), (p1, 16, False)]
+        return Layout.of(xb, gb)
+
+    @staticmethod
+    def make(N: int, heading_rows: bool) -> tuple[Any, ...]:
+        import casadi as ca
+
+        X, Y, VX, VY = (ca.SX.sym(n, N + 1) for n in ("X", "Y", "VX", "VY"))
+        AX, AY = ca.SX.sym("AX", N), ca.SX.sym("AY", N)
+        E = ca.SX.sym("E", N + 1)  # peak cross-track (epigraph variable), one copy per stage
+        nh = PathForm.n_head
+        P = ca.SX.sym("p", nh + 2 * (N + 1))
+        dt, r, w_ct, w_pk, w_lag, w_u, amax, om, cpsi, s_nom = (P[i] for i in range(nh))
+        qx = P[nh : nh + N + 1]
+        qy = P[nh + N + 1 :]
+        v0x, v0y = VX[:-1], VY[:-1]
+        dyn = ca.vertcat(
+            X[1:] - X[:-1] - dt * v0x - 0.5 * dt * dt * AX,
+            Y[1:] - Y[:-1] - dt * v0y - 0.5 * dt * dt * AY,
+            VX[1:] - v0x - dt * AX,
+            VY[1:] - v0y - dt * AY,
+            E[1:] - E[:-1],
+        )
+        # |a| <= a_max by the inscribed 12-gon: the box bounds plus four facet directions
+        poly = ca.vertcat(*[math.cos(th) * AX + math.sin(th) * AY for th in POLY_ANGLES])
+        sp2 = VX * VX + VY * VY
+        # |v(τ)|² on step k is >= |v_k|² + 2τ v_k·a_k (convexity), so >= |v_k|² + 2Δt min(0, z)
+        # with z = v_k·a_k; S_k is a smooth lower bound of that (soft-min width SMOOTH).
+        z = v0x * AX + v0y * AY
+        S = sp2[:-1] + dt * (z - ca.sqrt(z * z + SMOOTH * SMOOTH))
+        cross = v0x * AY - v0y * AX  # v × a, constant on a step
+        turn = (om * S) ** 2 - cross * cross
+        rows = [dyn, poly, sp2[1:], S, turn]
+        if heading_rows:
+            rows.append(VX[1:] - cpsi * ca.sqrt(sp2[1:]))
+        lag = s_nom - X[N]
+        sep = (X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r
+        rows += [lag, sep, E[1:] - Y[1:], E[1:] + Y[1:]]
+        f = (
+            w_ct * ca.sumsqr(Y[1:]) / N
+            + w_pk * E[0] * E[0]
+            + w_lag * lag * lag
+            + w_u * ca.sumsqr(ca.vertcat(AX, AY)) / (amax * amax * N)
+        )
+        lay = PathForm.layout(N, heading_rows)
+        w = ca.vertcat(X, Y, VX, VY, AX, AY, E)
+        g = ca.vertcat(*rows)
+        return w[lay.px.tolist()], P, f, g[lay.pg.tolist()], lay.equality.tolist()
+
+    @staticmethod
+    def structure(s: Setup) -> tuple[bool]:
+        return (s.limits.max_heading_change < 0.5 * math.pi,)
+
+    @staticmethod
+    def params(s: Setup, r: float, w: Weights) -> FloatArray:
+        lim = s.limits
+        acc_unit = s.V * s.V / s.L
+        om = 0.0 if lim.turn_rate_max is None else lim.turn_rate_max * s.L / s.V
+        head = [
+            s.dth,
+            r / s.L,
+            w.w_cross_track,
+            w.w_peak,
+            w.w_lag,
+            w.w_effort / s.kappa,
+            lim.a_max / acc_unit,
+            om,
+            math.cos(lim.max_heading_change),
+            s.s_nom,
+        ]
+        return np.concatenate([head, s.qx, s.qy])
+
+    @staticmethod
+    def bounds(s: Setup, fixed_arrival: bool = False) -> tuple[FloatArray, ...]:
+        N, lim = s.N, s.limits
+        n1 = N + 1
+        lbx = np.full(5 * n1 + 2 * N, -INF)
+        ubx = np.full(5 * n1 + 2 * N, INF)
+        iX, iY, iVX, iVY, iAX, iAY = 0, n1, 2 * n1, 3 * n1, 4 * n1, 4 * n1 + N
+        iE = 4 * n1 + 2 * N
+        lbx[iE] = 0.0
+        v_lo, v_hi = lim.speed_bounds(s.V)
+        lo2, hi2 = (v_lo / s.V) ** 2, (v_hi / s.V) ** 2
+        (heading_rows,) = PathForm.structure(s)
+        if not heading_rows:  # Ψ >= 90°: vx >= v_min cos Ψ suffices (exact at 90°: vx >= 0)
+            lbx[iVX : iVX + n1] = (v_lo / s.V) * math.cos(lim.max_heading_change)
+        fixed = {iX: 0.0, iY: 0.0, iVX: 1.0, iVY: 0.0, iY + N: 0.0, iVX + N: 1.0, iVY + N: 0.0}
+        for i, val in fixed.items():
+            lbx[i] = ubx[i] = val
+        acc_unit = s.V * s.V / s.L
+        a_face = lim.a_max / acc_unit * POLY_FACE
+        lbx[iAX : iAY + N] = -a_face
+        ubx[iAX : iAY + N] = a_face
+        lbx[iAX : iAX + s.k_start] = ubx[iAX : iAX + s.k_start] = 0.0
+        lbx[iAY : iAY + s.k_start] = ubx[iAY : iAY + s.k_start] = 0.0
+        turn_lo = -INF if lim.turn_rate_max is None else 0.0
+        lag_lo, lag_hi = (0.0, 0.0) if fixed_arrival else (-INF, INF)
+        npoly = len(POLY_ANGLES) * N
+        lo = [np.zeros(5 * N), np.full(npoly, -a_face), np.full(N, -INF), np.full(N, lo2)]
+        hi = [np.zeros(5 * N), np.full(npoly, a_face), np.full(N, hi2), np.full(N, INF)]
+        lo.append(np.full(N, turn_lo))
+        hi.append(np.full(N, INF))
+        if heading_rows:
+            lo.append(np.zeros(N))
+            hi.append(np.full(N, INF))
+        lo += [np.array([lag_lo]), np.zeros(3 * N)]
+        hi += [np.array([lag_hi]), np.full(3 * N, INF)]
+        lay = PathForm.layout(N, heading_rows)
+        lbg, ubg = np.concatenate(lo), np.concatenate(hi)
+        return lay.to_stages(lbx), lay.to_stages(ubx), lbg[lay.pg], ubg[lay.pg]
+
+    @staticmethod
+    def guess(s: Setup, traj: Trajectory) -> FloatArray:
+        """The natural vector ``[X, Y, VX, VY, AX, AY, E]`` resampled from ``traj``."""
+        t = s.times
+        X, Y = s.local(traj.position(t))
+        VX, VY = s.vec_local(traj.velocity(t), s.V)
+        VX[0], VY[0] = 1.0, 0.0
+        VX[-1], VY[-1] = 1.0, 0.0
+        acc_unit = s.V * s.V / s.L
+        AX, AY = np.diff(VX) / s.dth, np.diff(VY) / s.dth
+        amax = s.limits.a_max / acc_unit * POLY_FACE
+        mag = np.hypot(AX, AY)
+        scale = np.where(mag > amax, amax / np.maximum(mag, 1e-300), 1.0)
+        AX, AY = AX * scale, AY * scale
+        AX[: s.k_start] = AY[: s.k_start] = 0.0
+        return np.concatenate([X, Y, VX, VY, AX, AY, [np.abs(Y).max()]])
+
+    @staticmethod
+    def stagewise(s: Setup, nat: FloatArray) -> FloatArray:
+        kind = np.concatenate([nat[:-1], np.full(s.N + 1, nat[-1])])
+        return PathForm.layout(s.N, *PathForm.structure(s)).to_stages(kind)
+
+    @staticmethod
+    def natural(s: Setup, w: FloatArray) -> FloatArray:
+        N = s.N
+        kind = PathForm.layout(N, *PathForm.structure(s)).to_kinds(w)
+        return kind[: 4 * (N + 1) + 2 * N + 1]
+
+    @staticmethod
+    def decode(s: Setup, w: FloatArray) -> Trajectory:
+        N = s.N
+        n1 = N + 1
+        x = PathForm.natural(s, w)
+        AX, AY = x[4 * n1 : 4 * n1 + N], x[4 * n1 + N : 4 * n1 + 2 * N]
+        acc = s.world_vec(AX, AY, s.V * s.V / s.L)
+        return Trajectory.from_controls(s.enc.own.p, s.enc.own.v, s.times, acc, name=s.enc.own.name)
+
+    @staticmethod
+    def peak_turn_rate(s: Setup, w: FloatArray) -> float:
+        return math.nan  # computed exactly from the trajectory (measures.measure)
