@@ -36,6 +36,7 @@ point (``situation.goal_point``) and ``s_G = (G - p0)·u``:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -46,7 +47,7 @@ from .geometry import nominal_frame, wrap_pi
 from .kinematics import Trajectory
 from .situation import Situation
 
-__all__ = ["Measures", "first_crossing", "measure", "window_states"]
+__all__ = ["Measures", "cross_track", "first_crossing", "measure", "path_length", "window_states"]
 
 FloatArray = NDArray[np.float64]
 
@@ -110,19 +111,45 @@ def first_crossing(
     s0 = (ps - origin) @ u
     if s0[0] >= level:
         return 0.0
-    b, c2 = vs @ u, 0.5 * (a @ u)
-    for k in range(starts.size):
-        T = float(ends[k] - starts[k])
-        # s0 + b τ + c2 τ² = level: smallest root in [0, T]
-        roots = np.roots([c2[k], b[k], s0[k] - level]) if c2[k] != 0.0 else None
-        if roots is None:
-            taus = [(level - s0[k]) / b[k]] if b[k] != 0.0 else []
-        else:
-            taus = [r.real for r in roots if abs(r.imag) <= 1e-12 * (1.0 + abs(r.real))]
-        ok = sorted(x for x in taus if -1e-12 <= x <= T * (1.0 + 1e-12))
-        if ok:
-            return float(starts[k] + max(0.0, ok[0]))
-    return None
+    # per window: the smallest root in [0, T] of s0 + b τ + c2 τ² = level (vectorised)
+    b, c2, c = vs @ u, 0.5 * (a @ u), s0 - level
+    T = ends - starts
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lin = np.where(b != 0.0, -c / b, np.nan)
+        disc = b * b - 4.0 * c2 * c
+        sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+        q = -0.5 * (b + np.where(b >= 0.0, sq, -sq))
+        r1 = np.where(q != 0.0, q / c2, np.nan)
+        r2 = np.where(q != 0.0, c / q, np.where(disc == 0.0, -b / (2.0 * c2), np.nan))
+    quad = c2 != 0.0
+    roots = np.stack([np.where(quad, r1, lin), np.where(quad, r2, np.nan)])
+    ok = (roots >= -1e-12) & (roots <= T * (1.0 + 1e-12))
+    first = np.where(ok, roots, np.inf).min(axis=0)
+    hit = np.flatnonzero(np.isfinite(first))
+    if hit.size == 0:
+        return None
+    k = int(hit[0])
+    return float(starts[k] + max(0.0, float(first[k])))
+
+
+@functools.cache
+def _gauss(n: int) -> tuple[FloatArray, FloatArray]:
+    return np.polynomial.legendre.leggauss(n)  # type: ignore[no-any-return]
+
+
+def path_length(traj: Trajectory, t1: float, n: int = 64) -> float:
+    """Length flown on ``[0, t1]`` (m): ``n``-point Gauss-Legendre per piece (exact for straight
+    pieces; as :meth:`~ptcot_opt.kinematics.Trajectory.length`, vectorised)."""
+    if t1 <= 0.0:
+        return 0.0
+    edges = traj.windows(t1)
+    starts, ends = edges[:-1], edges[1:]
+    _, vs, a, _ = window_states(traj, starts, ends)
+    x, w = _gauss(n)
+    h = ends - starts
+    tau = 0.5 * h[:, None] * (x[None, :] + 1.0)
+    vq = vs[:, None, :] + a[:, None, :] * tau[:, :, None]
+    return float((0.5 * h * (np.hypot(vq[..., 0], vq[..., 1]) @ w)).sum())
 
 
 def _jumps(traj: Trajectory, horizon: float) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -159,6 +186,32 @@ def _polyline_rate(traj: Trajectory, horizon: float, turn: FloatArray) -> float:
     return float(np.max(turn / (0.5 * (before + after))))
 
 
+def _cross_track(
+    ps: FloatArray, vs: FloatArray, acc: FloatArray, T: FloatArray, p0: FloatArray, n: FloatArray
+) -> tuple[float, int]:
+    """Exact ``max |c(t)|`` over the windows (a parabola each) and the sign where it is."""
+    c0, c1, c2 = (ps - p0) @ n, vs @ n, 0.5 * (acc @ n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = np.where(c2 != 0.0, -c1 / (2.0 * c2), 0.0)
+    tau = np.clip(tau, 0.0, T)
+    cs = np.concatenate([c0, c0 + c1 * T + c2 * T * T, c0 + c1 * tau + c2 * tau * tau])
+    k = int(np.argmax(np.abs(cs)))
+    max_ct = float(abs(cs[k]))
+    return max_ct, 0 if max_ct < _SIDE_MIN else int(np.sign(cs[k]))
+
+
+def cross_track(
+    traj: Trajectory, situation: Situation, horizon: float | None = None
+) -> tuple[float, int]:
+    """``(max_cross_track, side)`` of :func:`measure` alone (cheaper)."""
+    H = situation.horizon if horizon is None else float(horizon)
+    p0, _, n = nominal_frame(situation.own.p, situation.own.v)
+    edges = traj.windows(H)
+    starts, ends = edges[:-1], edges[1:]
+    ps, vs, acc, _ = window_states(traj, starts, ends)
+    return _cross_track(ps, vs, acc, ends - starts, p0, n)
+
+
 def measure(traj: Trajectory, situation: Situation, horizon: float | None = None) -> Measures:
     """The measures of ``traj`` flown in ``situation`` on ``[0, horizon]`` (default: the
     situation's horizon); definitions in the module docstring.
@@ -177,15 +230,7 @@ def measure(traj: Trajectory, situation: Situation, horizon: float | None = None
     ps, vs, acc, ve = window_states(traj, starts, ends)
     T = ends - starts
 
-    # ---- cross-track: exact per piece (a parabola), and its side
-    c0, c1, c2 = (ps - p0) @ n, vs @ n, 0.5 * (acc @ n)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tau = np.where(c2 != 0.0, -c1 / (2.0 * c2), 0.0)
-    tau = np.clip(tau, 0.0, T)
-    cs = np.concatenate([c0, c0 + c1 * T + c2 * T * T, c0 + c1 * tau + c2 * tau * tau])
-    k = int(np.argmax(np.abs(cs)))
-    max_ct = float(abs(cs[k]))
-    side = 0 if max_ct < _SIDE_MIN else int(np.sign(cs[k]))
+    max_ct, side = _cross_track(ps, vs, acc, T, p0, n)
 
     # ---- arrival abeam the goal, delay, extra length
     s_goal = float((situation.goal_point - p0) @ u)
@@ -198,7 +243,7 @@ def measure(traj: Trajectory, situation: Situation, horizon: float | None = None
         lag = float((nominal.position(H) - p0) @ u) - float((traj.position(H) - p0) @ u)
         delay, delay_at = lag / situation.v_nom, "horizon"
     t_e = H if t_arr is None else t_arr
-    flown = traj.length(0.0, t_e) if t_e > 0.0 else 0.0
+    flown = path_length(traj, t_e)
     along_e = float((traj.position(t_e) - p0) @ u)
     # |v| >= v·u, so the difference is >= 0 up to rounding
     extra = max(0.0, float(flown - along_e))

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from ..certify import verify
 from ..geometry import side_name
 from ..kinematics import Trajectory
-from ..measures import measure
+from ..measures import cross_track, measure
 from ..planning import (
     Deadline,
     Encounter,
@@ -356,7 +356,7 @@ class SCPPath:
         side = ms.side
         summaries = []
         for a in found.attempts:
-            a_side = side if a is best else measure(a.last.trajectory, encounter).side
+            a_side = side if a is best else cross_track(a.last.trajectory, encounter)[1]
             summaries.append({**a.summary(), "side": a_side})
         man = NLPManoeuvre(
             kind=self.name,

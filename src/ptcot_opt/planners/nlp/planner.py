@@ -41,7 +41,7 @@ from ...certify import verify
 from ...exceptions import FormulationError
 from ...geometry import side_name
 from ...kinematics import Trajectory
-from ...measures import measure
+from ...measures import cross_track, measure
 from ...planning import (
     Deadline,
     Encounter,
@@ -370,7 +370,7 @@ class _NLPBase:
         side = ms.side
         sides = []
         for a in found.attempts:
-            a_side = side if a is best else measure(a.last.trajectory, encounter).side
+            a_side = side if a is best else cross_track(a.last.trajectory, encounter)[1]
             sides.append({**a.summary(), "side": a_side})
         peak = self.form.peak_turn_rate(s, best.last.state)
         if not math.isfinite(peak) or self.form.mode == "path":
