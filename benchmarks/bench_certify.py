@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 from typing import Any
@@ -96,7 +97,9 @@ def main(argv: list[str] | None = None) -> int:
     print("|---|---|---|---|---|---|")
     print("\n".join(rows))
     m = out["machine"]
-    print(f"\nmachine: {m.get('cpu', '?')}, {m.get('cores', '?')} cores, load {m.get('load', '?')}")
+    load = os.getloadavg()[0]
+    out["load_average_1min"] = load
+    print(f"\nmachine: {m.get('cpu', '?')}, {m.get('cores', '?')} cores, load average {load:.1f}")
     if args.out:
         with open(args.out, "w") as fh:
             json.dump(out, fh, indent=1, default=str)
