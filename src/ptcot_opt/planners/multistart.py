@@ -14,11 +14,15 @@ nlp-heading, nlp-path, scp-path and qp-speed's passing orders all do the same th
 
 The planner supplies ``solve(start, margin, previous, deadline) -> Round``; this module owns
 the loops and the records (``Attempt.summary()``, which planners put in
-``plan.manoeuvre.sides`` and ``plan.stats.extra``).
+``plan.manoeuvre.sides`` and ``plan.stats.extra``). With ``branch``, an attempt may open new
+starts (its children), and the loop is a best-first branch and bound (qp-speed's passing
+orders). A round may carry no certificate (nothing to certify, or bounded out before its
+certificate was worth computing): it is never certified, and it ends the start's rounds.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -163,20 +167,29 @@ def search(
     grow: Callable[[float, Round], float] | None = None,
     max_rounds: int = 1,
     prune: bool = True,
+    branch: Callable[[Attempt], Sequence[Start]] | None = None,
 ) -> Search:
     """Solve from every start (in increasing bound) and keep every attempt.
 
     For each start, ``solve(start, margin, previous_round, deadline)`` runs with the start's
     initial ``margin``; while the solver claims a solution that the exact certificate rejects
-    (a round without a certificate ends the rounds),
-    the margin becomes ``grow(margin, round)`` and the start is solved again from its previous
-    round, up to ``max_rounds`` rounds in all. A start is pruned when its bound is not below the
-    best certified objective so far (``prune``), and left untried once the deadline passes.
+    (a round without a certificate ends the rounds), the margin becomes ``grow(margin,
+    round)`` and the start is solved again from its previous round, up to ``max_rounds``
+    rounds in all. A start is pruned when its bound is not below the best certified objective
+    so far (``prune``), and left untried once the deadline passes.
+
+    ``branch`` makes the search a best-first branch and bound: after each attempt,
+    ``branch(attempt)`` returns the starts that it opens (its children, whose bounds should be
+    no smaller than the attempt's own); they join the queue of starts, which is always taken in
+    increasing bound (ties: first come, first served), and are pruned, tried or left untried
+    like the others.
     """
     out = Search()
-    order = sorted(range(len(starts)), key=lambda i: (starts[i].bound, i))
-    for i in order:
-        st = starts[i]
+    queue = [(st.bound, i, st) for i, st in enumerate(starts)]
+    heapq.heapify(queue)
+    seq = len(queue)
+    while queue:
+        _, _, st = heapq.heappop(queue)
         best = out.best
         if prune and best is not None and st.bound >= best.objective:
             out.pruned.append(st)
@@ -201,5 +214,10 @@ def search(
             m = grow(m, r)
         rejected = r.claims and r.certificate is not None and not r.certificate.ok
         timed_out = r.timed_out or (rejected and deadline.expired())
-        out.attempts.append(Attempt(st, r, rounds, m, iters, spent, timed_out))
+        att = Attempt(st, r, rounds, m, iters, spent, timed_out)
+        out.attempts.append(att)
+        if branch is not None:
+            for child in branch(att):
+                heapq.heappush(queue, (child.bound, seq, child))
+                seq += 1
     return out

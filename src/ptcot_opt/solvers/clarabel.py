@@ -193,9 +193,12 @@ def farkas_holds(
     """Whether ``z`` proves ``{x : A x + s = b, s_zero = 0, s_rest >= 0, |x| <= box}`` empty.
 
     For such an ``x``, ``z'b = z'A x + z's >= (A'z)'x >= -|A'z|'box`` when the inequality part
-    of ``z`` is non-negative (it is clipped to be). So ``z'b + |A'z|'box < 0`` (with a margin
-    far above rounding) is a proof. The caller supplies a ``box`` that every feasible point
-    of its problem satisfies; the problem is then infeasible.
+    of ``z`` is non-negative (it is clipped to be). So ``z'b + |A'z|'box < 0`` is a proof, once
+    it holds by more than the rounding of the sums that compute it: a dot product of length
+    ``n`` is off by at most ``n ε`` times the sum of its terms' magnitudes (``ε`` the machine
+    epsilon), so the margin is ``4 (m + n) ε (|b|'|z| + (|A|'|z|)'box)`` for ``A`` of shape
+    ``(m, n)``. The caller supplies a ``box`` that every feasible point of its problem
+    satisfies; the problem is then infeasible.
     """
     if z is None or z.size != A.shape[0] or not np.all(np.isfinite(z)):
         return False
@@ -204,4 +207,5 @@ def farkas_holds(
     r = A.T @ z
     lhs = float(b @ z) + float(np.abs(r) @ box)
     scale = float(np.abs(b) @ np.abs(z)) + float(np.abs(A).T @ np.abs(z) @ box)
-    return lhs < -1e-9 * scale
+    eps = float(np.finfo(float).eps)
+    return lhs < -4.0 * (A.shape[0] + A.shape[1]) * eps * scale

@@ -342,12 +342,14 @@ def _solve_once(
     sgn = np.where(rows.side == BEFORE, -1.0, 1.0)
     j = np.arange(m)
     k, d = rows.k, rows.d
+    # (on the held tail after t_N, a sample t_N + d h has s = s_N + v_N d h: coefficient d)
     on_s = k >= 1  # sigma_0 = e_0 = 0
     on_e0 = on_s & (d > 0.0)
-    on_e1 = d > 0.0
+    on_e1 = (d > 0.0) & (k < N)
+    c_e0 = np.where(k < N, d - 0.5 * d * d, d)
     parts_r += [r + j[on_s], r + j[on_e0], r + j[on_e1]]
     parts_c += [k[on_s] - 1, N + k[on_e0] - 1, N + k[on_e1]]
-    parts_v += [sgn[on_s], (sgn * (d - 0.5 * d * d))[on_e0], (sgn * 0.5 * d * d)[on_e1]]
+    parts_v += [sgn[on_s], (sgn * c_e0)[on_e0], (sgn * 0.5 * d * d)[on_e1]]
     parts_b.append(sgn * rows.bound / D)
     r += m
     A = sp.csc_matrix(

@@ -20,8 +20,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...exceptions import FormulationError
+from ...hazards import Zone
 from ...kinematics import Trajectory
-from ...situation import Encounter, Limits
+from ...situation import Limits, Situation
 from ..rules.speed import path_windows
 
 __all__ = [
@@ -54,17 +55,65 @@ MAX_STEPS = 4000
 
 
 @dataclass(frozen=True, slots=True)
+class PathIntruder:
+    """An intruder as the path sees it.
+
+    index : its position among the situation's intruders (and hazards).
+    name : its hazard name (``T<i>`` if unnamed).
+    trajectory : its motion.
+    separation : ``r_own + r_i`` (m), what the certificate asks for.
+    radius : the planning radius ``separation + margin + buffer + inflation`` (m).
+    inflation : the sampling inflation in ``radius`` (m, :func:`sample_inflation`).
+    """
+
+    index: int
+    name: str
+    trajectory: Trajectory
+    separation: float
+    radius: float
+    inflation: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class PathZone:
+    """A no-fly zone as the path sees it: its footprint, the arc-length intervals (m from the
+    own start point, sorted, disjoint) where the own circle of radius ``rho`` centred on the
+    path meets the zone (:func:`zone_footprint`).
+
+    index : the zone's hazard index (after the intruders).
+    name : its hazard name (``Z<j>`` if unnamed).
+    rho : ``r_own + zone margin + limits.margin`` (+ ``buffer`` in the sampled problem), m.
+    stop : the start of the first footprint interval ahead of the own start (m): the own
+        aircraft, whose along-track distance never decreases, must stay at or behind it for
+        the whole horizon (``inf`` if the footprint lies behind or is empty).
+    inside : the own start point already lies inside the footprint.
+    """
+
+    index: int
+    name: str
+    kind: str
+    rho: float
+    footprint: tuple[tuple[float, float], ...]
+    stop: float
+    inside: bool = False
+
+
+@dataclass(frozen=True, slots=True)
 class SpeedProblem:
-    """One encounter's sampled speed problem, in deviation form (see :func:`build_structure`).
+    """One situation's sampled speed problem, in deviation form (see ``build_structure``).
 
     Grid ``t_k = t_r + k h``, ``k = 0..N``, from the reaction time to ``t_end`` (the horizon,
-    or earlier on a long horizon: the speed is then held from ``t_end`` on). Separation
-    rows sit at the sample times ``row_tau`` (``substeps`` per step inside the overlap
-    windows): ``row_k`` is the step holding the sample, ``row_d`` its offset as a fraction of
-    ``h``, ``row_lo``/``row_hi`` the arc-length interval that the planning circle covers on the
-    path there (m from the own start point) and ``row_window`` its overlap window.
-    ``forced[w]`` is the order that the nominal flight before ``t_r`` already fixes (or 0).
-    ``radius`` is the planning radius: ``rU + rT + margin + buffer + inflation``.
+    or earlier on a long horizon: the speed is then held from ``t_end`` on). Every intruder
+    whose planning circle cuts the path gives overlap **windows** (``windows``, with
+    ``window_hazard[w]`` its intruder's position in ``intruders``); separation rows sit at the
+    sample times ``row_tau`` (``substeps`` per step inside the windows): ``row_k`` is the step
+    holding the sample, ``row_d`` its offset as a fraction of ``h``, ``row_lo``/``row_hi`` the
+    arc-length interval that the planning circle covers on the path there (m from the own
+    start point) and ``row_window`` its window (a time inside two windows gives a row for
+    each). ``forced[w]`` is the side that the nominal flight before ``t_r`` already fixes (or
+    0). Every zone the own aircraft could reach gives one row, ``zone_rows``: its along-track
+    distance at the horizon stays behind the zone's ``stop`` (it never decreases, so that
+    holds at every time).
     """
 
     t: FloatArray
@@ -77,12 +126,12 @@ class SpeedProblem:
     v_hi: float
     a_max: float
     V: float
-    radius: float
-    inflation: float
     origin: FloatArray
     direction: FloatArray
-    intruder: Trajectory
+    intruders: tuple[PathIntruder, ...] = ()
+    zones: tuple[PathZone, ...] = ()
     windows: tuple[tuple[float, float], ...] = ()
+    window_hazard: tuple[int, ...] = ()
     forced: tuple[int, ...] = ()
     row_tau: FloatArray = field(default_factory=lambda: np.empty(0))
     row_k: IntArray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
@@ -90,6 +139,8 @@ class SpeedProblem:
     row_lo: FloatArray = field(default_factory=lambda: np.empty(0))
     row_hi: FloatArray = field(default_factory=lambda: np.empty(0))
     row_window: IntArray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    zone_rows: Rows = field(default_factory=lambda: Rows.empty())
+    zone_row_hazard: tuple[int, ...] = ()  # the position in ``zones`` of each zone row
     infeasible: str = ""
     coarsened: str = ""  # why the grid step is larger than dt, or ""
 
@@ -112,6 +163,17 @@ class SpeedProblem:
         return self.horizon - self.t_r
 
     @property
+    def radius(self) -> float:
+        """The largest planning radius (m): the scale of tolerances and repair back-offs."""
+        radii = [x.radius for x in self.intruders] + [z.rho for z in self.zones]
+        return max(radii, default=1.0)
+
+    @property
+    def inflation(self) -> float:
+        """The largest sampling inflation of an intruder's planning radius (m)."""
+        return max((x.inflation for x in self.intruders), default=0.0)
+
+    @property
     def s_nom(self) -> FloatArray:
         return self.s_nom_at(self.t)
 
@@ -124,15 +186,26 @@ class SpeedProblem:
         tau = np.asarray(tau, dtype=float)
         return self.v0 * tau + 0.5 * self.a_nom * tau * tau
 
-    def chord(self, tau: ArrayLike) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
-        """``(s_lo, s_hi, cuts)``: the path interval inside the planning circle at times tau."""
-        rel = self.intruder.position(np.atleast_1d(np.asarray(tau, dtype=float))) - self.origin
+    def chord(
+        self, tau: ArrayLike, intruder: int = 0
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        """``(s_lo, s_hi, cuts)``: the path interval inside the planning circle of
+        ``intruders[intruder]`` at times tau."""
+        x = self.intruders[intruder]
+        rel = x.trajectory.position(np.atleast_1d(np.asarray(tau, dtype=float))) - self.origin
         u = self.direction
         along = rel @ u
         cross = u[0] * rel[:, 1] - u[1] * rel[:, 0]
-        cuts = np.abs(cross) < self.radius
-        half = np.sqrt(np.maximum(self.radius * self.radius - cross * cross, 0.0))
+        R = x.radius
+        cuts = np.abs(cross) < R
+        half = np.sqrt(np.maximum(R * R - cross * cross, 0.0))
         return np.where(cuts, along - half, np.nan), np.where(cuts, along + half, np.nan), cuts
+
+    def window_chord(
+        self, tau: ArrayLike, w: int
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        """:meth:`chord` of window ``w``'s intruder."""
+        return self.chord(tau, self.window_hazard[w])
 
     def row_bounds(self, sides: IntArray) -> FloatArray:
         """Bound on ``s - s_nom`` of each separation row for the given sides (m)."""
@@ -143,11 +216,19 @@ class SpeedProblem:
         """Per-row sides of an order (one side per window)."""
         return np.asarray(orders, dtype=np.int64)[self.row_window]
 
-    def window_of(self, tau: FloatArray) -> IntArray:
+    def window_of(self, tau: FloatArray, intruder: int | None = None) -> IntArray:
+        """The window (of ``intruder``, or of any) holding each time, -1 if none (the last
+        one where windows overlap)."""
         out = np.full(tau.shape, -1, dtype=np.int64)
         for w, (lo, hi) in enumerate(self.windows):
+            if intruder is not None and self.window_hazard[w] != intruder:
+                continue
             out[(tau > lo) & (tau < hi)] = w
         return out
+
+    def windows_of(self, intruder: int) -> list[int]:
+        """The windows of ``intruders[intruder]``."""
+        return [w for w, i in enumerate(self.window_hazard) if i == intruder]
 
 
 def cross2(u: FloatArray, w: FloatArray) -> float:
@@ -173,6 +254,24 @@ def intruder_bounds(
         float(np.max(np.hypot(*intruder.velocity(tt).T))),
         float(np.max(np.hypot(*intruder.acceleration(tt).T))),
     )
+
+
+def _near_bounds(
+    traj: Trajectory, origin: FloatArray, u: FloatArray, R: float, pad: float, H: float
+) -> tuple[float, float]:
+    """:func:`intruder_bounds` over the windows of radius ``R`` (the same numbers; for a
+    straight constant-velocity intruder without computing the windows: its speed is the same
+    everywhere, so only whether a window exists matters, and its cross-track offset is linear
+    in time)."""
+    if traj.n_segments == 1 and not np.any(traj.a):
+        c0 = cross2(u, traj.p[0] - origin)
+        c1 = cross2(u, traj.v[0])
+        crosses = c1 != 0.0 and 0.0 < -c0 / c1 < H  # the line itself is crossed
+        closest = 0.0 if crosses else min(abs(c0), abs(c0 + c1 * H))
+        if closest >= R:
+            return 0.0, 0.0
+        return float(np.max(np.hypot(*traj.v[:1].T))), 0.0
+    return intruder_bounds(traj, path_windows(traj, origin, u, R, H), pad, H)
 
 
 def sample_inflation(R: float, spacing: float, v_rel: float, a_rel: float) -> float:
@@ -206,29 +305,140 @@ def inflation_guess(
     return v_own, min(a_max, max(A_GUESS, abs(a_nom)))
 
 
+def _disc_chord(c: FloatArray, R: float, origin: FloatArray, u: FloatArray) -> tuple[float, float]:
+    """The open interval of ``s`` where ``origin + s u`` is within ``R`` of ``c`` (empty:
+    ``(nan, nan)``)."""
+    d = c - origin
+    along, cross = float(d @ u), cross2(u, d)
+    if abs(cross) >= R:
+        return math.nan, math.nan
+    half = math.sqrt((R - cross) * (R + cross))
+    return along - half, along + half
+
+
+def _slab(c0: float, c1: float, lo: float, hi: float) -> tuple[float, float]:
+    """The ``s`` with ``lo < c0 + c1 s < hi`` (an interval; may be empty or unbounded)."""
+    if c1 == 0.0:
+        return (-math.inf, math.inf) if lo < c0 < hi else (math.nan, math.nan)
+    a, b = (lo - c0) / c1, (hi - c0) / c1
+    return (a, b) if a < b else (b, a)
+
+
+def zone_footprint(
+    zone: Zone, origin: FloatArray, u: FloatArray, rho: float
+) -> tuple[tuple[float, float], ...]:
+    """The arc-length intervals of the line ``origin + s u`` where a circle of radius ``rho``
+    centred on it meets the zone: ``signed_distance(origin + s u) < rho`` (exact).
+
+    A circle of radius ``R`` gives the chord of the circle of radius ``R + rho``. A polygon
+    ``P`` gives the line's intersection with ``P ⊕ disc(rho)``, which is the union of the
+    polygon and, for every edge ``AB``, its capsule ``{x : dist(x, AB) < rho}``. A capsule is
+    convex, so it cuts the line in one interval: the hull of the chords of the discs at ``A``
+    and ``B`` and of the edge's rectangle (``0 <= (x - A)·t <= |AB|`` and ``|(x - A)·n| <
+    rho``, two slabs, each linear in ``s``). The polygon's boundary lies inside the capsules, so
+    a gap between the merged capsule intervals is wholly inside the polygon or wholly outside
+    it: its midpoint decides. See ``formulations/qp-speed.md`` §4.
+    """
+    if zone.kind == "circle":
+        centre = np.asarray(zone.centre, dtype=float)
+        lo, hi = _disc_chord(centre, float(zone.radius or 0.0) + rho, origin, u)
+        return () if math.isnan(lo) else ((lo, hi),)
+    V = zone.vertex_array
+    B = np.roll(V, -1, axis=0)
+    parts: list[tuple[float, float]] = []
+    for A_, B_ in zip(V, B, strict=True):
+        e = B_ - A_
+        L = float(np.hypot(*e))
+        t_e = e / L
+        n_e = np.array([t_e[1], -t_e[0]])
+        cand = [_disc_chord(A_, rho, origin, u), _disc_chord(B_, rho, origin, u)]
+        w0, w1 = _slab(float((origin - A_) @ t_e), float(u @ t_e), 0.0, L)
+        n0, n1 = _slab(float((origin - A_) @ n_e), float(u @ n_e), -rho, rho)
+        if not (math.isnan(w0) or math.isnan(n0)):
+            cand.append((max(w0, n0), min(w1, n1)))
+        good = [(lo, hi) for lo, hi in cand if not math.isnan(lo) and lo < hi]
+        if good:
+            parts.append((min(lo for lo, _ in good), max(hi for _, hi in good)))
+    merged = _merge(parts)
+    out: list[tuple[float, float]] = []
+    for j, (lo, hi) in enumerate(merged):
+        if out and j > 0:
+            mid = 0.5 * (merged[j - 1][1] + lo)
+            if float(zone.signed_distance(origin + mid * u)) < 0.0:  # the gap is inside
+                out[-1] = (out[-1][0], hi)
+                continue
+        out.append((lo, hi))
+    return tuple(out)
+
+
+def _merge(parts: Sequence[tuple[float, float]]) -> list[tuple[float, float]]:
+    out: list[tuple[float, float]] = []
+    for lo, hi in sorted(parts):
+        if out and lo <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], hi))
+        else:
+            out.append((lo, hi))
+    return out
+
+
+def path_zone(
+    zone: Zone, index: int, name: str, origin: FloatArray, u: FloatArray, rho: float
+) -> PathZone:
+    """``zone`` seen from the path (:class:`PathZone`)."""
+    fp = zone_footprint(zone, origin, u, rho)
+    inside = any(lo < 0.0 < hi for lo, hi in fp)
+    ahead = [lo for lo, _ in fp if lo >= 0.0]
+    stop = min(ahead, default=math.inf)
+    return PathZone(index, name, zone.kind, rho, fp, stop, inside)
+
+
+def reach_speeds(
+    tau: ArrayLike, t_r: float, v_r: float, a_max: float, v_lo: float, v_hi: float
+) -> tuple[FloatArray, FloatArray]:
+    """The lowest and highest speeds (m/s) any admissible profile can have at times ``tau``
+    (``>= t_r``): ``v_r ∓ a_max (τ - t_r)``, clipped to ``[v_lo, v_hi]``."""
+    dur: FloatArray = np.maximum(np.asarray(tau, dtype=float) - t_r, 0.0)
+    return np.maximum(v_lo, v_r - a_max * dur), np.minimum(v_hi, v_r + a_max * dur)
+
+
+def ramp(dt_: ArrayLike, v0: ArrayLike, a: float, v_cap: float) -> FloatArray:
+    """Distance (m) flown in ``dt_ >= 0`` s from speed ``v0`` (arrays broadcast), changing it
+    at the rate ``a > 0`` towards ``v_cap`` and then holding it (the extreme profiles)."""
+    dur: FloatArray = np.maximum(np.asarray(dt_, dtype=float), 0.0)
+    v: FloatArray = np.asarray(v0, dtype=float)
+    dv = v_cap - v
+    t_sat = np.abs(dv) / a
+    sa = np.sign(dv) * a
+    ramp_d = v * dur + 0.5 * sa * dur * dur
+    held = v * t_sat + 0.5 * sa * t_sat * t_sat + v_cap * (dur - t_sat)
+    return np.where(dur <= t_sat, ramp_d, held)
+
+
 def build_problem(
-    encounter: Encounter,
+    situation: Situation,
     limits: Limits,
     *,
     dt: float = 1.0,
     buffer: float = 0.01,
     substeps: int = 4,
     inflate: bool = True,
-    inflation: float | None = None,
+    inflation: float | Sequence[float] | None = None,
 ) -> SpeedProblem:
-    """Sample ``encounter`` on a grid of step <= ``dt`` from ``reaction_time`` to the horizon.
+    """Sample ``situation`` on a grid of step <= ``dt`` from ``reaction_time`` to the horizon.
 
     The grid has ``N = min(ceil(T / dt), MAX_STEPS)`` steps of ``h = T / N``: a horizon too
-    long for ``dt`` gets a coarser step, and a horizon shorter than ``dt`` one step. The
-    planning circle has radius ``rU + rT + limits.margin + buffer``, plus, when ``inflate``, the
-    ``inflation`` given or else the first guess of :func:`sample_inflation` (own speed and
-    acceleration of :func:`inflation_guess`, the intruder's largest speed and acceleration
-    near the overlap windows); ``buffer`` (m) absorbs the solver's
-    tolerance, so a plan tight on the circle is still certified against ``rU + rT``. Inside the
-    overlap windows separation is sampled ``substeps`` times per step.
+    long for ``dt`` gets a coarser step, and a horizon shorter than ``dt`` one step. Intruder
+    ``i``'s planning circle has radius ``r_own + r_i + limits.margin + buffer``, plus, when
+    ``inflate``, the ``inflation`` given (one number, or one per intruder) or else the first
+    guess of :func:`sample_inflation` (own speed and acceleration of :func:`inflation_guess`,
+    the intruder's largest speed and acceleration near its overlap windows); ``buffer`` (m)
+    absorbs the solver's tolerance, so a plan tight on a circle is still certified against
+    ``r_own + r_i``. Inside the overlap windows separation is sampled ``substeps`` times per
+    step. A zone is seen through its footprint on the path, for the own circle of radius
+    ``r_own + zone margin + limits.margin + buffer`` (:func:`zone_footprint`).
     """
-    own = encounter.own
-    H = encounter.horizon
+    own = situation.own
+    H = situation.horizon
     v0 = own.speed
     u = own.v / v0
     a_vec = own.a
@@ -244,39 +454,63 @@ def build_problem(
     if t_r >= H:
         infeasible = f"reaction_time={t_r:g} s is not before the horizon {H:g} s"
         t_r = H - min(dt, 0.5 * H)
-    intruder = encounter.intruder_trajectory()
     origin = own.p
-    R0 = encounter.required_separation + limits.margin + buffer
+    names = situation.hazard_names
+    n_int = len(situation.intruders)
+    trajs = [situation.intruder_trajectory(i) for i in range(n_int)]
+    seps = [situation.separation_to(i) for i in range(n_int)]
+    R0 = [sep + limits.margin + buffer for sep in seps]
+    if inflation is None or isinstance(inflation, (int, float)):
+        given: list[float | None] = [None if inflation is None else float(inflation)] * n_int
+    else:
+        given = [float(x) for x in inflation]
     t_end = H
     coarsened = ""
     if (H - t_r) / dt > MAX_STEPS + 1e-9 and a_nom == 0.0:
-        # a long horizon: grid the conflict and as long again to recover, at dt if the
+        # a long horizon: grid the conflicts and as long again to recover, at dt if the
         # steps allow, and hold the speed from t_end on (exact in the objective)
-        wide = path_windows(intruder, origin, u, 2.0 * R0, H)
-        last = max([t_r, *(hi for _, hi in wide)])
+        ends = [
+            hi for i in range(n_int) for _, hi in path_windows(trajs[i], origin, u, 2.0 * R0[i], H)
+        ]
+        last = max([t_r, *ends])
         t_end = min(H, max(t_r + 2.0 * (last - t_r) + dt, t_r + MAX_STEPS * dt))
     for _ in range(2):
         N = min(max(1, math.ceil((t_end - t_r) / dt - 1e-9)), MAX_STEPS)
         h = (t_end - t_r) / N
         t = t_r + h * np.arange(N + 1)
-        infl = 0.0
-        if inflate and inflation is not None:
-            infl = float(inflation)
-        elif inflate:  # the first guess: see inflation_guess
-            near = path_windows(intruder, origin, u, R0, H)
-            v_int, a_int = intruder_bounds(intruder, near, h, H)
-            v_own, a_own = inflation_guess(v0, a_nom, H, v_hi, limits.a_max)
-            infl = sample_inflation(R0, h / substeps, v_own + v_int, a_own + a_int)
-        R = R0 + infl
-        wins = path_windows(intruder, origin, u, R, H)
-        if t_end >= H or all(hi < t_end for _, hi in wins):
+        infl = [0.0] * n_int
+        wins: list[list[tuple[float, float]]] = []
+        for i in range(n_int):
+            g = given[i]
+            if inflate and g is not None:
+                infl[i] = g
+            elif inflate:  # the first guess: see inflation_guess
+                v_int, a_int = _near_bounds(trajs[i], origin, u, R0[i], h, H)
+                v_own, a_own = inflation_guess(v0, a_nom, H, v_hi, limits.a_max)
+                infl[i] = sample_inflation(R0[i], h / substeps, v_own + v_int, a_own + a_int)
+            wins.append(path_windows(trajs[i], origin, u, R0[i] + infl[i], H))
+        if t_end >= H or all(hi < t_end for ws in wins for _, hi in ws):
             break
-        t_end = H  # the circle still cuts the path at the grid's end: grid the horizon
+        t_end = H  # a circle still cuts the path at the grid's end: grid the horizon
     if h > dt * (1.0 + 1e-9):
         coarsened = (
             f"the grid step was coarsened from dt={dt:g} s to h={h:.4g} s so that "
             f"[{t_r:g}, {t_end:.6g}] s has at most MAX_STEPS={MAX_STEPS} steps"
         )
+    intruders = tuple(
+        PathIntruder(i, names[i], trajs[i], seps[i], R0[i] + infl[i], infl[i]) for i in range(n_int)
+    )
+    zones = tuple(
+        path_zone(
+            z,
+            n_int + j,
+            names[n_int + j],
+            origin,
+            u,
+            own.radius + z.margin + limits.margin + buffer,
+        )
+        for j, z in enumerate(situation.zones)
+    )
     base = SpeedProblem(
         t=t,
         h=h,
@@ -288,58 +522,88 @@ def build_problem(
         v_hi=v_hi,
         a_max=limits.a_max,
         V=max(v0, 1.0),
-        radius=R,
-        inflation=infl,
         origin=origin,
         direction=u,
-        intruder=intruder,
-        windows=tuple(wins),
+        intruders=intruders,
+        zones=zones,
+        windows=tuple(w for ws in wins for w in ws),
+        window_hazard=tuple(i for i, ws in enumerate(wins) for _ in ws),
     )
-    # separation rows: substeps per step, kept where the circle cuts the path, after t_r
+    # separation rows: substeps per step, kept where the circle cuts the path, after t_r;
+    # window by window (a time inside two windows gives a row for each)
     frac = np.arange(substeps) / substeps
-    tau: FloatArray = np.append((t[:-1, None] + h * frac[None, :]).ravel(), t[-1])
-    ks: IntArray = np.append(np.repeat(np.arange(N), substeps), N)
-    ds: FloatArray = np.append(np.tile(frac, N), 0.0)
-    keep = tau > t_r
-    tau, ks, ds = tau[keep], ks[keep], ds[keep]
-    win = base.window_of(tau)
-    inside = win >= 0
-    tau, ks, ds, win = tau[inside], ks[inside], ds[inside], win[inside]
-    s_lo, s_hi, cuts = base.chord(tau)
-    tau, ks, ds, win, s_lo, s_hi = tau[cuts], ks[cuts], ds[cuts], win[cuts], s_lo[cuts], s_hi[cuts]
+    tau_all: FloatArray = np.append((t[:-1, None] + h * frac[None, :]).ravel(), t[-1])
+    ks_all: IntArray = np.append(np.repeat(np.arange(N), substeps), N)
+    ds_all: FloatArray = np.append(np.tile(frac, N), 0.0)
+    keep = tau_all > t_r
+    tau_all, ks_all, ds_all = tau_all[keep], ks_all[keep], ds_all[keep]
+    parts: list[tuple[FloatArray, ...]] = []
+    for w, (lo, hi) in enumerate(base.windows):
+        inside = (tau_all > lo) & (tau_all < hi)
+        tau, ks, ds = tau_all[inside], ks_all[inside], ds_all[inside]
+        s_lo, s_hi, cuts = base.window_chord(tau, w)
+        win = np.full(int(np.count_nonzero(cuts)), w, dtype=np.int64)
+        parts.append((tau[cuts], ks[cuts], ds[cuts], s_lo[cuts], s_hi[cuts], win))
+    cols: list[Any] = [
+        np.concatenate([p[c] for p in parts]) if parts else np.empty(0) for c in range(6)
+    ]
     # orders fixed by the nominal flight before the reaction time (no change possible there)
     forced: list[int] = []
-    for lo, hi in wins:
+    for w, (lo, hi) in enumerate(base.windows):
         if lo > t_r:
             forced.append(0)
             continue
         tt = np.linspace(lo, min(hi, t_r), 65)
-        slo, shi, c = base.chord(tt)
+        slo, shi, c = base.window_chord(tt, w)
         sn = base.s_nom_at(tt)
         side = np.where(sn >= shi, BEFORE, np.where(sn <= slo, AFTER, 2))[c]
         if np.any(side == 2) or (np.any(side == BEFORE) and np.any(side == AFTER)):
             bad = tt[c][int(np.argmax(side != side[0]))] if side.size else lo
+            who = f" of {intruders[base.window_hazard[w]].name}" if n_int > 1 else ""
             infeasible = infeasible or (
-                f"the planning circle already covers the own position near t={bad:.2f} s, "
-                f"before reaction_time={t_r:g} s: no speed change can help"
+                f"the planning circle{who} already covers the own position near "
+                f"t={bad:.2f} s, before reaction_time={t_r:g} s: no speed change can help"
             )
             forced.append(0)
         else:
             forced.append(int(side[0]) if side.size else 0)
-    if not infeasible and not (v_lo <= v0 + a_nom * t_r <= v_hi):
+    v_r = v0 + a_nom * t_r
+    if not infeasible and not (v_lo <= v_r <= v_hi):
         infeasible = (
-            f"the nominal speed at reaction_time, {v0 + a_nom * t_r:.2f} m/s, is outside "
+            f"the nominal speed at reaction_time, {v_r:.2f} m/s, is outside "
             f"[v_min, v_max] = [{v_lo:g}, {v_hi:g}] m/s"
         )
+    # zones: one row each, the along-track distance at the horizon behind the stop, for the
+    # zones that the fastest profile could reach (the others cannot be met)
+    s_fast = float(base.s_nom_at(t_r)) + float(ramp(H - t_r, v_r, limits.a_max, v_hi))
+    zk, zd, zb, zhaz = [], [], [], []
+    for j, z in enumerate(zones):
+        if z.inside and not infeasible:
+            infeasible = f"the own circle already meets zone {z.name} at t=0"
+        if math.isfinite(z.stop) and s_fast > z.stop:
+            zk.append(N)
+            zd.append(base.tail / h)
+            zb.append(z.stop - float(base.s_nom_at(H)))
+            zhaz.append(j)
+    m = len(zk)
+    zone_rows = Rows(
+        np.asarray(zk, dtype=np.int64),
+        np.asarray(zd, dtype=float),
+        np.full(m, AFTER, dtype=np.int64),
+        np.asarray(zb, dtype=float),
+        np.full(m, H),
+    )
     return replace(
         base,
         forced=tuple(forced),
-        row_tau=tau,
-        row_k=ks.astype(np.int64),
-        row_d=ds,
-        row_lo=s_lo,
-        row_hi=s_hi,
-        row_window=win,
+        row_tau=cols[0],
+        row_k=cols[1].astype(np.int64),
+        row_d=cols[2],
+        row_lo=cols[3],
+        row_hi=cols[4],
+        row_window=cols[5].astype(np.int64),
+        zone_rows=zone_rows,
+        zone_row_hazard=tuple(zhaz),
         infeasible=infeasible,
         coarsened=coarsened,
     )

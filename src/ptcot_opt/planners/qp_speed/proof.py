@@ -11,43 +11,66 @@ pointwise. ``formulations/qp-speed.md`` §8 states the proofs.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from ...situation import Encounter, Limits
-from ..rules.speed import envelope_gaps, proof_tolerance, ramp_distance
-from .problem import BEFORE, ORDER_NAME, FloatArray, Rows, SpeedProblem, cross2
+from ...kinematics import Trajectory
+from ...situation import Limits, Situation
+from ..rules.speed import envelope_gaps, path_windows, proof_tolerance, ramp_distance
+from .problem import (
+    AFTER,
+    BEFORE,
+    ORDER_NAME,
+    FloatArray,
+    Rows,
+    SpeedProblem,
+    cross2,
+    path_zone,
+    ramp,
+    reach_speeds,
+)
 
 __all__ = ["at_rows", "diagnose", "envelope", "speed_envelope_proof"]
 
 
-def speed_envelope_proof(encounter: Encounter, limits: Limits) -> str:
+def speed_envelope_proof(situation: Situation, limits: Limits) -> str:
     """A proof that no speed profile along the nominal path is clear within the limits, or "".
 
     Every profile flies the nominal motion until ``t_r`` and then keeps ``|a| <= a_max`` and
     ``v_min <= v <= v_max``, so its along-track distance lies between the slowest profile
     (decelerate at ``a_max`` to ``v_min``, hold) and the fastest (accelerate to ``v_max``,
-    hold), pointwise. Inside an overlap window of the circle of radius ``rU + rT + margin``
-    (exact, no buffer or inflation) the chord ``(s_lo, s_hi)`` that the circle covers on the
-    path is never empty and ``s`` is continuous, so a safe profile stays before the circle
-    (``s >= s_hi``) or after it (``s <= s_lo``) for the whole window. If at some time the
-    fastest profile is short of ``s_hi`` and at some time the slowest is past ``s_lo``, no
-    profile is safe: the message gives the window, the two times, the distances and the
-    binding limit (found by relaxing ``v`` or ``a`` alone, as :func:`diagnose` does). This is
-    a statement about the continuous problem, independent of the grid.
+    hold), pointwise.
+
+    * **An intruder.** Inside an overlap window of its circle of radius ``r_own + r_i +
+      margin`` (exact, no buffer or inflation) the chord ``(s_lo, s_hi)`` that the circle
+      covers on the path is never empty and ``s`` is continuous, so a safe profile stays before
+      the circle (``s >= s_hi``) or after it (``s <= s_lo``) for the whole window. If at some
+      time the fastest profile is short of ``s_hi`` and at some time the slowest is past
+      ``s_lo``, no profile is safe: the message gives the window, the two times, the distances
+      and the binding limit (found by relaxing ``v`` or ``a`` alone, as :func:`diagnose`
+      does).
+    * **A zone** is static: the own aircraft, whose along-track distance never decreases
+      (``v >= v_min >= 0``), must stay behind the start ``s_stop`` of the zone's footprint on
+      the path (:func:`~ptcot_opt.planners.qp_speed.problem.zone_footprint`, for the own circle
+      of radius ``r_own + zone margin + margin``) for the whole horizon. If even the slowest
+      profile passes ``s_stop`` before the horizon (or the own circle meets the zone at
+      ``t = 0``), no profile is safe: the message names the zone, where and when.
+
+    These are statements about the continuous problem, independent of the grid.
     """
-    own = encounter.own
+    own = situation.own
     v0 = own.speed
     u = own.v / v0
     a_nom = float(own.a @ u)
-    R = encounter.required_separation + limits.margin
-    H = encounter.horizon
+    H = situation.horizon
     t_r = float(limits.reaction_time)
     v_lo, v_hi = limits.speed_bounds(v0)
     if t_r >= H:
-        c = encounter.conflict()
-        t_c = c.intervals[0][0] if c.intervals else math.nan
+        found = situation.conflicts()
+        t_c = found[0].t_in if found else math.nan
         return (
             f"reaction_time={t_r:g} s is not before the horizon {H:g} s, and the nominal "
             f"flight loses separation at t={t_c:.2f} s: no speed change can act in time"
@@ -70,12 +93,246 @@ def speed_envelope_proof(encounter: Encounter, limits: Limits) -> str:
 
         return f
 
-    intruder = encounter.intruder_trajectory()
+    names = situation.hazard_names
+    several = not situation.single
+    for i in range(len(situation.intruders)):
+        R = situation.separation_to(i) + limits.margin
+        why = _intruder_proof(
+            situation.intruder_trajectory(i), own.p, u, R, H, t_r, v_lo, v_hi, a_max, bound, s_nom
+        )
+        if why:
+            return f"intruder {names[i]}: {why}" if several else why
+    n_int = len(situation.intruders)
+    slowest = bound(v_lo, a_max)
+    for j, zone in enumerate(situation.zones):
+        rho = own.radius + zone.margin + limits.margin
+        pz = path_zone(zone, n_int + j, names[n_int + j], own.p, u, rho)
+        tol = proof_tolerance(rho)
+        where = f"zone {pz.name} ({zone.kind})"
+        if pz.inside:
+            c = float(zone.clearance(own.p, own.radius))
+            return (
+                f"{where}: the own aircraft starts within its clearance (clearance {c:.1f} m at "
+                "t=0): no speed change can help"
+            )
+        if not math.isfinite(pz.stop):
+            continue
+        s_end = float(slowest(np.array(H)))
+        if s_end <= pz.stop + tol:
+            continue
+        # when the slowest profile reaches the stop (it is non-decreasing: bisection)
+        lo_t, hi_t = 0.0, H
+        for _ in range(60):
+            mid = 0.5 * (lo_t + hi_t)
+            if float(slowest(np.array(mid))) > pz.stop:
+                hi_t = mid
+            else:
+                lo_t = mid
+        s_instant = float(s_nom(np.array(t_r))) + v_lo * (H - t_r)
+        if hi_t <= t_r:
+            how = f"the nominal flight reaches it at t={hi_t:.1f} s, before reaction_time={t_r:g} s"
+        elif s_instant <= pz.stop + tol:
+            how = (
+                f"even the slowest admissible profile (decelerating at a_max={a_max:g} m/s² from "
+                f"t={t_r:g} s to v_min={v_lo:g} m/s, then holding it) reaches it at "
+                f"t={hi_t:.1f} s, before the horizon {H:g} s: needs |a| > a_max={a_max:g} m/s² "
+                "(an instant change to v_min would stop short)"
+            )
+        else:
+            how = (
+                f"even the slowest admissible profile (decelerating at a_max={a_max:g} m/s² from "
+                f"t={t_r:g} s to v_min={v_lo:g} m/s, then holding it) reaches it at "
+                f"t={hi_t:.1f} s, before the horizon {H:g} s: needs v < v_min={v_lo:g} m/s "
+                "even with an instant speed change"
+            )
+        return (
+            f"{where} lies across the path: the own circle (radius {rho:g} m) meets it from "
+            f"s={pz.stop:.1f} m along the path on, and the own aircraft never moves back along "
+            f"the path (v >= v_min >= 0), so it must stay behind that point until the horizon; "
+            f"{how}"
+        )
+    return _order_proof(situation, limits, bound, v_r)
+
+
+PROOF_SAMPLES = 513
+"""Samples per overlap window in the passing-order proof (any time is an exact witness)."""
+PAIR_SAMPLES = 128
+"""Samples per window used for the pairs of that proof."""
+MAX_PROOF_NODES = 1 << 16
+"""Largest search over passing orders in that proof (beyond it: no proof)."""
+
+
+def _order_proof(
+    situation: Situation, limits: Limits, bound: Callable[[float, float], Any], v_r: float
+) -> str:
+    """A proof that no passing order is possible, or "": every window of every intruder
+    (true circles: ``r_own + r_i + margin``) must be passed on one side; a side is impossible
+    when the fastest (slowest) profile cannot reach it at some time of the window, and two
+    sides of two windows (or a side and a zone's stop) clash when no admissible profile can
+    be at or past ``s_hi`` of one and at or behind ``s_lo`` of the other, in either time
+    order (the distance flown between two times lies between ``ramp`` from the lowest and
+    from the highest speed reachable at the first). If no order survives, the facts used are
+    the proof."""
+    own = situation.own
+    u = own.v / own.speed
+    H = situation.horizon
+    t_r = float(limits.reaction_time)
+    v_lo, v_hi = limits.speed_bounds(own.speed)
+    a_max = limits.a_max
+    names = situation.hazard_names
+    fast, slow = bound(v_hi, a_max), bound(v_lo, a_max)
+    wins: list[tuple[str, FloatArray, FloatArray, FloatArray]] = []  # label, tau, s_lo, s_hi
+    for i in range(len(situation.intruders)):
+        traj = situation.intruder_trajectory(i)
+        R = situation.separation_to(i) + limits.margin
+        ws = path_windows(traj, own.p, u, R, H)
+        for j, (lo, hi) in enumerate(ws):
+            if hi <= t_r:
+                continue  # over before any change: the nominal flight passed it
+            tau = np.linspace(max(lo, t_r), hi, PROOF_SAMPLES)[1:-1]
+            rel = traj.position(tau) - own.p
+            along = rel @ u
+            ac = np.abs(u[0] * rel[:, 1] - u[1] * rel[:, 0])
+            half = np.sqrt(np.maximum((R - ac) * (R + ac), 0.0))
+            label = names[i] if len(ws) == 1 else f"{names[i]} (window {j + 1})"
+            wins.append((label, tau, along - half, along + half))
+    if len(wins) < 1:
+        return ""
+    tol = 1e-6 * max(
+        (situation.separation_to(i) for i in range(len(situation.intruders))), default=1.0
+    )
+    facts: list[str] = []
+    allowed: list[list[int]] = []
+    for label, tau, s_lo, s_hi in wins:
+        sides = []
+        short_b = s_hi - fast(tau)
+        jb = int(np.argmax(short_b))
+        if short_b[jb] > tol:
+            facts.append(
+                f"{label} cannot be passed before (even the fastest profile is "
+                f"{short_b[jb]:.1f} m short of its circle at t={tau[jb]:.1f} s)"
+            )
+        else:
+            sides.append(BEFORE)
+        over_a = slow(tau) - s_lo
+        ja = int(np.argmax(over_a))
+        if over_a[ja] > tol:
+            facts.append(
+                f"{label} cannot be passed after (even the slowest profile is "
+                f"{over_a[ja]:.1f} m into its circle at t={tau[ja]:.1f} s)"
+            )
+        else:
+            sides.append(AFTER)
+        allowed.append(sides)
+    if any(not a for a in allowed):
+        return ""  # one window alone is blocked: the envelope proof says it better
+    # the zones' stops (true footprints), as "after" rows at the horizon
+    n_int = len(situation.intruders)
+    stops = []
+    for j, zone in enumerate(situation.zones):
+        rho = own.radius + zone.margin + limits.margin
+        pz = path_zone(zone, n_int + j, names[n_int + j], own.p, u, rho)
+        if math.isfinite(pz.stop):
+            stops.append((f"zone {pz.name}", pz.stop))
+    a_ent: list[tuple[int, FloatArray, FloatArray]] = []  # (window or -1-z, tau, U)
+    for w, (_, tau, s_lo, _) in enumerate(wins):
+        if AFTER in allowed[w]:
+            k = _even(tau.size, PAIR_SAMPLES)
+            a_ent.append((w, tau[k], s_lo[k]))
+    for z, (_, stop) in enumerate(stops):
+        a_ent.append((-1 - z, np.array([H]), np.array([stop])))
+    clash: dict[tuple[int, int], str] = {}  # (window before, window after or -1-z)
+    for wb, (lab_b, tau_b, _, s_hi) in enumerate(wins):
+        if BEFORE not in allowed[wb]:
+            continue
+        k = _even(tau_b.size, PAIR_SAMPLES)
+        tb, L = tau_b[k], s_hi[k]
+        v_dn, _ = reach_speeds(tb, t_r, v_r, a_max, v_lo, v_hi)
+        for wa, ta, U in a_ent:
+            if wa == wb:
+                continue
+            _, v_up = reach_speeds(ta, t_r, v_r, a_max, v_lo, v_hi)
+            dt_ = ta[None, :] - tb[:, None]
+            gap = np.abs(dt_)
+            d_min = ramp(gap, v_dn[:, None], a_max, v_lo)
+            d_max = ramp(gap, v_up[None, :], a_max, v_hi)
+            excess = np.where(
+                dt_ >= 0.0, L[:, None] + d_min - U[None, :], L[:, None] - U[None, :] - d_max
+            )
+            ib, ia = np.unravel_index(int(np.argmax(excess)), excess.shape)
+            if excess[ib, ia] <= tol:
+                continue
+            what_a = (
+                f"passing {wins[wa][0]} after" if wa >= 0 else f"staying behind {stops[-1 - wa][0]}"
+            )
+            flown = (
+                f"at least {float(d_min[ib, ia]):.1f} m in between"
+                if dt_[ib, ia] >= 0.0
+                else f"at most {float(d_max[ib, ia]):.1f} m in between"
+            )
+            clash[(wb, wa)] = (
+                f"passing {lab_b} before needs s >= {float(L[ib]):.1f} m at t={float(tb[ib]):.1f}"
+                f" s, {what_a} needs s <= {float(U[ia]):.1f} m at "
+                f"t={float(ta[ia]):.1f} s, and every admissible profile flies {flown}"
+            )
+    # is any order left? (depth-first over the windows)
+    n = len(wins)
+    zone_clash = {wb for (wb, wa) in clash if wa < 0}
+    nodes = 0
+
+    def ok(sides: list[int], w: int, side: int) -> bool:
+        if side == BEFORE:
+            if w in zone_clash:
+                return False
+            return not any(sides[o] == AFTER and (w, o) in clash for o in range(len(sides)))
+        return not any(sides[o] == BEFORE and (o, w) in clash for o in range(len(sides)))
+
+    def dfs(sides: list[int]) -> bool:
+        nonlocal nodes
+        nodes += 1
+        if nodes > MAX_PROOF_NODES:
+            return True  # give up: no proof
+        w = len(sides)
+        if w == n:
+            return True
+        return any(ok(sides, w, side) and dfs([*sides, side]) for side in allowed[w])
+
+    if not clash or dfs([]):
+        return ""
+    used = [clash[key] for key in sorted(clash)]
+    return (
+        f"no passing order of the {n} overlap windows is possible (the circles of separation "
+        f"r_own + r_i + margin; a safe flight stays on one side of each circle for its whole "
+        f"window, and its along-track distance never decreases): " + "; ".join(facts + used)
+    )
+
+
+def _even(n: int, m: int) -> NDArray[np.int64]:
+    """At most ``m`` evenly spaced indices of ``range(n)``."""
+    if n <= m:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, m).round().astype(np.int64))
+
+
+def _intruder_proof(
+    intruder: Trajectory,
+    origin: FloatArray,
+    u: FloatArray,
+    R: float,
+    H: float,
+    t_r: float,
+    v_lo: float,
+    v_hi: float,
+    a_max: float,
+    bound: Callable[[float, float], Any],
+    s_nom: Callable[[FloatArray], FloatArray],
+) -> str:
+    """The envelope proof against one intruder (see :func:`speed_envelope_proof`), or ""."""
     tol = proof_tolerance(R)
 
     def gaps(lo_cap: float, hi_cap: float, acc: float) -> list[Any]:
         return envelope_gaps(
-            intruder, own.p, u, R, H, bound(lo_cap, acc), bound(hi_cap, acc), t_fixed=t_r
+            intruder, origin, u, R, H, bound(lo_cap, acc), bound(hi_cap, acc), t_fixed=t_r
         )
 
     base = gaps(v_lo, v_hi, a_max)
@@ -108,7 +365,7 @@ def speed_envelope_proof(encounter: Encounter, limits: Limits) -> str:
                 binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= a_max={a_max:g} m/s²"
             else:
                 binding = f"needs v {rel} {vname}={cap:g} m/s even with an instant speed change"
-            rel_pos = intruder.position(np.array([t_w]))[0] - own.p
+            rel_pos = intruder.position(np.array([t_w]))[0] - origin
             along, ac = float(rel_pos @ u), abs(cross2(u, rel_pos))
             half = math.sqrt(max((R - ac) * (R + ac), 0.0))
             s_need = along + half if side == "before" else along - half
@@ -151,7 +408,8 @@ def at_rows(prof: tuple[FloatArray, FloatArray, FloatArray], rows: Rows, h: floa
     k = rows.k
     kk = np.minimum(k, alpha.size - 1)
     dd = rows.d * h
-    return sigma[k] + e[k] * dd + np.where(dd > 0, alpha[kk], 0.0) * 0.5 * dd * dd
+    acc = np.where((dd > 0) & (k < alpha.size), alpha[kk], 0.0)  # the held tail: none
+    return sigma[k] + e[k] * dd + acc * 0.5 * dd * dd
 
 
 def diagnose(prob: SpeedProblem, rows: Rows, sign: int) -> str:
