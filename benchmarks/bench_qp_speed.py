@@ -24,6 +24,15 @@ interleaved with the installed one, run for run, so that both see the same load;
 reports how far apart their objectives, peaks and minimum separations are.
 
 Also timed: ``prune=False`` (every order solved and certified) and ``objective="min-peak"``.
+
+Situations with several hazards (issue 13): ``--k5 N`` plans ``random_multi(N, 0,
+intruders=(5, 5))`` (the goal: a median of at most 100 ms with k = 5), ``--random-multi N``
+plans ``random_multi(N, 0)`` (2-5 intruders) and ``--zones`` the zones suite; each reports
+the success rate (certified plans), the statuses, the median and 90th-percentile wall time,
+the median CPU time, the QPs and branch-and-bound nodes per plan, and the load average
+(``--skip-thesis`` skips the thesis tables)::
+
+    .venv/bin/python benchmarks/bench_qp_speed.py --skip-thesis --k5 100 --random-multi 100 --zones
 The quality table compares the peak speed change with the thesis's printed new speed (Tables
 5.4 and 5.7) and with our ``thesis-speed`` when that is installed. The script prints markdown
 tables and the machine (with its load average: the machine is shared), and writes JSON with
@@ -46,6 +55,7 @@ from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.planners.qp_speed import assemble
 from ptcot_opt.planners.qp_speed import planner as qp
 from ptcot_opt.planning import available_methods
+from ptcot_opt.suites import random_multi, zones_suite
 
 PRINTED = {
     ("5.1", 1): 155.55,
@@ -257,19 +267,110 @@ def markdown(res: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
+def bench_situations(sits: list[Any], label: str, repeat: int = 1) -> dict[str, Any]:
+    """Each situation planned ``repeat`` times after one warm run of the first (structure
+    cache, imports): wall and CPU time (median over the repeats), status, QPs, nodes."""
+    avoid(sits[0], "qp-speed")
+    rows = []
+    for sit in sits:
+        walls, cpus = [], []
+        for _ in range(repeat):
+            t0, c0 = time.perf_counter(), time.process_time()
+            plan = avoid(sit, "qp-speed")
+            cpus.append(time.process_time() - c0)
+            walls.append(time.perf_counter() - t0)
+        ex = plan.stats.extra
+        search = ex.get("search", {})
+        rows.append(
+            {
+                "name": sit.name,
+                "intruders": len(sit.intruders),
+                "zones": len(sit.zones),
+                "status": str(plan.status),
+                "safe": plan.safe,
+                "wall_ms": 1e3 * statistics.median(walls),
+                "cpu_ms": 1e3 * statistics.median(cpus),
+                "qps": ex.get("qps", 0),
+                "explored": ex.get("explored", 0),
+                "windows": search.get("windows", 0),
+                "free": search.get("free", 0),
+                "load_average": os.getloadavg(),
+            }
+        )
+    return {"label": label, "repeat": repeat, "machine": machine(), "rows": rows}
+
+
+def situations_markdown(res: dict[str, Any]) -> str:
+    rows = res["rows"]
+    med = statistics.median
+    n = len(rows)
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    solved = [r for r in rows if r["safe"]]
+    q = statistics.quantiles([r["wall_ms"] for r in rows], n=10) if n > 1 else [0.0] * 9
+    loads = [r["load_average"][0] for r in rows]
+    return "\n".join(
+        [
+            f"**{res['label']}** ({n} situations, median of {res['repeat']} run(s) each)",
+            "",
+            "| success (certified) | statuses | median wall (ms) | p90 wall | median CPU (ms) "
+            "| QPs per plan (mean / median / max) | nodes per plan (mean) | load |",
+            "|---|---|---|---|---|---|---|---|",
+            f"| {len(solved)}/{n} ({100.0 * len(solved) / n:.0f} %) "
+            f"| {', '.join(f'{k} {v}' for k, v in sorted(counts.items()))} "
+            f"| {med(r['wall_ms'] for r in rows):.1f} | {q[8]:.1f} "
+            f"| {med(r['cpu_ms'] for r in rows):.1f} "
+            f"| {statistics.mean(r['qps'] for r in rows):.2f} / "
+            f"{med(r['qps'] for r in rows):g} / {max(r['qps'] for r in rows)} "
+            f"| {statistics.mean(r['explored'] for r in rows):.2f} "
+            f"| {min(loads):.2f}-{max(loads):.2f} |",
+        ]
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--out", type=str, default="")
     ap.add_argument("--baseline", type=str, default="", help="another qp_speed.py to compare")
+    ap.add_argument("--skip-thesis", action="store_true", help="skip the thesis-suite tables")
+    ap.add_argument("--k5", type=int, default=0, help="N situations with 5 intruders each")
+    ap.add_argument("--random-multi", type=int, default=0, help="random_multi(N, 0)")
+    ap.add_argument("--zones", action="store_true", help="the zones suite")
+    ap.add_argument("--multi-repeat", type=int, default=1, help="runs per multi situation")
     args = ap.parse_args()
-    res = bench(args.repeat)
-    if args.baseline:
-        res["compare"] = compare(load_baseline(args.baseline), args.repeat)
-    print(markdown(res))
-    if args.baseline:
+    res: dict[str, Any] = {}
+    if not args.skip_thesis:
+        res = bench(args.repeat)
+        if args.baseline:
+            res["compare"] = compare(load_baseline(args.baseline), args.repeat)
+        print(markdown(res))
+        if args.baseline:
+            print()
+            print(compare_markdown(res["compare"]))
+    multi = []
+    if args.k5:
+        sits = random_multi(args.k5, 0, intruders=(5, 5))
+        multi.append(
+            bench_situations(sits, "k = 5: random_multi(N, 0, intruders=(5, 5))", args.multi_repeat)
+        )
+    if args.random_multi:
+        sits = random_multi(args.random_multi, 0)
+        multi.append(bench_situations(sits, "random_multi(N, 0)", args.multi_repeat))
+    if args.zones:
+        multi.append(bench_situations(zones_suite(), "zones_suite()", args.multi_repeat))
+    for m in multi:
         print()
-        print(compare_markdown(res["compare"]))
+        print(situations_markdown(m))
+    if multi:
+        m = multi[0]["machine"]
+        print()
+        print(
+            f"Machine: {m['cpu']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
+            f"scipy {m['scipy']}, Clarabel {m['clarabel']}."
+        )
+        res["situations"] = multi
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             json.dump(res, fh, indent=2)

@@ -2,10 +2,12 @@
 passing orders.
 
 The own aircraft keeps its nominal straight path and only its speed profile changes (the
-thesis's speed change command, §4.4, made optimal). Once the *passing order* of every overlap
-window is fixed (pass *before* the intruder's circle or *after* it), separation at each sampled
-time is a linear bound on the along-track distance, so each order is one convex QP (an LP for
-``objective="min-peak"``), solved with Clarabel. The best certified order is the answer.
+thesis's speed change command, §4.4, made optimal). Every intruder whose planning circle cuts
+the path gives overlap windows, every zone a stop on the path (the start of its footprint).
+Once the *passing order* of every window is fixed (pass *before* the intruder's circle or
+*after* it), separation at each sampled time is a linear bound on the along-track distance, so
+each order is one convex QP (an LP for ``objective="min-peak"``), solved with Clarabel. The
+best certified order, found exactly by branch and bound over the ``2^k`` orders, is the answer.
 
 The package is cut by job:
 
@@ -158,9 +160,13 @@ def _arrival_time(times: FloatArray, s: FloatArray, v: FloatArray, a: FloatArray
 class QPSpeed:
     """The optimal speed profile along the nominal path (registry name ``"qp-speed"``).
 
-    Solves one convex QP per passing order (:func:`build_structure` states the objective and
-    constraints; ``formulations/qp-speed.md`` the full formulation), certifies the best plans
-    in continuous time and returns the best certified one.
+    Plans against every hazard of a situation (``multi_hazard``): one convex QP per passing
+    order (``assemble.build_structure`` states the objective and constraints;
+    ``formulations/qp-speed.md`` the full formulation), searched by branch and bound
+    (:func:`~.orders.branch_and_bound`), each candidate certified in continuous time against
+    every hazard; the best certified one is returned, ``optimal`` when the search was
+    exhaustive. With no certified plan, the proofs of :func:`~.proof.speed_envelope_proof`
+    decide between ``infeasible`` and ``not-found``.
 
     Options
     -------
@@ -175,8 +181,9 @@ class QPSpeed:
     inflate : add the curvature inflation of the planning radius (default True), so that the
         samples are usually certified at the first round.
     max_rounds : certification rounds (re-sampling) allowed per order (default 8).
-    prune : skip orders whose lower bound cannot beat a certified plan (default True; the
-        answer is the same).
+    prune : search the orders by branch and bound (default True): relaxation and
+        Cauchy-Schwarz bounds, interval reasoning; False solves and certifies every order
+        (the same answer, the exhaustive check).
     reference : run ``thesis-speed`` as reference and witness: True, False, or ``"auto"``
         (only when no order gives a certified plan). Clarabel has no warm start, so the
         reference never seeds the solver.
