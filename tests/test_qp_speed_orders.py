@@ -215,3 +215,17 @@ def test_zones_suite_plans_are_certified_or_proven() -> None:
             _safe_everywhere(plan, sit)
         else:
             assert "(proof)" in plan.message
+
+
+def test_a_zone_on_a_long_horizon_holds_on_the_held_tail() -> None:
+    """9000 s: the grid stops at 4000 s and the speed is held; the zone's row is at the
+    horizon (s(H) = s_N + v_N (H - t_end)), and the own aircraft can stop (v_min = 0)."""
+    zone = _wall(60_000.0, name="far")
+    crossing = Aircraft((20_000, 20_000), (0, -100), 500)
+    sit = Situation(OWN, [crossing], [zone], horizon=9000.0, limits=Limits(v_min=0.0))
+    prob = problem.build_problem(sit, sit.limits)
+    assert prob.tail > 0.0 and len(prob.zone_rows) == 1
+    plan = avoid(sit, "qp-speed")
+    assert plan.status is Status.OPTIMAL, plan.message
+    _safe_everywhere(plan, sit)
+    assert plan.trajectory.position(9000.0)[0] <= 59_500.0

@@ -313,7 +313,7 @@ class Analysis:
     def compatible(self, sides: Sequence[int], w: int, side: int) -> tuple[int, int] | None:
         """A decided ``(window, side)`` that clashes with ``side`` for ``w``, or None."""
         for other in self.clash.get((w, side), ()):
-            if sides[other[0]] == other[1]:
+            if other[0] < 0 or sides[other[0]] == other[1]:  # a zone's stop always holds
                 return other
         return None
 
@@ -481,7 +481,8 @@ def _sides_of(
 ) -> tuple[int, float]:
     """The side of window ``w`` that the relaxed profile keeps at every sample (0 if none),
     and how deep it goes into the circle (m, 0 when it keeps a side)."""
-    assert rel.alpha is not None
+    if rel.alpha is None:
+        return 0, math.inf
     sigma, e = grid_profile(prob, rel.alpha)
     prof = (sigma, e, rel.alpha)
     worst = math.inf
