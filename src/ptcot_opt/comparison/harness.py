@@ -21,9 +21,11 @@ A record is a flat dict: ``encounter`` (its name), ``method``, ``status`` (the
 certificate), ``message``, ``options`` (JSON text of the options passed), every field of
 :func:`~.metrics.plan_metrics`, and the per-encounter ratios against the reference methods
 (``cross_track_ratio``, ``path_length_ratio``, ``delay_ratio`` against ``thesis-position``,
-``speed_change_ratio`` against ``thesis-speed``; None when the reference is absent, its value
-is 0, or either plan is not certified safe). Values are JSON scalars (float, int, str, bool,
-None); non-finite floats are None.
+``speed_change_ratio`` against ``thesis-speed``, and ``path_length_ratio_thesis``,
+``delay_ratio_thesis``, ``speed_change_ratio_thesis`` against ``thesis``, the selection that
+iterates the thesis's commands pairwise on a situation; None when the reference is absent,
+its value is 0, or either plan is not certified safe). Values are JSON scalars (float, int,
+str, bool, None); non-finite floats are None.
 
 Summaries
 ---------
@@ -109,6 +111,10 @@ RATIOS: dict[str, tuple[str, str]] = {
     "path_length_ratio": ("extra_path_length", "thesis-position"),
     "delay_ratio": ("delay", "thesis-position"),
     "speed_change_ratio": ("peak_speed_change", "thesis-speed"),
+    # against the thesis's selection, the pairwise-iterated rule on situations
+    "path_length_ratio_thesis": ("extra_path_length", "thesis"),
+    "delay_ratio_thesis": ("delay", "thesis"),
+    "speed_change_ratio_thesis": ("peak_speed_change", "thesis"),
 }
 REFERENCES: dict[str, str] = {k: ref for k, (_, ref) in RATIOS.items()}
 PLANS_FORMAT = "ptcot-plans/1"

@@ -144,6 +144,14 @@ def summary_table(
             f"|Δv| / {refs['speed_change_ratio']}",
             lambda s: _med(s["ratios"]["speed_change_ratio"]),
         ),
+        row(
+            f"path length / {refs['path_length_ratio_thesis']}",
+            lambda s: _med(s["ratios"]["path_length_ratio_thesis"]),
+        ),
+        row(
+            f"|Δv| / {refs['speed_change_ratio_thesis']}",
+            lambda s: _med(s["ratios"]["speed_change_ratio_thesis"]),
+        ),
         row("median cross-track (m)", lambda s: _f(s["metrics"]["max_cross_track"]["median"], 1)),
         row("median delay (s)", lambda s: _f(s["metrics"]["delay"]["median"], 2)),
         row("median |Δv| (m/s)", lambda s: _f(s["metrics"]["peak_speed_change"]["median"], 2)),
@@ -226,16 +234,20 @@ def markdown_summary(summary: Mapping[str, Mapping[str, Any]]) -> str:
     """The per-method summary as a markdown table (one row per method)."""
     header = ["method", "safe", "violations", "false_safe", "cross-check fails",
               "cross-track / thesis-position", "path length / thesis-position",
-              "delay / thesis-position", "Δv / thesis-speed", "median time (s)",
-              "p90 time (s)", "statuses"]  # fmt: skip
+              "delay / thesis-position", "Δv / thesis-speed", "path length / thesis",
+              "Δv / thesis", "median time (s)", "p90 time (s)", "statuses"]  # fmt: skip
     rows = []
     for m, s in summary.items():
         r = s["ratios"]
+
+        def med(key: str, r: Mapping[str, Any] = r) -> str:
+            return _f(r[key]["median"], 3) if key in r else "-"
+
         rows.append([
             m, _pct(s["success_rate"]), str(s["violations"]), str(s["false_safe"]),
-            str(s["crosscheck_failures"]), _f(r["cross_track_ratio"]["median"], 3),
-            _f(r["path_length_ratio"]["median"], 3), _f(r["delay_ratio"]["median"], 3),
-            _f(r["speed_change_ratio"]["median"], 3), _f(s["time"]["median"], 3),
+            str(s["crosscheck_failures"]), med("cross_track_ratio"), med("path_length_ratio"),
+            med("delay_ratio"), med("speed_change_ratio"), med("path_length_ratio_thesis"),
+            med("speed_change_ratio_thesis"), _f(s["time"]["median"], 3),
             _f(s["time"]["p90"], 3), status_text(s["statuses"]),
         ])  # fmt: skip
     return _md(header, rows)
