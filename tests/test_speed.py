@@ -27,6 +27,7 @@ from ptcot_opt import (
 )
 from ptcot_opt.certify import verify
 from ptcot_opt.planners.rules import speed as sp
+from ptcot_opt.planners.rules.pairwise import MAX_ROUNDS
 from ptcot_opt.planners.rules.speed import SpeedChange, ThesisSpeed, speed_change
 
 CASES = [(t, c) for t in ("5.1", "5.5") for c in range(1, 6)]
@@ -440,6 +441,7 @@ def test_planner_object_and_defaults() -> None:
         "a_step": 1.0,
         "a_cap": 10.0,
         "step": 1e-4,
+        "max_rounds": MAX_ROUNDS,  # the pairwise loop's bound, for situations
         "time_limit": 10.0,
     }
     plan = avoid(scenarios.thesis("5.1", 4), p)

@@ -15,11 +15,18 @@ rotated by the leg's heading change (eq. 4.4, 4.9). :func:`turn_side` is the the
 rule (Fig 4.2); :func:`setup` prepares one encounter and side; :meth:`DoglegSetup.evaluate`
 tests turn times exactly (vectorised); :func:`build` makes the trajectory and its control
 points; :func:`dogleg` does all of it for one turn time.
+
+The same dog-leg serves the pairwise loop (:mod:`.pairwise`): :func:`setup_problem` cuts it
+into a straight stretch of a path already flown (a :class:`~.targets.Problem`, from its
+``t0``), timed by the conflict with the problem's first target and tested against all of its
+targets (intruders, Traffic, zones as stationary circles); :func:`problem_side` is the side
+rule for any target.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,8 +38,17 @@ from ...detection.single import detect
 from ...geometry import rotation, wrap_deg
 from ...kinematics import Segment, Trajectory
 from ...planning import Encounter, Limits, Status
+from .targets import Problem, Target, encounter_problem, own_state
 
-__all__ = ["DoglegSetup", "build", "dogleg", "setup", "turn_side"]
+__all__ = [
+    "DoglegSetup",
+    "build",
+    "dogleg",
+    "problem_side",
+    "setup",
+    "setup_problem",
+    "turn_side",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -54,6 +70,23 @@ def turn_side(encounter: Encounter, t: float = 0.0) -> tuple[str, float, str]:
     own, intr = encounter.own, encounter.intruder
     pu, vu = own.state_at(t)
     pt, _ = intr.state_at(t)
+
+    def closest() -> tuple[float, FloatArray, FloatArray, FloatArray]:
+        tc = encounter.conflict().t_min_separation
+        pu2, vu2 = own.state_at(tc)
+        pt2, _ = intr.state_at(tc)
+        return tc, pu2, vu2, pt2
+
+    return _bearing_rule(pu, vu, pt, t, closest)
+
+
+def _bearing_rule(
+    pu: FloatArray,
+    vu: FloatArray,
+    pt: FloatArray,
+    t: float,
+    closest: Callable[[], tuple[float, FloatArray, FloatArray, FloatArray]],
+) -> tuple[str, float, str]:
     psi = math.atan2(vu[1], vu[0])
     d = pt - pu
     rel = wrap_deg(math.degrees(math.atan2(d[1], d[0]) - psi))
@@ -66,10 +99,7 @@ def turn_side(encounter: Encounter, t: float = 0.0) -> tuple[str, float, str]:
             f"target bearing {rel:+.2f}° relative to the UAV heading at t={t:g} s "
             f"(on its {where}): turn {side} (θ_rel {'>' if rel > 0 else '<'} 0, Fig 4.2)",
         )
-    c = encounter.conflict()
-    tc = c.t_min_separation
-    pu2, vu2 = own.state_at(tc)
-    pt2, _ = intr.state_at(tc)
+    tc, pu2, vu2, pt2 = closest()
     d2 = pt2 - pu2
     cross = vu2[0] * d2[1] - vu2[1] * d2[0]
     side = "right" if cross < 0 else "left"
@@ -82,19 +112,61 @@ def turn_side(encounter: Encounter, t: float = 0.0) -> tuple[str, float, str]:
     )
 
 
+def problem_side(problem: Problem, target: Target | None = None) -> tuple[str, float, str]:
+    """The side rule for ``target`` (default: the problem's first) at ``problem.t0``.
+
+    A moving target (an intruder) gets the thesis's rule (:func:`turn_side`: towards the side
+    it is on, which passes behind it), its closest approach taken on ``problem.base``. A
+    stationary target (a zone) has no behind: the dog-leg turns away from its centre, the
+    side of the smaller detour (our extension; a centre on the track line turns left).
+    """
+    tg = problem.primary if target is None else target
+    t0 = problem.t0
+    pu, vu, _ = own_state(problem)
+    pt, _ = tg.state(np.array(t0))
+    if tg.stationary:
+        psi = math.atan2(vu[1], vu[0])
+        d = pt - pu
+        rel = wrap_deg(math.degrees(math.atan2(d[1], d[0]) - psi))
+        if abs(rel) > 1e-9 and abs(abs(rel) - 180.0) > 1e-9:
+            side = "right" if rel > 0 else "left"
+            where = "left" if rel > 0 else "right"
+            return (
+                side,
+                rel,
+                f"{tg.name} ({tg.kind}, stationary) lies at {rel:+.2f}° from the heading at "
+                f"t={t0:g} s (on the {where}): turn {side}, away from it",
+            )
+        return "left", rel, f"{tg.name} (stationary) dead ahead at t={t0:g} s: turn left"
+
+    def closest() -> tuple[float, FloatArray, FloatArray, FloatArray]:
+        c = detect(problem.base, tg.trajectory, problem.horizon, separation=tg.R)
+        tc = float(c.t_min_separation)
+        p2 = problem.base.position(tc)
+        v2 = problem.base.velocity(tc)
+        q2, _ = tg.state(np.array(tc))
+        return tc, p2, v2, q2
+
+    side, rel, reason = _bearing_rule(pu, vu, pt, t0, closest)
+    return side, rel, f"{tg.name}: {reason}"
+
+
 @dataclass(frozen=True, slots=True)
 class DoglegSetup:
-    """Everything the candidate evaluation needs, for one encounter and one turn side."""
+    """Everything the candidate evaluation needs, for one problem and one turn side.
+
+    The dog-leg starts at ``t0`` (0 for the thesis's encounter) from the own state ``p0, v0,
+    a0`` on a straight path; ``s`` is the arc length flown from ``t0``. ``t_a, t_b, t_ip`` are
+    the conflict with the first target on that path and ``R`` its planning separation; every
+    target in ``targets`` is tested.
+    """
 
     p0: FloatArray
     v0: FloatArray
     a0: FloatArray
-    pT: FloatArray
-    vT: FloatArray
-    aT: FloatArray
     speed0: float
     along_acc: float  # along-track acceleration (m/s²): the nominal path is a straight line
-    R: float  # planning separation rU + rT + margin
+    R: float  # planning separation of the first target: rU + rT + margin
     H: float
     t_a: float
     t_b: float
@@ -104,32 +176,28 @@ class DoglegSetup:
     K: float  # 2 (1 - cos Δθ)
     rot1: FloatArray = field(repr=False)
     rot3: FloatArray = field(repr=False)
+    targets: tuple[Target, ...] = ()
+    t0: float = 0.0
 
-    # nominal arc length and its inverse (speed V0 + α t > 0 on the times used)
+    # nominal arc length from t0 and its inverse (speed V0 + α τ > 0 on the times used)
     def s(self, t: FloatArray) -> FloatArray:
-        return self.speed0 * t + 0.5 * self.along_acc * t * t
+        tau = t - self.t0
+        return self.speed0 * tau + 0.5 * self.along_acc * tau * tau
 
     def s_inv(self, sigma: FloatArray) -> FloatArray:
         disc = self.speed0**2 + 2.0 * self.along_acc * sigma
-        return 2.0 * sigma / (self.speed0 + np.sqrt(np.maximum(disc, 0.0)))
+        return self.t0 + 2.0 * sigma / (self.speed0 + np.sqrt(np.maximum(disc, 0.0)))
 
     def n_pos(self, t: FloatArray) -> FloatArray:
-        tt = t[..., None]
+        tt = (t - self.t0)[..., None]
         return self.p0 + self.v0 * tt + 0.5 * self.a0 * tt * tt
 
     def n_vel(self, t: FloatArray) -> FloatArray:
-        return self.v0 + self.a0 * t[..., None]
-
-    def t_pos(self, t: FloatArray) -> FloatArray:
-        tt = t[..., None]
-        return self.pT + self.vT * tt + 0.5 * self.aT * tt * tt
-
-    def t_vel(self, t: FloatArray) -> FloatArray:
-        return self.vT + self.aT * t[..., None]
+        return self.v0 + self.a0 * (t - self.t0)[..., None]
 
     def lipschitz(self) -> float:
         """Bound on |∂U(t; t1)/∂t1| over every t: the min distance is this Lipschitz in t1."""
-        vmax = max(self.speed0, self.speed0 + self.along_acc * self.t2)
+        vmax = max(self.speed0, self.speed0 + self.along_acc * (self.t2 - self.t0))
         return 4.0 * math.sin(abs(self.dth) / 2.0) * (1.0 + self.K) * vmax
 
     def times(self, t1: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -148,12 +216,12 @@ class DoglegSetup:
         U2 = U1 + (self.n_pos(t2) - U1) @ self.rot1.T
         U3 = U2 + self.n_pos(t3) - self.n_pos(t2)
         U4 = U3 + (self.n_pos(t4) - self.n_pos(t3)) @ self.rot3.T
-        zero = np.zeros_like(t1)
+        start = np.full_like(t1, self.t0)
         a1 = self.a0 @ self.rot1.T
         a3 = self.a0 @ self.rot3.T
         n = t1.size
         return {
-            "t": np.stack([zero, t1, t2, t3, t4], axis=1),
+            "t": np.stack([start, t1, t2, t3, t4], axis=1),
             "p": np.stack([np.broadcast_to(self.p0, (n, 2)), U1, U2, U3, U4], axis=1),
             "v": np.stack(
                 [
@@ -178,28 +246,44 @@ class DoglegSetup:
         }
 
     def evaluate(self, t1: FloatArray) -> tuple[NDArray[np.bool_], FloatArray]:
-        """Exact test of candidates ``t1``: (clear, minimum distance over [0, H])."""
+        """Exact test of candidates ``t1`` over ``[t0, H]``: (clear of every target, the
+        minimum distance to each target, shape (n, targets))."""
         L = self.legs(t1)
         starts = L["t"]  # (n, 5)
         ends = np.concatenate([starts[:, 1:], np.full((t1.size, 1), self.H)], axis=1)
         ends = np.minimum(ends, self.H)
-        live = ends > starts
-        T = np.where(live, ends - starts, 1.0)
-        ts = starts.ravel()
-        P = L["p"].reshape(-1, 2) - self.t_pos(ts)
-        V = L["v"].reshape(-1, 2) - self.t_vel(ts)
-        A = L["a"].reshape(-1, 2) - self.aT
-        sol = solve_windows(P, V, A, np.full(ts.size, self.R), T.ravel())
-        bad = (sol.n.reshape(t1.size, 5) > 0) & live
-        dmin = np.where(live, sol.dmin.reshape(t1.size, 5), np.inf).min(axis=1)
-        return ~bad.any(axis=1), dmin
+        clear = np.ones(t1.size, dtype=bool)
+        dmin = np.empty((t1.size, len(self.targets)))
+        for k, tg in enumerate(self.targets):
+            rows = tg.rows(starts, ends, L["p"], L["v"], L["a"])
+            W = rows.live.shape[1]
+            sol = solve_windows(rows.P, rows.V, rows.A, np.full(rows.T.size, tg.R), rows.T)
+            bad = (sol.n.reshape(t1.size, W) > 0) & rows.live
+            dmin[:, k] = np.where(rows.live, sol.dmin.reshape(t1.size, W), np.inf).min(axis=1)
+            clear &= ~bad.any(axis=1)
+        return clear, dmin
+
+    @property
+    def separations(self) -> FloatArray:
+        """Each target's planning separation (m)."""
+        return np.array([tg.R for tg in self.targets])
 
 
 def setup(encounter: Encounter, limits: Limits, dth: float) -> DoglegSetup | tuple[Status, str]:
     """Precompute the search; otherwise ``(status, reason)``: why the command cannot be applied
     (``infeasible`` only with a proof, ``not-found`` for a limitation of the command)."""
-    own, intr = encounter.own, encounter.intruder
-    v0, a0 = own.v, own.a
+    return setup_problem(encounter_problem(encounter, limits), limits, dth)
+
+
+def setup_problem(problem: Problem, limits: Limits, dth: float) -> DoglegSetup | tuple[Status, str]:
+    """:func:`setup` for a :class:`~.targets.Problem`: the dog-leg cut into ``problem.base``
+    from ``problem.t0``, timed by its first target, tested against all its targets.
+
+    From ``t0 > 0`` a refusal is always ``not-found`` (a proof about one stretch of a path is
+    no proof about the situation)."""
+    t0, H = problem.t0, problem.horizon
+    first = problem.primary
+    p0, v0, a0 = own_state(problem)
     speed0 = float(np.hypot(*v0))
     u = v0 / speed0
     cross = float(u[0] * a0[1] - u[1] * a0[0])
@@ -209,25 +293,33 @@ def setup(encounter: Encounter, limits: Limits, dth: float) -> DoglegSetup | tup
             f"acceleration has a cross-track component ({cross:.3g} m/s²): not handled"
         )
     along = float(u @ a0)
-    R = encounter.required_separation + limits.margin
-    H = encounter.horizon
-    c = detect(own, intr, H, separation=R)
-    if not c.intervals:
+    R = first.R
+    c = detect(problem.base, first.trajectory, H, separation=R)
+    ivs = [iv for iv in c.intervals if iv[1] > t0]
+    if not ivs:
         return Status.NOT_FOUND, (
-            f"the nominal flight has no conflict with the planning separation {R:g} m: "
+            f"the {'nominal flight' if t0 == 0.0 else 'path'} has no conflict with "
+            f"{'the planning separation' if t0 == 0.0 else first.name + ' at'} {R:g} m: "
             "no dog-leg to plan"
         )
-    t_a, t_b = c.intervals[0]
-    if t_a <= 0.0:
-        return Status.INFEASIBLE, (
-            f"proof: the circles (separation {R:g} m) already overlap at t = 0, before any "
-            "turn can act"
+    t_a, t_b = ivs[0]
+    proven = Status.INFEASIBLE if t0 == 0.0 else Status.NOT_FOUND
+    if t_a <= t0:
+        if t0 == 0.0:
+            return Status.INFEASIBLE, (
+                f"proof: the circles (separation {R:g} m) already overlap at t = 0, before "
+                "any turn can act"
+            )
+        return Status.NOT_FOUND, (
+            f"the path already conflicts with {first.name} at t={t0:.4g} s, where this "
+            "dog-leg would start"
         )
-    if limits.reaction_time >= t_a:
-        return Status.INFEASIBLE, (
-            f"proof: the conflict starts at t_a={t_a:.4g} s, not after "
-            f"reaction_time={limits.reaction_time:g} s, and the nominal flight cannot change "
-            "before it (eq. 4.18)"
+    if max(limits.reaction_time, t0) >= t_a:
+        return proven, (
+            f"{'proof: ' if t0 == 0.0 else ''}the conflict starts at t_a={t_a:.4g} s, not "
+            f"after reaction_time={limits.reaction_time:g} s"
+            + (f" and t0={t0:.4g} s" if t0 > 0.0 else "")
+            + ", and the nominal flight cannot change before it (eq. 4.18)"
         )
     t_ip = math.nan
     if c.min_separation <= _IP_TOL * R and t_a <= c.t_min_separation <= t_b:
@@ -235,12 +327,9 @@ def setup(encounter: Encounter, limits: Limits, dth: float) -> DoglegSetup | tup
     t2 = t_ip if math.isfinite(t_ip) else t_a
     K = 2.0 * (1.0 - math.cos(dth))
     S = DoglegSetup(
-        p0=own.p,
+        p0=p0,
         v0=v0,
         a0=a0,
-        pT=intr.p,
-        vT=intr.v,
-        aT=intr.a,
         speed0=speed0,
         along_acc=along,
         R=R,
@@ -253,9 +342,11 @@ def setup(encounter: Encounter, limits: Limits, dth: float) -> DoglegSetup | tup
         K=K,
         rot1=rotation(dth),
         rot3=rotation(-dth),
+        targets=problem.targets,
+        t0=t0,
     )
     if along < 0.0:
-        # the speed must stay positive until the latest possible rejoin t4 (from t1 = 0)
+        # the speed must stay positive until the latest possible rejoin t4 (from t1 = t0)
         s_needed = float(S.s(np.array(S.t2))) * (2.0 + K)
         if speed0**2 + 2.0 * along * s_needed <= 0.0:
             return Status.NOT_FOUND, (
@@ -266,21 +357,26 @@ def setup(encounter: Encounter, limits: Limits, dth: float) -> DoglegSetup | tup
 
 
 # --------------------------------------------------------------------------- the trajectory
-def build(S: DoglegSetup, t1: float, encounter: Encounter) -> tuple[Trajectory, dict[str, Any]]:
+def build(S: DoglegSetup, t1: float, problem: Problem) -> tuple[Trajectory, dict[str, Any]]:
+    """The dog-leg turning at ``t1`` as a whole trajectory (``problem.base`` before ``t0``)
+    and its control points, times, deviation and delay."""
     L = S.legs(np.array([t1]))
     t = L["t"][0]
     p, v, a = L["p"][0], L["v"][0], L["a"][0]
     ends = [*t[1:], math.inf]
+    t_rel = t - S.t0 if S.t0 > 0.0 else t  # a trajectory starts at 0: the legs since t0
+    e_rel = [e - S.t0 for e in ends] if S.t0 > 0.0 else ends
     segs = [
-        Segment(float(t[k]), float(ends[k]), tuple(p[k]), tuple(v[k]), tuple(a[k]))
+        Segment(float(t_rel[k]), float(e_rel[k]), tuple(p[k]), tuple(v[k]), tuple(a[k]))
         for k in range(5)
+        if ends[k] > t[k]  # an empty first leg (t1 = t0) is dropped
     ]
-    traj = Trajectory.from_segments(segs, name=encounter.own.name)
+    traj = problem.splice(Trajectory.from_segments(segs, name=problem.name))
     t3, t4 = float(t[3]), float(t[4])
     U4 = p[4]
     u = S.v0 / S.speed0
     st4 = float((U4 - S.p0) @ u)  # along-track station of U'4
-    goal = encounter.goal_point
+    goal = np.asarray(problem.goal)
     sg = float((goal - S.p0) @ u)
     if sg > st4 + 1e-9:
         t5 = float(S.s_inv(np.array(S.s(np.array(t4)) + (sg - st4))))
@@ -296,7 +392,7 @@ def build(S: DoglegSetup, t1: float, encounter: Encounter) -> tuple[Trajectory, 
         "t5": t5,
         "points": [p[0], p[1], p[2], p[3], p[4], U5],
         "max_deviation": (s2 - s1) * math.sin(abs(S.dth)),
-        "delay": (float(S.s(np.array(t4))) - st4) / float(S.speed0 + S.along_acc * t4),
+        "delay": (float(S.s(np.array(t4))) - st4) / float(S.speed0 + S.along_acc * (t4 - S.t0)),
         "goal_note": goal_note,
     }
     return traj, info
@@ -314,7 +410,8 @@ def dogleg(
     or None where the command does not apply (no conflict, a curved nominal path, ...)."""
     lim = encounter.limits if limits is None else limits
     dth = math.radians(delta_theta_deg) * (1.0 if side == "left" else -1.0)
-    S = setup(encounter, lim, dth)
+    problem = encounter_problem(encounter, lim)
+    S = setup_problem(problem, lim, dth)
     if isinstance(S, tuple):
         return None
-    return build(S, float(min(max(t1, 0.0), S.t2)), encounter)[0]
+    return build(S, float(min(max(t1, 0.0), S.t2)), problem)[0]

@@ -46,7 +46,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ...certify import verify
 from ...kinematics import Trajectory
 from ...planning import (
     Deadline,
@@ -60,7 +59,10 @@ from ...planning import (
     SolveStats,
     Status,
 )
-from .dogleg import DoglegSetup, build, setup, turn_side
+from ...situation import Situation
+from .dogleg import DoglegSetup, build, problem_side, setup_problem, turn_side
+from .pairwise import MAX_ROUNDS_OPTION, Resolver, StepPlan, pairwise_plan
+from .targets import Check, Problem, Verdict, encounter_check, encounter_problem, targets_check
 
 __all__ = ["PositionChange", "ThesisPosition", "position_change", "turn_side"]
 
@@ -89,6 +91,8 @@ class PositionChange(Manoeuvre):
     """
 
     kind: str = "position-change"
+    t0: float = 0.0
+    hazard: str = ""
     side: str = "left"
     delta_theta_deg: float = 45.0
     side_reason: str = ""
@@ -115,7 +119,7 @@ class PositionChange(Manoeuvre):
     def key_times(self) -> dict[str, float]:
         """Label -> time of each control point (used by :mod:`ptcot_opt.plotting`)."""
         return {
-            "U0": 0.0,
+            "U0": self.t0,
             "U1": self.t1,
             "U'2": self.t2,
             "U'3": self.t3,
@@ -162,12 +166,13 @@ def _search(
 
     Vectorised branch and bound over the index ``j = n_max - n`` (j = 0 is the latest
     candidate): every round evaluates a subset of the unknown indices exactly; a bad candidate
-    with margin ``m = R - dmin > 0`` proves every index within ``m / (L step)`` bad as well
-    (Lipschitz bound ``L``); indices after the best clear one are dropped. The last round has
-    spacing 1, so the result equals an exhaustive backward scan. The work is bounded: at most
-    ``budget`` candidates are tested and the ``deadline`` is polled between chunks; a search
-    stopped early says why (``stopped``) and returns the latest clear time it found, which is
-    then not proven the latest.
+    with margin ``m = R - dmin > 0`` against some target proves every index within
+    ``m / (L step)`` bad as well (Lipschitz bound ``L`` of the own position, whatever the
+    target; the largest such radius over the targets is used); indices after the best clear
+    one are dropped. The last round has spacing 1, so the result equals an exhaustive
+    backward scan. The work is bounded: at most ``budget`` candidates are tested and the
+    ``deadline`` is polled between chunks; a search stopped early says why (``stopped``) and
+    returns the latest clear time it found, which is then not proven the latest.
     """
     n_max = math.ceil(t_latest / step - 1e-9) - 1
     n_min = max(1, math.ceil(t_earliest / step - 1e-9))
@@ -176,7 +181,8 @@ def _search(
         return _Search(None, 0, 0, 0)
     stopped = ""
     L = S.lipschitz() * (1.0 + 1e-9)
-    guard = 1e-7 * S.R  # margins this small are re-tested, never used to exclude
+    Rk = S.separations
+    guard = 1e-7 * Rk  # margins this small are re-tested, never used to exclude
     lo = np.array([0], dtype=np.int64)
     hi = np.array([J - 1], dtype=np.int64)
     best = J  # smallest clear j found so far
@@ -213,10 +219,9 @@ def _search(
                 best = min(best, int(js[:n_done][clear].min()))
         if stopped:
             break
-        margin = S.R - dmin
-        radius = np.where(
-            clear | (margin <= guard), 0, np.floor((margin - guard) / (L * step))
-        ).astype(np.int64)
+        margin = Rk - dmin  # (candidates, targets)
+        per_target = np.where(margin <= guard, 0.0, np.floor((margin - guard) / (L * step)))
+        radius = np.where(clear, 0, per_target.max(axis=1)).astype(np.int64)
         # unknown gaps between consecutive samples of the same interval
         same = owner[1:] == owner[:-1]
         g_lo = js[:-1] + radius[:-1] + 1
@@ -255,10 +260,42 @@ def position_change(
     the grid, the work bound ``budget`` or the ``deadline`` reached, or a nominal flight the
     command does not handle; the message says which.
     """
+    return position_change_on(
+        encounter_problem(encounter, limits),
+        limits,
+        side=side,
+        delta_theta_deg=delta_theta_deg,
+        step=step,
+        side_reason=side_reason,
+        theta_rel_deg=theta_rel_deg,
+        deadline=deadline,
+        budget=budget,
+        check=encounter_check(encounter, limits),
+    )
+
+
+def position_change_on(
+    problem: Problem,
+    limits: Limits,
+    *,
+    side: str,
+    delta_theta_deg: float = 45.0,
+    step: float = 1e-4,
+    side_reason: str = "",
+    theta_rel_deg: float = math.nan,
+    deadline: Deadline | None = None,
+    budget: int = MAX_TESTS,
+    check: Check | None = None,
+) -> Plan:
+    """:func:`position_change` for a :class:`~.targets.Problem`: the latest clear turn time
+    ``t1 >= max(reaction_time, t0)`` of the dog-leg timed by the first target and clear of
+    every target; ``check`` (default: :func:`~.targets.targets_check`) tests the built
+    trajectory, and a disagreement at a tangency retries the next earlier clear time."""
     t0 = time.perf_counter()
+    check = targets_check(problem) if check is None else check
     dth = math.radians(delta_theta_deg) * (1.0 if side == "left" else -1.0)
-    S = setup(encounter, limits, dth)
-    nominal = encounter.nominal()
+    S = setup_problem(problem, limits, dth)
+    nominal = problem.base
     if isinstance(S, tuple):
         return Plan(
             status=S[0],
@@ -268,7 +305,7 @@ def position_change(
             certificate=None,
         )
     t_build = time.perf_counter()
-    earliest = limits.reaction_time
+    earliest = max(limits.reaction_time, problem.t0)
     latest = min(S.t_a, S.t2)
     if (latest - earliest) / step > _MAX_CANDIDATES:
         msg = (
@@ -284,7 +321,7 @@ def position_change(
         )
     evaluated = rounds = n_cand = 0
     stopped = ""
-    found: tuple[float, Trajectory, dict[str, Any], Any] | None = None
+    found: tuple[float, Trajectory, dict[str, Any], Verdict] | None = None
     for _ in range(4):
         res = _search(S, step, earliest, latest, budget=budget - evaluated, deadline=deadline)
         evaluated += res.evaluated
@@ -293,13 +330,13 @@ def position_change(
         stopped = stopped or res.stopped
         if res.t1 is None or stopped:
             if res.t1 is not None:
-                traj, info = build(S, res.t1, encounter)
-                found = (res.t1, traj, info, verify(traj, encounter, limits))
+                traj, info = build(S, res.t1, problem)
+                found = (res.t1, traj, info, check(traj))
             break
-        traj, info = build(S, res.t1, encounter)
-        cert = verify(traj, encounter, limits)
-        found = (res.t1, traj, info, cert)
-        if cert.ok:
+        traj, info = build(S, res.t1, problem)
+        verdict = check(traj)
+        found = (res.t1, traj, info, verdict)
+        if verdict.ok:
             break
         # the search's test and the certificate disagree within rounding (a tangency):
         # try the next earlier clear candidate
@@ -339,9 +376,11 @@ def position_change(
             certificate=None,
             stats=SolveStats(raw_status="no clear candidate", **stats_kw),
         )
-    t1, traj, info, cert = found
+    t1, traj, info, verdict = found
     pts = info["points"]
     man = PositionChange(
+        t0=problem.t0,
+        hazard=problem.primary.name,
         side=side,
         delta_theta_deg=math.degrees(dth),
         side_reason=side_reason,
@@ -374,18 +413,18 @@ def position_change(
         msg += f"; {info['goal_note']}"
     if stopped:
         msg += f"; {why_stopped}: the latest clear turn time found, not proven the rule's"
-    if not cert.ok:
+    if not verdict.ok:
         msg += (
-            f"; the exact certificate disagrees with the search near a tangency (min "
-            f"{cert.min_separation:.3f} m < {cert.required_separation:.0f} m)"
+            "; the exact certificate disagrees with the search near a tangency "
+            f"({verdict.shortfall})"
         )
-    status = Status.FEASIBLE if cert.ok else Status.UNCERTIFIED
+    status = Status.FEASIBLE if verdict.ok else Status.UNCERTIFIED
     return Plan(
         status=status,
         message=msg,
         trajectory=traj,
         manoeuvre=man,
-        certificate=cert,
+        certificate=verdict.certificate,
         stats=SolveStats(raw_status="clear", **stats_kw),
     )
 
@@ -433,22 +472,36 @@ class ThesisPosition:
             doc="turn side: the thesis's rule (auto), left, right, or the smaller deviation",
         ),
         step=Option(1e-4, "float", lo=0.0, lo_open=True, doc="grid step of the turn time t1 (s)"),
+        max_rounds=MAX_ROUNDS_OPTION,
     )
+
+    multi_hazard = True
 
     def plan(
         self,
-        encounter: Encounter,
+        situation: Situation,
         limits: Limits,
         *,
         delta_theta_deg: float,
         side: str,
         step: float,
+        max_rounds: int,
         time_limit: float,
     ) -> Plan:
         deadline = Deadline(time_limit)
-        return self.run(
-            encounter, limits, side=side, dth=delta_theta_deg, step=step, deadline=deadline
+        if isinstance(situation, Encounter):
+            return self.run(
+                situation, limits, side=side, dth=delta_theta_deg, step=step, deadline=deadline
+            )
+        t0 = time.perf_counter()
+        plan = pairwise_plan(
+            situation,
+            limits,
+            position_resolver(limits, side=side, delta_theta_deg=delta_theta_deg, step=step),
+            deadline=deadline,
+            max_rounds=max_rounds,
         )
+        return plan.replace(stats=dc_replace(plan.stats, total_time=time.perf_counter() - t0))
 
     def run(
         self,
@@ -460,56 +513,75 @@ class ThesisPosition:
         step: float,
         deadline: Deadline | None = None,
     ) -> Plan:
-        """:meth:`plan` with checked options and a running :class:`Deadline` (the callers
-        ``thesis`` and ``thesis-position-smooth`` share theirs)."""
+        """The thesis's encounter (one intruder): :meth:`plan` with checked options and a
+        running :class:`Deadline` (the callers ``thesis`` and ``thesis-position-smooth``
+        share theirs)."""
         t0 = time.perf_counter()
-        auto_side, rel, reason = turn_side(encounter)
-        kw: dict[str, Any] = {"delta_theta_deg": dth, "step": step, "deadline": deadline}
-        if side == "auto":
-            plan = position_change(
-                encounter,
-                limits,
-                side=auto_side,
-                side_reason=f"auto: {reason}",
-                theta_rel_deg=rel,
-                **kw,
-            )
-        elif side in ("left", "right"):
-            plan = position_change(
-                encounter,
-                limits,
-                side=side,
-                side_reason=f"{side}: requested (the thesis's rule would turn {auto_side})",
-                theta_rel_deg=rel,
-                **kw,
-            )
-        else:
-            plan = _best(encounter, limits, dth, step, auto_side, rel, deadline)
+        plan, _ = choose_side(
+            encounter_problem(encounter, limits),
+            limits,
+            side=side,
+            dth=dth,
+            step=step,
+            deadline=deadline,
+            rule=turn_side(encounter),
+            check=encounter_check(encounter, limits),
+            other_side=False,
+        )
         total = time.perf_counter() - t0
         return plan.replace(stats=dc_replace(plan.stats, total_time=total))
 
 
-def _best(
-    encounter: Encounter,
+def choose_side(
+    problem: Problem,
     limits: Limits,
+    *,
+    side: str,
     dth: float,
     step: float,
-    auto_side: str,
-    rel: float,
-    deadline: Deadline | None = None,
-) -> Plan:
-    plans = {
-        s: position_change(
-            encounter,
-            limits,
-            side=s,
-            delta_theta_deg=dth,
-            step=step,
-            theta_rel_deg=rel,
-            deadline=deadline,
-        )
-        for s in ("left", "right")
+    deadline: Deadline | None,
+    rule: tuple[str, float, str],
+    check: Check | None = None,
+    other_side: bool = True,
+) -> tuple[Plan, tuple[str, ...]]:
+    """The dog-leg on the side the ``side`` option asks for: ``(plan, rejected)``.
+
+    ``rule`` is the side rule's ``(side, θ_rel, reason)``. With ``side="auto"`` and
+    ``other_side`` (the pairwise loop's revision) a rule side without a clear dog-leg is
+    followed by the other side; ``rejected`` then says why the rule's side failed.
+    """
+    auto_side, rel, reason = rule
+    kw: dict[str, Any] = {
+        "delta_theta_deg": dth,
+        "step": step,
+        "deadline": deadline,
+        "theta_rel_deg": rel,
+        "check": check,
     }
+    if side == "best":
+        return _best(problem, limits, auto_side, kw), ()
+    if side == "auto":
+        first, why = auto_side, f"auto: {reason}"
+    else:
+        first, why = side, f"{side}: requested (the thesis's rule would turn {auto_side})"
+    plan = position_change_on(problem, limits, side=first, side_reason=why, **kw)
+    if plan.status is Status.FEASIBLE or side != "auto" or not other_side:
+        return plan, ()
+    if deadline is not None and deadline.expired():
+        return plan, ()
+    other = "right" if first == "left" else "left"
+    second = position_change_on(
+        problem,
+        limits,
+        side=other,
+        side_reason=f"revised: the rule's {first} side has no clear dog-leg ({reason})",
+        **kw,
+    )
+    return second, (f"position-change {first}: {plan.message}",)
+
+
+def _best(problem: Problem, limits: Limits, auto_side: str, kw: dict[str, Any]) -> Plan:
+    plans = {s: position_change_on(problem, limits, side=s, **kw) for s in ("left", "right")}
     ok = {s: p for s, p in plans.items() if p.status is Status.FEASIBLE}
     if not ok:
         p = plans[auto_side]
@@ -538,3 +610,32 @@ def _best(
     if isinstance(man, PositionChange):
         p = p.replace(manoeuvre=dc_replace(man, side_reason=reason))
     return p
+
+
+def position_resolver(
+    limits: Limits, *, side: str, delta_theta_deg: float, step: float
+) -> Resolver:
+    """The position change as a command of the pairwise loop: the dog-leg on the side rule's
+    side for the problem's first target (:func:`~.dogleg.problem_side`), else on the other
+    side (with ``side="auto"``), clear of every target."""
+
+    def resolve(problem: Problem, deadline: Deadline) -> StepPlan:
+        plan, rejected = choose_side(
+            problem,
+            limits,
+            side=side,
+            dth=delta_theta_deg,
+            step=step,
+            deadline=deadline,
+            rule=problem_side(problem),
+        )
+        return step_plan(plan, rejected)
+
+    return resolve
+
+
+def step_plan(plan: Plan, rejected: tuple[str, ...] = (), tests: int = 0) -> StepPlan:
+    """A position change's plan as a step of the pairwise loop (its manoeuvre ends at t4)."""
+    man = plan.manoeuvre
+    t_end = man.t4 if isinstance(man, PositionChange) else math.nan
+    return StepPlan(plan, "position-change", t_end, rejected, tests + (plan.stats.iterations or 0))

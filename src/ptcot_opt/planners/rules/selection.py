@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ...planning import (
     Deadline,
@@ -31,8 +31,11 @@ from ...planning import (
     SolveStats,
     Status,
 )
-from .position import ThesisPosition
-from .speed import ThesisSpeed, check_increments, speed_change
+from ...situation import Situation
+from .pairwise import Resolver, StepPlan, pairwise_plan
+from .position import ThesisPosition, position_resolver
+from .speed import ThesisSpeed, check_increments, speed_change, speed_resolver
+from .targets import Problem
 
 __all__ = ["BRANCH_ORDER", "Selection", "ThesisSelection"]
 
@@ -109,9 +112,11 @@ class ThesisSelection:
         check=check_increments,
     )
 
+    multi_hazard = True
+
     def plan(
         self,
-        encounter: Encounter,
+        encounter: Situation,
         limits: Limits,
         *,
         a_step: float,
@@ -119,11 +124,29 @@ class ThesisSelection:
         step: float,
         delta_theta_deg: float,
         side: str,
+        max_rounds: int,
         time_limit: float,
     ) -> Plan:
         dth, pos_step = delta_theta_deg, step
         deadline = Deadline(time_limit)
         t0 = time.perf_counter()
+        if not isinstance(encounter, Encounter):
+            plan = pairwise_plan(
+                encounter,
+                limits,
+                selection_resolver(
+                    limits,
+                    a_step=a_step,
+                    a_cap=a_cap,
+                    step=step,
+                    delta_theta_deg=delta_theta_deg,
+                    side=side,
+                ),
+                deadline=deadline,
+                max_rounds=max_rounds,
+            )
+            total = time.perf_counter() - t0
+            return plan.replace(stats=replace(plan.stats, total_time=total))
         reasons: dict[str, str] = {}
         timings: dict[str, float] = {}
         build = solve = 0.0
@@ -192,3 +215,35 @@ class ThesisSelection:
             manoeuvre=Selection(branch=branch, chosen=plan.manoeuvre, reasons=reasons, tried=tried),
             stats=stats,
         )
+
+
+def selection_resolver(
+    limits: Limits,
+    *,
+    a_step: float,
+    a_cap: float,
+    step: float,
+    delta_theta_deg: float,
+    side: str,
+) -> Resolver:
+    """Fig 4.18 as a command of the pairwise loop: for each step, accelerate, else decelerate,
+    else the position change (the side rule's side, else the other with ``side="auto"``),
+    each from the problem's ``t0`` and clear of every target; the first that works is taken,
+    and a modified step runs the selection again from acceleration."""
+    speed = speed_resolver(limits, branch="auto", a_step=a_step, a_cap=a_cap, step=step)
+    position = position_resolver(limits, side=side, delta_theta_deg=delta_theta_deg, step=step)
+
+    def resolve(problem: Problem, deadline: Deadline) -> StepPlan:
+        first = speed(problem, deadline)
+        if first.ok or deadline.expired():
+            return first
+        second = position(problem, deadline)
+        return StepPlan(
+            second.plan,
+            second.command,
+            second.t_end,
+            (*first.rejected, *second.rejected),
+            first.tests + second.tests,
+        )
+
+    return resolve

@@ -31,6 +31,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -51,7 +52,9 @@ from ...planning import (
     SolveStats,
     Status,
 )
-from .position import PositionChange, ThesisPosition
+from ...situation import Situation
+from .pairwise import PairwiseResolution, pairwise_plan
+from .position import PositionChange, ThesisPosition, position_resolver
 
 __all__ = ["THESIS_KNOTS", "SmoothPositionChange", "ThesisPositionSmooth", "smooth_path"]
 
@@ -66,11 +69,15 @@ DEGREE = 2  # the thesis's "order p = 3" (quadratic)
 
 @dataclass(frozen=True, slots=True)
 class SmoothPositionChange(Manoeuvre):
-    """The B-spline path of §4.3 built on a :class:`PositionChange` dog-leg.
+    """The B-spline path of §4.3 built on the dog-leg(s) of the position change.
 
-    ``polygon`` is the 11-point control polygon (m) actually used (scaled laterally by
-    ``repair_factor`` when repaired); ``n_chords`` the number of straight pieces flown;
-    ``t_end`` the time U'5 is reached; ``tolerance`` the chord tolerance (m).
+    ``dogleg`` is the (first) :class:`PositionChange`; in a situation ``doglegs`` are all the
+    dog-legs of the pairwise plan, in order, and ``resolution`` is that plan's record
+    (a :class:`~.pairwise.PairwiseResolution`). ``polygon`` is the control polygon (m)
+    actually used (11 points per the thesis, 8 more per further dog-leg; scaled laterally by
+    ``repair_factor`` when repaired) and ``knots`` its knot vector; ``n_chords`` the number of
+    straight pieces flown; ``t_end`` the time U'5 is reached; ``tolerance`` the chord
+    tolerance (m).
     """
 
     kind: str = "position-change-smooth"
@@ -83,26 +90,78 @@ class SmoothPositionChange(Manoeuvre):
     t_end: float = math.nan
     repair_factor: float = 1.0
     repaired: bool = False
+    doglegs: tuple[PositionChange, ...] = ()
+    resolution: Manoeuvre | None = None
     #: the curve approximates its control points (plotting draws the polygon)
     approximating: ClassVar[bool] = True
 
     def key_times(self) -> dict[str, float]:
-        """The dog-leg's turn times (the smooth path's positions at them are plotted)."""
-        return self.dogleg.key_times()
+        """The dog-legs' turn times (the smooth path's positions at them are plotted)."""
+        fn = getattr(self.resolution, "key_times", None)
+        return dict(fn()) if callable(fn) else self.dogleg.key_times()
 
     def control_points(self) -> dict[str, tuple[float, float]]:
-        names = ["U0", "a", "U1", "b", "U'2", "c", "U'3", "d", "U'4", "e", "U'5"]
-        return dict(zip(names, self.polygon, strict=True))
+        return dict(zip(polygon_labels(max(1, len(self.doglegs))), self.polygon, strict=True))
 
 
-def control_polygon(dogleg: PositionChange) -> FloatArray:
-    """``U0, a, U1, b, U'2, c, U'3, d, U'4, e, U'5`` (a..e: leg midpoints), shape (11, 2)."""
-    pts = dogleg.polygon()
-    mids = 0.5 * (pts[:-1] + pts[1:])
-    out = np.empty((11, 2))
-    out[0::2] = pts
+def polygon_labels(k: int) -> list[str]:
+    """Names of the control points of ``k`` dog-legs: the thesis's ``U0, a, U1, b, U'2, c,
+    U'3, d, U'4, e, U'5`` for one; ``U0, a, 1:U1, b, ..., 1:U'4, e, 2:U1, ...`` for more."""
+    main = ["U0"]
+    for j in range(1, k + 1):
+        pre = "" if k == 1 else f"{j}:"
+        main += [f"{pre}U1", f"{pre}U'2", f"{pre}U'3", f"{pre}U'4"]
+    main.append("U'5")
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    out = [main[0]]
+    for i, name in enumerate(main[1:]):
+        out += [letters[i] if i < len(letters) else f"m{i + 1}", name]
+    return out
+
+
+def control_polygon(dogleg: PositionChange | Sequence[PositionChange]) -> FloatArray:
+    """``U0, a, U1, b, U'2, c, U'3, d, U'4, e, U'5`` (a..e: leg midpoints), shape (11, 2).
+
+    For several dog-legs flown one after the other (the pairwise loop's plan) the points are
+    ``U0``, each dog-leg's ``U1, U'2, U'3, U'4`` (its own ``U0`` is the previous ``U'4``),
+    the last ``U'5``, with the midpoint of every leg between them: ``8 k + 3`` points.
+    """
+    legs = (dogleg,) if isinstance(dogleg, PositionChange) else tuple(dogleg)
+    pts = [legs[0].U0]
+    for d in legs:
+        pts += [d.U1, d.U2p, d.U3p, d.U4p]
+    pts.append(legs[-1].U5p)
+    P = np.array(pts, dtype=float)
+    mids = 0.5 * (P[:-1] + P[1:])
+    out = np.empty((2 * P.shape[0] - 1, 2))
+    out[0::2] = P
     out[1::2] = mids
     return out
+
+
+def spline_knots(polygon: FloatArray) -> tuple[float, ...]:
+    """The knots for a polygon of ``8 k + 3`` points: :data:`THESIS_KNOTS` for one dog-leg.
+
+    For ``k`` dog-legs the parameter range is cut into ``k`` pieces, one per dog-leg (from its
+    start to its ``U'4``; the last to ``U'5``), as long as its share of the polygon's length,
+    and each piece gets the thesis's eight interior knots (0.2, ..., 0.82) scaled into it:
+    the thesis's spline, dog-leg after dog-leg (our generalisation; the count is right, since
+    each further dog-leg adds eight control points).
+    """
+    n = polygon.shape[0]
+    k = (n - 3) // 8
+    if k <= 1:
+        return THESIS_KNOTS
+    main = polygon[0::2]  # U0, then U1, U'2, U'3, U'4 per dog-leg, then U'5
+    seg = np.hypot(*np.diff(main, axis=0).T)
+    lengths = [float(seg[4 * j : 4 * j + 4].sum()) for j in range(k)]
+    lengths[-1] += float(seg[4 * k :].sum())
+    edges = np.concatenate([[0.0], np.cumsum(lengths)]) / max(sum(lengths), 1e-300)
+    inner = np.array(THESIS_KNOTS[3:-3])
+    knots = [0.0, 0.0, 0.0]
+    for a, b in itertools.pairwise(edges):
+        knots += [float(x) for x in a + inner * (b - a)]
+    return (*knots, 1.0, 1.0, 1.0)
 
 
 def _scale_lateral(poly: FloatArray, origin: FloatArray, n: FloatArray, f: float) -> FloatArray:
@@ -128,18 +187,20 @@ def chord_points(spline: BSpline, tolerance: float) -> FloatArray:
 
 
 def smooth_path(
-    encounter: Encounter,
+    encounter: Situation,
     polygon: FloatArray,
     *,
     tolerance: float = 1.0,
+    knots: Sequence[float] = THESIS_KNOTS,
 ) -> tuple[Trajectory, float, int]:
-    """Fly the clamped quadratic B-spline on ``polygon`` at the nominal speed profile.
+    """Fly the clamped quadratic B-spline on ``polygon`` (with ``knots``) at the nominal
+    speed profile.
 
     Returns the trajectory (chords within ``tolerance`` of the curve, then the nominal line
     from U'5 on), the time U'5 is reached and the number of chords.
     """
     own = encounter.own
-    spline = BSpline(np.array(THESIS_KNOTS), np.asarray(polygon, dtype=float), DEGREE)
+    spline = BSpline(np.array(knots, dtype=float), np.asarray(polygon, dtype=float), DEGREE)
     pts = chord_points(spline, tolerance)
     seg = np.diff(pts, axis=0)
     sigma = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
@@ -191,9 +252,11 @@ class ThesisPositionSmooth:
         ),
     )
 
+    multi_hazard = True
+
     def plan(
         self,
-        encounter: Encounter,
+        encounter: Situation,
         limits: Limits,
         *,
         delta_theta_deg: float,
@@ -202,28 +265,54 @@ class ThesisPositionSmooth:
         tolerance: float,
         repair: bool,
         max_factor: float,
+        max_rounds: int,
         time_limit: float,
     ) -> Plan:
         tol, fmax = tolerance, max_factor
         deadline = Deadline(time_limit)
         t0 = time.perf_counter()
-        base = ThesisPosition().run(
-            encounter, limits, side=side, dth=delta_theta_deg, step=step, deadline=deadline
-        )
-        dog = base.manoeuvre
-        if base.status is not Status.FEASIBLE or not isinstance(dog, PositionChange):
-            return base.replace(message=f"no dog-leg to smooth: {base.message}")
+        resolution: PairwiseResolution | None = None
+        if isinstance(encounter, Encounter):
+            base = ThesisPosition().run(
+                encounter, limits, side=side, dth=delta_theta_deg, step=step, deadline=deadline
+            )
+            dog = base.manoeuvre
+            if base.status is not Status.FEASIBLE or not isinstance(dog, PositionChange):
+                return base.replace(message=f"no dog-leg to smooth: {base.message}")
+            legs: tuple[PositionChange, ...] = (dog,)
+        else:
+            resolver = position_resolver(
+                limits, side=side, delta_theta_deg=delta_theta_deg, step=step
+            )
+            base = pairwise_plan(
+                encounter, limits, resolver, deadline=deadline, max_rounds=max_rounds
+            )
+            res = base.manoeuvre
+            if base.status is not Status.FEASIBLE or not isinstance(res, PairwiseResolution):
+                return base.replace(message=f"no dog-leg to smooth: {base.message}")
+            resolution = res
+            legs = tuple(
+                r.manoeuvre for r in res.resolutions if isinstance(r.manoeuvre, PositionChange)
+            )
+            dog = legs[0]
         t_build = time.perf_counter()
-        poly0 = control_polygon(dog)
+        poly0 = control_polygon(legs)
+        knots = spline_knots(poly0)
         origin, _, normal = nominal_frame(encounter.own.p, encounter.own.v)
         n_verify = 0
 
         def attempt(f: float) -> tuple[Trajectory, float, int, Certificate, FloatArray]:
             nonlocal n_verify
             poly = _scale_lateral(poly0, origin, normal, f)
-            traj, t_end, n = smooth_path(encounter, poly, tolerance=tol)
+            traj, t_end, n = smooth_path(encounter, poly, tolerance=tol, knots=knots)
             n_verify += 1
             return traj, t_end, n, verify(traj, encounter, limits), poly
+
+        def shortfall(c: Certificate) -> str:
+            if len(encounter.intruders) == 1 and not encounter.zones:
+                return f"{c.min_separation:.1f} m < {c.required_separation:.0f} m"
+            worst = c.binding
+            return f"clearance {c.min_clearance:.1f} m from {worst.name if worst else '?'}"
 
         traj, t_end, n, cert, poly = attempt(1.0)
         factor = 1.0
@@ -235,9 +324,9 @@ class ThesisPositionSmooth:
             best = None
             while f < fmax and not deadline.expired():
                 f = min(fmax, f * 1.25)
-                res = attempt(f)
-                if res[3].ok:
-                    hi, best = f, res
+                got = attempt(f)
+                if got[3].ok:
+                    hi, best = f, got
                     break
                 lo = f
             if hi is not None and best is not None:
@@ -245,9 +334,9 @@ class ThesisPositionSmooth:
                     if deadline.expired():  # keep the certified factor found so far
                         break
                     mid = 0.5 * (lo + hi)
-                    res = attempt(mid)
-                    if res[3].ok:
-                        hi, best = mid, res
+                    got = attempt(mid)
+                    if got[3].ok:
+                        hi, best = mid, got
                     else:
                         lo = mid
                     if hi - lo < 1e-4 * hi:
@@ -256,7 +345,7 @@ class ThesisPositionSmooth:
                 factor = hi
                 note = (
                     f"; repaired: lateral offset x{factor:.4f} (unscaled spline min "
-                    f"{first.min_separation:.1f} m < {first.required_separation:.0f} m)"
+                    f"{shortfall(first)})"
                 )
                 if deadline.expired():
                     note += f"; bisection stopped ({deadline.message()}): not the smallest"
@@ -268,26 +357,40 @@ class ThesisPositionSmooth:
         man = SmoothPositionChange(
             dogleg=dog,
             polygon=tuple((float(x), float(y)) for x, y in poly),
+            knots=knots,
             tolerance=tol,
             n_chords=n,
             t_end=t_end,
             repair_factor=factor,
             repaired=factor != 1.0,
+            doglegs=legs if resolution is not None else (),
+            resolution=resolution,
+        )
+        on = (
+            f"the {dog.side} {abs(dog.delta_theta_deg):g}° dog-leg (t1={dog.t1:.4f} s)"
+            if len(legs) == 1
+            else f"the {len(legs)} dog-legs of the pairwise plan ("
+            + ", ".join(f"{d.hazard}: {d.side} at t1={d.t1:.2f} s" for d in legs)
+            + ")"
         )
         if cert.ok:
             status = Status.FEASIBLE
+            sep = (
+                f"min separation {cert.min_separation:.1f} m"
+                if math.isfinite(cert.min_separation)
+                else f"min clearance {cert.min_clearance:.1f} m"
+            )
             msg = (
-                f"B-spline on the {dog.side} {abs(dog.delta_theta_deg):g}° dog-leg "
-                f"(t1={dog.t1:.4f} s), {n} chords within {tol:g} m, back at U'5 at "
-                f"t={t_end:.2f} s; min separation {cert.min_separation:.1f} m{note}"
+                f"B-spline on {on}, {n} chords within {tol:g} m, back at U'5 at "
+                f"t={t_end:.2f} s; {sep}{note}"
             )
         else:
             status = Status.UNCERTIFIED
             v0 = cert.violations[0] if cert.violations else (math.nan, math.nan)
             msg = (
                 f"the B-spline cuts the dog-leg's corners and loses separation: min "
-                f"{cert.min_separation:.1f} m < {cert.required_separation:.0f} m on "
-                f"{v0[0]:.2f}-{v0[1]:.2f} s{note or ' (try repair=True)'}"
+                f"{shortfall(cert)} on {v0[0]:.2f}-{v0[1]:.2f} s"
+                f"{note or ' (try repair=True)'}"
             )
         st = base.stats
         stats = SolveStats(

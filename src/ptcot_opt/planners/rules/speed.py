@@ -60,7 +60,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ...certify import verify
 from ...detection._core import _cubic_points
 from ...detection.single import detect
 from ...exceptions import FormulationError
@@ -78,6 +77,19 @@ from ...planning import (
     SolveStats,
     Status,
 )
+from ...situation import Situation
+from .pairwise import MAX_ROUNDS_OPTION, Resolver, StepPlan, pairwise_plan
+from .targets import (
+    Check,
+    Problem,
+    Target,
+    Verdict,
+    encounter_check,
+    encounter_problem,
+    own_state,
+    situation_targets,
+    targets_check,
+)
 
 __all__ = [
     "EnvelopeGap",
@@ -88,6 +100,9 @@ __all__ = [
     "path_windows",
     "ramp_distance",
     "speed_change",
+    "speed_change_on",
+    "speed_profile_proof",
+    "speed_resolver",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -134,6 +149,8 @@ class SpeedChange(Manoeuvre):
     """
 
     kind: str = "speed-change"
+    t0: float = 0.0
+    hazard: str = ""
     branch: str = "accelerate"
     a: float = math.nan
     increments: tuple[float, ...] = ()
@@ -177,59 +194,92 @@ class SpeedChange(Manoeuvre):
 # --------------------------------------------------------------------------- setup
 @dataclass(frozen=True, slots=True)
 class _Setup:
+    """One speed-change search: the own aircraft at ``p0`` at time ``t0`` (0 for the thesis's
+    encounter) flying ``u`` at speed ``V``; the first target's conflict ``t_a, t_b`` and
+    separation ``R``; every target of ``targets`` is tested, with its rounding ``guards``."""
+
     p0: FloatArray
+    v0: FloatArray  # velocity at t0
     u: FloatArray  # unit vector of the track
-    V: float  # nominal speed
-    pT: FloatArray
-    vT: FloatArray
-    aT: FloatArray
-    R: float  # planning separation rU + rT + margin
+    V: float  # speed at t0
+    R: float  # planning separation of the first target: rU + rT + margin
     H: float
     t_a: float
     t_b: float
     t_cross: float
     v_lo: float
     v_hi: float
-    guard: float  # rounding allowance of a computed distance (m)
+    guard: float  # rounding allowance of a computed distance to the first target (m)
+    targets: tuple[Target, ...] = ()
+    guards: tuple[float, ...] = ()
+    t0: float = 0.0
 
     def evaluate(
         self, t1: FloatArray, t_stop: FloatArray, acc: float
     ) -> tuple[BoolArray, FloatArray, FloatArray]:
         """Exact test of candidates (``t1``, ``t_stop``) at signed acceleration ``acc``:
-        (clear over [0, H], minimum distance over [0, H], the time of that minimum)."""
+        (clear over [t0, H] of every target; the minimum distance to the binding target (the
+        smallest clearance) and its time)."""
         clear, dmin, tmin, _ = self.evaluate_full(t1, t_stop, acc)
-        return clear, dmin, tmin
+        k = np.argmin(dmin - self.separations, axis=1)
+        rows = np.arange(t1.size)
+        return clear, dmin[rows, k], tmin[rows, k]
+
+    @property
+    def separations(self) -> FloatArray:
+        return np.array([tg.R for tg in self.targets])
 
     def evaluate_full(
         self, t1: FloatArray, t_stop: FloatArray, acc: float
     ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
-        """:meth:`evaluate`, plus the along-track component ``(own - intruder) · u`` of the
-        relative position at the minimum (m), which the searches' exclusion bound uses."""
+        """Per target (columns): the minimum distance over [t0, H], its time and the
+        along-track component ``(own - target) · u`` of the relative position there (m),
+        which the searches' exclusion bound uses; and whether every target is cleared."""
         n = t1.size
         tau = t_stop - t1
         zero = np.zeros(n)
-        s1 = self.V * t1
+        s1 = self.V * (t1 - self.t0)
         s2 = s1 + self.V * tau + 0.5 * acc * tau * tau
         v2 = self.V + acc * tau
-        starts = np.stack([zero, t1, t_stop], axis=1)
+        starts = np.stack([np.full(n, self.t0), t1, t_stop], axis=1)
         ends = np.minimum(np.stack([t1, t_stop, np.full(n, self.H)], axis=1), self.H)
-        live = ends > starts
         own_s = np.stack([zero, s1, s2], axis=1).ravel()
         own_v = np.stack([np.full(n, self.V), np.full(n, self.V), v2], axis=1).ravel()
         own_a = np.tile(np.array([0.0, acc, 0.0]), n)
-        ts = starts.ravel()[:, None]
-        P = self.p0 + own_s[:, None] * self.u - (self.pT + self.vT * ts + 0.5 * self.aT * ts * ts)
-        Vr = own_v[:, None] * self.u - (self.vT + self.aT * ts)
-        A = own_a[:, None] * self.u - self.aT
-        T = np.where(live, ends - starts, 1.0).ravel()
-        d, tm, rel = _window_min(P, Vr, A, T)
-        d = np.where(live.ravel(), d, np.inf).reshape(n, 3)
-        k = np.argmin(d, axis=1)
+        p = (self.p0 + own_s[:, None] * self.u).reshape(n, 3, 2)
+        v = (own_v[:, None] * self.u).reshape(n, 3, 2)
+        a = (own_a[:, None] * self.u).reshape(n, 3, 2)
+        m = len(self.targets)
+        dmin, tmin, along = np.empty((n, m)), np.empty((n, m)), np.empty((n, m))
         rows = np.arange(n)
-        dmin = d[rows, k]
-        tmin = starts[rows, k] + tm.reshape(n, 3)[rows, k]
-        along = (rel @ self.u).reshape(n, 3)[rows, k]
-        return dmin >= self.R, dmin, tmin, along
+        clear = np.ones(n, dtype=bool)
+        for j, tg in enumerate(self.targets):
+            r = tg.rows(starts, ends, p, v, a)
+            W = r.live.shape[1]
+            d, tm, rel = _window_min(r.P, r.V, r.A, r.T)
+            d = np.where(r.live.ravel(), d, np.inf).reshape(n, W)
+            k = np.argmin(d, axis=1)
+            dmin[:, j] = d[rows, k]
+            tmin[:, j] = r.starts[rows, k] + tm.reshape(n, W)[rows, k]
+            along[:, j] = (rel @ self.u).reshape(n, W)[rows, k]
+            clear &= dmin[:, j] >= tg.R
+        return clear, dmin, tmin, along
+
+    def search_eval(
+        self, t1: FloatArray, t_stop: FloatArray, acc: float
+    ) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
+        """What the searches need (:func:`_first_clear`): clear, the smallest clearance over
+        the targets (m), and per target the allowed shift (:func:`_allowed_shift`) and the
+        time of the minimum."""
+        clear, dmin, tmin, along = self.evaluate_full(t1, t_stop, acc)
+        shift = np.stack(
+            [
+                _allowed_shift(tg.R, dmin[:, j], along[:, j], self.guards[j])
+                for j, tg in enumerate(self.targets)
+            ],
+            axis=1,
+        )
+        return clear, (dmin - self.separations).min(axis=1), shift, tmin
 
 
 def _window_min_distance(
@@ -287,50 +337,67 @@ def _crossing_time(own_p: FloatArray, own_v: FloatArray, pT: FloatArray, vT: Flo
 def _setup(encounter: Encounter, limits: Limits) -> _Setup | tuple[Status, str]:
     """Precompute the search; otherwise ``(status, reason)``: why the command cannot be applied
     (``infeasible`` only with a proof, ``not-found`` for a limitation of the command)."""
-    own, intr = encounter.own, encounter.intruder
-    if float(np.hypot(*own.a)) > 0.0:
+    return _setup_problem(encounter_problem(encounter, limits), limits)
+
+
+def _guard(tg: Target, R: float, p0: FloatArray, v_hi: float, H: float) -> float:
+    pT = tg.p[0]
+    scale = R + float(np.hypot(*(p0 - pT))) + (v_hi + tg.speed_bound()) * H + tg.acc_bound() * H * H
+    return 1e-13 * scale
+
+
+def _setup_problem(problem: Problem, limits: Limits) -> _Setup | tuple[Status, str]:
+    """:func:`_setup` for a :class:`~.targets.Problem` (the speed change from ``t0`` on the
+    straight path of ``problem.base``); from ``t0 > 0`` a refusal is always ``not-found``."""
+    t0, H = problem.t0, problem.horizon
+    p0, v0, a0 = own_state(problem)
+    if float(np.hypot(*a0)) > 0.0:
         return Status.NOT_FOUND, (
             "the speed change command needs a constant-velocity nominal flight (eq. 3.16 with "
-            f"a_U = 0 before the command); own.acceleration is {own.acceleration}: not handled"
+            f"a_U = 0 before the command); own.acceleration is {tuple(map(float, a0))}: "
+            "not handled"
         )
-    V = own.speed
-    _, u, _ = nominal_frame(own.p, own.v)
-    R = encounter.required_separation + limits.margin
-    H = encounter.horizon
-    c = detect(own, intr, H, separation=R)
-    if not c.intervals:
+    first = problem.primary
+    _, u, _ = nominal_frame(p0, v0)
+    V = math.hypot(*v0)
+    R = first.R
+    c = detect(problem.base, first.trajectory, H, separation=R)
+    ivs = [iv for iv in c.intervals if iv[1] > t0]
+    if not ivs:
         return Status.NOT_FOUND, (
-            f"the nominal flight has no conflict with the planning separation {R:g} m: "
-            "no speed change to plan"
+            f"the {'nominal flight' if t0 == 0.0 else 'path'} has no conflict with the "
+            f"planning separation {R:g} m: no speed change to plan"
         )
-    t_a, t_b = c.intervals[0]
-    if t_a <= 0.0:
-        return Status.INFEASIBLE, (
-            f"proof: the circles (separation {R:g} m) already overlap at t = 0, before any "
-            "command can act"
+    t_a, t_b = ivs[0]
+    if t_a <= t0:
+        if t0 == 0.0:
+            return Status.INFEASIBLE, (
+                f"proof: the circles (separation {R:g} m) already overlap at t = 0, before "
+                "any command can act"
+            )
+        return Status.NOT_FOUND, (
+            f"the path already conflicts with {first.name} at t={t0:.4g} s, where this "
+            "speed change would start"
         )
-    v_lo, v_hi = limits.speed_bounds(V)
-    scale = (
-        R
-        + float(np.hypot(*(own.p - intr.p)))
-        + (v_hi + float(np.hypot(*intr.v))) * H
-        + float(np.hypot(*intr.a)) * H * H
-    )
+    v_lo, v_hi = limits.speed_bounds(problem.nominal_speed)
+    pT, vT = first.state(np.array(t0))
+    t_cross = _crossing_time(p0, v0, pT, vT)
     return _Setup(
-        p0=own.p,
+        p0=p0,
+        v0=v0,
         u=u,
         V=V,
-        pT=intr.p,
-        vT=intr.v,
-        aT=intr.a,
         R=R,
         H=H,
         t_a=float(t_a),
         t_b=float(t_b),
-        t_cross=_crossing_time(own.p, own.v, intr.p, intr.v),
+        t_cross=t0 + t_cross if math.isfinite(t_cross) else math.nan,
         v_lo=v_lo,
         v_hi=v_hi,
-        guard=1e-13 * scale,
+        guard=_guard(first, R, p0, v_hi, H),
+        targets=problem.targets,
+        guards=tuple(_guard(tg, tg.R, p0, v_hi, H) for tg in problem.targets),
+        t0=t0,
     )
 
 
@@ -481,12 +548,11 @@ def proof_tolerance(R: float) -> float:
     return 1e-6 * R
 
 
-def _branch_proof(
-    encounter: Encounter, S: _Setup, sign: float, a_top: float, t_min: float, v_lim: float
-) -> str:
+def _branch_proof(S: _Setup, sign: float, a_top: float, t_min: float, v_lim: float) -> str:
     """A proof that no profile of the branch is clear, or "": every profile of the branch
     lies between the nominal and the extreme one (the largest increment from ``t_min`` up to
-    the limit, then held), so a window where neither side is reachable blocks them all."""
+    the limit, then held), so a window where neither side is reachable blocks them all. One
+    target suffices (each is tested in turn); from t = 0 only (``S.t0 == 0``)."""
     V = S.V
 
     def nominal(t: FloatArray) -> FloatArray:
@@ -496,26 +562,26 @@ def _branch_proof(
         return np.where(t <= t_min, V * t, V * t_min + ramp_distance(t - t_min, V, a_top, v_lim))
 
     lower, upper = (nominal, extreme) if sign > 0 else (extreme, nominal)
-    tol = proof_tolerance(S.R)
-    gaps = envelope_gaps(
-        encounter.intruder_trajectory(), S.p0, S.u, S.R, S.H, lower, upper, t_fixed=t_min
-    )
-    for g in gaps:
-        if not g.blocked(tol):
-            continue
-        lim = "v_max" if sign > 0 else "v_min"
-        change = (
-            f"{'accelerating' if sign > 0 else 'decelerating'} at {a_top:g} m/s² from "
-            f"t_min={t_min:g} s to {lim}={v_lim:g} m/s"
-        )
-        ext_b = change if sign > 0 else "the nominal speed (this branch never speeds up)"
-        ext_a = "the nominal speed (this branch never slows down)" if sign > 0 else change
-        return (
-            f"proof: in the overlap window {g.window[0]:.2f}-{g.window[1]:.2f} s the circle "
-            f"(separation {S.R:g} m) cuts the path; passing before it, even {ext_b} is "
-            f"{g.before:.3f} m short at t={g.t_before:.2f} s; passing after it, even "
-            f"{ext_a} is {g.after:.3f} m too far at t={g.t_after:.2f} s"
-        )
+    for tg in S.targets:
+        tol = proof_tolerance(tg.R)
+        gaps = envelope_gaps(tg.trajectory, S.p0, S.u, tg.R, S.H, lower, upper, t_fixed=t_min)
+        for g in gaps:
+            if not g.blocked(tol):
+                continue
+            lim = "v_max" if sign > 0 else "v_min"
+            change = (
+                f"{'accelerating' if sign > 0 else 'decelerating'} at {a_top:g} m/s² from "
+                f"t_min={t_min:g} s to {lim}={v_lim:g} m/s"
+            )
+            ext_b = change if sign > 0 else "the nominal speed (this branch never speeds up)"
+            ext_a = "the nominal speed (this branch never slows down)" if sign > 0 else change
+            who = "" if len(S.targets) == 1 else f" of {tg.name}"
+            return (
+                f"proof: in the overlap window {g.window[0]:.2f}-{g.window[1]:.2f} s the "
+                f"circle{who} (separation {tg.R:g} m) cuts the path; passing before it, even "
+                f"{ext_b} is {g.before:.3f} m short at t={g.t_before:.2f} s; passing after "
+                f"it, even {ext_a} is {g.after:.3f} m too far at t={g.t_after:.2f} s"
+            )
     return ""
 
 
@@ -525,7 +591,7 @@ class _Found:
     index: int | None  # smallest clear index found, None if none
     evaluated: int
     rounds: int
-    best_dmin: float  # the largest minimum distance seen (how close a failure came)
+    best_dmin: float  # the largest score seen: how close a failure came (clearance, m)
     stopped: str = ""  # why the search stopped before it was complete: "work", "time" or ""
 
 
@@ -552,18 +618,18 @@ def _first_clear(
     evaluate: Evaluator,
     J: int,
     radius: Callable[[IntArray, FloatArray, FloatArray], FloatArray],
-    R: float,
     *,
-    guard: float = 0.0,
     budget: int = MAX_TESTS,
     deadline: Deadline | None = None,
 ) -> _Found:
     """The smallest index ``j`` in ``[0, J)`` whose candidate is clear, exactly on the grid.
 
-    ``evaluate(js)`` gives (clear, minimum distance, its time, the along-track component of the
-    relative position there) per index; ``radius(js, D, tmin)`` gives, for unsafe candidates,
-    how many indices on either side move the own position at ``tmin`` by less than ``D``
-    (:func:`_allowed_shift`), so are provably unsafe too (a Lipschitz bound). Each round
+    ``evaluate(js)`` gives per index: clear, a score (the smallest clearance over the targets,
+    m, reported as how close a failure came), and per target (columns) the allowed shift ``D``
+    (:func:`_allowed_shift`) and the time of the minimum; ``radius(js, D, tmin)`` gives, for
+    candidates unsafe against a target, how many indices on either side move the own position
+    at ``tmin`` by less than ``D``, so are provably unsafe too (a Lipschitz bound); the largest
+    radius over the targets is used. Each round
     samples the unknown index intervals, evaluates them at once, drops the proven-unsafe
     indices and every index above the best clear one; the last round has spacing 1, so nothing
     is skipped. The work is bounded: at most ``budget`` candidates are tested, and the
@@ -575,7 +641,7 @@ def _first_clear(
     lo = np.array([0], dtype=np.int64)
     hi = np.array([J - 1], dtype=np.int64)
     best = J
-    best_dmin = -math.inf
+    best_dmin = -math.inf  # the best score
     spacing = max(1, J // 256)
     evaluated = rounds = 0
     stopped = ""
@@ -602,19 +668,20 @@ def _first_clear(
         n_done = sum(p[0].size for p in parts)
         evaluated += n_done
         if n_done:
-            clear, dmin, tmin, along = (np.concatenate(x) for x in zip(*parts, strict=True))
-            best_dmin = max(best_dmin, float(dmin.max()))
+            clear, score, shift, tmin = (np.concatenate(x) for x in zip(*parts, strict=True))
+            best_dmin = max(best_dmin, float(score.max()))
             done = js[:n_done]
             if np.any(clear):
                 best = min(best, int(done[clear].min()))
         if stopped:
             break
-        shift = _allowed_shift(R, dmin, along, guard)
-        unsafe = ~clear & (shift > 0.0)
         rad = np.zeros(js.size, dtype=np.int64)
-        if np.any(unsafe):
-            r = radius(js[unsafe], shift[unsafe], tmin[unsafe])
-            rad[unsafe] = np.floor(np.minimum(r * (1.0 - 1e-9), 4.0 * J)).astype(np.int64)
+        for k in range(shift.shape[1]):
+            unsafe = ~clear & (shift[:, k] > 0.0)
+            if np.any(unsafe):
+                r = radius(js[unsafe], shift[unsafe, k], tmin[unsafe, k])
+                r_k = np.floor(np.minimum(r * (1.0 - 1e-9), 4.0 * J)).astype(np.int64)
+                rad[unsafe] = np.maximum(rad[unsafe], r_k)
         same = owner[1:] == owner[:-1]
         g_lo = js[:-1] + rad[:-1] + 1
         g_hi = js[1:] - rad[1:] - 1
@@ -659,14 +726,14 @@ def _latest_start(
 
     def ev(js: IntArray) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         t1 = ((n_max - js) * step).astype(float)
-        return S.evaluate_full(t1, t1 + dv / a, acc)
+        return S.search_eval(t1, t1 + dv / a, acc)
 
     def radius(js: IntArray, m: FloatArray, tmin: FloatArray) -> FloatArray:
         x = (n_max - js) * step
         lead = np.maximum(tmin - x, 0.0)
         return np.maximum(_quad_radius(a, lead, m), m / dv) / step
 
-    found = _first_clear(ev, J, radius, S.R, guard=S.guard, budget=budget, deadline=deadline)
+    found = _first_clear(ev, J, radius, budget=budget, deadline=deadline)
     if found.index is None:
         return None, found
     return float((n_max - found.index) * step), found
@@ -694,13 +761,13 @@ def _earliest_stop(
 
     def ev(js: IntArray) -> tuple[BoolArray, FloatArray, FloatArray, FloatArray]:
         ts = np.minimum(t1 + (js + 1) * step, t_last).astype(float)
-        return S.evaluate_full(np.full(js.size, t1), ts, acc)
+        return S.search_eval(np.full(js.size, t1), ts, acc)
 
     def radius(js: IntArray, m: FloatArray, tmin: FloatArray) -> FloatArray:
         x = t1 + (js + 1) * step
         return _quad_radius(a, np.maximum(tmin - x, 0.0), m) / step
 
-    found = _first_clear(ev, J, radius, S.R, guard=S.guard, budget=budget, deadline=deadline)
+    found = _first_clear(ev, J, radius, budget=budget, deadline=deadline)
     if found.index is None:  # the saturating profile itself (cleared by the start search)
         return t_last, found
     return float(min(t1 + (found.index + 1) * step, t_last)), found
@@ -708,15 +775,21 @@ def _earliest_stop(
 
 # --------------------------------------------------------------------------- building
 def _trajectory(
-    encounter: Encounter, S: _Setup, t1: float, t_stop: float, acc: float
+    encounter: Encounter | Problem, S: _Setup, t1: float, t_stop: float, acc: float
 ) -> Trajectory:
-    own = encounter.own
+    """The speed change (``t1``, ``t_stop``, signed ``acc``) from ``S.t0``, after the
+    problem's path up to ``S.t0`` (an encounter's nominal flight)."""
+    name = encounter.own.name if isinstance(encounter, Encounter) else encounter.name
     acc_vec = tuple(acc * S.u)
-    if t1 > 0.0:
-        t, a = [0.0, t1, t_stop], [(0.0, 0.0), acc_vec]
+    if t1 > S.t0:
+        t, a = [S.t0, t1, t_stop], [(0.0, 0.0), acc_vec]
     else:
-        t, a = [0.0, t_stop], [acc_vec]
-    return Trajectory.from_controls(own.p, own.v, np.array(t), np.array(a), name=own.name)
+        t, a = [S.t0, t_stop], [acc_vec]
+    tt = np.array(t) - S.t0 if S.t0 > 0.0 else np.array(t)  # a trajectory starts at 0
+    tail = Trajectory.from_controls(S.p0, S.v0, tt, np.array(a), name=name)
+    if isinstance(encounter, Encounter) or S.t0 <= 0.0:
+        return tail
+    return encounter.splice(tail)
 
 
 def _time_at(s_goal: float, V: float, t1: float, t_stop: float, acc: float) -> float:
@@ -752,14 +825,14 @@ def _mean_speed(t_read: float, V: float, t1: float, t_stop: float, acc: float) -
 
 
 def _no_plan(
-    status: Status, message: str, encounter: Encounter, stats: SolveStats | None = None
+    status: Status, message: str, nominal: Trajectory, stats: SolveStats | None = None
 ) -> Plan:
     """A plan without a manoeuvre: ``infeasible`` (a proof is in the message) or
-    ``not-found`` (the message says why)."""
+    ``not-found`` (the message says why); it flies ``nominal``."""
     return Plan(
         status=status,
         message=message,
-        trajectory=encounter.nominal(),
+        trajectory=nominal,
         manoeuvre=NoManoeuvre(reason=message),
         certificate=None,
         stats=stats or SolveStats(backend="numpy"),
@@ -793,40 +866,77 @@ def speed_change(
     ``budget`` or the ``deadline`` reached) or the command does not apply. See the module
     docstring for the rule.
     """
+    return speed_change_on(
+        encounter_problem(encounter, limits),
+        limits,
+        branch=branch,
+        a_step=a_step,
+        a_cap=a_cap,
+        step=step,
+        rejected=rejected,
+        deadline=deadline,
+        budget=budget,
+        check=encounter_check(encounter, limits),
+    )
+
+
+def speed_change_on(
+    problem: Problem,
+    limits: Limits,
+    *,
+    branch: str,
+    a_step: float = 1.0,
+    a_cap: float = 10.0,
+    step: float = 1e-4,
+    rejected: str = "",
+    deadline: Deadline | None = None,
+    budget: int = MAX_TESTS,
+    check: Check | None = None,
+) -> Plan:
+    """:func:`speed_change` for a :class:`~.targets.Problem`: the speed change from
+    ``problem.t0`` (start ``t1 >= max(reaction_time, t0)``) along the straight path, timed by
+    the first target and clear of every target; ``check`` (default
+    :func:`~.targets.targets_check`) tests the built trajectory. The envelope proofs are tried
+    from ``t0 = 0`` only; from a later ``t0`` every refusal is ``not-found``."""
+    check = targets_check(problem) if check is None else check
+    own_base = problem.base
+    later = problem.t0 > 0.0
+    proven = Status.NOT_FOUND if later else Status.INFEASIBLE
     if branch not in ("accelerate", "decelerate"):
         raise FormulationError(f"branch: expected 'accelerate' or 'decelerate', got {branch!r}")
     t0 = time.perf_counter()
-    S = _setup(encounter, limits)
+    S = _setup_problem(problem, limits)
     if isinstance(S, tuple):
-        return _no_plan(S[0], f"{branch}: {S[1]}", encounter)
+        return _no_plan(S[0], f"{branch}: {S[1]}", own_base)
     sign = 1.0 if branch == "accelerate" else -1.0
     v_lim = S.v_hi if sign > 0 else S.v_lo
     lim_name = "v_max" if sign > 0 else "v_min"
     dv = (v_lim - S.V) * sign
     if dv <= 0.0:
         return _no_plan(
-            Status.INFEASIBLE,
-            f"{branch}: proof: the nominal speed {S.V:g} m/s is already at or beyond "
-            f"{lim_name}={v_lim:g} m/s (eq. {'4.17' if sign > 0 else '4.16'})",
-            encounter,
+            proven,
+            f"{branch}: {'' if later else 'proof: '}the "
+            f"{'speed at t0' if later else 'nominal speed'} {S.V:g} m/s is already at or "
+            f"beyond {lim_name}={v_lim:g} m/s (eq. {'4.17' if sign > 0 else '4.16'})",
+            own_base,
         )
-    t_min = limits.reaction_time
+    t_min = max(limits.reaction_time, problem.t0)
     if t_min >= S.t_a:
         return _no_plan(
-            Status.INFEASIBLE,
-            f"{branch}: proof: the conflict starts at t_a={S.t_a:.4g} s, not after "
-            f"reaction_time={t_min:g} s (eq. 4.18: t1 >= t_min), and the nominal flight "
-            "cannot change before t_min",
-            encounter,
+            proven,
+            f"{branch}: {'' if later else 'proof: '}the conflict starts at t_a={S.t_a:.4g} s, "
+            f"not after {f't0={t_min:.4g} s' if later else f'reaction_time={t_min:g} s'} "
+            "(eq. 4.18: t1 >= t_min), and the nominal flight cannot change before t_min",
+            own_base,
         )
     incs = _increments(a_step, a_cap)
-    proof = _branch_proof(encounter, S, sign, incs[-1], t_min, v_lim)
+    proof = "" if later else _branch_proof(S, sign, incs[-1], t_min, v_lim)
     if proof:
         return _no_plan(
             Status.INFEASIBLE,
             f"{branch}: no profile of this branch (increments up to {incs[-1]:g} m/s², "
             f"speed held at {lim_name}={v_lim:g} m/s) is clear; {proof}",
-            encounter,
+            own_base,
             SolveStats(backend="numpy", raw_status="envelope proof"),
         )
     if (S.t_a - t_min) / step > _MAX_CANDIDATES:
@@ -834,7 +944,7 @@ def speed_change(
             Status.NOT_FOUND,
             f"{branch}: step={step:g} s gives more than {_MAX_CANDIDATES:.0e} start candidates "
             f"in [{t_min:g}, {S.t_a:.4g}) s, more than this search takes; use a coarser step",
-            encounter,
+            own_base,
         )
     t_build = time.perf_counter()
     tests = rounds = 0
@@ -842,7 +952,7 @@ def speed_change(
     closest = -math.inf
     latest = S.t_a
     stopped = ""
-    chosen: tuple[float, float, float, Trajectory, Any] | None = None
+    chosen: tuple[float, float, float, Trajectory, Verdict] | None = None
     for a in incs:
         if deadline is not None and deadline.expired():
             stopped = "time"
@@ -866,10 +976,10 @@ def speed_change(
             tests += f2.evaluated
             rounds += f2.rounds
             stopped = stopped or f2.stopped
-            traj = _trajectory(encounter, S, t1, t_stop, acc)
-            cert = verify(traj, encounter, limits)
-            chosen = (a, t1, t_stop, traj, cert)
-            if cert.ok or stopped:
+            traj = _trajectory(problem, S, t1, t_stop, acc)
+            verdict = check(traj)
+            chosen = (a, t1, t_stop, traj, verdict)
+            if verdict.ok or stopped:
                 break
             latest = t1  # the search and the certificate disagree at a tangency: go earlier
         if chosen is not None or stopped:
@@ -903,21 +1013,28 @@ def speed_change(
             msg = (
                 f"{branch}: no start t1 in [{t_min:g}, {S.t_a:.4g}) s on the {step:g} s grid is "
                 f"clear for any increment a = {inc_text}, with the speed held at "
-                f"{lim_name}={v_lim:g} m/s; the best candidate tested keeps only "
-                f"{closest:.1f} m < {S.R:.0f} m (no proof that no speed change exists)"
+                f"{lim_name}={v_lim:g} m/s; the best candidate tested "
+                + (
+                    f"keeps only {closest + S.R:.1f} m < {S.R:.0f} m"
+                    if len(S.targets) == 1
+                    else f"misses a target by {-closest:.1f} m"
+                )
+                + " (no proof that no speed change exists)"
             )
             raw = "no clear start"
-        return _no_plan(Status.NOT_FOUND, msg, encounter, SolveStats(raw_status=raw, **stats_kw))
-    a, t1, t_stop, traj, cert = chosen
+        return _no_plan(Status.NOT_FOUND, msg, own_base, SolveStats(raw_status=raw, **stats_kw))
+    a, t1, t_stop, traj, verdict = chosen
     acc = sign * a
     v_new = S.V + acc * (t_stop - t1)
     at_limit = abs(v_new - v_lim) <= 1e-9 * max(1.0, v_lim)
     if at_limit:
         v_new = v_lim
-    s_goal = float((encounter.goal_point - S.p0) @ S.u)
-    t_goal = _time_at(s_goal, S.V, t1, t_stop, acc)
+    s_goal = float((np.asarray(problem.goal) - S.p0) @ S.u)
+    t_goal = S.t0 + _time_at(s_goal, S.V, t1 - S.t0, t_stop - S.t0, acc)
     t_read = S.t_a if sign > 0 else S.t_cross
     man = SpeedChange(
+        t0=S.t0,
+        hazard=problem.primary.name,
         branch=branch,
         a=a,
         increments=tuple(tried),
@@ -936,7 +1053,7 @@ def speed_change(
         v_thesis=_mean_speed(t_read, S.V, t1, t_stop, acc),
         t_read=t_read,
         t_goal=t_goal,
-        delay=t_goal - s_goal / S.V,
+        delay=t_goal - (S.t0 + s_goal / S.V),
         rejected=rejected,
         min_separation_search=float(S.evaluate(np.array([t1]), np.array([t_stop]), acc)[1][0]),
         tests=tests,
@@ -953,17 +1070,17 @@ def speed_change(
             f"; {why_stopped}: this is the latest clear start and earliest stop found, "
             "not proven the rule's"
         )
-    if not cert.ok:
+    if not verdict.ok:
         msg += (
-            f"; the exact certificate disagrees with the search near a tangency (min "
-            f"{cert.min_separation:.3f} m < {cert.required_separation:.0f} m)"
+            "; the exact certificate disagrees with the search near a tangency "
+            f"({verdict.shortfall})"
         )
     return Plan(
-        status=Status.FEASIBLE if cert.ok else Status.UNCERTIFIED,
+        status=Status.FEASIBLE if verdict.ok else Status.UNCERTIFIED,
         message=msg,
         trajectory=traj,
         manoeuvre=man,
-        certificate=cert,
+        certificate=verdict.certificate,
         stats=SolveStats(raw_status="clear", **stats_kw),
     )
 
@@ -1016,22 +1133,37 @@ class ThesisSpeed:
         step=Option(
             1e-4, "float", lo=0.0, lo_open=True, doc="grid of the start and stop times (s)"
         ),
+        max_rounds=MAX_ROUNDS_OPTION,
         check=check_increments,
     )
 
+    multi_hazard = True
+
     def plan(
         self,
-        encounter: Encounter,
+        encounter: Situation,
         limits: Limits,
         *,
         branch: str,
         a_step: float,
         a_cap: float,
         step: float,
+        max_rounds: int,
         time_limit: float,
     ) -> Plan:
         deadline = Deadline(time_limit)
         t0 = time.perf_counter()
+        if not isinstance(encounter, Encounter):
+            plan = pairwise_plan(
+                encounter,
+                limits,
+                speed_resolver(limits, branch=branch, a_step=a_step, a_cap=a_cap, step=step),
+                deadline=deadline,
+                max_rounds=max_rounds,
+                proof=lambda: speed_profile_proof(encounter, limits, a_step, a_cap),
+            )
+            total = time.perf_counter() - t0
+            return plan.replace(stats=dc_replace(plan.stats, total_time=total))
         kw: dict[str, Any] = {"a_step": a_step, "a_cap": a_cap, "step": step, "deadline": deadline}
         if branch != "auto":
             other = "decelerate" if branch == "accelerate" else "accelerate"
@@ -1087,3 +1219,85 @@ def combine_branches(first: Plan, second: Plan) -> Plan:
     if Status.SOLVER_ERROR in statuses:
         return second.replace(status=Status.SOLVER_ERROR, message=msg)
     return second.replace(status=Status.NOT_FOUND, message=msg)
+
+
+# --------------------------------------------------------------------------- situations
+def speed_resolver(
+    limits: Limits, *, branch: str, a_step: float, a_cap: float, step: float
+) -> Resolver:
+    """The speed change as a command of the pairwise loop: accelerate, else decelerate
+    (``branch="auto"``, Fig 4.18), each with its increments ``a_step, 2 a_step, ...``, from
+    the problem's ``t0`` and clear of every target."""
+    order = ("accelerate", "decelerate") if branch == "auto" else (branch,)
+
+    def resolve(problem: Problem, deadline: Deadline) -> StepPlan:
+        rejected: list[str] = []
+        tests = 0
+        plan: Plan | None = None
+        for b in order:
+            plan = speed_change_on(
+                problem,
+                limits,
+                branch=b,
+                a_step=a_step,
+                a_cap=a_cap,
+                step=step,
+                rejected="; ".join(rejected) or "not tried (Fig 4.18 tries acceleration first)",
+                deadline=deadline,
+            )
+            tests += plan.stats.iterations or 0
+            man = plan.manoeuvre
+            if plan.status is Status.FEASIBLE and isinstance(man, SpeedChange):
+                return StepPlan(plan, b, man.t_stop, tuple(rejected), tests)
+            rejected.append(plan.message)
+        assert plan is not None  # order is never empty
+        return StepPlan(plan, order[-1], math.nan, tuple(rejected), tests)
+
+    return resolve
+
+
+def speed_profile_proof(situation: Situation, limits: Limits, a_step: float, a_cap: float) -> str:
+    """A proof that no speed profile along the nominal path avoids some hazard, or "".
+
+    Every plan of thesis-speed in a situation (one or several speed changes, each with an
+    increment up to the largest ``a_top <= a_cap``, the speed held in ``[v_min, v_max]``, none
+    before ``reaction_time``) flies an along-track distance between the two extreme profiles:
+    decelerating at ``a_top`` from ``t_min`` to ``v_min`` and accelerating at ``a_top`` to
+    ``v_max``. An overlap window of an intruder or a circle zone (exactly, without the
+    planning margin; a polygon's enclosing circle proves nothing about the polygon) in which
+    neither side is reachable within that envelope (:func:`envelope_gaps`) blocks them all.
+    """
+    own = situation.own
+    if np.any(own.a):
+        return ""
+    a_top = _increments(a_step, a_cap)[-1]
+    V = own.speed
+    _, u, _ = nominal_frame(own.p, own.v)
+    v_lo, v_hi = limits.speed_bounds(V)
+    t_min = limits.reaction_time
+
+    def bound(v_lim: float) -> Callable[[FloatArray], FloatArray]:
+        def f(t: FloatArray) -> FloatArray:
+            return np.where(
+                t <= t_min, V * t, V * t_min + ramp_distance(t - t_min, V, a_top, v_lim)
+            )
+
+        return f
+
+    exact = [t for t in situation_targets(situation, limits.replace(margin=0.0)) if t.exact]
+    for tg in exact:
+        gaps = envelope_gaps(
+            tg.trajectory, own.p, u, tg.R, situation.horizon, bound(v_lo), bound(v_hi),
+            t_fixed=t_min,
+        )  # fmt: skip
+        for g in gaps:
+            if g.blocked(proof_tolerance(tg.R)):
+                return (
+                    f"proof: no speed profile along the nominal path avoids {tg.name}: in its "
+                    f"overlap window {g.window[0]:.2f}-{g.window[1]:.2f} s (separation "
+                    f"{tg.R:g} m), passing before it even at {a_top:g} m/s² up to "
+                    f"v_max={v_hi:g} m/s from t_min={t_min:g} s is {g.before:.3f} m short at "
+                    f"t={g.t_before:.2f} s, and passing after it even at {a_top:g} m/s² down "
+                    f"to v_min={v_lo:g} m/s is {g.after:.3f} m too far at t={g.t_after:.2f} s"
+                )
+    return ""
