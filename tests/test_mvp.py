@@ -95,7 +95,8 @@ def test_no_state_based_conflict_means_mvp_does_nothing():
     enc = Encounter(own, intr, 300.0)
     assert enc.conflict().conflict
     plan = avoid(enc, "mvp")
-    assert plan.status is Status.INFEASIBLE and not plan.safe
+    # MVP has nothing to offer here: a limitation of the method, not a proof (issue 13)
+    assert plan.status is Status.NOT_FOUND and not plan.safe
     assert "sees no conflict" in plan.message
     assert (
         bluesky_mvp_velocity((0, 0), (100, 0), (10_000, 3000), (-100, 0), 2000, 300, (50, 200))
@@ -117,3 +118,41 @@ def test_options_are_checked():
         avoid(enc, "mvp", priority="FF1")
     m = avoid(enc, "mvp").manoeuvre.as_dict()
     assert m["kind"] == "mvp" and m["realise"] == "instant"
+
+
+# ----------------------------------------------------------------- several intruders (issue 13)
+def test_several_intruders_sum_bluesky_resolutions():
+    """MVP's native multi-aircraft form: BlueSky sums the own aircraft's resolution over every
+    pair in conflict, so (uncapped, heading and speed) the new velocity is the nominal one plus
+    the sum of the single-pair changes, each computed by the same BlueSky code."""
+    from ptcot_opt.suites import super_conflict
+
+    sit = super_conflict(8)
+    plan = avoid(sit, "mvp")
+    m = plan.manoeuvre
+    assert plan.method == "mvp" and not m.capped
+    assert [q.name for q in m.pairs] == [f"AC{k}" for k in range(1, 8)]
+    own_p, own_v = sit.own.p, sit.own.v
+    lim = sit.limits
+    v_lo, v_hi = lim.speed_bounds(sit.v_nom)
+    total = np.zeros(2)
+    for i, x in enumerate(sit.intruders):
+        one = bluesky_mvp_velocity(
+            own_p, own_v, x.p, x.v, sit.separation_to(i), sit.horizon, (v_lo, v_hi)
+        )
+        assert one is not None
+        total += np.array(one["velocity"]) - own_v
+    assert np.allclose(np.array(m.velocity) - own_v, total, atol=1e-9)
+    # the plan is certified against every intruder, whatever MVP claimed
+    assert plan.certificate is not None and len(plan.certificate.hazards) == 7
+
+
+def test_zones_are_ignored_and_said_so_but_certified():
+    from ptcot_opt.suites import zones_suite
+
+    for sit in zones_suite():
+        plan = avoid(sit, "mvp")
+        assert "MVP ignores the" in plan.message and plan.manoeuvre.zones_ignored == len(sit.zones)
+        cert = plan.certificate
+        assert cert is not None and len(cert.hazards) == sit.n_hazards
+        assert plan.safe == cert.ok  # certified against the zones too

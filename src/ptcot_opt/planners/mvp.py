@@ -21,6 +21,14 @@ the new velocity, can make the state-based resolution fall short: the plan is th
 ``uncertified``). The intruder does not manoeuvre (non-cooperative), so the own aircraft takes
 the whole ``Δv``, as BlueSky does for each aircraft of a pair.
 
+Several intruders (a :class:`~ptcot_opt.situation.Situation`): MVP's native multi-aircraft
+form. BlueSky's detection runs on the whole traffic picture (own aircraft and every intruder,
+:class:`~ptcot_opt.hazards.Traffic` ones at their state at ``t0``) and ``resolve`` **sums** the
+own aircraft's ``Δv`` over every pair it has in conflict; the record lists those pairs. Being
+one shot, it does not re-resolve a conflict its new velocity induces with another intruder:
+the certificate then says so (``uncertified``). **Zones are ignored**: MVP has no model of
+them (the message says so), and the plan is certified against them like any other.
+
 What is BlueSky's and what is ours
 ----------------------------------
 * BlueSky's :class:`bluesky.traffic.asas.statebased.StateBased` ``detect`` gives the conflict
@@ -31,8 +39,9 @@ What is BlueSky's and what is ours
 * BlueSky works in lat/lon. As in the detection benchmark (:mod:`ptcot_opt.comparison.
   detect_bench`) its ``geo.kwikqdrdist_matrix`` is swapped, for the call, for a flat-plane one
   (bearing and distance from x/y metres), so no spherical step touches our plane.
-* BlueSky's protected zone of a pair is the larger of the two radii; ours is the sum, so both
-  aircraft get ``rpz = rU + rT + margin``. Vertical resolution is off (the encounter is
+* BlueSky's protected zone of a pair is the larger of the two radii; ours is the sum, so each
+  intruder carries ``rpz = rU + rT + margin`` of its pair and the own aircraft the smallest of
+  them (with one intruder both carry the same). Vertical resolution is off (the encounter is
   horizontal).
 * The new velocity is reached either instantly (``realise="instant"``, the default: BlueSky's
   velocity change "at the current time", like the thesis's instantaneous dog-leg turns; the
@@ -67,7 +76,6 @@ from ..exceptions import BackendNotFound
 from ..geometry import wrap_deg
 from ..kinematics import Trajectory
 from ..planning import (
-    Encounter,
     Limits,
     Manoeuvre,
     NoManoeuvre,
@@ -77,8 +85,9 @@ from ..planning import (
     SolveStats,
     Status,
 )
+from ..situation import Situation
 
-__all__ = ["MVP", "MVPResolution", "bluesky_mvp_velocity"]
+__all__ = ["MVP", "MVPPair", "MVPResolution", "bluesky_mvp_velocity"]
 
 _LOCK = threading.Lock()  # the flat-plane swap of geo.kwikqdrdist_matrix is process-wide
 _MODES = ("both", "hdg", "spd")
@@ -93,7 +102,10 @@ class MVPResolution(Manoeuvre):
     (``t1 == t0`` for ``realise="instant"``). ``velocity`` is the new velocity (m/s),
     ``dv`` the change, ``heading_change_deg`` its signed heading change (CCW > 0) and
     ``speed_change`` the speed change. ``tcpa``, ``tlos``, ``dcpa`` are BlueSky's state-based
-    prediction at ``t0`` (s, s, m); ``capped`` says whether BlueSky capped the speed.
+    prediction at ``t0`` (s, s, m) for the pair that loses separation first, and ``pairs``
+    every pair in conflict (:class:`MVPPair`), over which MVP sums; ``capped`` says whether
+    BlueSky capped the speed. ``zones_ignored`` counts the situation's zones, which MVP does
+    not see (the plan is certified against them all the same).
     """
 
     kind: str = "mvp"
@@ -111,6 +123,30 @@ class MVPResolution(Manoeuvre):
     capped: bool = False
     mode: str = "both"
     realise: str = "instant"
+    pairs: tuple[MVPPair, ...] = ()
+    zones_ignored: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class MVPPair:
+    """One own-intruder pair that BlueSky's state-based detection has in conflict at ``t0``:
+    the intruder's ``name`` and ``index``, and BlueSky's ``tcpa``, ``tlos`` (s) and ``dcpa``
+    (m). MVP sums its resolution over every such pair."""
+
+    name: str
+    index: int
+    tcpa: float
+    tlos: float
+    dcpa: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "index": self.index,
+            "tcpa": self.tcpa,
+            "tlos": self.tlos,
+            "dcpa": self.dcpa,
+        }
 
 
 def _bluesky() -> tuple[Any, Any, Any]:
@@ -129,13 +165,14 @@ def _bluesky() -> tuple[Any, Any, Any]:
 
 
 def _traffic(pos: np.ndarray, vel: np.ndarray, v_lo: float, v_hi: float) -> SimpleNamespace:
-    """A two-aircraft stand-in for BlueSky's Traffic: "lat" carries y (m), "lon" x (m)."""
+    """A stand-in for BlueSky's Traffic (the own aircraft first, then each intruder): "lat"
+    carries y (m), "lon" x (m)."""
     n = pos.shape[0]
     gs = np.hypot(vel[:, 0], vel[:, 1])
     zeros = np.zeros(n)
     return SimpleNamespace(
         ntraf=n,
-        id=["own", "intruder"][:n],
+        id=["own"] + [f"T{i}" for i in range(n - 1)],
         lat=pos[:, 1].copy(),
         lon=pos[:, 0].copy(),
         alt=zeros.copy(),
@@ -157,7 +194,7 @@ def bluesky_mvp_velocity(
     own_vel: Any,
     intr_pos: Any,
     intr_vel: Any,
-    rpz: float,
+    rpz: Any,
     lookahead: float,
     v_bounds: tuple[float, float],
     *,
@@ -166,17 +203,33 @@ def bluesky_mvp_velocity(
 ) -> dict[str, Any] | None:
     """BlueSky's MVP new velocity for the own aircraft on the flat plane, or None.
 
-    None means that BlueSky's state-based detection sees no conflict within ``lookahead``.
-    Otherwise returns ``velocity`` (m/s, x east / y north), ``track_deg``, ``ground_speed``,
-    ``capped`` and BlueSky's ``tcpa``, ``tlos``, ``dcpa``, ``qdr``, ``dist``.
+    ``intr_pos``/``intr_vel`` are one intruder's position and velocity (shape (2,)) or
+    several (shape (k, 2)), and ``rpz`` the protected radius of each own-intruder pair
+    (one number for all, or k numbers). BlueSky's state-based detection runs on the whole
+    traffic picture (every pair) and its MVP ``resolve`` sums the own aircraft's resolution
+    over every pair in conflict, as inside BlueSky.
+
+    None means that BlueSky's state-based detection sees no conflict of the own aircraft
+    within ``lookahead``. Otherwise returns ``velocity`` (m/s, x east / y north),
+    ``track_deg``, ``ground_speed``, ``capped``, ``pairs`` (one dict per intruder in conflict:
+    ``index``, ``tcpa``, ``tlos``, ``dcpa``, ``qdr``, ``dist``) and BlueSky's ``tcpa``,
+    ``tlos``, ``dcpa``, ``qdr``, ``dist`` of the pair that loses separation first.
     """
     statebased, BlueSkyMVP, nm = _bluesky()
-    pos = np.array([own_pos, intr_pos], dtype=float)
-    vel = np.array([own_vel, intr_vel], dtype=float)
+    ip = np.atleast_2d(np.asarray(intr_pos, dtype=float))
+    iv = np.atleast_2d(np.asarray(intr_vel, dtype=float))
+    k = ip.shape[0]
+    pos = np.vstack([np.asarray(own_pos, dtype=float)[None], ip])
+    vel = np.vstack([np.asarray(own_vel, dtype=float)[None], iv])
+    n = k + 1
     traf = _traffic(pos, vel, *v_bounds)
-    rpz_arr = np.full(2, float(rpz))
-    hpz_arr = np.full(2, 1e9)  # vertical always overlapping: a horizontal problem
-    look = np.full(2, float(lookahead))
+    r_pair = np.broadcast_to(np.asarray(rpz, dtype=float), (k,))
+    # BlueSky's pair radius is the larger of the two aircraft's: each intruder carries its
+    # pair's radius and the own aircraft the smallest, so every own pair gets its own (with one
+    # intruder both carry it, as before)
+    rpz_arr = np.concatenate([[r_pair.min()], r_pair])
+    hpz_arr = np.full(n, 1e9)  # vertical always overlapping: a horizontal problem
+    look = np.full(n, float(lookahead))
 
     def flat_qdrdist(lata: Any, lona: Any, latb: Any, lonb: Any) -> tuple[Any, Any]:
         dy = np.asarray(latb - lata.T)
@@ -195,16 +248,15 @@ def bluesky_mvp_velocity(
             )
         finally:
             statebased.geo.kwikqdrdist_matrix = saved
-    keep = [k for k, (a, _) in enumerate(confpairs) if a == "own"]
-    if not keep:
+    own_pairs = [j for j, (a, _) in enumerate(confpairs) if a == "own"]
+    if not own_pairs:
         return None
-    k = keep[0]
     conf = SimpleNamespace(
-        confpairs=[confpairs[k]],
-        qdr=[qdr[k]],
-        dist=[dist[k]],
-        tcpa=[tcpa[k]],
-        tLOS=[tlos[k]],
+        confpairs=list(confpairs),
+        qdr=list(qdr),
+        dist=list(dist),
+        tcpa=list(tcpa),
+        tLOS=list(tlos),
         rpz=rpz_arr,
         hpz=hpz_arr,
         dtlookahead=look,
@@ -214,8 +266,8 @@ def bluesky_mvp_velocity(
     resolver.priocode = ""
     resolver.resofach = float(resofach)
     resolver.resofacv = 1.0
-    resolver.noresoac = np.zeros(2, dtype=bool)
-    resolver.resooffac = np.zeros(2, dtype=bool)
+    resolver.noresoac = np.zeros(n, dtype=bool)
+    resolver.resooffac = np.zeros(n, dtype=bool)
     resolver.swresohoriz = True
     resolver.swresovert = False
     resolver.swresospd = mode in ("both", "spd")
@@ -228,16 +280,26 @@ def bluesky_mvp_velocity(
     gs = float(np.asarray(newgs)[0])
     rad = math.radians(trk)
     lo, hi = v_bounds
+    pairs = [
+        {
+            "index": int(confpairs[j][1][1:]),
+            "tcpa": float(tcpa[j]),
+            "tlos": float(tlos[j]),
+            "dcpa": float(dcpa[j]),
+            "qdr": float(qdr[j]),
+            "dist": float(dist[j]),  # BlueSky's detect returns metres
+        }
+        for j in own_pairs
+    ]
+    pairs.sort(key=lambda q: q["index"])
+    first = min(pairs, key=lambda q: (q["tlos"], q["index"]))
     return {
         "velocity": (gs * math.sin(rad), gs * math.cos(rad)),
         "track_deg": trk,
         "ground_speed": gs,
         "capped": mode != "hdg" and (gs <= lo * (1 + 1e-12) or gs >= hi * (1 - 1e-12)),
-        "tcpa": float(tcpa[k]),
-        "tlos": float(tlos[k]),
-        "dcpa": float(dcpa[k]),
-        "qdr": float(qdr[k]),
-        "dist": float(dist[k]),  # BlueSky's detect returns metres
+        "pairs": pairs,
+        **{key: first[key] for key in ("tcpa", "tlos", "dcpa", "qdr", "dist")},
     }
 
 
@@ -265,9 +327,11 @@ class MVP:
         ),
     )
 
+    multi_hazard = True
+
     def plan(
         self,
-        encounter: Encounter,
+        encounter: Situation,
         limits: Limits,
         *,
         mode: str,
@@ -283,29 +347,53 @@ class MVP:
         if t0 >= H:
             return Plan(
                 Status.INFEASIBLE,
-                f"reaction time {t0:g} s leaves no time before the horizon {H:g} s",
+                f"proof: reaction time {t0:g} s leaves no time before the horizon {H:g} s, "
+                "within which the nominal flight conflicts",
                 nominal,
                 NoManoeuvre(reason="no time"),
+                None,
+                method=self.name,
+            )
+        zones = len(encounter.zones)
+        ignored = (
+            f"; MVP ignores the {zones} zone{'s' if zones != 1 else ''} (it has no zone "
+            "model): the plan is certified against them anyway"
+            if zones
+            else ""
+        )
+        if not encounter.intruders:
+            msg = "BlueSky's MVP resolves conflicts with traffic only" + ignored
+            return Plan(
+                Status.NOT_FOUND,
+                msg,
+                nominal,
+                NoManoeuvre(reason=msg),
                 None,
                 method=self.name,
             )
         _bluesky()  # import BlueSky (once) outside the timed part
         start = time.perf_counter()
         own_p, own_v = encounter.own.state_at(t0)
-        int_p, int_v = encounter.intruder.state_at(t0)
+        k = len(encounter.intruders)
+        tracks = [encounter.intruder_trajectory(i) for i in range(k)]
+        int_p = np.array([tr.position(t0) for tr in tracks])
+        int_v = np.array([tr.velocity(t0) for tr in tracks])
         v_lo, v_hi = limits.speed_bounds(encounter.v_nom)
-        rpz = encounter.required_separation + limits.margin
+        rpz = np.array([encounter.separation_to(i) + limits.margin for i in range(k)])
         res = bluesky_mvp_velocity(
             own_p, own_v, int_p, int_v, rpz, lookahead, (v_lo, v_hi), mode=mode, resofach=resofach
         )
         solve = time.perf_counter() - start
         stats = SolveStats(solve_time=solve, backend="bluesky", raw_status="resolved")
         if res is None:
-            return Plan(
-                Status.INFEASIBLE,
+            msg = (
                 "BlueSky's state-based detection sees no conflict at t0 (the conflict comes "
-                "from the intruder's acceleration or lies beyond the look-ahead): MVP does "
-                "nothing",
+                "from an intruder's acceleration or turn, lies beyond the look-ahead, or is "
+                "with a zone): MVP does nothing" + ignored
+            )
+            return Plan(
+                Status.NOT_FOUND,
+                msg,
                 nominal,
                 NoManoeuvre(reason="BlueSky sees no conflict"),
                 None,
@@ -345,12 +433,25 @@ class MVP:
             capped=res["capped"],
             mode=mode,
             realise=realise,
+            pairs=tuple(
+                MVPPair(
+                    encounter.hazard_names[q["index"]], q["index"], q["tcpa"], q["tlos"], q["dcpa"]
+                )
+                for q in res["pairs"]
+            ),
+            zones_ignored=zones,
+        )
+        summed = (
+            f", summed over {len(man.pairs)} conflict pairs "
+            f"({', '.join(q.name for q in man.pairs)})"
+            if len(man.pairs) > 1
+            else ""
         )
         return Plan(
             Status.FEASIBLE,
             f"BlueSky MVP at t={t0:g} s: heading {man.heading_change_deg:+.1f}°, speed "
             f"{man.speed_change:+.1f} m/s (state-based tcpa {man.tcpa:.1f} s, dcpa "
-            f"{man.dcpa:.0f} m)",
+            f"{man.dcpa:.0f} m{summed}){ignored}",
             traj,
             man,
             None,
@@ -360,7 +461,7 @@ class MVP:
 
 
 def _piecewise(
-    encounter: Encounter,
+    encounter: Situation,
     t: list[float],
     acc: list[np.ndarray],
     jumps: Mapping[float, np.ndarray] | None = None,
