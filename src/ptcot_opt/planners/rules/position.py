@@ -37,6 +37,7 @@ is the same as the exhaustive scan's. The work is bounded (``MAX_TESTS``) and th
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -612,24 +613,35 @@ def _best(problem: Problem, limits: Limits, auto_side: str, kw: dict[str, Any]) 
     return p
 
 
+REVISED_ANGLES = (60.0, 75.0)
+"""Steeper heading changes (degrees) the pairwise loop tries when no dog-leg at the option's
+``delta_theta_deg`` (the thesis's 45°) works on either side: the same turn-time window then
+reaches a larger lateral offset (``formulations/pairwise.md``)."""
+
+
 def position_resolver(
     limits: Limits, *, side: str, delta_theta_deg: float, step: float
 ) -> Resolver:
     """The position change as a command of the pairwise loop: the dog-leg on the side rule's
     side for the problem's first target (:func:`~.dogleg.problem_side`), else on the other
-    side (with ``side="auto"``), clear of every target."""
+    side (with ``side="auto"``), clear of every target; failing both, the same at the steeper
+    :data:`REVISED_ANGLES`."""
 
     def resolve(problem: Problem, deadline: Deadline) -> StepPlan:
-        plan, rejected = choose_side(
-            problem,
-            limits,
-            side=side,
-            dth=delta_theta_deg,
-            step=step,
-            deadline=deadline,
-            rule=problem_side(problem),
-        )
-        return step_plan(plan, rejected)
+        rule = problem_side(problem)
+        angles = (delta_theta_deg, *(a for a in REVISED_ANGLES if a > delta_theta_deg))
+        kw: dict[str, Any] = {"side": side, "step": step, "deadline": deadline, "rule": rule}
+        plan, more = choose_side(problem, limits, dth=angles[0], **kw)
+        tests = plan.stats.iterations or 0
+        rejected: list[str] = []
+        for previous, angle in itertools.pairwise(angles):
+            if plan.status is Status.FEASIBLE or deadline.expired():
+                break
+            rejected += [*more, f"position-change at {previous:g}°: {plan.message}"]
+            plan, more = choose_side(problem, limits, dth=angle, **kw)
+            tests += plan.stats.iterations or 0
+        rejected += more
+        return step_plan(plan, tuple(rejected), tests - (plan.stats.iterations or 0))
 
     return resolve
 
