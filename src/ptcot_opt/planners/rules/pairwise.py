@@ -206,8 +206,8 @@ class PairwiseResolution(Manoeuvre):
         each resolves, with which command, and what else it clears.
     events : the loop's history (:class:`LoopEvent`), resolve / modify / backtrack.
     rounds, max_rounds : the rounds used and the bound.
-    models : how the commands saw the hazards that are not circles (a polygon as its
-        smallest enclosing circle), one line each.
+    models : how the commands saw the hazards they had to clear that are not circles (a
+        polygon as its smallest enclosing circle), one line each.
     """
 
     kind: str = "pairwise"
@@ -267,7 +267,7 @@ class _Outcome:
     message: str
     stopped: str  # "" (a conflict-free path), "failed", "rounds", "time"
     tests: int
-    targets: tuple[Target, ...] = field(default=())
+    planned: tuple[Target, ...] = field(default=())  # every target a command had to clear
 
 
 def _short(text: str, n: int = 300) -> str:
@@ -287,18 +287,21 @@ def _loop(
     goal = (float(situation.goal_point[0]), float(situation.goal_point[1]))
     steps: list[_Step] = []
     events: list[LoopEvent] = []
+    planned: set[int] = set()  # the hazards some command was asked to clear
     traj = situation.nominal()
     rounds = tests = 0
 
     def outcome(message: str, stopped: str, trajectory: Trajectory | None) -> _Outcome:
+        used = tuple(targets[i] for i in sorted(planned))
         return _Outcome(
-            trajectory, tuple(steps), tuple(events), rounds, message, stopped, tests, targets
+            trajectory, tuple(steps), tuple(events), rounds, message, stopped, tests, used
         )
 
     def attempt_of(problem: Problem) -> tuple[StepPlan, Problem]:
         """The command on ``problem``; failing that, re-timed by each other target in turn
         (the command timed by that hazard's conflict, still clear of all of them)."""
         nonlocal tests
+        planned.update(t.index for t in problem.targets)
         first = resolve(problem, deadline)
         tests += first.tests
         if first.ok:
@@ -402,8 +405,9 @@ def _loop(
                 LoopEvent(rounds, "unresolved", c.name, c.t_in, len(steps) + 1, "", False, "")
             )
             where = f"from t={problem.t0:.2f} s" if problem.t0 > 0.0 else "from t=0"
+            late = f"{deadline.message()}, and " if deadline.expired() else ""
             return outcome(
-                f"round {rounds}: no command resolves {problem.primary.name} clear of "
+                f"round {rounds}: {late}no command resolves {problem.primary.name} clear of "
                 f"{names} {where}: {why}",
                 "time" if deadline.expired() else "failed",
                 None,
@@ -462,7 +466,7 @@ def pairwise_plan(
     models = tuple(
         f"{t.name}: {POLYGON_MODEL} (centre ({t.p[0][0]:.0f}, {t.p[0][1]:.0f}) m, radius "
         f"{t.R - situation.own.radius - limits.margin:.0f} m with its margin)"
-        for t in out.targets
+        for t in out.planned
         if not t.exact
     )
     resolutions = tuple(
@@ -470,7 +474,7 @@ def pairwise_plan(
             order=k + 1,
             hazard=s.conflict.name,
             index=s.conflict.index,
-            kind=out.targets[s.conflict.index].kind,
+            kind=s.conflict.kind,
             t_in=s.conflict.t_in,
             command=s.found.command,
             timed_by=s.problem.primary.name,

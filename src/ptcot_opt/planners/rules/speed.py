@@ -576,6 +576,8 @@ def _branch_proof(S: _Setup, sign: float, a_top: float, t_min: float, v_lim: flo
             ext_b = change if sign > 0 else "the nominal speed (this branch never speeds up)"
             ext_a = "the nominal speed (this branch never slows down)" if sign > 0 else change
             who = "" if len(S.targets) == 1 else f" of {tg.name}"
+            if not tg.exact:
+                who += f" ({tg.model}, no proof about {tg.name} itself)"
             return (
                 f"proof: in the overlap window {g.window[0]:.2f}-{g.window[1]:.2f} s the "
                 f"circle{who} (separation {tg.R:g} m) cuts the path; passing before it, even "

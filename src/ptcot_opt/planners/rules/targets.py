@@ -309,11 +309,12 @@ def splice(base: Trajectory, t0: float, tail: Trajectory) -> Trajectory:
 # --------------------------------------------------------------------------- detection
 @dataclass(frozen=True, slots=True)
 class Conflict:
-    """A loss of planning separation on a path: hazard ``index`` (``name``), from ``t_in`` to
-    ``t_out`` (s), the minimum clearance (m)."""
+    """A loss of planning separation on a path: hazard ``index`` (``name``, ``kind``), from
+    ``t_in`` to ``t_out`` (s), the minimum clearance (m)."""
 
     index: int
     name: str
+    kind: str
     t_in: float
     t_out: float
     min_clearance: float
@@ -332,7 +333,7 @@ def conflicts_on(
         trajectory, situation, own_radius=situation.own.radius + limits.margin
     )
     out = [
-        Conflict(r.index, r.name, r.violations[0][0], r.violations[0][1], r.min_clearance)
+        Conflict(r.index, r.name, r.kind, r.violations[0][0], r.violations[0][1], r.min_clearance)
         for r in records
         if r.min_clearance < 0.0 and r.violations
     ]
