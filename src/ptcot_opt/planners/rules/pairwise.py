@@ -52,7 +52,7 @@ from ...planning import (
     Status,
 )
 from ...situation import Situation
-from .targets import POLYGON_MODEL, Conflict, Problem, Target, conflicts_on, situation_targets
+from .targets import POLYGON_MODEL, PathConflict, Problem, Target, conflicts_on, situation_targets
 
 __all__ = [
     "MAX_ROUNDS",
@@ -68,9 +68,10 @@ __all__ = [
 
 MAX_ROUNDS = 24
 """Default bound on the rounds (re-detections) of the loop. See ``formulations/pairwise.md``:
-on the built-in suites (``random_multi(100, 0)``: 2-5 intruders; the zones suite) a plan
-that is found needs at most 7 rounds; 24 leaves room for situations with more hazards while
-keeping a failing search short (each round is one or a few command searches of about 10 ms)."""
+on ``random_multi(100, 0)`` (2-5 intruders) and the zones suite the loop never needed more
+than 7 rounds, with any of the three commands; 24 leaves room for situations with more
+hazards while keeping a failing search short (a round costs one or a few command searches of
+10-100 ms), and the time limit bounds it anyway."""
 
 MAX_ROUNDS_OPTION = Option(
     MAX_ROUNDS,
@@ -250,7 +251,7 @@ class PairwiseResolution(Manoeuvre):
 class _Step:
     problem: Problem
     found: StepPlan
-    conflict: Conflict
+    conflict: PathConflict
     revisions: int = 0
 
     @property

@@ -451,8 +451,18 @@ class ThesisPosition:
     time_limit : wall-clock budget (s, default ``planning.DEFAULT_TIME_LIMIT``), polled by the
         search; a search stopped by it (or by the work bound ``MAX_TESTS``) says so.
 
+    max_rounds : the pairwise loop's bound in a situation (default
+        :data:`~.pairwise.MAX_ROUNDS`).
+
     No clear turn time is ``not-found`` (a search, not a proof); ``infeasible`` only with a
     proof: the circles overlap at t = 0, or the conflict starts before ``reaction_time``.
+
+    A :class:`~ptcot_opt.situation.Situation` that is not an
+    :class:`~ptcot_opt.situation.Encounter` (several intruders, Traffic, zones) is planned by
+    the pairwise loop (:func:`~.pairwise.pairwise_plan`, ``formulations/pairwise.md``): the
+    earliest conflict resolved with a dog-leg, re-detected against every hazard, the dog-leg
+    modified (turn time, side, then 60° and 75°) until the path is clear; ``Plan.manoeuvre``
+    is then a :class:`~.pairwise.PairwiseResolution`.
     """
 
     name = "thesis-position"

@@ -99,8 +99,16 @@ class ThesisSelection:
         (default "auto", the thesis's rule).
     time_limit : one wall-clock budget (s) shared by the three commands.
 
+    max_rounds : the pairwise loop's bound in a situation.
+
     When no command is suitable the plan is ``infeasible`` only if all three are proven
     infeasible (each message gives its proof), else ``not-found``.
+
+    A :class:`~ptcot_opt.situation.Situation` that is not an
+    :class:`~ptcot_opt.situation.Encounter` is planned by the pairwise loop
+    (:func:`~.pairwise.pairwise_plan`, ``formulations/pairwise.md``) with Fig 4.18 as the
+    command of every step (:func:`selection_resolver`); ``Plan.manoeuvre`` is then a
+    :class:`~.pairwise.PairwiseResolution` whose steps may mix commands.
     """
 
     name = "thesis"

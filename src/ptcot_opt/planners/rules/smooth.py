@@ -239,6 +239,11 @@ class ThesisPositionSmooth:
     repair : scale the lateral offset until the path is certified (default False).
     max_factor : the largest scale tried by ``repair`` (default 4).
     time_limit : one wall-clock budget (s) for the dog-leg's search and the repair.
+    max_rounds : the pairwise loop's bound in a situation.
+
+    In a :class:`~ptcot_opt.situation.Situation` with several hazards the spline follows every
+    dog-leg of ``thesis-position``'s pairwise plan: :func:`control_polygon` of all of them,
+    :func:`spline_knots` (the thesis's knots per dog-leg), certified against every hazard.
     """
 
     name = "thesis-position-smooth"

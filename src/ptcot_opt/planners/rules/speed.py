@@ -1118,6 +1118,14 @@ class ThesisSpeed:
     step : the grid of the start and stop times (s, default 1e-4, as eq. 4.6 for t1).
     time_limit : wall-clock budget (s, default ``planning.DEFAULT_TIME_LIMIT``), polled by the
         searches of both branches; a branch stopped by it is ``not-found``.
+    max_rounds : the pairwise loop's bound in a situation.
+
+    A :class:`~ptcot_opt.situation.Situation` that is not an
+    :class:`~ptcot_opt.situation.Encounter` is planned by the pairwise loop
+    (:func:`~.pairwise.pairwise_plan`, ``formulations/pairwise.md``): speed changes chained
+    along the nominal path, each modified (a larger increment, the other branch) until the
+    path is clear; ``infeasible`` only with :func:`speed_profile_proof` or a conflict before
+    the reaction time.
     """
 
     name = "thesis-speed"
@@ -1235,8 +1243,7 @@ def speed_resolver(
     def resolve(problem: Problem, deadline: Deadline) -> StepPlan:
         rejected: list[str] = []
         tests = 0
-        plan: Plan | None = None
-        for b in order:
+        for k, b in enumerate(order):
             plan = speed_change_on(
                 problem,
                 limits,
@@ -1251,9 +1258,10 @@ def speed_resolver(
             man = plan.manoeuvre
             if plan.status is Status.FEASIBLE and isinstance(man, SpeedChange):
                 return StepPlan(plan, b, man.t_stop, tuple(rejected), tests)
+            if k == len(order) - 1 or deadline.expired():
+                return StepPlan(plan, b, math.nan, tuple(rejected), tests)
             rejected.append(plan.message)
-        assert plan is not None  # order is never empty
-        return StepPlan(plan, order[-1], math.nan, tuple(rejected), tests)
+        raise AssertionError("unreachable: the branch order is never empty")
 
     return resolve
 

@@ -39,7 +39,7 @@ from ...situation import Encounter, Limits, Situation
 
 __all__ = [
     "Check",
-    "Conflict",
+    "PathConflict",
     "Problem",
     "Rows",
     "Target",
@@ -308,7 +308,7 @@ def splice(base: Trajectory, t0: float, tail: Trajectory) -> Trajectory:
 
 # --------------------------------------------------------------------------- detection
 @dataclass(frozen=True, slots=True)
-class Conflict:
+class PathConflict:
     """A loss of planning separation on a path: hazard ``index`` (``name``, ``kind``), from
     ``t_in`` to ``t_out`` (s), the minimum clearance (m)."""
 
@@ -322,7 +322,7 @@ class Conflict:
 
 def conflicts_on(
     trajectory: Trajectory, situation: Situation, limits: Limits
-) -> tuple[Conflict, ...]:
+) -> tuple[PathConflict, ...]:
     """Every loss of the planning separation (``Limits.margin`` added) on ``trajectory``,
     against every hazard exactly (polygons as polygons), earliest first.
 
@@ -333,7 +333,9 @@ def conflicts_on(
         trajectory, situation, own_radius=situation.own.radius + limits.margin
     )
     out = [
-        Conflict(r.index, r.name, r.kind, r.violations[0][0], r.violations[0][1], r.min_clearance)
+        PathConflict(
+            r.index, r.name, r.kind, r.violations[0][0], r.violations[0][1], r.min_clearance
+        )
         for r in records
         if r.min_clearance < 0.0 and r.violations
     ]
