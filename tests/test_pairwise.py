@@ -129,10 +129,20 @@ def test_an_induced_conflict_modifies_the_step() -> None:
     ]
 
 
+def _long_wall() -> Situation:
+    """A 12 km wall far down the path (x = 20-21 km) behind a crossing intruder (the zones
+    suite's wall sits nearer, where even v_min reaches it, for qp-speed's proof)."""
+    return ZONES["wall"].replace(
+        intruders=(Aircraft((12_000, -12_000), (0, 100), 500, name="crossing"),),
+        zones=(Zone.polygon([(20_000, -6000), (21_000, -6000), (21_000, 6000),
+                             (20_000, 6000)], name="wall"),),
+    )  # fmt: skip
+
+
 def test_a_step_that_cannot_be_planned_hands_its_hazard_back() -> None:
-    """wall: a second dog-leg for the wall finds nothing; the wall goes back to the first
-    step, which is planned again round both (with a revised side and angle)."""
-    plan = avoid(ZONES["wall"], "thesis-position")
+    """A second dog-leg for the wall finds nothing; the wall goes back to the first step,
+    which is planned again round both (with a revised side and angle)."""
+    plan = avoid(_long_wall(), "thesis-position")
     man = plan.manoeuvre
     assert plan.safe
     assert [e.action for e in man.events] == ["resolve", "resolve", "backtrack"]

@@ -394,7 +394,7 @@ def zones_suite() -> list[Situation]:
     * ``notch``: a U-shaped (non-convex) zone south of the path, its notch (x = 13-17 km) open
       to the north under the own aircraft's path; a southbound intruder meets the own
       aircraft above the notch at t = 150 s, so a turn to the south leads into the notch.
-    * ``wall``: a thin rectangle across the path at x = 12-13 km, from y = -6 to 6 km, and a
+    * ``wall``: a thin rectangle across the path at x = 12-13 km, from y = -4 to 4 km, and a
       crossing intruder: even at v_min = 50 m/s the own aircraft reaches the wall within
       300 s, so no speed profile along the path avoids it (a speed-only plan is provably
       impossible); going round is not.
@@ -439,7 +439,7 @@ def zones_suite() -> list[Situation]:
         Situation(
             own,
             [Aircraft((8000, -8000), (0, 100), 500, name="crossing")],
-            [Zone.polygon(_box(12_000, -6000, 13_000, 6000), name="wall")],
+            [Zone.polygon(_box(12_000, -4000, 13_000, 4000), name="wall")],
             horizon=H,
             limits=lim,
             name="wall",
