@@ -4,6 +4,7 @@ See README.md for the conventions (SI units; headings in degrees counter-clockwi
 """
 
 from . import scenarios
+from .bands import bands
 from .certify import Certificate, HazardRecord, verify
 from .detection import (
     Conflict,
@@ -63,6 +64,7 @@ __all__ = [
     "__version__",
     "available_methods",
     "avoid",
+    "bands",
     "conflicts",
     "detect",
     "detect_all",

@@ -1,0 +1,196 @@
+"""Closed-form band edges for straight flight: constant-velocity point hazards and polygons.
+
+Every edge of an instantaneous band is a candidate value where the minimum distance over
+``[0, T]`` can equal the required distance; between consecutive candidates the sign of the
+clearance is constant, so one exact evaluation at the midpoint classifies each piece
+(``formulations/bands.md``). Extra candidates are harmless: they only split a piece in two.
+
+Point hazard of constant velocity ``w``, relative position ``p`` (own minus hazard), required
+distance ``R``, own velocity ``u``, relative velocity ``s = u - w``. The set of ``s`` that loses
+separation within ``T`` is the collision cone of the disc ``(-p, R)`` cut by the cap disc
+``|s + p / T| < R / T``. Its boundary is made of
+
+* the cone's two tangent lines ``s = λ e±`` (``λ > 0``), the tangency of the relative motion to
+  the circle at ``τ* = sqrt(|p|² - R²) / λ``, and
+* the cap circle, where the distance at ``T`` is ``R`` (the tangency falls beyond ``T``).
+
+Track candidates are the intersections of the circle ``u = w + s, |u| = V`` with both; speed
+candidates of the line ``u = v ê`` with both.
+
+Polygon (own radius plus margins ``ρ``), own path the segment from ``p0`` of length ``ℓ``:
+tangents from ``p0`` to each vertex circle ``(V_k, ρ)``; the end circle ``|x - p0| = ℓ`` against
+each vertex circle and each edge line offset by ``0, ±ρ``; for speed, the end point
+``p0 + v T ê`` on the same circles and lines.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._scene import Scene
+
+FloatArray = NDArray[np.float64]
+TWO_PI = 2.0 * np.pi
+
+
+def _compass(u: FloatArray) -> FloatArray:
+    """Compass angle (rad, [0, 2π)) of vectors (..., 2)."""
+    return np.mod(np.arctan2(u[..., 0], u[..., 1]), TWO_PI)
+
+
+def _circle_circle_angles(c: FloatArray, rho: FloatArray, V: float) -> FloatArray:
+    """Compass angles of the intersections of ``|u| = V`` with ``|u - c| = rho``: (n, 2),
+    NaN where none."""
+    d = np.hypot(c[:, 0], c[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = (V * V - rho * rho + d * d) / (2.0 * d)
+        h2 = V * V - x * x
+    ok = (d > 0.0) & np.isfinite(x) & (h2 >= 0.0)
+    h = np.sqrt(np.where(ok, h2, 0.0))
+    base = np.arctan2(c[:, 0], c[:, 1])  # compass angle of c
+    half = np.arctan2(h, x)
+    out = np.stack([base - half, base + half], axis=1)
+    return np.where(ok[:, None], np.mod(out, TWO_PI), np.nan)
+
+
+def _tangent_dirs(p: FloatArray, R: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Unit directions (n, 2, 2) of the two tangents from the origin to the disc ``(-p, R)``,
+    and where they exist (``|p| > R``)."""
+    dist = np.hypot(p[:, 0], p[:, 1])
+    ok = dist > R
+    alpha = np.arcsin(np.clip(np.where(ok, R / np.where(ok, dist, 1.0), 0.0), 0.0, 1.0))
+    phi = np.arctan2(-p[:, 1], -p[:, 0])
+    out = np.stack(
+        [
+            np.stack([np.cos(phi + alpha), np.sin(phi + alpha)], axis=1),
+            np.stack([np.cos(phi - alpha), np.sin(phi - alpha)], axis=1),
+        ],
+        axis=1,
+    )
+    return out, ok
+
+
+def cv_track_candidates(
+    p: FloatArray, w: FloatArray, R: FloatArray, V: float, T: float
+) -> FloatArray:
+    """Candidate compass tracks (n, 6), NaN padded, for constant-velocity point hazards."""
+    n = p.shape[0]
+    out = np.full((n, 6), np.nan)
+    e, ok = _tangent_dirs(p, R)
+    for j in range(2):
+        ej = e[:, j]
+        ew = ej[:, 0] * w[:, 0] + ej[:, 1] * w[:, 1]
+        exw = ej[:, 0] * w[:, 1] - ej[:, 1] * w[:, 0]
+        disc = V * V - exw * exw
+        good = ok & (disc >= 0.0)
+        sq = np.sqrt(np.where(good, disc, 0.0))
+        # λ² + 2 λ (e·w) + |w|² - V² = 0, the stable pair of roots
+        q = -(ew + np.copysign(sq, ew))
+        c0 = w[:, 0] ** 2 + w[:, 1] ** 2 - V * V
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = np.stack([q, np.where(q != 0.0, c0 / q, np.nan)], axis=1)
+        for i in range(2):
+            li = lam[:, i]
+            use = good & np.isfinite(li) & (li > 0.0)
+            u = li[:, None] * ej + w
+            out[:, 2 * j + i] = np.where(use, _compass(u), np.nan)
+    cap = w - p / T
+    out[:, 4:6] = _circle_circle_angles(cap, R / T, V)
+    return out
+
+
+def cv_speed_candidates(
+    p: FloatArray, w: FloatArray, R: FloatArray, e_hat: FloatArray, T: float
+) -> FloatArray:
+    """Candidate speeds (n, 4), NaN padded, along the unit track ``e_hat``."""
+    n = p.shape[0]
+    out = np.full((n, 4), np.nan)
+    e, ok = _tangent_dirs(p, R)
+    for j in range(2):
+        ej = e[:, j]
+        den = e_hat[0] * ej[:, 1] - e_hat[1] * ej[:, 0]  # ê × e
+        num = w[:, 0] * ej[:, 1] - w[:, 1] * ej[:, 0]  # w × e
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.where(den != 0.0, num / den, np.nan)
+        lam = (v * e_hat[0] - w[:, 0]) * ej[:, 0] + (v * e_hat[1] - w[:, 1]) * ej[:, 1]
+        out[:, j] = np.where(ok & np.isfinite(v) & (lam > 0.0), v, np.nan)
+    c = w - p / T
+    rho = R / T
+    ec = e_hat[0] * c[:, 0] + e_hat[1] * c[:, 1]
+    exc = e_hat[0] * c[:, 1] - e_hat[1] * c[:, 0]
+    disc = rho * rho - exc * exc
+    sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+    out[:, 2] = ec - sq
+    out[:, 3] = ec + sq
+    return out
+
+
+def polygon_track_candidates(
+    vertices: FloatArray, normals: FloatArray, p0: FloatArray, rho: float, ell: float
+) -> FloatArray:
+    """Candidate compass tracks (flat) for a polygon: see the module doc."""
+    V = np.asarray(vertices, dtype=float)
+    c = V - p0
+    dist = np.hypot(c[:, 0], c[:, 1])
+    parts = []
+    ok = dist > rho
+    base = np.arctan2(c[:, 0], c[:, 1])
+    half = np.arcsin(np.clip(rho / np.where(ok, dist, 1.0), 0.0, 1.0))
+    parts += [np.where(ok, base - half, np.nan), np.where(ok, base + half, np.nan)]
+    # the end circle |x - p0| = ell against the vertex circles
+    parts.append(_circle_circle_angles(c, np.full(c.shape[0], rho), ell).ravel())
+    # and against the edge lines (x - A)·n = off, off in {0, ±rho}: e·n = (off - (p0-A)·n)/ell
+    s0 = -(c * normals).sum(axis=1)  # (p0 - A)·n
+    nb = np.arctan2(normals[:, 0], normals[:, 1])
+    for off in (-rho, 0.0, rho):
+        cosang = (off - s0) / ell
+        good = np.abs(cosang) <= 1.0
+        ang = np.arccos(np.clip(cosang, -1.0, 1.0))
+        parts += [np.where(good, nb - ang, np.nan), np.where(good, nb + ang, np.nan)]
+    out = np.concatenate([np.ravel(x) for x in parts])
+    out = out[np.isfinite(out)]
+    return np.mod(out, TWO_PI)
+
+
+def polygon_speed_candidates(
+    vertices: FloatArray,
+    normals: FloatArray,
+    p0: FloatArray,
+    rho: float,
+    e_hat: FloatArray,
+    T: float,
+) -> FloatArray:
+    """Candidate speeds (flat) for a polygon: the end point ``p0 + v T ê`` on a vertex circle
+    or an offset edge line."""
+    V = np.asarray(vertices, dtype=float)
+    c = V - p0
+    ec = c @ e_hat
+    exc = c[:, 0] * e_hat[1] - c[:, 1] * e_hat[0]
+    disc = rho * rho - exc * exc
+    sq = np.sqrt(np.where(disc >= 0.0, disc, np.nan))
+    parts = [(ec - sq) / T, (ec + sq) / T]
+    en = normals @ e_hat
+    s0 = -(c * normals).sum(axis=1)
+    for off in (-rho, 0.0, rho):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            parts.append(np.where(en != 0.0, (off - s0) / (T * en), np.nan))
+    out = np.concatenate(parts)
+    return out[np.isfinite(out)]
+
+
+def scene_cv_rows(scene: Scene) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
+    """The constant-velocity point hazards of a scene: (hazard index, p, w, R)."""
+    idx, P, W, R = [], [], [], []
+    for grp in scene.groups:
+        if grp.k != 1:
+            continue
+        cv = ~np.any(grp.acc[:, 0, :] != 0.0, axis=1)
+        for r in np.flatnonzero(cv):
+            idx.append(int(grp.index[r]))
+            P.append(scene.p0 - grp.q[r, 0])
+            W.append(grp.w[r, 0])
+            R.append(float(grp.R[r]))
+    if not idx:
+        return np.empty(0, dtype=np.int64), np.empty((0, 2)), np.empty((0, 2)), np.empty(0)
+    return np.array(idx, dtype=np.int64), np.array(P), np.array(W), np.array(R)

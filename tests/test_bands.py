@@ -1,0 +1,309 @@
+"""Conflict bands: the DAIDALUS known answer, the closed forms, and agreement with a sweep plus
+bisection on the exact window solver (``bands_reference``) for 1-4 intruders, accelerating
+ones, Traffic plans and zones, instantaneous and kinematic."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from bands_reference import reference_edges
+from ptcot_opt import (
+    Aircraft,
+    Encounter,
+    FormulationError,
+    Limits,
+    ScenarioError,
+    Situation,
+    Trajectory,
+    Zone,
+)
+from ptcot_opt.bands import Bands, bands
+from ptcot_opt.bands.motion import TURN_STEP, piece_duration, turn_controls
+from ptcot_opt.certify import check_bounds
+from ptcot_opt.hazards import Traffic
+
+OWN = Aircraft((-10_000, 10_000), (100, 0), 1000, name="own")
+INTRUDER = Aircraft((0, 20_000), (0, -100), 1000, name="intruder")
+DAIDALUS = Encounter(OWN, INTRUDER, 300)
+
+
+def _edges(b: Bands) -> np.ndarray:
+    lo, hi = b.range
+    e = np.array([x for iv in b.conflict for x in iv])
+    return np.sort(e[(e > lo) & (e < hi)])
+
+
+def _agree(sit: Situation, kind: str, kinematic: bool, n: int, tol: float = 1e-6) -> Bands:
+    """Bands against the sweep + bisection reference: every reference edge within ``tol`` of a
+    band edge, every band edge within ``tol`` of a reference edge or of a flip of the exact
+    clearance, and the sweep's signs equal ``is_conflict`` away from the edges."""
+    b = bands(sit, kind, kinematic=kinematic)
+    xs, g, ref = reference_edges(sit, kind, *b.range, n, kinematic, sit.horizon)
+    be = _edges(b)
+    for r in ref:
+        assert be.size and np.min(np.abs(be - r)) < tol, (r, be)
+    for e in be:
+        if not (ref.size and np.min(np.abs(ref - e)) < tol):
+            # a band narrower than the sweep's step: the clearance must flip across it
+            from bands_reference import g_min
+
+            gm = g_min(sit, kind, np.array([e - 1e-7, e + 1e-7]), kinematic, sit.horizon)
+            assert (gm[0] < 0) != (gm[1] < 0), (e, gm)
+    back = (b.current + 180.0) % 360.0  # kinematic: either turn reaches the back
+    for x, gx in zip(xs, g, strict=True):
+        if be.size and np.min(np.abs(be - x)) < 1e-6:
+            continue
+        if kinematic and kind == "track" and abs(x - back) < 1e-6:
+            continue
+        assert b.is_conflict(x) == (gx < 0.0), (x, gx, b.conflict)
+    return b
+
+
+# --------------------------------------------------------------------------- known answers
+def test_daidalus_hand_made_encounter_track_and_speed() -> None:
+    """DAIDALUS 2.0.4 on its 1° grid: (73.7, 106.3)° and (75.0, 133.4) m/s; exact:
+    90 ∓ atan(7/24) degrees and (75, 400/3) m/s."""
+    tb = bands(DAIDALUS, "track", lookahead=300)
+    assert len(tb.conflict) == 1
+    lo, hi = tb.conflict[0]
+    edge = math.degrees(math.atan(7.0 / 24.0))
+    assert lo == pytest.approx(90.0 - edge, abs=1e-9)
+    assert hi == pytest.approx(90.0 + edge, abs=1e-9)
+    assert (round(lo, 4), round(hi, 4)) == (73.7398, 106.2602)
+    assert tb.conflict_causes == [("intruder",)]
+    assert tb.conflict_now
+    assert tb.clear == [(0.0, lo), (hi, 360.0)]
+    assert tb.resolution("right") == hi and tb.resolution("left") == lo
+    sb = bands(DAIDALUS, "speed", lookahead=300)
+    assert len(sb.conflict) == 1
+    slo, shi = sb.conflict[0]
+    assert slo == pytest.approx(75.0, abs=1e-9)
+    assert shi == pytest.approx(400.0 / 3.0, abs=1e-9)
+    assert sb.range == (50.0, 200.0)
+    assert sb.resolution("up") == shi and sb.resolution("down") == slo
+
+
+def test_the_search_agrees_with_the_closed_form() -> None:
+    """An acceleration too small to matter sends the intruder to the certified search: the
+    edges agree with the closed form to 1e-9."""
+    slow = INTRUDER.replace(acceleration=(1e-12, 0.0))
+    for kind in ("track", "speed"):
+        exact = bands(DAIDALUS, kind)
+        searched = bands(Encounter(OWN, slow, 300), kind)
+        assert searched.stats["searched_hazards"] == 1
+        assert np.allclose(np.array(exact.conflict), np.array(searched.conflict), atol=1e-9)
+
+
+def test_no_conflict_gives_nan_and_all_clear() -> None:
+    far = Aircraft((50_000, 50_000), (0, 10), 100)
+    b = bands(Encounter(OWN, far, 300), "track")
+    assert b.conflict == [] and b.clear == [(0.0, 360.0)]
+    assert not b.conflict_now
+    assert math.isnan(b.resolution("right")) and math.isnan(b.resolution("left"))
+
+
+def test_loss_of_separation_now_conflicts_everywhere() -> None:
+    close = Aircraft((-10_500, 10_000), (0, 50), 1000)
+    for kind, way in (("track", ("right", "left")), ("speed", ("up", "down"))):
+        b = bands(Encounter(OWN, close, 300), kind)
+        assert b.conflict == [b.range] and b.clear == []
+        assert b.resolution(way[0]) == math.inf and b.resolution(way[1]) == -math.inf
+
+
+def test_a_band_through_north_is_split_and_resolves_across_it() -> None:
+    own = Aircraft((0, 0), (0, 100), 500)  # flying north
+    ahead = Aircraft((0, 15_000), (0, -50), 500)
+    b = bands(Encounter(own, ahead, 300), "track")
+    assert b.conflict[0][0] == 0.0 and b.conflict[-1][1] == 360.0
+    assert b.is_conflict(0.0) and b.is_conflict(359.9) and b.is_conflict(0.1)
+    right, left = b.resolution("right"), b.resolution("left")
+    assert right == b.conflict[0][1] and left == b.conflict[-1][0]
+    assert 0.0 < right < 90.0 and 270.0 < left < 360.0
+
+
+def test_zones_give_track_and_speed_bands() -> None:
+    own = Aircraft((0, 0), (100, 0), 100)
+    circle = Zone.circle((10_000, 0), 2_000, name="disc")
+    b = bands(Situation(own, (), [circle], horizon=300), "track")
+    # straight lines from the origin tangent to the circle of radius 2100
+    half = math.degrees(math.asin(2_100 / 10_000))
+    assert b.conflict == [(pytest.approx(90 - half), pytest.approx(90 + half))]
+    assert b.conflict_causes == [("disc",)]
+    s = bands(Situation(own, (), [circle], horizon=300), "speed")
+    assert s.conflict == [(50.0, 200.0)]  # 7900 m / 300 s = 26.3 m/s is below v_min
+    tri = Zone.polygon([(8_000, -1_000), (12_000, -1_000), (10_000, 3_000)], name="tri")
+    p = bands(Situation(own, (), [tri], horizon=100), "speed")
+    # the own path y = 0 meets the left edge at x = 8500, at an angle of sin = 2/sqrt(5)
+    v_star = (8_500 - 100 / (2 / math.sqrt(5))) / 100
+    assert p.conflict == [(pytest.approx(v_star, abs=1e-9), 200.0)]
+    assert p.resolution("down") == pytest.approx(v_star, abs=1e-9)
+
+
+def test_union_and_causes_of_several_hazards() -> None:
+    a = Aircraft((0, 20_000), (0, -100), 1000, name="A")
+    b_ = Aircraft((2_000, 20_000), (0, -100), 1000, name="B")
+    far = Aircraft((0, -60_000), (0, 10), 100, name="far")
+    b = bands(Situation(OWN, [a, b_, far], horizon=300), "track")
+    assert len(b.conflict) == 1
+    assert b.conflict_causes == [("A", "B")]
+    single = bands(Encounter(OWN, a, 300), "track")
+    assert b.conflict[0][0] <= single.conflict[0][0] + 1e-12
+    assert b.conflict[0][1] >= single.conflict[0][1] - 1e-12
+
+
+# --------------------------------------------------------------------------- inputs
+def test_bad_inputs_raise_with_the_field_name() -> None:
+    with pytest.raises(FormulationError, match="kind"):
+        bands(DAIDALUS, "heading")
+    with pytest.raises(ScenarioError, match="lookahead"):
+        bands(DAIDALUS, lookahead=-1)
+    with pytest.raises(ScenarioError, match="lookahead"):
+        bands(DAIDALUS, lookahead=math.nan)
+    with pytest.raises(ScenarioError, match="t: must be >= 0"):
+        bands(DAIDALUS, t=-1)
+    with pytest.raises(ScenarioError, match="t: expected a number"):
+        bands(DAIDALUS, t="5")  # type: ignore[arg-type]
+    with pytest.raises(FormulationError, match="kinematic"):
+        bands(DAIDALUS, kinematic=1)  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match="situation"):
+        bands(OWN)  # type: ignore[arg-type]
+    b = bands(DAIDALUS, "track")
+    with pytest.raises(FormulationError, match="direction"):
+        b.resolution("up")
+
+
+def test_stopped_own_aircraft_is_an_error() -> None:
+    own = Aircraft((0, 0), (10, 0), 100, acceleration=(-1, 0))
+    with pytest.raises(ScenarioError, match="not moving"):
+        bands(Encounter(own, INTRUDER, 300), t=10.0)
+
+
+def test_json_view_is_plain() -> None:
+    import json
+
+    b = bands(Situation(OWN, [INTRUDER], horizon=300), "speed")
+    d = b.as_dict()
+    json.dumps(d, allow_nan=False)
+    assert d["unit"] == "m/s" and d["conflict_causes"] == [["intruder"]]
+    assert d["resolution"]["up"] == pytest.approx(400 / 3)
+
+
+# --------------------------------------------------------------------------- time shift
+def test_bands_at_t_equal_bands_of_the_situation_propagated_to_t() -> None:
+    acc = INTRUDER.replace(acceleration=(0.3, -0.1))
+    wp = Trajectory.from_waypoints([(5_000, -8_000), (2_000, 12_000), (9_000, 20_000)], 90)
+    sit = Situation(OWN, [acc, Traffic(wp, 800, "wp")], horizon=300)
+    t = 37.5
+    moved = []
+    for x in sit.intruders:
+        if isinstance(x, Aircraft):
+            p, v = x.state_at(t)
+            moved.append(x.replace(position=tuple(p), velocity=tuple(v)))
+    # the waypoint plan from t: its remaining legs
+    pts = np.vstack([wp.position(t), wp.waypoints[wp.waypoints[:, 1] > wp.position(t)[1]]])
+    tail = Trajectory.from_waypoints(pts, 90)
+    p0, v0 = OWN.state_at(t)
+    own_t = OWN.replace(position=tuple(p0), velocity=tuple(v0))
+    sit_t = Situation(own_t, [*moved, Traffic(tail, 800, "wp")], horizon=300)
+    for kind in ("track", "speed"):
+        for kin in (False, True):
+            a = bands(sit, kind, t=t, lookahead=200, kinematic=kin)
+            b = bands(sit_t, kind, lookahead=200, kinematic=kin)
+            assert len(a.conflict) == len(b.conflict)
+            assert np.allclose(np.array(a.conflict), np.array(b.conflict), atol=1e-6)
+
+
+# --------------------------------------------------------------------------- the turn model
+@pytest.mark.parametrize("rate", [math.radians(3.0), None, math.radians(10.0)])
+def test_kinematic_turn_respects_the_limits_and_ends_on_track(rate: float | None) -> None:
+    lim = Limits(turn_rate_max=rate, a_max=2.0, v_min=50, v_max=200)
+    v0 = np.array([100.0, 0.0])
+    for dpsi in (math.radians(37.3), -math.radians(179.0), TURN_STEP, 0.5 * TURN_STEP):
+        dur, acc = turn_controls(v0, dpsi, lim)
+        t = np.concatenate([[0.0], np.cumsum(dur)])
+        traj = Trajectory.from_controls((0, 0), v0, t, acc)
+        assert check_bounds(traj, lim, t[-1], nominal_speed=100.0) == ()
+        _, v_end = traj.end_state()
+        assert math.atan2(v_end[1], v_end[0]) == pytest.approx(dpsi, abs=1e-12)
+        assert float(np.hypot(*v_end)) == pytest.approx(100.0, rel=1e-12)
+    # the average rate: a_max / V here (1.15°/s < 3°/s) to within the chord factor
+    D = float(piece_duration(TURN_STEP, 100.0, Limits()))
+    assert pytest.approx(2.0 / 100.0, rel=1e-4) == TURN_STEP / D
+
+
+def test_kinematic_bands_are_lipschitz_in_the_turn() -> None:
+    """The bound the search relies on: positions of two turns differ by at most
+    V (T + 2 D0) |Δψ1 - Δψ2| at every time."""
+    from bands_reference import flown
+
+    sit = Situation(OWN, [INTRUDER], horizon=300)
+    D0 = float(piece_duration(TURN_STEP, 100.0, sit.limits))
+    L = 100.0 * (300.0 + 2.0 * D0)
+    ts = np.linspace(0.0, 300.0, 601)
+    for a, b in ((30.0, 30.7), (91.999, 92.0), (2.0, 2.001), (150.0, 179.9)):
+        pa = flown(sit, "track", 90.0 + a, True).position(ts)
+        pb = flown(sit, "track", 90.0 + b, True).position(ts)
+        gap = float(np.hypot(*(pa - pb).T).max())
+        assert gap <= L * math.radians(b - a) * (1 + 1e-9)
+
+
+# --------------------------------------------------------------------------- properties
+def _aircraft(draw: st.DrawFn, accelerating: bool) -> Aircraft:
+    ang = draw(st.floats(-math.pi, math.pi))
+    dist = draw(st.floats(4_000.0, 25_000.0))
+    hd = draw(st.floats(-math.pi, math.pi))
+    sp = draw(st.floats(20.0, 160.0))
+    acc = (draw(st.floats(-0.5, 0.5)), draw(st.floats(-0.5, 0.5))) if accelerating else (0, 0)
+    return Aircraft(
+        (dist * math.cos(ang), dist * math.sin(ang)),
+        (sp * math.cos(hd), sp * math.sin(hd)),
+        draw(st.floats(200.0, 1_500.0)),
+        acceleration=acc,
+    )
+
+
+@st.composite
+def situations(draw: st.DrawFn) -> Situation:
+    n = draw(st.integers(1, 4))
+    intr = [_aircraft(draw, draw(st.booleans())) for _ in range(n)]
+    own = Aircraft((0, 0), (draw(st.floats(60.0, 140.0)), 0.0), draw(st.floats(200.0, 1000.0)))
+    return Situation(own, intr, horizon=draw(st.floats(100.0, 300.0)))
+
+
+@settings(max_examples=12)
+@given(situations(), st.sampled_from(["track", "speed"]))
+def test_instantaneous_bands_agree_with_sweep_and_bisection(sit: Situation, kind: str) -> None:
+    _agree(sit, kind, False, 240 if kind == "track" else 120)
+
+
+@settings(max_examples=8)
+@given(situations(), st.sampled_from(["track", "speed"]))
+def test_kinematic_bands_agree_with_sweep_and_bisection(sit: Situation, kind: str) -> None:
+    _agree(sit, kind, True, 240 if kind == "track" else 120)
+
+
+def test_traffic_and_zones_agree_with_sweep_and_bisection() -> None:
+    own = Aircraft((0, 0), (100, 0), 500)
+    dog = Trajectory.from_waypoints([(15e3, 8e3), (10e3, 0), (12e3, -9e3)], 80)
+    acc = Trajectory.from_controls(
+        (20e3, 5e3), (-60, -20), [0, 40, 90, 150], [(0.5, 0), (0, -0.8), (0.2, 0.3)]
+    )
+    u_shape = Zone.polygon(
+        [(9e3, -1e3), (11e3, -1e3), (11e3, 2e3), (10e3, 2e3), (10e3, 0), (9.5e3, 0),
+         (9.5e3, 2e3), (9e3, 2e3)], margin=100,
+    )  # fmt: skip
+    sit = Situation(
+        own,
+        [Traffic(dog, 500, "dog"), Traffic(acc, 700, "acc")],
+        [u_shape, Zone.circle((9e3, -6e3), 1500)],
+        horizon=150,
+    )
+    for kind in ("track", "speed"):
+        for kin in (False, True):
+            b = _agree(sit, kind, kin, 180 if kind == "track" else 100)
+            assert b.conflict and b.clear
