@@ -1,7 +1,8 @@
 """A slow, independent reference for the band tests: sweep the candidates, evaluate each flown
 trajectory with the package's exact window solver (``detection._core.solve_windows`` through
 ``detection.single.relative_windows``) and the polygons' certificate, then bisect every sign
-change. Nothing here uses ``ptcot_opt.bands`` except the documented turn model (``motion``)."""
+change. Nothing here uses ``ptcot_opt.conflict_bands`` except the documented turn model
+(``motion``)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import math
 import numpy as np
 
 from ptcot_opt import Aircraft, Situation, Trajectory
-from ptcot_opt.bands.motion import speed_change_controls, turn_controls
+from ptcot_opt.conflict_bands.motion import speed_change_controls, turn_controls
 from ptcot_opt.detection._core import solve_windows
 from ptcot_opt.detection.single import relative_windows
 from ptcot_opt.hazards import intruder_trajectory

@@ -22,9 +22,9 @@ from ptcot_opt import (
     Trajectory,
     Zone,
 )
-from ptcot_opt.bands import Bands, bands
-from ptcot_opt.bands.motion import TURN_STEP, piece_duration, turn_controls
 from ptcot_opt.certify import check_bounds
+from ptcot_opt.conflict_bands import Bands, bands
+from ptcot_opt.conflict_bands.motion import TURN_STEP, piece_duration, turn_controls
 from ptcot_opt.hazards import Traffic
 
 OWN = Aircraft((-10_000, 10_000), (100, 0), 1000, name="own")

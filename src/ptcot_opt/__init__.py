@@ -4,7 +4,7 @@ See README.md for the conventions (SI units; headings in degrees counter-clockwi
 """
 
 from . import scenarios
-from .bands import bands
+from .conflict_bands import bands
 from .certify import Certificate, HazardRecord, verify
 from .detection import (
     Conflict,

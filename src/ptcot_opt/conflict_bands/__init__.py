@@ -11,7 +11,7 @@ plan) and every zone (circles and polygons), and gives the nearest clear value e
   (keeping its track) and flies straight for the look-ahead.
 * **Kinematic bands** (``kinematic=True``): it turns at ``turn_rate_max`` (within ``a_max``),
   or accelerates at ``a_max``, to the candidate value, then flies straight; the turn is flown as
-  constant-acceleration pieces (:mod:`ptcot_opt.bands.motion`), and the bands are exact for
+  constant-acceleration pieces (:mod:`ptcot_opt.conflict_bands.motion`), and the bands are exact for
   that model.
 
 A band edge is a candidate value where the exact minimum distance over ``[t, t + lookahead]``
@@ -186,49 +186,31 @@ def _unit(theta: FloatArray) -> FloatArray:
     return np.stack([np.sin(theta), np.cos(theta)], axis=-1)
 
 
-def _merge_pieces(
-    pieces: list[tuple[float, float, bool]],
-) -> tuple[tuple[float, float, bool], ...]:
-    out: list[list[Any]] = []
-    for a, b, n in sorted(pieces):
-        if b <= a:
-            continue
-        if out and out[-1][2] == n:
-            out[-1][1] = max(out[-1][1], b)
-        else:
-            out.append([a, b, n])
-    return tuple((float(a), float(b), bool(n)) for a, b, n in out)
-
-
 def _classify(
     evaluate: Callable[[IntArray, FloatArray], FloatArray],
-    hazards: list[int],
-    candidates: list[FloatArray],
+    hazards: IntArray,
+    candidates: FloatArray,
     lo: float,
     hi: float,
-) -> list[tuple[tuple[float, float, bool], ...]]:
-    """Pieces of each hazard between its sorted candidate edges, each classified by one exact
-    evaluation at its midpoint."""
+) -> list[tuple[float, float, int]]:
+    """Conflict pieces of each hazard (row) between its sorted candidate edges (NaN padded),
+    each piece classified by one exact evaluation at its midpoint: ``(lo, hi, hazard)``."""
     tol = _TOL * max(1.0, abs(lo), abs(hi))
-    bounds: list[FloatArray] = []
-    for c in candidates:
-        c = np.sort(c[np.isfinite(c) & (c > lo) & (c < hi)])
-        if c.size:
-            c = c[np.concatenate([[True], np.diff(c) > tol])]
-        bounds.append(np.concatenate([[lo], c, [hi]]))
-    hh = np.concatenate(
-        [np.full(b.size - 1, h, dtype=np.int64) for h, b in zip(hazards, bounds, strict=True)]
-    )
-    mids = np.concatenate([0.5 * (b[:-1] + b[1:]) for b in bounds])
-    g = evaluate(hh, mids) if hh.size else np.empty(0)
-    out = []
-    k = 0
-    for b in bounds:
-        n = b.size - 1
-        neg = g[k : k + n] < 0.0
-        k += n
-        out.append(_merge_pieces([(b[j], b[j + 1], bool(neg[j])) for j in range(n)]))
-    return out
+    n, k = candidates.shape
+    c = np.where(np.isfinite(candidates) & (candidates > lo) & (candidates < hi), candidates, hi)
+    c.sort(axis=1)
+    B = np.concatenate([np.full((n, 1), lo), c, np.full((n, 1), hi)], axis=1)
+    mids = 0.5 * (B[:, :-1] + B[:, 1:])
+    g = evaluate(np.repeat(hazards, k + 1), mids.ravel()).reshape(n, k + 1)
+    neg = g < 0.0
+    # pieces narrower than the tolerance (coincident candidates) bridge their neighbours
+    tiny = (B[:, 1:] - B[:, :-1]) <= tol
+    if tiny.any():
+        left = np.concatenate([np.zeros((n, 1), dtype=bool), neg[:, :-1]], axis=1)
+        right = np.concatenate([neg[:, 1:], np.zeros((n, 1), dtype=bool)], axis=1)
+        neg = np.where(tiny, left | right, neg)
+    r, j = np.nonzero(neg & (B[:, 1:] > B[:, :-1]))
+    return list(zip(B[r, j].tolist(), B[r, j + 1].tolist(), hazards[r].tolist(), strict=True))
 
 
 def _union(
@@ -368,28 +350,34 @@ class _Problem:
             g = np.minimum(g, pre)
         return g
 
-    def exact_candidates(self, h: int) -> FloatArray | None:
-        """Closed-form candidate edges of hazard ``h`` (straight flight only), or None."""
+    def closed_form(self) -> tuple[list[tuple[float, float, int]], set[int]]:
+        """Straight flight: the conflict pieces of the hazards with closed-form edges
+        (constant-velocity point hazards and polygons), and which hazards those are."""
         sc = self.scene
+        raw: list[tuple[float, float, int]] = []
+        done: set[int] = set()
         if self.kinematic:
-            return None
-        gi, row = sc.where[h]
-        if gi >= 0:
-            if not sc.cv[h]:
-                return None
-            grp = sc.groups[gi]
-            p = (sc.p0 - grp.q[row, 0])[None]
-            w = grp.w[row, 0][None]
-            R = grp.R[row : row + 1]
+            return raw, done
+        idx, p, w, R = _exact.scene_cv_rows(sc)
+        if idx.size:
             if self.kind == "track":
-                return _exact.cv_track_candidates(p, w, R, self.V, self.T).ravel()
-            return _exact.cv_speed_candidates(p, w, R, self.e0, self.T).ravel()
-        ph = sc.polygons[row]
-        V_, _, normal, _ = ph.zone._edges
-        rho = ph.own_radius + ph.zone.margin
-        if self.kind == "track":
-            return _exact.polygon_track_candidates(V_, normal, sc.p0, rho, self.V * self.T)
-        return _exact.polygon_speed_candidates(V_, normal, sc.p0, rho, self.e0, self.T)
+                cand = _exact.cv_track_candidates(p, w, R, self.V, self.T)
+            else:
+                cand = _exact.cv_speed_candidates(p, w, R, self.e0, self.T)
+            raw += _classify(self.evaluate, idx, cand, self.lo, self.hi)
+            done.update(idx.tolist())
+        for ph in sc.polygons:
+            V_, _, normal, _ = ph.zone._edges
+            rho = ph.own_radius + ph.zone.margin
+            if self.kind == "track":
+                c = _exact.polygon_track_candidates(V_, normal, sc.p0, rho, self.V * self.T)
+            else:
+                c = _exact.polygon_speed_candidates(V_, normal, sc.p0, rho, self.e0, self.T)
+            raw += _classify(
+                self.evaluate, np.array([ph.index], dtype=np.int64), c[None], self.lo, self.hi
+            )
+            done.add(ph.index)
+        return raw, done
 
 
 # --------------------------------------------------------------------------- the call
@@ -433,22 +421,8 @@ def compute_bands(
     v_range = lim.speed_bounds(situation.v_nom) if kind == "speed" else (0.0, 0.0)
     prob = _Problem(scene, kind, kinematic, lim, v_range)
     H = scene.n
-    pieces: list[tuple[tuple[float, float, bool], ...]] = [()] * H
-    exact_h: list[int] = []
-    exact_c: list[FloatArray] = []
-    rest: list[int] = []
-    for h in range(H):
-        cand = prob.exact_candidates(h)
-        if cand is None:
-            rest.append(h)
-        else:
-            exact_h.append(h)
-            exact_c.append(cand)
-    if exact_h:
-        for h, pc in zip(
-            exact_h, _classify(prob.evaluate, exact_h, exact_c, prob.lo, prob.hi), strict=True
-        ):
-            pieces[h] = pc
+    raw, done = prob.closed_form()
+    rest = [h for h in range(H) if h not in done]
     result: SearchResult | None = None
     if rest:
         sub = np.array(rest, dtype=np.int64)
@@ -463,13 +437,7 @@ def compute_bands(
             n0=prob.n0, h_min=prob.h_min, tol=_TOL, expired=expired,
         )  # fmt: skip
         for k, h in enumerate(rest):
-            pieces[h] = result.pieces[k]
-    # hazards' conflict intervals, in the output units
-    raw: list[tuple[float, float, int]] = []
-    for h, pc in enumerate(pieces):
-        for a, b, neg in pc:
-            if neg:
-                raw.append((a, b, h))
+            raw += [(a, b, h) for a, b, neg in result.pieces[k] if neg]
     if kind == "track":
         deg: list[tuple[float, float, int]] = []
         base = 0.0 if not kinematic else math.degrees(prob.track0)
@@ -500,7 +468,7 @@ def compute_bands(
         now = False
     stats: dict[str, Any] = {
         "evaluations": prob.evaluations,
-        "closed_form_hazards": len(exact_h),
+        "closed_form_hazards": len(done),
         "searched_hazards": len(rest),
         "rounds": 0 if result is None else result.rounds,
         "slivers": 0 if result is None else result.slivers,
@@ -542,7 +510,7 @@ def bands(
         trajectory, every hazard its own.
     kinematic : ``False`` for instantaneous bands (the change happens at once), ``True`` for
         a turn at ``turn_rate_max`` (within ``a_max``) or an acceleration at ``a_max`` first
-        (:mod:`ptcot_opt.bands.motion`).
+        (:mod:`ptcot_opt.conflict_bands.motion`).
 
     The required distance is the sum of the radii (intruders) or the zone's radius (or
     polygon) plus the own radius and the zone's margin; ``Limits.margin`` is for planning and

@@ -33,48 +33,45 @@ _EPS = float(np.finfo(float).eps)
 
 
 # --------------------------------------------------------------------------- distance
-def _cubic_real(k0: FloatArray, k1: FloatArray, k2: FloatArray, k3: FloatArray) -> FloatArray:
+def _cubic_real(
+    k0: FloatArray, k1: FloatArray, k2: FloatArray, k3: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Real roots (and the real part of a complex pair) of ``k0 + k1 s + k2 s² + k3 s³`` per
-    row, (m, 3), NaN padded; a leading term below 1e-13 of the others is dropped (the
-    quadratic or linear root then). No polish: the caller polishes on the vector form."""
-    m = k0.size
-    out = np.full((m, 3), np.nan)
+    row, as three arrays, NaN where missing; a leading term below 1e-13 of the others is
+    dropped (the quadratic or linear roots then). No polish: the caller polishes on the
+    vector form. Every formula runs on every row and ``where`` picks (masked subsets and
+    2-d assignments are much slower than 1-d arithmetic here)."""
     scale = np.abs(k0) + np.abs(k1) + np.abs(k2) + np.abs(k3)
     cub = np.abs(k3) > 1e-13 * scale
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if not np.all(cub):
-            q = ~cub
-            a2 = np.where(np.abs(k2[q]) > 1e-13 * scale[q], k2[q], 0.0)
-            b, c = k1[q], k0[q]
-            disc = b * b - 4.0 * a2 * c
-            sq = np.sqrt(np.maximum(disc, 0.0))
-            qq = -0.5 * (b + np.copysign(sq, b))
-            lin = a2 == 0.0
-            r1 = np.where(lin, -c / b, np.where(disc >= 0.0, qq / a2, -b / (2.0 * a2)))
-            r2 = np.where(lin | (disc < 0.0), np.nan, c / qq)
-            out[q, 0], out[q, 1] = r1, r2
-        if np.any(cub):
-            A = k2[cub] / k3[cub]
-            B = k1[cub] / k3[cub]
-            C = k0[cub] / k3[cub]
-            P = B - A * A / 3.0
-            Q = 2.0 * A * A * A / 27.0 - A * B / 3.0 + C
-            disc = 0.25 * Q * Q + P * P * P / 27.0
-            shift = -A / 3.0
-            r = np.full((A.size, 3), np.nan)
-            one = disc > 0.0
-            u = np.cbrt(-0.5 * Q - np.copysign(np.sqrt(np.maximum(disc, 0.0)), Q))
-            y = np.where(u != 0.0, u - P / (3.0 * u), 0.0)
-            r[:, 0] = np.where(one, y + shift, np.nan)
-            r[:, 1] = np.where(one, -0.5 * y + shift, np.nan)
-            mag = np.sqrt(np.maximum(-P / 3.0, 0.0))
-            arg = np.where(mag > 0.0, -Q / (2.0 * mag * mag * mag), 0.0)
-            phi = np.arccos(np.clip(arg, -1.0, 1.0)) / 3.0
-            for j in range(3):
-                tr = 2.0 * mag * np.cos(phi - 2.0 * np.pi * j / 3.0) + shift
-                r[:, j] = np.where(one, r[:, j], tr)
-            out[cub] = r
-    return out
+        # the quadratic (or linear) rows
+        a2 = np.where(np.abs(k2) > 1e-13 * scale, k2, 0.0)
+        disc = k1 * k1 - 4.0 * a2 * k0
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        qq = -0.5 * (k1 + np.copysign(sq, k1))
+        lin = a2 == 0.0
+        q1 = np.where(lin, -k0 / k1, np.where(disc >= 0.0, qq / a2, -k1 / (2.0 * a2)))
+        q2 = np.where(lin | (disc < 0.0), np.nan, k0 / qq)
+        # the cubic rows: depressed cubic y³ + P y + Q, trigonometric or Cardano
+        k3s = np.where(cub, k3, 1.0)
+        A, B, C = k2 / k3s, k1 / k3s, k0 / k3s
+        P = B - A * A / 3.0
+        Q = 2.0 * A * A * A / 27.0 - A * B / 3.0 + C
+        dc = 0.25 * Q * Q + P * P * P / 27.0
+        shift = -A / 3.0
+        one = dc > 0.0
+        u = np.cbrt(-0.5 * Q - np.copysign(np.sqrt(np.maximum(dc, 0.0)), Q))
+        y = np.where(u != 0.0, u - P / (3.0 * u), 0.0)
+        mag = np.sqrt(np.maximum(-P / 3.0, 0.0))
+        arg = np.where(mag > 0.0, -Q / (2.0 * mag * mag * mag), 0.0)
+        phi = np.arccos(np.minimum(np.maximum(arg, -1.0), 1.0)) / 3.0
+        t0 = 2.0 * mag * np.cos(phi) + shift
+        t1 = 2.0 * mag * np.cos(phi - 2.0 * np.pi / 3.0) + shift
+        t2 = 2.0 * mag * np.cos(phi - 4.0 * np.pi / 3.0) + shift
+        c0 = np.where(one, y + shift, t0)
+        c1 = np.where(one, -0.5 * y + shift, t1)
+        c2 = np.where(one, np.nan, t2)
+    return np.where(cub, c0, q1), np.where(cub, c1, q2), np.where(cub, c2, np.nan)
 
 
 def min_distance(p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray) -> FloatArray:
@@ -83,42 +80,40 @@ def min_distance(p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray) -> 
     The critical points are the real roots of the cubic ``d·d' = 0`` (closed form in
     ``s = τ/T``, then two Newton steps on the vector form ``d·d'``), and the distance is
     evaluated as a vector at them and at both ends. Rows without acceleration take the closed
-    form of the closest approach.
+    form of the closest approach. (Column by column: broadcasting a column against a matrix
+    is several times slower than 1-d arithmetic.)
     """
     m = p.shape[0]
     if m == 0:
         return np.empty(0)
     px, py, vx, vy = p[:, 0], p[:, 1], v[:, 0], v[:, 1]
-    if not np.any(a):
+    ax, ay = a[:, 0], a[:, 1]
+    if not (ax.any() or ay.any()):
         v2 = vx * vx + vy * vy
-        tc = np.clip(-(px * vx + py * vy) / np.maximum(v2, 1e-300), 0.0, T)
+        tc = np.minimum(np.maximum(-(px * vx + py * vy) / np.maximum(v2, 1e-300), 0.0), T)
         ex, ey = px + vx * tc, py + vy * tc
         return np.sqrt(ex * ex + ey * ey)
-    ax, ay = a[:, 0], a[:, 1]
     k0 = px * vx + py * vy
     k1 = (vx * vx + vy * vy + px * ax + py * ay) * T
     k2 = 1.5 * (vx * ax + vy * ay) * T * T
     k3 = 0.5 * (ax * ax + ay * ay) * T * T * T
-    crit = _cubic_real(k0, k1, k2, k3)
-    TT = T[:, None]
-    crit = np.where(np.isfinite(crit), np.clip(crit, 0.0, 1.0), 0.0) * TT
-    px, py, vx, vy = px[:, None], py[:, None], vx[:, None], vy[:, None]
-    ax, ay = ax[:, None], ay[:, None]
+    roots = _cubic_real(k0, k1, k2, k3)
     hx, hy = 0.5 * ax, 0.5 * ay
-    for _ in range(2):
-        ux = vx + crit * ax
-        uy = vy + crit * ay
-        dx = px + crit * (vx + crit * hx)
-        dy = py + crit * (vy + crit * hy)
-        phi = dx * ux + dy * uy
-        dphi = ux * ux + uy * uy + dx * ax + dy * ay
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            cn = np.clip(crit - phi / dphi, 0.0, TT)
-        crit = np.where(np.isfinite(cn), cn, crit)
-    S = np.concatenate([np.zeros((m, 1)), TT, crit], axis=1)
-    dx = px + S * (vx + S * hx)
-    dy = py + S * (vy + S * hy)
-    return np.sqrt((dx * dx + dy * dy).min(axis=1))
+    ex, ey = px + T * (vx + T * hx), py + T * (vy + T * hy)
+    best = np.minimum(px * px + py * py, ex * ex + ey * ey)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for s in roots:
+            c = np.where(s == s, np.minimum(np.maximum(s, 0.0), 1.0), 0.0) * T
+            for _ in range(2):
+                ux, uy = vx + c * ax, vy + c * ay
+                dx, dy = px + c * (vx + c * hx), py + c * (vy + c * hy)
+                phi = dx * ux + dy * uy
+                dphi = ux * ux + uy * uy + dx * ax + dy * ay
+                cn = np.minimum(np.maximum(c - phi / dphi, 0.0), T)
+                c = np.where(cn == cn, cn, c)
+            dx, dy = px + c * (vx + c * hx), py + c * (vy + c * hy)
+            best = np.minimum(best, dx * dx + dy * dy)
+    return np.sqrt(best)
 
 
 # --------------------------------------------------------------------------- hazards
@@ -173,7 +168,7 @@ class Scene:
     R: FloatArray
     cv: NDArray[np.bool_]
     reach: FloatArray
-    where: tuple[tuple[int, int], ...]  # hazard -> (group, row) or (-1, polygon index)
+    where: IntArray  # (n, 2): hazard -> (group, row), or (-1, polygon index)
 
     @property
     def n(self) -> int:
@@ -194,79 +189,90 @@ def build_scene(situation: Situation, t: float, T: float, margin: float = 0.0) -
     """The hazards of ``situation`` from time ``t`` over a look-ahead ``T`` (s)."""
     own = situation.own
     p0, v0 = own.state_at(t)
+    p0 = np.asarray(p0, dtype=float)
     r_own = own.radius
-    names = situation.hazard_names
-    by_k: dict[int, list[tuple[int, FloatArray, FloatArray, FloatArray, FloatArray, float]]] = {}
-    kinds: list[str] = []
-    Rs = np.full(situation.n_hazards, np.nan)
-    cv = np.zeros(situation.n_hazards, dtype=bool)
-    reach = np.zeros(situation.n_hazards)
-    polys: list[PolygonHazard] = []
+    n_h = situation.n_hazards
+    n_int = len(situation.intruders)
     V = float(math.hypot(*v0))
+    # one-piece point hazards, gathered in one pass: Aircraft intruders and circle zones
+    one_idx: list[int] = []
+    one_pva: list[tuple[float, ...]] = []
+    one_R: list[float] = []
+    multi: dict[int, list[tuple[int, FloatArray, FloatArray, FloatArray, FloatArray, float]]] = {}
     for i, x in enumerate(situation.intruders):
-        kinds.append("intruder")
         if isinstance(x, Aircraft):
-            q, w = x.state_at(t)
-            b = np.array([0.0, T])
-            item = (i, b, q[None], w[None], np.array([x.acceleration]), r_own + x.radius + margin)
+            one_idx.append(i)
+            one_pva.append((*x.position, *x.velocity, *x.acceleration))
+            one_R.append(r_own + x.radius + margin)
         else:
             b, q, w, acc = _traffic_pieces(x, t, T)
             item = (i, b, q, w, acc, r_own + x.radius + margin)
-        by_k.setdefault(b.size - 1, []).append(item)
-    n_int = len(situation.intruders)
+            multi.setdefault(b.size - 1, []).append(item)
+    polys: list[PolygonHazard] = []
+    reach = np.zeros(n_h)
     for j, z in enumerate(situation.zones):
-        kinds.append("zone")
         if z.kind == "circle":
-            R = float(z.radius) + r_own + z.margin + margin  # type: ignore[arg-type]
-            item = (
-                n_int + j,
-                np.array([0.0, T]),
-                np.array([z.centre], dtype=float),
-                np.zeros((1, 2)),
-                np.zeros((1, 2)),
-                R,
-            )
-            by_k.setdefault(1, []).append(item)
+            one_idx.append(n_int + j)
+            one_pva.append((*z.centre, 0.0, 0.0, 0.0, 0.0))  # type: ignore[misc]
+            one_R.append(float(z.radius) + r_own + z.margin + margin)  # type: ignore[arg-type]
         else:
             polys.append(PolygonHazard(n_int + j, z, r_own + margin))
             V_ = np.array(z.vertices)
             reach[n_int + j] = float(np.abs(V_ - p0).max()) + V * T + r_own + z.margin + margin
     groups: list[PointGroup] = []
-    where: list[tuple[int, int]] = [(-1, -1)] * situation.n_hazards
-    for gi, k in enumerate(sorted(by_k)):
-        items = by_k[k]
-        grp = PointGroup(
-            index=np.array([it[0] for it in items], dtype=np.int64),
-            b=np.array([it[1] for it in items]),
-            q=np.array([it[2] for it in items]),
-            w=np.array([it[3] for it in items]),
-            acc=np.array([it[4] for it in items]),
-            R=np.array([it[5] for it in items]),
+    if one_idx:
+        pva = np.array(one_pva, dtype=float)
+        acc = pva[:, 4:6]
+        q = pva[:, 0:2] + t * (pva[:, 2:4] + 0.5 * t * acc)
+        w = pva[:, 2:4] + t * acc
+        G = len(one_idx)
+        b = np.zeros((G, 2))
+        b[:, 1] = T
+        groups.append(
+            PointGroup(
+                np.array(one_idx, dtype=np.int64), b, q[:, None], w[:, None], acc[:, None],
+                np.array(one_R),
+            )
+        )  # fmt: skip
+    for k in sorted(multi):
+        items = multi[k]
+        groups.append(
+            PointGroup(
+                index=np.array([it[0] for it in items], dtype=np.int64),
+                b=np.array([it[1] for it in items]),
+                q=np.array([it[2] for it in items]),
+                w=np.array([it[3] for it in items]),
+                acc=np.array([it[4] for it in items]),
+                R=np.array([it[5] for it in items]),
+            )
         )
-        groups.append(grp)
-        for row, it in enumerate(items):
-            h = it[0]
-            where[h] = (gi, row)
-            Rs[h] = it[5]
-            cv[h] = k == 1 and not np.any(it[4])
-            speed = float(np.abs(it[3]).max()) + float(np.abs(it[4]).max()) * T
-            reach[h] = float(np.abs(it[2][0] - p0).max()) + (V + speed) * T + it[5]
+    Rs = np.full(n_h, np.nan)
+    cv = np.zeros(n_h, dtype=bool)
+    where = np.full((n_h, 2), -1, dtype=np.int64)
+    for gi, grp in enumerate(groups):
+        where[grp.index, 0] = gi
+        where[grp.index, 1] = np.arange(grp.index.size)
+        Rs[grp.index] = grp.R
+        if grp.k == 1:
+            cv[grp.index] = ~np.any(grp.acc[:, 0, :] != 0.0, axis=1)
+        speed = np.abs(grp.w).max(axis=(1, 2)) + np.abs(grp.acc).max(axis=(1, 2)) * T
+        reach[grp.index] = np.abs(grp.q[:, 0] - p0).max(axis=1) + (V + speed) * T + grp.R
     for pi, ph in enumerate(polys):
         where[ph.index] = (-1, pi)
     return Scene(
         t=t,
         T=T,
-        p0=np.asarray(p0, dtype=float),
+        p0=p0,
         v0=np.asarray(v0, dtype=float),
         V=V,
         groups=tuple(groups),
         polygons=tuple(polys),
-        names=tuple(names),
-        kinds=tuple(kinds),
+        names=situation.hazard_names,
+        kinds=("intruder",) * n_int + ("zone",) * len(situation.zones),
         R=Rs,
         cv=cv,
         reach=reach,
-        where=tuple(where),
+        where=where,
     )
 
 
@@ -307,6 +313,18 @@ def _pair_windows(
     ob = own.ob[c]
     m, k = own.m, grp.k
     P = c.size
+    if m == 1 and k == 1:  # one window per pair: no merging of breakpoints
+        s0 = ob[:, 0]
+        dh = s0[:, None]
+        ha = grp.acc[g, 0]
+        pb = grp.q[g, 0] + dh * (grp.w[g, 0] + dh * (0.5 * ha))
+        vb = grp.w[g, 0] + dh * ha
+        p = own.op[c, 0] - pb
+        v = own.ov[c, 0] - vb
+        a = own.oa[c, 0] - ha
+        W = ob[:, 1] - s0
+        io = np.zeros((P, 1), dtype=np.int64)
+        return p[:, None], v[:, None], a[:, None], W[:, None], io, (W > 0.0)[:, None]
     hb = grp.b[g]
     if k > 1:
         inner = np.clip(hb[:, 1:k], ob[:, :1], ob[:, -1:])
@@ -342,8 +360,7 @@ def clearance(scene: Scene, hazard: IntArray, own: OwnPieces, cand: IntArray) ->
     out = np.full(hazard.size, np.inf)
     if hazard.size == 0:
         return out
-    wh = np.array(scene.where, dtype=np.int64).reshape(-1, 2)
-    gsel, rsel = wh[hazard, 0], wh[hazard, 1]
+    gsel, rsel = scene.where[hazard, 0], scene.where[hazard, 1]
     for gi, grp in enumerate(scene.groups):
         sel = np.flatnonzero(gsel == gi)
         if sel.size == 0:

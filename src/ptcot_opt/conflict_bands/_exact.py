@@ -181,16 +181,13 @@ def polygon_speed_candidates(
 
 def scene_cv_rows(scene: Scene) -> tuple[NDArray[np.int64], FloatArray, FloatArray, FloatArray]:
     """The constant-velocity point hazards of a scene: (hazard index, p, w, R)."""
-    idx, P, W, R = [], [], [], []
+    parts = []
     for grp in scene.groups:
         if grp.k != 1:
             continue
-        cv = ~np.any(grp.acc[:, 0, :] != 0.0, axis=1)
-        for r in np.flatnonzero(cv):
-            idx.append(int(grp.index[r]))
-            P.append(scene.p0 - grp.q[r, 0])
-            W.append(grp.w[r, 0])
-            R.append(float(grp.R[r]))
-    if not idx:
+        cv = np.flatnonzero(~np.any(grp.acc[:, 0, :] != 0.0, axis=1))
+        if cv.size:
+            parts.append((grp.index[cv], scene.p0 - grp.q[cv, 0], grp.w[cv, 0], grp.R[cv]))
+    if not parts:
         return np.empty(0, dtype=np.int64), np.empty((0, 2)), np.empty((0, 2)), np.empty(0)
-    return np.array(idx, dtype=np.int64), np.array(P), np.array(W), np.array(R)
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))  # type: ignore[return-value]
