@@ -51,6 +51,7 @@ _REGISTRY: dict[str, str | Planner] = {
     "nlp-path": "ptcot_opt.planners.nlp:NLPPath",
     "scp-path": "ptcot_opt.planners.scp:SCPPath",
     "mvp": "ptcot_opt.planners.mvp:MVP",
+    "bands-resolution": "ptcot_opt.planners.bands:BandsPlanner",
 }
 # optional third-party modules a method needs
 _REQUIRES: dict[str, str] = {"mvp": "bluesky"}
