@@ -4,8 +4,8 @@ See README.md for the conventions (SI units; headings in degrees counter-clockwi
 """
 
 from . import scenarios
-from .conflict_bands import bands
 from .certify import Certificate, HazardRecord, verify
+from .conflict_bands import bands
 from .detection import (
     Conflict,
     detect,

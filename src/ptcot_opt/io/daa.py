@@ -19,8 +19,9 @@ that accelerating encounters round-trip; DAIDALUS ignores them.
 
 The encounter is the **first time step** (the rows whose time equals the first row's): its
 first row is the own aircraft, the others are traffic. Time is shifted so that this step is
-t = 0. The encounter is horizontal: altitudes and vertical speeds are read (and their units
-checked) but not used. A ``.daa`` file carries no protective radius: pass ``radius``.
+t = 0 (:func:`daa_time_steps` reads every time step, each as a situation). The encounter is
+horizontal: altitudes and vertical speeds are read (and their units checked) but not used. A
+``.daa`` file carries no protective radius: pass ``radius``.
 Values beyond physical sanity bounds (:data:`~ptcot_opt._validation.MAX_DISTANCE` and the
 like: 10⁶ km, 10⁵ m/s, 10⁴ m/s²) are errors naming the file and line, and so is geodetic
 traffic farther than :data:`MAX_GEODETIC_RANGE` (2000 km) from the ownship.
@@ -49,7 +50,14 @@ from ..exceptions import BackendNotFound, ScenarioError
 from ..kinematics import Aircraft
 from ..situation import Encounter, Limits, Situation
 
-__all__ = ["daa_encounters", "daa_situation", "dump_daa", "load_daa", "read_daa_table"]
+__all__ = [
+    "daa_encounters",
+    "daa_situation",
+    "daa_time_steps",
+    "dump_daa",
+    "load_daa",
+    "read_daa_table",
+]
 
 EARTH_RADIUS = 6_371_008.8  # mean Earth radius (m), IUGG
 MAX_GEODETIC_RANGE = 2_000_000.0
@@ -368,6 +376,15 @@ def _first_step(table: DaaTable) -> np.ndarray:
     return np.flatnonzero(t == t[0])
 
 
+def _time_steps(table: DaaTable) -> list[np.ndarray]:
+    """Row indices of every time step, in the order the steps first appear."""
+    if "time" not in table.columns:
+        return [np.arange(len(table.names))]
+    t = table.columns["time"]
+    values, first = np.unique(t, return_index=True)
+    return [np.flatnonzero(t == values[k]) for k in np.argsort(first)]
+
+
 def _states(
     table: DaaTable, rows: np.ndarray, projection: str
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -396,15 +413,10 @@ def _states(
     return np.stack([x, y], axis=1), vel, acc
 
 
-def _first_step_aircraft(
-    path: str | Path,
-    radius: float,
-    intruder_radius: float | None,
-    horizon: float,
-    limits: Limits | None,
-    projection: str,
-) -> tuple[list[Aircraft], float, Limits, str]:
-    """The aircraft of a file's first time step (ownship first), validated."""
+def _radii(
+    radius: float, intruder_radius: float | None, horizon: float, limits: Limits | None
+) -> tuple[float, float, float]:
+    """The radii and the horizon, checked (and ``limits``' type)."""
     r_own = val.positive_float(radius, "radius")
     r_int = (
         r_own if intruder_radius is None else val.positive_float(intruder_radius, "intruder_radius")
@@ -415,6 +427,19 @@ def _first_step_aircraft(
     val.at_most(H, val.MAX_HORIZON, "horizon", "s")
     if limits is not None and not isinstance(limits, Limits):
         raise ScenarioError(f"limits: expected Limits, got {type(limits).__name__}")
+    return r_own, r_int, H
+
+
+def _first_step_aircraft(
+    path: str | Path,
+    radius: float,
+    intruder_radius: float | None,
+    horizon: float,
+    limits: Limits | None,
+    projection: str,
+) -> tuple[list[Aircraft], float, Limits, str]:
+    """The aircraft of a file's first time step (ownship first), validated."""
+    r_own, r_int, H = _radii(radius, intruder_radius, horizon, limits)
     table = read_daa_table(path)
     rows = _first_step(table)
     if rows.size < 2:
@@ -422,10 +447,18 @@ def _first_step_aircraft(
             f"{table.path}:{table.lines[rows[0]]}: the first time step has only the ownship "
             f"{table.names[rows[0]]!r}; an encounter needs traffic"
         )
+    acs = _step_aircraft(table, rows, r_own, r_int, projection, "the first time step")
+    return acs, H, Limits() if limits is None else limits, str(table.path)
+
+
+def _step_aircraft(
+    table: DaaTable, rows: np.ndarray, r_own: float, r_int: float, projection: str, step: str
+) -> list[Aircraft]:
+    """The aircraft of one time step's ``rows`` (ownship first), validated."""
     names = [table.names[i] for i in rows]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
-        raise ScenarioError(f"{table.path}: aircraft {dup!r} appears twice in the first time step")
+        raise ScenarioError(f"{table.path}: aircraft {dup!r} appears twice in {step}")
     pos, vel, acc = _states(table, rows, projection)
     for k, row in enumerate(rows):
         where = f"{table.path}:{table.lines[row]}"
@@ -448,7 +481,7 @@ def _first_step_aircraft(
         ]  # fmt: skip
     except ScenarioError as exc:
         raise ScenarioError(f"{table.path}: {exc}") from None
-    return acs, H, Limits() if limits is None else limits, str(table.path)
+    return acs
 
 
 def daa_situation(
@@ -499,6 +532,38 @@ def daa_encounters(
         ]
     except ScenarioError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
+
+
+def daa_time_steps(
+    path: str | Path,
+    *,
+    radius: float,
+    intruder_radius: float | None = None,
+    horizon: float = 300.0,
+    limits: Limits | None = None,
+    projection: str = "aeqd",
+) -> list[tuple[float, Situation]]:
+    """Every time step of a ``.daa`` file as ``(time, situation)``, in file order.
+
+    Each situation is the ownship against every traffic aircraft of that step (possibly none),
+    with the step's states at t = 0 (``time`` is the step's time in the file, in seconds);
+    geodetic steps are each projected around that step's ownship. Named ``"<stem>@<time>"``.
+    """
+    r_own, r_int, H = _radii(radius, intruder_radius, horizon, limits)
+    lim = Limits() if limits is None else limits
+    table = read_daa_table(path)
+    stem = Path(path).stem
+    out: list[tuple[float, Situation]] = []
+    times = table.columns.get("time")
+    for rows in _time_steps(table):
+        t = 0.0 if times is None else float(times[rows[0]])
+        acs = _step_aircraft(table, rows, r_own, r_int, projection, f"the time step t={t:g} s")
+        try:
+            out.append((t, Situation(acs[0], acs[1:], horizon=H, limits=lim, name=f"{stem}@{t:g}")))
+        except ScenarioError as exc:
+            line = table.lines[rows[0]]
+            raise ScenarioError(f"{table.path}:{line}: {exc}") from None
+    return out
 
 
 def load_daa(
