@@ -307,3 +307,23 @@ def test_traffic_and_zones_agree_with_sweep_and_bisection() -> None:
         for kin in (False, True):
             b = _agree(sit, kind, kin, 180 if kind == "track" else 100)
             assert b.conflict and b.clear
+
+
+def test_zone_window_minima_are_the_certificate_per_window() -> None:
+    """Zone.window_minima (the bands' vectorised use of the polygon certificate) equals
+    window_clearance window by window."""
+    rng = np.random.default_rng(3)
+    zones = [
+        Zone.polygon([(0, 0), (3e3, 0), (3e3, 3e3), (2e3, 3e3), (2e3, 1e3), (1e3, 1e3),
+                      (1e3, 3e3), (0, 3e3)], margin=50),
+        Zone.circle((1e3, -2e3), 700, margin=20),
+    ]  # fmt: skip
+    p = rng.uniform(-4e3, 6e3, size=(40, 2))
+    v = rng.normal(size=(40, 2)) * 60
+    a = rng.normal(size=(40, 2)) * 0.5
+    T = rng.uniform(5, 120, size=40)
+    for z in zones:
+        got = z.window_minima(p, v, a, T, 150.0)
+        for w in range(40):
+            want = z.window_clearance(p[w : w + 1], v[w : w + 1], a[w : w + 1], T[w : w + 1], 150.0)
+            assert got[w] == pytest.approx(want.min_clearance, abs=1e-9)

@@ -258,6 +258,21 @@ class Zone:
             return WindowClearance(float(sol.dmin[j]) - R, j, float(sol.tmin[j]), tuple(intervals))
         return _polygon_windows(self._edges, p, v, a, T, rho)
 
+    def window_minima(
+        self, p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray, own_radius: float
+    ) -> FloatArray:
+        """The exact minimum clearance on each of ``w`` windows, (w,): as
+        :meth:`window_clearance` (same arguments), one value per window (for the bands,
+        which need it per candidate motion)."""
+        rho = float(own_radius) + self.margin
+        if self.kind == "circle":
+            R = float(self.radius) + rho  # type: ignore[arg-type]
+            sol = solve_windows(p - np.asarray(self.centre), v, a, np.full(T.size, R), T)
+            return sol.dmin - R
+        _, inside, sd_m, _ = _polygon_split(self._edges, p, v, a, T, rho)
+        sd_w, _ = _polygon_minimum(self._edges, p, v, a, T, inside)
+        return np.minimum(sd_m, sd_w) - rho
+
 
 Hazard = Aircraft | Traffic | Zone
 

@@ -49,7 +49,7 @@ from ._scene import OwnPieces, Scene, build_scene, clearance, piece_clearance, r
 from ._search import SearchResult, search
 from .motion import TURN_STEP, piece_duration
 
-__all__ = ["KINDS", "Bands", "bands"]
+__all__ = ["KINDS", "Bands", "bands", "compute_bands"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

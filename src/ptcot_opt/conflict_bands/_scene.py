@@ -373,16 +373,19 @@ def clearance(scene: Scene, hazard: IntArray, own: OwnPieces, cand: IntArray) ->
         out[sel] = d.min(axis=1) - grp.R[g]
     for pi, ph in enumerate(scene.polygons):
         sel = np.flatnonzero((gsel == -1) & (rsel == pi))
-        for i in sel:
-            ci = int(cand[i])
-            lengths = np.diff(own.ob[ci])
-            keep = lengths > 0.0
-            if not np.any(keep):
-                continue
-            wc = ph.zone.window_clearance(
-                own.op[ci][keep], own.ov[ci][keep], own.oa[ci][keep], lengths[keep], ph.own_radius
-            )
-            out[i] = wc.min_clearance
+        if sel.size == 0:
+            continue
+        ci = cand[sel]
+        lengths = np.diff(own.ob[ci], axis=1)  # (n, m)
+        r, j = np.nonzero(lengths > 0.0)
+        if r.size:
+            vals = ph.zone.window_minima(
+                own.op[ci[r], j], own.ov[ci[r], j], own.oa[ci[r], j], lengths[r, j],
+                ph.own_radius,
+            )  # fmt: skip
+            res = np.full(sel.size, np.inf)
+            np.minimum.at(res, r, vals)
+            out[sel] = res
     return out
 
 
@@ -403,13 +406,12 @@ def piece_clearance(scene: Scene, own: OwnPieces) -> FloatArray:
         np.minimum.at(res, (rows, io.ravel()), d.ravel())
         out[grp.index] = res - grp.R[:, None]
     lengths = np.diff(own.ob[0])
+    j = np.flatnonzero(lengths > 0.0)
     for ph in scene.polygons:
-        for j in np.flatnonzero(lengths > 0.0):
-            wc = ph.zone.window_clearance(
-                own.op[0, j : j + 1], own.ov[0, j : j + 1], own.oa[0, j : j + 1],
-                lengths[j : j + 1], ph.own_radius,
-            )  # fmt: skip
-            out[ph.index, j] = wc.min_clearance
+        if j.size:
+            out[ph.index, j] = ph.zone.window_minima(
+                own.op[0, j], own.ov[0, j], own.oa[0, j], lengths[j], ph.own_radius
+            )
     return out
 
 
