@@ -327,3 +327,27 @@ def test_zone_window_minima_are_the_certificate_per_window() -> None:
         for w in range(40):
             want = z.window_clearance(p[w : w + 1], v[w : w + 1], a[w : w + 1], T[w : w + 1], 150.0)
             assert got[w] == pytest.approx(want.min_clearance, abs=1e-9)
+
+
+def test_no_hazards_and_a_current_speed_outside_the_range() -> None:
+    alone = Situation(OWN, (), horizon=100)
+    b = bands(alone, "speed")
+    assert b.conflict == [] and not b.conflict_now and b.clear == [b.range]
+    lim = Limits(v_min=120.0, v_max=200.0)
+    sit = Situation(OWN, [INTRUDER], horizon=300, limits=lim)
+    s = bands(sit, "speed")
+    assert s.range == (120.0, 200.0) and s.current == 100.0 and s.conflict_now
+    # up: the first clear speed above 100 m/s in [120, 200] is the band's upper edge 400/3
+    assert s.resolution("up") == pytest.approx(400.0 / 3.0)
+    assert s.resolution("down") == -math.inf
+
+
+def test_kinematic_bands_of_a_symmetric_encounter_are_symmetric() -> None:
+    """Head-on: turning right by x and left by x are mirror images, so the kinematic band is
+    symmetric about the current track (both turn sides of the search agree)."""
+    head_on = Aircraft((10_000, 10_000), (-100, 0), 1000, name="head-on")
+    for kin in (False, True):
+        b = bands(Encounter(OWN, head_on, 300), "track", kinematic=kin)
+        ((lo, hi),) = b.conflict
+        assert (lo - 90.0) + (hi - 90.0) == pytest.approx(0.0, abs=1e-7)
+        assert b.resolution("right") - 90.0 == pytest.approx(90.0 - b.resolution("left"))
