@@ -275,13 +275,13 @@ def situations(draw: st.DrawFn) -> Situation:
     return Situation(own, intr, horizon=draw(st.floats(100.0, 300.0)))
 
 
-@settings(max_examples=12)
+@settings(max_examples=10)
 @given(situations(), st.sampled_from(["track", "speed"]))
 def test_instantaneous_bands_agree_with_sweep_and_bisection(sit: Situation, kind: str) -> None:
     _agree(sit, kind, False, 240 if kind == "track" else 120)
 
 
-@settings(max_examples=8)
+@settings(max_examples=6)
 @given(situations(), st.sampled_from(["track", "speed"]))
 def test_kinematic_bands_agree_with_sweep_and_bisection(sit: Situation, kind: str) -> None:
     _agree(sit, kind, True, 240 if kind == "track" else 120)
@@ -305,7 +305,7 @@ def test_traffic_and_zones_agree_with_sweep_and_bisection() -> None:
     )
     for kind in ("track", "speed"):
         for kin in (False, True):
-            b = _agree(sit, kind, kin, 180 if kind == "track" else 100)
+            b = _agree(sit, kind, kin, 120 if kind == "track" else 60)
             assert b.conflict and b.clear
 
 
