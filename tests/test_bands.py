@@ -351,3 +351,11 @@ def test_kinematic_bands_of_a_symmetric_encounter_are_symmetric() -> None:
         ((lo, hi),) = b.conflict
         assert (lo - 90.0) + (hi - 90.0) == pytest.approx(0.0, abs=1e-7)
         assert b.resolution("right") - 90.0 == pytest.approx(90.0 - b.resolution("left"))
+
+
+def test_doctests() -> None:
+    import doctest
+
+    import ptcot_opt.conflict_bands as module
+
+    assert doctest.testmod(module, raise_on_error=True).failed == 0

@@ -10,9 +10,9 @@ plan) and every zone (circles and polygons), and gives the nearest clear value e
   ``t`` the own aircraft takes the candidate track (keeping its speed) or the candidate speed
   (keeping its track) and flies straight for the look-ahead.
 * **Kinematic bands** (``kinematic=True``): it turns at ``turn_rate_max`` (within ``a_max``),
-  or accelerates at ``a_max``, to the candidate value, then flies straight; the turn is flown as
-  constant-acceleration pieces (:mod:`ptcot_opt.conflict_bands.motion`), and the bands are exact for
-  that model.
+  or accelerates at ``a_max``, to the candidate value, then flies straight; the turn is flown
+  as constant-acceleration pieces (:mod:`ptcot_opt.conflict_bands.motion`), and the bands are
+  exact for that model.
 
 A band edge is a candidate value where the exact minimum distance over ``[t, t + lookahead]``
 equals the required distance. For constant-velocity hazards and polygons under straight
@@ -21,8 +21,8 @@ the distance at the look-ahead's end is the required one); otherwise a certified
 locates them to 1e-12 relative, with a Lipschitz proof that no band is missed between them.
 
 >>> from ptcot_opt import Aircraft, Encounter
->>> own = Aircraft((-10_000, 10_000), (100, 0), 500)
->>> intruder = Aircraft((0, 20_000), (0, -100), 500)
+>>> own = Aircraft((-10_000, 10_000), (100, 0), 1000)
+>>> intruder = Aircraft((0, 20_000), (0, -100), 1000)
 >>> b = bands(Encounter(own, intruder, 300), "track")
 >>> [(round(lo, 4), round(hi, 4)) for lo, hi in b.conflict]
 [(73.7398, 106.2602)]
