@@ -9,7 +9,8 @@ For each intruder count ``n`` and kind of traffic it builds one seeded situation
 m/s² acceleration) and times ``bands(sit, "track")`` plus ``bands(sit, "speed")`` (best of
 ``--repeat`` runs, perf_counter: the best of them, the machine being shared;
 the median is recorded too), instantaneous and, with ``--kinematic``, kinematic. The
-marginal cost per intruder is the least-squares slope of the time against ``n``; the issue's
+marginal cost per intruder is the least-squares slope of the time against ``n`` (wall clock,
+and the process's CPU time, which other jobs on a shared machine disturb less); the issue's
 budget is 0.2 ms per constant-velocity intruder and 2 ms per accelerating one. It prints a
 markdown table, the machine and its load (``os.getloadavg``), and writes JSON with ``--out``.
 """
@@ -55,19 +56,25 @@ def situation(n: int, accelerating: bool, seed: int = 7) -> Situation:
 def time_bands(sit: Situation, kinematic: bool, repeat: int) -> tuple[float, dict[str, Any]]:
     bands(sit, "track", kinematic=kinematic)  # warm up
     times = []
+    cpu = []
     stats: dict[str, Any] = {}
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         tb = bands(sit, "track", kinematic=kinematic)
         sb = bands(sit, "speed", kinematic=kinematic)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         stats = {
             "track_evaluations": tb.stats["evaluations"],
             "speed_evaluations": sb.stats["evaluations"],
             "track_bands": len(tb.conflict),
             "speed_bands": len(sb.conflict),
         }
-    return min(times), {**stats, "median_ms": 1e3 * statistics.median(times)}
+    return min(times), {
+        **stats,
+        "median_ms": 1e3 * statistics.median(times),
+        "cpu_ms": 1e3 * min(cpu),
+    }
 
 
 def main() -> None:
@@ -95,26 +102,36 @@ def main() -> None:
                     }
                 )
     load_after = os.getloadavg()
-    print("| bands | traffic | n | track + speed (ms) | evaluations (track / speed) |")
-    print("|---|---|---:|---:|---:|")
+    print("| bands | traffic | n | track + speed (ms) | CPU (ms) | evaluations (track / speed) |")
+    print("|---|---|---:|---:|---:|---:|")
     for r in rows:
         mode = "kinematic" if r["kinematic"] else "instantaneous"
         print(
-            f"| {mode} | {r['traffic']} | {r['n']} | {r['ms']:.2f} | "
+            f"| {mode} | {r['traffic']} | {r['n']} | {r['ms']:.2f} | {r['cpu_ms']:.2f} | "
             f"{r['track_evaluations']} / {r['speed_evaluations']} |"
         )
     slopes = {}
-    print("\n| bands | traffic | marginal ms per intruder | fixed ms | budget ms |")
+    print("\n| bands | traffic | ms per intruder (wall / CPU) | fixed ms (wall / CPU) | budget |")
     print("|---|---|---:|---:|---:|")
     for kinematic in modes:
         for traffic, budget in (("constant-velocity", 0.2), ("accelerating", 2.0)):
             sel = [r for r in rows if r["traffic"] == traffic and r["kinematic"] == kinematic]
             n = np.array([r["n"] for r in sel], dtype=float)
-            ms = np.array([r["ms"] for r in sel])
-            slope, icpt = np.polyfit(n, ms, 1) if n.size > 1 else (math.nan, ms[0])
+            fit = {}
+            for key in ("ms", "cpu_ms"):
+                y = np.array([r[key] for r in sel])
+                fit[key] = np.polyfit(n, y, 1) if n.size > 1 else (math.nan, y[0])
             mode = "kinematic" if kinematic else "instantaneous"
-            slopes[f"{mode}/{traffic}"] = {"per_intruder_ms": slope, "fixed_ms": icpt}
-            print(f"| {mode} | {traffic} | {slope:.3f} | {icpt:.2f} | {budget:g} |")
+            slopes[f"{mode}/{traffic}"] = {
+                "per_intruder_ms": fit["ms"][0],
+                "fixed_ms": fit["ms"][1],
+                "per_intruder_cpu_ms": fit["cpu_ms"][0],
+                "fixed_cpu_ms": fit["cpu_ms"][1],
+            }
+            print(
+                f"| {mode} | {traffic} | {fit['ms'][0]:.3f} / {fit['cpu_ms'][0]:.3f} | "
+                f"{fit['ms'][1]:.2f} / {fit['cpu_ms'][1]:.2f} | {budget:g} ms |"
+            )
     info = {**machine_info(), "loadavg_before": load_before, "loadavg_after": load_after}
     print(f"\nmachine: {info['cpu']}, {info['cores']} cores, numpy {info['numpy']}; "
           f"load average (1, 5, 15 min) before {load_before}, after {load_after}")  # fmt: skip

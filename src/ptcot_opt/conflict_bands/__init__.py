@@ -264,12 +264,12 @@ class _Problem:
             D0 = float(piece_duration(TURN_STEP, self.V, limits)) if kinematic else 0.0
             self.L = self.V * (self.T + 2.0 * D0)
             self.h_min = _H_MIN_TRACK
-            self.n0 = 72
+            self.n0 = 36
         else:
             self.lo, self.hi = v_range
             self.L = self.T
             self.h_min = _H_MIN_SPEED * max(1.0, abs(v_range[1]))
-            self.n0 = 32
+            self.n0 = 16
         self.evaluations = 0
         if kind == "track" and kinematic:
             self._spiral()
