@@ -367,7 +367,9 @@ class _Problem:
             raw += _classify(self.evaluate, idx, cand, self.lo, self.hi)
             done.update(idx.tolist())
         for ph in sc.polygons:
-            V_, _, normal, _ = ph.zone._edges
+            V_ = ph.zone.vertex_array  # counter-clockwise: edge k's outward normal is (dy, -dx)
+            d = np.roll(V_, -1, axis=0) - V_
+            normal = np.stack([d[:, 1], -d[:, 0]], axis=1) / np.hypot(d[:, 0], d[:, 1])[:, None]
             rho = ph.own_radius + ph.zone.margin
             if self.kind == "track":
                 c = _exact.polygon_track_candidates(V_, normal, sc.p0, rho, self.V * self.T)
