@@ -89,6 +89,7 @@ from .metrics import METRICS, check_sampling, plan_metrics
 
 __all__ = [
     "RATIOS",
+    "RATIO_FLOOR",
     "REFERENCES",
     "STATUS_ORDER",
     "ComparisonTable",
@@ -117,6 +118,13 @@ RATIOS: dict[str, tuple[str, str]] = {
     "speed_change_ratio_thesis": ("peak_speed_change", "thesis"),
 }
 REFERENCES: dict[str, str] = {k: ref for k, (_, ref) in RATIOS.items()}
+RATIO_FLOOR: dict[str, float] = {
+    "max_cross_track": 1e-3,  # m
+    "extra_path_length": 1e-3,  # m
+    "delay": 1e-3,  # s
+    "peak_speed_change": 1e-6,  # m/s
+}
+"""A reference value at or below this is no deviation: the ratio to it is None."""
 PLANS_FORMAT = "ptcot-plans/1"
 _SHIFT = 0.01  # s, shifted geometric mean of times
 
@@ -203,8 +211,10 @@ def add_ratios(records: Sequence[Record], reference: str | Mapping[str, str] = R
     """Set each record's ratio fields against the reference method on the same encounter.
 
     ``reference`` is a method name used for every ratio, or ``{ratio field: method}``. A ratio
-    is None when the reference plan is missing or zero, or when either plan is not certified
-    safe (a deviation that bought no safety is not comparable).
+    is None when the reference plan is missing, when its value is not above the metric's
+    resolution (:data:`RATIO_FLOOR`: a plan that changes only its speed has an extra path of
+    1e-13 m, and a ratio to it would be noise), or when either plan is not certified safe (a
+    deviation that bought no safety is not comparable).
     """
     refs = _references(reference)
     by_key = {(r["encounter"], r["method"]): r for r in records}
@@ -214,7 +224,8 @@ def add_ratios(records: Sequence[Record], reference: str | Mapping[str, str] = R
             val = None
             if ref is not None and is_success(r) and is_success(ref):
                 a, b = r.get(metric), ref.get(metric)
-                if isinstance(a, (int, float)) and isinstance(b, (int, float)) and b > 0:
+                floor = RATIO_FLOOR.get(metric, 0.0)
+                if isinstance(a, (int, float)) and isinstance(b, (int, float)) and b > floor:
                     val = float(a) / float(b)
             r[ratio] = val
 
