@@ -25,13 +25,16 @@ DETECT_DEFAULT_N = 2000
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "bench",
-        help="run a benchmark suite (detect, random, thesis, PATH)",
+        help="run a benchmark suite (detect, random, situations, thesis, PATH)",
         description="Benchmarks: detection speed, or planners over encounter suites.",
     )
     p.add_argument(
         "--suite",
         required=True,
-        help="detect | random | random-acc | thesis | PATH (a TOML or .daa file, or a directory)",
+        help=(
+            "detect | random | random-acc | random-multi | random-multi-acc | thesis | "
+            "thesis-all | super-N | zones | PATH (a TOML or .daa file, or a directory)"
+        ),
     )
     p.add_argument(
         "--n",

@@ -365,7 +365,8 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
     """One line per method: success, violations, false_safe, ratios, times."""
     head = (
         f"{'method':<28} {'n':>5} {'success':>8} {'viol.':>6} {'false_safe':>10} "
-        f"{'xtrack/tp':>9} {'path/tp':>8} {'dv/ts':>6} {'solve p50':>10} {'p95':>8} "
+        f"{'xtrack/tp':>9} {'path/tp':>8} {'dv/ts':>6} {'path/th':>8} {'dv/th':>6} "
+        f"{'clear p50':>9} {'solve p50':>10} {'p95':>8} "
         f"{'total p50':>10} {'p95':>8}  statuses"
     )
     lines = [head, "-" * len(head)]
@@ -377,6 +378,9 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
             f"{s['false_safe']:>10} {_fmt(r['cross_track_ratio']['median']):>9} "
             f"{_fmt(r['path_length_ratio']['median']):>8} "
             f"{_fmt(r['speed_change_ratio']['median']):>6} "
+            f"{_fmt(r['path_length_ratio_thesis']['median']):>8} "
+            f"{_fmt(r['speed_change_ratio_thesis']['median']):>6} "
+            f"{_fmt(s['metrics']['min_clearance']['median']):>9} "
             f"{_fmt(tp['solve_time']['p50']):>10} {_fmt(tp['solve_time']['p95']):>8} "
             f"{_fmt(tp['total_time']['p50']):>10} {_fmt(tp['total_time']['p95']):>8}  "
             f"{status_text(s['statuses'])}"
@@ -391,7 +395,11 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
         f"{meta.get('n_encounters')} encounters, {where}, wall {meta.get('wall_time', 0):.1f} s; "
         f"{mach.get('cpu', '?')} ({mach.get('cores', '?')} cores), python {mach.get('python')}"
     )
-    lines.append("ratios: medians against thesis-position (tp) and thesis-speed (ts)")
+    lines.append(
+        "ratios: medians against thesis-position (tp), thesis-speed (ts) and the selection "
+        "thesis (th, the pairwise-iterated rule on situations); clear p50: the median minimum "
+        "clearance (m) over every hazard"
+    )
     return "\n".join(lines)
 
 
