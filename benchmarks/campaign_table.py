@@ -1,7 +1,10 @@
 """Markdown table of a campaign's summary.json (``ptcot bench --suite random --out DIR``).
 
-Usage: ``.venv/bin/python benchmarks/campaign_table.py DIR/summary.json [MORE/summary.json...]``
+Usage: ``.venv/bin/python benchmarks/campaign_table.py [--thesis] DIR[/summary.json] [MORE...]``
 (several files: their methods are listed one after the other, each with its file's n).
+``--thesis`` adds the ratios against the selection ``thesis`` (the pairwise-iterated rule, the
+reference on situations) and the successful plans' minimum clearance over every hazard (p10
+and median, m).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ def _f(x: Any, spec: str) -> str:
     return "–" if x is None else format(x, spec)
 
 
-def rows(summary: dict[str, Any]) -> list[str]:
+def rows(summary: dict[str, Any], thesis: bool = False) -> list[str]:
     out = []
     for m, s in summary["methods"].items():
         r = s["ratios"]
@@ -27,7 +30,15 @@ def rows(summary: dict[str, Any]) -> list[str]:
             f"{s['false_safe']} | {_f(r['cross_track_ratio']['median'], '.3g')} | "
             f"{_f(r['path_length_ratio']['median'], '.3g')} | "
             f"{_f(r['speed_change_ratio']['median'], '.3g')} | "
-            f"{_f(tp['solve_time']['p50'] * 1e3, '.1f')} / "
+            + (
+                f"{_f(r['path_length_ratio_thesis']['median'], '.3g')} | "
+                f"{_f(r['speed_change_ratio_thesis']['median'], '.3g')} | "
+                f"{_f(s['metrics']['min_clearance']['p10'], '.3g')} / "
+                f"{_f(s['metrics']['min_clearance']['median'], '.3g')} | "
+                if thesis
+                else ""
+            )
+            + f"{_f(tp['solve_time']['p50'] * 1e3, '.1f')} / "
             f"{_f(tp['solve_time']['p95'] * 1e3, '.1f')} | "
             f"{_f(tp['total_time']['p50'] * 1e3, '.1f')} / "
             f"{_f(tp['total_time']['p95'] * 1e3, '.1f')} | {statuses} |"
@@ -35,16 +46,26 @@ def rows(summary: dict[str, Any]) -> list[str]:
     return out
 
 
-def main(paths: list[str]) -> None:
+def main(args: list[str]) -> None:
+    thesis = "--thesis" in args
+    paths = [a for a in args if a != "--thesis"]
+    extra = (
+        "extra path / thesis | peak Δv / thesis | safe plans' min clearance p10 / p50 (m) | "
+        if thesis
+        else ""
+    )
     print(
         "| method | n | success | violations | false_safe | cross-track / t-pos | "
-        "extra path / t-pos | peak Δv / t-speed | solve p50 / p95 (ms) | "
+        "extra path / t-pos | peak Δv / t-speed | " + extra + "solve p50 / p95 (ms) | "
         "total p50 / p95 (ms) | statuses |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---" * (11 + 3 * thesis) + "|")
     for p in paths:
-        doc = json.loads(Path(p).read_text())
-        for line in rows(doc):
+        path = Path(p)
+        if path.is_dir():
+            path = path / "summary.json"
+        doc = json.loads(path.read_text())
+        for line in rows(doc, thesis):
             print(line)
         meta = doc["meta"]
         print(

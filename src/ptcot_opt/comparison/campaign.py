@@ -398,7 +398,7 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
     lines.append(
         "ratios: medians against thesis-position (tp), thesis-speed (ts) and the selection "
         "thesis (th, the pairwise-iterated rule on situations); clear p50: the median minimum "
-        "clearance (m) over every hazard"
+        "clearance (m) over every hazard, of the successful plans"
     )
     return "\n".join(lines)
 
