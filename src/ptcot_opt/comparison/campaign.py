@@ -301,12 +301,7 @@ def run_campaign(
             bar.close()
     wall = time.perf_counter() - t0
     records = [r for i in range(len(encs)) for r in results[i]]
-    summary = summarise(records, reference=reference)
-    for label, s in summary.items():
-        rs = [r for r in records if r["method"] == label]
-        s["time_percentiles"] = {
-            k: _percentiles(r.get(k) for r in rs) for k in ("solve_time", "total_time")
-        }
+    summary = summarise_records(records, reference=reference)
     info: dict[str, Any] = {
         "n_encounters": len(encs),
         "methods": labels,
@@ -324,6 +319,23 @@ def run_campaign(
     }
     info.update(meta or {})
     return CampaignResult(records=records, summary=summary, meta=info)
+
+
+def summarise_records(
+    records: Sequence[Mapping[str, Any]], reference: str | Mapping[str, str] = REFERENCES
+) -> dict[str, dict[str, Any]]:
+    """A campaign's per-method summary: :func:`~.harness.summarise` plus time percentiles.
+
+    Also for records of several campaigns over the same encounters (methods run apart), so
+    that the ratios are taken against the reference methods' records of the same encounters.
+    """
+    summary = summarise(records, reference=reference)
+    for label, s in summary.items():
+        rs = [r for r in records if r["method"] == label]
+        s["time_percentiles"] = {
+            k: _percentiles(r.get(k) for r in rs) for k in ("solve_time", "total_time")
+        }
+    return summary
 
 
 # --------------------------------------------------------------------------- suites
