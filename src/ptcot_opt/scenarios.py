@@ -44,11 +44,13 @@ from .suites import (
 
 __all__ = [
     "THESIS_TABLES",
+    "aircraft_from_dict",
     "daa_encounters",
     "daa_situation",
     "dump_daa",
     "dump_toml",
     "encounter_from_dict",
+    "limits_from_dict",
     "load_daa",
     "load_suite",
     "load_toml",
@@ -60,6 +62,7 @@ __all__ = [
     "super_conflict",
     "thesis",
     "thesis_suite",
+    "zone_from_dict",
     "zones_suite",
 ]
 
@@ -156,7 +159,8 @@ def thesis_suite(tables: tuple[str, ...] = ("5.1", "5.5")) -> list[Encounter]:
 
 
 # --------------------------------------------------------------------------- TOML
-def _aircraft_from_dict(d: Mapping[str, Any], where: str) -> Aircraft:
+def aircraft_from_dict(d: Mapping[str, Any], where: str) -> Aircraft:
+    """An ``[[aircraft]]`` table (errors name the field as ``where.field``)."""
     if not isinstance(d, Mapping):
         raise ScenarioError(f"{where}: expected a table")
     known = {
@@ -211,7 +215,8 @@ def _aircraft_from_dict(d: Mapping[str, Any], where: str) -> Aircraft:
     return Aircraft(position, velocity, radius, acceleration, name)
 
 
-def _limits_from_dict(d: Mapping[str, Any]) -> Limits:
+def limits_from_dict(d: Mapping[str, Any]) -> Limits:
+    """The ``[limits]`` table (errors name the field as ``limits.field``)."""
     if not isinstance(d, Mapping):
         raise ScenarioError("limits: expected a table")
     fields = {
@@ -278,7 +283,8 @@ def _name(value: Any, field: str) -> str:
     return value
 
 
-def _zone_from_dict(d: Mapping[str, Any], where: str) -> Zone:
+def zone_from_dict(d: Mapping[str, Any], where: str) -> Zone:
+    """A ``[[zone]]`` table (errors name the field as ``where.field``)."""
     if not isinstance(d, Mapping):
         raise ScenarioError(f"{where}: expected a table")
     kind = d.get("type")
@@ -339,12 +345,12 @@ def situation_from_dict(data: Mapping[str, Any], name: str = "") -> Situation:
     acs = data.get("aircraft")
     if not isinstance(acs, list) or len(acs) < 1:
         raise ScenarioError("aircraft: need at least one [[aircraft]] table (the own aircraft)")
-    aircraft = [_aircraft_from_dict(ac, f"aircraft[{i}]") for i, ac in enumerate(acs)]
+    aircraft = [aircraft_from_dict(ac, f"aircraft[{i}]") for i, ac in enumerate(acs)]
     zs = data.get("zone", [])
     if not isinstance(zs, list):
         raise ScenarioError("zone: expected [[zone]] tables")
-    zones = [_zone_from_dict(z, f"zone[{j}]") for j, z in enumerate(zs)]
-    limits = _limits_from_dict(data["limits"]) if "limits" in data else Limits()
+    zones = [zone_from_dict(z, f"zone[{j}]") for j, z in enumerate(zs)]
+    limits = limits_from_dict(data["limits"]) if "limits" in data else Limits()
     goal = val.vec2(data["goal"], "goal") if "goal" in data else None
     igoal = val.vec2(data["intruder_goal"], "intruder_goal") if "intruder_goal" in data else None
     for field, point in (("goal", goal), ("intruder_goal", igoal)):
