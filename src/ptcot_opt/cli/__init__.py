@@ -1,7 +1,7 @@
 """The ``ptcot`` command line: thin subcommands over the library.
 
-``ptcot detect | avoid | compare | bench | plot``. Each subcommand module defines ``add_parser``
-and ``run``; computing happens in the library.
+``ptcot detect | avoid | compare | bench | plot | simulate``. Each subcommand module defines
+``add_parser`` and ``run``; computing happens in the library.
 
 Exit statuses: 0 on success; 2 on bad input (an unknown option, method or suite, a bad number,
 an unreadable or malformed file), with one line on stderr naming the option or field and no
@@ -22,7 +22,7 @@ from ..exceptions import PtcotError
 
 __all__ = ["main"]
 
-SUBCOMMANDS = ("detect", "avoid", "compare", "bench", "plot")
+SUBCOMMANDS = ("detect", "avoid", "compare", "bench", "plot", "simulate")
 
 
 class _Parser(argparse.ArgumentParser):

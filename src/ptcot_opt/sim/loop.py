@@ -1,0 +1,787 @@
+"""The closed loop: every aircraft flies its plan, and every ``cd_dt`` seconds the picture is
+screened, plans are checked against the others' predicted motion, and the aircraft in
+conflict replan with :func:`~ptcot_opt.avoid`. ``formulations/sim.md`` states the rules.
+
+One cycle at time ``t``:
+
+1. **Detect.** :func:`~ptcot_opt.detect_all` screens every pair on the current states (straight
+   lines from the current velocities, BlueSky's state-based detection) over the look-ahead.
+   Each pair it flags counts as a conflict (once per pair, for the metrics).
+2. **Check.** Each resolving aircraft's current plan is checked exactly against the others'
+   predicted motion (``predict="state"``: straight lines from their velocities; ``"intent"``:
+   their current plans). Pairs whose straight lines were screened in step 1 reuse its exact
+   answer; the others go through a box screen and the exact piecewise test.
+3. **Resume.** An aircraft flying a manoeuvre whose resolution pairs have all passed their
+   closest approach (BlueSky's ``resumenav`` rule: relative position and velocity point apart,
+   and no loss of separation) turns direct to its goal at cruise speed, provided that route is
+   clear of the aircraft it gives way to over the look-ahead.
+4. **Replan.** Each resolving aircraft whose plan conflicts with an aircraft it gives way to
+   (``cooperation="all"``: every aircraft; ``"priority"``: those with a lower index, and any
+   that does not resolve) plans with ``avoid()`` against a :class:`~ptcot_opt.Situation` of
+   those aircraft's predicted motion (the ones its plan or its straight line conflicts with)
+   and the nearby zones. A certified plan is flown from now on; any other status keeps the
+   current plan (an ``uncertified`` plan is flown if it clears more than the current one) and
+   is counted and logged; the same attempt is retried after ``retry_dt`` seconds, or at once
+   when whom it must avoid changes; with ``replan_dt`` a flown plan is held that long.
+
+Steps 3 and 4 go through the aircraft in index order, and each aircraft sees the plans adopted
+before it in the same cycle (as intents broadcast at once would be), so two aircraft do not
+make mirror decisions against each other's old plans.
+5. **Fly** to the next cycle; an aircraft leaves when it comes within its radius of its goal
+   (the exact first time).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _validation as val
+from ..certify import verify
+from ..detection import detect_all
+from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
+from ..hazards import Traffic, Zone
+from ..kinematics import Aircraft, Trajectory
+from ..planning import Status, avoid, check_options, get_planner
+from ..situation import Encounter, Situation
+from .agents import AVOID, ROUTE, Agent
+from .motion import direct_to, first_within
+from .scenario import NONE, SimScenario
+from .screen import exact_pairs, line_boxes, swept_boxes
+
+__all__ = [
+    "COOPERATION",
+    "MAX_DURATION",
+    "PREDICT",
+    "ConflictRecord",
+    "PlanRecord",
+    "SimEvent",
+    "SimResult",
+    "simulate",
+]
+
+FloatArray = NDArray[np.float64]
+PREDICT = ("state", "intent")
+COOPERATION = ("all", "priority")
+MAX_DURATION = 3600.0
+"""Simulated seconds a run lasts at most when no duration is given."""
+PLAN_MARGIN = 60.0
+"""Seconds by which the planning horizon exceeds the look-ahead by default."""
+_CHUNKS = 10  # time chunks of the box screen over the look-ahead
+
+
+@dataclass(frozen=True, slots=True)
+class SimEvent:
+    """One line of ``events.csv``: ``kind`` is ``conflict``, ``replan``, ``resume``,
+    ``arrival`` or (from the metrics) ``los``."""
+
+    t: float
+    kind: str
+    aircraft: str
+    other: str = ""
+    status: str = ""
+    value: float | None = None
+    detail: str = ""
+
+
+@dataclass(frozen=True, slots=True)
+class ConflictRecord:
+    """The first time a pair was predicted in conflict: detection time, predicted start of
+    the loss and predicted minimum distance (state-based, from :func:`detect_all`)."""
+
+    t_detect: float
+    t_in: float
+    min_separation: float
+
+
+@dataclass(frozen=True, slots=True)
+class PlanRecord:
+    """One call to :func:`avoid`: when, who, against how many hazards, what came back."""
+
+    t: float
+    aircraft: int
+    method: str
+    status: str
+    adopted: bool
+    compute_s: float
+    intruders: tuple[int, ...]
+    zones: int
+    message: str
+
+
+@dataclass
+class SimResult:
+    """What a run produced (the metrics come from :func:`ptcot_opt.sim.metrics.evaluate`).
+
+    ``tracks[i]`` is aircraft ``i``'s flown pieces, (k, 8) rows ``t0, t1, x, y, vx, vy, ax,
+    ay``, contiguous from t = 0 to ``t_leave[i]``. ``conflicts`` maps each pair ``(i, j)``,
+    ``i < j``, ever predicted in conflict to its first detection. ``n_active`` integrates the
+    number of aircraft in the simulation over time (aircraft-seconds).
+    """
+
+    scenario: SimScenario
+    method: str
+    options: dict[str, Any]
+    settings: dict[str, Any]
+    tracks: list[FloatArray]
+    t_leave: FloatArray
+    arrived: NDArray[np.bool_]
+    duration: float
+    conflicts: dict[tuple[int, int], ConflictRecord]
+    plans: list[PlanRecord]
+    events: list[SimEvent]
+    cycles: int
+    wall_s: float
+    compute_s: float
+    aircraft_seconds: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def trajectories(self) -> list[Trajectory]:
+        """The flown tracks as trajectories (t = 0 is the start of the run)."""
+        from .motion import trajectory_from_pieces
+
+        return [
+            trajectory_from_pieces(rows, name=ac.name)
+            for rows, ac in zip(self.tracks, self.scenario.aircraft, strict=True)
+        ]
+
+
+# --------------------------------------------------------------------------- helpers
+def _check_choice(value: Any, choices: tuple[str, ...], name: str) -> str:
+    if value not in choices:
+        raise ScenarioError(f"{name}: expected one of {', '.join(choices)}, got {value!r}")
+    return str(value)
+
+
+class _Picture:
+    """The traffic at the start of a cycle: states, the state screen's pairs, the predicted
+    motion (trajectories built only when an exact check needs them) and its boxes."""
+
+    def __init__(
+        self,
+        loop: _Loop,
+        t: float,
+        idx: list[int],
+        pos: dict[int, FloatArray],
+        vel: dict[int, FloatArray],
+        state_pairs: set[tuple[int, int]],
+        lines: FloatArray,
+        boxes: FloatArray,
+    ) -> None:
+        self.loop = loop
+        self.t = t
+        self.idx = idx  # active aircraft, in index order
+        self.col = {j: k for k, j in enumerate(idx)}
+        self.pos = pos
+        self.vel = vel
+        self.state_pairs = state_pairs
+        self.lines = lines  # (n, K, 4) boxes of the state lines, inflated by the radius
+        self.boxes = boxes  # (n, K, 4) boxes of the predictions, inflated by the radius
+        self.pred_traj: dict[int, Trajectory] = {}  # predictions that are not state lines
+        self.changed: set[int] = set()  # aircraft with a new plan this cycle
+        self._lines: dict[int, Trajectory] = {}
+        self._intents: dict[int, Trajectory] = {}
+
+    def update(self, j: int) -> None:
+        """``j`` flies a new plan from now: its velocity, state line, intent and prediction
+        change (the state screen's pairs no longer apply to it)."""
+        loop = self.loop
+        ag = loop.agents[j]
+        k = self.col[j]
+        self.pos[j], self.vel[j] = ag.state(self.t)
+        self._lines.pop(j, None)
+        self._intents.pop(j, None)
+        self.pred_traj.pop(j, None)
+        r = ag.radius
+        grow = np.array([-r, -r, r, r])
+        self.lines[k] = line_boxes(self.pos[j][None, :], self.vel[j][None, :], loop.edges)[0]
+        self.lines[k] += grow
+        self.boxes[k] = self.lines[k]
+        if loop.predict == "intent" and ag.cooperative and not ag.straight:
+            self.pred_traj[j] = self.intent(j)
+            self.boxes[k] = swept_boxes(self.pred_traj[j], loop.edges) + grow
+        self.changed.add(j)
+
+    def line(self, j: int) -> Trajectory:
+        """The straight line of ``j``'s state, t = 0 now."""
+        if j not in self._lines:
+            self._lines[j] = _line(self.pos[j], self.vel[j], self.loop.agents[j].name)
+        return self._lines[j]
+
+    def intent(self, j: int) -> Trajectory:
+        """``j``'s current plan, t = 0 now."""
+        if j not in self._intents:
+            ag = self.loop.agents[j]
+            self._intents[j] = self.line(j) if ag.straight else ag.intent(self.t)
+        return self._intents[j]
+
+    def pred(self, j: int) -> Trajectory:
+        """``j``'s predicted motion."""
+        return self.pred_traj.get(j) or self.line(j)
+
+
+class _Loop:
+    def __init__(
+        self,
+        scenario: SimScenario,
+        method: str,
+        options: Mapping[str, Any],
+        *,
+        cd_dt: float,
+        lookahead: float,
+        plan_horizon: float,
+        t_max: float,
+        predict: str,
+        cooperation: str,
+        retry_dt: float,
+        replan_dt: float,
+        progress: bool,
+    ) -> None:
+        self.sc = scenario
+        self.method = method
+        self.options = dict(options)
+        self.cd_dt = cd_dt
+        self.H = lookahead
+        self.Hp = plan_horizon
+        self.t_max = t_max
+        self.predict = predict
+        self.cooperation = cooperation
+        self.retry_dt = retry_dt
+        self.replan_dt = replan_dt
+        self.progress = progress
+        methods = scenario.methods(method)
+        self.agents = [
+            Agent(i, ac, methods[i], scenario.limits_for(i))
+            for i, ac in enumerate(scenario.aircraft)
+        ]
+        self.conflicts: dict[tuple[int, int], ConflictRecord] = {}
+        self.plans: list[PlanRecord] = []
+        self.events: list[SimEvent] = []
+        self.compute_s = 0.0
+        self.aircraft_seconds = 0.0
+        self.aircraft_cycles = 0
+        self.edges = np.linspace(0.0, self.H, _CHUNKS + 1)
+        self.zones: tuple[Zone, ...] = tuple(scenario.zones)
+        self.zone_circles = [z.bounding_circle() for z in self.zones]
+        vmax = max(float(ag.limits.v_max or 2.0 * ag.cruise) for ag in self.agents)
+        self.reach = vmax * self.H
+
+    # ----------------------------------------------------------------- rules
+    def gives_way(self, i: int, j: int) -> bool:
+        """Aircraft ``i`` (which resolves) must avoid ``j``."""
+        if j == i:
+            return False
+        if self.cooperation == "all":
+            return True
+        return j < i or not self.agents[j].resolves
+
+    def _opts(self, agent: Agent) -> dict[str, Any]:
+        return self.options if agent.method == self.method else {}
+
+    # ----------------------------------------------------------------- run
+    def run(self) -> tuple[float, int]:
+        n_steps = max(1, math.ceil(self.t_max / self.cd_dt - 1e-9))
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n_steps, unit="cycle", file=sys.stderr, smoothing=0.05)
+        cycles = 0
+        try:
+            for k in range(n_steps):
+                t = k * self.cd_dt
+                if not any(a.active for a in self.agents):
+                    break
+                self.cycle(t)
+                cycles += 1
+                t_next = min((k + 1) * self.cd_dt, self.t_max)
+                self.advance(t, t_next)
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(
+                        active=sum(a.active for a in self.agents),
+                        plans=len(self.plans),
+                        refresh=False,
+                    )
+        finally:
+            if bar is not None:
+                bar.close()
+        left = [a for a in self.agents if a.active]
+        t_end = self.t_max if left else max(a.t_leave for a in self.agents)
+        for a in left:
+            a.leave(t_end, arrived=False)
+        return t_end, cycles
+
+    # ----------------------------------------------------------------- one cycle
+    def cycle(self, t: float) -> None:
+        idx = [a.index for a in self.agents if a.active]
+        self.aircraft_cycles += len(idx)
+        pos: dict[int, FloatArray] = {}
+        vel: dict[int, FloatArray] = {}
+        for i in idx:
+            self.agents[i].settle(t)
+            pos[i], vel[i] = self.agents[i].state(t)
+        P = np.array([pos[i] for i in idx])
+        V = np.array([vel[i] for i in idx])
+        R = np.array([self.agents[i].radius for i in idx])
+        state_pairs: set[tuple[int, int]] = set()
+        if len(idx) >= 2:
+            res = detect_all(P, V, R, self.H)
+            for a_, b_, t_in, dmin in zip(
+                res.i.tolist(),
+                res.j.tolist(),
+                res.t_in.tolist(),
+                res.min_separation.tolist(),
+                strict=True,
+            ):
+                key = (idx[a_], idx[b_])
+                state_pairs.add(key)
+                if key not in self.conflicts:
+                    self.conflicts[key] = ConflictRecord(t, t + t_in, dmin)
+                    self.events.append(
+                        SimEvent(
+                            t,
+                            "conflict",
+                            self.agents[key[0]].name,
+                            self.agents[key[1]].name,
+                            value=t + t_in,
+                            detail=f"predicted loss at t={t + t_in:.2f} s, "
+                            f"min distance {dmin:.1f} m",
+                        )
+                    )
+        resolvers = [i for i in idx if self.agents[i].resolves]
+        if not resolvers or len(idx) < 2:
+            return
+        pic = self._picture(t, idx, pos, vel, state_pairs, P, V, R)
+
+        # 2. check every resolving aircraft's plan (all at once, on the cycle's picture)
+        plan_conf = self._conflicts(pic, [(i, rows_traj(self.agents[i], pic)) for i in resolvers])
+
+        # 3.-4. in index order, each aircraft seeing the plans adopted before it this cycle
+        for i in resolvers:
+            ag = self.agents[i]
+            if pic.changed and any(self.gives_way(i, j) for j in pic.changed):
+                plan_conf[i] = self._conflicts(pic, [(i, rows_traj(ag, pic))])[i]
+            if ag.mode == AVOID and self._past_conflicts(pic, ag):  # 3. resume
+                route = self._resume_route(pic, ag)
+                clear = not self._conflicts(pic, [(i, route)])[i]
+                if clear and not self._zone_conflicts(pic, i, route):
+                    ag.replace_plan(t, route, ROUTE)
+                    pic.update(i)
+                    self.events.append(SimEvent(t, "resume", ag.name, detail="direct to the goal"))
+                    continue
+            if not (plan_conf[i] or self._zone_conflicts(pic, i, rows_traj(ag, pic))):
+                continue
+            against = set(plan_conf[i])  # 4. replan
+            if not ag.straight:  # the planner's nominal is the state's straight line
+                against |= set(self._conflicts(pic, [(i, None)])[i])
+            attempt = frozenset(against)
+            if t < ag.retry_at and attempt == ag.failed_with:
+                continue  # the same attempt failed a moment ago
+            if ag.mode == AVOID and t < ag.t_plan + self.replan_dt:
+                continue  # the plan is held for replan_dt seconds
+            traj = self._replan(pic, ag, sorted(against))
+            if traj is None:
+                ag.retry_at, ag.failed_with = t + self.retry_dt, attempt
+                continue
+            ag.retry_at, ag.failed_with = -math.inf, frozenset()
+            ag.replace_plan(t, traj, AVOID)
+            ag.resolving |= against
+            pic.update(i)
+
+    def _picture(
+        self,
+        t: float,
+        idx: list[int],
+        pos: dict[int, FloatArray],
+        vel: dict[int, FloatArray],
+        state_pairs: set[tuple[int, int]],
+        P: FloatArray,
+        V: FloatArray,
+        R: FloatArray,
+    ) -> _Picture:
+        inflate = np.stack([-R, -R, R, R], axis=1)[:, None, :]
+        lines = line_boxes(P, V, self.edges) + inflate
+        boxes = lines.copy()
+        pic = _Picture(self, t, idx, pos, vel, state_pairs, lines, boxes)
+        if self.predict == "intent":
+            for k, j in enumerate(idx):
+                ag = self.agents[j]
+                if ag.cooperative and not ag.straight:
+                    pic.pred_traj[j] = pic.intent(j)
+                    boxes[k] = swept_boxes(pic.pred_traj[j], self.edges) + inflate[k]
+        return pic
+
+    def _conflicts(
+        self, pic: _Picture, rows: Sequence[tuple[int, Trajectory | None]]
+    ) -> dict[int, dict[int, float]]:
+        """For each row ``(i, trajectory from now)``, where ``None`` stands for the straight
+        line of ``i``'s state: the aircraft ``i`` gives way to whose predicted motion that
+        trajectory conflicts with, and when (s from now; 0 when the state screen of step 1
+        answered). Exact."""
+        out: dict[int, dict[int, float]] = {i: {} for i, _ in rows}
+        ta: list[Trajectory] = []
+        tb: list[Trajectory] = []
+        sep: list[float] = []
+        who: list[tuple[int, int]] = []
+        cols = pic.idx
+        for i, traj in rows:
+            ri = self.agents[i].radius
+            if traj is None:
+                row_box = pic.lines[pic.col[i]]
+            else:
+                row_box = swept_boxes(traj, self.edges) + np.array([-ri, -ri, ri, ri])
+            cb = pic.boxes
+            ov = (
+                (row_box[None, :, 0] <= cb[:, :, 2])
+                & (cb[:, :, 0] <= row_box[None, :, 2])
+                & (row_box[None, :, 1] <= cb[:, :, 3])
+                & (cb[:, :, 1] <= row_box[None, :, 3])
+            ).any(axis=1)
+            for k in np.flatnonzero(ov).tolist():
+                j = cols[k]
+                if not self.gives_way(i, j):
+                    continue
+                if (
+                    traj is None
+                    and j not in pic.pred_traj
+                    and i not in pic.changed
+                    and j not in pic.changed
+                ):  # both straight state lines of the cycle's start: step 1 answered
+                    if ((i, j) if i < j else (j, i)) in pic.state_pairs:
+                        out[i][j] = 0.0
+                    continue
+                ta.append(pic.line(i) if traj is None else traj)
+                tb.append(pic.pred(j))
+                sep.append(ri + self.agents[j].radius)
+                who.append((i, j))
+        if who:
+            hit, t_in, _ = exact_pairs(ta, tb, np.array(sep), self.H)
+            for (i, j), h, ti in zip(who, hit.tolist(), t_in.tolist(), strict=True):
+                if h:
+                    out[i][j] = ti
+        return out
+
+    def _zone_conflicts(self, pic: _Picture, i: int, traj: Trajectory | None) -> list[int]:
+        """Zones (indices) that ``traj`` (``None``: ``i``'s state line) enters within the
+        look-ahead, exactly (:func:`~ptcot_opt.verify`)."""
+        ag = self.agents[i]
+        near = self._near_zones(pic.pos[i], ag.radius)
+        if not near:
+            return []
+        own = Aircraft(tuple(pic.pos[i]), tuple(pic.vel[i]), ag.radius)
+        sit = Situation(own, (), [self.zones[k] for k in near], horizon=self.H)
+        cert = verify(pic.line(i) if traj is None else traj, sit)
+        return [near[h.index] for h in cert.hazards if h.violations]
+
+    def _near_zones(self, p: FloatArray, radius: float) -> list[int]:
+        """Zones an aircraft could reach within the look-ahead (at its fastest allowed speed;
+        by the zones' bounding circles)."""
+        out = []
+        for k, ((cx, cy), rz) in enumerate(self.zone_circles):
+            margin = self.zones[k].margin
+            if math.hypot(p[0] - cx, p[1] - cy) - rz - margin - radius < self.reach:
+                out.append(k)
+        return out
+
+    def _past_conflicts(self, pic: _Picture, ag: Agent) -> bool:
+        """BlueSky's resumenav rule: drop each resolution pair whose aircraft has left, or that
+        has passed its closest approach (relative position and velocity point apart) out of a
+        loss of separation; true when none is left."""
+        p, v = pic.pos[ag.index], pic.vel[ag.index]
+        for j in sorted(ag.resolving):
+            other = self.agents[j]
+            if not other.active:
+                ag.resolving.discard(j)
+                continue
+            dp = pic.pos[j] - p
+            dv = pic.vel[j] - v
+            past_cpa = float(dp @ dv) > 0.0
+            los = float(np.hypot(*dp)) < ag.radius + other.radius
+            if past_cpa and not los:
+                ag.resolving.discard(j)
+        return not ag.resolving
+
+    def _resume_route(self, pic: _Picture, ag: Agent) -> Trajectory:
+        """The resume step: direct to the goal at cruise speed, from the current state."""
+        i = ag.index
+        return direct_to(pic.pos[i], pic.vel[i], ag.goal, ag.cruise, ag.limits.a_max)
+
+    def _replan(self, pic: _Picture, ag: Agent, against: list[int]) -> Trajectory | None:
+        """Plan with ``avoid()`` against ``against``'s predicted motion and the nearby zones;
+        the trajectory to fly, or ``None`` to keep the current plan."""
+        i = ag.index
+        p, v = pic.pos[i], pic.vel[i]
+        intruders: list[Aircraft | Traffic] = []
+        for j in against:
+            other = self.agents[j]
+            if j in pic.pred_traj:
+                intruders.append(Traffic(pic.pred_traj[j], other.radius, other.name))
+            else:
+                intruders.append(
+                    Aircraft(tuple(pic.pos[j]), tuple(pic.vel[j]), other.radius, name=other.name)
+                )
+        zones = [self.zones[k] for k in self._near_zones(p, ag.radius)]
+        own = Aircraft(tuple(p), tuple(v), ag.radius, name=ag.name)
+        label = f"{ag.name}@{pic.t:g}"
+        try:
+            if len(intruders) == 1 and isinstance(intruders[0], Aircraft) and not zones:
+                sit: Situation = Encounter(own, intruders[0], self.Hp, ag.limits, name=label)
+            else:
+                sit = Situation(
+                    own, intruders, zones, horizon=self.Hp, limits=ag.limits, name=label
+                )
+        except ScenarioError as exc:
+            self._record(
+                pic.t,
+                ag,
+                "solver-error",
+                False,
+                0.0,
+                against,
+                0,
+                f"cannot build the situation: {exc}",
+            )
+            return None
+        t0 = time.perf_counter()
+        try:
+            plan = avoid(sit, ag.method, **self._opts(ag))
+        except (FormulationError, BackendNotFound):
+            raise  # bad options or a missing backend: the caller's input
+        except PtcotError as exc:  # e.g. a plan that does not start at the aircraft
+            dt = time.perf_counter() - t0
+            self.compute_s += dt
+            self._record(
+                pic.t,
+                ag,
+                "solver-error",
+                False,
+                dt,
+                against,
+                len(zones),
+                f"avoid() failed on this situation: {exc}",
+            )
+            return None
+        dt = time.perf_counter() - t0
+        self.compute_s += dt
+        traj = plan.trajectory
+        adopt = plan.safe
+        note = ""
+        start = traj.position(0.0)
+        if float(np.hypot(*(start - p))) > 1e-6 * (1.0 + float(np.hypot(*p))):
+            adopt, note = False, "; not flown: the plan does not start at the aircraft"
+        elif plan.status is Status.UNCERTIFIED and plan.certificate is not None:
+            current = verify(pic.intent(i), sit)
+            if plan.certificate.min_clearance > current.min_clearance:
+                adopt, note = True, "; flown: it clears more than the current plan"
+        self._record(
+            pic.t, ag, str(plan.status), adopt, dt, against, len(zones), plan.message + note
+        )
+        return traj if adopt else None
+
+    def _record(
+        self,
+        t: float,
+        ag: Agent,
+        status: str,
+        adopted: bool,
+        dt: float,
+        against: list[int],
+        zones: int,
+        message: str,
+    ) -> None:
+        self.plans.append(
+            PlanRecord(t, ag.index, ag.method, status, adopted, dt, tuple(against), zones, message)
+        )
+        others = " ".join(self.agents[j].name for j in against)
+        self.events.append(
+            SimEvent(
+                t,
+                "replan",
+                ag.name,
+                others,
+                status,
+                dt,
+                ("flown" if adopted else "kept the current plan") + f": {message}",
+            )
+        )
+
+    # ----------------------------------------------------------------- flying
+    def advance(self, t: float, t_next: float) -> None:
+        """Fly every active aircraft to ``t_next``; arrivals leave at their exact time."""
+        dt = t_next - t
+        for ag in self.agents:
+            if not ag.active:
+                continue
+            p, _ = ag.state(t)
+            gap = float(np.hypot(*(ag.goal - p))) - ag.radius
+            if gap > ag.speed_bound(t, t_next) * dt:
+                self.aircraft_seconds += dt
+                continue
+            tau = first_within(ag.intent(t), ag.goal, ag.radius, dt)
+            if math.isfinite(tau):
+                ag.leave(t + tau, arrived=True)
+                self.aircraft_seconds += tau
+                self.events.append(SimEvent(t + tau, "arrival", ag.name))
+            else:
+                self.aircraft_seconds += dt
+
+
+def rows_traj(ag: Agent, pic: _Picture) -> Trajectory | None:
+    """A row of :meth:`_Loop._conflicts` for ``ag``'s current plan (``None``: its state line)."""
+    return None if ag.straight else pic.intent(ag.index)
+
+
+def _line(p: FloatArray, v: FloatArray, name: str) -> Trajectory:
+    return Trajectory(
+        np.array([0.0, math.inf]),
+        np.asarray(p, float)[None, :],
+        np.asarray(v, float)[None, :],
+        np.zeros((1, 2)),
+        name=name,
+    )
+
+
+# --------------------------------------------------------------------------- entry point
+def simulate(
+    scenario: SimScenario,
+    method: str = "thesis",
+    *,
+    options: Mapping[str, Any] | None = None,
+    cd_dt: float = 1.0,
+    lookahead: float = 300.0,
+    plan_horizon: float | None = None,
+    duration: float | None = None,
+    predict: str = "state",
+    cooperation: str = "all",
+    retry_dt: float = 5.0,
+    replan_dt: float = 0.0,
+    progress: bool = False,
+) -> SimResult:
+    """Fly ``scenario`` in closed loop with ``method`` (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : the traffic (:mod:`ptcot_opt.sim.scenario`).
+    method : the planner of every aircraft whose own ``method`` is unset; ``"none"`` flies
+        every such aircraft along its route without resolution.
+    options : planner options for ``method`` (``time_limit``...), checked before the run.
+    cd_dt : the detection and resolution period (s).
+    lookahead : the detection look-ahead (s): conflicts, and the checks of plans and routes.
+    plan_horizon : the horizon of the situations planners get (s); default ``lookahead +
+        60``. Longer than the look-ahead, so that a plan that resolves a conflict only until its
+        horizon (an optimiser's minimal change) is not invalidated by the next cycle's check,
+        one second further on.
+    duration : simulated seconds; default: until every aircraft has arrived, at most
+        :data:`MAX_DURATION`.
+    predict : ``"state"`` or ``"intent"`` (how the others' motion is predicted).
+    cooperation : ``"all"`` or ``"priority"`` (who manoeuvres in a pair).
+    retry_dt : after a plan that is not flown, the aircraft tries again against the same
+        aircraft only after this many seconds (s; a change in whom it must avoid retries at
+        once). ``retry_dt=cd_dt`` retries every cycle.
+    replan_dt : an aircraft flying a planner's plan keeps it at least this long (s) before it
+        may replan (default 0: it replans at any cycle its plan stops clearing). A longer hold
+        trades reaction for compute when an expensive planner would replan every cycle.
+    progress : a tqdm bar on stderr.
+    """
+    if not isinstance(scenario, SimScenario):
+        raise ScenarioError(f"scenario: expected a SimScenario, got {type(scenario).__name__}")
+    if not isinstance(method, str) or not method:
+        raise FormulationError(f"method: expected a method name, got {method!r}")
+    cd = val.positive_float(cd_dt, "cd_dt")
+    H = val.positive_float(lookahead, "lookahead")
+    Hp = (
+        H + PLAN_MARGIN
+        if plan_horizon is None
+        else val.positive_float(plan_horizon, "plan_horizon")
+    )
+    if Hp < H:
+        raise ScenarioError(f"plan_horizon: must be >= lookahead ({H:g} s), got {Hp:g}")
+    if duration is None:
+        t_max = MAX_DURATION
+    else:
+        t_max = val.positive_float(duration, "duration")
+        val.at_most(t_max, val.MAX_HORIZON, "duration", "s")
+    pred = _check_choice(predict, PREDICT, "predict")
+    coop = _check_choice(cooperation, COOPERATION, "cooperation")
+    retry = val.nonnegative_float(retry_dt, "retry_dt")
+    hold = val.nonnegative_float(replan_dt, "replan_dt")
+    opts = dict(options or {})
+    for m in sorted(set(scenario.methods(method)) - {NONE}):
+        planner = get_planner(m)  # an unknown method lists the valid ones
+        check_options(planner, opts if m == method else {})
+    if method == NONE and opts:
+        raise FormulationError(f"{sorted(opts)[0]}: method 'none' takes no options")
+    warmup = _warm_up(scenario, method, opts)
+    loop = _Loop(
+        scenario,
+        method,
+        opts,
+        cd_dt=cd,
+        lookahead=H,
+        plan_horizon=Hp,
+        t_max=t_max,
+        predict=pred,
+        cooperation=coop,
+        retry_dt=retry,
+        replan_dt=hold,
+        progress=progress,
+    )
+    w0 = time.perf_counter()
+    t_end, cycles = loop.run()
+    wall = time.perf_counter() - w0
+    settings = {
+        "cd_dt": cd,
+        "lookahead": H,
+        "plan_horizon": Hp,
+        "duration": duration,
+        "predict": pred,
+        "cooperation": coop,
+        "retry_dt": retry,
+        "replan_dt": hold,
+    }
+    return SimResult(
+        scenario=scenario,
+        method=method,
+        options=opts,
+        settings=settings,
+        tracks=[a.segments() for a in loop.agents],
+        t_leave=np.array([a.t_leave for a in loop.agents]),
+        arrived=np.array([a.arrived for a in loop.agents]),
+        duration=float(t_end),
+        conflicts=loop.conflicts,
+        plans=loop.plans,
+        events=sorted(loop.events, key=lambda e: e.t),
+        cycles=cycles,
+        wall_s=wall,
+        compute_s=loop.compute_s,
+        aircraft_seconds=loop.aircraft_seconds,
+        extra={"aircraft_cycles": loop.aircraft_cycles, "warmup_s": warmup},
+    )
+
+
+def _warm_up(scenario: SimScenario, method: str, options: Mapping[str, Any]) -> float:
+    """Plan once per method on a fixed crossing before the run, so that one-off costs
+    (importing BlueSky, building a solver) do not count as the first plan's compute time.
+    Returns the seconds it took."""
+    t0 = time.perf_counter()
+    enc = Encounter(
+        Aircraft((-10_000.0, 0.0), (100.0, 0.0), 1000.0),
+        Aircraft((0.0, -10_000.0), (0.0, 100.0), 1000.0),
+        300.0,
+    )
+    for m in sorted(set(scenario.methods(method)) - {NONE}):
+        try:
+            avoid(enc, m, **(options if m == method else {}))
+        except (FormulationError, BackendNotFound):
+            raise
+        except PtcotError:  # the run records a planner's failures; the warm-up ignores them
+            pass
+    return time.perf_counter() - t0

@@ -1,0 +1,288 @@
+"""The closed loop (ptcot_opt.sim.loop): tracks, arrivals, replanning, resume, cooperation,
+prediction, robustness to any planner status, and determinism (also across processes)."""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ptcot_opt import Plan, Status, available_methods, register_method
+from ptcot_opt.exceptions import BackendNotFound, FormulationError, ScenarioError
+from ptcot_opt.planning import NoManoeuvre, unregister_method
+from ptcot_opt.sim import SimAircraft, SimScenario, flows, simulate, super_ring
+from ptcot_opt.sim.agents import AVOID
+from ptcot_opt.sim.io import tracks_document
+from ptcot_opt.sim.loop import _Loop
+from ptcot_opt.sim.metrics import evaluate
+from ptcot_opt.sim.motion import is_straight
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+
+def _contiguous(result):
+    for k, rows in enumerate(result.tracks):
+        assert rows[0, 0] == 0.0
+        assert rows[-1, 1] == result.t_leave[k]
+        np.testing.assert_array_equal(rows[1:, 0], rows[:-1, 1])
+        dt = (rows[:-1, 1] - rows[:-1, 0])[:, None]
+        end = rows[:-1, 2:4] + rows[:-1, 4:6] * dt + 0.5 * rows[:-1, 6:8] * dt * dt
+        np.testing.assert_allclose(end, rows[1:, 2:4], rtol=0, atol=1e-6)
+
+
+# --------------------------------------------------------------------------- no resolution
+def test_head_on_without_resolution_collides_and_both_arrive_on_time():
+    res = simulate(super_ring(2), "none")
+    _contiguous(res)
+    assert res.arrived.all()
+    np.testing.assert_allclose(res.t_leave, 990.0, rtol=1e-12)  # (100 km - 1 km) / 100 m/s
+    assert res.duration == pytest.approx(990.0)
+    # at t = 190 the loss would start exactly at the look-ahead's end (touching is no loss)
+    assert list(res.conflicts) == [(0, 1)] and res.conflicts[(0, 1)].t_detect == 191.0
+    m = evaluate(res)
+    assert (m.conflicts, m.los, m.ipr) == (1, 1, 0.0)
+    assert m.severity == pytest.approx(1.0)  # the centres meet at the ring's centre
+    (loss,) = m.losses
+    assert loss.intervals[0] == pytest.approx((490.0, 510.0))
+    assert m.extra_path_m == pytest.approx(0.0, abs=1e-6)
+    assert m.delay_s == pytest.approx(0.0, abs=1e-9)
+    assert m.plans == 0
+
+
+def test_duration_caps_the_run_and_aircraft_in_flight_have_tracks_to_the_end():
+    res = simulate(super_ring(4), "none", duration=100.5, cd_dt=2.0)
+    _contiguous(res)
+    assert res.duration == 100.5 and not res.arrived.any()
+    np.testing.assert_array_equal(res.t_leave, 100.5)
+    assert res.cycles == 51
+
+
+# --------------------------------------------------------------------------- resolution
+def test_priority_lower_index_keeps_its_path_and_nobody_loses_separation():
+    res = simulate(flows(2), "thesis-position", cooperation="priority", duration=700)
+    _contiguous(res)
+    assert res.plans and {p.aircraft for p in res.plans} == {1}
+    assert res.tracks[0].shape[0] == 1  # A0 flew its straight route
+    m = evaluate(res)
+    assert m.los == 0 and m.conflicts == 1 and m.ipr == 1.0
+    assert res.arrived.all()
+    kinds = [e.kind for e in res.events]
+    assert kinds.count("resume") == 1 and kinds.count("arrival") == 2
+    assert m.extra_path_m > 0.0 and m.delay_s > 0.0
+
+
+def test_intent_prediction_lets_the_second_aircraft_see_the_first_plan():
+    res = simulate(flows(2), "thesis-position", predict="intent", duration=700)
+    # A0 plans first (index order); B0 then checks its route against A0's dog-leg: clear
+    assert [(p.aircraft, p.adopted) for p in res.plans] == [(0, True)]
+    assert evaluate(res).los == 0
+
+
+def test_a_non_cooperative_aircraft_flies_straight_and_the_other_resolves():
+    base = flows(2)
+    a, b = base.aircraft
+    b = SimAircraft(b.name, b.position, b.velocity, b.radius, b.goal, cooperative=False)
+    res = simulate(SimScenario("nc", (a, b)), "thesis-position", duration=700)
+    assert {p.aircraft for p in res.plans} == {0}
+    assert res.tracks[1].shape[0] == 1
+    assert evaluate(res).los == 0
+
+
+def test_per_aircraft_methods_and_none():
+    a, b = flows(2).aircraft
+    a = SimAircraft(a.name, a.position, a.velocity, a.radius, a.goal, method="none")
+    res = simulate(SimScenario("mixed", (a, b)), "thesis-position", duration=700)
+    assert {p.aircraft for p in res.plans} == {1}
+    assert {p.method for p in res.plans} == {"thesis-position"}
+
+
+class _Record:
+    """A multi-hazard test planner that records the intruders it is given."""
+
+    name = "test-sim-record"
+    options: dict = {}
+    multi_hazard = True
+
+    def __init__(self):
+        self.seen = []
+
+    def plan(self, situation, limits, **options):
+        self.seen.append(tuple(type(x).__name__ for x in situation.intruders))
+        return Plan(Status.NOT_FOUND, "recorded", situation.nominal(), NoManoeuvre(), None)
+
+
+@pytest.mark.parametrize(("predict", "seen"), [("intent", [("Traffic",)]), ("state", [])])
+def test_intent_predictions_of_manoeuvring_aircraft_are_their_plans(predict, seen):
+    """A0 (no resolution) flies a dog-leg that meets B0 at (0, 5 km) at t = 350 s; its state
+    line (north, 30 km west of B0) never comes near. Only the intent shows the conflict."""
+    from ptcot_opt import Trajectory
+
+    rec = _Record()
+    register_method(rec.name, rec)
+    try:
+        a, b = flows(2).aircraft
+        a = SimAircraft(a.name, a.position, a.velocity, a.radius, a.goal, method="none")
+        sc = SimScenario("dog", (a, b))
+        loop = _Loop(
+            sc,
+            rec.name,
+            {},
+            cd_dt=1.0,
+            lookahead=400.0,
+            plan_horizon=400.0,
+            t_max=10.0,
+            predict=predict,
+            cooperation="all",
+            retry_dt=5.0,
+            replan_dt=0.0,
+            progress=False,
+        )
+        dog = Trajectory.from_waypoints([(-30_000, 0), (-30_000, 5_000), (30_000, 5_000)], 100)
+        loop.agents[0].replace_plan(0.0, dog, AVOID)
+        loop.cycle(0.0)
+    finally:
+        unregister_method(rec.name)
+    assert rec.seen == seen
+    if seen:
+        assert loop.plans[0].aircraft == 1 and loop.plans[0].intruders == (0,)
+
+
+# --------------------------------------------------------------------------- robustness
+class _Fixed:
+    """A test planner that always answers ``status`` (keeping the nominal trajectory), or
+    raises, or returns a plan that starts somewhere else."""
+
+    options: dict = {}
+    multi_hazard = True
+
+    def __init__(self, name, status=None, raises=False, offset=False):
+        self.name, self.status, self.raises, self.offset = name, status, raises, offset
+
+    def plan(self, situation, limits, **options):
+        if self.raises:
+            raise RuntimeError("boom")
+        traj = situation.nominal()
+        if self.offset:
+            from ptcot_opt import Trajectory
+
+            traj = Trajectory(traj.t, traj.p + 5000.0, traj.v, traj.a)
+        return Plan(self.status, "by design", traj, NoManoeuvre(reason="test"), None)
+
+
+@pytest.fixture
+def fixed_planners():
+    made = {
+        "test-sim-lost": _Fixed("test-sim-lost", Status.NOT_FOUND),
+        "test-sim-boom": _Fixed("test-sim-boom", raises=True),
+        "test-sim-away": _Fixed("test-sim-away", Status.FEASIBLE, offset=True),
+    }
+    for name, p in made.items():
+        register_method(name, p)
+    yield made
+    for name in made:
+        unregister_method(name)
+
+
+@pytest.mark.parametrize(
+    ("method", "status"),
+    [
+        ("test-sim-lost", "not-found"),
+        ("test-sim-boom", "solver-error"),
+        ("test-sim-away", "solver-error"),  # certify() refuses a plan that starts elsewhere
+    ],
+)
+def test_any_status_keeps_the_current_plan_and_is_counted(fixed_planners, method, status):
+    res = simulate(flows(2), method, duration=400, cd_dt=2.0, retry_dt=20.0)
+    _contiguous(res)
+    assert res.plans and not any(p.adopted for p in res.plans)
+    assert {p.status for p in res.plans} == {status}
+    assert all(rows.shape[0] == 1 for rows in res.tracks)  # both kept their routes
+    # retried every retry_dt seconds against the same aircraft, not every cycle
+    times = sorted({p.t for p in res.plans})
+    assert all(b - a >= 20.0 for a, b in itertools.pairwise(times))
+    m = evaluate(res)
+    assert m.los == 1 and m.plans == len(res.plans) and m.flown_plans == 0
+    assert sum(m.statuses.values()) == m.plans
+
+
+def test_several_intruders_are_handed_over_whatever_the_method_answers():
+    res = simulate(super_ring(4), "thesis", duration=400, cd_dt=5.0)
+    assert res.plans
+    assert all(len(p.intruders) >= 1 for p in res.plans)
+    assert any(len(p.intruders) > 1 for p in res.plans)
+    # today the rule-based planners answer not-found for several hazards: the loop flies on
+    assert any(p.status == "not-found" and not p.adopted for p in res.plans)
+
+
+# --------------------------------------------------------------------------- determinism
+_SCRIPT = """
+import hashlib, json, sys
+from ptcot_opt.sim import flows, simulate
+from ptcot_opt.sim.io import tracks_document
+res = simulate(flows(4), "thesis-position", duration=500, cd_dt=2.0)
+print(hashlib.sha256(json.dumps(tracks_document(res)).encode()).hexdigest())
+"""
+
+
+def _digest(res):
+    return hashlib.sha256(json.dumps(tracks_document(res)).encode()).hexdigest()
+
+
+def test_same_scenario_and_options_give_identical_tracks_also_in_a_fresh_process():
+    one = simulate(flows(4), "thesis-position", duration=500, cd_dt=2.0)
+    two = simulate(flows(4), "thesis-position", duration=500, cd_dt=2.0)
+    for a, b in zip(one.tracks, two.tracks, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert [(e.t, e.kind, e.aircraft, e.other) for e in one.events] == [
+        (e.t, e.kind, e.aircraft, e.other) for e in two.events
+    ]
+    proc = subprocess.run(
+        [sys.executable, "-c", _SCRIPT],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+        env={"PYTHONPATH": SRC, "PATH": "/usr/bin:/bin"},
+    )
+    assert proc.stdout.strip() == _digest(one)
+
+
+# --------------------------------------------------------------------------- input
+def test_bad_settings_raise_with_the_field_name():
+    sc = super_ring(2)
+    with pytest.raises(ScenarioError, match="cd_dt"):
+        simulate(sc, "none", cd_dt=0)
+    with pytest.raises(ScenarioError, match="lookahead"):
+        simulate(sc, "none", lookahead=math.nan)
+    with pytest.raises(ScenarioError, match="predict"):
+        simulate(sc, "none", predict="psychic")
+    with pytest.raises(ScenarioError, match="cooperation"):
+        simulate(sc, "none", cooperation="some")
+    with pytest.raises(ScenarioError, match="plan_horizon"):
+        simulate(sc, "none", plan_horizon=100.0)
+    with pytest.raises(BackendNotFound, match="nope"):
+        simulate(sc, "nope")
+    with pytest.raises(FormulationError, match="bogus"):
+        simulate(sc, "thesis", options={"bogus": 1})
+    with pytest.raises(FormulationError, match="none"):
+        simulate(sc, "none", options={"time_limit": 1})
+    with pytest.raises(ScenarioError, match="scenario"):
+        simulate(super_ring, "none")  # type: ignore[arg-type]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif("mvp" not in available_methods(), reason="bluesky-simulator not installed")
+def test_mvp_resolves_the_crossing_and_both_resume():
+    res = simulate(flows(2), "mvp", duration=800)
+    m = evaluate(res)
+    assert m.los == 0 and res.arrived.all()
+    flown = [p for p in res.plans if p.adopted]
+    assert flown and [e.kind for e in res.events].count("resume") == len(flown)
+    assert not is_straight(res.trajectories()[flown[0].aircraft])
