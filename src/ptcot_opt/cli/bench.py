@@ -3,7 +3,9 @@
 ``--suite detect`` is the detection benchmark (``comparison.detect_bench``). Planner campaigns
 (``random``, ``random-acc``, ``thesis``, a TOML or ``.daa`` file or a directory of them) run
 through ``comparison.campaign``: local processes (``--workers``) or a Dask cluster
-(``--scheduler``). Every option is checked before any work starts.
+(``--scheduler``). ``--suite sim`` is the closed-loop density sweep (methods × ``--densities``
+× ``--seeds`` of random-airspace; it resumes from ``--out``). Every option is checked before
+any work starts.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import _validation as val
-from ..exceptions import BackendNotFound
+from ..exceptions import BackendNotFound, ScenarioError
 from ._common import add_radius, check_int, check_number, check_out_dir
 
 DETECT_DEFAULT_N = 2000
@@ -31,14 +33,15 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--suite",
         required=True,
-        help="detect | random | random-acc | thesis | PATH (a TOML or .daa file, or a directory)",
+        help="detect | random | random-acc | thesis | sim | PATH (a TOML or .daa file, or a "
+        "directory)",
     )
     p.add_argument(
         "--n",
         type=int,
         default=None,
-        help=f"aircraft (detect, >= 2, default {DETECT_DEFAULT_N}) or encounters (random, "
-        "default 100; files: the first N)",
+        help=f"aircraft (detect, >= 2, default {DETECT_DEFAULT_N}; sim, default 40) or "
+        "encounters (random, default 100; files: the first N)",
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (>= 0)")
     p.add_argument("--repeat", type=int, default=5, help="timed repetitions (detect, >= 1)")
@@ -52,6 +55,22 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", default=None, help="Dask distributed scheduler address")
     add_radius(p)
     p.add_argument("--no-bluesky", action="store_true", help="skip the BlueSky comparison")
+    sim = p.add_argument_group("sim suite")
+    sim.add_argument(
+        "--densities",
+        type=float,
+        nargs="+",
+        default=None,
+        help="aircraft per 10,000 NM² (default 25 50 100 200 400)",
+    )
+    sim.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="default 0 1 2")
+    sim.add_argument(
+        "--duration", type=float, default=900.0, help="simulated seconds per run (default 900)"
+    )
+    sim.add_argument("--cd-dt", type=float, default=1.0, help="detection period (s)")
+    sim.add_argument("--lookahead", type=float, default=300.0, help="look-ahead (s)")
+    sim.add_argument("--predict", choices=("state", "intent"), default="state")
+    sim.add_argument("--cooperation", choices=("all", "priority"), default="all")
     p.add_argument("--out", type=Path, default=None, help="directory for summary.json etc.")
     return p
 
@@ -65,6 +84,16 @@ def _check(args: argparse.Namespace) -> None:
     check_int(args.workers, "--workers", 1)
     if args.radius is not None:
         check_number(args.radius, "--radius", at_most=val.MAX_DISTANCE)
+    if args.suite == "sim":
+        for d in args.densities or ():
+            check_number(d, "--densities", at_most=1e6)
+        for sd in args.seeds:
+            check_int(sd, "--seeds", 0)
+        check_number(args.duration, "--duration", at_most=val.MAX_HORIZON)
+        check_number(args.cd_dt, "--cd-dt", at_most=val.MAX_HORIZON)
+        check_number(args.lookahead, "--lookahead", at_most=val.MAX_HORIZON)
+        if args.out is None:
+            raise ScenarioError("--out: the sim suite saves each run there as it finishes")
     check_out_dir(args.out)
 
 

@@ -33,14 +33,22 @@ Files (:meth:`CampaignResult.write`)
 ``summary.json`` (``meta``: the suite, seed, n, methods, workers or scheduler, wall time, the
 machine and package versions; ``methods``: the per-method summaries), ``records.json`` and
 ``records.csv`` (the per-run records).
+
+The ``sim`` suite
+-----------------
+:func:`run_sim_campaign` runs the closed-loop simulation over methods × densities × seeds on
+the same local or Dask runners, saving each run's record as it finishes and skipping, on a
+rerun, the runs already saved.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -70,6 +78,7 @@ __all__ = [
     "parse_method",
     "run_campaign",
     "run_cli",
+    "run_sim_campaign",
     "without_timings",
 ]
 
@@ -184,34 +193,57 @@ def _percentiles(values: Iterable[Any]) -> dict[str, float | None]:
 
 
 # --------------------------------------------------------------------------- runners
-def _progress_bar(total: int, enabled: bool) -> Any:
+def _progress_bar(total: int, enabled: bool, unit: str = "plan") -> Any:
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="plan", file=sys.stderr, smoothing=0.05)
+    return tqdm(total=total, unit=unit, file=sys.stderr, smoothing=0.05)
 
 
-def _run_local(tasks: list[Task], workers: int, bar: Any, n_methods: int) -> dict[int, list]:
-    results: dict[int, list[Record]] = {}
+Done = Callable[[int, Any], None]
+
+
+def _run_local(
+    tasks: list[Any],
+    workers: int,
+    bar: Any,
+    n_methods: int,
+    fn: Callable[[Any], tuple[int, Any]] = _run_task,
+    on_result: Done | None = None,
+) -> dict[int, Any]:
+    """Run ``fn`` on every task (here or in ``workers`` processes); ``on_result(i, result)``
+    is called as each one finishes (the sim campaign saves its record then)."""
+    results: dict[int, Any] = {}
     if workers == 1:
         for task in tasks:
-            i, recs = _run_task(task)
+            i, recs = fn(task)
             results[i] = recs
+            if on_result is not None:
+                on_result(i, recs)
             if bar is not None:
                 bar.update(n_methods)
         return results
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(_run_task, t) for t in tasks]
+        futures = [pool.submit(fn, t) for t in tasks]
         for fut in as_completed(futures):
             i, recs = fut.result()
             results[i] = recs
+            if on_result is not None:
+                on_result(i, recs)
             if bar is not None:
                 bar.update(n_methods)
     return results
 
 
-def _run_dask(tasks: list[Task], scheduler: Any, bar: Any, n_methods: int) -> dict[int, list]:
+def _run_dask(
+    tasks: list[Any],
+    scheduler: Any,
+    bar: Any,
+    n_methods: int,
+    fn: Callable[[Any], tuple[int, Any]] = _run_task,
+    on_result: Done | None = None,
+) -> dict[int, Any]:
     try:
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_completed
@@ -224,12 +256,14 @@ def _run_dask(tasks: list[Task], scheduler: Any, bar: Any, n_methods: int) -> di
         client = Client(scheduler, timeout=_CONNECT_TIMEOUT) if own_client else scheduler
     except (OSError, ValueError, TypeError) as exc:
         raise BackendNotFound(f"scheduler: cannot connect to {scheduler!r} ({exc})") from None
-    results: dict[int, list[Record]] = {}
+    results: dict[int, Any] = {}
     try:
-        futures = client.map(_run_task, tasks, pure=False)
+        futures = client.map(fn, tasks, pure=False)
         for fut in dask_completed(futures):
             i, recs = fut.result()
             results[i] = recs
+            if on_result is not None:
+                on_result(i, recs)
             if bar is not None:
                 bar.update(n_methods)
     finally:
@@ -326,6 +360,185 @@ def run_campaign(
     return CampaignResult(records=records, summary=summary, meta=info)
 
 
+# --------------------------------------------------------------------------- sim sweeps
+def run_sim_campaign(
+    methods: Sequence[str],
+    out: str | Path,
+    *,
+    densities: Sequence[float] | None = None,
+    seeds: Sequence[int] = (0, 1, 2),
+    config: Any = None,
+    workers: int = 1,
+    scheduler: Any = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """``ptcot bench --suite sim``: closed-loop runs of ``random-airspace`` for every method ×
+    density × seed (:mod:`ptcot_opt.sim.sweep`), plus the runs without resolution (method
+    ``none``) that DEP needs.
+
+    Each run's record is written to ``out/runs/<key>.json`` atomically as it finishes, and a
+    rerun skips every run whose record is there, so an interrupted campaign loses nothing (a
+    record made with another configuration is refused, naming the difference). Then
+    ``out/summary.json`` (``meta`` and per method and density the statistics over seeds),
+    ``out/records.csv`` and ``out/density.png`` (IPR, LoS and DEP against density).
+    """
+    from ..sim.io import write_json_atomic
+    from ..sim.scenario import DENSITY_LEVELS
+    from ..sim.sweep import RECORD_KEYS, RunSpec, SweepConfig, density_figure, run_key, run_one
+    from ..sim.sweep import summarise as summarise_sweep
+
+    cfg = SweepConfig() if config is None else config
+    levels = [float(d) for d in (DENSITY_LEVELS if densities is None else densities)]
+    for d in levels:
+        if not (math.isfinite(d) and d > 0.0):
+            raise ScenarioError(f"densities: must be > 0, got {d}")
+    seed_list = [int(x) for x in seeds]
+    if not levels or not seed_list or any(x < 0 for x in seed_list):
+        raise ScenarioError("seeds: need at least one density and one seed >= 0")
+    specs: list[tuple[str, str, dict[str, Any]]] = [("none", "none", {})]
+    for m in methods:
+        spec = ("none", "none", {}) if m.strip() == "none" else parse_method(m)
+        if spec[0] not in [x[0] for x in specs]:
+            specs.append(spec)
+    root = Path(out)
+    runs = root / "runs"
+    try:
+        runs.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(f"out: cannot create directory {str(runs)!r} ({exc})") from None
+    want = cfg.as_dict()
+    order: list[str] = []
+    done: dict[str, dict[str, Any]] = {}
+    tasks: list[tuple[int, Any, Any]] = []
+    for label, name, opts in specs:
+        for d in levels:
+            for sd in seed_list:
+                key = run_key(label, d, sd)
+                order.append(key)
+                path = runs / f"{key}.json"
+                if path.exists():
+                    try:
+                        rec = json.loads(path.read_text(encoding="utf-8"))
+                    except (OSError, ValueError) as exc:
+                        raise ScenarioError(f"out: cannot read {path} ({exc})") from None
+                    if rec.get("config") != want or rec.get("options") != opts:
+                        raise ScenarioError(
+                            f"out: {path} was made with another configuration "
+                            f"({rec.get('config')}, options {rec.get('options')}; now {want}, "
+                            f"options {opts}): use another directory"
+                        )
+                    done[key] = rec
+                    continue
+                tasks.append((len(tasks), RunSpec(label, name, opts, d, sd), cfg))
+
+    def save(i: int, rec: Any) -> None:
+        write_json_atomic(runs / f"{rec['key']}.json", rec)
+
+    bar = _progress_bar(len(tasks), progress and bool(tasks), unit="run")
+    t0 = time.perf_counter()
+    results: dict[int, Any] = {}
+    try:
+        if tasks and scheduler is not None:
+            results = _run_dask(tasks, scheduler, bar, 1, fn=run_one, on_result=save)
+        elif tasks:
+            results = _run_local(tasks, min(workers, len(tasks)), bar, 1, run_one, save)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    fresh = {rec["key"]: rec for rec in results.values()}
+    records = [done[k] if k in done else fresh[k] for k in order]
+    summary = summarise_sweep(records)
+    meta = {
+        "suite": "sim",
+        "scenario": "random-airspace",
+        "methods": [x[0] for x in specs],
+        "densities": levels,
+        "seeds": seed_list,
+        "config": want,
+        "runs": len(order),
+        "ran": len(tasks),
+        "reused": len(done),
+        "workers": None if scheduler is not None else workers,
+        "scheduler": None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
+        "wall_time": wall,
+        "machine": machine_info(),
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+    }
+    doc = {"meta": meta, "methods": summary["methods"]}
+    write_json_atomic(root / "summary.json", doc)
+    cols = [*RECORD_KEYS, "dep"]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in summary["runs"]:
+        w.writerow({k: "" if r.get(k) is None else r.get(k) for k in cols})
+    from ..sim.io import write_text_atomic
+
+    write_text_atomic(root / "records.csv", buf.getvalue())
+    density_figure(summary).savefig(root / "density.png", dpi=120)
+    return {**doc, "records": summary["runs"]}
+
+
+def _format_sim(doc: Mapping[str, Any]) -> str:
+    head = (
+        f"{'method':<24} {'density':>8} {'IPR':>6} {'LoS':>6} {'DEP':>6} {'conf':>6} {'plans':>7}"
+    )
+    lines = [head, "-" * len(head)]
+    for m, per in doc["methods"].items():
+        for d, st in per.items():
+            lines.append(
+                f"{m:<24} {d:>8} {_fmt(st['ipr']['mean'], '.2f'):>6} "
+                f"{_fmt(st['los']['mean'], '.1f'):>6} {_fmt(st['dep']['mean'], '.2f'):>6} "
+                f"{_fmt(st['conflicts']['mean'], '.1f'):>6} {_fmt(st['plans']['mean'], '.0f'):>7}"
+            )
+    meta = doc["meta"]
+    lines.append(
+        f"{meta['runs']} runs ({meta['ran']} run now, {meta['reused']} reused), "
+        f"wall {meta['wall_time']:.1f} s; means over seeds {meta['seeds']}"
+    )
+    return "\n".join(lines)
+
+
+def _run_sim_cli(args: argparse.Namespace) -> int:
+    from ..sim.sweep import SweepConfig
+
+    if args.out is None:
+        raise ScenarioError("--out: the sim suite saves each run there as it finishes; give one")
+    methods = args.methods or ["none", "mvp", "thesis", "qp-speed", "nlp-path"]
+    for m in methods:
+        if m.strip() != "none":
+            parse_method(m)  # an unknown method or option fails before any output
+    cfg = SweepConfig(
+        n=40 if args.n is None else args.n,
+        duration=args.duration,
+        cd_dt=args.cd_dt,
+        lookahead=args.lookahead,
+        predict=args.predict,
+        cooperation=args.cooperation,
+    )
+    print(
+        f"... sim sweep: {len(methods)} methods × {len(args.densities or ()) or 5} densities × "
+        f"{len(args.seeds)} seeds of random-airspace with {cfg.n} aircraft",
+        file=sys.stderr,
+        flush=True,
+    )
+    doc = run_sim_campaign(
+        methods,
+        args.out,
+        densities=args.densities,
+        seeds=args.seeds,
+        config=cfg,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=True,
+    )
+    print(_format_sim(doc))
+    for name in ("summary.json", "records.csv", "density.png", "runs/"):
+        print(f"wrote {Path(args.out) / name}")
+    return 0
+
+
 # --------------------------------------------------------------------------- suites
 def load_campaign_suite(
     suite: str, *, n: int | None = None, seed: int = 0, radius: float | None = None
@@ -401,6 +614,8 @@ def run_cli(args: argparse.Namespace) -> int:
     Exit status 1 when some plan claims safety and violates (``false_safe``) or the
     certificate disagrees with the sampling check: both would be bugs.
     """
+    if args.suite == "sim":
+        return _run_sim_cli(args)
     encs, desc = load_campaign_suite(args.suite, n=args.n, seed=args.seed, radius=args.radius)
     methods = args.methods
     for m in methods or ():
