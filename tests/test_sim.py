@@ -212,13 +212,14 @@ def test_any_status_keeps_the_current_plan_and_is_counted(fixed_planners, method
     assert sum(m.statuses.values()) == m.plans
 
 
-def test_several_intruders_are_handed_over_whatever_the_method_answers():
+def test_several_intruders_are_handed_over_and_multi_hazard_plans_are_flown():
     res = simulate(super_ring(4), "thesis", duration=400, cd_dt=5.0)
     assert res.plans
     assert all(len(p.intruders) >= 1 for p in res.plans)
-    assert any(len(p.intruders) > 1 for p in res.plans)
-    # today the rule-based planners answer not-found for several hazards: the loop flies on
-    assert any(p.status == "not-found" and not p.adopted for p in res.plans)
+    # the rule-based planners plan situations (multi_hazard): plans against several
+    # intruders at once are certified and flown
+    assert any(len(p.intruders) > 1 and p.adopted for p in res.plans)
+    assert evaluate(res).los == 0
 
 
 # --------------------------------------------------------------------------- determinism
