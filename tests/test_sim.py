@@ -20,7 +20,7 @@ from ptcot_opt.planning import NoManoeuvre, unregister_method
 from ptcot_opt.sim import SimAircraft, SimScenario, flows, simulate, super_ring
 from ptcot_opt.sim.agents import AVOID
 from ptcot_opt.sim.io import tracks_document
-from ptcot_opt.sim.loop import _Loop
+from ptcot_opt.sim.loop import MAX_DURATION, _Loop
 from ptcot_opt.sim.metrics import evaluate
 from ptcot_opt.sim.motion import is_straight
 
@@ -62,6 +62,35 @@ def test_duration_caps_the_run_and_aircraft_in_flight_have_tracks_to_the_end():
     assert res.duration == 100.5 and not res.arrived.any()
     np.testing.assert_array_equal(res.t_leave, 100.5)
     assert res.cycles == 51
+
+
+def test_by_default_a_run_lasts_until_every_aircraft_arrived_at_most_3600_s():
+    far = SimAircraft("far", (0.0, 0.0), (100.0, 0.0), 1000.0, (1_000_000.0, 0.0))
+    res = simulate(SimScenario("far", (far,)), "none", cd_dt=100.0)
+    assert res.duration == MAX_DURATION == 3600.0 and res.cycles == 36
+    assert not res.arrived.any() and res.t_leave[0] == 3600.0
+    _contiguous(res)
+
+
+@pytest.mark.parametrize(("y0", "los"), [(-18_500.0, 1), (-40_000.0, 0)])
+def test_a_loss_counts_only_while_both_aircraft_are_in_the_simulation(y0, los):
+    """A arrives at (0, 0) (leaving at x = -1 km, t = 190 s); B flies north along x = -1.5 km.
+    Passing at t = 185 s it meets A; passing at t = 400 s it crosses where A left, after A
+    has gone: no loss (A's track ends when it leaves)."""
+    a = SimAircraft("A", (-20_000.0, 0.0), (100.0, 0.0), 1000.0, (0.0, 0.0))
+    b = SimAircraft("B", (-1_500.0, y0), (0.0, 100.0), 1000.0, (-1_500.0, 40_000.0))
+    res = simulate(SimScenario("leave", (a, b)), "none", cd_dt=5.0)
+    assert res.arrived.all() and res.t_leave[0] == pytest.approx(190.0)
+    m = evaluate(res)
+    assert m.los == los
+    if los:
+        assert m.losses[0].intervals[-1][1] <= res.t_leave[0] + 1e-9
+
+
+def test_the_progress_bar_goes_to_stderr(capsys):
+    simulate(super_ring(2), "none", duration=50.0, cd_dt=5.0, progress=True)
+    captured = capsys.readouterr()
+    assert "cycle" in captured.err and "10/10" in captured.err and not captured.out
 
 
 # --------------------------------------------------------------------------- resolution

@@ -3,6 +3,8 @@ bad input with one line naming the option, 1 on an internal failure)."""
 
 from __future__ import annotations
 
+import csv
+import itertools
 import json
 
 import pytest
@@ -67,6 +69,24 @@ def test_a_file_scenario_with_a_method_and_options_gets_dep(here, capsys):
     assert s["dep"] == 0.0 and s["ipr"] == 1.0
     assert s["options"] == {"time_limit": 5} and s["settings"]["cooperation"] == "priority"
     assert not (here / "res" / "traffic.png").exists()
+    # tracks.json: one entry per aircraft in scenario order, contiguous segments from t = 0
+    doc = json.loads((here / "res" / "tracks.json").read_text())
+    assert [e["name"] for e in doc["aircraft"]] == ["east", "north"]
+    for e in doc["aircraft"]:
+        seg = e["segments"]
+        assert seg[0][0] == 0.0 and all(len(r) == 8 for r in seg)
+        assert all(a[1] == b[0] for a, b in itertools.pairwise(seg))
+    assert len(doc["aircraft"][1]["segments"]) > 1  # north (index 1) manoeuvred
+    # events.csv: the conflict, north's replan (with its status) and resume, both arrivals
+    with (here / "res" / "events.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    kinds = [r["event"] for r in rows]
+    assert kinds.count("conflict") == 1 and kinds.count("arrival") == 2
+    assert kinds.count("resume") == 1 and "los" not in kinds
+    (replan,) = [r for r in rows if r["event"] == "replan"]
+    assert replan["aircraft"] == "north" and replan["other"] == "east"
+    assert replan["status"] == "feasible"
+    assert float(replan["t"]) >= float(rows[kinds.index("conflict")]["t"])
 
 
 @pytest.mark.parametrize(

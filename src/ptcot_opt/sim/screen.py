@@ -42,7 +42,7 @@ def swept_boxes(traj: Trajectory, edges: FloatArray) -> FloatArray:
     pe = p + v * dt + 0.5 * a * dt * dt
     lo = np.minimum(p, pe)
     hi = np.maximum(p, pe)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # a tiny a: huge ts
         ts = np.where(a != 0.0, -v / a, -1.0)
     inside = (ts > 0.0) & (ts < dt)
     if np.any(inside):
