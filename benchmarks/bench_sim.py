@@ -70,12 +70,26 @@ def _log_plans() -> None:
 
 
 def _super_one(
-    n: int, method: str, cd_dt: float, duration: float | None, progress: bool
+    n: int,
+    method: str,
+    cd_dt: float,
+    duration: float | None,
+    progress: bool,
+    predict: str = "state",
+    cooperation: str = "all",
 ) -> dict[str, Any]:
     load0 = _load()
     c0 = _cpu()
     t0 = time.perf_counter()
-    res = simulate(super_ring(n), method, cd_dt=cd_dt, duration=duration, progress=progress)
+    res = simulate(
+        super_ring(n),
+        method,
+        cd_dt=cd_dt,
+        duration=duration,
+        progress=progress,
+        predict=predict,
+        cooperation=cooperation,
+    )
     m = evaluate(res)
     total = time.perf_counter() - t0
     cpu = _cpu() - c0
@@ -83,6 +97,8 @@ def _super_one(
     return {
         "scenario": f"super-{n}",
         "method": method,
+        "predict": predict,
+        "cooperation": cooperation,
         "los": m.los,
         "conflicts": m.conflicts,
         "ipr": m.ipr,
@@ -129,11 +145,24 @@ def cmd_super(args: argparse.Namespace) -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for method in methods:
-        path = None if out is None else out / f"super-{args.n}-{method}.json"
+        tag = (
+            ""
+            if (args.predict, args.cooperation) == ("state", "all")
+            else (f"-{args.predict}-{args.cooperation}")
+        )
+        path = None if out is None else out / f"super-{args.n}-{method}{tag}.json"
         if path is not None and path.exists():
             rec = json.loads(path.read_text())
         else:
-            rec = _super_one(args.n, method, args.cd_dt, args.duration, args.progress)
+            rec = _super_one(
+                args.n,
+                method,
+                args.cd_dt,
+                args.duration,
+                args.progress,
+                args.predict,
+                args.cooperation,
+            )
             if path is not None:
                 write_json_atomic(path, rec)
         print(_row(rec), flush=True)
@@ -163,6 +192,8 @@ def main() -> None:
     s.add_argument("--methods", nargs="+")
     s.add_argument("--cd-dt", type=float, default=1.0)
     s.add_argument("--duration", type=float, default=None, help="default: until all arrived")
+    s.add_argument("--predict", choices=("state", "intent"), default="state")
+    s.add_argument("--cooperation", choices=("all", "priority"), default="all")
     s.add_argument("--progress", action="store_true", help="a progress bar on stderr")
     s.add_argument("--log", action="store_true", help="every plan on stderr")
     s.add_argument("--out")
