@@ -148,14 +148,18 @@ def density_figure(summary: Mapping[str, Any]) -> Figure:
     fig = Figure(figsize=(12.0, 3.8), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 3)
+    n_methods = len(summary["methods"])
     for ax, (key, title) in zip(axes, _PANELS, strict=True):
-        for m, per in summary["methods"].items():
+        for k, (m, per) in enumerate(summary["methods"].items()):
+            # methods side by side around each level (a log axis: a factor), so that equal
+            # values (IPR 1, no LoS) do not hide each other
+            shift = 1.0 + 0.04 * (k - (n_methods - 1) / 2)
             xs, ys, lo, hi = [], [], [], []
             for d, st in per.items():
                 s = st[key]
                 if s["mean"] is None:
                     continue
-                xs.append(float(d))
+                xs.append(float(d) * shift)
                 ys.append(s["mean"])
                 lo.append(s["mean"] - s["min"])
                 hi.append(s["max"] - s["mean"])
@@ -165,6 +169,7 @@ def density_figure(summary: Mapping[str, Any]) -> Figure:
         ax.set_title(title)
         ax.set_xscale("log")
         ax.set_xticks(list(DENSITY_LEVELS), [f"{d:g}" for d in DENSITY_LEVELS])
+        ax.minorticks_off()  # the log axis's minor labels overlap the levels' labels
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     return fig
