@@ -134,7 +134,7 @@ def first_crossing(
 
 @functools.cache
 def _gauss(n: int) -> tuple[FloatArray, FloatArray]:
-    return np.polynomial.legendre.leggauss(n)  # type: ignore[no-any-return]
+    return np.polynomial.legendre.leggauss(n)
 
 
 def path_length(traj: Trajectory, t1: float, n: int = 64) -> float:

@@ -28,9 +28,12 @@ from ..certify import Certificate
 from ..kinematics import Trajectory
 from ..planning import Deadline, Status
 
-__all__ = ["Attempt", "Round", "Search", "Start", "search"]
+__all__ = ["Attempt", "Margin", "Round", "Search", "Start", "search"]
 
 _CLAIMS = (Status.OPTIMAL, Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
+
+Margin = float | tuple[float, ...]
+"""A sampling margin (m): one number, or one per hazard (the summary reports the largest)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,7 +81,7 @@ class Attempt:
     start: Start
     last: Round
     rounds: int
-    margin: float
+    margin: Margin
     iterations: int
     solve_time: float
     timed_out: bool
@@ -109,7 +112,10 @@ class Attempt:
             "iterations": self.iterations,
             "solve_time": self.solve_time,
             "rounds": self.rounds,
-            "margin": self.margin,
+            "margin": max(self.margin, default=0.0)
+            if isinstance(self.margin, tuple)
+            else self.margin,
+            **({"margins": list(self.margin)} if isinstance(self.margin, tuple) else {}),
             "min_clearance": c.min_clearance,
             "min_separation": c.min_separation,
             "timed_out": self.timed_out,
@@ -155,21 +161,22 @@ class Search:
 
 def search(
     starts: Sequence[Start],
-    solve: Callable[[Start, float, Round | None, Deadline], Round],
+    solve: Callable[[Start, Any, Round | None, Deadline], Round],
     deadline: Deadline,
     *,
-    margin: float | Callable[[Start], float] = 0.0,
-    grow: Callable[[float, Round], float] | None = None,
+    margin: Margin | Callable[[Start], Margin] = 0.0,
+    grow: Callable[[Any, Round], Margin] | None = None,
     max_rounds: int = 1,
     prune: bool = True,
 ) -> Search:
     """Solve from every start (in increasing bound) and keep every attempt.
 
     For each start, ``solve(start, margin, previous_round, deadline)`` runs with the start's
-    initial ``margin``; while the solver claims a solution that the exact certificate rejects,
-    the margin becomes ``grow(margin, round)`` and the start is solved again from its previous
-    round, up to ``max_rounds`` rounds in all. A start is pruned when its bound is not below the
-    best certified objective so far (``prune``), and left untried once the deadline passes.
+    initial ``margin`` (a number, or a tuple with one per hazard); while the solver claims a
+    solution that the exact certificate rejects, the margin becomes ``grow(margin, round)``
+    and the start is solved again from its previous round, up to ``max_rounds`` rounds in all.
+    A start is pruned when its bound is not below the best certified objective so far
+    (``prune``), and left untried once the deadline passes.
     """
     out = Search()
     order = sorted(range(len(starts)), key=lambda i: (starts[i].bound, i))
@@ -182,7 +189,7 @@ def search(
         if deadline.expired():
             out.untried.append(st)
             continue
-        m = margin(st) if callable(margin) else float(margin)
+        m = margin(st) if callable(margin) else margin
         rounds, iters, spent = 0, 0, 0.0
         prev: Round | None = None
         while True:

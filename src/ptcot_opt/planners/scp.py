@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from ..certify import verify
 from ..geometry import side_name
 from ..kinematics import Trajectory
-from ..measures import cross_track, measure
+from ..measures import measure
 from ..planning import (
     Deadline,
     Encounter,
@@ -57,8 +57,9 @@ from ..solvers.cvxpy import cvxpy_module
 from .multistart import Round, Search, Start, search
 from .nlp.path import PathForm
 from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, weights
-from .nlp.setup import Setup, Weights, setup, speed_refusal
-from .nlp.starts import mirror, thesis_dogleg
+from .nlp.search import Starts, grow_margins, initial_margins, passes, plan_starts, summaries
+from .nlp.setup import Disc, Setup, Weights, setup, speed_refusal
+from .nlp.zones import separation
 
 __all__ = ["SCP_STATUS", "SCPPath"]
 
@@ -108,7 +109,7 @@ class _SCPSettings:
 class _Subproblem:
     """The convex subproblem for one grid size, with every encounter quantity a Parameter."""
 
-    def __init__(self, N: int, heading_cone: bool) -> None:
+    def __init__(self, N: int, heading_cone: bool, n_hazards: int = 1) -> None:
         cp = cvxpy_module()
         t0 = time.perf_counter()
         n1 = N + 1
@@ -116,15 +117,12 @@ class _Subproblem:
         X, Y, VX, VY = (cp.Variable(n1, name=n) for n in ("X", "Y", "VX", "VY"))
         AX, AY = cp.Variable(N, name="AX"), cp.Variable(N, name="AY")
         E = cp.Variable(nonneg=True, name="E")
-        sig = cp.Variable(N, nonneg=True, name="sigma")
+        sigs = [cp.Variable(N, nonneg=True, name=f"sigma{h}") for h in range(n_hazards)]
         P = {
             name: cp.Parameter(size, name=name) if size else cp.Parameter(name=name)
             for name, size in (
                 ("dt", 0),
                 ("dt2h", 0),
-                ("nx", N),
-                ("ny", N),
-                ("b", N),
                 ("ux", N),
                 ("uy", N),
                 ("wlo", N),  # speed lower bound per step (v_min), or a huge negative if none
@@ -151,6 +149,12 @@ class _Subproblem:
                 ("vx_lo", 0),
             )
         }
+        # separation from hazard h: the half-space nx·X + ny·Y >= b (around the iterate)
+        H = [
+            {k: cp.Parameter(N, name=f"{k}{h}") for k in ("nx", "ny", "b")}
+            for h in range(n_hazards)
+        ]
+        self.H = H
         P["cpsi"] = cp.Parameter(nonneg=True, name="cpsi")
         W = {n: cp.Parameter(nonneg=True, name=n) for n in ("w_ct", "w_pk", "w_lag", "w_u", "lam")}
         self.P, self.W = P, W
@@ -171,8 +175,11 @@ class _Subproblem:
             cp.norm(cp.vstack([VX[1:], VY[1:]]), 2, axis=0) <= P["v_hi"],
             cp.multiply(P["mask"], AX) == 0,
             cp.multiply(P["mask"], AY) == 0,
-            # separation: half-spaces around the previous iterate (inside |p - q| >= r)
-            cp.multiply(P["nx"], X[1:]) + cp.multiply(P["ny"], Y[1:]) >= P["b"] - sig,
+            # separation: half-spaces around the previous iterate (inside the separated set)
+            *[
+                cp.multiply(Hh["nx"], X[1:]) + cp.multiply(Hh["ny"], Y[1:]) >= Hh["b"] - sg
+                for Hh, sg in zip(H, sigs, strict=True)
+            ],
             # v_min: u_k·v >= v_min at both ends of step k (so on the whole step)
             cp.multiply(P["ux"], VX[:-1]) + cp.multiply(P["uy"], VY[:-1]) >= P["wlo"],
             cp.multiply(P["ux"], VX[1:]) + cp.multiply(P["uy"], VY[1:]) >= P["wlo"],
@@ -201,15 +208,15 @@ class _Subproblem:
             + W["w_pk"] * cp.square(E)
             + W["w_lag"] * cp.square(lag)
             + W["w_u"] * (cp.sum_squares(AX) + cp.sum_squares(AY)) / N
-            + W["lam"] * cp.sum(sig)
+            + W["lam"] * sum((cp.sum(sg) for sg in sigs), cp.Constant(0.0))
         )
         self.problem = cp.Problem(cp.Minimize(obj), cons)
-        self.vars = (X, Y, VX, VY, AX, AY, E, sig)
+        self.vars = (X, Y, VX, VY, AX, AY, E)
         self.build_time = time.perf_counter() - t0
         self.compiled = False
 
 
-_CACHE: dict[tuple[int, bool], _Subproblem] = {}
+_CACHE: dict[tuple[int, bool, int], _Subproblem] = {}
 
 
 @dataclass(slots=True)
@@ -222,9 +229,12 @@ class _Iterate:
     AY: FloatArray
 
 
-def _true_merit(s: Setup, z: _Iterate, r: float, o: _SCPSettings) -> tuple[float, float]:
+def _true_merit(
+    s: Setup, z: _Iterate, radii: tuple[float, ...], o: _SCPSettings
+) -> tuple[float, float]:
     """(objective, penalised merit) of an iterate in the true (non-convex) problem, in the
-    NLP's units (the objective in units of rU + rT is ``s.kappa`` times it)."""
+    NLP's units (the objective in units of R is ``s.kappa`` times it); ``radii`` are the
+    hazards' sampled radii (units of L)."""
     N = s.N
     w = o.weights
     lag = s.s_nom - z.X[N]
@@ -235,8 +245,14 @@ def _true_merit(s: Setup, z: _Iterate, r: float, o: _SCPSettings) -> tuple[float
         + w.w_lag * lag * lag
         + w.w_effort * float(np.sum(z.AX**2 + z.AY**2)) / (a_hi * a_hi * N) / s.kappa
     )
-    d = np.hypot(z.X[1:] - s.qx[1:], z.Y[1:] - s.qy[1:])
-    viol = float(np.maximum(0.0, r - d).sum())
+    viol = 0.0
+    pts = np.stack([z.X[1:], z.Y[1:]], axis=1)
+    for h, r in zip(s.hazards, radii, strict=True):
+        if isinstance(h, Disc):
+            d = np.hypot(z.X[1:] - h.qx[1:], z.Y[1:] - h.qy[1:])
+        else:
+            d = separation(h.vertices, pts)[0]
+        viol += float(np.maximum(0.0, r - d).sum())
     return J, J + o.penalty * viol
 
 
@@ -256,6 +272,7 @@ class SCPPath:
     """
 
     name = "scp-path"
+    multi_hazard = True
     options = _OPTIONS
 
     def plan(self, encounter: Encounter, limits: Limits, **o: Any) -> Plan:
@@ -276,74 +293,58 @@ class SCPPath:
         v_hi = limits.speed_bounds(encounter.own.speed)[1]
         n_steps = int(o["n_steps"])
         s = setup(encounter, limits, n_steps, v_hi)
-        (heading_rows,) = PathForm.structure(s)
-        key = (n_steps, heading_rows)
+        heading_rows = PathForm.structure(s)[0]
+        key = (n_steps, heading_rows, len(s.hazards))
         sub = _CACHE.get(key)
         cached = sub is not None
         if sub is None:
-            sub = _CACHE[key] = _Subproblem(n_steps, heading_rows)
+            sub = _CACHE[key] = _Subproblem(n_steps, heading_rows, len(s.hazards))
         build_time = 0.0 if cached else sub.build_time
         if deadline.expired():
             msg = f"{deadline.message()} while building the subproblem"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
-        dogleg, thesis_side, source = thesis_dogleg(
-            encounter, limits, time_limit=deadline.remaining()
-        )
-        starts: list[Start] = []
-        if not o["warm_start"]:
-            starts.append(Start("cold", encounter.nominal(), source="nominal"))
-            source = "nominal (cold)"
-        else:
-            if o["sides"] in ("both", "thesis"):
-                starts.append(Start("thesis", dogleg, source=source))
-            if o["sides"] in ("both", "mirror"):
-                starts.append(Start("mirror", mirror(dogleg, encounter), source=source))
+        st = plan_starts(encounter, limits, s, o, deadline, speed_class=True)
 
-        def solve(start: Start, margin: float, prev: Round | None, dl: Deadline) -> Round:
+        def solve(
+            start: Start, margins: tuple[float, ...], prev: Round | None, dl: Deadline
+        ) -> Round:
             z = _initial(s, start.guess) if prev is None else prev.state
-            r = (s.r_base + margin) / s.L
-            z, status, raw, it, st = self._scp(s, settings, sub, z, r, dl)
+            radii = tuple((h.r_base + m) / s.L for h, m in zip(s.hazards, margins, strict=True))
+            z, status, raw, it, t_solve = self._scp(s, settings, sub, z, radii, dl)
             traj = _decode(s, z)
-            J, _ = _true_merit(s, z, r, settings)
+            J, _ = _true_merit(s, z, radii, settings)
             return Round(
                 status=status,
                 raw_status=raw,
                 trajectory=traj,
-                certificate=verify(traj, s.enc, s.limits),
-                objective=J * s.kappa,  # in units of rU + rT (see nlp.setup.Setup)
+                certificate=verify(traj, s.sit, s.limits),
+                objective=float(J * s.kappa),  # in units of R (see nlp.setup.Setup)
                 iterations=it,
-                solve_time=st,
+                solve_time=t_solve,
                 timed_out=raw == "time limit",
                 state=z,
             )
 
-        def grow(margin: float, r: Round) -> float:
-            return margin + 2.0 * max(0.0, -r.certificate.min_clearance) + 1e-4 * s.L
-
         found = search(
-            starts,
+            st.starts,
             solve,
             deadline,
-            margin=s.chord_margin if o["sample_margin"] is None else float(o["sample_margin"]),
-            grow=grow,
+            margin=initial_margins(s, o["sample_margin"]),
+            grow=lambda m, r: grow_margins(s, m, r),
             max_rounds=int(o["max_rounds"]),
-            prune=False,
         )
         if not found.attempts:
             msg = f"{deadline.message()} before the first SCP iteration"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
-        return self._plan(
-            encounter, s, found, deadline, thesis_side, source, t_begin, build_time, cached, o
-        )
+        return self._plan(encounter, s, found, st, deadline, t_begin, build_time, cached, o)
 
     def _plan(
         self,
         encounter: Encounter,
         s: Setup,
         found: Search,
+        st: Starts,
         deadline: Deadline,
-        thesis_side: int,
-        source: str,
         t_begin: float,
         build_time: float,
         cached: bool,
@@ -354,26 +355,26 @@ class SCPPath:
         ok = best.certified
         ms = measure(best.last.trajectory, encounter)
         side = ms.side
-        summaries = []
-        for a in found.attempts:
-            a_side = side if a is best else cross_track(a.last.trajectory, encounter)[1]
-            summaries.append({**a.summary(), "side": a_side})
+        records = summaries(found, encounter, st, best, side)
+        margins = best.margin if isinstance(best.margin, tuple) else (best.margin,)
         man = NLPManoeuvre(
             kind=self.name,
             side=side,
-            thesis_side=thesis_side,
-            thesis_side_better=(side in (0, thesis_side)) if ok else None,
+            thesis_side=st.thesis_side,
+            thesis_side_better=(side in (0, st.thesis_side)) if ok else None,
             max_cross_track=ms.max_cross_track,
             arrival_delay=ms.delay,
             path_length_increase=ms.extra_path_length,
             peak_turn_rate=ms.turn_rate,
             min_speed=ms.speed_min,
             max_speed=ms.speed_max,
-            margin=best.margin,
+            margin=max(margins, default=0.0),
+            margins=margins,
             n_steps=s.N,
             dt=s.dt,
-            warm_start=source,
-            sides=tuple(summaries),
+            warm_start=st.source,
+            sides=tuple(records),
+            passes=passes(s, best.last.trajectory, best.last.certificate),
         )
         cert = best.last.certificate
         raw = best.last.raw_status
@@ -393,7 +394,7 @@ class SCPPath:
             status = Status.UNCERTIFIED
             message = (
                 f"SCP {raw}, but the exact check found separation lost "
-                f"(min {cert.min_separation:.1f} m < {cert.required_separation:.1f} m)"
+                f"(clearance {cert.min_clearance:.1f} m)"
             )
         elif best.status is Status.NOT_FOUND:
             status = Status.NOT_FOUND
@@ -416,7 +417,8 @@ class SCPPath:
                 "length_unit": s.L,
                 "time_limit": o["time_limit"],
                 "timed_out": timed_out,
-                "sides": summaries,
+                "sides": records,
+                "classes_skipped": st.skipped,
             },
         )
         return Plan(
@@ -451,7 +453,7 @@ class SCPPath:
         o: _SCPSettings,
         sub: _Subproblem,
         z: _Iterate,
-        r: float,
+        r: tuple[float, ...],
         deadline: Deadline,
     ) -> tuple[_Iterate, Status, str, int, float]:
         lim = s.limits
@@ -498,7 +500,7 @@ class SCPPath:
                 return z, SCP_STATUS.get(raw, Status.NOT_FOUND), raw, it, t_solve
             if mapped is Status.SOLVER_ERROR:
                 return z, Status.SOLVER_ERROR, f"subproblem {sp_status}", it, t_solve
-            X, Y, VX, VY, AX, AY, _, _ = (np.asarray(v.value, dtype=float) for v in sub.vars)
+            X, Y, VX, VY, AX, AY, _ = (np.asarray(v.value, dtype=float) for v in sub.vars)
             cand = _Iterate(X, Y, VX, VY, AX, AY)
             predicted = merit - res.value
             J_new, merit_new = _true_merit(s, cand, r, o)
@@ -531,15 +533,27 @@ class SCPPath:
 
     @staticmethod
     def _linearise(
-        sub: _Subproblem, s: Setup, z: _Iterate, r: float, vmin: float, om: float | None
+        sub: _Subproblem,
+        s: Setup,
+        z: _Iterate,
+        radii: tuple[float, ...],
+        vmin: float,
+        om: float | None,
     ) -> None:
         P = sub.P
-        dx, dy = z.X[1:] - s.qx[1:], z.Y[1:] - s.qy[1:]
-        d = np.maximum(np.hypot(dx, dy), 1e-9)
-        nx, ny = dx / d, dy / d
-        P["nx"].value, P["ny"].value = nx, ny
+        pts = np.stack([z.X[1:], z.Y[1:]], axis=1)
+        for Hh, h, r in zip(sub.H, s.hazards, radii, strict=True):
+            if isinstance(h, Disc):  # the tangent half-space of the disc |p - q| >= r
+                dx, dy = z.X[1:] - h.qx[1:], z.Y[1:] - h.qy[1:]
+                d = np.maximum(np.hypot(dx, dy), 1e-9)
+                nx, ny = dx / d, dy / d
+                b = nx * h.qx[1:] + ny * h.qy[1:] + r
+            else:  # the piece's supporting line moved r towards the iterate
+                _, n = separation(h.vertices, pts)
+                nx, ny = n[:, 0], n[:, 1]
+                b = np.max(np.outer(nx, h.vx) + np.outer(ny, h.vy), axis=1) + r
+            Hh["nx"].value, Hh["ny"].value, Hh["b"].value = nx, ny, b
         P["Xc"].value, P["Yc"].value = z.X[1:], z.Y[1:]  # trust-region centre
-        P["b"].value = nx * s.qx[1:] + ny * s.qy[1:] + r
         # velocity half-space per step, containing the whole step: u_k = unit(v̄_k + v̄_k+1)
         mx, my = z.VX[:-1] + z.VX[1:], z.VY[:-1] + z.VY[1:]
         m = np.maximum(np.hypot(mx, my), 1e-9)

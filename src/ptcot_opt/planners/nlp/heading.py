@@ -10,7 +10,17 @@ from typing import Any
 import numpy as np
 
 from ...kinematics import Trajectory
-from .setup import FloatArray, Layout, Setup, Weights, stages
+from .setup import (
+    Flight,
+    FloatArray,
+    Layout,
+    Setup,
+    Weights,
+    hazard_param_size,
+    hazard_params,
+    hazard_rows,
+    stages,
+)
 
 __all__ = ["HeadingForm"]
 
@@ -18,36 +28,40 @@ INF = np.inf
 
 
 class HeadingForm:
-    """nlp-heading, stage-wise: state (X, Y, Q, E), control ψ; p = [dt, r, w_ct, w_pk, w_lag,
-    w_u, ω_ref, qx, qy].
+    """nlp-heading, stage-wise: state (X, Y, Q, E), control (ψ, θ_1..θ_P); p = [dt, w_ct, w_pk,
+    w_lag, w_u, ω_ref, hazards (:func:`~.setup.hazard_params`)].
 
     ``Q_k`` is the previous step's heading (``Q_0 = 0``, ``Q_{k+1} = ψ_k``), so that the turn
     row ``ψ_k - Q_k`` is local to a stage, and ``E_k`` (``E_{k+1} = E_k``) carries the peak
-    cross-track epigraph variable through the stages. Kind-major vector:
-    ``[ψ (N), X, Y, Q, E (N+1 each)]``; the "natural" vector (warm starts, decoding) is
-    ``[ψ (N), X (N+1), Y (N+1), E]``.
+    cross-track epigraph variable through the stages. ``θ_j`` is the angle of the separating
+    direction from polygon piece ``j`` at ``t_{k+1}``. Kind-major vector: ``[ψ (N), X, Y, Q, E
+    (N+1 each), θ (N per piece)]``; the "natural" vector (warm starts, decoding) is ``[ψ (N),
+    X (N+1), Y (N+1), E, θ (N per piece)]``.
     """
 
     mode = "heading"
-    n_head = 7
+    n_head = 6
 
     @staticmethod
-    def structure(s: Setup) -> tuple[()]:
-        return ()
+    def structure(s: Setup) -> tuple[int, tuple[int, ...]]:
+        return s.structure
 
     @staticmethod
     @cache
-    def layout(N: int) -> Layout:
+    def layout(N: int, n_discs: int = 1, piece_sizes: tuple[int, ...] = ()) -> Layout:
         n1 = stages(0, N + 1)
         u = stages(0, N)
         p1 = stages(1, N + 1)
         xb = [(u, 4), (n1, 0), (n1, 1), (n1, 2), (n1, 3)]
+        xb += [(u, 5 + j) for j in range(len(piece_sizes))]
         gb = [(u, 0, True), (u, 1, True), (u, 2, True), (u, 3, True), (u, 4, False)]
-        gb += [(p1, 5, False), (p1, 6, False), (p1, 7, False)]
+        gb += [(p1, 5 + i, False) for i in range(n_discs)]
+        gb += [(p1, 5 + n_discs, False), (p1, 6 + n_discs, False)]
+        gb += [(u, 7 + n_discs + v, False) for v in range(sum(piece_sizes))]
         return Layout.of(xb, gb)
 
     @staticmethod
-    def make(N: int) -> tuple[Any, ...]:
+    def make(N: int, n_discs: int = 1, piece_sizes: tuple[int, ...] = ()) -> tuple[Any, ...]:
         import casadi as ca
 
         psi = ca.SX.sym("psi", N)
@@ -55,13 +69,14 @@ class HeadingForm:
         Y = ca.SX.sym("Y", N + 1)
         Q = ca.SX.sym("Q", N + 1)  # previous heading
         E = ca.SX.sym("E", N + 1)  # peak cross-track (epigraph variable), one copy per stage
+        theta = [ca.SX.sym(f"theta{j}", N) for j in range(len(piece_sizes))]
         nh = HeadingForm.n_head
-        P = ca.SX.sym("p", nh + 2 * (N + 1))
-        dt, r, w_ct, w_pk, w_lag, w_u, w_ref = (P[i] for i in range(nh))
-        qx = P[nh : nh + N + 1]
-        qy = P[nh + N + 1 :]
+        P = ca.SX.sym("p", nh + hazard_param_size(N, n_discs, piece_sizes))
+        dt, w_ct, w_pk, w_lag, w_u, w_ref = (P[i] for i in range(nh))
         dpsi = psi - Q[:-1]
-        sep = (X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r
+        PX = X[:-1] + dt * ca.cos(psi)  # the position at t_{k+1}, in stage-k variables
+        PY = Y[:-1] + dt * ca.sin(psi)
+        discs, pieces = hazard_rows(ca, P, nh, N, n_discs, piece_sizes, X, Y, PX, PY, theta)
         lag = N * dt - X[N]
         f = (
             w_ct * ca.sumsqr(Y[1:]) / N
@@ -75,30 +90,33 @@ class HeadingForm:
             Q[1:] - psi,
             E[1:] - E[:-1],
             dpsi,
-            sep,
+            *discs,
             E[1:] - Y[1:],
             E[1:] + Y[1:],
+            *pieces,
         )
-        lay = HeadingForm.layout(N)
-        w = ca.vertcat(psi, X, Y, Q, E)
+        lay = HeadingForm.layout(N, n_discs, piece_sizes)
+        w = ca.vertcat(psi, X, Y, Q, E, *theta)
         return w[lay.px.tolist()], P, f, g[lay.pg.tolist()], lay.equality.tolist()
 
     @staticmethod
-    def params(s: Setup, r: float, w: Weights) -> FloatArray:
+    def params(s: Setup, margins: tuple[float, ...], w: Weights) -> FloatArray:
         lim = s.limits
         w_ref = (lim.turn_rate_max if lim.turn_rate_max is not None else math.radians(3.0)) * (
             s.L / s.V
         )
-        head = [s.dth, r / s.L, w.w_cross_track, w.w_peak, w.w_lag, w.w_effort / s.kappa, w_ref]
-        return np.concatenate([head, s.qx, s.qy])
+        head = [s.dth, w.w_cross_track, w.w_peak, w.w_lag, w.w_effort / s.kappa, w_ref]
+        return np.concatenate([head, hazard_params(s, margins)])
 
     @staticmethod
     def bounds(s: Setup, fixed_arrival: bool = False) -> tuple[FloatArray, ...]:
         N, lim = s.N, s.limits
         n1 = N + 1
+        n_discs, sizes = s.structure
+        n_theta = N * len(sizes)
         psi_max = lim.max_heading_change
-        lbx = np.concatenate([np.full(N, -psi_max), np.full(4 * n1, -INF)])
-        ubx = np.concatenate([np.full(N, psi_max), np.full(4 * n1, INF)])
+        lbx = np.concatenate([np.full(N, -psi_max), np.full(4 * n1 + n_theta, -INF)])
+        ubx = np.concatenate([np.full(N, psi_max), np.full(4 * n1 + n_theta, INF)])
         lbx[: s.k_start] = ubx[: s.k_start] = 0.0  # no manoeuvre before the reaction time
         lbx[N - 1] = ubx[N - 1] = 0.0  # nominal heading on the last step
         iX, iY, iQ, iE = N, N + n1, N + 2 * n1, N + 3 * n1
@@ -106,14 +124,16 @@ class HeadingForm:
             lbx[i] = ubx[i] = 0.0
         lbx[iE] = 0.0
         step = INF if lim.turn_rate_max is None else lim.turn_rate_max * s.dt
-        lbg = np.concatenate([np.zeros(4 * N), np.full(N, -step), np.zeros(3 * N)])
-        ubg = np.concatenate([np.zeros(4 * N), np.full(N, step), np.full(3 * N, INF)])
-        lay = HeadingForm.layout(N)
+        n_sep = N * (n_discs + 2 + sum(sizes))
+        lbg = np.concatenate([np.zeros(4 * N), np.full(N, -step), np.zeros(n_sep)])
+        ubg = np.concatenate([np.zeros(4 * N), np.full(N, step), np.full(n_sep, INF)])
+        lay = HeadingForm.layout(N, n_discs, sizes)
         return lay.to_stages(lbx), lay.to_stages(ubx), lbg[lay.pg], ubg[lay.pg]
 
     @staticmethod
-    def guess(s: Setup, traj: Trajectory) -> FloatArray:
-        """The natural vector ``[ψ, X, Y, E]`` that flies ``traj``'s headings at constant speed."""
+    def guess(s: Setup, traj: Flight) -> FloatArray:
+        """The natural vector that flies ``traj``'s headings at constant speed (and the
+        separating directions of its positions)."""
         t = s.times
         X, Y = s.local(traj.position(t))
         psi = np.arctan2(np.diff(Y), np.diff(X))
@@ -123,21 +143,25 @@ class HeadingForm:
         dth = s.dth
         Xi = np.concatenate([[0.0], np.cumsum(dth * np.cos(psi))])
         Yi = np.concatenate([[0.0], np.cumsum(dth * np.sin(psi))])
-        return np.concatenate([psi, Xi, Yi, [np.abs(Yi).max()]])
+        theta = s.piece_angles(Xi[1:], Yi[1:]).ravel()
+        return np.concatenate([psi, Xi, Yi, [np.abs(Yi).max()], theta])
 
     @staticmethod
     def stagewise(s: Setup, nat: FloatArray) -> FloatArray:
         N = s.N
-        psi, rest, E = nat[:N], nat[N:-1], nat[-1]
+        n_theta = N * len(s.pieces)
+        psi, rest = nat[:N], nat[N : 3 * N + 2]
+        E, theta = nat[3 * N + 2], nat[3 * N + 3 : 3 * N + 3 + n_theta]
         Q = np.concatenate([[0.0], psi])
-        kind = np.concatenate([psi, rest, Q, np.full(N + 1, E)])
-        return HeadingForm.layout(N).to_stages(kind)
+        kind = np.concatenate([psi, rest, Q, np.full(N + 1, E), theta])
+        return HeadingForm.layout(N, *s.structure).to_stages(kind)
 
     @staticmethod
     def natural(s: Setup, w: FloatArray) -> FloatArray:
         N = s.N
-        kind = HeadingForm.layout(N).to_kinds(w)
-        return np.concatenate([kind[: N + 2 * (N + 1)], [kind[N + 3 * (N + 1)]]])
+        kind = HeadingForm.layout(N, *s.structure).to_kinds(w)
+        head = N + 2 * (N + 1)
+        return np.concatenate([kind[:head], [kind[N + 3 * (N + 1)]], kind[N + 4 * (N + 1) :]])
 
     @staticmethod
     def decode(s: Setup, w: FloatArray) -> Trajectory:
@@ -146,8 +170,8 @@ class HeadingForm:
         v = s.world_vec(vx, vy, s.V)
         t = s.times
         steps = v * s.dt
-        p = s.enc.own.p + np.vstack([np.zeros(2), np.cumsum(steps, axis=0)[:-1]])
-        return Trajectory(t=t, p=p, v=v, a=np.zeros_like(v), name=s.enc.own.name)
+        p = s.sit.own.p + np.vstack([np.zeros(2), np.cumsum(steps, axis=0)[:-1]])
+        return Trajectory(t=t, p=p, v=v, a=np.zeros_like(v), name=s.sit.own.name)
 
     @staticmethod
     def peak_turn_rate(s: Setup, w: FloatArray) -> float:

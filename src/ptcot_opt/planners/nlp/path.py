@@ -10,7 +10,17 @@ from typing import Any
 import numpy as np
 
 from ...kinematics import Trajectory
-from .setup import FloatArray, Layout, Setup, Weights, stages
+from .setup import (
+    Flight,
+    FloatArray,
+    Layout,
+    Setup,
+    Weights,
+    hazard_param_size,
+    hazard_params,
+    hazard_rows,
+    stages,
+)
 
 __all__ = ["POLY_ANGLES", "POLY_FACE", "PathForm"]
 
@@ -24,48 +34,57 @@ SMOOTH = 1e-2  # soft-min width (nondimensional v·a) in the nlp-path speed lowe
 
 
 class PathForm:
-    """nlp-path, stage-wise: state (X, Y, VX, VY, E), control (AX, AY);
-    p = [dt, r, w_ct, w_pk, w_lag, w_u, a_max, ω, cos Ψ, s_nom, qx, qy].
+    """nlp-path, stage-wise: state (X, Y, VX, VY, E), control (AX, AY, θ_1..θ_P);
+    p = [dt, w_ct, w_pk, w_lag, w_u, a_max, ω, cos Ψ, s_nom, hazards].
 
-    Kind-major vector ``[X, Y, VX, VY (N+1 each), AX, AY (N each), E (N+1)]``; the natural
-    vector (warm starts, decoding, and ``scp-path``'s guess) has one ``E`` at the end. Rows
-    (kind-major): dynamics (5N: the four of the point mass and ``E_{k+1} = E_k``), |a| polygon
-    (4N), |v_k|² <= v_max² (N), the speed lower bound S_k >= v_min² (N), turn rate
-    (ω S_k)² - (v_k × a_k)² >= 0 (N), [heading (N) when Ψ < 90°], lag (1), separation (N),
-    peak cross-track epigraph (2N).
+    Kind-major vector ``[X, Y, VX, VY (N+1 each), AX, AY (N each), E (N+1), θ (N per
+    piece)]``; the natural vector (warm starts, decoding, and ``scp-path``'s guess) has one
+    ``E``. Rows (kind-major): dynamics (5N: the four of the point mass and ``E_{k+1} = E_k``),
+    |a| polygon (4N), |v_k|² <= v_max² (N), the speed lower bound S_k >= v_min² (N), turn rate
+    (ω S_k)² - (v_k × a_k)² >= 0 (N), [heading (N) when Ψ < 90°], lag (1), separation (N per
+    disc), peak cross-track epigraph (2N), separation from the polygon pieces (N per vertex).
     """
 
     mode = "path"
-    n_head = 10
+    n_head = 9
 
     @staticmethod
     @cache
-    def layout(N: int, heading_rows: bool) -> Layout:
+    def layout(
+        N: int, heading_rows: bool, n_discs: int = 1, piece_sizes: tuple[int, ...] = ()
+    ) -> Layout:
         n1 = stages(0, N + 1)
         u = stages(0, N)
         p1 = stages(1, N + 1)
         xb = [(n1, 0), (n1, 1), (n1, 2), (n1, 3), (u, 5), (u, 6), (n1, 4)]
+        xb += [(u, 7 + j) for j in range(len(piece_sizes))]
         gb = [(u, j, True) for j in range(5)]
         gb += [(u, 5 + j, False) for j in range(len(POLY_ANGLES))]
         gb += [(p1, 9, False), (u, 10, False), (u, 11, False)]
         if heading_rows:
             gb.append((p1, 12, False))
-        gb += [(stages(N, N + 1), 13, False), (p1, 14, False), (p1, 15, False), (p1, 16, False)]
+        gb.append((stages(N, N + 1), 13, False))
+        gb += [(p1, 14 + i, False) for i in range(n_discs)]
+        gb += [(p1, 14 + n_discs, False), (p1, 15 + n_discs, False)]
+        gb += [(u, 16 + n_discs + v, False) for v in range(sum(piece_sizes))]
         return Layout.of(xb, gb)
 
     @staticmethod
-    def make(N: int, heading_rows: bool) -> tuple[Any, ...]:
+    def make(
+        N: int, heading_rows: bool, n_discs: int = 1, piece_sizes: tuple[int, ...] = ()
+    ) -> tuple[Any, ...]:
         import casadi as ca
 
         X, Y, VX, VY = (ca.SX.sym(n, N + 1) for n in ("X", "Y", "VX", "VY"))
         AX, AY = ca.SX.sym("AX", N), ca.SX.sym("AY", N)
         E = ca.SX.sym("E", N + 1)  # peak cross-track (epigraph variable), one copy per stage
+        theta = [ca.SX.sym(f"theta{j}", N) for j in range(len(piece_sizes))]
         nh = PathForm.n_head
-        P = ca.SX.sym("p", nh + 2 * (N + 1))
-        dt, r, w_ct, w_pk, w_lag, w_u, amax, om, cpsi, s_nom = (P[i] for i in range(nh))
-        qx = P[nh : nh + N + 1]
-        qy = P[nh + N + 1 :]
+        P = ca.SX.sym("p", nh + hazard_param_size(N, n_discs, piece_sizes))
+        dt, w_ct, w_pk, w_lag, w_u, amax, om, cpsi, s_nom = (P[i] for i in range(nh))
         v0x, v0y = VX[:-1], VY[:-1]
+        PX = X[:-1] + dt * v0x + 0.5 * dt * dt * AX  # the position at t_{k+1}, stage-k terms
+        PY = Y[:-1] + dt * v0y + 0.5 * dt * dt * AY
         dyn = ca.vertcat(
             X[1:] - X[:-1] - dt * v0x - 0.5 * dt * dt * AX,
             Y[1:] - Y[:-1] - dt * v0y - 0.5 * dt * dt * AY,
@@ -86,31 +105,30 @@ class PathForm:
         if heading_rows:
             rows.append(VX[1:] - cpsi * ca.sqrt(sp2[1:]))
         lag = s_nom - X[N]
-        sep = (X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r
-        rows += [lag, sep, E[1:] - Y[1:], E[1:] + Y[1:]]
+        discs, pieces = hazard_rows(ca, P, nh, N, n_discs, piece_sizes, X, Y, PX, PY, theta)
+        rows += [lag, *discs, E[1:] - Y[1:], E[1:] + Y[1:], *pieces]
         f = (
             w_ct * ca.sumsqr(Y[1:]) / N
             + w_pk * E[0] * E[0]
             + w_lag * lag * lag
             + w_u * ca.sumsqr(ca.vertcat(AX, AY)) / (amax * amax * N)
         )
-        lay = PathForm.layout(N, heading_rows)
-        w = ca.vertcat(X, Y, VX, VY, AX, AY, E)
+        lay = PathForm.layout(N, heading_rows, n_discs, piece_sizes)
+        w = ca.vertcat(X, Y, VX, VY, AX, AY, E, *theta)
         g = ca.vertcat(*rows)
         return w[lay.px.tolist()], P, f, g[lay.pg.tolist()], lay.equality.tolist()
 
     @staticmethod
-    def structure(s: Setup) -> tuple[bool]:
-        return (s.limits.max_heading_change < 0.5 * math.pi,)
+    def structure(s: Setup) -> tuple[bool, int, tuple[int, ...]]:
+        return (s.limits.max_heading_change < 0.5 * math.pi, *s.structure)
 
     @staticmethod
-    def params(s: Setup, r: float, w: Weights) -> FloatArray:
+    def params(s: Setup, margins: tuple[float, ...], w: Weights) -> FloatArray:
         lim = s.limits
         acc_unit = s.V * s.V / s.L
         om = 0.0 if lim.turn_rate_max is None else lim.turn_rate_max * s.L / s.V
         head = [
             s.dth,
-            r / s.L,
             w.w_cross_track,
             w.w_peak,
             w.w_lag,
@@ -120,20 +138,21 @@ class PathForm:
             math.cos(lim.max_heading_change),
             s.s_nom,
         ]
-        return np.concatenate([head, s.qx, s.qy])
+        return np.concatenate([head, hazard_params(s, margins)])
 
     @staticmethod
     def bounds(s: Setup, fixed_arrival: bool = False) -> tuple[FloatArray, ...]:
         N, lim = s.N, s.limits
         n1 = N + 1
-        lbx = np.full(5 * n1 + 2 * N, -INF)
-        ubx = np.full(5 * n1 + 2 * N, INF)
+        heading_rows, n_discs, sizes = PathForm.structure(s)
+        n_theta = N * len(sizes)
+        lbx = np.full(5 * n1 + 2 * N + n_theta, -INF)
+        ubx = np.full(5 * n1 + 2 * N + n_theta, INF)
         iX, iY, iVX, iVY, iAX, iAY = 0, n1, 2 * n1, 3 * n1, 4 * n1, 4 * n1 + N
         iE = 4 * n1 + 2 * N
         lbx[iE] = 0.0
         v_lo, v_hi = lim.speed_bounds(s.V)
         lo2, hi2 = (v_lo / s.V) ** 2, (v_hi / s.V) ** 2
-        (heading_rows,) = PathForm.structure(s)
         if not heading_rows:  # Ψ >= 90°: vx >= v_min cos Ψ suffices (exact at 90°: vx >= 0)
             lbx[iVX : iVX + n1] = (v_lo / s.V) * math.cos(lim.max_heading_change)
         fixed = {iX: 0.0, iY: 0.0, iVX: 1.0, iVY: 0.0, iY + N: 0.0, iVX + N: 1.0, iVY + N: 0.0}
@@ -155,15 +174,16 @@ class PathForm:
         if heading_rows:
             lo.append(np.zeros(N))
             hi.append(np.full(N, INF))
-        lo += [np.array([lag_lo]), np.zeros(3 * N)]
-        hi += [np.array([lag_hi]), np.full(3 * N, INF)]
-        lay = PathForm.layout(N, heading_rows)
+        n_sep = N * (n_discs + 2 + sum(sizes))
+        lo += [np.array([lag_lo]), np.zeros(n_sep)]
+        hi += [np.array([lag_hi]), np.full(n_sep, INF)]
+        lay = PathForm.layout(N, heading_rows, n_discs, sizes)
         lbg, ubg = np.concatenate(lo), np.concatenate(hi)
         return lay.to_stages(lbx), lay.to_stages(ubx), lbg[lay.pg], ubg[lay.pg]
 
     @staticmethod
-    def guess(s: Setup, traj: Trajectory) -> FloatArray:
-        """The natural vector ``[X, Y, VX, VY, AX, AY, E]`` resampled from ``traj``."""
+    def guess(s: Setup, traj: Flight) -> FloatArray:
+        """The natural vector ``[X, Y, VX, VY, AX, AY, E, θ]`` resampled from ``traj``."""
         t = s.times
         X, Y = s.local(traj.position(t))
         VX, VY = s.vec_local(traj.velocity(t), s.V)
@@ -176,18 +196,21 @@ class PathForm:
         scale = np.where(mag > amax, amax / np.maximum(mag, 1e-300), 1.0)
         AX, AY = AX * scale, AY * scale
         AX[: s.k_start] = AY[: s.k_start] = 0.0
-        return np.concatenate([X, Y, VX, VY, AX, AY, [np.abs(Y).max()]])
+        theta = s.piece_angles(X[1:], Y[1:]).ravel()
+        return np.concatenate([X, Y, VX, VY, AX, AY, [np.abs(Y).max()], theta])
 
     @staticmethod
     def stagewise(s: Setup, nat: FloatArray) -> FloatArray:
-        kind = np.concatenate([nat[:-1], np.full(s.N + 1, nat[-1])])
+        n = 4 * (s.N + 1) + 2 * s.N
+        kind = np.concatenate([nat[:n], np.full(s.N + 1, nat[n]), nat[n + 1 :]])
         return PathForm.layout(s.N, *PathForm.structure(s)).to_stages(kind)
 
     @staticmethod
     def natural(s: Setup, w: FloatArray) -> FloatArray:
         N = s.N
         kind = PathForm.layout(N, *PathForm.structure(s)).to_kinds(w)
-        return kind[: 4 * (N + 1) + 2 * N + 1]
+        n = 4 * (N + 1) + 2 * N
+        return np.concatenate([kind[: n + 1], kind[n + N + 1 :]])
 
     @staticmethod
     def decode(s: Setup, w: FloatArray) -> Trajectory:
@@ -196,7 +219,8 @@ class PathForm:
         x = PathForm.natural(s, w)
         AX, AY = x[4 * n1 : 4 * n1 + N], x[4 * n1 + N : 4 * n1 + 2 * N]
         acc = s.world_vec(AX, AY, s.V * s.V / s.L)
-        return Trajectory.from_controls(s.enc.own.p, s.enc.own.v, s.times, acc, name=s.enc.own.name)
+        own = s.sit.own
+        return Trajectory.from_controls(own.p, own.v, s.times, acc, name=own.name)
 
     @staticmethod
     def peak_turn_rate(s: Setup, w: FloatArray) -> float:

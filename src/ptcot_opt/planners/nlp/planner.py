@@ -1,11 +1,11 @@
 r"""``nlp-heading`` and ``nlp-path``: optimal avoidance trajectories with CasADi (fatrop/IPOPT).
 
 Both replace the thesis's fixed ±45° dog-leg (§4.2.2, eq. 4.5-4.9) by the smallest deviation
-that keeps separation and respects the aircraft's limits. The written maths is in
-``formulations/nlp-heading.md`` and ``formulations/nlp-path.md``; the problem data (grid,
-frame, units, window) is :mod:`.setup`, the two formulations :mod:`.heading` and :mod:`.path`.
-In short, on a uniform time grid :math:`t_k = k\,\Delta t`, :math:`k = 0..N`, in the nominal
-frame and in units of :math:`L` and :math:`L/V`:
+that keeps separation from every hazard and respects the aircraft's limits. The written maths
+is in ``formulations/nlp-heading.md`` and ``formulations/nlp-path.md``; the problem data
+(grid, frame, units, window, hazards) is :mod:`.setup`, the two formulations :mod:`.heading`
+and :mod:`.path`. In short, on a uniform time grid :math:`t_k = k\,\Delta t`, :math:`k =
+0..N`, in the nominal frame and in units of :math:`L` and :math:`L/V`:
 
 .. math::
 
@@ -13,18 +13,22 @@ frame and in units of :math:`L` and :math:`L/V`:
         \;+\; w_{lag}\,\bigl(s_{nom}(T) - x_N\bigr)^2 \;+\; w_u\,\frac1N\sum_k u_k^2
 
 subject to the exact dynamics of the flown trajectory between samples, the performance limits,
-separation at every sample (the non-convex form of the thesis's eq. 3.17 condition)
+separation from every intruder and circle zone at every sample (the non-convex form of the
+thesis's eq. 3.17 condition)
 
-.. math:: (x_k - x^T_k)^2 + (y_k - y^T_k)^2 \;\ge\; (r_U + r_T + m + \delta)^2,
+.. math:: (x_k - x^i_k)^2 + (y_k - y^i_k)^2 \;\ge\; (r_i + \delta_i)^2,
 
-and a return to the nominal path by ``T``.
+from every convex piece of every polygon zone by a separating direction per piece and sample
+(:mod:`.zones`), and a return to the nominal path by ``T``.
 
-This module is the planners: their declared options, their warm starts (:mod:`.starts`),
-the multistart loop (:func:`ptcot_opt.planners.multistart.search`: every start, the sampling
-margin raised until the exact certificate passes, the best certified plan) and the
-:class:`~ptcot_opt.planning.Plan`. Each NLP is built once per (mode, grid, backend, solver
-options, bound pattern) with parameters (:mod:`ptcot_opt.solvers.casadi`) and re-solved with
-new parameters.
+The search (this module) is global over homotopy classes, locally optimal within each: the
+starts are every side combination of the pairwise rule (:mod:`.starts`: one dog-leg per
+hazard in conflict, kept or mirrored), qp-speed's profile (the speed-only class, nlp-path),
+and the nominal path, ordered by a cheap estimate; the one multistart loop
+(:func:`ptcot_opt.planners.multistart.search`) solves each, raises the sampling margins
+until the exact certificate passes, and keeps the best certified plan. Each NLP is built
+once per (mode, grid, hazards' shape, backend, solver options, bound pattern) with
+parameters (:mod:`ptcot_opt.solvers.casadi`) and re-solved with new parameters.
 """
 
 from __future__ import annotations
@@ -41,16 +45,16 @@ from ...certify import verify
 from ...exceptions import FormulationError
 from ...geometry import side_name
 from ...kinematics import Trajectory
-from ...measures import cross_track, measure
+from ...measures import measure
 from ...planning import (
     Deadline,
-    Encounter,
     Limits,
     Manoeuvre,
     NoManoeuvre,
     Option,
     Options,
     Plan,
+    Situation,
     SolveStats,
     Status,
 )
@@ -58,14 +62,14 @@ from ...solvers import casadi as casadi_
 from ..multistart import Round, Search, Start, search
 from .heading import HeadingForm
 from .path import PathForm
+from .search import Starts, grow_margins, initial_margins, passes, plan_starts, summaries
 from .setup import Setup, Weights, setup, speed_refusal
-from .starts import mirror, thesis_dogleg
 
-__all__ = ["SIDES", "NLPHeading", "NLPManoeuvre", "NLPPath"]
+__all__ = ["PROBLEM_OPTIONS", "SIDES", "NLPHeading", "NLPManoeuvre", "NLPPath"]
 
 _SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
 
-#: The ``sides`` option: which warm starts are solved.
+#: The ``sides`` option: which side combinations of the pairwise rule are solved.
 SIDES = ("both", "thesis", "mirror")
 
 
@@ -74,15 +78,21 @@ SIDES = ("both", "thesis", "mirror")
 class NLPManoeuvre(Manoeuvre):
     """What an NLP (or SCP) plan does (SI units; sides: +1 left/CCW, -1 right, 0 none).
 
-    ``thesis_side`` is the side the thesis's rule (sign of the relative angle, §4.2.1) picks and
-    ``thesis_side_better`` whether the returned (best certified) plan is on that side (None when
-    nothing certified). ``peak_turn_rate`` (rad/s) is, for nlp-heading, the discrete rate
-    ``max |ψ_k - ψ_{k-1}| / Δt`` that the formulation bounds, and for nlp-path the exact
-    maximum of ``|v × a| / |v|²``. ``max_cross_track``, ``arrival_delay``,
-    ``path_length_increase`` and the speeds are :func:`ptcot_opt.measures.measure`'s
-    (``max_cross_track``, ``delay``, ``extra_path_length``). ``margin`` is the sampling margin δ
-    (m) of the returned solve; ``sides`` summarises every start that was solved
-    (:meth:`ptcot_opt.planners.multistart.Attempt.summary`, plus its ``side``).
+    ``thesis_side`` is the side the thesis's rule (sign of the relative angle, §4.2.1) picks
+    against the first hazard in conflict, and ``thesis_side_better`` whether the returned
+    (best certified) plan's largest deviation is on that side (None when nothing
+    certified). ``peak_turn_rate`` (rad/s) is, for nlp-heading, the discrete rate ``max
+    |ψ_k - ψ_{k-1}| / Δt`` that the formulation bounds, and for nlp-path the exact maximum
+    of ``|v × a| / |v|²``. ``max_cross_track``, ``arrival_delay``, ``path_length_increase``
+    and the speeds are :func:`ptcot_opt.measures.measure`'s (``max_cross_track``, ``delay``,
+    ``extra_path_length``). ``margin`` is the largest sampling margin δ (m) of the returned
+    solve, ``margins`` one per hazard constraint (intruders and circle zones, then polygon
+    pieces); ``sides`` has one record per start that was solved (its ``warm_start`` label,
+    ``status``, ``objective``, ..., :meth:`ptcot_opt.planners.multistart.Attempt.summary`,
+    plus its ``side`` and its class: the turn side per hazard it started from);
+    ``passes`` says on which side the plan passes each hazard (+1: the hazard on its
+    right, i.e. the own aircraft passes to the hazard's left, seen along the relative
+    motion) and with what clearance (m).
     """
 
     kind: str = "nlp"
@@ -96,12 +106,14 @@ class NLPManoeuvre(Manoeuvre):
     min_speed: float = math.nan
     max_speed: float = math.nan
     margin: float = math.nan
+    margins: tuple[float, ...] = ()
     n_steps: int = 0
     dt: float = math.nan
     t_start: float = math.nan
     t_end: float = math.nan
     warm_start: str = ""
     sides: tuple[Mapping[str, Any], ...] = field(default=())
+    passes: tuple[Mapping[str, Any], ...] = field(default=())
 
 
 # --------------------------------------------------------------------------- options
@@ -146,7 +158,7 @@ def _check_heading(o: Mapping[str, Any]) -> None:
         )
 
 
-#: The problem's options, shared by nlp-heading, nlp-path and scp-path.
+#: The problem's options and the search's, shared by nlp-heading, nlp-path and scp-path.
 PROBLEM_OPTIONS: dict[str, Option] = {
     "n_steps": Option(150, "int", lo=8, hi=5000, doc="steps of the uniform time grid"),
     "w_cross_track": Option(1.0, "float", lo=0.0, doc="weight of the mean squared cross-track"),
@@ -154,7 +166,14 @@ PROBLEM_OPTIONS: dict[str, Option] = {
     "w_lag": Option(0.05, "float", lo=0.0, doc="weight of the squared along-track lag at T"),
     "w_effort": Option(0.01, "float", lo=0.0, doc="weight of the mean squared effort"),
     "fixed_arrival": Option(False, "bool", doc="back on the nominal schedule at T (nlp-path)"),
-    "sides": Option("both", "choice", choices=SIDES, doc="warm starts: thesis side, mirror"),
+    "sides": Option(
+        "both", "choice", choices=SIDES, doc="side combinations: all, the rule's, mirrored"
+    ),
+    "max_classes": Option(
+        8, "int", lo=1, hi=4096, doc="side combinations solved (lowest estimates first)"
+    ),
+    "nominal_start": Option(False, "bool", doc="also start from the nominal path"),
+    "speed_start": Option(False, "bool", doc="also start from qp-speed's profile (not heading)"),
     "warm_start": Option(True, "bool", doc="False: start from the nominal path only"),
     "sample_margin": Option(
         None, "float", lo=0.0, optional=True, doc="sampling margin δ (m); None: the chord bound"
@@ -162,15 +181,17 @@ PROBLEM_OPTIONS: dict[str, Option] = {
     "max_rounds": Option(5, "int", lo=1, hi=50, doc="certification rounds per start"),
 }
 
-_SOLVER_OPTIONS: dict[str, Option] = {
-    "max_iter": Option(500, "int", lo=1, hi=100_000, doc="solver iterations per solve"),
-    "tol": Option(1e-7, "float", lo=0.0, lo_open=True, doc="solver tolerance"),
-    "backend": Option(
-        None, "choice", choices=casadi_.BACKENDS, optional=True, doc="fatrop or ipopt"
-    ),
-    "ipopt": Option(None, "mapping", optional=True, doc="extra IPOPT options"),
-    "fatrop": Option(None, "mapping", optional=True, doc="extra fatrop options"),
-}
+
+def _solver_options_spec(tol: float) -> dict[str, Option]:
+    return {
+        "max_iter": Option(500, "int", lo=1, hi=100_000, doc="solver iterations per solve"),
+        "tol": Option(tol, "float", lo=0.0, lo_open=True, doc="solver tolerance"),
+        "backend": Option(
+            None, "choice", choices=casadi_.BACKENDS, optional=True, doc="fatrop or ipopt"
+        ),
+        "ipopt": Option(None, "mapping", optional=True, doc="extra IPOPT options"),
+        "fatrop": Option(None, "mapping", optional=True, doc="extra fatrop options"),
+    }
 
 
 def solver_options(o: Mapping[str, Any], backend: str) -> dict[str, Any]:
@@ -202,15 +223,16 @@ class _NLPBase:
     name = ""
     form: Any = None
     options: Options = Options()
+    multi_hazard = True
 
-    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+    def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
         raise NotImplementedError
 
-    def plan(self, encounter: Encounter, limits: Limits, **o: Any) -> Plan:
-        """Solve the formulation from every warm start and return the best certified plan.
+    def plan(self, encounter: Situation, limits: Limits, **o: Any) -> Plan:
+        """Solve the formulation from every start and return the best certified plan.
 
         ``o`` are the options as :func:`~ptcot_opt.planning.avoid` parsed them. The whole call
-        (warm start, every start and certification round) shares one ``time_limit`` budget;
+        (the starts, every solve and certification round) shares one ``time_limit`` budget;
         each solve gets what is left of it.
         """
         t_begin = time.perf_counter()
@@ -264,24 +286,12 @@ class _NLPBase:
             msg = f"{deadline.message()} while building the NLP"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline, backend)
 
-        t_ws = time.perf_counter()
-        dogleg, thesis_side, source = thesis_dogleg(
-            encounter, limits, time_limit=deadline.remaining()
-        )
-        warm_time = time.perf_counter() - t_ws
-        starts: list[Start] = []
-        if not o["warm_start"]:
-            starts.append(Start("cold", encounter.nominal(), source="nominal"))
-            source = "nominal (cold)"
-        else:
-            if o["sides"] in ("both", "thesis"):
-                starts.append(Start("thesis", dogleg, source=source))
-            if o["sides"] in ("both", "mirror"):
-                starts.append(Start("mirror", mirror(dogleg, encounter), source=source))
-
+        st = plan_starts(encounter, limits, s, o, deadline, speed_class=self.form.mode == "path")
         guarded: list[bool] = []
 
-        def solve(start: Start, margin: float, prev: Round | None, dl: Deadline) -> Round:
+        def solve(
+            start: Start, margins: tuple[float, ...], prev: Round | None, dl: Deadline
+        ) -> Round:
             if prev is None:
                 x0 = self.form.stagewise(s, self.form.guess(s, start.guess))
             else:
@@ -289,7 +299,7 @@ class _NLPBase:
             res = casadi_.solve(
                 get_built(),
                 x0=x0,
-                p=self.form.params(s, s.r_base + margin, w),
+                p=self.form.params(s, margins, w),
                 lbx=lbx,
                 ubx=ubx,
                 lbg=lbg,
@@ -302,7 +312,7 @@ class _NLPBase:
                 status=res.status,
                 raw_status=res.raw_status,
                 trajectory=traj,
-                certificate=verify(traj, s.enc, s.limits),
+                certificate=verify(traj, s.sit, s.limits),
                 objective=res.objective * s.kappa,
                 iterations=res.iterations,
                 solve_time=res.solve_time,
@@ -310,18 +320,13 @@ class _NLPBase:
                 state=res.x,
             )
 
-        def grow(margin: float, r: Round) -> float:
-            # separation lost between samples: inflate the sampled constraint and re-solve
-            return margin + 2.0 * max(0.0, -r.certificate.min_clearance) + 1e-4 * s.L
-
         found = search(
-            starts,
+            st.starts,
             solve,
             deadline,
-            margin=s.chord_margin if o["sample_margin"] is None else float(o["sample_margin"]),
-            grow=grow,
+            margin=initial_margins(s, o["sample_margin"]),
+            grow=lambda m, r: grow_margins(s, m, r),
             max_rounds=int(o["max_rounds"]),
-            prune=False,
         )
         if not found.attempts:
             msg = f"{deadline.message()} before the first solve"
@@ -330,72 +335,70 @@ class _NLPBase:
             encounter,
             s,
             found,
-            o,
+            st,
             backend,
             deadline,
-            thesis_side=thesis_side,
-            source=source,
             t_begin=t_begin,
             stats_extra={
-                "warm_start_time": warm_time,
+                "warm_start_time": st.time,
                 "cached_build": cached,
                 "n_x": built.n_x,
                 "n_g": built.n_g,
                 "length_unit": s.L,
                 "time_limit": o["time_limit"],
                 "guarded": all(guarded),
+                "classes_skipped": st.skipped,
             },
             build_time=sum(builds),
         )
 
     def _plan(
         self,
-        encounter: Encounter,
+        encounter: Situation,
         s: Setup,
         found: Search,
-        o: Mapping[str, Any],
+        st: Starts,
         backend: str,
         deadline: Deadline,
         *,
-        thesis_side: int,
-        source: str,
         t_begin: float,
         stats_extra: dict[str, Any],
         build_time: float,
     ) -> Plan:
         best = found.best or found.closest
-        assert best is not None  # at least one attempt (checked by the caller)
+        if best is None:  # pragma: no cover - the caller checks that a start was solved
+            raise RuntimeError("no attempt")
         certified = best.certified
         ms = measure(best.last.trajectory, encounter)
         side = ms.side
-        sides = []
-        for a in found.attempts:
-            a_side = side if a is best else cross_track(a.last.trajectory, encounter)[1]
-            sides.append({**a.summary(), "side": a_side})
+        sides = summaries(found, encounter, st, best, side)
         peak = self.form.peak_turn_rate(s, best.last.state)
         if not math.isfinite(peak) or self.form.mode == "path":
             peak = ms.turn_rate
         ct = np.abs(s.local(best.last.trajectory.position(s.times))[1]) * s.L
         off = np.flatnonzero(ct > 1.0)
         n_steps = s.N
+        margins = best.margin if isinstance(best.margin, tuple) else (best.margin,)
         man = NLPManoeuvre(
             kind=self.name,
             side=side,
-            thesis_side=thesis_side,
-            thesis_side_better=(side in (0, thesis_side)) if certified else None,
+            thesis_side=st.thesis_side,
+            thesis_side_better=(side in (0, st.thesis_side)) if certified else None,
             max_cross_track=ms.max_cross_track,
             arrival_delay=ms.delay,
             path_length_increase=ms.extra_path_length,
             peak_turn_rate=peak,
             min_speed=ms.speed_min,
             max_speed=ms.speed_max,
-            margin=best.margin,
+            margin=max(margins, default=0.0),
+            margins=margins,
             n_steps=n_steps,
             dt=s.dt,
             t_start=float(s.times[max(off[0] - 1, 0)]) if off.size else math.nan,
             t_end=float(s.times[min(off[-1] + 1, n_steps)]) if off.size else math.nan,
-            warm_start=source,
+            warm_start=st.source,
             sides=tuple(sides),
+            passes=passes(s, best.last.trajectory, best.last.certificate),
         )
         solver = _SOLVER_NAME[backend]
         timed_out = found.timed_out
@@ -406,6 +409,7 @@ class _NLPBase:
             message = f"{raw}: certified, side {side_name(side)}" if side else f"{raw}: certified"
             if status is Status.LOCALLY_OPTIMAL:
                 message += " (a local optimum of the sampled NLP)"
+            message += f"; best of {len(found.attempts)} start(s)"
             if timed_out:
                 message += f"; {deadline.message()}: not every start was solved"
         elif timed_out:
@@ -413,10 +417,11 @@ class _NLPBase:
             message = f"{deadline.message()}: no certified plan yet ({solver}: {raw})"
         elif best.last.claims:
             status = Status.UNCERTIFIED
+            worst = cert.binding
+            where = f" from {worst.name}" if worst is not None and encounter.n_hazards > 1 else ""
             message = (
-                f"{raw}, but the exact check found separation lost after "
-                f"{best.rounds} round(s) (min {cert.min_separation:.1f} m < "
-                f"{cert.required_separation:.1f} m)"
+                f"{raw}, but the exact check found separation lost{where} after "
+                f"{best.rounds} round(s) (clearance {cert.min_clearance:.1f} m)"
             )
         elif best.status is Status.NOT_FOUND:
             status = Status.NOT_FOUND
@@ -450,7 +455,7 @@ class _NLPBase:
 
     def _give_up(
         self,
-        enc: Encounter,
+        enc: Situation,
         limits: Limits,
         status: Status,
         message: str,
@@ -509,9 +514,9 @@ class NLPHeading(_NLPBase):
 
     name = "nlp-heading"
     form = HeadingForm
-    options = Options(check=_check_heading, **PROBLEM_OPTIONS, **_SOLVER_OPTIONS)
+    options = Options(check=_check_heading, **PROBLEM_OPTIONS, **_solver_options_spec(1e-7))
 
-    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+    def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
         return enc.own.speed
 
 
@@ -542,7 +547,9 @@ class NLPPath(_NLPBase):
 
     name = "nlp-path"
     form = PathForm
-    options = Options(check=_check_backend_settings, **PROBLEM_OPTIONS, **_SOLVER_OPTIONS)
+    options = Options(
+        check=_check_backend_settings, **PROBLEM_OPTIONS, **_solver_options_spec(1e-7)
+    )
 
-    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+    def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
         return limits.speed_bounds(enc.own.speed)[1]

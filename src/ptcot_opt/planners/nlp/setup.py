@@ -12,18 +12,27 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ...geometry import nominal_frame
-from ...planning import Encounter, Limits
+from ...planning import Limits, Situation
+from .zones import convex_pieces, separation
 
 __all__ = [
     "WINDOW_PAD",
+    "Disc",
+    "Flight",
     "Layout",
+    "Piece",
     "Setup",
     "Weights",
+    "estimate",
+    "hazard_param_size",
+    "hazard_params",
+    "hazard_rows",
     "length_unit",
     "planning_window",
     "setup",
@@ -32,6 +41,14 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+
+class Flight(Protocol):
+    """What a warm start needs of a trajectory: positions and velocities at times."""
+
+    def position(self, t: Any) -> FloatArray: ...
+
+    def velocity(self, t: Any) -> FloatArray: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,18 +63,57 @@ class Weights:
 
 
 @dataclass(frozen=True, slots=True)
-class Setup:
-    """One encounter on one grid, in the nondimensional nominal frame.
+class Disc:
+    """A round hazard on the grid: an intruder (its samples) or a circle zone (its centre).
 
-    ``L`` is the length unit of the decision variables: ``max(rU + rT + margin, c)`` with ``c``
-    the largest relative displacement over one step (the chord of the sampling margin). The
-    objective's lengths are in units of ``R = rU + rT``; the NLP minimises ``J / kappa`` with
-    ``kappa = (L / R)²`` (same minimiser), and the objective is reported as ``J``. On the
-    thesis suite ``L = R`` (``kappa = 1``); with 1 m radii and a 2 s step, ``L`` is the 600 m
-    chord instead of 2 m (coordinates stay O(N), not O(10⁴)).
+    ``qx, qy`` are its centre at the samples (units of L); ``r_base`` (m) is the separation it
+    needs: ``r_own + r_i + Limits.margin`` (an intruder) or ``radius + zone margin + r_own +
+    Limits.margin`` (a zone); ``chord_margin`` (m) is its sampling margin δ.
     """
 
-    enc: Encounter
+    index: int  # in Situation.hazards (intruders, then zones)
+    name: str
+    kind: str  # "intruder" | "zone"
+    qx: FloatArray
+    qy: FloatArray
+    r_base: float
+    chord_margin: float
+
+
+@dataclass(frozen=True, slots=True)
+class Piece:
+    """A convex piece of a polygon zone (:func:`~.zones.convex_pieces`), vertices in units of L
+    (nominal frame); ``r_base = r_own + zone margin + Limits.margin`` (m)."""
+
+    index: int
+    name: str
+    vx: FloatArray
+    vy: FloatArray
+    r_base: float
+    chord_margin: float
+
+    @property
+    def vertices(self) -> FloatArray:
+        return np.stack([self.vx, self.vy], axis=1)
+
+
+@dataclass(frozen=True, slots=True)
+class Setup:
+    """One situation on one grid, in the nondimensional nominal frame.
+
+    ``L`` is the length unit of the decision variables: ``max(R + margin, c)`` with ``c`` the
+    largest displacement relative to a hazard over one step (the chord of the sampling
+    margin). The objective's lengths are in units of ``R``: ``rU + rT`` of the first intruder
+    (``2 rU`` without intruders). The NLP minimises ``J / kappa`` with ``kappa = (L / R)²``
+    (same minimiser), and the objective is reported as ``J``. On the thesis suite ``L = R``
+    (``kappa = 1``); with 1 m radii and a 2 s step, ``L`` is the 600 m chord instead of 2 m
+    (coordinates stay O(N), not O(10⁴)).
+
+    ``hazards`` are the separation constraints: every intruder and every circle zone is a
+    :class:`Disc`, every convex piece of a polygon zone a :class:`Piece` (discs first).
+    """
+
+    sit: Situation
     limits: Limits
     N: int
     T: float
@@ -67,13 +123,46 @@ class Setup:
     origin: FloatArray
     e1: FloatArray
     e2: FloatArray
-    qx: FloatArray  # intruder samples, units of L
-    qy: FloatArray
+    discs: tuple[Disc, ...]
+    pieces: tuple[Piece, ...]
     k_start: int  # first step that may manoeuvre
     s_nom: float  # nominal along-track progress at T, units of L
-    r_base: float  # rU + rT + limits.margin (m)
-    chord_margin: float  # sampling margin that covers straight relative chords (m)
-    kappa: float = 1.0  # (L / (rU + rT))²: the objective in units of rU + rT is kappa * J_nlp
+    R: float  # the objective's length unit (m)
+    kappa: float = 1.0  # (L / R)²: the objective in units of R is kappa * J_nlp
+
+    @property
+    def enc(self) -> Situation:
+        return self.sit
+
+    @property
+    def hazards(self) -> tuple[Disc | Piece, ...]:
+        return (*self.discs, *self.pieces)
+
+    @property
+    def structure(self) -> tuple[int, tuple[int, ...]]:
+        """What the NLP's shape depends on: the number of discs, the pieces' vertex counts."""
+        return len(self.discs), tuple(p.vx.size for p in self.pieces)
+
+    @property
+    def chord_margins(self) -> tuple[float, ...]:
+        return tuple(h.chord_margin for h in self.hazards)
+
+    # the one-intruder view (scp, tests)
+    @property
+    def qx(self) -> FloatArray:
+        return self.discs[0].qx
+
+    @property
+    def qy(self) -> FloatArray:
+        return self.discs[0].qy
+
+    @property
+    def r_base(self) -> float:
+        return self.discs[0].r_base
+
+    @property
+    def chord_margin(self) -> float:
+        return self.discs[0].chord_margin
 
     @property
     def dth(self) -> float:
@@ -93,6 +182,16 @@ class Setup:
     def world_vec(self, vx: FloatArray, vy: FloatArray, unit: float) -> FloatArray:
         return unit * (np.outer(vx, self.e1) + np.outer(vy, self.e2))
 
+    def piece_angles(self, X: FloatArray, Y: FloatArray) -> FloatArray:
+        """The separating directions' angles (rad, nominal frame) of the points ``(X, Y)``
+        (units of L) from each piece: shape ``(pieces, points)``."""
+        pts = np.stack([X, Y], axis=1)
+        out = np.empty((len(self.pieces), X.size))
+        for j, pc in enumerate(self.pieces):
+            _, d = separation(pc.vertices, pts)
+            out[j] = np.arctan2(d[:, 1], d[:, 0])
+        return out
+
 
 def length_unit(r_base: float, chord: float) -> float:
     """The NLP's length unit (m): the separation radius ``r_base``, or the step's relative
@@ -110,44 +209,77 @@ def length_unit(r_base: float, chord: float) -> float:
 WINDOW_PAD = 300.0
 
 
-def planning_window(enc: Encounter) -> float:
+def planning_window(sit: Situation) -> float:
     """The time (s) by which the plan is back on the nominal path: the horizon, capped at
-    ``t_out + max(t_out, WINDOW_PAD)`` (``t_out`` the end of the nominal plan's last conflict).
+    ``t_out + max(t_out, WINDOW_PAD)`` (``t_out`` the end of the nominal plan's last conflict
+    with any hazard).
 
     A horizon of 300 s or less is never capped (the thesis and random suites). A long horizon
     (1e6 s) would otherwise put a 6667 s step on the 150-step grid, and a sampling margin of
     1000 km. After the window the own aircraft flies its nominal velocity; the certificate
     still covers the whole horizon.
     """
-    T = enc.horizon
-    intervals = enc.conflict().intervals
-    if not intervals:
+    T = sit.horizon
+    ends = [float(iv[1]) for c in sit.conflicts() for iv in c.intervals]
+    if not ends:
         return T
-    t_out = float(intervals[-1][1])
+    t_out = max(ends)
     return min(T, t_out + max(t_out, WINDOW_PAD))
 
 
-def setup(enc: Encounter, limits: Limits, N: int, own_speed_max: float) -> Setup:
-    """The problem data of ``enc`` on an ``N``-step grid; ``own_speed_max`` (m/s) bounds the
-    own aircraft's speed in the chord of the sampling margin."""
-    T = planning_window(enc)
+def _chord_margin(r: float, chord: float) -> float:
+    """δ with ``sqrt((r + δ)² - c²/4) = r``: a straight relative chord of length ``c`` whose
+    ends are ``r + δ`` from a point stays ``r`` from it (and so from any set)."""
+    return math.sqrt(r * r + 0.25 * chord * chord) - r
+
+
+def setup(sit: Situation, limits: Limits, N: int, own_speed_max: float) -> Setup:
+    """The problem data of ``sit`` on an ``N``-step grid; ``own_speed_max`` (m/s) bounds the
+    own aircraft's speed in the chords of the sampling margins."""
+    T = planning_window(sit)
     dt = T / N
-    V = enc.own.speed
-    R = enc.required_separation
-    origin, e1, e2 = nominal_frame(enc.own.p, enc.own.v)
+    V = sit.own.speed
+    origin, e1, e2 = nominal_frame(sit.own.p, sit.own.v)
     t = np.linspace(0.0, T, N + 1)
-    intr = enc.intruder_trajectory()
-    r_base = R + limits.margin
-    v_intr = float(np.hypot(*intr.velocity(t).T).max())
-    chord = (own_speed_max + v_intr) * dt
-    chord_margin = math.sqrt(r_base * r_base + 0.25 * chord * chord) - r_base
-    L = length_unit(r_base, chord)
+    r_own = sit.own.radius
+    m = limits.margin
+    R = sit.separation_to(0) if sit.intruders else 2.0 * r_own
+    names = sit.hazard_names
+    # (index, name, kind, centre samples (m), r_base, chord)
+    raw: list[tuple[int, str, str, FloatArray, float, float]] = []
+    for i in range(len(sit.intruders)):
+        tr = sit.intruder_trajectory(i)
+        v_i = float(np.hypot(*tr.velocity(t).T).max())
+        raw.append(
+            (i, names[i], "intruder", tr.position(t), sit.separation_to(i) + m,
+             (own_speed_max + v_i) * dt)
+        )  # fmt: skip
+    n_int = len(sit.intruders)
+    polys: list[tuple[int, str, FloatArray, float]] = []
+    for j, z in enumerate(sit.zones):
+        h = n_int + j
+        if z.kind == "circle":
+            c = np.broadcast_to(np.asarray(z.centre, dtype=float), (N + 1, 2))
+            rb = float(z.radius) + z.margin + r_own + m  # type: ignore[arg-type]
+            raw.append((h, names[h], "zone", c, rb, own_speed_max * dt))
+        else:
+            for pc in convex_pieces(z.vertex_array):
+                polys.append((h, names[h], pc, r_own + z.margin + m))
+    chords = [c for *_, c in raw] + [own_speed_max * dt] * len(polys)
+    L = length_unit(R + m, max(chords, default=0.0))
     kappa = 1.0 if L == R else (L / R) ** 2
-    q = (intr.position(t) - origin) / L
+    discs = []
+    for h, name, kind, q, rb, chord in raw:
+        ql = (q - origin) / L
+        discs.append(Disc(h, name, kind, ql @ e1, ql @ e2, rb, _chord_margin(rb, chord)))
+    pieces = []
+    for h, name, pc, rb in polys:
+        vl = (pc - origin) / L
+        pieces.append(Piece(h, name, vl @ e1, vl @ e2, rb, _chord_margin(rb, own_speed_max * dt)))
     k_start = math.ceil(limits.reaction_time / dt - 1e-9)
-    s_nom = float((enc.nominal().position(T) - origin) @ e1) / L
+    s_nom = float((sit.nominal().position(T) - origin) @ e1) / L
     return Setup(
-        enc=enc,
+        sit=sit,
         limits=limits,
         N=N,
         T=T,
@@ -157,17 +289,16 @@ def setup(enc: Encounter, limits: Limits, N: int, own_speed_max: float) -> Setup
         origin=origin,
         e1=e1,
         e2=e2,
-        qx=q @ e1,
-        qy=q @ e2,
+        discs=tuple(discs),
+        pieces=tuple(pieces),
         k_start=min(k_start, N),
         s_nom=s_nom,
-        r_base=r_base,
-        chord_margin=chord_margin,
+        R=R,
         kappa=kappa,
     )
 
 
-def speed_refusal(enc: Encounter, limits: Limits) -> str | None:
+def speed_refusal(enc: Situation, limits: Limits) -> str | None:
     """The proof that no plan within the speed limits exists, or None.
 
     Every plan starts at the own aircraft's current velocity, and bounded acceleration keeps
@@ -230,3 +361,82 @@ class Layout:
 def stages(lo: int, hi: int) -> NDArray[np.intp]:
     """The stage indices ``lo, ..., hi - 1`` (a block's stage tags)."""
     return np.arange(lo, hi, dtype=np.intp)
+
+
+# --------------------------------------------------------------------------- hazard rows
+def hazard_param_size(N: int, n_discs: int, piece_sizes: tuple[int, ...]) -> int:
+    """Parameters of the hazards: per disc its centre samples and radius, per piece its
+    vertices and radius."""
+    return n_discs * (2 * (N + 1) + 1) + sum(2 * nv + 1 for nv in piece_sizes)
+
+
+def hazard_params(s: Setup, margins: tuple[float, ...]) -> FloatArray:
+    """The hazards' parameter values with the sampling margins ``margins`` (m, one per
+    hazard of :attr:`Setup.hazards`): radii ``r_base + margin``, in units of L."""
+    out: list[FloatArray] = []
+    hz = s.hazards
+    for h, m in zip(hz, margins, strict=True):
+        r = np.array([(h.r_base + m) / s.L])
+        if isinstance(h, Disc):
+            out += [h.qx, h.qy, r]
+        else:
+            out += [h.vx, h.vy, r]
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def hazard_rows(
+    ca: Any,
+    P: Any,
+    offset: int,
+    N: int,
+    n_discs: int,
+    piece_sizes: tuple[int, ...],
+    X: Any,
+    Y: Any,
+    PX: Any,
+    PY: Any,
+    theta: list[Any],
+) -> tuple[list[Any], list[Any]]:
+    """The separation rows ``(disc rows, piece rows)`` (CasADi SX), each row >= 0.
+
+    Discs: ``(X_k - qx_k)² + (Y_k - qy_k)² - r²`` at the states ``k = 1..N`` (one block of N
+    per disc). Pieces: ``cos θ_k (PX_k - vx_j) + sin θ_k (PY_k - vy_j) - ρ`` per vertex ``j``
+    (one block of N per vertex), where ``(PX_k, PY_k)`` is the position at ``t_{k+1}`` written
+    in the stage-``k`` variables, so that each row involves one stage only.
+    """
+    i = offset
+    discs = []
+    for _ in range(n_discs):
+        qx, qy, r = P[i : i + N + 1], P[i + N + 1 : i + 2 * (N + 1)], P[i + 2 * (N + 1)]
+        i += 2 * (N + 1) + 1
+        discs.append((X[1:] - qx[1:]) ** 2 + (Y[1:] - qy[1:]) ** 2 - r * r)
+    pieces = []
+    for j, nv in enumerate(piece_sizes):
+        vx, vy, rho = P[i : i + nv], P[i + nv : i + 2 * nv], P[i + 2 * nv]
+        i += 2 * nv + 1
+        c, sn = ca.cos(theta[j]), ca.sin(theta[j])
+        for v in range(nv):
+            pieces.append(c * (PX - vx[v]) + sn * (PY - vy[v]) - rho)
+    return discs, pieces
+
+
+def estimate(s: Setup, flight: Flight, w: Weights) -> float:
+    """A cheap estimate of what a start is worth (for ordering starts, not a bound): the
+    objective's cross-track, peak and lag terms at the start's samples (units of R), plus 10
+    times the largest sampled loss of separation (units of R)."""
+    t = s.times
+    X, Y = s.local(flight.position(t))
+    scale = s.L / s.R
+    y = Y[1:] * scale
+    lag = (s.s_nom - X[-1]) * scale
+    J = w.w_cross_track * float(np.mean(y * y)) + w.w_peak * float(np.max(y * y))
+    J += w.w_lag * lag * lag
+    loss = 0.0
+    for d in s.discs:
+        gap = d.r_base / s.L - np.hypot(X[1:] - d.qx[1:], Y[1:] - d.qy[1:])
+        loss = max(loss, float(gap.max()))
+    pts = np.stack([X[1:], Y[1:]], axis=1)
+    for pc in s.pieces:
+        gap = pc.r_base / s.L - separation(pc.vertices, pts)[0]
+        loss = max(loss, float(gap.max()))
+    return J + 10.0 * max(0.0, loss) * scale

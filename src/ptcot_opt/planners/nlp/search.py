@@ -1,0 +1,154 @@
+"""The search over homotopy classes shared by nlp-heading, nlp-path and scp-path: the starts
+and their order, the sampling margins per hazard, the records of every start, and on which
+side a plan passes each hazard.
+
+Starts (:func:`plan_starts`): every side combination of the pairwise rule
+(:func:`~.starts.side_combinations`, one dog-leg per hazard in nominal conflict, each kept or
+mirrored), ordered by :func:`~.setup.estimate` and capped at ``max_classes``; then qp-speed's
+profile (the speed-only class, called through the registry) and the nominal path. The
+multistart loop (:func:`ptcot_opt.planners.multistart.search`) solves them in that order.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...certify import Certificate
+from ...exceptions import PtcotError
+from ...kinematics import Trajectory
+from ...measures import cross_track
+from ...planning import Deadline, Limits, Situation, available_methods, avoid
+from ..multistart import Round, Search, Start
+from .setup import Setup, Weights, estimate
+from .starts import rule_deviations, side_combinations
+from .zones import convex_pieces, separation
+
+__all__ = [
+    "Starts",
+    "grow_margins",
+    "initial_margins",
+    "passes",
+    "plan_starts",
+    "summaries",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class Starts:
+    """The starts of one search and what they stand for."""
+
+    starts: list[Start]
+    classes: dict[str, tuple[tuple[str, int], ...]]  # label -> turn side per hazard
+    thesis_side: int  # the rule's side against the first hazard in conflict (0: none)
+    source: str  # where the dog-legs came from
+    skipped: int  # side combinations beyond max_classes
+    time: float  # s spent making them (the dog-legs and qp-speed's plan)
+
+
+def plan_starts(
+    sit: Situation,
+    limits: Limits,
+    s: Setup,
+    o: Mapping[str, Any],
+    deadline: Deadline,
+    *,
+    speed_class: bool,
+) -> Starts:
+    """The starts of the search over homotopy classes (see the module docstring), in the
+    order they are solved: the side combinations by increasing :func:`~.setup.estimate`
+    (at most ``max_classes``), then qp-speed's profile (``speed_class`` and
+    ``speed_start``) and the nominal path (``nominal_start``). ``warm_start=False`` is the
+    nominal path alone ("cold")."""
+    t0 = time.perf_counter()
+    if not o["warm_start"]:
+        start = Start("cold", sit.nominal(), source="nominal")
+        return Starts([start], {}, 0, "nominal (cold)", 0, 0.0)
+    w = Weights(o["w_cross_track"], o["w_peak"], o["w_lag"], o["w_effort"])
+    devs = rule_deviations(sit, limits, deadline)
+    combos = side_combinations(sit, devs, o["sides"])
+    ranked = sorted(
+        ((estimate(s, flight, w), i) for i, (_, flight, _) in enumerate(combos)),
+    )
+    keep = [i for _, i in ranked[: int(o["max_classes"])]]
+    sources = sorted({d.source for d in devs})
+    source = "+".join(sources) if sources else "nominal"
+    starts = [Start(combos[i][0], combos[i][1], source=source) for i in keep]
+    classes = {combos[i][0]: combos[i][2] for i in keep}
+    want_qp = speed_class and o["speed_start"] and "qp-speed" in available_methods()
+    if want_qp and not deadline.expired():
+        try:
+            qp = avoid(sit, "qp-speed", limits=limits, time_limit=max(deadline.remaining(), 1e-3))
+        except PtcotError:
+            qp = None
+        if qp is not None and qp.status.solved:
+            starts.append(Start("qp-speed", qp.trajectory, source="qp-speed"))
+    if o["nominal_start"]:
+        starts.append(Start("nominal", sit.nominal(), source="nominal"))
+    thesis_side = devs[0].side if devs else 0
+    return Starts(
+        starts, classes, thesis_side, source, len(combos) - len(keep), time.perf_counter() - t0
+    )
+
+
+def passes(s: Setup, traj: Trajectory, cert: Certificate) -> tuple[dict[str, Any], ...]:
+    """On which side ``traj`` passes each hazard, at its closest approach (the certificate's
+    ``t_min``): the sign of ``v_rel × (p_own - p_hazard)`` (+1: counter-clockwise about the
+    hazard in the relative motion), with the hazard's clearance (m)."""
+    sit = s.sit
+    n_int = len(sit.intruders)
+    out = []
+    for rec in cert.hazards:
+        t = rec.t_min if math.isfinite(rec.t_min) else 0.0
+        p, v = traj.position(t), traj.velocity(t)
+        if rec.index < n_int:
+            tr = sit.intruder_trajectory(rec.index)
+            d, v = p - tr.position(t), v - tr.velocity(t)
+        else:
+            z = sit.zones[rec.index - n_int]
+            if z.kind == "circle":
+                d = p - np.asarray(z.centre, dtype=float)
+            else:  # the direction from the nearest convex piece
+                seps = [separation(pc, p[None, :]) for pc in convex_pieces(z.vertex_array)]
+                d = min(seps, key=lambda sd: float(sd[0][0]))[1][0]
+        cross = float(v[0] * d[1] - v[1] * d[0])
+        out.append(
+            {"hazard": rec.name, "side": int(np.sign(cross)), "clearance": rec.min_clearance}
+        )
+    return tuple(out)
+
+
+def initial_margins(s: Setup, sample_margin: float | None) -> tuple[float, ...]:
+    """The sampling margin of each hazard constraint (m): its chord bound, or
+    ``sample_margin`` for all."""
+    if sample_margin is None:
+        return s.chord_margins
+    return tuple(float(sample_margin) for _ in s.hazards)
+
+
+def grow_margins(s: Setup, margins: tuple[float, ...], r: Round) -> tuple[float, ...]:
+    """Separation lost between samples: each hazard whose exact clearance is negative gets
+    its margin raised by twice the loss (plus 1e-4 L); the others keep theirs."""
+    lost = {h.index: -h.min_clearance for h in r.certificate.hazards if h.min_clearance < 0.0}
+    return tuple(
+        m + 2.0 * lost[h.index] + 1e-4 * s.L if h.index in lost else m
+        for h, m in zip(s.hazards, margins, strict=True)
+    )
+
+
+def summaries(
+    found: Search, sit: Situation, st: Starts, best: Any, side: int
+) -> list[dict[str, Any]]:
+    """One record per solved start: :meth:`Attempt.summary`, its ``side`` (of its largest
+    deviation) and its ``class`` (the turn side per hazard it started from)."""
+    out = []
+    for a in found.attempts:
+        a_side = side if a is best else cross_track(a.last.trajectory, sit)[1]
+        cls = [{"hazard": n, "side": sd} for n, sd in st.classes.get(a.start.label, ())]
+        out.append({**a.summary(), "side": a_side, "class": cls})
+    return out
