@@ -95,7 +95,11 @@ def test_thesis_cases_certified(method: str, case: int) -> None:
     assert sampled <= cert.min_separation + 5.0
     man = plan.manoeuvre
     assert isinstance(man, NLPManoeuvre) and man.kind == method
-    assert len(man.sides) == 2 and {s["warm_start"] for s in man.sides} == {"thesis", "mirror"}
+    # the search's records: one per start (the rule's side, its mirror, and the speed-only and
+    # nominal starts), each with its label, status and objective
+    labels = [s["warm_start"] for s in man.sides]
+    assert {"thesis", "mirror"} <= set(labels) and len(set(labels)) == len(labels)
+    assert all({"status", "objective", "class"} <= set(s) for s in man.sides)
     assert man.warm_start == "thesis-position"
     # back on the nominal path with the nominal heading at the horizon
     T = enc.horizon
@@ -357,8 +361,9 @@ def test_solver_exception_is_a_status() -> None:
     assert plan.status is Status.SOLVER_ERROR and not plan.safe
     assert plan.stats.raw_status.startswith("exception:")
     assert "acceptable_tol" in plan.message
-    # the solver that raised was dropped and rebuilt: the other side failed the same way
-    assert [s["status"] for s in plan.manoeuvre.sides] == ["solver-error"] * 2
+    # the solver that raised was dropped and rebuilt: every other start failed the same way
+    statuses = [s["status"] for s in plan.manoeuvre.sides]
+    assert len(statuses) >= 2 and set(statuses) == {"solver-error"}
 
 
 # --------------------------------------------------------------------------- helpers

@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -68,6 +68,11 @@ from .setup import Setup, Weights, setup, speed_refusal
 __all__ = ["PROBLEM_OPTIONS", "SIDES", "NLPHeading", "NLPManoeuvre", "NLPPath"]
 
 _SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
+
+#: fatrop's failures after which the same start is solved again by IPOPT (``fallback``):
+#: its line search or its step computation broke down (not an iteration or time limit, and
+#: not a local infeasibility, which another start is likelier to cure).
+FALLBACK_ON = ("LineSearchFailed", "ErrorInStepComputation", "Unknown")
 
 #: The ``sides`` option: which side combinations of the pairwise rule are solved.
 SIDES = ("both", "thesis", "mirror")
@@ -191,6 +196,7 @@ def _solver_options_spec(tol: float) -> dict[str, Option]:
         ),
         "ipopt": Option(None, "mapping", optional=True, doc="extra IPOPT options"),
         "fatrop": Option(None, "mapping", optional=True, doc="extra fatrop options"),
+        "fallback": Option(True, "bool", doc="re-solve a start by IPOPT when fatrop breaks down"),
     }
 
 
@@ -261,19 +267,19 @@ class _NLPBase:
                 )
         solver_opts = solver_options(o, backend)
         struct = self.form.structure(s)
-        key = (self.form.mode, n_steps, struct, tuple(sorted(solver_opts.items())))
         lbx, ubx, lbg, ubg = self.form.bounds(s, o["fixed_arrival"])
         w = weights(o)
 
         builds: list[float] = []
 
-        def get_built() -> casadi_.BuiltNLP:
+        def get_built(which: str = backend) -> casadi_.BuiltNLP:
             # fetched for every solve: a solver that raised is dropped from the cache
+            opts = solver_opts if which == backend else solver_options(o, which)
             got, hit = casadi_.build(
-                key,
+                (self.form.mode, n_steps, struct, tuple(sorted(opts.items()))),
                 lambda: self.form.make(n_steps, *struct),
-                backend=backend,
-                options=solver_opts,
+                backend=which,
+                options=opts,
                 bounds=(lbx, ubx, lbg, ubg),
             )
             if not hit:
@@ -296,21 +302,32 @@ class _NLPBase:
                 x0 = self.form.stagewise(s, self.form.guess(s, start.guess))
             else:
                 x0 = prev.state
-            res = casadi_.solve(
-                get_built(),
-                x0=x0,
-                p=self.form.params(s, margins, w),
-                lbx=lbx,
-                ubx=ubx,
-                lbg=lbg,
-                ubg=ubg,
-                time_limit=dl.remaining(),
-            )
+            args = {
+                "x0": x0,
+                "p": self.form.params(s, margins, w),
+                "lbx": lbx,
+                "ubx": ubx,
+                "lbg": lbg,
+                "ubg": ubg,
+            }
+            res = casadi_.solve(get_built(), **args, time_limit=dl.remaining())
+            raw = res.raw_status
+            if backend == "fatrop" and o["fallback"] and raw in FALLBACK_ON and not dl.expired():
+                # fatrop's line search or step computation broke down: the same NLP, from the
+                # same start, by IPOPT (issue 13: ~4 % of nlp-heading's encounters)
+                first = res
+                res = casadi_.solve(get_built("ipopt"), **args, time_limit=dl.remaining())
+                raw = f"fatrop {raw}, then IPOPT {res.raw_status}"
+                res = replace(
+                    res,
+                    iterations=first.iterations + res.iterations,
+                    solve_time=first.solve_time + res.solve_time,
+                )
             guarded.append(res.guarded)
             traj = self.form.decode(s, res.x)
             return Round(
                 status=res.status,
-                raw_status=res.raw_status,
+                raw_status=raw,
                 trajectory=traj,
                 certificate=verify(traj, s.sit, s.limits),
                 objective=res.objective * s.kappa,

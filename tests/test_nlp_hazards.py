@@ -1,0 +1,169 @@
+"""nlp-heading, nlp-path and scp-path against several hazards: intruders (Aircraft, Traffic),
+circle and polygon zones; the convex pieces of polygons; the search's records."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ptcot_opt import Aircraft, Situation, Status, Traffic, Trajectory, Zone, avoid, verify
+from ptcot_opt.planners.multistart import Attempt, Round, Start
+from ptcot_opt.planners.nlp.setup import planning_window, setup
+from ptcot_opt.planners.nlp.zones import convex_pieces, separation
+from ptcot_opt.situation import Limits
+
+U_SHAPE = [(0, 0), (3, 0), (3, 3), (2, 3), (2, 1), (1, 1), (1, 3), (0, 3)]
+L_SHAPE = [(0, 0), (4, 0), (4, 1), (1, 1), (1, 4), (0, 4)]
+STAR = [
+    (math.cos(k * math.pi / 5) * (1.0 if k % 2 == 0 else 0.4),
+     math.sin(k * math.pi / 5) * (1.0 if k % 2 == 0 else 0.4))
+    for k in range(10)
+]  # fmt: skip
+
+
+def _area(P: np.ndarray) -> float:
+    x, y = P[:, 0], P[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+# --------------------------------------------------------------------------- convex pieces
+@pytest.mark.parametrize("poly", [U_SHAPE, L_SHAPE, STAR, [(0, 0), (2, 0), (1, 1)]])
+def test_convex_pieces_cover_the_polygon(poly: list) -> None:
+    zone = Zone.polygon(poly)
+    pieces = convex_pieces(zone.vertex_array)
+    for P in pieces:  # each piece is convex and counter-clockwise
+        d1 = np.roll(P, -1, axis=0) - P
+        d2 = np.roll(d1, -1, axis=0)
+        assert np.all(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0] >= -1e-12)
+    # their areas add up to the polygon's (a partition)
+    assert sum(_area(P) for P in pieces) == pytest.approx(_area(zone.vertex_array), rel=1e-12)
+    # outside, the distance to the polygon is the smallest distance to a piece
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(-2, 6, (4000, 2))
+    ref = zone.signed_distance(pts)
+    got = np.min([separation(P, pts)[0] for P in pieces], axis=0)
+    out = ref > 0
+    assert np.allclose(got[out], ref[out], atol=1e-12)
+    assert np.all(got[~out] <= 1e-12)
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(x=st.floats(-5, 5), y=st.floats(-5, 5), poly=st.sampled_from([U_SHAPE, L_SHAPE, STAR]))
+def test_separating_direction_certifies_the_distance(x: float, y: float, poly: list) -> None:
+    """The direction returned separates: n·(p - v_j) >= signed distance for every vertex,
+    with equality at the nearest vertex or edge (the constraint the NLP imposes is exact)."""
+    for P in convex_pieces(Zone.polygon(poly).vertex_array):
+        d, n = separation(P, np.array([[x, y]]))
+        proj = (np.array([x, y]) - P) @ n[0]
+        assert proj.min() == pytest.approx(d[0], abs=1e-9) or d[0] < 0.0
+        if d[0] > 0.0:
+            assert proj.min() >= d[0] - 1e-9
+
+
+# --------------------------------------------------------------------------- situations
+def crossing_with_zones() -> Situation:
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 500.0, name="UAV")
+    a = Aircraft((15_000.0, -12_000.0), (0.0, 80.0), 500.0, name="south")
+    b = Traffic(
+        Trajectory.from_waypoints(np.array([[26_000.0, 900.0], [5_000.0, 900.0]]), 100.0),
+        500.0,
+        name="head-on",
+    )
+    zones = [
+        Zone.circle((9_000.0, -2_500.0), 1_200.0, name="hill"),
+        Zone.polygon([(19_000, -3_000), (22_000, -3_000), (20_500, -500)], name="tri"),
+    ]
+    return Situation(own, [a, b], zones, horizon=300.0, limits=Limits(v_min=50, v_max=200))
+
+
+@pytest.fixture(scope="module")
+def situation() -> Situation:
+    sit = crossing_with_zones()
+    assert {c.name for c in sit.conflicts()} >= {"south", "head-on"}
+    return sit
+
+
+def test_setup_has_one_constraint_per_hazard(situation: Situation) -> None:
+    s = setup(situation, situation.limits, 60, 200.0)
+    assert [d.name for d in s.discs] == ["south", "head-on", "hill"]
+    assert [p.name for p in s.pieces] == ["tri"]
+    assert len(s.chord_margins) == 4 and all(m > 0 for m in s.chord_margins)
+    assert s.T == planning_window(situation) == 300.0
+
+
+@pytest.mark.parametrize("method", ["nlp-heading", "nlp-path", "scp-path"])
+def test_every_hazard_certified(situation: Situation, method: str) -> None:
+    plan = avoid(situation, method, n_steps=60)
+    assert plan.status in (Status.LOCALLY_OPTIMAL, Status.FEASIBLE), plan.message
+    cert = verify(plan.trajectory, situation)
+    assert plan.safe and cert.ok
+    assert [h.name for h in cert.hazards] == ["south", "head-on", "hill", "tri"]
+    man = plan.manoeuvre
+    assert [p["hazard"] for p in man.passes] == ["south", "head-on", "hill", "tri"]
+    assert all(p["side"] in (-1, 0, 1) and p["clearance"] >= 0 for p in man.passes)
+    assert len(man.margins) == 4 and man.margin == max(man.margins)
+    # one record per start: its label, status and objective, and the class it started from
+    for rec in man.sides:
+        assert {"warm_start", "status", "objective", "class"} <= set(rec)
+    best = min(r["objective"] for r in man.sides if r["certified"])
+    assert plan.objective == pytest.approx(best)
+    # dense sampling agrees with the exact certificate
+    t = np.linspace(0.0, situation.horizon, 6001)
+    p = plan.trajectory.position(t)
+    for i in range(2):
+        q = situation.intruder_trajectory(i).position(t)
+        assert np.hypot(*(p - q).T).min() >= situation.separation_to(i) - 1e-6
+    for z in situation.zones:
+        assert z.clearance(p, situation.own.radius).min() >= -1e-6
+
+
+def test_side_combinations_are_the_starts(situation: Situation) -> None:
+    plan = avoid(situation, "nlp-path", n_steps=60, nominal_start=False, speed_start=False)
+    labels = [r["warm_start"] for r in plan.manoeuvre.sides]
+    k = len({c.index for c in situation.conflicts()})
+    assert len(labels) == min(2**k, 8) and len(set(labels)) == len(labels)
+    for rec in plan.manoeuvre.sides:  # every hazard in conflict has a side in the label
+        assert len(rec["class"]) == k and all(c["side"] in (-1, 1) for c in rec["class"])
+    few = avoid(situation, "nlp-path", n_steps=60, max_classes=1, nominal_start=False)
+    assert len(few.manoeuvre.sides) <= 2  # one class (+ qp-speed's profile)
+    assert few.stats.extra["classes_skipped"] == 2**k - 1
+
+
+def test_polygon_across_the_path() -> None:
+    """A square zone straddling the nominal path: the plan goes round it."""
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 300.0)
+    box = Zone.polygon([(12_000, -1_500), (15_000, -1_500), (15_000, 2_500), (12_000, 2_500)])
+    sit = Situation(own, (), [box], horizon=300.0, limits=Limits(v_min=50, v_max=200))
+    for method in ("nlp-heading", "nlp-path"):
+        plan = avoid(sit, method, n_steps=60)
+        assert plan.safe, plan.message
+        assert plan.manoeuvre.passes[0]["side"] == -1  # round the shorter side: the south
+        y = plan.trajectory.position(np.linspace(0, 300, 601))[:, 1]
+        assert y.min() < -1_500 - 300 + 1e-6
+
+
+def test_zone_with_margin_and_limits_margin() -> None:
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 300.0)
+    disc = Zone.circle((15_000, 200), 1_000, margin=200.0)
+    sit = Situation(own, (), [disc], horizon=300.0, limits=Limits(margin=100.0))
+    plan = avoid(sit, "nlp-path", n_steps=60)
+    assert plan.safe
+    d = np.hypot(*(plan.trajectory.position(np.linspace(0, 300, 3001)) - (15_000, 200)).T)
+    assert d.min() >= 1_000 + 200 + 300 + 100 - 1.0  # the planning margin is kept too
+
+
+# --------------------------------------------------------------------------- records
+def test_tuple_margins_in_the_summary() -> None:
+    from ptcot_opt import scenarios
+
+    enc = scenarios.thesis("5.1", 1)
+    traj = enc.nominal()
+    rnd = Round(Status.FEASIBLE, "x", traj, verify(traj, enc), 1.0)
+    a = Attempt(Start("s"), rnd, 1, (3.0, 5.0), 0, 0.0, False)
+    rec = a.summary()
+    assert rec["margin"] == 5.0 and rec["margins"] == [3.0, 5.0]
+    assert Attempt(Start("s"), rnd, 1, 2.0, 0, 0.0, False).summary()["margin"] == 2.0
