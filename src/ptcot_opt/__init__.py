@@ -5,6 +5,7 @@ See README.md for the conventions (SI units; headings in degrees counter-clockwi
 
 from . import scenarios
 from .certify import Certificate, HazardRecord, verify
+from .conflict_bands import bands
 from .detection import (
     Conflict,
     detect,
@@ -63,6 +64,7 @@ __all__ = [
     "__version__",
     "available_methods",
     "avoid",
+    "bands",
     "conflicts",
     "detect",
     "detect_all",

@@ -54,6 +54,7 @@ import numpy as np
 
 from .. import scenarios
 from ..exceptions import BackendNotFound, FormulationError, ScenarioError
+from ..io.jsonutil import to_jsonable
 from ..planning import available_methods, check_options, get_planner
 from ..situation import Limits, Situation
 from ..suites import random_multi, random_suite
@@ -138,8 +139,12 @@ class CampaignResult:
             raise ScenarioError(f"out: cannot create directory {str(out)!r} ({exc})") from None
         paths = [out / "summary.json", out / "records.json", out / "records.csv"]
         doc = {"meta": self.meta, "methods": self.summary}
-        paths[0].write_text(json.dumps(_jsonable(doc), indent=1, allow_nan=False) + "\n")
-        paths[1].write_text(json.dumps(_jsonable(self.records), indent=1, allow_nan=False) + "\n")
+        paths[0].write_text(
+            json.dumps(to_jsonable(doc, infinite="null"), indent=1, allow_nan=False) + "\n"
+        )
+        paths[1].write_text(
+            json.dumps(to_jsonable(self.records, infinite="null"), indent=1, allow_nan=False) + "\n"
+        )
         cols: list[str] = []
         for r in self.records:
             cols.extend(k for k in r if k not in cols)
@@ -153,18 +158,6 @@ class CampaignResult:
     def table(self) -> str:
         """The per-method summary as a text table."""
         return format_summary(self.summary, self.meta)
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, Mapping):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 def without_timings(obj: Any) -> Any:
@@ -372,7 +365,8 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
     """One line per method: success, violations, false_safe, ratios, times."""
     head = (
         f"{'method':<28} {'n':>5} {'success':>8} {'viol.':>6} {'false_safe':>10} "
-        f"{'xtrack/tp':>9} {'path/tp':>8} {'dv/ts':>6} {'solve p50':>10} {'p95':>8} "
+        f"{'xtrack/tp':>9} {'path/tp':>8} {'dv/ts':>6} {'path/th':>8} {'dv/th':>6} "
+        f"{'clear p50':>9} {'solve p50':>10} {'p95':>8} "
         f"{'total p50':>10} {'p95':>8}  statuses"
     )
     lines = [head, "-" * len(head)]
@@ -384,6 +378,9 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
             f"{s['false_safe']:>10} {_fmt(r['cross_track_ratio']['median']):>9} "
             f"{_fmt(r['path_length_ratio']['median']):>8} "
             f"{_fmt(r['speed_change_ratio']['median']):>6} "
+            f"{_fmt(r['path_length_ratio_thesis']['median']):>8} "
+            f"{_fmt(r['speed_change_ratio_thesis']['median']):>6} "
+            f"{_fmt(s['metrics']['min_clearance']['median']):>9} "
             f"{_fmt(tp['solve_time']['p50']):>10} {_fmt(tp['solve_time']['p95']):>8} "
             f"{_fmt(tp['total_time']['p50']):>10} {_fmt(tp['total_time']['p95']):>8}  "
             f"{status_text(s['statuses'])}"
@@ -398,7 +395,11 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
         f"{meta.get('n_encounters')} encounters, {where}, wall {meta.get('wall_time', 0):.1f} s; "
         f"{mach.get('cpu', '?')} ({mach.get('cores', '?')} cores), python {mach.get('python')}"
     )
-    lines.append("ratios: medians against thesis-position (tp) and thesis-speed (ts)")
+    lines.append(
+        "ratios: medians against thesis-position (tp), thesis-speed (ts) and the selection "
+        "thesis (th, the pairwise-iterated rule on situations); clear p50: the median minimum "
+        "clearance (m) over every hazard"
+    )
     return "\n".join(lines)
 
 

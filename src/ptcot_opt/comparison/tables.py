@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..reporting import text_table
+from ..situation import Situation
 from .harness import REFERENCES, STATUS_ORDER, ComparisonTable, summarise
 
 __all__ = [
@@ -64,6 +65,8 @@ def _check(r: Mapping[str, Any]) -> str:
 
 _ROWS: list[tuple[str, Any]] = [
     ("status", lambda r: str(r.get("status"))),
+    ("min clearance (m)", lambda r: _f(r.get("min_clearance"), 1)),
+    ("  from", lambda r: str(r.get("binding_hazard") or "-")),
     ("min separation (m)", lambda r: _f(r.get("min_separation"), 1)),
     ("  / (rU + rT)", lambda r: _f(r.get("separation_ratio"), 4)),
     ("sampled cross-check", _check),
@@ -141,6 +144,14 @@ def summary_table(
             f"|Δv| / {refs['speed_change_ratio']}",
             lambda s: _med(s["ratios"]["speed_change_ratio"]),
         ),
+        row(
+            f"path length / {refs['path_length_ratio_thesis']}",
+            lambda s: _med(s["ratios"]["path_length_ratio_thesis"]),
+        ),
+        row(
+            f"|Δv| / {refs['speed_change_ratio_thesis']}",
+            lambda s: _med(s["ratios"]["speed_change_ratio_thesis"]),
+        ),
         row("median cross-track (m)", lambda s: _f(s["metrics"]["max_cross_track"]["median"], 1)),
         row("median delay (s)", lambda s: _f(s["metrics"]["delay"]["median"], 2)),
         row("median |Δv| (m/s)", lambda s: _f(s["metrics"]["peak_speed_change"]["median"], 2)),
@@ -162,18 +173,29 @@ def status_text(statuses: Mapping[str, int]) -> str:
     return ", ".join(f"{k} {statuses[k]}" for k in order) or "-"
 
 
+def situation_heading(sit: Situation) -> str:
+    """One line about a situation's nominal flight, for the per-case tables."""
+    if sit.single:
+        c = sit.conflict()
+        return (
+            f"{sit.name}: nominal min separation {c.min_separation:.1f} m "
+            f"(rU + rT = {sit.required_separation:.0f} m), horizon {sit.horizon:g} s"
+        )
+    found = sit.conflicts()
+    which = ", ".join(f"{c.name} at {c.t_in:.1f} s" for c in found) or "none"
+    return (
+        f"{sit.name}: {len(sit.intruders)} intruders, {len(sit.zones)} zones, horizon "
+        f"{sit.horizon:g} s; nominal conflicts: {which}"
+    )
+
+
 def format_comparison(table: ComparisonTable) -> str:
     """Every encounter's table, then the summary, as ``ptcot compare`` prints them."""
     parts = []
     for enc in table.encounters:
         recs = table.records_for(enc.name)
         if recs:
-            c = enc.conflict()
-            head = (
-                f"{enc.name}: nominal min separation {c.min_separation:.1f} m "
-                f"(rU + rT = {enc.required_separation:.0f} m), horizon {enc.horizon:g} s"
-            )
-            parts.append(case_table(recs, title=head))
+            parts.append(case_table(recs, title=situation_heading(enc)))
     parts.append(summary_table(summarise(table.records)))
     return "\n\n".join(parts)
 
@@ -181,7 +203,7 @@ def format_comparison(table: ComparisonTable) -> str:
 # --------------------------------------------------------------------------- markdown
 _MD_COLS: list[tuple[str, Any]] = [
     ("status", lambda r: str(r.get("status"))),
-    ("min sep (m)", lambda r: _f(r.get("min_separation"), 1)),
+    ("min clearance (m)", lambda r: _f(r.get("min_clearance"), 1)),
     ("cross-track (m)", lambda r: _f(r.get("max_cross_track"), 0)),
     ("off route (m)", lambda r: _f(r.get("final_cross_track"), 0)),
     ("extra length (m)", lambda r: _f(r.get("extra_path_length"), 0)),
@@ -212,16 +234,20 @@ def markdown_summary(summary: Mapping[str, Mapping[str, Any]]) -> str:
     """The per-method summary as a markdown table (one row per method)."""
     header = ["method", "safe", "violations", "false_safe", "cross-check fails",
               "cross-track / thesis-position", "path length / thesis-position",
-              "delay / thesis-position", "Δv / thesis-speed", "median time (s)",
-              "p90 time (s)", "statuses"]  # fmt: skip
+              "delay / thesis-position", "Δv / thesis-speed", "path length / thesis",
+              "Δv / thesis", "median time (s)", "p90 time (s)", "statuses"]  # fmt: skip
     rows = []
     for m, s in summary.items():
         r = s["ratios"]
+
+        def med(key: str, r: Mapping[str, Any] = r) -> str:
+            return _f(r[key]["median"], 3) if key in r else "-"
+
         rows.append([
             m, _pct(s["success_rate"]), str(s["violations"]), str(s["false_safe"]),
-            str(s["crosscheck_failures"]), _f(r["cross_track_ratio"]["median"], 3),
-            _f(r["path_length_ratio"]["median"], 3), _f(r["delay_ratio"]["median"], 3),
-            _f(r["speed_change_ratio"]["median"], 3), _f(s["time"]["median"], 3),
+            str(s["crosscheck_failures"]), med("cross_track_ratio"), med("path_length_ratio"),
+            med("delay_ratio"), med("speed_change_ratio"), med("path_length_ratio_thesis"),
+            med("speed_change_ratio_thesis"), _f(s["time"]["median"], 3),
             _f(s["time"]["p90"], 3), status_text(s["statuses"]),
         ])  # fmt: skip
     return _md(header, rows)

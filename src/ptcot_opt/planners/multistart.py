@@ -14,11 +14,15 @@ nlp-heading, nlp-path, scp-path and qp-speed's passing orders all do the same th
 
 The planner supplies ``solve(start, margin, previous, deadline) -> Round``; this module owns
 the loops and the records (``Attempt.summary()``, which planners put in
-``plan.manoeuvre.sides`` and ``plan.stats.extra``).
+``plan.manoeuvre.sides`` and ``plan.stats.extra``). With ``branch``, an attempt may open new
+starts (its children), and the loop is a best-first branch and bound (qp-speed's passing
+orders). A round may carry no certificate (nothing to certify, or bounded out before its
+certificate was worth computing): it is never certified, and it ends the start's rounds.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -61,7 +65,7 @@ class Round:
     status: Status  # the backend's verdict through its adapter's status map
     raw_status: str
     trajectory: Trajectory
-    certificate: Certificate
+    certificate: Certificate | None  # None: not certified (no solution, or bounded out)
     objective: float
     iterations: int = 0
     solve_time: float = 0.0
@@ -88,7 +92,8 @@ class Attempt:
 
     @property
     def certified(self) -> bool:
-        return self.last.claims and self.last.certificate.ok
+        c = self.last.certificate
+        return self.last.claims and c is not None and c.ok
 
     @property
     def objective(self) -> float:
@@ -116,8 +121,8 @@ class Attempt:
             if isinstance(self.margin, tuple)
             else self.margin,
             **({"margins": list(self.margin)} if isinstance(self.margin, tuple) else {}),
-            "min_clearance": c.min_clearance,
-            "min_separation": c.min_separation,
+            "min_clearance": None if c is None else c.min_clearance,
+            "min_separation": None if c is None else c.min_separation,
             "timed_out": self.timed_out,
         }
 
@@ -168,20 +173,30 @@ def search(
     grow: Callable[[Any, Round], Margin] | None = None,
     max_rounds: int = 1,
     prune: bool = True,
+    branch: Callable[[Attempt], Sequence[Start]] | None = None,
 ) -> Search:
     """Solve from every start (in increasing bound) and keep every attempt.
 
     For each start, ``solve(start, margin, previous_round, deadline)`` runs with the start's
     initial ``margin`` (a number, or a tuple with one per hazard); while the solver claims a
-    solution that the exact certificate rejects, the margin becomes ``grow(margin, round)``
-    and the start is solved again from its previous round, up to ``max_rounds`` rounds in all.
-    A start is pruned when its bound is not below the best certified objective so far
-    (``prune``), and left untried once the deadline passes.
+    solution that the exact certificate rejects (a round without a certificate ends the
+    rounds), the margin becomes ``grow(margin, round)`` and the start is solved again from its
+    previous round, up to ``max_rounds`` rounds in all. A start is pruned when its bound is
+    not below the best certified objective so far (``prune``), and left untried once the
+    deadline passes.
+
+    ``branch`` makes the search a best-first branch and bound: after each attempt,
+    ``branch(attempt)`` returns the starts that it opens (its children, whose bounds should be
+    no smaller than the attempt's own); they join the queue of starts, which is always taken in
+    increasing bound (ties: first come, first served), and are pruned, tried or left untried
+    like the others.
     """
     out = Search()
-    order = sorted(range(len(starts)), key=lambda i: (starts[i].bound, i))
-    for i in order:
-        st = starts[i]
+    queue = [(st.bound, i, st) for i, st in enumerate(starts)]
+    heapq.heapify(queue)
+    seq = len(queue)
+    while queue:
+        _, _, st = heapq.heappop(queue)
         best = out.best
         if prune and best is not None and st.bound >= best.objective:
             out.pruned.append(st)
@@ -198,11 +213,18 @@ def search(
             iters += r.iterations
             spent += r.solve_time
             prev = r
-            if not r.claims or r.certificate.ok or rounds >= max_rounds or grow is None:
+            rejected = r.claims and r.certificate is not None and not r.certificate.ok
+            if not rejected or rounds >= max_rounds or grow is None:
                 break
             if deadline.expired():
                 break
             m = grow(m, r)
-        timed_out = r.timed_out or (r.claims and not r.certificate.ok and deadline.expired())
-        out.attempts.append(Attempt(st, r, rounds, m, iters, spent, timed_out))
+        rejected = r.claims and r.certificate is not None and not r.certificate.ok
+        timed_out = r.timed_out or (rejected and deadline.expired())
+        att = Attempt(st, r, rounds, m, iters, spent, timed_out)
+        out.attempts.append(att)
+        if branch is not None:
+            for child in branch(att):
+                heapq.heappush(queue, (child.bound, seq, child))
+                seq += 1
     return out

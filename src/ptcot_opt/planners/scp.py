@@ -57,7 +57,15 @@ from ..solvers.cvxpy import cvxpy_module
 from .multistart import Round, Search, Start, search
 from .nlp.path import PathForm
 from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, weights
-from .nlp.search import Starts, grow_margins, initial_margins, passes, plan_starts, summaries
+from .nlp.search import (
+    Starts,
+    certificate_of,
+    grow_margins,
+    initial_margins,
+    passes,
+    plan_starts,
+    summaries,
+)
 from .nlp.setup import Disc, Setup, Weights, setup, speed_refusal
 from .nlp.zones import separation
 
@@ -374,9 +382,9 @@ class SCPPath:
             dt=s.dt,
             warm_start=st.source,
             sides=tuple(records),
-            passes=passes(s, best.last.trajectory, best.last.certificate),
+            passes=passes(s, best.last.trajectory, certificate_of(best.last)),
         )
-        cert = best.last.certificate
+        cert = certificate_of(best.last)
         raw = best.last.raw_status
         timed_out = found.timed_out
         if ok:

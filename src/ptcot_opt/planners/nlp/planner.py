@@ -62,7 +62,15 @@ from ...solvers import casadi as casadi_
 from ..multistart import Round, Search, Start, search
 from .heading import HeadingForm
 from .path import PathForm
-from .search import Starts, grow_margins, initial_margins, passes, plan_starts, summaries
+from .search import (
+    Starts,
+    certificate_of,
+    grow_margins,
+    initial_margins,
+    passes,
+    plan_starts,
+    summaries,
+)
 from .setup import Setup, Weights, setup, speed_refusal
 
 __all__ = ["PROBLEM_OPTIONS", "SIDES", "NLPHeading", "NLPManoeuvre", "NLPPath"]
@@ -415,12 +423,12 @@ class _NLPBase:
             t_end=float(s.times[min(off[-1] + 1, n_steps)]) if off.size else math.nan,
             warm_start=st.source,
             sides=tuple(sides),
-            passes=passes(s, best.last.trajectory, best.last.certificate),
+            passes=passes(s, best.last.trajectory, certificate_of(best.last)),
         )
         solver = _SOLVER_NAME[backend]
         timed_out = found.timed_out
         raw = best.last.raw_status
-        cert = best.last.certificate
+        cert = certificate_of(best.last)
         if certified:
             status = best.status
             message = f"{raw}: certified, side {side_name(side)}" if side else f"{raw}: certified"

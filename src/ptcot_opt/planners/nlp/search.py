@@ -31,6 +31,7 @@ from .zones import convex_pieces, separation
 
 __all__ = [
     "Starts",
+    "certificate_of",
     "grow_margins",
     "initial_margins",
     "passes",
@@ -123,6 +124,13 @@ def passes(s: Setup, traj: Trajectory, cert: Certificate) -> tuple[dict[str, Any
     return tuple(out)
 
 
+def certificate_of(r: Round) -> Certificate:
+    """The exact certificate of a round: every round of nlp and scp is certified."""
+    if r.certificate is None:  # pragma: no cover - an internal invariant
+        raise RuntimeError("an nlp/scp round without a certificate")
+    return r.certificate
+
+
 def initial_margins(s: Setup, sample_margin: float | None) -> tuple[float, ...]:
     """The sampling margin of each hazard constraint (m): its chord bound, or
     ``sample_margin`` for all."""
@@ -134,7 +142,7 @@ def initial_margins(s: Setup, sample_margin: float | None) -> tuple[float, ...]:
 def grow_margins(s: Setup, margins: tuple[float, ...], r: Round) -> tuple[float, ...]:
     """Separation lost between samples: each hazard whose exact clearance is negative gets
     its margin raised by twice the loss (plus 1e-4 L); the others keep theirs."""
-    lost = {h.index: -h.min_clearance for h in r.certificate.hazards if h.min_clearance < 0.0}
+    lost = {h.index: -h.min_clearance for h in certificate_of(r).hazards if h.min_clearance < 0.0}
     return tuple(
         m + 2.0 * lost[h.index] + 1e-4 * s.L if h.index in lost else m
         for h, m in zip(s.hazards, margins, strict=True)

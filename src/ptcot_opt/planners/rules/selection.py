@@ -19,11 +19,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
 
 from ...planning import (
-    DEFAULT_TIME_LIMIT,
     Deadline,
     Encounter,
     Limits,
@@ -32,11 +30,12 @@ from ...planning import (
     Plan,
     SolveStats,
     Status,
-    option_number,
 )
-from .position import ThesisPosition
-from .position import _check as _check_position
-from .speed import check_speed_options, speed_change
+from ...situation import Situation
+from .pairwise import Resolver, StepPlan, pairwise_plan
+from .position import ThesisPosition, position_resolver
+from .speed import ThesisSpeed, check_increments, speed_change, speed_resolver
+from .targets import Problem
 
 __all__ = ["BRANCH_ORDER", "Selection", "ThesisSelection"]
 
@@ -100,26 +99,62 @@ class ThesisSelection:
         (default "auto", the thesis's rule).
     time_limit : one wall-clock budget (s) shared by the three commands.
 
+    max_rounds : the pairwise loop's bound in a situation.
+
     When no command is suitable the plan is ``infeasible`` only if all three are proven
     infeasible (each message gives its proof), else ``not-found``.
+
+    A :class:`~ptcot_opt.situation.Situation` that is not an
+    :class:`~ptcot_opt.situation.Encounter` is planned by the pairwise loop
+    (:func:`~.pairwise.pairwise_plan`, ``formulations/pairwise.md``) with Fig 4.18 as the
+    command of every step (:func:`selection_resolver`); ``Plan.manoeuvre`` is then a
+    :class:`~.pairwise.PairwiseResolution` whose steps may mix commands.
     """
 
     name = "thesis"
-    options: Mapping[str, Any] = {
-        "a_step": 1.0,
-        "a_cap": 10.0,
-        "step": 1e-4,
-        "delta_theta_deg": 45.0,
-        "side": "auto",
-        "time_limit": DEFAULT_TIME_LIMIT,
-    }
+    # the position change's options (delta_theta_deg, side, step) and the speed commands'
+    # increments; ``step`` is the grid of every search
+    options = ThesisPosition.options.extend(
+        a_step=ThesisSpeed.options.spec("a_step"),
+        a_cap=ThesisSpeed.options.spec("a_cap"),
+        check=check_increments,
+    )
 
-    def plan(self, encounter: Encounter, limits: Limits, **options: Any) -> Plan:
-        opts = {**self.options, **options}
-        a_step, a_cap, step = check_speed_options(opts)
-        side, dth, pos_step = _check_position(opts)
-        deadline = Deadline(option_number(opts, "time_limit"))
+    multi_hazard = True
+
+    def plan(
+        self,
+        encounter: Situation,
+        limits: Limits,
+        *,
+        a_step: float,
+        a_cap: float,
+        step: float,
+        delta_theta_deg: float,
+        side: str,
+        max_rounds: int,
+        time_limit: float,
+    ) -> Plan:
+        dth, pos_step = delta_theta_deg, step
+        deadline = Deadline(time_limit)
         t0 = time.perf_counter()
+        if not isinstance(encounter, Encounter):
+            plan = pairwise_plan(
+                encounter,
+                limits,
+                selection_resolver(
+                    limits,
+                    a_step=a_step,
+                    a_cap=a_cap,
+                    step=step,
+                    delta_theta_deg=delta_theta_deg,
+                    side=side,
+                ),
+                deadline=deadline,
+                max_rounds=max_rounds,
+            )
+            total = time.perf_counter() - t0
+            return plan.replace(stats=replace(plan.stats, total_time=total))
         reasons: dict[str, str] = {}
         timings: dict[str, float] = {}
         build = solve = 0.0
@@ -188,3 +223,35 @@ class ThesisSelection:
             manoeuvre=Selection(branch=branch, chosen=plan.manoeuvre, reasons=reasons, tried=tried),
             stats=stats,
         )
+
+
+def selection_resolver(
+    limits: Limits,
+    *,
+    a_step: float,
+    a_cap: float,
+    step: float,
+    delta_theta_deg: float,
+    side: str,
+) -> Resolver:
+    """Fig 4.18 as a command of the pairwise loop: for each step, accelerate, else decelerate,
+    else the position change (the side rule's side, else the other with ``side="auto"``),
+    each from the problem's ``t0`` and clear of every target; the first that works is taken,
+    and a modified step runs the selection again from acceleration."""
+    speed = speed_resolver(limits, branch="auto", a_step=a_step, a_cap=a_cap, step=step)
+    position = position_resolver(limits, side=side, delta_theta_deg=delta_theta_deg, step=step)
+
+    def resolve(problem: Problem, deadline: Deadline) -> StepPlan:
+        first = speed(problem, deadline)
+        if first.ok or deadline.expired():
+            return first
+        second = position(problem, deadline)
+        return StepPlan(
+            second.plan,
+            second.command,
+            second.t_end,
+            (*first.rejected, *second.rejected),
+            first.tests + second.tests,
+        )
+
+    return resolve
