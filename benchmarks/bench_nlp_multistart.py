@@ -9,7 +9,8 @@ Usage::
 For each encounter (``ptcot_opt.suites.random_suite(n, seed)``, and the thesis suite with
 ``--thesis``) it solves *the same sampled NLP* as the planner (``formulations/nlp-*.md``: the
 same grid, weights, units and sampling margin, built by the planner's own formulation
-classes) directly with IPOPT (``casadi.nlpsol``, tol 1e-10, up to 3000 iterations) from
+classes) directly with IPOPT (``casadi.nlpsol``, tol 1e-9, adaptive barrier, up to 3000
+iterations) from
 ``--starts`` starts that have nothing to do with the planner's search:
 
 * the nominal path;
@@ -53,6 +54,8 @@ from ptcot_opt.planning import Status
 
 FORMS = {"nlp-heading": (HeadingForm, NLPHeading), "nlp-path": (PathForm, NLPPath)}
 _SOLVERS: dict[Any, Any] = {}
+#: the reference's IPOPT settings (``--ref-tol``, ``--ref-mu``)
+IPOPT: dict[str, Any] = {"tol": 1e-9, "mu_strategy": "adaptive", "max_iter": 3000}
 
 
 class Bumps:
@@ -89,7 +92,7 @@ def ipopt_solver(form: Any, s: Setup) -> Any:
     import casadi as ca
 
     struct = form.structure(s)
-    key = (form.mode, s.N, struct)
+    key = (form.mode, s.N, struct, tuple(sorted(IPOPT.items())))
     if key not in _SOLVERS:
         x, p, f, g, _ = form.make(s.N, *struct)
         opts = {
@@ -97,9 +100,10 @@ def ipopt_solver(form: Any, s: Setup) -> Any:
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
-            "ipopt.tol": 1e-10,
-            "ipopt.acceptable_tol": 1e-8,
-            "ipopt.max_iter": 3000,
+            "ipopt.tol": IPOPT["tol"],
+            "ipopt.acceptable_tol": 100.0 * IPOPT["tol"],
+            "ipopt.max_iter": IPOPT["max_iter"],
+            "ipopt.mu_strategy": IPOPT["mu_strategy"],
         }
         _SOLVERS[key] = ca.nlpsol("reference", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)
     return _SOLVERS[key]
@@ -160,7 +164,26 @@ def main() -> None:
     ap.add_argument("--reference", help="reuse the reference of an earlier --out")
     ap.add_argument("--out", help="write JSON here")
     ap.add_argument("--options", default="{}", help="planner options, JSON")
+    ap.add_argument("--ref-tol", type=float, default=1e-9, help="the reference's IPOPT tol")
+    ap.add_argument("--ref-mu", default="adaptive", choices=("adaptive", "monotone"))
+    ap.add_argument("--md", help="write the markdown table here")
+    ap.add_argument(
+        "--situations",
+        type=int,
+        default=0,
+        help="goal (c) instead: random_multi(N, 0), super-8 and the zones suite",
+    )
+    ap.add_argument(
+        "--k5",
+        type=int,
+        default=0,
+        help="with --situations mode: nlp-path on N situations with 5 intruders",
+    )
     args = ap.parse_args()
+    if args.situations or args.k5:
+        situations(args)
+        return
+    IPOPT.update(tol=args.ref_tol, mu_strategy=args.ref_mu)
     popts = json.loads(args.options)
     encs = [e for e in suites.random_suite(args.n, args.seed) if e.conflict().conflict]
     names = [f"r{args.seed}-{i:03d}" for i in range(len(encs))]
@@ -190,10 +213,23 @@ def main() -> None:
                   f"ratio {ratio} {1e3 * dt:.0f} ms", flush=True)  # fmt: skip
             if args.out:  # as we go: a long run can be stopped and resumed (--reference)
                 _write(args, rows)
-    print("\n| method | encounters | within 1 % | worse by > 1 % | no plan where ref has one "
-          "| median ratio | worst ratio | median ms | load |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|")
-    for method in args.methods:
+    md = table(rows, args.methods)
+    print("\n" + md)
+    if args.md:
+        with open(args.md, "w") as fh:
+            fh.write(md)
+    if args.out:
+        _write(args, rows)
+
+
+def table(rows: list[dict[str, Any]], methods: list[str]) -> str:
+    """The markdown table of the search goal (issue 13) from the rows."""
+    lines = [
+        "| method | encounters | within 1 % | worse by > 1 % | no plan where ref has one "
+        "| median ratio | worst ratio | median ms | load |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for method in methods:
         for label, sel in (("random", lambda c: c.startswith("r")),
                            ("thesis", lambda c: c.startswith("T"))):  # fmt: skip
             rs = [r for r in rows if r["method"] == method and sel(r["case"])]
@@ -202,14 +238,95 @@ def main() -> None:
                 continue
             within = [r for r in rs if r["ratio"] is not None and r["ratio"] <= 1.01]
             missed = [r for r in rs if r["planner"] is None]
-            ratios = [r["ratio"] for r in rs if r["ratio"] is not None]
-            print(f"| {method} ({label}) | {len(rs)} | {len(within)} "
-                  f"({100 * len(within) / len(rs):.0f} %) | {len(rs) - len(within) - len(missed)} "
-                  f"| {len(missed)} | {statistics.median(ratios):.4f} | {max(ratios):.3f} "
-                  f"| {1e3 * statistics.median(r['time'] for r in rs):.0f} "
-                  f"| {os.getloadavg()[0]:.2f} |")  # fmt: skip
-    if args.out:
-        _write(args, rows)
+            ratios = [r["ratio"] for r in rs if r["ratio"] is not None] or [math.nan]
+            lines.append(
+                f"| {method} ({label}) | {len(rs)} | {len(within)} "
+                f"({100 * len(within) / len(rs):.0f} %) | {len(rs) - len(within) - len(missed)} "
+                f"| {len(missed)} | {statistics.median(ratios):.4f} | {max(ratios):.3f} "
+                f"| {1e3 * statistics.median(r['time'] for r in rs):.0f} "
+                f"| {os.getloadavg()[0]:.2f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------- situations
+#: the methods that may certify a plan on a situation (issue 13's "any method")
+ALL_METHODS = ("thesis-position", "thesis-speed", "thesis", "qp-speed", "mvp",
+               "bands-resolution", "nlp-heading", "nlp-path", "scp-path")  # fmt: skip
+
+
+def situations(args: argparse.Namespace) -> None:
+    """Goal (c) and the speed goal with several hazards: on ``random_multi(N, 0)``, super-8
+    and the zones suite, every available method plans; for each of ``--methods`` the share
+    of the situations where some method certifies a plan in which it certifies one too (every
+    safe plan re-verified against every hazard); ``--k5 N``: nlp-path's time on
+    ``random_multi(N, 0, intruders=(5, 5))``."""
+    from ptcot_opt import available_methods
+    from ptcot_opt.suites import random_multi, super_conflict, zones_suite
+
+    have = [m for m in ALL_METHODS if m in available_methods()]
+    popts = json.loads(args.options)
+    groups: list[tuple[str, list[Any]]] = []
+    if args.situations:
+        groups.append((f"random_multi({args.situations}, 0)", random_multi(args.situations, 0)))
+        groups.append(("super-8", [super_conflict(8)]))
+        groups.append(("zones", zones_suite()))
+    if args.k5:
+        groups.append((f"k5: random_multi({args.k5}, 0, (5, 5))",
+                       random_multi(args.k5, 0, intruders=(5, 5))))  # fmt: skip
+    rows: list[dict[str, Any]] = []
+    for label, sits in groups:
+        methods = ["nlp-path"] if label.startswith("k5") else have
+        for sit in sits:
+            for method in methods:
+                opts = popts if method in args.methods else {}
+                t0 = time.perf_counter()
+                plan = avoid(sit, method, **opts)
+                dt = time.perf_counter() - t0
+                safe = plan.safe and verify(plan.trajectory, sit).ok
+                rows.append({"group": label, "case": sit.name, "method": method,
+                             "status": plan.status.value, "safe": safe, "time": dt,
+                             "n_intruders": len(sit.intruders), "n_zones": len(sit.zones),
+                             "message": plan.message[:200]})  # fmt: skip
+                print(f"{label} {sit.name} {method}: {plan.status.value} safe={safe} "
+                      f"{1e3 * dt:.0f} ms", flush=True)  # fmt: skip
+                if args.out:
+                    _write(args, rows)
+    md = situation_table(rows, args.methods)
+    print("\n" + md)
+    if args.md:
+        with open(args.md, "w") as fh:
+            fh.write(md)
+
+
+def situation_table(rows: list[dict[str, Any]], methods: list[str]) -> str:
+    lines = [
+        "| suite | method | situations where a method certifies | certified by it | share "
+        "| not certified: statuses | median ms | p90 ms | load |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for group in dict.fromkeys(r["group"] for r in rows):
+        rs = [r for r in rows if r["group"] == group]
+        cases = list(dict.fromkeys(r["case"] for r in rs))
+        solvable = {c for c in cases if any(r["safe"] for r in rs if r["case"] == c)}
+        for method in methods:
+            mine = [r for r in rs if r["method"] == method]
+            if not mine:
+                continue
+            got = [r for r in mine if r["case"] in solvable and r["safe"]]
+            fails: dict[str, int] = {}
+            for r in mine:
+                if r["case"] in solvable and not r["safe"]:
+                    fails[r["status"]] = fails.get(r["status"], 0) + 1
+            times = sorted(r["time"] for r in mine)
+            p90 = times[min(len(times) - 1, int(0.9 * len(times)))]
+            share = 100 * len(got) / len(solvable) if solvable else math.nan
+            lines.append(
+                f"| {group} | {method} | {len(solvable)} of {len(cases)} | {len(got)} "
+                f"| {share:.0f} % | {fails or '-'} | {1e3 * statistics.median(times):.0f} "
+                f"| {1e3 * p90:.0f} | {os.getloadavg()[0]:.2f} |"
+            )
+    return "\n".join(lines) + "\n"
 
 
 def _write(args: argparse.Namespace, rows: list[dict[str, Any]]) -> None:

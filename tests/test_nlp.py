@@ -300,7 +300,11 @@ def test_cold_start_reports_honestly() -> None:
 def test_fatrop_and_ipopt_reach_the_same_optimum(method: str) -> None:
     """Same stage-wise NLP, two interior-point solvers: same side, same optimum (tightly)."""
     enc = scenarios.thesis("5.1", 2)
-    plans = {b: avoid(enc, method, n_steps=60, tol=1e-10, backend=b) for b in ("fatrop", "ipopt")}
+    # from the nominal path (nlp-path's nominal_start) the two solvers may reach different
+    # local optima (0.00075 and 0.00049 here): the starts compared are the dog-legs (and
+    # qp-speed's profile), as before the search had more starts
+    kw = {"n_steps": 60, "tol": 1e-10, "nominal_start": False}
+    plans = {b: avoid(enc, method, backend=b, **kw) for b in ("fatrop", "ipopt")}
     f, i = plans["fatrop"], plans["ipopt"]
     assert f.safe and i.safe
     assert f.stats.backend == "casadi-fatrop" and i.stats.backend == "casadi-ipopt"

@@ -167,3 +167,58 @@ def test_tuple_margins_in_the_summary() -> None:
     rec = a.summary()
     assert rec["margin"] == 5.0 and rec["margins"] == [3.0, 5.0]
     assert Attempt(Start("s"), rnd, 1, 2.0, 0, 0.0, False).summary()["margin"] == 2.0
+
+
+# --------------------------------------------------------------------------- the search
+def test_default_starts_and_class_records() -> None:
+    """nlp-path starts from every side combination, qp-speed's profile and the nominal path;
+    nlp-heading from the combinations and the nominal path; the plan records every class."""
+    from ptcot_opt import scenarios
+
+    enc = scenarios.thesis("5.1", 1)
+    for method, want in (
+        ("nlp-path", ["thesis", "mirror", "qp-speed", "nominal"]),
+        ("nlp-heading", ["thesis", "mirror", "nominal"]),
+    ):
+        plan = avoid(enc, method, n_steps=60)
+        assert plan.safe, plan.message
+        man = plan.manoeuvre
+        assert sorted(r["warm_start"] for r in man.sides) == sorted(want)
+        assert [c["class"] for c in man.classes][2:] == want[2:]
+        assert {c["class"] for c in man.classes} == set(want)
+        for c in man.classes:
+            assert c["solved"] and c["status"] in ("locally-optimal", "feasible")
+        best = min(c["objective"] for c in man.classes if c["objective"] is not None)
+        assert plan.objective == pytest.approx(best)
+    off = avoid(enc, "nlp-path", n_steps=60, nominal_start=False, speed_start=False)
+    assert [c["class"] for c in off.manoeuvre.classes] in (
+        ["thesis", "mirror"],
+        ["mirror", "thesis"],
+    )
+
+
+def test_fatrop_breakdown_falls_back_to_ipopt(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A start on which fatrop's line search breaks down is solved again by IPOPT."""
+    from dataclasses import replace
+
+    from ptcot_opt import scenarios
+    from ptcot_opt.solvers import casadi as casadi_
+
+    real = casadi_.solve
+
+    def broken(built, **kw):  # type: ignore[no-untyped-def]
+        res = real(built, **kw)
+        if built.backend == "fatrop":
+            return replace(res, status=Status.SOLVER_ERROR, raw_status="LineSearchFailed")
+        return res
+
+    monkeypatch.setattr(casadi_, "solve", broken)
+    enc = scenarios.thesis("5.1", 1)
+    kw = {"n_steps": 60, "nominal_start": False, "speed_start": False}
+    plan = avoid(enc, "nlp-path", **kw)
+    assert plan.safe, plan.message
+    for rec in plan.manoeuvre.sides:
+        assert rec["raw_status"].startswith("fatrop LineSearchFailed, then IPOPT ")
+    off = avoid(enc, "nlp-path", fallback=False, **kw)
+    assert not off.safe and off.status is Status.SOLVER_ERROR
+    assert {r["raw_status"] for r in off.manoeuvre.sides} == {"LineSearchFailed"}

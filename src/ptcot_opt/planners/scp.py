@@ -60,6 +60,7 @@ from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, weights
 from .nlp.search import (
     Starts,
     certificate_of,
+    class_records,
     grow_margins,
     initial_margins,
     passes,
@@ -382,6 +383,7 @@ class SCPPath:
             dt=s.dt,
             warm_start=st.source,
             sides=tuple(records),
+            classes=tuple(class_records(found, st)),
             passes=passes(s, best.last.trajectory, certificate_of(best.last)),
         )
         cert = certificate_of(best.last)

@@ -65,6 +65,7 @@ from .path import PathForm
 from .search import (
     Starts,
     certificate_of,
+    class_records,
     grow_margins,
     initial_margins,
     passes,
@@ -103,7 +104,10 @@ class NLPManoeuvre(Manoeuvre):
     pieces); ``sides`` has one record per start that was solved (its ``warm_start`` label,
     ``status``, ``objective``, ..., :meth:`ptcot_opt.planners.multistart.Attempt.summary`,
     plus its ``side`` and its class: the turn side per hazard it started from);
-    ``passes`` says on which side the plan passes each hazard (+1: the hazard on its
+    ``classes`` has one record per homotopy class of the search (the side combinations, then
+    the speed-only and nominal starts; :func:`~.search.class_records`): its estimate,
+    whether it was solved, its status and certified objective; ``passes`` says on which side
+    the plan passes each hazard (+1: the hazard on its
     right, i.e. the own aircraft passes to the hazard's left, seen along the relative
     motion) and with what clearance (m).
     """
@@ -126,6 +130,7 @@ class NLPManoeuvre(Manoeuvre):
     t_end: float = math.nan
     warm_start: str = ""
     sides: tuple[Mapping[str, Any], ...] = field(default=())
+    classes: tuple[Mapping[str, Any], ...] = field(default=())
     passes: tuple[Mapping[str, Any], ...] = field(default=())
 
 
@@ -195,6 +200,14 @@ PROBLEM_OPTIONS: dict[str, Option] = {
 }
 
 
+def _search_defaults(**defaults: Any) -> dict[str, Option]:
+    """:data:`PROBLEM_OPTIONS` with the given search defaults (scp-path keeps the shared ones)."""
+    return {
+        k: replace(opt, default=defaults[k]) if k in defaults else opt
+        for k, opt in PROBLEM_OPTIONS.items()
+    }
+
+
 def _solver_options_spec(tol: float) -> dict[str, Option]:
     return {
         "max_iter": Option(500, "int", lo=1, hi=100_000, doc="solver iterations per solve"),
@@ -211,11 +224,14 @@ def _solver_options_spec(tol: float) -> dict[str, Option]:
 def solver_options(o: Mapping[str, Any], backend: str) -> dict[str, Any]:
     """The backend's options: this module's defaults, overridden by ``ipopt``/``fatrop``."""
     tol = float(o["tol"])
+    # the "acceptable" level: 1e-5 (or 10 tol) as before for tol >= 1e-7; 100 tol below, so
+    # that a tight tol (nlp-path's 1e-9) is not undone by an early acceptable stop
+    acceptable = max(10.0 * tol, min(1e-5, 100.0 * tol))
     if backend == "ipopt":
         out: dict[str, Any] = {
             "max_iter": o["max_iter"],
             "tol": tol,
-            "acceptable_tol": max(1e-5, 10 * tol),
+            "acceptable_tol": acceptable,
             # no forced iterative-refinement step per KKT solve: IPOPT still refines when the
             # residual test asks for it. On the thesis suite: the same iterates (same
             # iteration counts and objectives), 12-17 % less time per iteration
@@ -223,7 +239,7 @@ def solver_options(o: Mapping[str, Any], backend: str) -> dict[str, Any]:
         }
         out.update(o["ipopt"] or {})
     else:
-        out = {"max_iter": o["max_iter"], "tol": tol, "tol_acceptable": max(1e-5, 10 * tol)}
+        out = {"max_iter": o["max_iter"], "tol": tol, "tol_acceptable": acceptable}
         out.update(o["fatrop"] or {})
     return out
 
@@ -423,6 +439,7 @@ class _NLPBase:
             t_end=float(s.times[min(off[-1] + 1, n_steps)]) if off.size else math.nan,
             warm_start=st.source,
             sides=tuple(sides),
+            classes=tuple(class_records(found, st)),
             passes=passes(s, best.last.trajectory, certificate_of(best.last)),
         )
         solver = _SOLVER_NAME[backend]
@@ -524,14 +541,17 @@ class NLPHeading(_NLPBase):
     ``time_limit`` (10 s: one wall-clock budget for the whole call; running out without a
     certified plan is ``not-found``), ``n_steps`` (150), ``w_cross_track`` (1), ``w_peak`` (1),
     ``w_lag`` (0.05), ``w_effort`` (0.01), ``sides`` ("both", "thesis", "mirror"),
-    ``warm_start`` (True; False starts from the nominal path), ``sample_margin`` (None: the
-    chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres), ``max_rounds`` (5 certification
+    ``max_classes`` (8 side combinations), ``nominal_start`` (True: the nominal path is a
+    start too), ``warm_start`` (True; False starts from the nominal path only),
+    ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
+    ``max_rounds`` (5 certification
     rounds), ``max_iter`` (500), ``tol`` (1e-7), ``backend`` ("fatrop", the
     structure-exploiting solver, or "ipopt", on the same NLP; None, the default, is fatrop
     unless ``ipopt`` options are given), ``fatrop`` (extra fatrop options, overriding
     ``max_iter``, ``tol`` and ``tol_acceptable`` set here; only with the fatrop backend),
     ``ipopt`` (extra IPOPT options, which override the defaults set here: ``max_iter``,
-    ``tol``, ``acceptable_tol`` and ``min_refinement_steps=0``; only with the IPOPT backend).
+    ``tol``, ``acceptable_tol`` and ``min_refinement_steps=0``; only with the IPOPT backend),
+    ``fallback`` (True: a start on which fatrop breaks down is solved again by IPOPT).
     Statuses map through :data:`casadi_.SOLVER_STATUS`; the solver's own word is
     ``Plan.stats.raw_status``. ``fixed_arrival`` must stay False (constant speed cannot arrive
     on time after a deviation).
@@ -539,7 +559,9 @@ class NLPHeading(_NLPBase):
 
     name = "nlp-heading"
     form = HeadingForm
-    options = Options(check=_check_heading, **PROBLEM_OPTIONS, **_solver_options_spec(1e-7))
+    options = Options(
+        check=_check_heading, **_search_defaults(nominal_start=True), **_solver_options_spec(1e-7)
+    )
 
     def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
         return enc.own.speed
@@ -567,13 +589,17 @@ class NLPPath(_NLPBase):
     separation at every sample; :math:`\hat\ell = 0` if ``fixed_arrival``.
 
     Options as :class:`NLPHeading`, plus ``fixed_arrival`` (False: lag penalised; True: back on
-    the nominal schedule at the horizon).
+    the nominal schedule at the horizon) and ``speed_start`` (True: qp-speed's profile is a
+    start, the speed-only class); the default ``tol`` is 1e-9 (the speed class's objectives
+    are 1e-5..1e-4, for which 1e-7 stopped 0.2-31 % above the optimum).
     """
 
     name = "nlp-path"
     form = PathForm
     options = Options(
-        check=_check_backend_settings, **PROBLEM_OPTIONS, **_solver_options_spec(1e-7)
+        check=_check_backend_settings,
+        **_search_defaults(nominal_start=True, speed_start=True),
+        **_solver_options_spec(1e-9),
     )
 
     def _own_speed_max(self, enc: Situation, limits: Limits) -> float:

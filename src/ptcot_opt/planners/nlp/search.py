@@ -32,6 +32,7 @@ from .zones import convex_pieces, separation
 __all__ = [
     "Starts",
     "certificate_of",
+    "class_records",
     "grow_margins",
     "initial_margins",
     "passes",
@@ -50,6 +51,7 @@ class Starts:
     source: str  # where the dog-legs came from
     skipped: int  # side combinations beyond max_classes
     time: float  # s spent making them (the dog-legs and qp-speed's plan)
+    estimates: tuple[tuple[str, float], ...] = ()  # every side combination's estimate, ranked
 
 
 def plan_starts(
@@ -93,7 +95,13 @@ def plan_starts(
         starts.append(Start("nominal", sit.nominal(), source="nominal"))
     thesis_side = devs[0].side if devs else 0
     return Starts(
-        starts, classes, thesis_side, source, len(combos) - len(keep), time.perf_counter() - t0
+        starts,
+        classes,
+        thesis_side,
+        source,
+        len(combos) - len(keep),
+        time.perf_counter() - t0,
+        tuple((combos[i][0], est) for est, i in ranked),
     )
 
 
@@ -159,4 +167,30 @@ def summaries(
         a_side = side if a is best else cross_track(a.last.trajectory, sit)[1]
         cls = [{"hazard": n, "side": sd} for n, sd in st.classes.get(a.start.label, ())]
         out.append({**a.summary(), "side": a_side, "class": cls})
+    return out
+
+
+def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
+    """The homotopy classes of the search: one record per start label (the side combinations
+    in the order of their estimate, then qp-speed's and the nominal start), with its turn
+    side per hazard, its estimate, whether it was solved (False: beyond ``max_classes``,
+    pruned or left untried at the time limit), its status and its certified objective (None
+    where it certified nothing)."""
+    solved = {a.start.label: a for a in found.attempts}
+    labels = [lab for lab, _ in st.estimates]
+    labels += [s.label for s in st.starts if s.label not in st.classes]
+    est = dict(st.estimates)
+    out = []
+    for lab in labels:
+        a = solved.get(lab)
+        out.append(
+            {
+                "class": lab,
+                "sides": [{"hazard": n, "side": sd} for n, sd in st.classes.get(lab, ())],
+                "estimate": est.get(lab),
+                "solved": a is not None,
+                "status": a.status.value if a is not None else "skipped",
+                "objective": a.objective if a is not None and a.certified else None,
+            }
+        )
     return out
