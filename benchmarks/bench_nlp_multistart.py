@@ -167,6 +167,8 @@ def main() -> None:
     ap.add_argument("--ref-tol", type=float, default=1e-9, help="the reference's IPOPT tol")
     ap.add_argument("--ref-mu", default="adaptive", choices=("adaptive", "monotone"))
     ap.add_argument("--md", help="write the markdown table here")
+    ap.add_argument("--cases", help="only these encounters, a slice 'a:b' of the list")
+    ap.add_argument("--ref-only", action="store_true", help="only the reference, no planner")
     ap.add_argument(
         "--situations",
         type=int,
@@ -190,15 +192,29 @@ def main() -> None:
     if args.thesis:
         encs += list(scenarios.thesis_suite())
         names += [e.name for e in scenarios.thesis_suite()]
+    seeds = list(range(len(encs)))  # each encounter's starts are seeded by its place here
+    if args.cases:
+        a, b = (int(x) if x else None for x in args.cases.split(":"))
+        encs, names, seeds = encs[a:b], names[a:b], seeds[a:b]
     old = {}
     if args.reference:
         with open(args.reference) as fh:
             old = {(r["case"], r["method"]): r for r in json.load(fh)["rows"]}
     rows = []
     for method in args.methods:
-        avoid(encs[0], method, **popts)  # build and cache
-        for i, (name, enc) in enumerate(zip(names, encs, strict=True)):
-            ref = old.get((name, method)) or reference(enc, method, args.starts, args.seed, i)
+        if not args.ref_only:
+            avoid(encs[0], method, **popts)  # build and cache
+        for name, enc, index in zip(names, encs, seeds, strict=True):
+            ref = old.get((name, method)) or reference(enc, method, args.starts, args.seed, index)
+            if args.ref_only:
+                rows.append({"case": name, "method": method, "reference": ref["objective"],
+                             "certified_starts": ref["certified_starts"], "planner": None,
+                             "status": None, "ratio": None, "time": math.nan, "starts": 0,
+                             "ref_time": ref["time"]})  # fmt: skip
+                print(f"{method} {name}: ref {ref['objective']}", flush=True)
+                if args.out:
+                    _write(args, rows)
+                continue
             t0 = time.perf_counter()
             plan = avoid(enc, method, **popts)
             dt = time.perf_counter() - t0

@@ -225,7 +225,7 @@ def solver_options(o: Mapping[str, Any], backend: str) -> dict[str, Any]:
     """The backend's options: this module's defaults, overridden by ``ipopt``/``fatrop``."""
     tol = float(o["tol"])
     # the "acceptable" level: 1e-5 (or 10 tol) as before for tol >= 1e-7; 100 tol below, so
-    # that a tight tol (nlp-path's 1e-9) is not undone by an early acceptable stop
+    # that a tight tol (nlp-path's 1e-11) is not undone by an early acceptable stop
     acceptable = max(10.0 * tol, min(1e-5, 100.0 * tol))
     if backend == "ipopt":
         out: dict[str, Any] = {
@@ -590,8 +590,8 @@ class NLPPath(_NLPBase):
 
     Options as :class:`NLPHeading`, plus ``fixed_arrival`` (False: lag penalised; True: back on
     the nominal schedule at the horizon) and ``speed_start`` (True: qp-speed's profile is a
-    start, the speed-only class); the default ``tol`` is 1e-9 (the speed class's objectives
-    are 1e-5..1e-4, for which 1e-7 stopped 0.2-31 % above the optimum).
+    start, the speed-only class); the default ``tol`` is 1e-11 (the speed class's objectives
+    are 1e-6..1e-4, for which 1e-7 stopped 0.2-31 % above the optimum).
     """
 
     name = "nlp-path"
@@ -599,7 +599,7 @@ class NLPPath(_NLPBase):
     options = Options(
         check=_check_backend_settings,
         **_search_defaults(nominal_start=True, speed_start=True),
-        **_solver_options_spec(1e-9),
+        **_solver_options_spec(1e-11),
     )
 
     def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
