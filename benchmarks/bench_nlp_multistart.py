@@ -169,6 +169,7 @@ def main() -> None:
     ap.add_argument("--md", help="write the markdown table here")
     ap.add_argument("--cases", help="only these encounters, a slice 'a:b' of the list")
     ap.add_argument("--ref-only", action="store_true", help="only the reference, no planner")
+    ap.add_argument("--time-limit", type=float, help="situations: every method's time_limit (s)")
     ap.add_argument(
         "--situations",
         type=int,
@@ -295,7 +296,9 @@ def situations(args: argparse.Namespace) -> None:
         methods = ["nlp-path"] if label.startswith("k5") else have
         for sit in sits:
             for method in methods:
-                opts = popts if method in args.methods else {}
+                opts = dict(popts) if method in args.methods else {}
+                if args.time_limit is not None:
+                    opts["time_limit"] = args.time_limit
                 t0 = time.perf_counter()
                 plan = avoid(sit, method, **opts)
                 dt = time.perf_counter() - t0
@@ -303,6 +306,7 @@ def situations(args: argparse.Namespace) -> None:
                 rows.append({"group": label, "case": sit.name, "method": method,
                              "status": plan.status.value, "safe": safe, "time": dt,
                              "n_intruders": len(sit.intruders), "n_zones": len(sit.zones),
+                             "load": os.getloadavg()[0],
                              "message": plan.message[:200]})  # fmt: skip
                 print(f"{label} {sit.name} {method}: {plan.status.value} safe={safe} "
                       f"{1e3 * dt:.0f} ms", flush=True)  # fmt: skip

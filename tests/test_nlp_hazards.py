@@ -16,6 +16,11 @@ from ptcot_opt.planners.nlp.setup import planning_window, setup
 from ptcot_opt.planners.nlp.zones import convex_pieces, separation
 from ptcot_opt.situation import Limits
 
+#: a generous time limit: these tests check certificates and records, not speed, and the
+#: shared test machine may be loaded (the cvxpy build alone took 10 s at a load of 10)
+LIMIT = 120.0
+NO_EXTRA = {"nominal_start": False, "speed_start": False}  # the side combinations alone
+
 U_SHAPE = [(0, 0), (3, 0), (3, 3), (2, 3), (2, 1), (1, 1), (1, 3), (0, 3)]
 L_SHAPE = [(0, 0), (4, 0), (4, 1), (1, 1), (1, 4), (0, 4)]
 STAR = [
@@ -97,7 +102,7 @@ def test_setup_has_one_constraint_per_hazard(situation: Situation) -> None:
 
 @pytest.mark.parametrize("method", ["nlp-heading", "nlp-path", "scp-path"])
 def test_every_hazard_certified(situation: Situation, method: str) -> None:
-    plan = avoid(situation, method, n_steps=60)
+    plan = avoid(situation, method, n_steps=60, time_limit=LIMIT)
     assert plan.status in (Status.LOCALLY_OPTIMAL, Status.FEASIBLE), plan.message
     cert = verify(plan.trajectory, situation)
     assert plan.safe and cert.ok
@@ -122,13 +127,15 @@ def test_every_hazard_certified(situation: Situation, method: str) -> None:
 
 
 def test_side_combinations_are_the_starts(situation: Situation) -> None:
-    plan = avoid(situation, "nlp-path", n_steps=60, nominal_start=False, speed_start=False)
+    plan = avoid(situation, "nlp-path", n_steps=60, time_limit=LIMIT, **NO_EXTRA)
     labels = [r["warm_start"] for r in plan.manoeuvre.sides]
     k = len({c.index for c in situation.conflicts()})
     assert len(labels) == min(2**k, 8) and len(set(labels)) == len(labels)
     for rec in plan.manoeuvre.sides:  # every hazard in conflict has a side in the label
         assert len(rec["class"]) == k and all(c["side"] in (-1, 1) for c in rec["class"])
-    few = avoid(situation, "nlp-path", n_steps=60, max_classes=1, nominal_start=False)
+    few = avoid(
+        situation, "nlp-path", n_steps=60, time_limit=LIMIT, max_classes=1, nominal_start=False
+    )
     assert len(few.manoeuvre.sides) <= 2  # one class (+ qp-speed's profile)
     assert few.stats.extra["classes_skipped"] == 2**k - 1
 
@@ -139,7 +146,7 @@ def test_polygon_across_the_path() -> None:
     box = Zone.polygon([(12_000, -1_500), (15_000, -1_500), (15_000, 2_500), (12_000, 2_500)])
     sit = Situation(own, (), [box], horizon=300.0, limits=Limits(v_min=50, v_max=200))
     for method in ("nlp-heading", "nlp-path"):
-        plan = avoid(sit, method, n_steps=60)
+        plan = avoid(sit, method, n_steps=60, time_limit=LIMIT)
         assert plan.safe, plan.message
         assert plan.manoeuvre.passes[0]["side"] == -1  # round the shorter side: the south
         y = plan.trajectory.position(np.linspace(0, 300, 601))[:, 1]
@@ -150,7 +157,7 @@ def test_zone_with_margin_and_limits_margin() -> None:
     own = Aircraft((0.0, 0.0), (100.0, 0.0), 300.0)
     disc = Zone.circle((15_000, 200), 1_000, margin=200.0)
     sit = Situation(own, (), [disc], horizon=300.0, limits=Limits(margin=100.0))
-    plan = avoid(sit, "nlp-path", n_steps=60)
+    plan = avoid(sit, "nlp-path", n_steps=60, time_limit=LIMIT)
     assert plan.safe
     d = np.hypot(*(plan.trajectory.position(np.linspace(0, 300, 3001)) - (15_000, 200)).T)
     assert d.min() >= 1_000 + 200 + 300 + 100 - 1.0  # the planning margin is kept too
@@ -180,7 +187,7 @@ def test_default_starts_and_class_records() -> None:
         ("nlp-path", ["thesis", "mirror", "qp-speed", "nominal"]),
         ("nlp-heading", ["thesis", "mirror", "nominal"]),
     ):
-        plan = avoid(enc, method, n_steps=60)
+        plan = avoid(enc, method, n_steps=60, time_limit=LIMIT)
         assert plan.safe, plan.message
         man = plan.manoeuvre
         assert sorted(r["warm_start"] for r in man.sides) == sorted(want)
@@ -190,7 +197,7 @@ def test_default_starts_and_class_records() -> None:
             assert c["solved"] and c["status"] in ("locally-optimal", "feasible")
         best = min(c["objective"] for c in man.classes if c["objective"] is not None)
         assert plan.objective == pytest.approx(best)
-    off = avoid(enc, "nlp-path", n_steps=60, nominal_start=False, speed_start=False)
+    off = avoid(enc, "nlp-path", n_steps=60, time_limit=LIMIT, **NO_EXTRA)
     assert [c["class"] for c in off.manoeuvre.classes] in (
         ["thesis", "mirror"],
         ["mirror", "thesis"],
@@ -214,7 +221,7 @@ def test_fatrop_breakdown_falls_back_to_ipopt(monkeypatch: pytest.MonkeyPatch) -
 
     monkeypatch.setattr(casadi_, "solve", broken)
     enc = scenarios.thesis("5.1", 1)
-    kw = {"n_steps": 60, "nominal_start": False, "speed_start": False}
+    kw = {"n_steps": 60, "time_limit": LIMIT, "nominal_start": False, "speed_start": False}
     plan = avoid(enc, "nlp-path", **kw)
     assert plan.safe, plan.message
     for rec in plan.manoeuvre.sides:

@@ -4,8 +4,9 @@ side a plan passes each hazard.
 
 Starts (:func:`plan_starts`): every side combination of the pairwise rule
 (:func:`~.starts.side_combinations`, one dog-leg per hazard in nominal conflict, each kept or
-mirrored), ordered by :func:`~.setup.estimate` and capped at ``max_classes``; then qp-speed's
-profile (the speed-only class, called through the registry) and the nominal path. The
+mirrored), ordered by :func:`~.setup.estimate` and capped at ``max_classes``, after
+qp-speed's profile (the speed-only class, called through the registry; solved first, as it
+is certified) and before the nominal path. The
 multistart loop (:func:`ptcot_opt.planners.multistart.search`) solves them in that order.
 """
 
@@ -64,9 +65,10 @@ def plan_starts(
     speed_class: bool,
 ) -> Starts:
     """The starts of the search over homotopy classes (see the module docstring), in the
-    order they are solved: the side combinations by increasing :func:`~.setup.estimate`
-    (at most ``max_classes``), then qp-speed's profile (``speed_class`` and
-    ``speed_start``) and the nominal path (``nominal_start``). ``warm_start=False`` is the
+    order they are solved: qp-speed's profile (``speed_class`` and ``speed_start``: a
+    certified start, solved first), the side combinations by increasing
+    :func:`~.setup.estimate` (at most ``max_classes``), then the nominal path
+    (``nominal_start``). ``warm_start=False`` is the
     nominal path alone ("cold")."""
     t0 = time.perf_counter()
     if not o["warm_start"]:
@@ -90,7 +92,9 @@ def plan_starts(
         except PtcotError:
             qp = None
         if qp is not None and qp.status.solved:
-            starts.append(Start("qp-speed", qp.trajectory, source="qp-speed"))
+            # first: a certified start (qp-speed certifies its plans), so that a search cut
+            # short by the time limit still has the speed class's local optimum
+            starts.insert(0, Start("qp-speed", qp.trajectory, source="qp-speed"))
     if o["nominal_start"]:
         starts.append(Start("nominal", sit.nominal(), source="nominal"))
     thesis_side = devs[0].side if devs else 0
