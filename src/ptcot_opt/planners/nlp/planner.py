@@ -79,9 +79,10 @@ __all__ = ["PROBLEM_OPTIONS", "SIDES", "NLPHeading", "NLPManoeuvre", "NLPPath"]
 _SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
 
 #: fatrop's failures after which the same start is solved again by IPOPT (``fallback``):
-#: its line search or its step computation broke down (not an iteration or time limit, and
-#: not a local infeasibility, which another start is likelier to cure).
-FALLBACK_ON = ("LineSearchFailed", "ErrorInStepComputation", "Unknown")
+#: its line search or its step computation broke down (IPOPT starts from the same start),
+#: or it ran out of iterations (IPOPT continues from fatrop's last iterate). Not a time
+#: limit, and not a local infeasibility, which another start is likelier to cure.
+FALLBACK_ON = ("LineSearchFailed", "ErrorInStepComputation", "Unknown", "MaxIterExceeded")
 
 #: The ``sides`` option: which side combinations of the pairwise rule are solved.
 SIDES = ("both", "thesis", "mirror")
@@ -225,7 +226,7 @@ def solver_options(o: Mapping[str, Any], backend: str) -> dict[str, Any]:
     """The backend's options: this module's defaults, overridden by ``ipopt``/``fatrop``."""
     tol = float(o["tol"])
     # the "acceptable" level: 1e-5 (or 10 tol) as before for tol >= 1e-7; 100 tol below, so
-    # that a tight tol (nlp-path's 1e-11) is not undone by an early acceptable stop
+    # that a tight tol (nlp-path's 1e-9) is not undone by an early acceptable stop
     acceptable = max(10.0 * tol, min(1e-5, 100.0 * tol))
     if backend == "ipopt":
         out: dict[str, Any] = {
@@ -337,9 +338,13 @@ class _NLPBase:
             res = casadi_.solve(get_built(), **args, time_limit=dl.remaining())
             raw = res.raw_status
             if backend == "fatrop" and o["fallback"] and raw in FALLBACK_ON and not dl.expired():
-                # fatrop's line search or step computation broke down: the same NLP, from the
-                # same start, by IPOPT (issue 13: ~4 % of nlp-heading's encounters)
+                # fatrop's line search or step computation broke down, or it ran out of
+                # iterations: the same NLP by IPOPT (issue 13: ~4 % of nlp-heading's
+                # encounters broke down; on random_suite(50, 4242) the nominal start of
+                # encounters 36 and 46 stopped at 500 iterations below the best certified plan)
                 first = res
+                if raw == "MaxIterExceeded":  # continue from where fatrop stopped
+                    args["x0"] = first.x
                 res = casadi_.solve(get_built("ipopt"), **args, time_limit=dl.remaining())
                 raw = f"fatrop {raw}, then IPOPT {res.raw_status}"
                 res = replace(
@@ -590,7 +595,7 @@ class NLPPath(_NLPBase):
 
     Options as :class:`NLPHeading`, plus ``fixed_arrival`` (False: lag penalised; True: back on
     the nominal schedule at the horizon) and ``speed_start`` (True: qp-speed's profile is a
-    start, the speed-only class); the default ``tol`` is 1e-11 (the speed class's objectives
+    start, the speed-only class); the default ``tol`` is 1e-9 (the speed class's objectives
     are 1e-6..1e-4, for which 1e-7 stopped 0.2-31 % above the optimum).
     """
 
@@ -599,7 +604,7 @@ class NLPPath(_NLPBase):
     options = Options(
         check=_check_backend_settings,
         **_search_defaults(nominal_start=True, speed_start=True),
-        **_solver_options_spec(1e-11),
+        **_solver_options_spec(1e-9),
     )
 
     def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
