@@ -31,10 +31,15 @@ MODES = ("nlp-heading", "nlp-path")
 T51 = (1, 2, 3, 4, 5)
 
 
+LIMIT = 120.0  # s: a time limit that a loaded machine does not reach
+
+
 @cache
 def solved(method: str, case: int, **kw: object) -> object:
-    """One avoid() per (method, case) for the whole module (they are the slow part)."""
-    return avoid(scenarios.thesis("5.1", case), method)
+    """One avoid() per (method, case) for the whole module (they are the slow part). A
+    generous time limit: these tests check plans and records, and with the search's four
+    starts a loaded test machine (load 12) cut the default 10 s before every start ran."""
+    return avoid(scenarios.thesis("5.1", case), method, time_limit=LIMIT)
 
 
 @cache
@@ -95,7 +100,11 @@ def test_thesis_cases_certified(method: str, case: int) -> None:
     assert sampled <= cert.min_separation + 5.0
     man = plan.manoeuvre
     assert isinstance(man, NLPManoeuvre) and man.kind == method
-    assert len(man.sides) == 2 and {s["warm_start"] for s in man.sides} == {"thesis", "mirror"}
+    # the search's records: one per start (the rule's side, its mirror, and the speed-only and
+    # nominal starts), each with its label, status and objective
+    labels = [s["warm_start"] for s in man.sides]
+    assert {"thesis", "mirror"} <= set(labels) and len(set(labels)) == len(labels)
+    assert all({"status", "objective", "class"} <= set(s) for s in man.sides)
     assert man.warm_start == "thesis-position"
     # back on the nominal path with the nominal heading at the horizon
     T = enc.horizon
@@ -261,10 +270,15 @@ def test_fixed_arrival_contradicts_constant_speed() -> None:
 )
 @pytest.mark.parametrize("method", MODES)
 def test_iteration_limit_is_a_status(method: str, backend: str, raw: str) -> None:
-    plan = avoid(scenarios.thesis("5.1", 1), method, max_iter=1, n_steps=40, backend=backend)
+    enc = scenarios.thesis("5.1", 1)
+    plan = avoid(enc, method, max_iter=1, n_steps=40, backend=backend, fallback=False)
     assert plan.status is Status.SOLVER_ERROR
     assert not plan.safe
     assert plan.stats.raw_status == raw
+    if backend == "fatrop":  # the fallback continues by IPOPT, which says so too
+        fb = avoid(enc, method, max_iter=1, n_steps=40, backend=backend)
+        assert fb.status is Status.SOLVER_ERROR and not fb.safe
+        assert fb.stats.raw_status == f"fatrop {raw}, then IPOPT Maximum_Iterations_Exceeded"
     assert raw in plan.message
     assert plan.stats.backend == f"casadi-{backend}"
 
@@ -296,7 +310,11 @@ def test_cold_start_reports_honestly() -> None:
 def test_fatrop_and_ipopt_reach_the_same_optimum(method: str) -> None:
     """Same stage-wise NLP, two interior-point solvers: same side, same optimum (tightly)."""
     enc = scenarios.thesis("5.1", 2)
-    plans = {b: avoid(enc, method, n_steps=60, tol=1e-10, backend=b) for b in ("fatrop", "ipopt")}
+    # from the nominal path (nlp-path's nominal_start) the two solvers may reach different
+    # local optima (0.00075 and 0.00049 here): the starts compared are the dog-legs (and
+    # qp-speed's profile), as before the search had more starts
+    kw = {"n_steps": 60, "tol": 1e-10, "nominal_start": False}
+    plans = {b: avoid(enc, method, backend=b, **kw) for b in ("fatrop", "ipopt")}
     f, i = plans["fatrop"], plans["ipopt"]
     assert f.safe and i.safe
     assert f.stats.backend == "casadi-fatrop" and i.stats.backend == "casadi-ipopt"
@@ -357,8 +375,9 @@ def test_solver_exception_is_a_status() -> None:
     assert plan.status is Status.SOLVER_ERROR and not plan.safe
     assert plan.stats.raw_status.startswith("exception:")
     assert "acceptable_tol" in plan.message
-    # the solver that raised was dropped and rebuilt: the other side failed the same way
-    assert [s["status"] for s in plan.manoeuvre.sides] == ["solver-error"] * 2
+    # the solver that raised was dropped and rebuilt: every other start failed the same way
+    statuses = [s["status"] for s in plan.manoeuvre.sides]
+    assert len(statuses) >= 2 and set(statuses) == {"solver-error"}
 
 
 # --------------------------------------------------------------------------- helpers
@@ -455,7 +474,9 @@ def test_small_radii_solve_quickly(method: str) -> None:
     enc = crossing(0.5, 100.0, radius=1.0)
     t0 = time.perf_counter()
     plan = avoid(enc, method)
-    assert time.perf_counter() - t0 < 8.0
+    # generous: a regression bound for a 600 s hang, on a shared machine, with the search's
+    # three or four starts (the dog-leg, its mirror, the nominal path, qp-speed's profile)
+    assert time.perf_counter() - t0 < 30.0
     assert plan.status is Status.LOCALLY_OPTIMAL and plan.safe, plan.message
     assert plan.stats.extra["length_unit"] > 100.0 * enc.required_separation
     assert sampled_min_distance(plan, enc) >= enc.required_separation - 1e-6
@@ -483,7 +504,14 @@ def test_time_limit_stops_a_hanging_solver(
         other.start()
     t0 = time.perf_counter()
     try:
-        plan = avoid(crossing(0.5, 100.0, radius=1.0), "nlp-path", time_limit=1.5, backend=backend)
+        # without qp-speed's start, whose plan could spend the short budget on a loaded machine
+        plan = avoid(
+            crossing(0.5, 100.0, radius=1.0),
+            "nlp-path",
+            time_limit=1.5,
+            backend=backend,
+            speed_start=False,
+        )
     finally:
         stop.set()
     elapsed = time.perf_counter() - t0
@@ -542,10 +570,10 @@ def test_same_input_same_plan(
     enc = suites.random_encounter(7, 3)
     t = np.linspace(0.0, enc.horizon, 1201)
     casadi_.cache_clear()
-    fresh = avoid(enc, method)
+    fresh = avoid(enc, method, time_limit=LIMIT)  # not cut short by a loaded machine
     avoid(scenarios.thesis("5.1", 1), method, limits=Limits(turn_rate_max=None))
     avoid(scenarios.thesis("5.1", 4), method)
-    again = avoid(enc, method)
+    again = avoid(enc, method, time_limit=LIMIT)
     assert fresh.status is again.status is Status.LOCALLY_OPTIMAL
     assert np.array_equal(fresh.trajectory.position(t), again.trajectory.position(t))
     assert fresh.objective == again.objective

@@ -32,9 +32,12 @@ from ..certify import Certificate
 from ..kinematics import Trajectory
 from ..planning import Deadline, Status
 
-__all__ = ["Attempt", "Round", "Search", "Start", "search"]
+__all__ = ["Attempt", "Margin", "Round", "Search", "Start", "search"]
 
 _CLAIMS = (Status.OPTIMAL, Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
+
+Margin = float | tuple[float, ...]
+"""A sampling margin (m): one number, or one per hazard (the summary reports the largest)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,7 +85,7 @@ class Attempt:
     start: Start
     last: Round
     rounds: int
-    margin: float
+    margin: Margin
     iterations: int
     solve_time: float
     timed_out: bool
@@ -114,7 +117,10 @@ class Attempt:
             "iterations": self.iterations,
             "solve_time": self.solve_time,
             "rounds": self.rounds,
-            "margin": self.margin,
+            "margin": max(self.margin, default=0.0)
+            if isinstance(self.margin, tuple)
+            else self.margin,
+            **({"margins": list(self.margin)} if isinstance(self.margin, tuple) else {}),
             "min_clearance": None if c is None else c.min_clearance,
             "min_separation": None if c is None else c.min_separation,
             "timed_out": self.timed_out,
@@ -160,11 +166,11 @@ class Search:
 
 def search(
     starts: Sequence[Start],
-    solve: Callable[[Start, float, Round | None, Deadline], Round],
+    solve: Callable[[Start, Any, Round | None, Deadline], Round],
     deadline: Deadline,
     *,
-    margin: float | Callable[[Start], float] = 0.0,
-    grow: Callable[[float, Round], float] | None = None,
+    margin: Margin | Callable[[Start], Margin] = 0.0,
+    grow: Callable[[Any, Round], Margin] | None = None,
     max_rounds: int = 1,
     prune: bool = True,
     branch: Callable[[Attempt], Sequence[Start]] | None = None,
@@ -172,11 +178,12 @@ def search(
     """Solve from every start (in increasing bound) and keep every attempt.
 
     For each start, ``solve(start, margin, previous_round, deadline)`` runs with the start's
-    initial ``margin``; while the solver claims a solution that the exact certificate rejects
-    (a round without a certificate ends the rounds), the margin becomes ``grow(margin,
-    round)`` and the start is solved again from its previous round, up to ``max_rounds``
-    rounds in all. A start is pruned when its bound is not below the best certified objective
-    so far (``prune``), and left untried once the deadline passes.
+    initial ``margin`` (a number, or a tuple with one per hazard); while the solver claims a
+    solution that the exact certificate rejects (a round without a certificate ends the
+    rounds), the margin becomes ``grow(margin, round)`` and the start is solved again from its
+    previous round, up to ``max_rounds`` rounds in all. A start is pruned when its bound is
+    not below the best certified objective so far (``prune``), and left untried once the
+    deadline passes.
 
     ``branch`` makes the search a best-first branch and bound: after each attempt,
     ``branch(attempt)`` returns the starts that it opens (its children, whose bounds should be
@@ -197,7 +204,7 @@ def search(
         if deadline.expired():
             out.untried.append(st)
             continue
-        m = margin(st) if callable(margin) else float(margin)
+        m = margin(st) if callable(margin) else margin
         rounds, iters, spent = 0, 0, 0.0
         prev: Round | None = None
         while True:

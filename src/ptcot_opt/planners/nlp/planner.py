@@ -1,11 +1,11 @@
 r"""``nlp-heading`` and ``nlp-path``: optimal avoidance trajectories with CasADi (fatrop/IPOPT).
 
 Both replace the thesis's fixed ±45° dog-leg (§4.2.2, eq. 4.5-4.9) by the smallest deviation
-that keeps separation and respects the aircraft's limits. The written maths is in
-``formulations/nlp-heading.md`` and ``formulations/nlp-path.md``; the problem data (grid,
-frame, units, window) is :mod:`.setup`, the two formulations :mod:`.heading` and :mod:`.path`.
-In short, on a uniform time grid :math:`t_k = k\,\Delta t`, :math:`k = 0..N`, in the nominal
-frame and in units of :math:`L` and :math:`L/V`:
+that keeps separation from every hazard and respects the aircraft's limits. The written maths
+is in ``formulations/nlp-heading.md`` and ``formulations/nlp-path.md``; the problem data
+(grid, frame, units, window, hazards) is :mod:`.setup`, the two formulations :mod:`.heading`
+and :mod:`.path`. In short, on a uniform time grid :math:`t_k = k\,\Delta t`, :math:`k =
+0..N`, in the nominal frame and in units of :math:`L` and :math:`L/V`:
 
 .. math::
 
@@ -13,18 +13,22 @@ frame and in units of :math:`L` and :math:`L/V`:
         \;+\; w_{lag}\,\bigl(s_{nom}(T) - x_N\bigr)^2 \;+\; w_u\,\frac1N\sum_k u_k^2
 
 subject to the exact dynamics of the flown trajectory between samples, the performance limits,
-separation at every sample (the non-convex form of the thesis's eq. 3.17 condition)
+separation from every intruder and circle zone at every sample (the non-convex form of the
+thesis's eq. 3.17 condition)
 
-.. math:: (x_k - x^T_k)^2 + (y_k - y^T_k)^2 \;\ge\; (r_U + r_T + m + \delta)^2,
+.. math:: (x_k - x^i_k)^2 + (y_k - y^i_k)^2 \;\ge\; (r_i + \delta_i)^2,
 
-and a return to the nominal path by ``T``.
+from every convex piece of every polygon zone by a separating direction per piece and sample
+(:mod:`.zones`), and a return to the nominal path by ``T``.
 
-This module is the planners: their declared options, their warm starts (:mod:`.starts`),
-the multistart loop (:func:`ptcot_opt.planners.multistart.search`: every start, the sampling
-margin raised until the exact certificate passes, the best certified plan) and the
-:class:`~ptcot_opt.planning.Plan`. Each NLP is built once per (mode, grid, backend, solver
-options, bound pattern) with parameters (:mod:`ptcot_opt.solvers.casadi`) and re-solved with
-new parameters.
+The search (this module) is global over homotopy classes, locally optimal within each: the
+starts are every side combination of the pairwise rule (:mod:`.starts`: one dog-leg per
+hazard in conflict, kept or mirrored), qp-speed's profile (the speed-only class, nlp-path),
+and the nominal path, ordered by a cheap estimate; the one multistart loop
+(:func:`ptcot_opt.planners.multistart.search`) solves each, raises the sampling margins
+until the exact certificate passes, and keeps the best certified plan. Each NLP is built
+once per (mode, grid, hazards' shape, backend, solver options, bound pattern) with
+parameters (:mod:`ptcot_opt.solvers.casadi`) and re-solved with new parameters.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -41,16 +45,16 @@ from ...certify import verify
 from ...exceptions import FormulationError
 from ...geometry import side_name
 from ...kinematics import Trajectory
-from ...measures import cross_track, measure
+from ...measures import measure
 from ...planning import (
     Deadline,
-    Encounter,
     Limits,
     Manoeuvre,
     NoManoeuvre,
     Option,
     Options,
     Plan,
+    Situation,
     SolveStats,
     Status,
 )
@@ -58,14 +62,29 @@ from ...solvers import casadi as casadi_
 from ..multistart import Round, Search, Start, search
 from .heading import HeadingForm
 from .path import PathForm
+from .search import (
+    Starts,
+    certificate_of,
+    class_records,
+    grow_margins,
+    initial_margins,
+    passes,
+    plan_starts,
+    summaries,
+)
 from .setup import Setup, Weights, setup, speed_refusal
-from .starts import mirror, thesis_dogleg
 
-__all__ = ["SIDES", "NLPHeading", "NLPManoeuvre", "NLPPath"]
+__all__ = ["PROBLEM_OPTIONS", "SIDES", "NLPHeading", "NLPManoeuvre", "NLPPath"]
 
 _SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
 
-#: The ``sides`` option: which warm starts are solved.
+#: fatrop's failures after which the same start is solved again by IPOPT (``fallback``):
+#: its line search or its step computation broke down (IPOPT starts from the same start),
+#: or it ran out of iterations (IPOPT continues from fatrop's last iterate). Not a time
+#: limit, and not a local infeasibility, which another start is likelier to cure.
+FALLBACK_ON = ("LineSearchFailed", "ErrorInStepComputation", "Unknown", "MaxIterExceeded")
+
+#: The ``sides`` option: which side combinations of the pairwise rule are solved.
 SIDES = ("both", "thesis", "mirror")
 
 
@@ -74,15 +93,24 @@ SIDES = ("both", "thesis", "mirror")
 class NLPManoeuvre(Manoeuvre):
     """What an NLP (or SCP) plan does (SI units; sides: +1 left/CCW, -1 right, 0 none).
 
-    ``thesis_side`` is the side the thesis's rule (sign of the relative angle, §4.2.1) picks and
-    ``thesis_side_better`` whether the returned (best certified) plan is on that side (None when
-    nothing certified). ``peak_turn_rate`` (rad/s) is, for nlp-heading, the discrete rate
-    ``max |ψ_k - ψ_{k-1}| / Δt`` that the formulation bounds, and for nlp-path the exact
-    maximum of ``|v × a| / |v|²``. ``max_cross_track``, ``arrival_delay``,
-    ``path_length_increase`` and the speeds are :func:`ptcot_opt.measures.measure`'s
-    (``max_cross_track``, ``delay``, ``extra_path_length``). ``margin`` is the sampling margin δ
-    (m) of the returned solve; ``sides`` summarises every start that was solved
-    (:meth:`ptcot_opt.planners.multistart.Attempt.summary`, plus its ``side``).
+    ``thesis_side`` is the side the thesis's rule (sign of the relative angle, §4.2.1) picks
+    against the first hazard in conflict, and ``thesis_side_better`` whether the returned
+    (best certified) plan's largest deviation is on that side (None when nothing
+    certified). ``peak_turn_rate`` (rad/s) is, for nlp-heading, the discrete rate ``max
+    |ψ_k - ψ_{k-1}| / Δt`` that the formulation bounds, and for nlp-path the exact maximum
+    of ``|v × a| / |v|²``. ``max_cross_track``, ``arrival_delay``, ``path_length_increase``
+    and the speeds are :func:`ptcot_opt.measures.measure`'s (``max_cross_track``, ``delay``,
+    ``extra_path_length``). ``margin`` is the largest sampling margin δ (m) of the returned
+    solve, ``margins`` one per hazard constraint (intruders and circle zones, then polygon
+    pieces); ``sides`` has one record per start that was solved (its ``warm_start`` label,
+    ``status``, ``objective``, ..., :meth:`ptcot_opt.planners.multistart.Attempt.summary`,
+    plus its ``side`` and its class: the turn side per hazard it started from);
+    ``classes`` has one record per homotopy class of the search (the side combinations, then
+    the speed-only and nominal starts; :func:`~.search.class_records`): its estimate,
+    whether it was solved, its status and certified objective; ``passes`` says on which side
+    the plan passes each hazard (+1: the hazard on its
+    right, i.e. the own aircraft passes to the hazard's left, seen along the relative
+    motion) and with what clearance (m).
     """
 
     kind: str = "nlp"
@@ -96,12 +124,15 @@ class NLPManoeuvre(Manoeuvre):
     min_speed: float = math.nan
     max_speed: float = math.nan
     margin: float = math.nan
+    margins: tuple[float, ...] = ()
     n_steps: int = 0
     dt: float = math.nan
     t_start: float = math.nan
     t_end: float = math.nan
     warm_start: str = ""
     sides: tuple[Mapping[str, Any], ...] = field(default=())
+    classes: tuple[Mapping[str, Any], ...] = field(default=())
+    passes: tuple[Mapping[str, Any], ...] = field(default=())
 
 
 # --------------------------------------------------------------------------- options
@@ -146,7 +177,7 @@ def _check_heading(o: Mapping[str, Any]) -> None:
         )
 
 
-#: The problem's options, shared by nlp-heading, nlp-path and scp-path.
+#: The problem's options and the search's, shared by nlp-heading, nlp-path and scp-path.
 PROBLEM_OPTIONS: dict[str, Option] = {
     "n_steps": Option(150, "int", lo=8, hi=5000, doc="steps of the uniform time grid"),
     "w_cross_track": Option(1.0, "float", lo=0.0, doc="weight of the mean squared cross-track"),
@@ -154,7 +185,14 @@ PROBLEM_OPTIONS: dict[str, Option] = {
     "w_lag": Option(0.05, "float", lo=0.0, doc="weight of the squared along-track lag at T"),
     "w_effort": Option(0.01, "float", lo=0.0, doc="weight of the mean squared effort"),
     "fixed_arrival": Option(False, "bool", doc="back on the nominal schedule at T (nlp-path)"),
-    "sides": Option("both", "choice", choices=SIDES, doc="warm starts: thesis side, mirror"),
+    "sides": Option(
+        "both", "choice", choices=SIDES, doc="side combinations: all, the rule's, mirrored"
+    ),
+    "max_classes": Option(
+        8, "int", lo=1, hi=4096, doc="side combinations solved (lowest estimates first)"
+    ),
+    "nominal_start": Option(False, "bool", doc="also start from the nominal path"),
+    "speed_start": Option(False, "bool", doc="also start from qp-speed's profile (not heading)"),
     "warm_start": Option(True, "bool", doc="False: start from the nominal path only"),
     "sample_margin": Option(
         None, "float", lo=0.0, optional=True, doc="sampling margin δ (m); None: the chord bound"
@@ -162,25 +200,39 @@ PROBLEM_OPTIONS: dict[str, Option] = {
     "max_rounds": Option(5, "int", lo=1, hi=50, doc="certification rounds per start"),
 }
 
-_SOLVER_OPTIONS: dict[str, Option] = {
-    "max_iter": Option(500, "int", lo=1, hi=100_000, doc="solver iterations per solve"),
-    "tol": Option(1e-7, "float", lo=0.0, lo_open=True, doc="solver tolerance"),
-    "backend": Option(
-        None, "choice", choices=casadi_.BACKENDS, optional=True, doc="fatrop or ipopt"
-    ),
-    "ipopt": Option(None, "mapping", optional=True, doc="extra IPOPT options"),
-    "fatrop": Option(None, "mapping", optional=True, doc="extra fatrop options"),
-}
+
+def _search_defaults(**defaults: Any) -> dict[str, Option]:
+    """:data:`PROBLEM_OPTIONS` with the given search defaults (scp-path keeps the shared ones)."""
+    return {
+        k: replace(opt, default=defaults[k]) if k in defaults else opt
+        for k, opt in PROBLEM_OPTIONS.items()
+    }
+
+
+def _solver_options_spec(tol: float) -> dict[str, Option]:
+    return {
+        "max_iter": Option(500, "int", lo=1, hi=100_000, doc="solver iterations per solve"),
+        "tol": Option(tol, "float", lo=0.0, lo_open=True, doc="solver tolerance"),
+        "backend": Option(
+            None, "choice", choices=casadi_.BACKENDS, optional=True, doc="fatrop or ipopt"
+        ),
+        "ipopt": Option(None, "mapping", optional=True, doc="extra IPOPT options"),
+        "fatrop": Option(None, "mapping", optional=True, doc="extra fatrop options"),
+        "fallback": Option(True, "bool", doc="re-solve a start by IPOPT when fatrop breaks down"),
+    }
 
 
 def solver_options(o: Mapping[str, Any], backend: str) -> dict[str, Any]:
     """The backend's options: this module's defaults, overridden by ``ipopt``/``fatrop``."""
     tol = float(o["tol"])
+    # the "acceptable" level: 1e-5 (or 10 tol) as before for tol >= 1e-7; 100 tol below, so
+    # that a tight tol (nlp-path's 1e-9) is not undone by an early acceptable stop
+    acceptable = max(10.0 * tol, min(1e-5, 100.0 * tol))
     if backend == "ipopt":
         out: dict[str, Any] = {
             "max_iter": o["max_iter"],
             "tol": tol,
-            "acceptable_tol": max(1e-5, 10 * tol),
+            "acceptable_tol": acceptable,
             # no forced iterative-refinement step per KKT solve: IPOPT still refines when the
             # residual test asks for it. On the thesis suite: the same iterates (same
             # iteration counts and objectives), 12-17 % less time per iteration
@@ -188,7 +240,7 @@ def solver_options(o: Mapping[str, Any], backend: str) -> dict[str, Any]:
         }
         out.update(o["ipopt"] or {})
     else:
-        out = {"max_iter": o["max_iter"], "tol": tol, "tol_acceptable": max(1e-5, 10 * tol)}
+        out = {"max_iter": o["max_iter"], "tol": tol, "tol_acceptable": acceptable}
         out.update(o["fatrop"] or {})
     return out
 
@@ -202,15 +254,16 @@ class _NLPBase:
     name = ""
     form: Any = None
     options: Options = Options()
+    multi_hazard = True
 
-    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+    def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
         raise NotImplementedError
 
-    def plan(self, encounter: Encounter, limits: Limits, **o: Any) -> Plan:
-        """Solve the formulation from every warm start and return the best certified plan.
+    def plan(self, encounter: Situation, limits: Limits, **o: Any) -> Plan:
+        """Solve the formulation from every start and return the best certified plan.
 
         ``o`` are the options as :func:`~ptcot_opt.planning.avoid` parsed them. The whole call
-        (warm start, every start and certification round) shares one ``time_limit`` budget;
+        (the starts, every solve and certification round) shares one ``time_limit`` budget;
         each solve gets what is left of it.
         """
         t_begin = time.perf_counter()
@@ -239,19 +292,19 @@ class _NLPBase:
                 )
         solver_opts = solver_options(o, backend)
         struct = self.form.structure(s)
-        key = (self.form.mode, n_steps, struct, tuple(sorted(solver_opts.items())))
         lbx, ubx, lbg, ubg = self.form.bounds(s, o["fixed_arrival"])
         w = weights(o)
 
         builds: list[float] = []
 
-        def get_built() -> casadi_.BuiltNLP:
+        def get_built(which: str = backend) -> casadi_.BuiltNLP:
             # fetched for every solve: a solver that raised is dropped from the cache
+            opts = solver_opts if which == backend else solver_options(o, which)
             got, hit = casadi_.build(
-                key,
+                (self.form.mode, n_steps, struct, tuple(sorted(opts.items()))),
                 lambda: self.form.make(n_steps, *struct),
-                backend=backend,
-                options=solver_opts,
+                backend=which,
+                options=opts,
                 bounds=(lbx, ubx, lbg, ubg),
             )
             if not hit:
@@ -264,45 +317,48 @@ class _NLPBase:
             msg = f"{deadline.message()} while building the NLP"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline, backend)
 
-        t_ws = time.perf_counter()
-        dogleg, thesis_side, source = thesis_dogleg(
-            encounter, limits, time_limit=deadline.remaining()
-        )
-        warm_time = time.perf_counter() - t_ws
-        starts: list[Start] = []
-        if not o["warm_start"]:
-            starts.append(Start("cold", encounter.nominal(), source="nominal"))
-            source = "nominal (cold)"
-        else:
-            if o["sides"] in ("both", "thesis"):
-                starts.append(Start("thesis", dogleg, source=source))
-            if o["sides"] in ("both", "mirror"):
-                starts.append(Start("mirror", mirror(dogleg, encounter), source=source))
-
+        st = plan_starts(encounter, limits, s, o, deadline, speed_class=self.form.mode == "path")
         guarded: list[bool] = []
 
-        def solve(start: Start, margin: float, prev: Round | None, dl: Deadline) -> Round:
+        def solve(
+            start: Start, margins: tuple[float, ...], prev: Round | None, dl: Deadline
+        ) -> Round:
             if prev is None:
                 x0 = self.form.stagewise(s, self.form.guess(s, start.guess))
             else:
                 x0 = prev.state
-            res = casadi_.solve(
-                get_built(),
-                x0=x0,
-                p=self.form.params(s, s.r_base + margin, w),
-                lbx=lbx,
-                ubx=ubx,
-                lbg=lbg,
-                ubg=ubg,
-                time_limit=dl.remaining(),
-            )
+            args = {
+                "x0": x0,
+                "p": self.form.params(s, margins, w),
+                "lbx": lbx,
+                "ubx": ubx,
+                "lbg": lbg,
+                "ubg": ubg,
+            }
+            res = casadi_.solve(get_built(), **args, time_limit=dl.remaining())
+            raw = res.raw_status
+            if backend == "fatrop" and o["fallback"] and raw in FALLBACK_ON and not dl.expired():
+                # fatrop's line search or step computation broke down, or it ran out of
+                # iterations: the same NLP by IPOPT (issue 13: ~4 % of nlp-heading's
+                # encounters broke down; on random_suite(50, 4242) the nominal start of
+                # encounters 36 and 46 stopped at 500 iterations below the best certified plan)
+                first = res
+                if raw == "MaxIterExceeded":  # continue from where fatrop stopped
+                    args["x0"] = first.x
+                res = casadi_.solve(get_built("ipopt"), **args, time_limit=dl.remaining())
+                raw = f"fatrop {raw}, then IPOPT {res.raw_status}"
+                res = replace(
+                    res,
+                    iterations=first.iterations + res.iterations,
+                    solve_time=first.solve_time + res.solve_time,
+                )
             guarded.append(res.guarded)
             traj = self.form.decode(s, res.x)
             return Round(
                 status=res.status,
-                raw_status=res.raw_status,
+                raw_status=raw,
                 trajectory=traj,
-                certificate=verify(traj, s.enc, s.limits),
+                certificate=verify(traj, s.sit, s.limits),
                 objective=res.objective * s.kappa,
                 iterations=res.iterations,
                 solve_time=res.solve_time,
@@ -310,18 +366,13 @@ class _NLPBase:
                 state=res.x,
             )
 
-        def grow(margin: float, r: Round) -> float:
-            # separation lost between samples: inflate the sampled constraint and re-solve
-            return margin + 2.0 * max(0.0, -_clearance(r)) + 1e-4 * s.L
-
         found = search(
-            starts,
+            st.starts,
             solve,
             deadline,
-            margin=s.chord_margin if o["sample_margin"] is None else float(o["sample_margin"]),
-            grow=grow,
+            margin=initial_margins(s, o["sample_margin"]),
+            grow=lambda m, r: grow_margins(s, m, r),
             max_rounds=int(o["max_rounds"]),
-            prune=False,
         )
         if not found.attempts:
             msg = f"{deadline.message()} before the first solve"
@@ -330,82 +381,82 @@ class _NLPBase:
             encounter,
             s,
             found,
-            o,
+            st,
             backend,
             deadline,
-            thesis_side=thesis_side,
-            source=source,
             t_begin=t_begin,
             stats_extra={
-                "warm_start_time": warm_time,
+                "warm_start_time": st.time,
                 "cached_build": cached,
                 "n_x": built.n_x,
                 "n_g": built.n_g,
                 "length_unit": s.L,
                 "time_limit": o["time_limit"],
                 "guarded": all(guarded),
+                "classes_skipped": st.skipped,
             },
             build_time=sum(builds),
         )
 
     def _plan(
         self,
-        encounter: Encounter,
+        encounter: Situation,
         s: Setup,
         found: Search,
-        o: Mapping[str, Any],
+        st: Starts,
         backend: str,
         deadline: Deadline,
         *,
-        thesis_side: int,
-        source: str,
         t_begin: float,
         stats_extra: dict[str, Any],
         build_time: float,
     ) -> Plan:
         best = found.best or found.closest
-        assert best is not None  # at least one attempt (checked by the caller)
+        if best is None:  # pragma: no cover - the caller checks that a start was solved
+            raise RuntimeError("no attempt")
         certified = best.certified
         ms = measure(best.last.trajectory, encounter)
         side = ms.side
-        sides = []
-        for a in found.attempts:
-            a_side = side if a is best else cross_track(a.last.trajectory, encounter)[1]
-            sides.append({**a.summary(), "side": a_side})
+        sides = summaries(found, encounter, st, best, side)
         peak = self.form.peak_turn_rate(s, best.last.state)
         if not math.isfinite(peak) or self.form.mode == "path":
             peak = ms.turn_rate
         ct = np.abs(s.local(best.last.trajectory.position(s.times))[1]) * s.L
         off = np.flatnonzero(ct > 1.0)
         n_steps = s.N
+        margins = best.margin if isinstance(best.margin, tuple) else (best.margin,)
         man = NLPManoeuvre(
             kind=self.name,
             side=side,
-            thesis_side=thesis_side,
-            thesis_side_better=(side in (0, thesis_side)) if certified else None,
+            thesis_side=st.thesis_side,
+            thesis_side_better=(side in (0, st.thesis_side)) if certified else None,
             max_cross_track=ms.max_cross_track,
             arrival_delay=ms.delay,
             path_length_increase=ms.extra_path_length,
             peak_turn_rate=peak,
             min_speed=ms.speed_min,
             max_speed=ms.speed_max,
-            margin=best.margin,
+            margin=max(margins, default=0.0),
+            margins=margins,
             n_steps=n_steps,
             dt=s.dt,
             t_start=float(s.times[max(off[0] - 1, 0)]) if off.size else math.nan,
             t_end=float(s.times[min(off[-1] + 1, n_steps)]) if off.size else math.nan,
-            warm_start=source,
+            warm_start=st.source,
             sides=tuple(sides),
+            classes=tuple(class_records(found, st)),
+            passes=passes(s, best.last.trajectory, certificate_of(best.last)),
         )
         solver = _SOLVER_NAME[backend]
         timed_out = found.timed_out
         raw = best.last.raw_status
-        cert = best.last.certificate
+        cert = certificate_of(best.last)
         if certified:
             status = best.status
             message = f"{raw}: certified, side {side_name(side)}" if side else f"{raw}: certified"
             if status is Status.LOCALLY_OPTIMAL:
                 message += " (a local optimum of the sampled NLP)"
+            message += f"; best of {len(found.attempts)} start(s)"
             if timed_out:
                 message += f"; {deadline.message()}: not every start was solved"
         elif timed_out:
@@ -413,9 +464,11 @@ class _NLPBase:
             message = f"{deadline.message()}: no certified plan yet ({solver}: {raw})"
         elif best.last.claims:
             status = Status.UNCERTIFIED
+            worst = cert.binding
+            where = f" from {worst.name}" if worst is not None and encounter.n_hazards > 1 else ""
             message = (
-                f"{raw}, but the exact check found separation lost after "
-                f"{best.rounds} round(s) (clearance {_clearance(best.last):.1f} m)"
+                f"{raw}, but the exact check found separation lost{where} after "
+                f"{best.rounds} round(s) (clearance {cert.min_clearance:.1f} m)"
             )
         elif best.status is Status.NOT_FOUND:
             status = Status.NOT_FOUND
@@ -449,7 +502,7 @@ class _NLPBase:
 
     def _give_up(
         self,
-        enc: Encounter,
+        enc: Situation,
         limits: Limits,
         status: Status,
         message: str,
@@ -493,14 +546,17 @@ class NLPHeading(_NLPBase):
     ``time_limit`` (10 s: one wall-clock budget for the whole call; running out without a
     certified plan is ``not-found``), ``n_steps`` (150), ``w_cross_track`` (1), ``w_peak`` (1),
     ``w_lag`` (0.05), ``w_effort`` (0.01), ``sides`` ("both", "thesis", "mirror"),
-    ``warm_start`` (True; False starts from the nominal path), ``sample_margin`` (None: the
-    chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres), ``max_rounds`` (5 certification
+    ``max_classes`` (8 side combinations), ``nominal_start`` (True: the nominal path is a
+    start too), ``warm_start`` (True; False starts from the nominal path only),
+    ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
+    ``max_rounds`` (5 certification
     rounds), ``max_iter`` (500), ``tol`` (1e-7), ``backend`` ("fatrop", the
     structure-exploiting solver, or "ipopt", on the same NLP; None, the default, is fatrop
     unless ``ipopt`` options are given), ``fatrop`` (extra fatrop options, overriding
     ``max_iter``, ``tol`` and ``tol_acceptable`` set here; only with the fatrop backend),
     ``ipopt`` (extra IPOPT options, which override the defaults set here: ``max_iter``,
-    ``tol``, ``acceptable_tol`` and ``min_refinement_steps=0``; only with the IPOPT backend).
+    ``tol``, ``acceptable_tol`` and ``min_refinement_steps=0``; only with the IPOPT backend),
+    ``fallback`` (True: a start on which fatrop breaks down is solved again by IPOPT).
     Statuses map through :data:`casadi_.SOLVER_STATUS`; the solver's own word is
     ``Plan.stats.raw_status``. ``fixed_arrival`` must stay False (constant speed cannot arrive
     on time after a deviation).
@@ -508,9 +564,11 @@ class NLPHeading(_NLPBase):
 
     name = "nlp-heading"
     form = HeadingForm
-    options = Options(check=_check_heading, **PROBLEM_OPTIONS, **_SOLVER_OPTIONS)
+    options = Options(
+        check=_check_heading, **_search_defaults(nominal_start=True), **_solver_options_spec(1e-7)
+    )
 
-    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+    def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
         return enc.own.speed
 
 
@@ -536,17 +594,18 @@ class NLPPath(_NLPBase):
     separation at every sample; :math:`\hat\ell = 0` if ``fixed_arrival``.
 
     Options as :class:`NLPHeading`, plus ``fixed_arrival`` (False: lag penalised; True: back on
-    the nominal schedule at the horizon).
+    the nominal schedule at the horizon) and ``speed_start`` (True: qp-speed's profile is a
+    start, the speed-only class); the default ``tol`` is 1e-9 (the speed class's objectives
+    are 1e-6..1e-4, for which 1e-7 stopped 0.2-31 % above the optimum).
     """
 
     name = "nlp-path"
     form = PathForm
-    options = Options(check=_check_backend_settings, **PROBLEM_OPTIONS, **_SOLVER_OPTIONS)
+    options = Options(
+        check=_check_backend_settings,
+        **_search_defaults(nominal_start=True, speed_start=True),
+        **_solver_options_spec(1e-9),
+    )
 
-    def _own_speed_max(self, enc: Encounter, limits: Limits) -> float:
+    def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
         return limits.speed_bounds(enc.own.speed)[1]
-
-
-def _clearance(r: Round) -> float:
-    """The exact minimum clearance of a round (every round of this planner is certified)."""
-    return math.nan if r.certificate is None else r.certificate.min_clearance
