@@ -56,6 +56,8 @@ __all__ = [
     "daa_time_steps",
     "dump_daa",
     "load_daa",
+    "local_projection",
+    "plane_jacobians",
     "read_daa_table",
 ]
 
@@ -312,10 +314,16 @@ def _sphere_step(
     return lat2, lon2
 
 
-def _projection(
-    kind: str, lat0: float, lon0: float
+def local_projection(
+    kind: str, lat0: float, lon0: float, *, radius: float | None = None
 ) -> tuple[Projector, Projector, Callable[..., tuple[np.ndarray, np.ndarray]]]:
-    """(forward, inverse, geodesic step) for ``kind`` centred at (lat0, lon0), radians."""
+    """(forward, inverse, geodesic step) for ``kind`` centred at (lat0, lon0), radians.
+
+    ``"aeqd"``: pyproj's azimuthal equidistant projection on WGS84, or on the sphere of
+    ``radius`` metres when given (BlueSky's Earth, :mod:`ptcot_opt.peers.geo`); ``"sphere"``:
+    the same projection on the mean sphere without pyproj. The forward map takes (lat, lon)
+    and the inverse returns them; the step is ``step(lat, lon, azimuth, distance)`` along a
+    geodesic (azimuth in radians from north)."""
     if kind == "sphere":
         s_fwd, s_inv = _sphere_forward(lat0, lon0)
         return s_fwd, s_inv, _sphere_step
@@ -328,10 +336,13 @@ def _projection(
             "projection: 'aeqd' needs pyproj (pip install 'ptcot-opt[geo]'); "
             "or use projection='sphere'"
         ) from None
-    proj = pyproj.Proj(
-        proj="aeqd", lat_0=math.degrees(lat0), lon_0=math.degrees(lon0), ellps="WGS84"
-    )
-    geod = pyproj.Geod(ellps="WGS84")
+    if radius is None:
+        shape: dict[str, Any] = {"ellps": "WGS84"}
+        geod = pyproj.Geod(ellps="WGS84")
+    else:
+        shape = {"R": float(radius)}
+        geod = pyproj.Geod(a=float(radius), b=float(radius))
+    proj = pyproj.Proj(proj="aeqd", lat_0=math.degrees(lat0), lon_0=math.degrees(lon0), **shape)
 
     def fwd(lat: np.ndarray, lon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         x, y = proj(np.degrees(lon), np.degrees(lat))
@@ -351,7 +362,7 @@ def _projection(
     return fwd, inv, step
 
 
-def _jacobians(
+def plane_jacobians(
     fwd: Projector, step: Callable[..., Any], lat: np.ndarray, lon: np.ndarray
 ) -> np.ndarray:
     """d(plane x, y)/d(east, north) at each point, shape (n, 2, 2), from 1 m geodesic steps."""
@@ -405,9 +416,9 @@ def _states(
         pos = np.stack([cols["sx"][rows], cols["sy"][rows]], axis=1)
         return pos, vel_en, acc_en
     lat, lon = cols["lat"][rows], cols["lon"][rows]
-    fwd, _, step = _projection(projection, float(lat[0]), float(lon[0]))
+    fwd, _, step = local_projection(projection, float(lat[0]), float(lon[0]))
     x, y = fwd(lat, lon)
-    jac = _jacobians(fwd, step, lat, lon)
+    jac = plane_jacobians(fwd, step, lat, lon)
     vel = np.einsum("nij,nj->ni", jac, vel_en)
     acc = np.einsum("nij,nj->ni", jac, acc_en)
     return np.stack([x, y], axis=1), vel, acc
@@ -686,7 +697,7 @@ def dump_daa(
         if abs(lat0) > math.pi / 2:
             raise ScenarioError(f"origin: latitude outside [-90, 90], got {origin[0]}")
         shift = np.array(enc.own.position)
-        fwd, inv, step = _projection(projection, lat0, lon0)
+        fwd, inv, step = local_projection(projection, lat0, lon0)
     if accel:
         header += ["ax", "ay"]
         urow += ["[m/s^2]", "[m/s^2]"]
@@ -701,7 +712,7 @@ def dump_daa(
             else:
                 q = p - shift
                 lat, lon = inv(np.array([q[0]]), np.array([q[1]]))
-                jac = np.linalg.inv(_jacobians(fwd, step, lat, lon)[0])
+                jac = np.linalg.inv(plane_jacobians(fwd, step, lat, lon)[0])
                 v_en = jac @ v
                 a = jac @ a
                 trk = math.degrees(math.atan2(v_en[0], v_en[1])) % 360.0
