@@ -1,0 +1,363 @@
+"""The plugin's bookkeeping: which aircraft fly which plan, when a plan is kept or replaced,
+and the track and speed BlueSky receives (no BlueSky import: tested on synthetic fleets).
+
+At every ASAS update, for each aircraft that may resolve (not RESOOFF), :meth:`Resolver.step`:
+
+1. **checks its plan**, if it has one, in the plan's own plane (the plane of the time it was
+   made): the plan is **replaced** when the aircraft has **strayed** from it (its position is
+   farther than ``stray`` metres from the plan's position now) or when the **conflict set
+   changed**: the rest of the plan, checked exactly against every aircraft within reach at its
+   current state-based prediction, loses separation (clearance < 0, without the margin; the
+   plan was made with the margin, which is the hysteresis). Otherwise the plan is **kept**.
+2. **plans** when it has no plan and BlueSky flags it in conflict, or when its plan was
+   replaced: :func:`ptcot_opt.avoid` with the chosen method and options on
+   :func:`~ptcot_opt.peers.fleet.own_situation`. Only a safe plan (a safe status and an ``ok``
+   certificate; ``no-conflict`` holds the current velocity) is flown. Any other status leaves
+   BlueSky's autopilot command unchanged and is logged; the aircraft tries again ``retry``
+   seconds later, or at once if the set of aircraft BlueSky flags changes.
+3. **commands** the plan's velocity at ``t + lead`` (``lead`` defaults to half the ASAS
+   interval, the middle of the interval the command holds for), as BlueSky's compass track
+   and ground speed at the aircraft's current position.
+
+Plans are dropped when BlueSky's resume-navigation releases the aircraft (:meth:`release`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ..certify import hazard_clearances
+from ..exceptions import FormulationError, PtcotError
+from ..kinematics import Trajectory, heading_to_track
+from ..planning import Limits, Plan, avoid, check_options, get_planner
+from .fleet import PREDICTIONS, Fleet, intruders_within_reach, own_limits, own_situation
+from .geo import LocalPlane
+
+__all__ = [
+    "SETTING_KEYS",
+    "ActivePlan",
+    "Command",
+    "Event",
+    "Resolver",
+    "Settings",
+    "cpu_seconds",
+    "parse_value",
+    "tail",
+]
+
+
+def cpu_seconds() -> float:
+    """CPU time of this process and its finished children (CasADi compiles its NLPs with a C
+    compiler in a child process), user + system."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+#: The plugin's settings (``PTCOT SET key=value``) and the Settings field each sets.
+SETTING_KEYS = {
+    "margin": "margin_factor",
+    "stray": "stray",
+    "lead": "lead",
+    "retry": "retry",
+    "prediction": "prediction",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class Settings:
+    """How the plugin resolves (``PTCOT METHOD``, ``PTCOT OPTION``, ``PTCOT SET``).
+
+    method, options : the planner and its options for :func:`ptcot_opt.avoid`.
+    margin_factor : the separation factor; None uses BlueSky's ``RFACH`` (``resofach``). The
+        planning margin is ``(factor - 1) rpz``.
+    stray : metres between the aircraft and its plan that make the plan be replaced; None uses
+        half the margin, at least 50 m.
+    lead : seconds ahead of now at which the plan's velocity is commanded; None uses half the
+        ASAS interval.
+    retry : seconds before an aircraft whose planning failed tries again with the same flagged
+        intruders.
+    prediction : how the other aircraft are predicted when planning and checking a plan:
+        ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
+        ``"target"`` (their turn and speed change towards the values they are steering to,
+        :mod:`ptcot_opt.peers.prediction`).
+    """
+
+    method: str = "nlp-path"
+    options: Mapping[str, Any] = field(default_factory=dict)
+    margin_factor: float | None = None
+    stray: float | None = None
+    lead: float | None = None
+    retry: float = 5.0
+    prediction: str = "state"
+
+    def updated(self, values: Mapping[str, Any]) -> Settings:
+        """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
+        retry, prediction; a number, or ``auto``/``rfach``/None for the default of margin,
+        stray and lead). Bad values raise :class:`~ptcot_opt.exceptions.FormulationError`
+        naming the key."""
+        changes: dict[str, Any] = {}
+        for key, value in values.items():
+            k = str(key).strip().lower()
+            if k not in SETTING_KEYS:
+                raise FormulationError(
+                    f"{key!r} is not a setting; one of {', '.join(SETTING_KEYS)}"
+                )
+            if k == "prediction":
+                changes[k] = str(value).strip().lower()
+                continue
+            text = str(value).strip().lower() if isinstance(value, str) else value
+            if text is None or text in ("auto", "rfach"):
+                if k == "retry":
+                    raise FormulationError("retry: expected a number of seconds")
+                changes[SETTING_KEYS[k]] = None
+                continue
+            try:
+                x = float(text)
+            except (TypeError, ValueError):
+                raise FormulationError(f"{k}: expected a number, got {value!r}") from None
+            low = 1.0 if k == "margin" else 0.0
+            if not math.isfinite(x) or x < low or (k == "stray" and x == 0.0):
+                raise FormulationError(f"{k}: out of range, got {x:g}")
+            changes[SETTING_KEYS[k]] = x
+        return replace(self, **changes)
+
+    def checked(self) -> Settings:
+        """These settings with the method and options checked (``avoid``'s own check)."""
+        planner = get_planner(self.method)
+        check_options(planner, self.options)
+        if self.prediction not in PREDICTIONS:
+            raise FormulationError(
+                f"prediction: expected one of {', '.join(PREDICTIONS)}, got {self.prediction!r}"
+            )
+        return replace(self, method=planner.name, options=dict(self.options))
+
+
+@dataclass(frozen=True, slots=True)
+class Command:
+    """What BlueSky receives: compass track (deg) and ground speed (m/s)."""
+
+    track: float
+    speed: float
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """One line of the plugin's log.
+
+    kind : ``"plan"`` (a safe plan now flown), ``"fail"`` (planning gave no safe plan: the
+        autopilot's command is kept), ``"replace"`` (a plan was found invalid), ``"release"``
+        (BlueSky resumed navigation).
+    """
+
+    t: float
+    aircraft: str
+    kind: str
+    status: str = ""
+    reason: str = ""
+    intruders: tuple[str, ...] = ()
+    wall_s: float = 0.0
+    message: str = ""
+
+
+@dataclass(slots=True)
+class ActivePlan:
+    """A plan being flown: made at sim time ``t0`` in ``plane``, with its ``margin`` (m)."""
+
+    plan: Plan
+    plane: LocalPlane
+    t0: float
+    against: tuple[str, ...]
+    margin: float
+
+
+def tail(traj: Trajectory, tau: float) -> Trajectory:
+    """The part of ``traj`` after ``tau``, re-timed to start at 0 (same plane)."""
+    if tau <= 0.0:
+        return traj
+    t = traj.t
+    keep = np.flatnonzero(t[1:] > tau)
+    if keep.size == 0:  # past the last breakpoint: the constant-velocity tail
+        p, v = traj.position(tau), traj.velocity(tau)
+        return Trajectory(np.array([0.0, math.inf]), p[None], v[None], np.zeros((1, 2)), traj.name)
+    first = int(keep[0])
+    p0, v0 = traj.position(tau), traj.velocity(tau)
+    times = np.concatenate([[0.0], t[first + 1 :] - tau])
+    pos = np.vstack([p0[None], traj.p[first + 1 :]])
+    vel = np.vstack([v0[None], traj.v[first + 1 :]])
+    return Trajectory(times, pos, vel, traj.a[first:].copy(), traj.name)
+
+
+def parse_value(text: str) -> Any:
+    """A stack argument as a Python value: true/false, an int, a float, or the lower-cased
+    text (every choice of ptcot's options is lower case)."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    for kind in (int, float):
+        try:
+            return kind(low)
+        except ValueError:
+            pass
+    return low
+
+
+class Resolver:
+    """Plans per aircraft across ASAS updates (module doc). ``log`` collects :class:`Event`s."""
+
+    def __init__(self, settings: Settings | None = None) -> None:
+        self.settings = Settings() if settings is None else settings
+        self.plans: dict[str, ActivePlan] = {}
+        self.failed: dict[str, tuple[float, frozenset[str]]] = {}
+        self.log: list[Event] = []
+        self.planning_wall = 0.0
+        self.planning_cpu = 0.0
+
+    def reset(self) -> None:
+        self.plans.clear()
+        self.failed.clear()
+        self.log.clear()
+        self.planning_wall = 0.0
+        self.planning_cpu = 0.0
+
+    # ----------------------------------------------------------------- the step
+    def step(
+        self,
+        fleet: Fleet,
+        flagged: Mapping[int, Collection[int]],
+        *,
+        resofach: float = 1.01,
+        asas_dt: float = 1.0,
+        may_resolve: Collection[int] | None = None,
+    ) -> dict[int, Command]:
+        """Commands for every aircraft that flies a plan after this update.
+
+        ``flagged[i]`` is the set of aircraft BlueSky's detection flags in conflict with ``i``.
+        ``may_resolve`` (default: every aircraft) limits who checks or makes plans (BlueSky's
+        active aircraft plus the flagged ones).
+        """
+        s = self.settings
+        factor = resofach if s.margin_factor is None else s.margin_factor
+        lead = 0.5 * asas_dt if s.lead is None else s.lead
+        present = set(fleet.ids)
+        for gone in [k for k in self.plans if k not in present]:
+            del self.plans[gone]
+        who = range(fleet.n) if may_resolve is None else sorted(set(may_resolve))
+        out: dict[int, Command] = {}
+        for i in who:
+            acid = fleet.ids[i]
+            if fleet.resooff[i]:
+                self.plans.pop(acid, None)
+                continue
+            margin = max(factor - 1.0, 0.0) * float(fleet.rpz[i])
+            current = self.plans.get(acid)
+            reason = ""
+            if current is not None:
+                reason = self._invalid(current, fleet, i)
+                if reason:
+                    del self.plans[acid]
+                    self.log.append(Event(fleet.t, acid, "replace", reason=reason))
+            flags = frozenset(fleet.ids[j] for j in flagged.get(i, ()))
+            if (reason or (current is None and flags)) and self._may_try(acid, fleet.t, flags):
+                self._plan(fleet, i, flagged.get(i, ()), margin, reason or "conflict")
+            if acid in self.plans:
+                out[i] = self._command(self.plans[acid], fleet, i, lead)
+        return out
+
+    def release(self, acids: Collection[str], t: float) -> None:
+        """BlueSky resumed navigation for ``acids``: drop their plans."""
+        for acid in acids:
+            if self.plans.pop(acid, None) is not None:
+                self.log.append(Event(t, acid, "release", reason="resume navigation"))
+            self.failed.pop(acid, None)
+
+    # ----------------------------------------------------------------- pieces
+    def _may_try(self, acid: str, t: float, flags: frozenset[str]) -> bool:
+        last = self.failed.get(acid)
+        return last is None or t >= last[0] or flags != last[1]
+
+    def _plan(
+        self, fleet: Fleet, i: int, flagged: Collection[int], margin: float, why: str
+    ) -> None:
+        s = self.settings
+        acid = fleet.ids[i]
+        plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
+        others = intruders_within_reach(fleet, i, flagged)
+        limits = own_limits(fleet, i, s.method, margin)
+        sit = own_situation(fleet, i, others, plane, limits, prediction=s.prediction)
+        w0, c0 = time.perf_counter(), cpu_seconds()
+        plan: Plan | None = None
+        try:
+            plan = avoid(sit, s.method, **dict(s.options))
+            status, message = str(plan.status), plan.message
+        except PtcotError as exc:  # e.g. a situation the method refuses: logged, not raised
+            plan, status, message = None, "error", f"{type(exc).__name__}: {exc}"
+        wall = time.perf_counter() - w0
+        self.planning_wall += wall
+        self.planning_cpu += cpu_seconds() - c0
+        names = tuple(fleet.ids[j] for j in others)
+        flags = frozenset(fleet.ids[j] for j in flagged)
+        if plan is not None and plan.safe:
+            self.plans[acid] = ActivePlan(plan, plane, fleet.t, names, margin)
+            self.failed.pop(acid, None)
+            self.log.append(Event(fleet.t, acid, "plan", status, why, names, wall, message))
+        else:
+            self.failed[acid] = (fleet.t + s.retry, flags)
+            self.log.append(Event(fleet.t, acid, "fail", status, why, names, wall, message))
+
+    def _invalid(self, ap: ActivePlan, fleet: Fleet, i: int) -> str:
+        """Why the plan must be replaced ("" if it is kept)."""
+        tau = fleet.t - ap.t0
+        here = ap.plane.xy(fleet.lat[i], fleet.lon[i])[0]
+        dev = float(np.hypot(*(here - ap.plan.trajectory.position(max(tau, 0.0)))))
+        stray = self.settings.stray
+        tol = max(0.5 * ap.margin, 50.0) if stray is None else stray
+        if dev > tol:
+            return f"strayed {dev:.0f} m from its plan"
+        others = intruders_within_reach(fleet, i)
+        if not others:
+            return ""
+        rest = tail(ap.plan.trajectory, max(tau, 0.0))
+        sit = own_situation(
+            fleet,
+            i,
+            others,
+            ap.plane,
+            Limits(),  # only the hazards matter for the clearance
+            prediction=self.settings.prediction,
+            own_state=(rest.p[0], rest.v[0]),
+        )
+        lost = [rec.name for rec in hazard_clearances(rest, sit) if rec.min_clearance < 0.0]
+        if lost:
+            return "conflict set changed: " + ", ".join(lost)
+        return ""
+
+    def _command(self, ap: ActivePlan, fleet: Fleet, i: int, lead: float) -> Command:
+        tau = max(fleet.t - ap.t0 + lead, 0.0)
+        v = ap.plan.trajectory.velocity(tau)
+        ve, vn = ap.plane.east_north(fleet.lat[i], fleet.lon[i], v[None])[0]
+        return Command(
+            heading_to_track(math.degrees(math.atan2(vn, ve))), float(math.hypot(ve, vn))
+        )
+
+    # ----------------------------------------------------------------- summary
+    def counts(self) -> dict[str, Any]:
+        """Plans by status and kind, and the planning time."""
+        by_kind: dict[str, int] = {}
+        by_status: dict[str, int] = {}
+        for e in self.log:
+            by_kind[e.kind] = by_kind.get(e.kind, 0) + 1
+            if e.kind in ("plan", "fail"):
+                by_status[e.status] = by_status.get(e.status, 0) + 1
+        return {
+            "events": by_kind,
+            "statuses": by_status,
+            "planning_wall_s": self.planning_wall,
+            "planning_cpu_s": self.planning_cpu,
+        }
