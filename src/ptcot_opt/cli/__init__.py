@@ -1,6 +1,6 @@
 """The ``ptcot`` command line: thin subcommands over the library.
 
-``ptcot detect | avoid | compare | bench | plot | bands``. Each subcommand module defines
+``ptcot detect | avoid | compare | bench | plot | bands | bluesky``. Each subcommand module defines
 ``add_parser`` and ``run``; computing happens in the library.
 
 Exit statuses: 0 on success; 2 on bad input (an unknown option, method or suite, a bad number,
@@ -22,7 +22,7 @@ from ..exceptions import PtcotError
 
 __all__ = ["main"]
 
-SUBCOMMANDS = ("detect", "avoid", "compare", "bench", "plot", "bands")
+SUBCOMMANDS = ("detect", "avoid", "compare", "bench", "plot", "bands", "bluesky")
 
 
 class _Parser(argparse.ArgumentParser):
