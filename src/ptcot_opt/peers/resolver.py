@@ -48,6 +48,7 @@ __all__ = [
     "Resolver",
     "Settings",
     "cpu_seconds",
+    "flyable_options",
     "parse_value",
     "tail",
 ]
@@ -208,6 +209,22 @@ def parse_value(text: str) -> Any:
     return low
 
 
+def flyable_options(
+    method: str, options: Mapping[str, Any], fleet: Fleet, i: int
+) -> dict[str, Any]:
+    """``options`` completed so that the plan is one BlueSky can fly: a method with the
+    thesis speed rule's ``a_cap`` (thesis, thesis-speed) is capped at aircraft ``i``'s
+    longitudinal acceleration ``axmax`` (BlueSky changes speed at ``axmax`` whatever it is
+    told), tried in four increments, unless the user set them."""
+    out = dict(options)
+    specs = get_planner(method).options
+    if "a_cap" in specs and "a_cap" not in out:
+        a = float(fleet.ax_max[i])
+        out["a_cap"] = a
+        out.setdefault("a_step", min(0.25 * a, float(specs["a_step"])))
+    return out
+
+
 class Resolver:
     """Plans per aircraft across ASAS updates (module doc). ``log`` collects :class:`Event`s."""
 
@@ -294,7 +311,7 @@ class Resolver:
         w0, c0 = time.perf_counter(), cpu_seconds()
         plan: Plan | None = None
         try:
-            plan = avoid(sit, s.method, **dict(s.options))
+            plan = avoid(sit, s.method, **flyable_options(s.method, s.options, fleet, i))
             status, message = str(plan.status), plan.message
         except PtcotError as exc:  # e.g. a situation the method refuses: logged, not raised
             plan, status, message = None, "error", f"{type(exc).__name__}: {exc}"

@@ -200,6 +200,12 @@ def _start(bs: Any, workdir: Path, log: io.StringIO) -> None:
             bs.sim.reset()
 
 
+def _last_words(log: io.StringIO) -> str:
+    """BlueSky's last console line (for an error message)."""
+    lines = [ln.strip() for ln in log.getvalue().splitlines() if ln.strip()]
+    return lines[-1] if lines else "no output"
+
+
 def _selected(base: Any) -> str:
     sel = base.selected()
     name = sel.__name__.upper()
@@ -260,12 +266,14 @@ def run(
         if "PTCOT" not in Plugin.loaded_plugins:
             raise BackendNotFound(
                 f"BlueSky did not load the PTCOT plugin from {workdir_path / 'plugins'} "
-                "(see bluesky.log)"
+                f"({_last_words(log)})"
             )
         from . import bluesky_plugin as plugin
 
         if scenario.scn is not None:
-            bs.stack.stack(f'IC "{scenario.scn}"')
+            bs.stack.stack(
+                f"IC {scenario.scn}"
+            )  # 'string' argument: the rest of the line, unquoted
         for cmd in scenario.commands:
             bs.stack.stack(cmd)
         # the scenario's time-0 commands run in the first steps; ours come after them
@@ -276,12 +284,14 @@ def run(
         bs.stack.stack(f"RESO {reso}")
         bs.sim.step()
     if bs.traf.ntraf == 0:
-        raise ScenarioError(f"scenario: {scenario.name!r} created no aircraft (see bluesky.log)")
+        raise ScenarioError(
+            f"scenario: {scenario.name!r} created no aircraft (BlueSky: {_last_words(log)})"
+        )
     got_cd, got_cr = _selected(ConflictDetection), _selected(ConflictResolution)
     if got_cd != detection or got_cr != reso:
         raise ScenarioError(
             f"BlueSky did not select CDMETHOD {detection} / RESO {reso} (it has "
-            f"{got_cd} / {got_cr}; see bluesky.log)"
+            f"{got_cd} / {got_cr}; BlueSky: {_last_words(log)})"
         )
     cr = ConflictResolution.instance()
     resolver = getattr(cr, "resolver", None)

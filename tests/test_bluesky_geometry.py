@@ -1,0 +1,212 @@
+"""BlueSky plugin pieces that need no BlueSky: the local plane, the fleet's situations, the plan
+bookkeeping, the counters and the .scn export (pyproj only)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from ptcot_opt import Aircraft, Encounter, FormulationError, ScenarioError
+
+pytest.importorskip("pyproj")
+
+from ptcot_opt.peers.fleet import Fleet, intruders_within_reach, own_limits, own_situation
+from ptcot_opt.peers.geo import LocalPlane, bluesky_distance
+from ptcot_opt.peers.metrics import pair_counts, track_metrics
+from ptcot_opt.peers.resolver import Resolver, Settings, parse_value
+from ptcot_opt.peers.scn import KTS, isa_tas_to_cas, situations_scn, suite_scn, syn_commands
+
+NM = 1852.0
+
+
+def test_plane_distances_are_bluesky_distances_near_the_centre() -> None:
+    plane = LocalPlane(52.0, 4.0)
+    lat = np.array([52.05, 51.9, 52.0])
+    lon = np.array([4.1, 3.9, 4.15])
+    xy = plane.xy(lat, lon)
+    d_plane = np.hypot(xy[:, 0], xy[:, 1])
+    d_bs = bluesky_distance(52.0, 4.0, lat, lon)
+    np.testing.assert_allclose(d_plane, d_bs, rtol=2e-6)
+    back = plane.latlon(xy)
+    np.testing.assert_allclose(back[0], lat, atol=1e-10)
+    np.testing.assert_allclose(back[1], lon, atol=1e-10)
+
+
+def test_plane_velocity_round_trip_and_north_is_y() -> None:
+    plane = LocalPlane(10.0, -20.0)
+    v = plane.velocity([10.0], [-20.0], [0.0], [100.0])[0]
+    np.testing.assert_allclose(v, [0.0, 100.0], atol=1e-6)
+    lat, lon = [10.3], [-19.6]
+    v = plane.velocity(lat, lon, [120.0], [-35.0])
+    np.testing.assert_allclose(plane.east_north(lat, lon, v)[0], [120.0, -35.0], atol=1e-9)
+
+
+def _pair_fleet(**extra: object) -> Fleet:
+    # own flies east at 200 m/s; the intruder comes from the north, 30 km ahead and 30 km up
+    lat_i = math.degrees(30_000.0 / 6_371_000.0)
+    lon_i = math.degrees(30_000.0 / 6_371_000.0)
+    return Fleet.build(
+        0.0,
+        ("OWN", "INT"),
+        lat=np.array([0.0, lat_i]),
+        lon=np.array([0.0, lon_i]),
+        v_east=np.array([200.0, 0.0]),
+        v_north=np.array([0.0, -200.0]),
+        **extra,
+    )
+
+
+def test_own_situation_radius_is_half_rpz_and_plane_centred_on_own() -> None:
+    f = _pair_fleet()
+    plane = LocalPlane(float(f.lat[0]), float(f.lon[0]))
+    others = intruders_within_reach(f, 0)
+    assert others == [1]
+    sit = own_situation(f, 0, others, plane, own_limits(f, 0, "nlp-path", 0.0))
+    assert isinstance(sit, Encounter)
+    assert sit.own.radius == pytest.approx(0.5 * 9260.0)
+    assert sit.separation_to(0) == pytest.approx(9260.0)
+    np.testing.assert_allclose(sit.own.position, [0.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(sit.intruder.position, [30_000.0, 30_000.0], rtol=1e-4)
+    np.testing.assert_allclose(sit.intruder.velocity, [0.0, -200.0], atol=1e-2)
+    assert sit.conflicts()  # they meet at (30 km, 0) after 150 s
+
+
+def test_far_and_other_layer_aircraft_are_not_planned_against() -> None:
+    f = _pair_fleet(alt=np.array([0.0, 3000.0]))
+    assert intruders_within_reach(f, 0) == []
+    assert intruders_within_reach(f, 0, flagged=[1]) == [1]  # a flagged one always counts
+
+
+def test_resolver_plans_and_commands_a_new_track() -> None:
+    f = _pair_fleet()
+    res = Resolver(Settings(method="thesis").checked())
+    cmds = res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0)
+    assert set(cmds) == {0, 1}
+    assert [e.kind for e in res.log] == ["plan", "plan"]
+    traj = res.plans["OWN"].plan.trajectory
+    assert res.plans["OWN"].plan.safe
+    v_cmd = np.array([math.sin(math.radians(cmds[0].track)), math.cos(math.radians(cmds[0].track))])
+    np.testing.assert_allclose(cmds[0].speed * v_cmd, traj.velocity(0.5), atol=1e-6)
+    turns = [np.hypot(*(traj.velocity(t) - [200.0, 0.0])) for t in range(0, 150, 5)]
+    assert max(turns) > 1.0  # the plan manoeuvres
+    # kept at the next step (same picture one second later: no stray, no new conflict)
+    again = res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0)
+    assert set(again) == {0, 1}
+    assert [e.kind for e in res.log] == ["plan", "plan"]
+    res.release(["OWN"], 1.0)
+    assert "OWN" not in res.plans
+
+
+def test_settings_and_stack_values() -> None:
+    s = Settings().updated({"margin": "1.1", "stray": "auto", "retry": 2, "prediction": "TARGET"})
+    assert (s.margin_factor, s.stray, s.retry, s.prediction) == (1.1, None, 2.0, "target")
+    with pytest.raises(FormulationError, match="stray"):
+        Settings().updated({"stray": "0"})
+    with pytest.raises(FormulationError, match="colour"):
+        Settings().updated({"colour": "1"})
+    with pytest.raises(FormulationError, match="prediction"):
+        Settings(prediction="psychic").checked()
+    assert [parse_value(x) for x in ("TRUE", "3", "2.5", "IPOPT")] == [True, 3, 2.5, "ipopt"]
+
+
+def test_pair_counts_are_unique_unordered_pairs() -> None:
+    c = pair_counts([("A", "B"), ("B", "A"), ("A", "B"), ("A", "C")], [("B", "A")])
+    assert (c["conflicts"], c["los"], c["conflict_events"], c["los_events"]) == (2, 1, 4, 1)
+    assert c["ipr"] == pytest.approx(0.5)
+    assert pair_counts([], [])["ipr"] is None
+
+
+def test_track_metrics_straight_flight_has_no_extra_path() -> None:
+    t = [0.0, 0.0, 10.0, 10.0]
+    ids = ["A", "B", "A", "B"]
+    lat = [0.0, 0.1, 0.0, 0.1]
+    lon = [0.0, 0.0, 0.01, 0.01]
+    m = track_metrics(t, ids, lat, lon, [0.0] * 4, [304.8] * 4)
+    assert m["extra_path_m"] == pytest.approx(0.0, abs=1e-6)
+    assert m["min_separation_m"] == pytest.approx(6_371_000.0 * math.radians(0.1), rel=1e-9)
+
+
+def test_isa_cas_is_blueskys() -> None:
+    # values of bluesky.tools.aero.vtas2cas (1.1.1)
+    assert isa_tas_to_cas(200.0, 0.0) == pytest.approx(200.0, abs=1e-6)
+    assert isa_tas_to_cas(230.0, 6096.0) == pytest.approx(173.5098002163577, rel=1e-12)
+    assert isa_tas_to_cas(240.0, 12500.0) == pytest.approx(123.976302779657, rel=1e-12)
+
+
+_CRE = re.compile(r"CRE (\w+),(\w+),([-\d.]+),([-\d.]+),([-\d.]+),([-\d.]+),([-\d.]+)$")
+
+
+def test_situations_scn_round_trip() -> None:
+    enc = Encounter(
+        Aircraft((0.0, 0.0), (200.0, 0.0), 4630.0, name="own"),
+        Aircraft((20_000.0, 25_000.0), (0.0, -180.0), 4630.0, name="int"),
+        300.0,
+    )
+    text = situations_scn([enc, enc], origin=(45.0, 10.0), spacing=300_000.0)
+    rows = [_CRE.search(line) for line in text.splitlines() if "CRE" in line]
+    assert [m.group(1) for m in rows if m] == ["S0_OWN", "S0_INT", "S1_OWN", "S1_INT"]
+    assert all(line.startswith(("#", "00:00:00.00>")) for line in text.splitlines())
+    got = [m.groups() for m in rows if m][:2]
+    lat = np.array([float(g[2]) for g in got])
+    lon = np.array([float(g[3]) for g in got])
+    plane = LocalPlane(float(lat[0]), float(lon[0]))
+    xy = plane.xy(lat, lon)
+    np.testing.assert_allclose(xy[1] - xy[0], [20_000.0, 25_000.0], atol=0.5)
+    # the written compass heading and speed fly the plane velocity (north is y at the centre
+    # only: the intruder's south is 0.19° off the plane's -y, the meridians' convergence)
+    hdg = np.radians([float(g[4]) for g in got])
+    tas = np.array([200.0, 180.0])
+    v = plane.velocity(lat, lon, tas * np.sin(hdg), tas * np.cos(hdg))
+    np.testing.assert_allclose(v, [[200.0, 0.0], [0.0, -180.0]], atol=1e-3)
+    cas = [float(g[6]) * KTS for g in got]
+    want = [isa_tas_to_cas(200.0, 6096.0), isa_tas_to_cas(180.0, 6096.0)]
+    assert cas == pytest.approx(want, rel=1e-5)
+
+
+def test_suite_scn_and_syn_commands() -> None:
+    text = suite_scn("random-multi", n=3, seed=1)
+    assert text.startswith("# random-multi-bluesky-n3-s1")
+    assert sum("CRE S" in line for line in text.splitlines()) >= 3 * 3
+    assert syn_commands("SUPER", "8") == ("PLUGINS LOAD SYNTHETIC", "SYN SUPER 8")
+    assert len(syn_commands("WALL")) == 21
+    assert len(syn_commands("MATRIX", "3")) == 12
+    with pytest.raises(ScenarioError, match="MATRIX"):
+        syn_commands("MATRIX")
+    with pytest.raises(ScenarioError, match="geometry"):
+        syn_commands("NOPE")
+
+
+def test_cli_without_bluesky_is_one_line_and_status_2(monkeypatch, tmp_path, capsys) -> None:
+    from ptcot_opt.cli import main
+
+    monkeypatch.setitem(__import__("sys").modules, "bluesky", None)  # import bluesky fails
+    assert main(["bluesky", "--super", "4", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "BlueSky is not installed" in err[0]
+    assert "bluesky-simulator" in err[0]
+
+
+def test_cli_export_scn_and_bad_input(tmp_path, capsys) -> None:
+    from ptcot_opt.cli import main
+
+    path = tmp_path / "rm.scn"
+    assert main(["bluesky", "--suite", "random-multi", "--n", "2", "--export-scn", str(path)]) == 0
+    assert path.read_text().count("CRE S") >= 6
+    assert main(["bluesky", "--super", "8", "--export-scn", str(tmp_path / "s.scn")]) == 0
+    assert "SYN SUPER 8" in (tmp_path / "s.scn").read_text()
+    capsys.readouterr()
+    for argv, word in (
+        (["bluesky", "--super", "8"], "--out"),
+        (["bluesky", "--out", str(tmp_path)], "scenario"),
+        (["bluesky", "--super", "8", "--syn", "WALL", "--out", str(tmp_path)], "scenario"),
+        (["bluesky", "x.txt", "--out", str(tmp_path)], ".scn"),
+        (["bluesky", "--super", "1", "--out", str(tmp_path)], "--super"),
+        (["bluesky", "--super", "8", "--duration", "-1", "--out", str(tmp_path)], "--duration"),
+        (["bluesky", "--syn", "NOPE", "--out", str(tmp_path)], "NOPE"),
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert word in err and len(err.splitlines()) == 1, (argv, err)
