@@ -11,7 +11,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[dev,distributed,geo]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,distributed,geo,peers]"
 	touch $(STAMP)
 
 ## make demo: create .venv if needed, install, run the main job on the thesis scenarios

@@ -13,8 +13,8 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
 How a plan becomes BlueSky's commands, and when it is kept or replaced, is
-:mod:`ptcot_opt.peers.resolver`; the geometry conversion is :mod:`ptcot_opt.peers.fleet`; the
-whole is written in ``formulations/bluesky.md``. Navigation resumes through BlueSky's own
+:mod:`ptcot_opt.peers.resolver`; the geometry conversion is :mod:`ptcot_opt.peers.fleet`
+(the plane: :mod:`ptcot_opt.peers.geo`). Navigation resumes through BlueSky's own
 mechanism (:meth:`ConflictResolution.resumenav`: past the closest point of approach of every
 pair, out of loss of separation and not bouncing): the plan is then dropped and BlueSky's
 autopilot (its route, if any) takes over.

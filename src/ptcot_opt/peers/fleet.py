@@ -8,7 +8,7 @@ its longitudinal acceleration and bank angle, and the NORESO/RESOOFF flags.
 :meth:`Fleet.from_bluesky` fills it from ``bluesky.traf`` (the only BlueSky-specific code here);
 everything else works on plain arrays, so it is tested without BlueSky.
 
-:func:`own_situation` is the geometry conversion (``formulations/bluesky.md``):
+:func:`own_situation` is the geometry conversion:
 
 * the plane is the azimuthal equidistant projection centred on the own aircraft on BlueSky's
   sphere (:class:`~ptcot_opt.peers.geo.LocalPlane`), velocities mapped with BlueSky's kinematics;
