@@ -70,7 +70,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE",
-        help="a plugin setting (repeatable), as PTCOT SET: margin, stray, lead, retry, "
+        help="a plugin setting (repeatable), as PTCOT SET: margin, stray, lead, retry, hold, "
         "prediction",
     )  # fmt: skip
     p.add_argument(

@@ -8,7 +8,8 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
     PTCOT OPTION time_limit=2   a method option (repeatable; PTCOT OPTION alone lists them,
                                 PTCOT OPTION CLEAR removes them)
     PTCOT SET stray=100         the plugin's settings: margin (a separation factor; default
-                                BlueSky's RFACH), stray (m), lead (s), retry (s)
+                                BlueSky's RFACH), stray (m), lead (s), retry (s),
+                                hold (s), prediction (state or target)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
@@ -132,7 +133,7 @@ def ptcot() -> tuple[bool, str]:
         f"PTCOT method {s.method}, options {opts}; margin factor "
         f"{'RFACH' if s.margin_factor is None else s.margin_factor}, stray "
         f"{'auto' if s.stray is None else s.stray} m, lead "
-        f"{'auto' if s.lead is None else s.lead} s, retry {s.retry} s, prediction "
+        f"{'auto' if s.lead is None else s.lead} s, retry {s.retry} s, hold {s.hold} s, prediction "
         f"{s.prediction}{flying}"
     )
 
@@ -175,7 +176,7 @@ def ptcot_option(*pairs) -> tuple[bool, str]:
 @ptcot.subcommand(name="SET")
 def ptcot_set(*pairs) -> tuple[bool, str]:
     """SET key=value ...: margin (separation factor >= 1, or RFACH), stray (m, > 0, or AUTO),
-    lead (s, >= 0, or AUTO), retry (s, >= 0), prediction (state or target)."""
+    lead (s, >= 0, or AUTO), retry (s, >= 0), hold (s, >= 0), prediction (state or target)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))
     except PtcotError as exc:

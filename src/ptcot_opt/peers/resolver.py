@@ -67,6 +67,7 @@ SETTING_KEYS = {
     "stray": "stray",
     "lead": "lead",
     "retry": "retry",
+    "hold": "hold",
     "prediction": "prediction",
 }
 
@@ -82,6 +83,10 @@ class Settings:
         half the margin, at least 50 m.
     lead : seconds ahead of now at which the plan's velocity is commanded; None uses half the
         ASAS interval.
+    hold : seconds a new plan is kept before the conflict-set check may replace it (the stray
+        check always runs): in dense traffic every manoeuvre of a neighbour changes the
+        others' straight-line predictions, and replanning all of them at every ASAS update
+        costs one solve per aircraft per second.
     retry : seconds before an aircraft whose planning failed tries again with the same flagged
         intruders.
     prediction : how the other aircraft are predicted when planning and checking a plan:
@@ -97,10 +102,11 @@ class Settings:
     lead: float | None = None
     retry: float = 5.0
     prediction: str = "state"
+    hold: float = 5.0
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
-        retry, prediction; a number, or ``auto``/``rfach``/None for the default of margin,
+        retry, hold, prediction; a number, or ``auto``/``rfach``/None for the default of margin,
         stray and lead). Bad values raise :class:`~ptcot_opt.exceptions.FormulationError`
         naming the key."""
         changes: dict[str, Any] = {}
@@ -115,15 +121,15 @@ class Settings:
                 continue
             text = str(value).strip().lower() if isinstance(value, str) else value
             if text is None or text in ("auto", "rfach"):
-                if k == "retry":
-                    raise FormulationError("retry: expected a number of seconds")
+                if k in ("retry", "hold"):
+                    raise FormulationError(f"{k}: expected a number of seconds")
                 changes[SETTING_KEYS[k]] = None
                 continue
             try:
                 x = float(text)
             except (TypeError, ValueError):
                 raise FormulationError(f"{k}: expected a number, got {value!r}") from None
-            low = 1.0 if k == "margin" else 0.0
+            low = 1.0 if k == "margin" else 0.0  # stray > 0; lead, retry, hold >= 0
             if not math.isfinite(x) or x < low or (k == "stray" and x == 0.0):
                 raise FormulationError(f"{k}: out of range, got {x:g}")
             changes[SETTING_KEYS[k]] = x
@@ -337,6 +343,8 @@ class Resolver:
         tol = max(0.5 * ap.margin, 50.0) if stray is None else stray
         if dev > tol:
             return f"strayed {dev:.0f} m from its plan"
+        if tau < self.settings.hold:
+            return ""
         others = intruders_within_reach(fleet, i)
         if not others:
             return ""

@@ -227,7 +227,7 @@ def run(
 ) -> RunResult:
     """Fly ``scenario`` in BlueSky with resolution ``reso`` (module doc).
 
-    ``method``, ``options`` and ``settings`` (``PTCOT SET`` keys: margin, stray, lead, retry,
+    ``method``, ``options`` and ``settings`` (``PTCOT SET`` keys: margin, stray, lead, retry, hold,
     prediction) apply to ``reso="PTCOT"``. ``progress`` is called with the simulated time
     every 60 simulated seconds.
     """
@@ -362,6 +362,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "stray_m": s.stray,
         "lead_s": s.lead,
         "retry_s": s.retry,
+        "hold_s": s.hold,
         "prediction": s.prediction,
     }
 
