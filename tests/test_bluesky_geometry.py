@@ -210,3 +210,12 @@ def test_cli_export_scn_and_bad_input(tmp_path, capsys) -> None:
         assert main(argv) == 2, argv
         err = capsys.readouterr().err.strip()
         assert word in err and len(err.splitlines()) == 1, (argv, err)
+
+
+def test_a_failed_aircraft_retries_later_or_for_a_new_intruder() -> None:
+    res = Resolver(Settings(method="thesis", retry=5.0))
+    res.failed["OWN"] = (15.0, frozenset({"B", "C"}))  # failed at t=10 against B and C
+    assert not res._may_try("OWN", 11.0, frozenset({"B", "C"}))
+    assert not res._may_try("OWN", 11.0, frozenset({"B"}))  # one fewer: still wait
+    assert res._may_try("OWN", 11.0, frozenset({"B", "D"}))  # a new one: at once
+    assert res._may_try("OWN", 15.0, frozenset({"B", "C"}))

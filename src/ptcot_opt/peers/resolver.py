@@ -14,7 +14,7 @@ At every ASAS update, for each aircraft that may resolve (not RESOOFF), :meth:`R
    :func:`~ptcot_opt.peers.fleet.own_situation`. Only a safe plan (a safe status and an ``ok``
    certificate; ``no-conflict`` holds the current velocity) is flown. Any other status leaves
    BlueSky's autopilot command unchanged and is logged; the aircraft tries again ``retry``
-   seconds later, or at once if the set of aircraft BlueSky flags changes.
+   seconds later, or at once if BlueSky flags an aircraft it did not flag then.
 3. **commands** the plan's velocity at ``t + lead`` (``lead`` defaults to half the ASAS
    interval, the middle of the interval the command holds for), as BlueSky's compass track
    and ground speed at the aircraft's current position.
@@ -303,7 +303,7 @@ class Resolver:
     # ----------------------------------------------------------------- pieces
     def _may_try(self, acid: str, t: float, flags: frozenset[str]) -> bool:
         last = self.failed.get(acid)
-        return last is None or t >= last[0] or flags != last[1]
+        return last is None or t >= last[0] or not flags <= last[1]
 
     def _plan(
         self, fleet: Fleet, i: int, flagged: Collection[int], margin: float, why: str
