@@ -219,3 +219,36 @@ def test_a_failed_aircraft_retries_later_or_for_a_new_intruder() -> None:
     assert not res._may_try("OWN", 11.0, frozenset({"B"}))  # one fewer: still wait
     assert res._may_try("OWN", 11.0, frozenset({"B", "D"}))  # a new one: at once
     assert res._may_try("OWN", 15.0, frozenset({"B", "C"}))
+
+
+def test_the_second_aircraft_plans_against_the_first_ones_plan() -> None:
+    f = _pair_fleet()
+    res = Resolver(Settings(method="thesis").checked())
+    res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0)
+    # the own aircraft resolves; the intruder, planning against that plan (its intent), finds
+    # no conflict left and holds its course (against the own aircraft's straight line it
+    # would manoeuvre too, and the two manoeuvres may cancel)
+    assert [(e.aircraft, e.status) for e in res.log] == [
+        ("OWN", "feasible"),
+        ("INT", "no-conflict"),
+    ]
+    alone = Resolver(Settings(method="thesis", intent=False).checked())
+    alone.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0)
+    assert [e.status for e in alone.log] == ["feasible", "feasible"]
+
+
+def test_map_trajectory_between_planes_keeps_positions() -> None:
+    from ptcot_opt.kinematics import Trajectory
+    from ptcot_opt.peers.geo import map_trajectory
+
+    a, b = LocalPlane(0.0, 0.0), LocalPlane(0.2, 0.3)
+    traj = Trajectory.from_controls(
+        np.array([10_000.0, 5_000.0]),
+        np.array([150.0, 20.0]),
+        np.array([0.0, 60.0, 120.0]),
+        np.array([[0.0, 1.0], [0.0, 0.0]]),
+    )
+    got = map_trajectory(traj, a, b)
+    for t in (0.0, 60.0, 200.0):
+        lat, lon = a.latlon(traj.position(t)[None])
+        np.testing.assert_allclose(got.position(t), b.xy(lat, lon)[0], atol=1.0)

@@ -9,7 +9,8 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 PTCOT OPTION CLEAR removes them)
     PTCOT SET stray=100         the plugin's settings: margin (a separation factor; default
                                 BlueSky's RFACH), stray (m), lead (s), retry (s),
-                                hold (s), prediction (state or target)
+                                hold (s), prediction (state or target),
+                                intent (true: plan against the others' plans)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
@@ -176,7 +177,8 @@ def ptcot_option(*pairs) -> tuple[bool, str]:
 @ptcot.subcommand(name="SET")
 def ptcot_set(*pairs) -> tuple[bool, str]:
     """SET key=value ...: margin (separation factor >= 1, or RFACH), stray (m, > 0, or AUTO),
-    lead (s, >= 0, or AUTO), retry (s, >= 0), hold (s, >= 0), prediction (state or target)."""
+    lead (s, >= 0, or AUTO), retry (s, >= 0), hold (s, >= 0), prediction (state or target),
+    intent (true or false)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))
     except PtcotError as exc:

@@ -29,7 +29,7 @@ everything else works on plain arrays, so it is tested without BlueSky.
 from __future__ import annotations
 
 import math
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -328,12 +328,14 @@ def own_situation(
     horizon: float | None = None,
     prediction: str = "state",
     own_state: tuple[Any, Any] | None = None,
+    intents: Mapping[int, Trajectory] | None = None,
 ) -> Situation:
     """Own ``i`` and ``intruders`` in ``plane`` at time 0 = ``f.t``: the own aircraft at its
     current state (or ``own_state``, a plane position and velocity), the intruders as
     :func:`predict` says (``"state"``: straight at their current ground velocity, BlueSky's
-    state-based prediction). One straight intruder gives an :class:`~ptcot_opt.Encounter` (the
-    pairwise case every method plans)."""
+    state-based prediction), except those with an entry in ``intents`` (a trajectory in
+    ``plane`` from ``f.t``: the plan that aircraft flies). One straight intruder gives an
+    :class:`~ptcot_opt.Encounter` (the pairwise case every method plans)."""
     r_own = 0.5 * float(f.rpz[i])
     if own_state is None:
         p_own = plane.xy(f.lat[i], f.lon[i])[0]
@@ -342,9 +344,12 @@ def own_situation(
         p_own, v_own = (np.asarray(x, dtype=float) for x in own_state)
     own = Aircraft(tuple(p_own), tuple(v_own), r_own, name=f.ids[i])
     intr: list[Aircraft | Traffic] = []
+    intents = intents or {}
     for j, pred in zip(intruders, predict(f, intruders, plane, prediction), strict=True):
         r = max(float(f.rpz[i]), float(f.rpz[j])) - r_own
-        if isinstance(pred, Aircraft):
+        if j in intents:
+            intr.append(Traffic(intents[j], r, name=f.ids[j]))
+        elif isinstance(pred, Aircraft):
             intr.append(pred.replace(radius=r))
         else:
             intr.append(Traffic(pred, r, name=f.ids[j]))

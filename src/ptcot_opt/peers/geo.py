@@ -26,12 +26,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..io.daa import local_projection, plane_jacobians
+from ..kinematics import Trajectory
 
 __all__ = [
     "BLUESKY_EARTH_RADIUS",
     "LocalPlane",
     "bluesky_bearing_distance",
     "bluesky_distance",
+    "map_trajectory",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -115,3 +117,18 @@ class LocalPlane:
         v = np.atleast_2d(np.asarray(v_xy, dtype=float))
         out: FloatArray = np.linalg.solve(self.jacobians(lat, lon), v[..., None])[..., 0]
         return out
+
+
+def map_trajectory(traj: Trajectory, src: LocalPlane, dst: LocalPlane) -> Trajectory:
+    """``traj`` (in plane ``src``) in plane ``dst``: the affine map that is exact at the
+    trajectory's start (the position mapped through lat/lon, velocities and accelerations by
+    the Jacobian of ``src`` to ``dst`` there). Away from the start the error grows as the
+    square of the distance over the Earth's radius: about 3 m at 50 km, far below a
+    separation."""
+    p0 = traj.p[0]
+    lat, lon = src.latlon(p0[None])
+    q0 = dst.xy(lat, lon)[0]
+    jac = dst.jacobians(lat, lon)[0] @ np.linalg.inv(src.jacobians(lat, lon)[0])
+    return Trajectory(
+        traj.t.copy(), q0 + (traj.p - p0) @ jac.T, traj.v @ jac.T, traj.a @ jac.T, traj.name
+    )

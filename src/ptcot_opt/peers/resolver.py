@@ -38,7 +38,7 @@ from ..exceptions import FormulationError, PtcotError
 from ..kinematics import Trajectory, heading_to_track
 from ..planning import Limits, Plan, avoid, check_options, get_planner
 from .fleet import PREDICTIONS, Fleet, intruders_within_reach, own_limits, own_situation
-from .geo import LocalPlane
+from .geo import LocalPlane, map_trajectory
 
 __all__ = [
     "SETTING_KEYS",
@@ -68,6 +68,7 @@ SETTING_KEYS = {
     "lead": "lead",
     "retry": "retry",
     "hold": "hold",
+    "intent": "intent",
     "prediction": "prediction",
 }
 
@@ -83,6 +84,8 @@ class Settings:
         half the margin, at least 50 m.
     lead : seconds ahead of now at which the plan's velocity is commanded; None uses half the
         ASAS interval.
+    intent : plan against the plans the other aircraft fly (their intent; :meth:`Resolver.
+        _intents`) rather than their prediction.
     hold : seconds a new plan is kept before the conflict-set check may replace it (the stray
         check always runs): in dense traffic every manoeuvre of a neighbour changes the
         others' straight-line predictions, and replanning all of them at every ASAS update
@@ -103,6 +106,7 @@ class Settings:
     retry: float = 5.0
     prediction: str = "state"
     hold: float = 5.0
+    intent: bool = True
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
@@ -118,6 +122,12 @@ class Settings:
                 )
             if k == "prediction":
                 changes[k] = str(value).strip().lower()
+                continue
+            if k == "intent":
+                flag = parse_value(str(value))
+                if not isinstance(flag, bool):
+                    raise FormulationError(f"intent: expected true or false, got {value!r}")
+                changes[k] = flag
                 continue
             text = str(value).strip().lower() if isinstance(value, str) else value
             if text is None or text in ("auto", "rfach"):
@@ -313,7 +323,15 @@ class Resolver:
         plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
         others = intruders_within_reach(fleet, i, flagged)
         limits = own_limits(fleet, i, s.method, margin)
-        sit = own_situation(fleet, i, others, plane, limits, prediction=s.prediction)
+        sit = own_situation(
+            fleet,
+            i,
+            others,
+            plane,
+            limits,
+            prediction=s.prediction,
+            intents=self._intents(fleet, i, others, plane),
+        )
         w0, c0 = time.perf_counter(), cpu_seconds()
         plan: Plan | None = None
         try:
@@ -333,6 +351,25 @@ class Resolver:
         else:
             self.failed[acid] = (fleet.t + s.retry, flags)
             self.log.append(Event(fleet.t, acid, "fail", status, why, names, wall, message))
+
+    def _intents(
+        self, fleet: Fleet, i: int, others: Collection[int], plane: LocalPlane
+    ) -> dict[int, Trajectory]:
+        """The plans the other aircraft fly (their intent, which BlueSky's aircraft share),
+        from now on, in ``plane``: with ``intent`` on, an aircraft plans and checks its plan
+        against them instead of their straight-line prediction. Aircraft plan in index order
+        at an update, so of a pair the later one plans against the earlier one's plan and
+        the two stay consistent (no mirror-image manoeuvres that cancel)."""
+        if not self.settings.intent:
+            return {}
+        out: dict[int, Trajectory] = {}
+        for j in others:
+            ap = self.plans.get(fleet.ids[j])
+            if j == i or ap is None:
+                continue
+            rest = tail(ap.plan.trajectory, max(fleet.t - ap.t0, 0.0))
+            out[j] = map_trajectory(rest, ap.plane, plane)
+        return out
 
     def _invalid(self, ap: ActivePlan, fleet: Fleet, i: int) -> str:
         """Why the plan must be replaced ("" if it is kept)."""
@@ -357,6 +394,7 @@ class Resolver:
             Limits(),  # only the hazards matter for the clearance
             prediction=self.settings.prediction,
             own_state=(rest.p[0], rest.v[0]),
+            intents=self._intents(fleet, i, others, ap.plane),
         )
         lost = [rec.name for rec in hazard_clearances(rest, sit) if rec.min_clearance < 0.0]
         if lost:

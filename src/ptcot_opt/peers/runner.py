@@ -363,6 +363,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "lead_s": s.lead,
         "retry_s": s.retry,
         "hold_s": s.hold,
+        "intent": s.intent,
         "prediction": s.prediction,
     }
 
