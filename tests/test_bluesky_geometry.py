@@ -103,6 +103,10 @@ def test_resolver_plans_and_commands_a_new_track() -> None:
 def test_settings_and_stack_values() -> None:
     s = Settings().updated({"margin": "1.1", "stray": "auto", "retry": 2, "prediction": "TARGET"})
     assert (s.margin_factor, s.stray, s.retry, s.prediction) == (1.1, None, 2.0, "target")
+    assert Settings().updated({"horizon": "200"}).horizon == 200.0
+    assert Settings(horizon=200.0).updated({"horizon": "auto"}).horizon is None
+    with pytest.raises(FormulationError, match="horizon"):
+        Settings().updated({"horizon": "0"})
     with pytest.raises(FormulationError, match="stray"):
         Settings().updated({"stray": "0"})
     with pytest.raises(FormulationError, match="colour"):

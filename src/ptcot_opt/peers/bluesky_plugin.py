@@ -10,7 +10,8 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
     PTCOT SET stray=100         the plugin's settings: margin (a separation factor; default
                                 BlueSky's RFACH), stray (m), lead (s), retry (s),
                                 hold (s), prediction (state or target),
-                                intent (true: plan against the others' plans)
+                                intent (true: plan against the others' plans),
+                                horizon (s, or AUTO: the look-ahead)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
@@ -178,7 +179,7 @@ def ptcot_option(*pairs) -> tuple[bool, str]:
 def ptcot_set(*pairs) -> tuple[bool, str]:
     """SET key=value ...: margin (separation factor >= 1, or RFACH), stray (m, > 0, or AUTO),
     lead (s, >= 0, or AUTO), retry (s, >= 0), hold (s, >= 0), prediction (state or target),
-    intent (true or false)."""
+    intent (true or false), horizon (s > 0, or AUTO)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))
     except PtcotError as exc:

@@ -69,6 +69,7 @@ SETTING_KEYS = {
     "retry": "retry",
     "hold": "hold",
     "intent": "intent",
+    "horizon": "horizon",
     "prediction": "prediction",
 }
 
@@ -84,6 +85,9 @@ class Settings:
         half the margin, at least 50 m.
     lead : seconds ahead of now at which the plan's velocity is commanded; None uses half the
         ASAS interval.
+    horizon : the planning horizon (s); None plans over BlueSky's look-ahead. A shorter one
+        plans against the nearer conflicts and leaves the later ones to later updates (in
+        SYN SUPER 8, nlp-path finds no plan over 300 s and one over 200 s).
     intent : plan against the plans the other aircraft fly (their intent; :meth:`Resolver.
         _intents`) rather than their prediction.
     hold : seconds a new plan is kept before the conflict-set check may replace it (the stray
@@ -107,6 +111,7 @@ class Settings:
     prediction: str = "state"
     hold: float = 5.0
     intent: bool = True
+    horizon: float | None = None
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
@@ -130,6 +135,9 @@ class Settings:
                 changes[k] = flag
                 continue
             text = str(value).strip().lower() if isinstance(value, str) else value
+            if k == "horizon" and (text is None or text in ("auto", "lookahead")):
+                changes[k] = None
+                continue
             if text is None or text in ("auto", "rfach"):
                 if k in ("retry", "hold"):
                     raise FormulationError(f"{k}: expected a number of seconds")
@@ -139,8 +147,8 @@ class Settings:
                 x = float(text)
             except (TypeError, ValueError):
                 raise FormulationError(f"{k}: expected a number, got {value!r}") from None
-            low = 1.0 if k == "margin" else 0.0  # stray > 0; lead, retry, hold >= 0
-            if not math.isfinite(x) or x < low or (k == "stray" and x == 0.0):
+            low = 1.0 if k == "margin" else 0.0  # stray, horizon > 0; lead, retry, hold >= 0
+            if not math.isfinite(x) or x < low or (k in ("stray", "horizon") and x == 0.0):
                 raise FormulationError(f"{k}: out of range, got {x:g}")
             changes[SETTING_KEYS[k]] = x
         return replace(self, **changes)
@@ -329,6 +337,7 @@ class Resolver:
             others,
             plane,
             limits,
+            horizon=s.horizon,
             prediction=s.prediction,
             intents=self._intents(fleet, i, others, plane),
         )
@@ -392,6 +401,7 @@ class Resolver:
             others,
             ap.plane,
             Limits(),  # only the hazards matter for the clearance
+            horizon=self.settings.horizon,
             prediction=self.settings.prediction,
             own_state=(rest.p[0], rest.v[0]),
             intents=self._intents(fleet, i, others, ap.plane),

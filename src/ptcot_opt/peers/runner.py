@@ -364,6 +364,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "retry_s": s.retry,
         "hold_s": s.hold,
         "intent": s.intent,
+        "horizon_s": s.horizon,
         "prediction": s.prediction,
     }
 
