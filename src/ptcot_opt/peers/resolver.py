@@ -82,7 +82,10 @@ class Settings:
     margin_factor : the separation factor; None uses BlueSky's ``RFACH`` (``resofach``). The
         planning margin is ``(factor - 1) rpz``.
     stray : metres between the aircraft and its plan that make the plan be replaced; None uses
-        half the margin, at least 50 m.
+        the margin (at least 50 m): the plan was certified with it, so a deviation up to it
+        keeps the separation against the predictions it was made with. (BlueSky changes
+        speed at ``axmax`` only, so a turning plan that also slows down drifts ~20 m/s from
+        it: with half the margin nlp-path replanned every ~11 s.)
     lead : seconds ahead of now at which the plan's velocity is commanded; None uses half the
         ASAS interval.
     horizon : the planning horizon (s); None plans over BlueSky's look-ahead. A shorter one
@@ -368,9 +371,12 @@ class Resolver:
         from now on, in ``plane``: with ``intent`` on, an aircraft plans and checks its plan
         against them instead of their straight-line prediction. Aircraft plan in index order
         at an update, so of a pair the later one plans against the earlier one's plan and
-        the two stay consistent (no mirror-image manoeuvres that cancel)."""
-        if not self.settings.intent:
-            return {}
+        the two stay consistent (no mirror-image manoeuvres that cancel). Only for methods
+        that plan against trajectories (``multi_hazard``); the others see straight lines."""
+        if not self.settings.intent or not getattr(
+            get_planner(self.settings.method), "multi_hazard", False
+        ):
+            return {}  # a pairwise-only method plans against straight Aircraft only
         out: dict[int, Trajectory] = {}
         for j in others:
             ap = self.plans.get(fleet.ids[j])
@@ -386,7 +392,7 @@ class Resolver:
         here = ap.plane.xy(fleet.lat[i], fleet.lon[i])[0]
         dev = float(np.hypot(*(here - ap.plan.trajectory.position(max(tau, 0.0)))))
         stray = self.settings.stray
-        tol = max(0.5 * ap.margin, 50.0) if stray is None else stray
+        tol = max(ap.margin, 50.0) if stray is None else stray
         if dev > tol:
             return f"strayed {dev:.0f} m from its plan"
         if tau < self.settings.hold:
