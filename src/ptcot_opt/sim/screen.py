@@ -46,7 +46,8 @@ def swept_boxes(traj: Trajectory, edges: FloatArray) -> FloatArray:
         ts = np.where(a != 0.0, -v / a, -1.0)
     inside = (ts > 0.0) & (ts < dt)
     if np.any(inside):
-        ext = p + v * ts + 0.5 * a * ts * ts
+        tk = np.where(inside, ts, 0.0)  # the turning points only (ts may be huge elsewhere)
+        ext = p + v * tk + 0.5 * a * tk * tk
         lo = np.where(inside, np.minimum(lo, ext), lo)
         hi = np.where(inside, np.maximum(hi, ext), hi)
     first = np.searchsorted(s, edges[:-1])
