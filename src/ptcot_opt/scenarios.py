@@ -373,17 +373,11 @@ def encounter_from_dict(data: Mapping[str, Any], name: str = "") -> Situation:
     return situation_from_dict(data, name)
 
 
-def load_toml(path: str | Path) -> Situation:
-    """Read a scenario TOML file: a :class:`Situation` (an :class:`Encounter` for one own
-    aircraft, one intruder and no zone). Errors name the field (and the line, for syntax
-    errors).
-
-    The file is UTF-8 (a byte-order mark is allowed). Numbers must be TOML numbers (``radius =
-    "5"`` is an error), names strings, and values within the sanity bounds of
-    :mod:`ptcot_opt._validation` (coordinates, radii, goals and margins up to 10⁹ m, speeds up
-    to 10⁵ m/s, accelerations up to 10⁴ m/s², horizons and reaction times up to 10⁹ s);
-    ``max_heading_change_deg`` is in (0, 180].
-    """
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The parsed TOML table of a scenario file, with one clear :class:`ScenarioError` naming
+    the file for a directory, an unreadable or non-UTF-8 file (a byte-order mark is allowed)
+    or a syntax error (with its line). Shared by :func:`load_toml` and the simulation's
+    scenario files."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is allowed
@@ -397,9 +391,24 @@ def load_toml(path: str | Path) -> Situation:
             "scenario files are TOML, which is UTF-8"
         ) from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{p}: TOML syntax error: {exc}") from None
+
+
+def load_toml(path: str | Path) -> Situation:
+    """Read a scenario TOML file: a :class:`Situation` (an :class:`Encounter` for one own
+    aircraft, one intruder and no zone). Errors name the field (and the line, for syntax
+    errors).
+
+    The file is UTF-8 (a byte-order mark is allowed). Numbers must be TOML numbers (``radius =
+    "5"`` is an error), names strings, and values within the sanity bounds of
+    :mod:`ptcot_opt._validation` (coordinates, radii, goals and margins up to 10⁹ m, speeds up
+    to 10⁵ m/s, accelerations up to 10⁴ m/s², horizons and reaction times up to 10⁹ s);
+    ``max_heading_change_deg`` is in (0, 180].
+    """
+    p = Path(path)
+    data = read_toml(p)
     try:
         return situation_from_dict(data, name=p.stem)
     except ScenarioError as exc:

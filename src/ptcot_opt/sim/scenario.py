@@ -24,7 +24,6 @@ Built-in scenarios
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +36,7 @@ from ..exceptions import ScenarioError
 from ..hazards import Zone
 from ..kinematics import Aircraft
 from ..planning import get_planner
-from ..scenarios import aircraft_from_dict, limits_from_dict, zone_from_dict
+from ..scenarios import aircraft_from_dict, limits_from_dict, read_toml, zone_from_dict
 from ..situation import Limits
 from ..suites import super_conflict
 
@@ -422,20 +421,7 @@ def load_scenario_toml(path: str | Path) -> SimScenario:
     encounter files. Errors name the file and the field.
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except IsADirectoryError:
-        raise ScenarioError(f"{p}: is a directory, not a scenario file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read scenario file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(
-            f"{p}: not a UTF-8 text file (byte {exc.start}); scenario files are TOML"
-        ) from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{p}: TOML syntax error: {exc}") from None
+    data = read_toml(p)
     try:
         return scenario_from_dict(data, name=p.stem)
     except ScenarioError as exc:
