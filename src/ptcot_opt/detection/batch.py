@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -12,7 +13,7 @@ from .. import _validation as val
 from ..exceptions import ScenarioError
 from ._core import solve_windows
 
-__all__ = ["AllPairsConflicts", "BatchConflicts", "detect_all", "detect_batch"]
+__all__ = ["AllPairsConflicts", "BatchConflicts", "detect_all", "detect_batch", "sweep_blocks"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -148,6 +149,30 @@ def _swept_bounds(
     return lo, hi
 
 
+def sweep_blocks(
+    xlo: FloatArray, xhi: FloatArray, chunk: int
+) -> Iterator[tuple[int, int, int, int, NDArray[np.bool_]]]:
+    """Sort and sweep on x, in dense blocks: for intervals ``[xlo[i], xhi[i]]`` sorted by
+    ``xlo``, yield ``(i0, i1, j0, j1, band)`` where ``band[a, b]`` says that ``j = j0 + b`` comes
+    after ``i = i0 + a`` and starts before ``i`` ends (the only pairs whose x-intervals can
+    overlap). Every such pair is in exactly one block, and a block has at most about ``chunk``
+    entries, so memory stays O(n + chunk), never O(n²)."""
+    n = xlo.shape[0]
+    end = np.searchsorted(xlo, xhi, side="right")  # band: j in (i, end[i])
+    col = np.arange(n)
+    i0 = 0
+    while i0 < n - 1:
+        width = max(1, int(end[i0:].max(initial=i0 + 1)) - i0 - 1)
+        rows = max(1, min(n - 1 - i0, chunk // width))
+        i1 = i0 + rows
+        j0, j1 = i0 + 1, int(end[i0:i1].max())
+        if j1 > j0:
+            ii = col[i0:i1, None]
+            jj = col[None, j0:j1]
+            yield i0, i1, j0, j1, (jj > ii) & (jj < end[i0:i1, None])
+        i0 = i1
+
+
 def detect_all(
     positions: ArrayLike,
     velocities: ArrayLike,
@@ -186,44 +211,31 @@ def detect_all(
     X, Y = P[order, 0], P[order, 1]
     VX, VY = V[order, 0], V[order, 1]
     rs = r[order]
-    end = np.searchsorted(xlo, xhi, side="right")  # band: j in (i, end[i])
-    col = np.arange(n)
-
     cand_i: list[IntArray] = []
     cand_j: list[IntArray] = []
-    i0 = 0
-    while i0 < n - 1:
-        width = max(1, int(end[i0:].max(initial=i0 + 1)) - i0 - 1)
-        rows = max(1, min(n - 1 - i0, chunk // width))
-        i1 = i0 + rows
-        j0, j1 = i0 + 1, int(end[i0:i1].max())
-        if j1 > j0:
-            ii = col[i0:i1, None]
-            jj = col[None, j0:j1]
-            band = (jj > ii) & (jj < end[i0:i1, None])
-            if A is None:
-                dx = X[i0:i1, None] - X[None, j0:j1]
-                dy = Y[i0:i1, None] - Y[None, j0:j1]
-                dvx = VX[i0:i1, None] - VX[None, j0:j1]
-                dvy = VY[i0:i1, None] - VY[None, j0:j1]
-                v2 = dvx * dvx + dvy * dvy
-                tc = -(dx * dvx + dy * dvy) / np.maximum(v2, 1e-300)
-                np.clip(tc, 0.0, H, out=tc)
-                dx += dvx * tc
-                dy += dvy * tc
-                Rs = rs[i0:i1, None] + rs[None, j0:j1]
-                keep = band & (dx * dx + dy * dy < Rs * Rs * (1.0 + 1e-9))
-            else:
-                keep = (
-                    band
-                    & (ylo[None, j0:j1] <= yhi[i0:i1, None])
-                    & (ylo[i0:i1, None] <= yhi[None, j0:j1])
-                )
-            ki, kj = np.nonzero(keep)
-            if ki.size:
-                cand_i.append(ki + i0)
-                cand_j.append(kj + j0)
-        i0 = i1
+    for i0, i1, j0, j1, band in sweep_blocks(xlo, xhi, chunk):
+        if A is None:
+            dx = X[i0:i1, None] - X[None, j0:j1]
+            dy = Y[i0:i1, None] - Y[None, j0:j1]
+            dvx = VX[i0:i1, None] - VX[None, j0:j1]
+            dvy = VY[i0:i1, None] - VY[None, j0:j1]
+            v2 = dvx * dvx + dvy * dvy
+            tc = -(dx * dvx + dy * dvy) / np.maximum(v2, 1e-300)
+            np.clip(tc, 0.0, H, out=tc)
+            dx += dvx * tc
+            dy += dvy * tc
+            Rs = rs[i0:i1, None] + rs[None, j0:j1]
+            keep = band & (dx * dx + dy * dy < Rs * Rs * (1.0 + 1e-9))
+        else:
+            keep = (
+                band
+                & (ylo[None, j0:j1] <= yhi[i0:i1, None])
+                & (ylo[i0:i1, None] <= yhi[None, j0:j1])
+            )
+        ki, kj = np.nonzero(keep)
+        if ki.size:
+            cand_i.append(ki + i0)
+            cand_j.append(kj + j0)
 
     I = np.concatenate(cand_i) if cand_i else np.empty(0, dtype=np.int64)
     J = np.concatenate(cand_j) if cand_j else np.empty(0, dtype=np.int64)

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..detection import detect_batch
+from ..detection.batch import sweep_blocks
 from ..detection.single import relative_windows
 from ..kinematics import Trajectory
 from .motion import states
@@ -73,29 +74,15 @@ def box_pairs(boxes: FloatArray, *, chunk: int = 1 << 16) -> tuple[IntArray, Int
     order = np.argsort(boxes[:, 0], kind="stable")
     b = boxes[order]
     xlo, ylo, xhi, yhi = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    end = np.searchsorted(xlo, xhi, side="right")  # j in (i, end[i]) overlap i in x
-    col = np.arange(n)
     out_i: list[IntArray] = []
     out_j: list[IntArray] = []
-    i0 = 0
-    while i0 < n - 1:
-        width = max(1, int(end[i0:].max(initial=i0 + 1)) - i0 - 1)
-        rows = max(1, min(n - 1 - i0, chunk // width))
-        i1 = i0 + rows
-        j0, j1 = i0 + 1, int(end[i0:i1].max())
-        if j1 > j0:
-            ii = col[i0:i1, None]
-            jj = col[None, j0:j1]
-            keep = (
-                (jj > ii)
-                & (jj < end[i0:i1, None])
-                & (ylo[None, j0:j1] <= yhi[i0:i1, None])
-                & (ylo[i0:i1, None] <= yhi[None, j0:j1])
-            )
-            ki, kj = np.nonzero(keep)
-            out_i.append(ki + i0)
-            out_j.append(kj + j0)
-        i0 = i1
+    for i0, i1, j0, j1, band in sweep_blocks(xlo, xhi, chunk):
+        keep = (
+            band & (ylo[None, j0:j1] <= yhi[i0:i1, None]) & (ylo[i0:i1, None] <= yhi[None, j0:j1])
+        )
+        ki, kj = np.nonzero(keep)
+        out_i.append(ki + i0)
+        out_j.append(kj + j0)
     I = order[np.concatenate(out_i)] if out_i else np.empty(0, dtype=np.int64)
     J = order[np.concatenate(out_j)] if out_j else np.empty(0, dtype=np.int64)
     lo_, hi_ = np.minimum(I, J), np.maximum(I, J)
