@@ -54,17 +54,16 @@ from ..planning import (
 )
 from ..solvers import cvxpy as cvxpy_
 from ..solvers.cvxpy import cvxpy_module
-from .multistart import Round, Search, Start, search
+from .multistart import Round, Search, Start
 from .nlp.path import PathForm
 from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, weights
 from .nlp.search import (
     Starts,
     certificate_of,
     class_records,
-    grow_margins,
-    initial_margins,
     passes,
     plan_starts,
+    run_search,
     summaries,
 )
 from .nlp.setup import Disc, Setup, Weights, setup, speed_refusal
@@ -334,14 +333,7 @@ class SCPPath:
                 state=z,
             )
 
-        found = search(
-            st.starts,
-            solve,
-            deadline,
-            margin=initial_margins(s, o["sample_margin"]),
-            grow=lambda m, r: grow_margins(s, m, r),
-            max_rounds=int(o["max_rounds"]),
-        )
+        found = run_search(s, st.starts, solve, deadline, o)
         if not found.attempts:
             msg = f"{deadline.message()} before the first SCP iteration"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)

@@ -59,17 +59,16 @@ from ...planning import (
     Status,
 )
 from ...solvers import casadi as casadi_
-from ..multistart import Round, Search, Start, search
+from ..multistart import Round, Search, Start
 from .heading import HeadingForm
 from .path import PathForm
 from .search import (
     Starts,
     certificate_of,
     class_records,
-    grow_margins,
-    initial_margins,
     passes,
     plan_starts,
+    run_search,
     summaries,
 )
 from .setup import Setup, Weights, setup, speed_refusal
@@ -366,14 +365,7 @@ class _NLPBase:
                 state=res.x,
             )
 
-        found = search(
-            st.starts,
-            solve,
-            deadline,
-            margin=initial_margins(s, o["sample_margin"]),
-            grow=lambda m, r: grow_margins(s, m, r),
-            max_rounds=int(o["max_rounds"]),
-        )
+        found = run_search(s, st.starts, solve, deadline, o)
         if not found.attempts:
             msg = f"{deadline.message()} before the first solve"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline, backend)

@@ -25,7 +25,7 @@ from ...exceptions import PtcotError
 from ...kinematics import Trajectory
 from ...measures import cross_track
 from ...planning import Deadline, Limits, Situation, available_methods, avoid
-from ..multistart import Round, Search, Start
+from ..multistart import Round, Search, Start, search
 from .setup import Setup, Weights, estimate
 from .starts import rule_deviations, side_combinations
 from .zones import convex_pieces, separation
@@ -38,6 +38,7 @@ __all__ = [
     "initial_margins",
     "passes",
     "plan_starts",
+    "run_search",
     "summaries",
 ]
 
@@ -198,3 +199,23 @@ def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
             }
         )
     return out
+
+
+def run_search(
+    s: Setup,
+    starts: list[Start],
+    solve: Any,
+    deadline: Deadline,
+    options: Mapping[str, Any],
+) -> Search:
+    """The multistart loop as nlp-heading, nlp-path and scp-path run it: per-hazard sampling
+    margins from ``options["sample_margin"]``, grown per round by :func:`grow_margins`, at most
+    ``options["max_rounds"]`` rounds."""
+    return search(
+        starts,
+        solve,
+        deadline,
+        margin=initial_margins(s, options["sample_margin"]),
+        grow=lambda m, r: grow_margins(s, m, r),
+        max_rounds=int(options["max_rounds"]),
+    )

@@ -129,6 +129,21 @@ class OrderAttempt:
     timed_out: bool = False
     qps: int = 0
 
+    def round(self, nominal: Trajectory, state: Any) -> Round:
+        """This attempt as a round of the multistart loop (the nominal path when the order
+        produced no trajectory)."""
+        return Round(
+            status=self.status,
+            raw_status=self.raw_status,
+            trajectory=self.trajectory if self.trajectory is not None else nominal,
+            certificate=self.certificate if self.trajectory is not None else None,
+            objective=self.value,
+            iterations=self.iterations,
+            solve_time=self.solve_time,
+            timed_out=self.timed_out,
+            state=state,
+        )
+
     @property
     def resolved(self) -> bool:
         """Certified, proven infeasible, or bounded out by a certified plan's value (with its
@@ -568,17 +583,7 @@ def branch_and_bound(
 
     def to_round(state: Any, att: OrderAttempt | None, rel: Relaxed | None) -> Round:
         if att is not None:
-            return Round(
-                status=att.status,
-                raw_status=att.raw_status,
-                trajectory=att.trajectory if att.trajectory is not None else nominal,
-                certificate=att.certificate if att.trajectory is not None else None,
-                objective=att.value,
-                iterations=att.iterations,
-                solve_time=att.solve_time,
-                timed_out=att.timed_out,
-                state=state,
-            )
+            return att.round(nominal, state)
         assert rel is not None
         return Round(
             status=rel.status,
@@ -715,17 +720,7 @@ def flat_search(
             out.best = att
         if not att.resolved:
             out.unresolved.append(f"{start.label} ({att.note or att.raw_status})")
-        return Round(
-            status=att.status,
-            raw_status=att.raw_status,
-            trajectory=att.trajectory if att.trajectory is not None else nominal,
-            certificate=att.certificate if att.trajectory is not None else None,
-            objective=att.value,
-            iterations=att.iterations,
-            solve_time=att.solve_time,
-            timed_out=att.timed_out,
-            state=att,
-        )
+        return att.round(nominal, att)
 
     found = search(starts, solve, deadline, prune=prune)
     out.pruned = [s.label for s in found.pruned]
