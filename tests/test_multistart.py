@@ -81,3 +81,23 @@ def test_without_branch_the_starts_keep_their_order_by_bound() -> None:
     starts = [Start("c", None, 2.0), Start("a", None, 0.0), Start("b", None, 0.0)]
     search(starts, solve, Deadline(10.0), prune=False)
     assert seen == ["a", "b", "c"]
+
+
+def test_a_last_resort_is_solved_last_and_only_when_nothing_certified() -> None:
+    results = {"a": (2.0, False), "b": (3.0, True), "cold": (1.0, True)}
+    seen: list[str] = []
+
+    def solve(st: Start, margin: float, prev: Round | None, dl: Deadline) -> Round:
+        seen.append(st.label)
+        return _round(*results[st.label])
+
+    cold = Start("cold", None, -math.inf, last_resort=True)
+    starts = [cold, Start("a", None, 0.0), Start("b", None, 1.0)]
+    out = search(starts, solve, Deadline(10.0))
+    assert seen == ["a", "b"]  # b certified: the last resort is pruned, whatever its bound
+    assert [s.label for s in out.pruned] == ["cold"] and out.complete
+    results["b"] = (3.0, False)
+    seen.clear()
+    out = search(starts, solve, Deadline(10.0))
+    assert seen == ["a", "b", "cold"]  # nothing certified before it: solved, after the others
+    assert out.best is not None and out.best.start.label == "cold"

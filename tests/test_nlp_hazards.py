@@ -12,14 +12,19 @@ from hypothesis import strategies as st
 
 from ptcot_opt import Aircraft, Situation, Status, Traffic, Trajectory, Zone, avoid, verify
 from ptcot_opt.planners.multistart import Attempt, Round, Start
-from ptcot_opt.planners.nlp.setup import planning_window, setup
+from ptcot_opt.planners.nlp.planner import NLPPath
+from ptcot_opt.planners.nlp.search import plan_starts
+from ptcot_opt.planners.nlp.setup import planning_window, setup, signature
+from ptcot_opt.planners.nlp.starts import rule_deviations, side_combinations
 from ptcot_opt.planners.nlp.zones import convex_pieces, separation
+from ptcot_opt.planning import Deadline
 from ptcot_opt.situation import Limits
 
 #: a generous time limit: these tests check certificates and records, not speed, and the
 #: shared test machine may be loaded (the cvxpy build alone took 10 s at a load of 10)
 LIMIT = 120.0
-NO_EXTRA = {"nominal_start": False, "speed_start": False}  # the side combinations alone
+# the side combinations alone
+NO_EXTRA = {"nominal_start": False, "nominal_fallback": False, "speed_start": False}
 
 U_SHAPE = [(0, 0), (3, 0), (3, 3), (2, 3), (2, 1), (1, 1), (1, 3), (0, 3)]
 L_SHAPE = [(0, 0), (4, 0), (4, 1), (1, 1), (1, 4), (0, 4)]
@@ -127,17 +132,36 @@ def test_every_hazard_certified(situation: Situation, method: str) -> None:
 
 
 def test_side_combinations_are_the_starts(situation: Situation) -> None:
+    """One start per homotopy class: every side combination is solved or merged into the
+    solved one whose warm start passes every hazard on the same sides."""
     plan = avoid(situation, "nlp-path", n_steps=60, time_limit=LIMIT, **NO_EXTRA)
     labels = [r["warm_start"] for r in plan.manoeuvre.sides]
     k = len({c.index for c in situation.conflicts()})
-    assert len(labels) == min(2**k, 8) and len(set(labels)) == len(labels)
+    assert len(set(labels)) == len(labels)
     for rec in plan.manoeuvre.sides:  # every hazard in conflict has a side in the label
         assert len(rec["class"]) == k and all(c["side"] in (-1, 1) for c in rec["class"])
-    few = avoid(
-        situation, "nlp-path", n_steps=60, time_limit=LIMIT, max_classes=1, nominal_start=False
-    )
-    assert len(few.manoeuvre.sides) <= 2  # one class (+ qp-speed's profile)
-    assert few.stats.extra["classes_skipped"] == 2**k - 1
+    classes = {c["class"]: c for c in plan.manoeuvre.classes}
+    assert len(classes) == 2**k  # every combination has a record
+    solved = {lab for lab, c in classes.items() if c["solved"]}
+    merged = {lab: c["same_as"] for lab, c in classes.items() if c["status"] == "same-class"}
+    assert solved == set(labels) and solved.isdisjoint(merged)
+    assert len(solved) + len(merged) == 2**k and set(merged.values()) <= solved
+    # a merged combination's warm start passes every hazard as the one solved for it
+    limits = situation.limits
+    s = setup(situation, limits, 60, limits.speed_bounds(situation.own.speed)[1])
+    combos = {lab: flight for lab, flight, _ in side_combinations(
+        situation, rule_deviations(situation, limits))}  # fmt: skip
+    for lab, other in merged.items():
+        assert signature(s, combos[lab]) == signature(s, combos[other])
+    sigs = [signature(s, combos[lab]) for lab in solved]
+    assert len(set(sigs)) == len(sigs)  # the solved ones are distinct classes
+    o = NLPPath.options.parse(NO_EXTRA)
+    made = plan_starts(situation, limits, s, o, Deadline(60.0), speed_class=True)
+    assert {x.label for x in made.starts} == solved
+    few = avoid(situation, "nlp-path", n_steps=60, time_limit=LIMIT, max_classes=1, **NO_EXTRA)
+    assert len(few.manoeuvre.sides) == 1  # one class
+    same = [c for c in few.manoeuvre.classes if c["status"] == "same-class"]
+    assert few.stats.extra["classes_skipped"] == 2**k - 1 - len(same)
 
 
 def test_polygon_across_the_path() -> None:
@@ -178,25 +202,32 @@ def test_tuple_margins_in_the_summary() -> None:
 
 # --------------------------------------------------------------------------- the search
 def test_default_starts_and_class_records() -> None:
-    """nlp-path starts from every side combination, qp-speed's profile and the nominal path;
-    nlp-heading from the combinations and the nominal path; the plan records every class."""
+    """nlp-path starts from every side combination and qp-speed's profile, with the nominal
+    path as a last resort (not needed here); nlp-heading from the combinations and the
+    nominal path; the plan records every class."""
     from ptcot_opt import scenarios
 
     enc = scenarios.thesis("5.1", 1)
-    for method, want in (
-        ("nlp-path", ["thesis", "mirror", "qp-speed", "nominal"]),
-        ("nlp-heading", ["thesis", "mirror", "nominal"]),
+    for method, want, last in (
+        ("nlp-path", ["thesis", "mirror", "qp-speed"], ["nominal"]),
+        ("nlp-heading", ["thesis", "mirror", "nominal"], []),
     ):
         plan = avoid(enc, method, n_steps=60, time_limit=LIMIT)
         assert plan.safe, plan.message
         man = plan.manoeuvre
         assert sorted(r["warm_start"] for r in man.sides) == sorted(want)
-        assert [c["class"] for c in man.classes][2:] == want[2:]
-        assert {c["class"] for c in man.classes} == set(want)
+        assert [c["class"] for c in man.classes][2:] == want[2:] + last
+        assert {c["class"] for c in man.classes} == set(want + last)
         for c in man.classes:
+            if c["class"] in last:  # a certified plan was found: the last resort is not solved
+                assert not c["solved"] and c["status"] == "skipped"
+                continue
             assert c["solved"] and c["status"] in ("locally-optimal", "feasible")
         best = min(c["objective"] for c in man.classes if c["objective"] is not None)
         assert plan.objective == pytest.approx(best)
+    # with nominal_start the nominal path is a start like the others
+    plan = avoid(enc, "nlp-path", n_steps=60, time_limit=LIMIT, nominal_start=True)
+    assert "nominal" in [r["warm_start"] for r in plan.manoeuvre.sides]
     off = avoid(enc, "nlp-path", n_steps=60, time_limit=LIMIT, **NO_EXTRA)
     assert [c["class"] for c in off.manoeuvre.classes] in (
         ["thesis", "mirror"],

@@ -50,12 +50,15 @@ class Start:
         starts are tried in increasing bound, and one whose bound is not below the best
         certified objective is pruned.
     source : where the guess came from, in words.
+    last_resort : solved only if no start before it certified a plan (after every other
+        start; pruned once one has).
     """
 
     label: str
     guess: Any = None
     bound: float = -math.inf
     source: str = ""
+    last_resort: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -192,13 +195,13 @@ def search(
     like the others.
     """
     out = Search()
-    queue = [(st.bound, i, st) for i, st in enumerate(starts)]
+    queue = [(st.last_resort, st.bound, i, st) for i, st in enumerate(starts)]
     heapq.heapify(queue)
     seq = len(queue)
     while queue:
-        _, _, st = heapq.heappop(queue)
+        *_, st = heapq.heappop(queue)
         best = out.best
-        if prune and best is not None and st.bound >= best.objective:
+        if best is not None and ((prune and st.bound >= best.objective) or st.last_resort):
             out.pruned.append(st)
             continue
         if deadline.expired():
@@ -225,6 +228,6 @@ def search(
         out.attempts.append(att)
         if branch is not None:
             for child in branch(att):
-                heapq.heappush(queue, (child.bound, seq, child))
+                heapq.heappush(queue, (child.last_resort, child.bound, seq, child))
                 seq += 1
     return out

@@ -188,9 +188,12 @@ PROBLEM_OPTIONS: dict[str, Option] = {
         "both", "choice", choices=SIDES, doc="side combinations: all, the rule's, mirrored"
     ),
     "max_classes": Option(
-        8, "int", lo=1, hi=4096, doc="side combinations solved (lowest estimates first)"
+        8, "int", lo=1, hi=4096, doc="classes of side combinations solved (lowest estimates first)"
     ),
     "nominal_start": Option(False, "bool", doc="also start from the nominal path"),
+    "nominal_fallback": Option(
+        True, "bool", doc="the nominal path as a last resort, if no other start certifies"
+    ),
     "speed_start": Option(False, "bool", doc="also start from qp-speed's profile (not heading)"),
     "warm_start": Option(True, "bool", doc="False: start from the nominal path only"),
     "sample_margin": Option(
@@ -538,8 +541,10 @@ class NLPHeading(_NLPBase):
     ``time_limit`` (10 s: one wall-clock budget for the whole call; running out without a
     certified plan is ``not-found``), ``n_steps`` (150), ``w_cross_track`` (1), ``w_peak`` (1),
     ``w_lag`` (0.05), ``w_effort`` (0.01), ``sides`` ("both", "thesis", "mirror"),
-    ``max_classes`` (8 side combinations), ``nominal_start`` (True: the nominal path is a
-    start too), ``warm_start`` (True; False starts from the nominal path only),
+    ``max_classes`` (8 classes of side combinations), ``nominal_start`` (True: the nominal
+    path is a start too), ``nominal_fallback`` (True: otherwise the nominal path is solved
+    as a last resort when no other start certified a plan), ``warm_start`` (True; False
+    starts from the nominal path only),
     ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
     ``max_rounds`` (5 certification
     rounds), ``max_iter`` (500), ``tol`` (1e-7), ``backend`` ("fatrop", the
@@ -587,7 +592,8 @@ class NLPPath(_NLPBase):
 
     Options as :class:`NLPHeading`, plus ``fixed_arrival`` (False: lag penalised; True: back on
     the nominal schedule at the horizon) and ``speed_start`` (True: qp-speed's profile is a
-    start, the speed-only class); the default ``tol`` is 1e-9 (the speed class's objectives
+    start, the speed-only class), ``nominal_start`` False by default (the nominal path is the
+    last resort); the default ``tol`` is 1e-9 (the speed class's objectives
     are 1e-6..1e-4, for which 1e-7 stopped 0.2-31 % above the optimum).
     """
 
@@ -595,7 +601,7 @@ class NLPPath(_NLPBase):
     form = PathForm
     options = Options(
         check=_check_backend_settings,
-        **_search_defaults(nominal_start=True, speed_start=True),
+        **_search_defaults(speed_start=True),
         **_solver_options_spec(1e-9),
     )
 

@@ -4,9 +4,15 @@ side a plan passes each hazard.
 
 Starts (:func:`plan_starts`): every side combination of the pairwise rule
 (:func:`~.starts.side_combinations`, one dog-leg per hazard in nominal conflict, each kept or
-mirrored), ordered by :func:`~.setup.estimate` and capped at ``max_classes``, after
+mirrored), ordered by :func:`~.setup.estimate`; with several hazards one per homotopy class
+(combinations whose warm starts pass every hazard on the same sides,
+:func:`~.setup.signature`, are one class: the one of lowest estimate is solved, the others
+are recorded as ``same-class``; with one hazard the dog-leg and its mirror are both solved,
+as a left and a right turn may pass the intruder on the same side and end in different
+optima: scp-path on T5.5 c1, 0.3 %), capped at ``max_classes``, after
 qp-speed's profile (the speed-only class, called through the registry; solved first, as it
-is certified) and before the nominal path. The
+is certified) and before the nominal path (a start with ``nominal_start``, otherwise a last
+resort: solved only when no other start certified a plan). The
 multistart loop (:func:`ptcot_opt.planners.multistart.search`) solves them in that order.
 """
 
@@ -15,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -26,7 +32,7 @@ from ...kinematics import Trajectory
 from ...measures import cross_track
 from ...planning import Deadline, Limits, Situation, available_methods, avoid
 from ..multistart import Round, Search, Start, search
-from .setup import Setup, Weights, estimate
+from .setup import Setup, Weights, estimate, signature
 from .starts import rule_deviations, side_combinations
 from .zones import convex_pieces, separation
 
@@ -54,6 +60,7 @@ class Starts:
     skipped: int  # side combinations beyond max_classes
     time: float  # s spent making them (the dog-legs and qp-speed's plan)
     estimates: tuple[tuple[str, float], ...] = ()  # every side combination's estimate, ranked
+    same_class: Mapping[str, str] = field(default_factory=dict)  # label -> the solved label
 
 
 def plan_starts(
@@ -68,9 +75,10 @@ def plan_starts(
     """The starts of the search over homotopy classes (see the module docstring), in the
     order they are solved: qp-speed's profile (``speed_class`` and ``speed_start``: a
     certified start, solved first), the side combinations by increasing
-    :func:`~.setup.estimate` (at most ``max_classes``), then the nominal path
-    (``nominal_start``). ``warm_start=False`` is the
-    nominal path alone ("cold")."""
+    :func:`~.setup.estimate` (one per class, at most ``max_classes``), then the nominal path:
+    a start like the others with ``nominal_start``, else a last resort solved only when no
+    other start certified a plan (``nominal_fallback``), and always when there is no other
+    start. ``warm_start=False`` is the nominal path alone ("cold")."""
     t0 = time.perf_counter()
     if not o["warm_start"]:
         start = Start("cold", sit.nominal(), source="nominal")
@@ -81,7 +89,18 @@ def plan_starts(
     ranked = sorted(
         ((estimate(s, flight, w), i) for i, (_, flight, _) in enumerate(combos)),
     )
-    keep = [i for _, i in ranked[: int(o["max_classes"])]]
+    keep: list[int] = []
+    seen: dict[tuple[int, ...], str] = {}
+    same: dict[str, str] = {}
+    merge = len(devs) > 1  # one hazard: the dog-leg and its mirror are both solved
+    for _, i in ranked:
+        sig = signature(s, combos[i][1])
+        if merge and 0 not in sig and sig in seen:  # the class of a start of lower estimate
+            same[combos[i][0]] = seen[sig]
+            continue
+        if len(keep) < int(o["max_classes"]):
+            keep.append(i)
+            seen.setdefault(sig, combos[i][0])
     sources = sorted({d.source for d in devs})
     source = "+".join(sources) if sources else "nominal"
     starts = [Start(combos[i][0], combos[i][1], source=source) for i in keep]
@@ -96,17 +115,19 @@ def plan_starts(
             # first: a certified start (qp-speed certifies its plans), so that a search cut
             # short by the time limit still has the speed class's local optimum
             starts.insert(0, Start("qp-speed", qp.trajectory, source="qp-speed"))
-    if o["nominal_start"]:
-        starts.append(Start("nominal", sit.nominal(), source="nominal"))
+    if o["nominal_start"] or o["nominal_fallback"] or not starts:
+        last = not o["nominal_start"] and bool(starts)
+        starts.append(Start("nominal", sit.nominal(), source="nominal", last_resort=last))
     thesis_side = devs[0].side if devs else 0
     return Starts(
         starts,
         classes,
         thesis_side,
         source,
-        len(combos) - len(keep),
+        len(combos) - len(keep) - len(same),
         time.perf_counter() - t0,
         tuple((combos[i][0], est) for est, i in ranked),
+        same,
     )
 
 
@@ -179,7 +200,9 @@ def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
     """The homotopy classes of the search: one record per start label (the side combinations
     in the order of their estimate, then qp-speed's and the nominal start), with its turn
     side per hazard, its estimate, whether it was solved (False: beyond ``max_classes``,
-    pruned or left untried at the time limit), its status and its certified objective (None
+    pruned, a last resort not needed, left untried at the time limit (status ``skipped``),
+    or the same class as a solved start: status
+    ``same-class`` and ``same_as`` its label), its status and its certified objective (None
     where it certified nothing)."""
     solved = {a.start.label: a for a in found.attempts}
     labels = [lab for lab, _ in st.estimates]
@@ -194,8 +217,11 @@ def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
                 "sides": [{"hazard": n, "side": sd} for n, sd in st.classes.get(lab, ())],
                 "estimate": est.get(lab),
                 "solved": a is not None,
-                "status": a.status.value if a is not None else "skipped",
+                "status": a.status.value
+                if a is not None
+                else ("same-class" if lab in st.same_class else "skipped"),
                 "objective": a.objective if a is not None and a.certified else None,
+                **({"same_as": st.same_class[lab]} if lab in st.same_class else {}),
             }
         )
     return out

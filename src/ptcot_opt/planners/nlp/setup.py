@@ -36,6 +36,7 @@ __all__ = [
     "length_unit",
     "planning_window",
     "setup",
+    "signature",
     "speed_refusal",
     "stages",
 ]
@@ -440,3 +441,27 @@ def estimate(s: Setup, flight: Flight, w: Weights) -> float:
         gap = pc.r_base / s.L - separation(pc.vertices, pts)[0]
         loss = max(loss, float(gap.max()))
     return J + 10.0 * max(0.0, loss) * scale
+
+
+def signature(s: Setup, flight: Flight) -> tuple[int, ...]:
+    """On which side ``flight`` passes each hazard of ``s`` (its homotopy class, seen at the
+    samples): for every disc the sign of ``Δv × Δp`` at the sample of closest approach, with
+    ``Δp`` the position relative to the hazard and ``Δv`` its change over the neighbouring
+    samples (the sign convention of :func:`~.search.passes`: +1 counter-clockwise about the
+    hazard in the relative motion); for a polygon piece the same about its vertices' mean.
+    0 where the flight passes through the hazard's centre (no side)."""
+    t = s.times
+    X, Y = s.local(flight.position(t))
+    centres = [(d.qx, d.qy) for d in s.discs]
+    centres += [(np.full_like(X, pc.vx.mean()), np.full_like(X, pc.vy.mean())) for pc in s.pieces]
+    out = []
+    for qx, qy in centres:
+        dx, dy = X - qx, Y - qy
+        k = int(np.argmin(dx * dx + dy * dy))
+        lo, hi = max(k - 1, 0), min(k + 1, X.size - 1)
+        vx, vy = dx[hi] - dx[lo], dy[hi] - dy[lo]
+        cross = vx * dy[k] - vy * dx[k]
+        tiny = 1e-9 * math.hypot(vx, vy) * max(math.hypot(dx[k], dy[k]), 1e-300)
+        through = abs(cross) <= tiny or math.hypot(dx[k], dy[k]) < 1e-12
+        out.append(0 if through else int(np.sign(cross)))
+    return tuple(out)
