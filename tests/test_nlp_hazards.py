@@ -24,7 +24,12 @@ from ptcot_opt.situation import Limits
 #: shared test machine may be loaded (the cvxpy build alone took 10 s at a load of 10)
 LIMIT = 120.0
 # the side combinations alone
-NO_EXTRA = {"nominal_start": False, "nominal_fallback": False, "speed_start": False}
+NO_EXTRA = {
+    "nominal_start": False,
+    "nominal_fallback": False,
+    "speed_start": False,
+    "prune_ratio": None,
+}
 
 U_SHAPE = [(0, 0), (3, 0), (3, 3), (2, 3), (2, 1), (1, 1), (1, 3), (0, 3)]
 L_SHAPE = [(0, 0), (4, 0), (4, 1), (1, 1), (1, 4), (0, 4)]
@@ -236,7 +241,8 @@ def test_default_starts_and_class_records() -> None:
 
 
 def test_fatrop_breakdown_falls_back_to_ipopt(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A start on which fatrop's line search breaks down is solved again by IPOPT."""
+    """A start on which fatrop's line search breaks down is solved again by IPOPT while no
+    plan is certified, or when fatrop stopped below the best certified objective."""
     from dataclasses import replace
 
     from ptcot_opt import scenarios
@@ -255,8 +261,37 @@ def test_fatrop_breakdown_falls_back_to_ipopt(monkeypatch: pytest.MonkeyPatch) -
     kw = {"n_steps": 60, "time_limit": LIMIT, "nominal_start": False, "speed_start": False}
     plan = avoid(enc, "nlp-path", **kw)
     assert plan.safe, plan.message
-    for rec in plan.manoeuvre.sides:
-        assert rec["raw_status"].startswith("fatrop LineSearchFailed, then IPOPT ")
+    first, *rest = plan.manoeuvre.sides
+    assert first["raw_status"].startswith("fatrop LineSearchFailed, then IPOPT ")
+    best = first["objective"]
+    for rec in rest:
+        raw = rec["raw_status"]
+        if raw.startswith("fatrop LineSearchFailed, then IPOPT "):
+            continue  # re-solved: fatrop had stopped below the best certified objective
+        assert raw == "LineSearchFailed (not re-solved by IPOPT: stopped above a certified plan)"
+        assert rec["objective"] >= best
     off = avoid(enc, "nlp-path", fallback=False, **kw)
     assert not off.safe and off.status is Status.SOLVER_ERROR
     assert {r["raw_status"] for r in off.manoeuvre.sides} == {"LineSearchFailed"}
+
+
+def test_estimate_prunes_side_combinations_of_several_hazards() -> None:
+    """With several hazards a side combination whose estimate exceeds prune_ratio times the
+    best certified objective is not solved (recorded ``pruned``); prune_ratio=None solves
+    every class."""
+    from ptcot_opt.suites import random_multi
+
+    sit = random_multi(6, 0, intruders=(5, 5))[5]  # qp-speed's class certifies early
+    kw = {"n_steps": 60, "time_limit": LIMIT}
+    plan = avoid(sit, "nlp-path", **kw)
+    assert plan.safe, plan.message
+    pruned = [c for c in plan.manoeuvre.classes if c["status"] == "pruned"]
+    assert pruned and all(not c["solved"] for c in pruned)
+    for c in pruned:  # pruned against the best so far, which is >= the final best
+        assert c["estimate"] > 100.0 * plan.objective
+    every = avoid(sit, "nlp-path", prune_ratio=None, **kw)
+    assert not [c for c in every.manoeuvre.classes if c["status"] == "pruned"]
+    assert {c["class"] for c in pruned} <= {
+        c["class"] for c in every.manoeuvre.classes if c["solved"]
+    }
+    assert every.objective <= plan.objective * (1 + 1e-9)

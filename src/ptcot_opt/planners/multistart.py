@@ -52,6 +52,8 @@ class Start:
     source : where the guess came from, in words.
     last_resort : solved only if no start before it certified a plan (after every other
         start; pruned once one has).
+    estimate : a cheap estimate of the objective reachable from it (not a bound; NaN if
+        none), for :func:`search`'s ``prune_ratio``.
     """
 
     label: str
@@ -59,6 +61,7 @@ class Start:
     bound: float = -math.inf
     source: str = ""
     last_resort: bool = False
+    estimate: float = math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -177,6 +180,7 @@ def search(
     max_rounds: int = 1,
     prune: bool = True,
     branch: Callable[[Attempt], Sequence[Start]] | None = None,
+    prune_ratio: float | None = None,
 ) -> Search:
     """Solve from every start (in increasing bound) and keep every attempt.
 
@@ -185,8 +189,11 @@ def search(
     solution that the exact certificate rejects (a round without a certificate ends the
     rounds), the margin becomes ``grow(margin, round)`` and the start is solved again from its
     previous round, up to ``max_rounds`` rounds in all. A start is pruned when its bound is
-    not below the best certified objective so far (``prune``), and left untried once the
-    deadline passes.
+    not below the best certified objective so far (``prune``), when it is a
+    ``last_resort`` and a plan is certified, or (``prune_ratio``, a heuristic: an estimate
+    is not a bound) when its ``estimate`` exceeds ``prune_ratio`` times the best certified
+    objective; it is left untried once the deadline passes. Last-resort starts come after
+    all the others.
 
     ``branch`` makes the search a best-first branch and bound: after each attempt,
     ``branch(attempt)`` returns the starts that it opens (its children, whose bounds should be
@@ -201,7 +208,11 @@ def search(
     while queue:
         *_, st = heapq.heappop(queue)
         best = out.best
-        if best is not None and ((prune and st.bound >= best.objective) or st.last_resort):
+        if best is not None and (
+            (prune and st.bound >= best.objective)
+            or st.last_resort
+            or (prune_ratio is not None and st.estimate > prune_ratio * best.objective)
+        ):
             out.pruned.append(st)
             continue
         if deadline.expired():

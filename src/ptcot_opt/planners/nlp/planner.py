@@ -200,6 +200,13 @@ PROBLEM_OPTIONS: dict[str, Option] = {
         None, "float", lo=0.0, optional=True, doc="sampling margin δ (m); None: the chord bound"
     ),
     "max_rounds": Option(5, "int", lo=1, hi=50, doc="certification rounds per start"),
+    "prune_ratio": Option(
+        100.0,
+        "float",
+        lo=1.0,
+        optional=True,
+        doc="skip a start whose estimate exceeds this times the best certified objective",
+    ),
 }
 
 
@@ -321,6 +328,7 @@ class _NLPBase:
 
         st = plan_starts(encounter, limits, s, o, deadline, speed_class=self.form.mode == "path")
         guarded: list[bool] = []
+        best: list[float] = []  # the objectives of the certified rounds so far
 
         def solve(
             start: Start, margins: tuple[float, ...], prev: Round | None, dl: Deadline
@@ -339,7 +347,15 @@ class _NLPBase:
             }
             res = casadi_.solve(get_built(), **args, time_limit=dl.remaining())
             raw = res.raw_status
-            if backend == "fatrop" and o["fallback"] and raw in FALLBACK_ON and not dl.expired():
+            # a breakdown is re-solved while no start has certified a plan, or when fatrop
+            # stopped below the best certified objective (a fresh IPOPT solve costs seconds:
+            # it serves to find a plan at all, or a better one); running out of iterations
+            # is always continued (IPOPT goes on from fatrop's last iterate)
+            fall = backend == "fatrop" and o["fallback"] and raw in FALLBACK_ON
+            hopeless = bool(best) and not res.objective * s.kappa < min(best)
+            if fall and raw != "MaxIterExceeded" and hopeless:
+                raw = f"{raw} (not re-solved by IPOPT: stopped above a certified plan)"
+            elif fall and not dl.expired():
                 # fatrop's line search or step computation broke down, or it ran out of
                 # iterations: the same NLP by IPOPT (issue 13: ~4 % of nlp-heading's
                 # encounters broke down; on random_suite(50, 4242) the nominal start of
@@ -356,17 +372,21 @@ class _NLPBase:
                 )
             guarded.append(res.guarded)
             traj = self.form.decode(s, res.x)
-            return Round(
+            cert = verify(traj, s.sit, s.limits)
+            rnd = Round(
                 status=res.status,
                 raw_status=raw,
                 trajectory=traj,
-                certificate=verify(traj, s.sit, s.limits),
+                certificate=cert,
                 objective=res.objective * s.kappa,
                 iterations=res.iterations,
                 solve_time=res.solve_time,
                 timed_out=res.timed_out,
                 state=res.x,
             )
+            if rnd.claims and cert.ok:
+                best.append(rnd.objective)
+            return rnd
 
         found = run_search(s, st.starts, solve, deadline, o)
         if not found.attempts:
@@ -547,13 +567,17 @@ class NLPHeading(_NLPBase):
     starts from the nominal path only),
     ``sample_margin`` (None: the chord bound δ = √(r² + (v_rel Δt)²/4) − r; or metres),
     ``max_rounds`` (5 certification
-    rounds), ``max_iter`` (500), ``tol`` (1e-7), ``backend`` ("fatrop", the
+    rounds), ``prune_ratio`` (100: with several hazards, a side combination whose estimate
+    exceeds it times the best certified objective is not solved; None: every one is),
+    ``max_iter`` (500), ``tol`` (1e-7), ``backend`` ("fatrop", the
     structure-exploiting solver, or "ipopt", on the same NLP; None, the default, is fatrop
     unless ``ipopt`` options are given), ``fatrop`` (extra fatrop options, overriding
     ``max_iter``, ``tol`` and ``tol_acceptable`` set here; only with the fatrop backend),
     ``ipopt`` (extra IPOPT options, which override the defaults set here: ``max_iter``,
     ``tol``, ``acceptable_tol`` and ``min_refinement_steps=0``; only with the IPOPT backend),
-    ``fallback`` (True: a start on which fatrop breaks down is solved again by IPOPT).
+    ``fallback`` (True: a start on which fatrop breaks down is solved again by IPOPT while
+    nothing is certified or when it stopped below the best certified objective, and one
+    that ran out of iterations is continued by IPOPT).
     Statuses map through :data:`casadi_.SOLVER_STATUS`; the solver's own word is
     ``Plan.stats.raw_status``. ``fixed_arrival`` must stay False (constant speed cannot arrive
     on time after a deviation).

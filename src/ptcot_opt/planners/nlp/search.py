@@ -36,6 +36,8 @@ from .setup import Setup, Weights, estimate, signature
 from .starts import rule_deviations, side_combinations
 from .zones import convex_pieces, separation
 
+NAN = math.nan
+
 __all__ = [
     "Starts",
     "certificate_of",
@@ -103,7 +105,16 @@ def plan_starts(
             seen.setdefault(sig, combos[i][0])
     sources = sorted({d.source for d in devs})
     source = "+".join(sources) if sources else "nominal"
-    starts = [Start(combos[i][0], combos[i][1], source=source) for i in keep]
+    # the estimate prunes (prune_ratio) the side combinations of several hazards only. With
+    # one, both dog-legs are solved: any start can turn into the speed class, and on
+    # random_suite(50, 4242) a dog-leg start reached 4-6 % below qp-speed's start in the
+    # speed class itself (encounters 12 and 14) from an estimate 1e4-1e5 times above it;
+    # scp-path's mirror start is 0.3 % better on T5.5 c1 from an estimate far above.
+    est = {i: e for e, i in ranked}
+    starts = [
+        Start(combos[i][0], combos[i][1], source=source, estimate=est[i] if merge else NAN)
+        for i in keep
+    ]
     classes = {combos[i][0]: combos[i][2] for i in keep}
     want_qp = speed_class and o["speed_start"] and "qp-speed" in available_methods()
     if want_qp and not deadline.expired():
@@ -200,11 +211,13 @@ def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
     """The homotopy classes of the search: one record per start label (the side combinations
     in the order of their estimate, then qp-speed's and the nominal start), with its turn
     side per hazard, its estimate, whether it was solved (False: beyond ``max_classes``,
-    pruned, a last resort not needed, left untried at the time limit (status ``skipped``),
+    pruned by its estimate (status ``pruned``), a last resort not needed or left untried at
+    the time limit (status ``skipped``),
     or the same class as a solved start: status
     ``same-class`` and ``same_as`` its label), its status and its certified objective (None
     where it certified nothing)."""
     solved = {a.start.label: a for a in found.attempts}
+    pruned = {p.label for p in found.pruned if not p.last_resort}
     labels = [lab for lab, _ in st.estimates]
     labels += [s.label for s in st.starts if s.label not in st.classes]
     est = dict(st.estimates)
@@ -219,7 +232,11 @@ def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
                 "solved": a is not None,
                 "status": a.status.value
                 if a is not None
-                else ("same-class" if lab in st.same_class else "skipped"),
+                else (
+                    "same-class"
+                    if lab in st.same_class
+                    else ("pruned" if lab in pruned else "skipped")
+                ),
                 "objective": a.objective if a is not None and a.certified else None,
                 **({"same_as": st.same_class[lab]} if lab in st.same_class else {}),
             }
@@ -236,7 +253,9 @@ def run_search(
 ) -> Search:
     """The multistart loop as nlp-heading, nlp-path and scp-path run it: per-hazard sampling
     margins from ``options["sample_margin"]``, grown per round by :func:`grow_margins`, at most
-    ``options["max_rounds"]`` rounds."""
+    ``options["max_rounds"]`` rounds; a start whose estimate exceeds
+    ``options["prune_ratio"]`` times the best certified objective is not solved (None: every
+    start is)."""
     return search(
         starts,
         solve,
@@ -244,4 +263,5 @@ def run_search(
         margin=initial_margins(s, options["sample_margin"]),
         grow=lambda m, r: grow_margins(s, m, r),
         max_rounds=int(options["max_rounds"]),
+        prune_ratio=options["prune_ratio"],
     )
