@@ -1,9 +1,11 @@
 """The plugin flown in BlueSky 1.1.1 (skipped without BlueSky): 60 simulated seconds of a
-two-aircraft conflict with ``RESO PTCOT``.
+two-aircraft conflict with ``RESO PTCOT``, and the same conflict with ``CDMETHOD PTCOT``
+(the exact detection) and BlueSky's MVP.
 
-BlueSky starts once per process and keeps global state, so the flight runs ``ptcot bluesky``
-in a child process, with BlueSky's working directory (settings, plugins, caches, output) in a
-temporary directory.
+BlueSky starts once per process and keeps global state, so each flight runs ``ptcot
+bluesky`` in a child process. The flights share one BlueSky working directory (settings,
+plugins, caches) in a temporary directory, so that BlueSky builds its navigation cache once
+(35-95 s) and not per flight.
 """
 
 from __future__ import annotations
@@ -26,32 +28,58 @@ from ptcot_opt.peers.scn import situations_scn
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 
-def test_plugin_resolves_a_crossing_in_60_seconds(tmp_path: Path) -> None:
-    # (a generous time limit: a loaded machine must not turn the test into a timeout)
-    # a 90° crossing with a collision 100 s ahead: BlueSky flags it at once (300 s look-ahead),
-    # and without resolution the loss of separation starts at 67 s
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """BlueSky's working directory, shared by the flights of this module, and the scenario:
+    a 90° crossing with a collision 100 s ahead (BlueSky flags it at once with its 300 s
+    look-ahead; without resolution the loss of separation starts at 67 s)."""
+    root = tmp_path_factory.mktemp("bluesky")
     enc = Encounter(
         Aircraft((0.0, 0.0), (200.0, 0.0), 4630.0, name="own"),
         Aircraft((20_000.0, 20_000.0), (0.0, -200.0), 4630.0, name="int"),
         300.0,
     )
-    scn = tmp_path / "crossing.scn"
-    scn.write_text(situations_scn([enc], origin=(0.0, 0.0)))
-    out = tmp_path / "out"
+    (root / "crossing.scn").write_text(situations_scn([enc], origin=(0.0, 0.0)))
+    return root
+
+
+def fly(workdir: Path, out: Path, *args: str) -> None:
+    """``ptcot bluesky crossing.scn ARGS --duration 60`` in a child process (a generous
+    timeout: a loaded machine must not turn the test into a timeout)."""
     env = {**os.environ, "PYTHONPATH": f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     proc = subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", "bluesky", str(scn), "--reso", "PTCOT"]
-        + ["--method", "nlp-path", "--option", "time_limit=60", "--duration", "60", "--quiet"]
-        + ["--out", str(out)]
-        + ["--workdir", str(tmp_path / "bluesky")],
-        cwd=tmp_path,
+        [sys.executable, "-m", "ptcot_opt", "bluesky", str(workdir / "crossing.scn"), *args]
+        + ["--duration", "60", "--quiet", "--out", str(out)]
+        + ["--workdir", str(workdir / "bluesky")],
+        cwd=workdir,
         env=env,
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_plugin_resolves_a_crossing_in_60_seconds(workdir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    fly(workdir, out, "--reso", "PTCOT", "--method", "nlp-path", "--option", "time_limit=60")
     check_flight(out)
+
+
+def test_exact_detection_flags_the_crossing_for_mvp(workdir: Path, tmp_path: Path) -> None:
+    """``CDMETHOD PTCOT`` in place of BlueSky's state-based detection: it flags the crossing
+    (one conflict in BlueSky's own counters), MVP resolves it, no loss of separation."""
+    out = tmp_path / "out"
+    fly(workdir, out, "--reso", "MVP", "--cd", "PTCOT")
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["reso"], summary["detection"]) == ("MVP", "PTCOT")
+    assert summary["conflicts"] == 1 and summary["los"] == 0
+    # MVP turned the pair apart: wider than the 11.3 km of straight flight at 60 s
+    assert summary["min_separation_m"] > 9_260.0
+    with open(out / "tracks.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    first = {r["id"]: float(r["trk_deg"]) for r in rows if float(r["t"]) < 0.5}
+    assert max(abs(float(r["trk_deg"]) - first[r["id"]]) for r in rows) > 1.0
 
 
 def check_flight(out: Path) -> None:
