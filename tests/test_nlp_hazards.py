@@ -268,7 +268,7 @@ def test_fatrop_breakdown_falls_back_to_ipopt(monkeypatch: pytest.MonkeyPatch) -
         raw = rec["raw_status"]
         if raw.startswith("fatrop LineSearchFailed, then IPOPT "):
             continue  # re-solved: fatrop had stopped below the best certified objective
-        assert raw == "LineSearchFailed (not re-solved by IPOPT: stopped above a certified plan)"
+        assert raw == ("LineSearchFailed (not re-solved by IPOPT: no better than a certified plan)")
         assert rec["objective"] >= best
     off = avoid(enc, "nlp-path", fallback=False, **kw)
     assert not off.safe and off.status is Status.SOLVER_ERROR

@@ -354,7 +354,7 @@ class _NLPBase:
             fall = backend == "fatrop" and o["fallback"] and raw in FALLBACK_ON
             hopeless = bool(best) and not res.objective * s.kappa < min(best)
             if fall and raw != "MaxIterExceeded" and hopeless:
-                raw = f"{raw} (not re-solved by IPOPT: stopped above a certified plan)"
+                raw = f"{raw} (not re-solved by IPOPT: no better than a certified plan)"
             elif fall and not dl.expired():
                 # fatrop's line search or step computation broke down, or it ran out of
                 # iterations: the same NLP by IPOPT (issue 13: ~4 % of nlp-heading's
