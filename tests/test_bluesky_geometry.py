@@ -209,6 +209,7 @@ def test_cli_export_scn_and_bad_input(tmp_path, capsys) -> None:
         (["bluesky", "x.txt", "--out", str(tmp_path)], ".scn"),
         (["bluesky", "--super", "1", "--out", str(tmp_path)], "--super"),
         (["bluesky", "--super", "8", "--duration", "-1", "--out", str(tmp_path)], "--duration"),
+        (["bluesky", "--super", "8", "--wall-limit", "0", "--out", str(tmp_path)], "--wall-limit"),
         (["bluesky", "--syn", "NOPE", "--out", str(tmp_path)], "NOPE"),
     ):
         assert main(argv) == 2, argv

@@ -73,6 +73,7 @@ def test_exact_detection_flags_the_crossing_for_mvp(workdir: Path, tmp_path: Pat
     fly(workdir, out, "--reso", "MVP", "--cd", "PTCOT")
     summary = json.loads((out / "summary.json").read_text())
     assert (summary["reso"], summary["detection"]) == ("MVP", "PTCOT")
+    assert summary["stopped"] == "duration" and summary["duration_s"] == pytest.approx(60.0)
     assert summary["conflicts"] == 1 and summary["los"] == 0
     # MVP turned the pair apart: wider than the 11.3 km of straight flight at 60 s
     assert summary["min_separation_m"] > 9_260.0

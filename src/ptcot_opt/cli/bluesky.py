@@ -86,6 +86,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--log-dt", type=float, default=1.0, metavar="S", help="track logging interval (s)"
     )
     p.add_argument(
+        "--wall-limit", type=float, default=None, metavar="S",
+        help="stop the simulation after S seconds of wall clock, with its outputs (summary "
+        "'stopped': 'wall limit', 'duration_s': the simulated time reached)",
+    )  # fmt: skip
+    p.add_argument(
         "--export-scn", type=Path, default=None, metavar="FILE",
         help="write the scenario (or --suite) as a BlueSky .scn file",
     )  # fmt: skip
@@ -125,6 +130,8 @@ def run(args: argparse.Namespace) -> int:
         raise ScenarioError("--out: give a results directory (or only --export-scn)")
     check_number(args.duration, "--duration")
     check_number(args.log_dt, "--log-dt")
+    if args.wall_limit is not None:
+        check_number(args.wall_limit, "--wall-limit")
     check_out_dir(args.out)
     options = {k: parse_value(v) for k, v in _pairs(args.option, "--option").items()}
     settings = _pairs(args.set, "--set")
@@ -170,6 +177,7 @@ def run(args: argparse.Namespace) -> int:
         log_dt=args.log_dt,
         workdir=args.workdir,
         progress=None if args.quiet else progress,
+        wall_limit=args.wall_limit,
     )
     result.write(args.out)
     s = result.summary

@@ -224,12 +224,15 @@ def run(
     log_dt: float = 1.0,
     workdir: str | Path | None = None,
     progress: Callable[[float], None] | None = None,
+    wall_limit: float | None = None,
 ) -> RunResult:
     """Fly ``scenario`` in BlueSky with resolution ``reso`` (module doc).
 
     ``method``, ``options`` and ``settings`` (``PTCOT SET`` keys: margin, stray, lead, retry, hold,
     prediction) apply to ``reso="PTCOT"``. ``progress`` is called with the simulated time
-    every 60 simulated seconds.
+    every 60 simulated seconds. ``wall_limit`` (s of wall clock for the simulation, None: no
+    limit) stops the run early with its outputs: the summary's ``stopped`` is then ``"wall
+    limit"`` (else ``"duration"``) and ``duration_s`` the simulated time reached.
     """
     reso = str(reso).upper()
     if reso not in RESOLUTIONS:
@@ -241,6 +244,8 @@ def run(
         raise ScenarioError(f"--duration: must be a positive number of seconds, got {duration}")
     if not (math.isfinite(log_dt) and log_dt > 0):
         raise ScenarioError(f"--log-dt: must be a positive number of seconds, got {log_dt}")
+    if wall_limit is not None and not (math.isfinite(wall_limit) and wall_limit > 0):
+        raise ScenarioError(f"--wall-limit: must be a positive number of seconds, got {wall_limit}")
     bs = _import_bluesky()
     from .resolver import Settings, cpu_seconds
 
@@ -301,6 +306,7 @@ def run(
     next_log = 0.0
     next_progress = 60.0
     sim_wall0 = time.perf_counter()
+    stopped = "duration"
     with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
         while True:
             simt = float(bs.sim.simt)
@@ -308,6 +314,9 @@ def run(
                 _log_tracks(bs, simt, resolver, tracks)
                 next_log += log_dt
             if simt >= duration - 1e-9:
+                break
+            if wall_limit is not None and time.perf_counter() - sim_wall0 >= wall_limit:
+                stopped = "wall limit"
                 break
             if progress is not None and simt >= next_progress:
                 progress(simt)
@@ -340,6 +349,7 @@ def run(
         "init_wall_s": init_wall,
         "sim_wall_s": sim_wall,
         "duration_s": float(bs.sim.simt),
+        "stopped": stopped,
         "n_aircraft": len({r[1] for r in tracks}),
         "rpz_m": float(np.max(cd.rpz)) if bs.traf.ntraf else None,
         "dtlook_s": float(np.max(cd.dtlookahead)) if bs.traf.ntraf else None,
