@@ -295,3 +295,27 @@ def test_estimate_prunes_side_combinations_of_several_hazards() -> None:
         c["class"] for c in every.manoeuvre.classes if c["solved"]
     }
     assert every.objective <= plan.objective * (1 + 1e-9)
+
+
+def test_signature_says_on_which_side_each_hazard_is_passed() -> None:
+    """One sign per hazard, as ``passes`` reports a plan's: a flight north of a circle zone
+    and one south of it are opposite classes; through its centre, no side (0); a polygon by
+    its pieces' centres."""
+    own = Aircraft((0.0, 0.0), (100.0, 0.0), 100.0)
+    disc = Zone.circle((15_000.0, 0.0), 500.0)
+    box = Zone.polygon([(20_000, 3_000), (22_000, 3_000), (22_000, 5_000), (20_000, 5_000)])
+    sit = Situation(own, (), [disc, box], horizon=300.0, limits=Limits(v_min=50, v_max=200))
+    s = setup(sit, sit.limits, 60, 200.0)
+
+    def shifted(dy: float) -> Trajectory:
+        return Trajectory.from_aircraft(Aircraft((0.0, dy), (100.0, 0.0), 100.0), 300.0)
+
+    north, south, through = (signature(s, shifted(dy)) for dy in (1_500.0, -1_500.0, 0.0))
+    assert len(north) == len(s.hazards) == 2
+    assert north[0] == -south[0] != 0 and through[0] == 0
+    assert north[1] == south[1] == through[1] == -1  # the box is north of all three
+    # the sign convention of passes(): +1 counter-clockwise about the hazard
+    plan = avoid(sit, "nlp-path", n_steps=60, time_limit=LIMIT)
+    assert plan.safe, plan.message
+    sides = [p["side"] for p in plan.manoeuvre.passes]
+    assert sides == list(signature(s, plan.trajectory))
