@@ -10,6 +10,7 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
     PTCOT SET stray=100         the plugin's settings: margin (a separation factor; default
                                 BlueSky's RFACH), stray (m), lead (s), retry (s),
                                 hold (s), prediction (state or target),
+                                accel (turn or axmax: nlp-path's |a| bound),
                                 intent (true: plan against the others' plans),
                                 horizon (s, or AUTO: the look-ahead)
     PTCOT                       the current settings and the plans being flown
@@ -136,7 +137,7 @@ def ptcot() -> tuple[bool, str]:
         f"{'RFACH' if s.margin_factor is None else s.margin_factor}, stray "
         f"{'auto' if s.stray is None else s.stray} m, lead "
         f"{'auto' if s.lead is None else s.lead} s, retry {s.retry} s, hold {s.hold} s, prediction "
-        f"{s.prediction}{flying}"
+        f"{s.prediction}, accel {s.accel}{flying}"
     )
 
 
@@ -179,6 +180,7 @@ def ptcot_option(*pairs) -> tuple[bool, str]:
 def ptcot_set(*pairs) -> tuple[bool, str]:
     """SET key=value ...: margin (separation factor >= 1, or RFACH), stray (m, > 0, or AUTO),
     lead (s, >= 0, or AUTO), retry (s, >= 0), hold (s, >= 0), prediction (state or target),
+    accel (turn or axmax: nlp-path's and scp-path's acceleration bound),
     intent (true or false), horizon (s > 0, or AUTO)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))

@@ -23,7 +23,9 @@ everything else works on plain arrays, so it is tested without BlueSky.
 * the limits are BlueSky's: the speed envelope (CAS limits and MMO at the current altitude as
   true airspeed, widened to hold the current speed), the turn rate of its bank angle
   ``g tan φ / V``, and an acceleration bound of ``g tan φ`` (the turn's lateral acceleration)
-  for methods that turn, or BlueSky's ``axmax`` for the speed-only methods.
+  for methods that turn, or BlueSky's ``axmax`` for the speed-only methods (and, with the
+  setting ``accel=axmax``, for the point-mass methods nlp-path and scp-path, whose one bound
+  ``|a| <= a_max`` also bounds their speed changes, which BlueSky flies at ``axmax`` only).
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ from .geo import LocalPlane, bluesky_distance
 from .prediction import target_trajectory
 
 __all__ = [
+    "ACCELS",
+    "POINT_MASS_METHODS",
     "PREDICTIONS",
     "SPEED_ONLY_METHODS",
     "Fleet",
@@ -63,6 +67,11 @@ G0 = 9.80665  # BlueSky's g0 (m/s²)
 
 #: Methods that only change speed: their acceleration bound is BlueSky's longitudinal ``axmax``.
 SPEED_ONLY_METHODS = frozenset({"qp-speed", "thesis-speed"})
+#: Methods whose one acceleration bound |a| <= a_max covers speed changes and turns alike.
+POINT_MASS_METHODS = frozenset({"nlp-path", "scp-path"})
+#: How the point-mass methods' acceleration bound is set (the plugin's ``accel`` setting):
+#: ``"turn"`` g tan(bank), ``"axmax"`` BlueSky's longitudinal axmax.
+ACCELS = ("turn", "axmax")
 
 _FIELDS = (
     "lat",
@@ -264,14 +273,18 @@ def intruders_within_reach(
     return sorted(j for j in keep if j != i and not (skip_noreso and f.noreso[j]))
 
 
-def own_limits(f: Fleet, i: int, method: str, margin: float) -> Limits:
-    """BlueSky's limits for own ``i`` (module doc), with the planning ``margin`` (m)."""
+def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "turn") -> Limits:
+    """BlueSky's limits for own ``i`` (module doc), with the planning ``margin`` (m);
+    ``accel`` (:data:`ACCELS`) sets the point-mass methods' acceleration bound."""
     v = float(f.gs[i])
     lo = min(float(f.v_lo[i]), 0.999 * v)
     hi = max(float(f.v_hi[i]), 1.001 * v, lo * 1.001 + 1e-6)
     omega = f.turn_rate(i)
     a_turn = G0 * math.tan(float(f.bank[i]))
-    a_max = float(f.ax_max[i]) if method in SPEED_ONLY_METHODS else a_turn
+    longitudinal = method in SPEED_ONLY_METHODS or (
+        accel == "axmax" and method in POINT_MASS_METHODS
+    )
+    a_max = float(f.ax_max[i]) if longitudinal else a_turn
     return Limits(
         v_min=max(lo, 0.0),
         v_max=hi,

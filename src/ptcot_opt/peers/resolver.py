@@ -37,7 +37,14 @@ from ..certify import hazard_clearances
 from ..exceptions import FormulationError, PtcotError
 from ..kinematics import Trajectory, heading_to_track
 from ..planning import Limits, Plan, avoid, check_options, get_planner
-from .fleet import PREDICTIONS, Fleet, intruders_within_reach, own_limits, own_situation
+from .fleet import (
+    ACCELS,
+    PREDICTIONS,
+    Fleet,
+    intruders_within_reach,
+    own_limits,
+    own_situation,
+)
 from .geo import LocalPlane, map_trajectory
 
 __all__ = [
@@ -71,6 +78,7 @@ SETTING_KEYS = {
     "intent": "intent",
     "horizon": "horizon",
     "prediction": "prediction",
+    "accel": "accel",
 }
 
 
@@ -99,6 +107,10 @@ class Settings:
         costs one solve per aircraft per second.
     retry : seconds before an aircraft whose planning failed tries again with the same flagged
         intruders.
+    accel : the acceleration bound of the point-mass methods (nlp-path, scp-path): ``"turn"``
+        (g tan(bank), the lateral acceleration of BlueSky's turns; the default) or ``"axmax"``
+        (BlueSky's longitudinal ``axmax``: their speed changes are then flown as planned, and
+        their turns are gentler than BlueSky's bank allows).
     prediction : how the other aircraft are predicted when planning and checking a plan:
         ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
         ``"target"`` (their turn and speed change towards the values they are steering to,
@@ -115,11 +127,12 @@ class Settings:
     hold: float = 5.0
     intent: bool = True
     horizon: float | None = None
+    accel: str = "turn"
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
-        retry, hold, prediction; a number, or ``auto``/``rfach``/None for the default of margin,
-        stray and lead). Bad values raise :class:`~ptcot_opt.exceptions.FormulationError`
+        retry, hold, prediction, accel; a number, or ``auto``/``rfach``/None for the default of
+        margin, stray and lead). Bad values raise :class:`~ptcot_opt.exceptions.FormulationError`
         naming the key."""
         changes: dict[str, Any] = {}
         for key, value in values.items():
@@ -128,7 +141,7 @@ class Settings:
                 raise FormulationError(
                     f"{key!r} is not a setting; one of {', '.join(SETTING_KEYS)}"
                 )
-            if k == "prediction":
+            if k in ("prediction", "accel"):
                 changes[k] = str(value).strip().lower()
                 continue
             if k == "intent":
@@ -163,6 +176,10 @@ class Settings:
         if self.prediction not in PREDICTIONS:
             raise FormulationError(
                 f"prediction: expected one of {', '.join(PREDICTIONS)}, got {self.prediction!r}"
+            )
+        if self.accel not in ACCELS:
+            raise FormulationError(
+                f"accel: expected one of {', '.join(ACCELS)}, got {self.accel!r}"
             )
         return replace(self, method=planner.name, options=dict(self.options))
 
@@ -333,7 +350,7 @@ class Resolver:
         acid = fleet.ids[i]
         plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
         others = intruders_within_reach(fleet, i, flagged)
-        limits = own_limits(fleet, i, s.method, margin)
+        limits = own_limits(fleet, i, s.method, margin, s.accel)
         sit = own_situation(
             fleet,
             i,
