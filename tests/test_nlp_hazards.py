@@ -146,7 +146,8 @@ def test_side_combinations_are_the_starts(situation: Situation) -> None:
     for rec in plan.manoeuvre.sides:  # every hazard in conflict has a side in the label
         assert len(rec["class"]) == k and all(c["side"] in (-1, 1) for c in rec["class"])
     classes = {c["class"]: c for c in plan.manoeuvre.classes}
-    assert len(classes) == 2**k  # every combination has a record
+    assert len(classes) == 2**k  # every combination has a record, with its turn sides
+    assert all(len(c["sides"]) == k for c in classes.values())
     solved = {lab for lab, c in classes.items() if c["solved"]}
     merged = {lab: c["same_as"] for lab, c in classes.items() if c["status"] == "same-class"}
     assert solved == set(labels) and solved.isdisjoint(merged)

@@ -56,7 +56,7 @@ class Starts:
     """The starts of one search and what they stand for."""
 
     starts: list[Start]
-    classes: dict[str, tuple[tuple[str, int], ...]]  # label -> turn side per hazard
+    classes: dict[str, tuple[tuple[str, int], ...]]  # combination label -> turn side per hazard
     thesis_side: int  # the rule's side against the first hazard in conflict (0: none)
     source: str  # where the dog-legs came from
     skipped: int  # side combinations beyond max_classes
@@ -115,7 +115,7 @@ def plan_starts(
         Start(combos[i][0], combos[i][1], source=source, estimate=est[i] if merge else NAN)
         for i in keep
     ]
-    classes = {combos[i][0]: combos[i][2] for i in keep}
+    classes = {label: sides for label, _, sides in combos}  # every combination's turn sides
     want_qp = speed_class and o["speed_start"] and "qp-speed" in available_methods()
     if want_qp and not deadline.expired():
         try:
@@ -212,10 +212,9 @@ def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
     in the order of their estimate, then qp-speed's and the nominal start), with its turn
     side per hazard, its estimate, whether it was solved (False: beyond ``max_classes``,
     pruned by its estimate (status ``pruned``), a last resort not needed or left untried at
-    the time limit (status ``skipped``),
-    or the same class as a solved start: status
-    ``same-class`` and ``same_as`` its label), its status and its certified objective (None
-    where it certified nothing)."""
+    the time limit (status ``skipped``), or the class of a combination of lower estimate:
+    status ``same-class`` and ``same_as`` that one's label), its status and its certified
+    objective (None where it certified nothing)."""
     solved = {a.start.label: a for a in found.attempts}
     pruned = {p.label for p in found.pruned if not p.last_resort}
     labels = [lab for lab, _ in st.estimates]
