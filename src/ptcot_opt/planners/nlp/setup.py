@@ -422,9 +422,10 @@ def hazard_rows(
 
 
 def estimate(s: Setup, flight: Flight, w: Weights) -> float:
-    """A cheap estimate of what a start is worth (for ordering starts, not a bound): the
-    objective's cross-track, peak and lag terms at the start's samples (units of R), plus 10
-    times the largest sampled loss of separation (units of R)."""
+    """A cheap estimate of what a start is worth (for ordering starts and the heuristic
+    ``prune_ratio``; not a bound): the objective's cross-track, peak and lag terms at the
+    start's samples (units of R), plus 10 times the largest sampled loss of separation
+    (units of R)."""
     t = s.times
     X, Y = s.local(flight.position(t))
     scale = s.L / s.R
