@@ -101,6 +101,9 @@ def test_parse_option():
     assert parse_option("delta_theta_deg=30") == ("delta_theta_deg", 30.0)
     assert parse_option("repair=True") == ("repair", True)
     assert parse_option("side=left") == ("side", "left")
+    # an optional option's "off" (None), e.g. the NLPs' prune_ratio and sample_margin
+    assert parse_option("prune_ratio=none") == ("prune_ratio", None)
+    assert parse_option("sample_margin=NULL") == ("sample_margin", None)
 
 
 def test_subprocess_exit_status(case1_toml):

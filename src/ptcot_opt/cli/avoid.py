@@ -73,7 +73,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def parse_option(text: str) -> tuple[str, Any]:
-    """``"key=value"`` -> ``(key, value)``; values become bool, int, float or str."""
+    """``"key=value"`` -> ``(key, value)``; values become bool, None (``none``/``null``: the
+    optional options' "off", e.g. ``prune_ratio=none``), int, float or str."""
     if "=" not in text:
         raise ScenarioError(f"--option: expected KEY=VALUE, got {text!r}")
     key, raw = (s.strip() for s in text.split("=", 1))
@@ -83,6 +84,8 @@ def parse_option(text: str) -> tuple[str, Any]:
     value: Any
     if low in ("true", "false"):
         value = low == "true"
+    elif low in ("none", "null"):
+        value = None
     else:
         try:
             value = int(raw)
