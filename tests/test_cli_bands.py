@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from cli_helpers import expect_exit_2
 from ptcot_opt import Aircraft, Encounter, ScenarioError
 from ptcot_opt.cli import main
 from ptcot_opt.io.daa import daa_time_steps, dump_daa
@@ -26,16 +27,6 @@ def files(tmp_path, monkeypatch):
     dump_daa(ENC, path=tmp_path / "steps.daa", steps=5, dt=10.0)
     (tmp_path / "sub").mkdir()
     return tmp_path
-
-
-def _expect_2(capsys, argv, *needles):
-    rc = main(argv)
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
 
 
 def test_known_answer_from_a_toml_file(files, capsys):
@@ -98,7 +89,7 @@ def test_one_situation_gives_the_compass_rose(files, capsys):
 )
 def test_bad_input_exits_2_with_one_line(files, capsys, argv, needles):
     (files / "notes.txt").write_text("hello")
-    _expect_2(capsys, argv, *needles)
+    expect_exit_2(capsys, argv, *needles)
 
 
 def test_daa_time_steps_are_the_propagated_states(tmp_path):

@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from cli_helpers import expect_exit_2
 from ptcot_opt import scenarios
 from ptcot_opt.cli import main
 from ptcot_opt.io.daa import dump_daa
@@ -38,17 +39,6 @@ def _toml(path, old: str, new: str) -> str:
     return str(path)
 
 
-def _expect_2(capsys, argv, *needles):
-    rc = main(argv)
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err  # one line, no traceback
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
-
-
 # --------------------------------------------------------------------------- files
 @pytest.mark.parametrize(
     ("argv", "needles"),
@@ -65,7 +55,7 @@ def _expect_2(capsys, argv, *needles):
     ],
 )
 def test_unreadable_files_exit_2(files, capsys, argv, needles):
-    _expect_2(capsys, argv, *needles)
+    expect_exit_2(capsys, argv, *needles)
 
 
 def test_a_byte_order_mark_is_accepted(files, capsys):
@@ -98,21 +88,21 @@ def test_a_byte_order_mark_is_accepted(files, capsys):
 )  # fmt: skip
 def test_malformed_scenario_fields_exit_2(files, capsys, old, new, field):
     path = _toml(files / "bad.toml", old, new)
-    _expect_2(capsys, ["detect", path], field)
+    expect_exit_2(capsys, ["detect", path], field)
 
 
 def test_max_heading_change_message_names_the_degrees_field(files, capsys):
     path = _toml(
         files / "bad.toml", "max_heading_change_deg = 90.0", "max_heading_change_deg = 400"
     )
-    line = _expect_2(capsys, ["avoid", path, "-m", "thesis-position"], "max_heading_change_deg")
+    line = expect_exit_2(capsys, ["avoid", path, "-m", "thesis-position"], "max_heading_change_deg")
     assert "rad" not in line
 
 
 # --------------------------------------------------------------------------- .daa and --radius
 def test_daa_files_take_radius_in_detect_and_avoid(files, capsys):
-    _expect_2(capsys, ["detect", "good.daa"], "radius", "--radius")
-    _expect_2(capsys, ["avoid", "good.daa", "-m", "thesis-position"], "--radius")
+    expect_exit_2(capsys, ["detect", "good.daa"], "radius", "--radius")
+    expect_exit_2(capsys, ["avoid", "good.daa", "-m", "thesis-position"], "--radius")
     assert main(["detect", "good.daa", "--radius", "1000", "--json"]) == 0
     rec = json.loads(capsys.readouterr().out)
     assert rec[0]["conflict"] is True
@@ -124,7 +114,7 @@ def test_daa_files_take_radius_in_detect_and_avoid(files, capsys):
 
 @pytest.mark.parametrize("value", ["-5", "0", "nan", "inf", "1e300"])
 def test_bad_radius_exits_2(files, capsys, value):
-    _expect_2(capsys, ["detect", "good.daa", "--radius", value], "--radius")
+    expect_exit_2(capsys, ["detect", "good.daa", "--radius", value], "--radius")
 
 
 def test_geodetic_traffic_far_away_exits_2(files, capsys):
@@ -132,7 +122,9 @@ def test_geodetic_traffic_far_away_exits_2(files, capsys):
         "NAME lat lon alt trk gs vs time\n[none] [deg] [deg] [ft] [deg] [knot] [fpm] [s]\n"
         "Own, 0, 0, 0, 90, 100, 0, 0\nFar, 0, 180, 0, 0, 100, 0, 0\n"
     )
-    _expect_2(capsys, ["detect", "far.daa", "--radius", "500"], "far.daa:4", "km from the ownship")
+    expect_exit_2(
+        capsys, ["detect", "far.daa", "--radius", "500"], "far.daa:4", "km from the ownship"
+    )
 
 
 # --------------------------------------------------------------------------- options
@@ -181,11 +173,11 @@ def test_geodetic_traffic_far_away_exits_2(files, capsys):
     ],
 )
 def test_bad_options_exit_2(files, capsys, argv, needle):
-    _expect_2(capsys, argv, needle)
+    expect_exit_2(capsys, argv, needle)
 
 
 def test_bench_errors_come_before_any_progress_line(files, capsys):
-    line = _expect_2(
+    line = expect_exit_2(
         capsys, ["bench", "--suite", "random", "--n", "1", "--methods", "thesis:bogus=1"], "bogus"
     )
     assert not line.startswith("...")
@@ -193,7 +185,7 @@ def test_bench_errors_come_before_any_progress_line(files, capsys):
 
 def test_huge_horizon_is_refused_before_planning(files, capsys):
     path = _toml(files / "long.toml", "horizon = 300.0", "horizon = 1e9")
-    line = _expect_2(
+    line = expect_exit_2(
         capsys, ["compare", "--suite", path, "--methods", "thesis-position", "-q"], "--sample-dt"
     )
     assert "1e+09 s horizon" in line and ">= 1e+03" in line

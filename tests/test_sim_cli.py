@@ -9,6 +9,7 @@ import json
 
 import pytest
 
+from cli_helpers import expect_exit_2
 from ptcot_opt.cli import main
 
 SIM_TOML = """
@@ -34,16 +35,6 @@ def here(tmp_path, monkeypatch):
     (tmp_path / "two.toml").write_text(SIM_TOML)
     (tmp_path / "afile").write_text("x")
     return tmp_path
-
-
-def _expect_2(capsys, argv, *needles):
-    rc = main(argv)
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
 
 
 def test_a_run_with_losses_exits_0_and_writes_the_files(here, capsys):
@@ -111,18 +102,18 @@ def test_a_file_scenario_with_a_method_and_options_gets_dep(here, capsys):
     ],
 )
 def test_bad_input_exits_2_naming_the_option(here, capsys, argv, needle):
-    _expect_2(capsys, ["simulate", *argv, "--out", "res", "-q"], needle)
+    expect_exit_2(capsys, ["simulate", *argv, "--out", "res", "-q"], needle)
 
 
 def test_out_must_be_a_directory(here, capsys):
-    _expect_2(capsys, ["simulate", "--scenario", "super-3", "--method", "none", "--out",
+    expect_exit_2(capsys, ["simulate", "--scenario", "super-3", "--method", "none", "--out",
                        "afile"], "--out")  # fmt: skip
-    _expect_2(capsys, ["simulate", "--scenario", "super-3", "--method", "none"], "--out")
+    expect_exit_2(capsys, ["simulate", "--scenario", "super-3", "--method", "none"], "--out")
 
 
 def test_a_bad_scenario_file_exits_2_naming_the_field(here, capsys):
     (here / "bad.toml").write_text(SIM_TOML.replace("goal = [20000.0, 0.0]\n", ""))
-    _expect_2(capsys, ["simulate", "--scenario", "bad.toml", "--method", "none", "--out", "r"],
+    expect_exit_2(capsys, ["simulate", "--scenario", "bad.toml", "--method", "none", "--out", "r"],
               "aircraft[0].goal")  # fmt: skip
 
 
