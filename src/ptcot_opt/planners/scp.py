@@ -56,14 +56,13 @@ from ..solvers import cvxpy as cvxpy_
 from ..solvers.cvxpy import cvxpy_module
 from .multistart import Round, Search, Start
 from .nlp.path import PathForm
-from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, weights
+from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, check_search, weights
 from .nlp.search import (
     Starts,
     certificate_of,
     class_records,
+    guided_search,
     passes,
-    plan_starts,
-    run_search,
     summaries,
 )
 from .nlp.setup import Disc, Setup, Weights, setup, speed_refusal
@@ -90,7 +89,7 @@ SCP_STATUS: Mapping[str, Status] = {
 }
 
 _OPTIONS = Options(
-    check=None,
+    check=check_search,
     **{
         **PROBLEM_OPTIONS,
         "n_steps": Option(150, "int", lo=8, hi=2000, doc="steps of the uniform time grid"),
@@ -311,7 +310,6 @@ class SCPPath:
         if deadline.expired():
             msg = f"{deadline.message()} while building the subproblem"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
-        st = plan_starts(encounter, limits, s, o, deadline, speed_class=True)
 
         def solve(
             start: Start, margins: tuple[float, ...], prev: Round | None, dl: Deadline
@@ -333,7 +331,7 @@ class SCPPath:
                 state=z,
             )
 
-        found = run_search(s, st.starts, solve, deadline, o)
+        found, st = guided_search(encounter, limits, s, o, deadline, solve, speed_class=True)
         if not found.attempts:
             msg = f"{deadline.message()} before the first SCP iteration"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)

@@ -23,10 +23,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..exceptions import FormulationError
+from ..kinematics import Trajectory
 
 __all__ = ["TIME_LIMIT", "Option", "Options"]
 
-_KINDS = ("float", "int", "bool", "choice", "mapping", "any")
+_KINDS = ("float", "int", "bool", "choice", "mapping", "trajectory", "any")
 
 
 @dataclass(frozen=True, slots=True)
@@ -34,7 +35,8 @@ class Option:
     """One declared option.
 
     kind : ``"float"``, ``"int"``, ``"bool"``, ``"choice"`` (one of ``choices``),
-        ``"mapping"`` (a dict of backend settings, passed through) or ``"any"`` (no check).
+        ``"mapping"`` (a dict of backend settings, passed through), ``"trajectory"`` (a
+        :class:`~ptcot_opt.Trajectory`, e.g. a warm start) or ``"any"`` (no check).
     lo, hi : bounds for numbers (inclusive unless ``lo_open``/``hi_open``); numbers must be
         finite unless ``hi`` is ``inf``.
     optional : ``None`` is accepted too.
@@ -78,6 +80,10 @@ class Option:
             if not isinstance(value, Mapping):
                 raise FormulationError(f"{name}: expected a mapping of settings, got {value!r}")
             return dict(value)
+        if kind == "trajectory":
+            if not isinstance(value, Trajectory):
+                raise FormulationError(f"{name}: expected a Trajectory, got {type(value).__name__}")
+            return value
         # numbers: never a bool or a string
         if isinstance(value, (bool, str, bytes)):
             raise FormulationError(f"{name}: expected a number, got {value!r}")

@@ -66,14 +66,21 @@ from .search import (
     Starts,
     certificate_of,
     class_records,
+    guided_search,
     passes,
-    plan_starts,
-    run_search,
     summaries,
 )
 from .setup import Setup, Weights, setup, speed_refusal
 
-__all__ = ["PROBLEM_OPTIONS", "SIDES", "NLPHeading", "NLPManoeuvre", "NLPPath"]
+__all__ = [
+    "PROBLEM_OPTIONS",
+    "SEARCHES",
+    "SIDES",
+    "NLPHeading",
+    "NLPManoeuvre",
+    "NLPPath",
+    "check_search",
+]
 
 _SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
 
@@ -85,6 +92,9 @@ FALLBACK_ON = ("LineSearchFailed", "ErrorInStepComputation", "Unknown", "MaxIter
 
 #: The ``sides`` option: which side combinations of the pairwise rule are solved.
 SIDES = ("both", "thesis", "mirror")
+#: How far the search goes (the ``search`` option): every class, or the guess alone when it
+#: certifies a plan.
+SEARCHES = ("global", "local")
 
 
 # --------------------------------------------------------------------------- manoeuvre
@@ -154,8 +164,19 @@ def resolve_backend(o: Mapping[str, Any]) -> str:
     return str(backend)
 
 
+def check_search(o: Mapping[str, Any]) -> None:
+    """Cross-option check of the search: a local search starts from a ``guess``."""
+    if o["search"] == "local" and o["guess"] is None:
+        raise FormulationError(
+            "search: 'local' searches from the guess; pass guess=<Trajectory> (the plan to "
+            "start from) or search='global'"
+        )
+
+
 def _check_backend_settings(o: Mapping[str, Any]) -> None:
-    """Cross-option check: each backend's settings are well formed and go with that backend."""
+    """Cross-option check: each backend's settings are well formed and go with that backend,
+    and the search's options go together (:func:`check_search`)."""
+    check_search(o)
     _solver_settings("ipopt", o["ipopt"], allow_bool=False)
     _solver_settings("fatrop", o["fatrop"], allow_bool=True)
     backend = resolve_backend(o)
@@ -196,6 +217,18 @@ PROBLEM_OPTIONS: dict[str, Option] = {
     ),
     "speed_start": Option(False, "bool", doc="also start from qp-speed's profile (not heading)"),
     "warm_start": Option(True, "bool", doc="False: start from the nominal path only"),
+    "guess": Option(
+        None,
+        "trajectory",
+        optional=True,
+        doc="a flight to start from, solved first (e.g. the plan being flown)",
+    ),
+    "search": Option(
+        "global",
+        "choice",
+        choices=SEARCHES,
+        doc="local: only the guess, when it certifies (a receding-horizon replan)",
+    ),
     "sample_margin": Option(
         None, "float", lo=0.0, optional=True, doc="sampling margin δ (m); None: the chord bound"
     ),
@@ -326,7 +359,6 @@ class _NLPBase:
             msg = f"{deadline.message()} while building the NLP"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline, backend)
 
-        st = plan_starts(encounter, limits, s, o, deadline, speed_class=self.form.mode == "path")
         guarded: list[bool] = []
         best: list[float] = []  # the objectives of the certified rounds so far
 
@@ -388,7 +420,9 @@ class _NLPBase:
                 best.append(rnd.objective)
             return rnd
 
-        found = run_search(s, st.starts, solve, deadline, o)
+        found, st = guided_search(
+            encounter, limits, s, o, deadline, solve, speed_class=self.form.mode == "path"
+        )
         if not found.attempts:
             msg = f"{deadline.message()} before the first solve"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline, backend)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -37,12 +37,17 @@ from .starts import rule_deviations, side_combinations
 from .zones import convex_pieces, separation
 
 NAN = math.nan
+#: The share of the time left that making the starts (the dog-legs, qp-speed's plan) may take,
+#: so that a start is solved at all: with seven intruders flown as plans, BlueSky's SYN SUPER 8
+#: spent the whole 10 s limit on them.
+STARTS_SHARE = 0.5
 
 __all__ = [
     "Starts",
     "certificate_of",
     "class_records",
     "grow_margins",
+    "guided_search",
     "initial_margins",
     "passes",
     "plan_starts",
@@ -264,3 +269,46 @@ def run_search(
         max_rounds=int(options["max_rounds"]),
         prune_ratio=options["prune_ratio"],
     )
+
+
+def guided_search(
+    sit: Situation,
+    limits: Limits,
+    s: Setup,
+    o: Mapping[str, Any],
+    deadline: Deadline,
+    solve: Any,
+    *,
+    speed_class: bool,
+) -> tuple[Search, Starts]:
+    """The search with the caller's ``guess`` (a flight, e.g. the plan being flown), as
+    nlp-heading, nlp-path and scp-path run it.
+
+    Without a guess: :func:`plan_starts` and :func:`run_search`. With one, the guess is solved
+    first (label ``"guess"``). ``search="local"``: when it certifies a plan, that is the result
+    and no other start is made (a receding-horizon replan: the flown plan's class, refined);
+    when it does not, the global search follows. ``search="global"``: the guess is one more
+    start, ahead of the others, in the same search (its certified objective prunes as any
+    other's)."""
+    guess = o["guess"]
+    if guess is None:
+        st = plan_starts(sit, limits, s, o, _share(deadline), speed_class=speed_class)
+        return run_search(s, st.starts, solve, deadline, o), st
+    g = Start("guess", guess, source="guess")
+    first: Search | None = None
+    if o["search"] == "local":
+        first = run_search(s, [g], solve, deadline, o)
+        if first.best is not None or deadline.expired():
+            return first, Starts([g], {}, 0, "guess (local search)", 0, 0.0)
+    st = plan_starts(sit, limits, s, o, _share(deadline), speed_class=speed_class)
+    if first is None:
+        st = replace(st, starts=[g, *st.starts], source=f"guess+{st.source}")
+        return run_search(s, st.starts, solve, deadline, o), st
+    found = run_search(s, st.starts, solve, deadline, o)
+    found.attempts[:0] = first.attempts
+    return found, replace(st, starts=[g, *st.starts], source=f"guess+{st.source}")
+
+
+def _share(deadline: Deadline) -> Deadline:
+    """The budget of making the starts: :data:`STARTS_SHARE` of the time left."""
+    return Deadline(max(STARTS_SHARE * deadline.remaining(), 0.0))
