@@ -316,3 +316,68 @@ def test_mvp_resolves_the_crossing_and_both_resume():
     flown = [p for p in res.plans if p.adopted]
     assert flown and [e.kind for e in res.events].count("resume") == len(flown)
     assert not is_straight(res.trajectories()[flown[0].aircraft])
+
+
+class _RecordGuess(_Record):
+    """A test planner that takes a guess, and records the one it is given."""
+
+    name = "test-sim-guess"
+
+    def __init__(self):
+        from ptcot_opt.planning import Option, Options
+
+        super().__init__()
+        self.options = Options(
+            guess=Option(None, "trajectory", optional=True),
+            search=Option("global", "choice", choices=("global", "local")),
+        )
+        self.given = []
+
+    def plan(self, situation, limits, **options):
+        self.given.append((options["guess"], options["search"]))
+        return super().plan(situation, limits, **options)
+
+
+@pytest.mark.parametrize("warm", [True, False])
+def test_a_replan_starts_from_the_flown_plan(warm):
+    """A0 flies a planner's dog-leg that still crosses B0's route: its replan gets the rest of
+    that plan as the guess, with a local search (warm_replan), or nothing (cold)."""
+    from ptcot_opt import Trajectory
+
+    rec = _RecordGuess()
+    register_method(rec.name, rec)
+    try:
+        a = SimAircraft("A0", (-20_000.0, 0.0), (100.0, 0.0), 1000.0, (20_000.0, 0.0))
+        b = SimAircraft("B0", (0.0, -20_000.0), (0.0, 100.0), 1000.0, (0.0, 20_000.0), "none")
+        loop = _Loop(
+            SimScenario("guess", (a, b)),
+            rec.name,
+            {},
+            cd_dt=1.0,
+            lookahead=300.0,
+            plan_horizon=360.0,
+            t_max=10.0,
+            predict="state",
+            cooperation="all",
+            retry_dt=5.0,
+            replan_dt=0.0,
+            warm_replan=warm,
+            progress=False,
+        )
+        dog = Trajectory.from_waypoints([(-20_000, 0), (-10_000, 500), (20_000, 500)], 100)
+        loop.agents[0].replace_plan(0.0, dog, AVOID)
+        loop.cycle(0.0)
+    finally:
+        unregister_method(rec.name)
+    ((guess, search),) = rec.given
+    if warm:
+        assert isinstance(guess, Trajectory) and search == "local"
+        t = np.linspace(0.0, 300.0, 31)
+        np.testing.assert_allclose(guess.position(t), dog.position(t), atol=1e-9)
+    else:
+        assert guess is None and search == "global"
+
+
+def test_warm_replan_is_checked():
+    with pytest.raises(ScenarioError, match="warm_replan"):
+        simulate(flows(2), "none", duration=1, warm_replan="yes")

@@ -47,18 +47,20 @@ def test_a_run_with_losses_exits_0_and_writes_the_files(here, capsys):
     s = json.loads((here / "res" / "summary.json").read_text())
     assert s["los"] == 3 and s["method"] == "none" and s["dep"] is None
     assert "3 LoS" in out
+    assert s["settings"]["warm_replan"] is True
 
 
 def test_a_file_scenario_with_a_method_and_options_gets_dep(here, capsys):
     rc = main(["simulate", "--scenario", "two.toml", "--method",
                "thesis-position:time_limit=5", "--cooperation", "priority", "--duration", "500",
-               "--out", "res", "-q", "--no-figures"])  # fmt: skip
+               "--cold-replan", "--out", "res", "-q", "--no-figures"])  # fmt: skip
     assert rc == 0, capsys.readouterr().err
     s = json.loads((here / "res" / "summary.json").read_text())
     assert s["method"] == "thesis-position:time_limit=5"
     assert s["los"] == 0 and s["conflicts"] == 1 and s["baseline_conflicts"] == 1
     assert s["dep"] == 0.0 and s["ipr"] == 1.0
     assert s["options"] == {"time_limit": 5} and s["settings"]["cooperation"] == "priority"
+    assert s["settings"]["warm_replan"] is False
     assert not (here / "res" / "traffic.png").exists()
     # tracks.json: one entry per aircraft in scenario order, contiguous segments from t = 0
     doc = json.loads((here / "res" / "tracks.json").read_text())

@@ -58,6 +58,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random-airspace seed (>= 0)")
     p.add_argument("--predict", choices=("state", "intent"), default="state")
     p.add_argument("--cooperation", choices=("all", "priority"), default="all")
+    p.add_argument(
+        "--cold-replan",
+        action="store_true",
+        help="replan with the method's full search every time (default: a replan of an "
+        "aircraft flying a plan starts from that plan, for nlp-heading, nlp-path, scp-path)",
+    )
     p.add_argument("--animate", action="store_true", help="also write traffic.gif")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument(
@@ -123,6 +129,7 @@ def run(args: argparse.Namespace) -> int:
         "duration": args.duration,
         "predict": args.predict,
         "cooperation": args.cooperation,
+        "warm_replan": not args.cold_replan,
     }
     say = print if not args.quiet else (lambda *a, **k: None)
     say(

@@ -22,7 +22,9 @@ One cycle at time ``t``:
    and the nearby zones. A certified plan is flown from now on; any other status keeps the
    current plan (an ``uncertified`` plan is flown if it clears more than the current one) and
    is counted and logged; the same attempt is retried after ``retry_dt`` seconds, or at once
-   when whom it must avoid changes; with ``replan_dt`` a flown plan is held that long.
+   when whom it must avoid changes; with ``replan_dt`` a flown plan is held that long. With
+   ``warm_replan`` (default) a replan of an aircraft flying a planner's plan starts from that
+   plan (``guess``, ``search="local"``) for the methods that take a guess.
 
 Steps 3 and 4 go through the aircraft in index order, and each aircraft sees the plans adopted
 before it in the same cycle (as intents broadcast at once would be), so two aircraft do not
@@ -242,6 +244,7 @@ class _Loop:
         cooperation: str,
         retry_dt: float,
         replan_dt: float,
+        warm_replan: bool = True,
         progress: bool,
     ) -> None:
         self.sc = scenario
@@ -255,6 +258,7 @@ class _Loop:
         self.cooperation = cooperation
         self.retry_dt = retry_dt
         self.replan_dt = replan_dt
+        self.warm_replan = warm_replan
         self.progress = progress
         methods = scenario.methods(method)
         self.agents = [
@@ -282,8 +286,22 @@ class _Loop:
             return True
         return j < i or not self.agents[j].resolves
 
-    def _opts(self, agent: Agent) -> dict[str, Any]:
-        return self.options if agent.method == self.method else {}
+    def _opts(self, agent: Agent, pic: _Picture | None = None) -> dict[str, Any]:
+        """The planner options of ``agent``'s method; with ``warm_replan`` and a ``pic``, a
+        replan of an aircraft flying a planner's plan starts from that plan (``guess``, a
+        local ``search``) when its method takes a guess and the user did not set one."""
+        opts = dict(self.options) if agent.method == self.method else {}
+        if (
+            pic is not None
+            and self.warm_replan
+            and agent.mode == AVOID
+            and not agent.straight
+            and "guess" in get_planner(agent.method).options
+            and "guess" not in opts
+            and "search" not in opts
+        ):
+            opts.update(guess=pic.intent(agent.index), search="local")
+        return opts
 
     # ----------------------------------------------------------------- run
     def run(self) -> tuple[float, int]:
@@ -552,7 +570,7 @@ class _Loop:
             return None
         t0 = time.perf_counter()
         try:
-            plan = avoid(sit, ag.method, **self._opts(ag))
+            plan = avoid(sit, ag.method, **self._opts(ag, pic))
         except (FormulationError, BackendNotFound):
             raise  # bad options or a missing backend: the caller's input
         except PtcotError as exc:  # e.g. a plan that does not start at the aircraft
@@ -663,6 +681,7 @@ def simulate(
     cooperation: str = "all",
     retry_dt: float = 5.0,
     replan_dt: float = 0.0,
+    warm_replan: bool = True,
     progress: bool = False,
 ) -> SimResult:
     """Fly ``scenario`` in closed loop with ``method`` (see the module docstring).
@@ -689,6 +708,12 @@ def simulate(
     replan_dt : an aircraft flying a planner's plan keeps it at least this long (s) before it
         may replan (default 0: it replans at any cycle its plan stops clearing). A longer hold
         trades reaction for compute when an expensive planner would replan every cycle.
+    warm_replan : an aircraft that replans while it flies a planner's plan starts its
+        planner from that plan, and stops there when it certifies (``guess=`` the plan from
+        now, ``search="local"``: a receding-horizon replan), for the methods that take a guess
+        (nlp-heading, nlp-path, scp-path) unless ``options`` set ``guess`` or ``search``;
+        otherwise, or when that local solve certifies nothing, the full search (False: always
+        the full search).
     progress : a tqdm bar on stderr.
     """
     if not isinstance(scenario, SimScenario):
@@ -713,6 +738,8 @@ def simulate(
     coop = _check_choice(cooperation, COOPERATION, "cooperation")
     retry = val.nonnegative_float(retry_dt, "retry_dt")
     hold = val.nonnegative_float(replan_dt, "replan_dt")
+    if not isinstance(warm_replan, (bool, np.bool_)):
+        raise ScenarioError(f"warm_replan: expected True or False, got {warm_replan!r}")
     opts = dict(options or {})
     for m in sorted(set(scenario.methods(method)) - {NONE}):
         planner = get_planner(m)  # an unknown method lists the valid ones
@@ -732,6 +759,7 @@ def simulate(
         cooperation=coop,
         retry_dt=retry,
         replan_dt=hold,
+        warm_replan=bool(warm_replan),
         progress=progress,
     )
     w0 = time.perf_counter()
@@ -746,6 +774,7 @@ def simulate(
         "cooperation": coop,
         "retry_dt": retry,
         "replan_dt": hold,
+        "warm_replan": bool(warm_replan),
     }
     return SimResult(
         scenario=scenario,
