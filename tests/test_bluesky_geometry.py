@@ -116,6 +116,11 @@ def test_settings_and_stack_values() -> None:
     assert Settings().accel == "turn" and Settings().updated({"accel": "AXMAX"}).accel == "axmax"
     with pytest.raises(FormulationError, match="accel"):
         Settings().updated({"accel": "warp"}).checked()
+    assert Settings().warm and not Settings().updated({"warm": "FALSE"}).warm
+    with pytest.raises(FormulationError, match="warm"):
+        Settings().updated({"warm": "maybe"})
+    with pytest.raises(FormulationError, match="horizon"):
+        Settings().updated({"horizon": "lookahead"})  # auto or seconds
 
 
 def test_accel_setting_bounds_point_mass_methods_by_axmax() -> None:
@@ -273,3 +278,64 @@ def test_map_trajectory_between_planes_keeps_positions() -> None:
     for t in (0.0, 60.0, 200.0):
         lat, lon = a.latlon(traj.position(t)[None])
         np.testing.assert_allclose(got.position(t), b.xy(lat, lon)[0], atol=1.0)
+
+
+class _Guessing:
+    """A test planner that takes a guess: it records the guess, the search and the horizon it
+    is given, and flies the thesis's plan."""
+
+    name = "test-bluesky-guess"
+    multi_hazard = True
+
+    def __init__(self) -> None:
+        from ptcot_opt.planning import Option, Options
+
+        self.options = Options(
+            guess=Option(None, "trajectory", optional=True),
+            search=Option("global", "choice", choices=("global", "local")),
+        )
+        self.given: list[tuple[object, str, float]] = []
+
+    def plan(self, situation, limits, **options):
+        from ptcot_opt import avoid
+
+        self.given.append((options["guess"], options["search"], situation.horizon))
+        return avoid(situation, "thesis-position", limits=limits)
+
+
+@pytest.mark.parametrize("warm", [True, False])
+def test_a_replacing_plan_starts_from_the_plan_it_replaces(warm: bool) -> None:
+    """The plan is replaced when the aircraft strays from it: the new one is planned from the
+    old one's rest (``warm``), over 1.5 look-aheads by default."""
+    from dataclasses import replace
+
+    from ptcot_opt import Trajectory
+    from ptcot_opt.peers.resolver import HORIZON_FACTOR
+    from ptcot_opt.planning import register_method, unregister_method
+
+    rec = _Guessing()
+    register_method(rec.name, rec)
+    try:
+        f = _pair_fleet()
+        res = Resolver(Settings(method=rec.name, warm=warm, hold=0.0).checked())
+        res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+        assert [e.kind for e in res.log] == ["plan"]
+        old = res.plans["OWN"]
+        # one second later, 5 km north of where its plan is: it strayed
+        moved = replace(f, t=1.0, lat=f.lat + np.array([math.degrees(5000 / 6_371_000), 0.0]))
+        res.step(moved, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    finally:
+        unregister_method(rec.name)
+    assert [e.kind for e in res.log] == ["plan", "replace", "plan"]
+    assert "strayed" in res.log[1].reason
+    (g0, s0, h0), (g1, s1, h1) = rec.given
+    assert g0 is None and s0 == "global"  # the first plan has nothing to start from
+    assert h0 == h1 == pytest.approx(HORIZON_FACTOR * 300.0)
+    if not warm:
+        assert g1 is None and s1 == "global"
+        return
+    assert isinstance(g1, Trajectory) and s1 == "local"
+    # the guess is the old plan from t = 1 s, in the new plane (centred on the moved aircraft)
+    new_plane = LocalPlane(float(moved.lat[0]), float(moved.lon[0]))
+    here = new_plane.xy(f.lat[0], f.lon[0])[0]  # the old plane's origin, in the new plane
+    np.testing.assert_allclose(g1.position(0.0), here + old.plan.trajectory.position(1.0), atol=5.0)

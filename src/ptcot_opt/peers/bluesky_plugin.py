@@ -12,7 +12,8 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 hold (s), prediction (state or target),
                                 accel (turn or axmax: nlp-path's |a| bound),
                                 intent (true: plan against the others' plans),
-                                horizon (s, or AUTO: the look-ahead)
+                                horizon (s, or AUTO: 1.5 look-aheads),
+                                warm (true: a replan starts from the plan it replaces)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
@@ -181,7 +182,7 @@ def ptcot_set(*pairs) -> tuple[bool, str]:
     """SET key=value ...: margin (separation factor >= 1, or RFACH), stray (m, > 0, or AUTO),
     lead (s, >= 0, or AUTO), retry (s, >= 0), hold (s, >= 0), prediction (state or target),
     accel (turn or axmax: nlp-path's and scp-path's acceleration bound),
-    intent (true or false), horizon (s > 0, or AUTO)."""
+    intent (true or false), horizon (s > 0, or AUTO: 1.5 look-aheads), warm (true or false)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))
     except PtcotError as exc:

@@ -48,6 +48,7 @@ from .fleet import (
 from .geo import LocalPlane, map_trajectory
 
 __all__ = [
+    "HORIZON_FACTOR",
     "SETTING_KEYS",
     "ActivePlan",
     "Command",
@@ -68,6 +69,9 @@ def cpu_seconds() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
+#: The planning horizon by default, in look-aheads (:attr:`Settings.horizon`).
+HORIZON_FACTOR = 1.5
+
 #: The plugin's settings (``PTCOT SET key=value``) and the Settings field each sets.
 SETTING_KEYS = {
     "margin": "margin_factor",
@@ -79,6 +83,7 @@ SETTING_KEYS = {
     "horizon": "horizon",
     "prediction": "prediction",
     "accel": "accel",
+    "warm": "warm",
 }
 
 
@@ -96,9 +101,13 @@ class Settings:
         it: with half the margin nlp-path replanned every ~11 s.)
     lead : seconds ahead of now at which the plan's velocity is commanded; None uses half the
         ASAS interval.
-    horizon : the planning horizon (s); None plans over BlueSky's look-ahead. A shorter one
-        plans against the nearer conflicts and leaves the later ones to later updates (in
-        SYN SUPER 8, nlp-path finds no plan over 300 s and one over 200 s).
+    horizon : the planning horizon (s); None (``auto``): :data:`HORIZON_FACTOR` (1.5) times
+        BlueSky's look-ahead. The planners end their plans back on the route, so a plan over
+        the look-ahead alone must have passed, by its end, every conflict that BlueSky flags
+        within it: in ``SYN SUPER 8`` (262 m/s, 1°/s turns) the head-on neighbour is still on
+        the route at 300 s whatever the own aircraft does, and nlp-path finds no plan over
+        300 s; over 450 s it certifies plans (``benchmarks/RESULTS.md``). A plan is checked
+        (the conflict-set test) over the look-ahead only, as BlueSky detects.
     intent : plan against the plans the other aircraft fly (their intent; :meth:`Resolver.
         _intents`) rather than their prediction.
     hold : seconds a new plan is kept before the conflict-set check may replace it (the stray
@@ -111,6 +120,11 @@ class Settings:
         (g tan(bank), the lateral acceleration of BlueSky's turns; the default) or ``"axmax"``
         (BlueSky's longitudinal ``axmax``: their speed changes are then flown as planned, and
         their turns are gentler than BlueSky's bank allows).
+    warm : a plan that replaces one being flown starts from it (its rest, mapped into the new
+        plane: ``guess``) and stops there when that local solve certifies (``search="local"``,
+        a receding-horizon replan), for the methods that take a guess (nlp-heading, nlp-path,
+        scp-path) unless the options set ``guess`` or ``search``; otherwise, or when the local
+        solve certifies nothing, the method's full search.
     prediction : how the other aircraft are predicted when planning and checking a plan:
         ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
         ``"target"`` (their turn and speed change towards the values they are steering to,
@@ -128,12 +142,13 @@ class Settings:
     intent: bool = True
     horizon: float | None = None
     accel: str = "turn"
+    warm: bool = True
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
-        retry, hold, prediction, accel; a number, or ``auto``/``rfach``/None for the default of
-        margin, stray and lead). Bad values raise :class:`~ptcot_opt.exceptions.FormulationError`
-        naming the key."""
+        retry, hold, intent, horizon, prediction, accel, warm; a number, or ``auto``/``rfach``/
+        None for the default of margin, stray and lead). Bad values raise
+        :class:`~ptcot_opt.exceptions.FormulationError` naming the key."""
         changes: dict[str, Any] = {}
         for key, value in values.items():
             k = str(key).strip().lower()
@@ -144,14 +159,14 @@ class Settings:
             if k in ("prediction", "accel"):
                 changes[k] = str(value).strip().lower()
                 continue
-            if k == "intent":
+            if k in ("intent", "warm"):
                 flag = parse_value(str(value))
                 if not isinstance(flag, bool):
-                    raise FormulationError(f"intent: expected true or false, got {value!r}")
+                    raise FormulationError(f"{k}: expected true or false, got {value!r}")
                 changes[k] = flag
                 continue
             text = str(value).strip().lower() if isinstance(value, str) else value
-            if k == "horizon" and (text is None or text in ("auto", "lookahead")):
+            if k == "horizon" and (text is None or text == "auto"):
                 changes[k] = None
                 continue
             if text is None or text in ("auto", "rfach"):
@@ -326,7 +341,8 @@ class Resolver:
                     self.log.append(Event(fleet.t, acid, "replace", reason=reason))
             flags = frozenset(fleet.ids[j] for j in flagged.get(i, ()))
             if (reason or (current is None and flags)) and self._may_try(acid, fleet.t, flags):
-                self._plan(fleet, i, flagged.get(i, ()), margin, reason or "conflict")
+                previous = current if reason else None
+                self._plan(fleet, i, flagged.get(i, ()), margin, reason or "conflict", previous)
             if acid in self.plans:
                 out[i] = self._command(self.plans[acid], fleet, i, lead)
         return out
@@ -344,7 +360,13 @@ class Resolver:
         return last is None or t >= last[0] or not flags <= last[1]
 
     def _plan(
-        self, fleet: Fleet, i: int, flagged: Collection[int], margin: float, why: str
+        self,
+        fleet: Fleet,
+        i: int,
+        flagged: Collection[int],
+        margin: float,
+        why: str,
+        previous: ActivePlan | None = None,
     ) -> None:
         s = self.settings
         acid = fleet.ids[i]
@@ -357,14 +379,19 @@ class Resolver:
             others,
             plane,
             limits,
-            horizon=s.horizon,
+            horizon=self._horizon(fleet, i),
             prediction=s.prediction,
             intents=self._intents(fleet, i, others, plane),
         )
         w0, c0 = time.perf_counter(), cpu_seconds()
         plan: Plan | None = None
+        opts = flyable_options(s.method, s.options, fleet, i)
+        warm = previous is not None and s.warm and not {"guess", "search"} & set(opts)
+        if warm and previous is not None and "guess" in get_planner(s.method).options:
+            rest = tail(previous.plan.trajectory, max(fleet.t - previous.t0, 0.0))  # from now on
+            opts.update(guess=map_trajectory(rest, previous.plane, plane), search="local")
         try:
-            plan = avoid(sit, s.method, **flyable_options(s.method, s.options, fleet, i))
+            plan = avoid(sit, s.method, **opts)
             status, message = str(plan.status), plan.message
         except PtcotError as exc:  # e.g. a situation the method refuses: logged, not raised
             plan, status, message = None, "error", f"{type(exc).__name__}: {exc}"
@@ -380,6 +407,12 @@ class Resolver:
         else:
             self.failed[acid] = (fleet.t + s.retry, flags)
             self.log.append(Event(fleet.t, acid, "fail", status, why, names, wall, message))
+
+    def _horizon(self, fleet: Fleet, i: int) -> float:
+        """The planning horizon of aircraft ``i`` (s): the setting, or by default
+        :data:`HORIZON_FACTOR` times its look-ahead."""
+        h = self.settings.horizon
+        return HORIZON_FACTOR * float(fleet.dtlook[i]) if h is None else float(h)
 
     def _intents(
         self, fleet: Fleet, i: int, others: Collection[int], plane: LocalPlane
@@ -424,7 +457,7 @@ class Resolver:
             others,
             ap.plane,
             Limits(),  # only the hazards matter for the clearance
-            horizon=self.settings.horizon,
+            horizon=min(self._horizon(fleet, i), float(fleet.dtlook[i])),
             prediction=self.settings.prediction,
             own_state=(rest.p[0], rest.v[0]),
             intents=self._intents(fleet, i, others, ap.plane),

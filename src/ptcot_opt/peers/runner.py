@@ -367,6 +367,8 @@ def run(
 
 
 def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
+    from .resolver import HORIZON_FACTOR
+
     return {
         "margin_factor": s.margin_factor if s.margin_factor is not None else float(cr.resofach),
         "stray_m": s.stray,
@@ -374,8 +376,11 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "retry_s": s.retry,
         "hold_s": s.hold,
         "intent": s.intent,
-        "horizon_s": s.horizon,
+        "horizon_s": s.horizon,  # None: HORIZON_FACTOR look-aheads
+        "horizon_factor": HORIZON_FACTOR if s.horizon is None else None,
         "prediction": s.prediction,
+        "accel": s.accel,
+        "warm": s.warm,
     }
 
 
