@@ -339,3 +339,49 @@ def test_a_replacing_plan_starts_from_the_plan_it_replaces(warm: bool) -> None:
     new_plane = LocalPlane(float(moved.lat[0]), float(moved.lon[0]))
     here = new_plane.xy(f.lat[0], f.lon[0])[0]  # the old plane's origin, in the new plane
     np.testing.assert_allclose(g1.position(0.0), here + old.plan.trajectory.position(1.0), atol=5.0)
+
+
+def test_a_plan_whose_replacement_fails_is_flown_stale_until_one_certifies() -> None:
+    """The replacing plan fails: the aircraft keeps flying the plan it had (stale, commanded,
+    one "replace" event), retries from it after ``retry`` seconds, and flies the new plan
+    once one certifies."""
+    from dataclasses import replace
+
+    from ptcot_opt import Plan, Status
+    from ptcot_opt.planning import NoManoeuvre, register_method, unregister_method
+
+    rec = _Guessing()
+    answers = iter(["plan", "fail", "plan"])
+
+    def plan(situation, limits, **options):
+        rec.given.append((options["guess"], options["search"], situation.horizon))
+        if next(answers) == "fail":
+            return Plan(Status.NOT_FOUND, "test: none", situation.nominal(), NoManoeuvre(), None)
+        from ptcot_opt import avoid
+
+        return avoid(situation, "thesis-position", limits=limits)
+
+    rec.plan = plan
+    register_method(rec.name, rec)
+    north = np.array([math.degrees(5000 / 6_371_000), 0.0])
+    try:
+        f = _pair_fleet()
+        res = Resolver(Settings(method=rec.name, hold=0.0, retry=5.0).checked())
+        res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+        first = res.plans["OWN"]
+        strayed = replace(f, t=1.0, lat=f.lat + north)
+        cmd = res.step(strayed, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+        assert res.plans["OWN"] is first and first.stale.startswith("strayed")
+        assert 0 in cmd  # the stale plan is still commanded
+        assert "keeps flying its stale plan" in res.log[-1].message
+        # within the retry time nothing is planned and nothing new is logged
+        n_log = len(res.log)
+        res.step(replace(strayed, t=2.0), {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+        assert len(res.log) == n_log and res.plans["OWN"] is first
+        # after it, the retry starts from the stale plan and its plan replaces it
+        res.step(replace(strayed, t=6.0), {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    finally:
+        unregister_method(rec.name)
+    assert [e.kind for e in res.log] == ["plan", "replace", "fail", "plan"]
+    assert res.plans["OWN"] is not first and not res.plans["OWN"].stale
+    assert [g is not None for g, _, _ in rec.given] == [False, True, True]

@@ -93,11 +93,12 @@ def check_flight(out: Path) -> None:
         rows = list(csv.DictReader(fh))
     assert max(float(r["t"]) for r in rows) == pytest.approx(60.0)
     # the resolution turned the aircraft and kept them farther apart than straight flight
-    # does (11.3 km at 60 s, then a loss of separation from 67 s)
+    # does (11.3 km at 60 s, then a loss of separation from 67 s); over the default horizon
+    # of 1.5 look-aheads the plan spreads its turn (11.56 km at 60 s; > 12 km over 300 s)
     first = {r["id"]: float(r["trk_deg"]) for r in rows if float(r["t"]) < 0.5}
     turned = max(abs(float(r["trk_deg"]) - first[r["id"]]) for r in rows)
     assert turned > 5.0
-    assert summary["min_separation_m"] > 12_000.0
+    assert summary["min_separation_m"] > 11_450.0
     with open(out / "events.csv", newline="") as fh:
         events = list(csv.DictReader(fh))
     statuses = {e["status"] for e in events if e["kind"] == "plan"}

@@ -132,7 +132,10 @@ def ptcot() -> tuple[bool, str]:
     flying = ""
     if isinstance(res, type) and issubclass(res, PTCOT) and res.implinstance() is not None:
         plans = res.implinstance().resolver.plans
+        stale = sorted(k for k, ap in plans.items() if ap.stale)
         flying = f"\nplans flown: {', '.join(sorted(plans)) or '(none)'}"
+        if stale:
+            flying += f" (stale, to be replaced: {', '.join(stale)})"
     return True, (
         f"PTCOT method {s.method}, options {opts}; margin factor "
         f"{'RFACH' if s.margin_factor is None else s.margin_factor}, stray "

@@ -4,17 +4,23 @@ and the track and speed BlueSky receives (no BlueSky import: tested on synthetic
 At every ASAS update, for each aircraft that may resolve (not RESOOFF), :meth:`Resolver.step`:
 
 1. **checks its plan**, if it has one, in the plan's own plane (the plane of the time it was
-   made): the plan is **replaced** when the aircraft has **strayed** from it (its position is
-   farther than ``stray`` metres from the plan's position now) or when the **conflict set
-   changed**: the rest of the plan, checked exactly against every aircraft within reach at its
-   current state-based prediction, loses separation (clearance < 0, without the margin; the
-   plan was made with the margin, which is the hysteresis). Otherwise the plan is **kept**.
-2. **plans** when it has no plan and BlueSky flags it in conflict, or when its plan was
+   made): the plan is **to be replaced** when the aircraft has **strayed** from it (its
+   position is farther than ``stray`` metres from the plan's position now) or when the
+   **conflict set changed**: the rest of the plan, checked exactly against every aircraft
+   within reach at its current state-based prediction, loses separation (clearance < 0,
+   without the margin; the plan was made with the margin, which is the hysteresis). Otherwise
+   the plan is **kept**.
+2. **plans** when it has no plan and BlueSky flags it in conflict, or when its plan is to be
    replaced: :func:`ptcot_opt.avoid` with the chosen method and options on
-   :func:`~ptcot_opt.peers.fleet.own_situation`. Only a safe plan (a safe status and an ``ok``
-   certificate; ``no-conflict`` holds the current velocity) is flown. Any other status leaves
-   BlueSky's autopilot command unchanged and is logged; the aircraft tries again ``retry``
-   seconds later, or at once if BlueSky flags an aircraft it did not flag then.
+   :func:`~ptcot_opt.peers.fleet.own_situation` (a replacing plan starts from the one it
+   replaces: ``warm``). Only a safe plan (a safe status and an ``ok`` certificate;
+   ``no-conflict`` holds the current velocity) is flown. Any other status is logged and
+   changes nothing: an aircraft without a plan keeps BlueSky's autopilot command, and one
+   whose plan is to be replaced keeps flying that plan (marked **stale**: no longer
+   certified against the current picture, but a manoeuvre already under way, where the
+   autopilot would turn back into the conflict; the closed loop's rule too). The aircraft
+   tries again ``retry`` seconds later, or at once if BlueSky flags an aircraft it did not
+   flag then.
 3. **commands** the plan's velocity at ``t + lead`` (``lead`` defaults to half the ASAS
    interval, the middle of the interval the command holds for), as BlueSky's compass track
    and ground speed at the aircraft's current position.
@@ -228,13 +234,16 @@ class Event:
 
 @dataclass(slots=True)
 class ActivePlan:
-    """A plan being flown: made at sim time ``t0`` in ``plane``, with its ``margin`` (m)."""
+    """A plan being flown: made at sim time ``t0`` in ``plane``, with its ``margin`` (m).
+    ``stale`` is why it is to be replaced ("" while it is valid): a stale plan is flown until
+    a new plan certifies (module doc, step 2)."""
 
     plan: Plan
     plane: LocalPlane
     t0: float
     against: tuple[str, ...]
     margin: float
+    stale: str = ""
 
 
 def tail(traj: Trajectory, tau: float) -> Trajectory:
@@ -335,9 +344,9 @@ class Resolver:
             current = self.plans.get(acid)
             reason = ""
             if current is not None:
-                reason = self._invalid(current, fleet, i)
-                if reason:
-                    del self.plans[acid]
+                reason = current.stale or self._invalid(current, fleet, i)
+                if reason and not current.stale:
+                    current.stale = reason
                     self.log.append(Event(fleet.t, acid, "replace", reason=reason))
             flags = frozenset(fleet.ids[j] for j in flagged.get(i, ()))
             if (reason or (current is None and flags)) and self._may_try(acid, fleet.t, flags):
@@ -406,6 +415,8 @@ class Resolver:
             self.log.append(Event(fleet.t, acid, "plan", status, why, names, wall, message))
         else:
             self.failed[acid] = (fleet.t + s.retry, flags)
+            if previous is not None and acid in self.plans:
+                message += "; keeps flying its stale plan"
             self.log.append(Event(fleet.t, acid, "fail", status, why, names, wall, message))
 
     def _horizon(self, fleet: Fleet, i: int) -> float:
