@@ -77,6 +77,7 @@ def _super_one(
     progress: bool,
     predict: str = "state",
     cooperation: str = "all",
+    warm_replan: bool = True,
 ) -> dict[str, Any]:
     load0 = _load()
     c0 = _cpu()
@@ -89,6 +90,7 @@ def _super_one(
         progress=progress,
         predict=predict,
         cooperation=cooperation,
+        warm_replan=warm_replan,
     )
     m = evaluate(res)
     total = time.perf_counter() - t0
@@ -99,6 +101,7 @@ def _super_one(
         "method": method,
         "predict": predict,
         "cooperation": cooperation,
+        "warm_replan": warm_replan,
         "los": m.los,
         "conflicts": m.conflicts,
         "ipr": m.ipr,
@@ -149,7 +152,7 @@ def cmd_super(args: argparse.Namespace) -> None:
             ""
             if (args.predict, args.cooperation) == ("state", "all")
             else (f"-{args.predict}-{args.cooperation}")
-        )
+        ) + ("-cold" if args.cold_replan else "")
         path = None if out is None else out / f"super-{args.n}-{method}{tag}.json"
         if path is not None and path.exists():
             rec = json.loads(path.read_text())
@@ -162,6 +165,7 @@ def cmd_super(args: argparse.Namespace) -> None:
                 args.progress,
                 args.predict,
                 args.cooperation,
+                not args.cold_replan,
             )
             if path is not None:
                 write_json_atomic(path, rec)
@@ -194,6 +198,7 @@ def main() -> None:
     s.add_argument("--duration", type=float, default=None, help="default: until all arrived")
     s.add_argument("--predict", choices=("state", "intent"), default="state")
     s.add_argument("--cooperation", choices=("all", "priority"), default="all")
+    s.add_argument("--cold-replan", action="store_true", help="the full search at every replan")
     s.add_argument("--progress", action="store_true", help="a progress bar on stderr")
     s.add_argument("--log", action="store_true", help="every plan on stderr")
     s.add_argument("--out")
