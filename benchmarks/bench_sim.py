@@ -78,6 +78,7 @@ def _super_one(
     predict: str = "state",
     cooperation: str = "all",
     warm_replan: bool = True,
+    resofach: float = 1.0,
 ) -> dict[str, Any]:
     load0 = _load()
     c0 = _cpu()
@@ -91,6 +92,7 @@ def _super_one(
         predict=predict,
         cooperation=cooperation,
         warm_replan=warm_replan,
+        resofach=resofach,
     )
     m = evaluate(res)
     total = time.perf_counter() - t0
@@ -102,6 +104,7 @@ def _super_one(
         "predict": predict,
         "cooperation": cooperation,
         "warm_replan": warm_replan,
+        "resofach": resofach,
         "los": m.los,
         "conflicts": m.conflicts,
         "ipr": m.ipr,
@@ -149,10 +152,14 @@ def cmd_super(args: argparse.Namespace) -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for method in methods:
         tag = (
-            ""
-            if (args.predict, args.cooperation) == ("state", "all")
-            else (f"-{args.predict}-{args.cooperation}")
-        ) + ("-cold" if args.cold_replan else "")
+            (
+                ""
+                if (args.predict, args.cooperation) == ("state", "all")
+                else (f"-{args.predict}-{args.cooperation}")
+            )
+            + ("-cold" if args.cold_replan else "")
+            + (f"-rfach{args.resofach:g}" if args.resofach != 1.0 else "")
+        )
         path = None if out is None else out / f"super-{args.n}-{method}{tag}.json"
         if path is not None and path.exists():
             rec = json.loads(path.read_text())
@@ -166,6 +173,7 @@ def cmd_super(args: argparse.Namespace) -> None:
                 args.predict,
                 args.cooperation,
                 not args.cold_replan,
+                args.resofach,
             )
             if path is not None:
                 write_json_atomic(path, rec)
@@ -199,6 +207,7 @@ def main() -> None:
     s.add_argument("--predict", choices=("state", "intent"), default="state")
     s.add_argument("--cooperation", choices=("all", "priority"), default="all")
     s.add_argument("--cold-replan", action="store_true", help="the full search at every replan")
+    s.add_argument("--resofach", type=float, default=1.0, help="RFACH: the planning margin")
     s.add_argument("--progress", action="store_true", help="a progress bar on stderr")
     s.add_argument("--log", action="store_true", help="every plan on stderr")
     s.add_argument("--out")

@@ -381,3 +381,30 @@ def test_a_replan_starts_from_the_flown_plan(warm):
 def test_warm_replan_is_checked():
     with pytest.raises(ScenarioError, match="warm_replan"):
         simulate(flows(2), "none", duration=1, warm_replan="yes")
+
+
+def test_resofach_plans_with_a_margin_and_checks_without_it():
+    """RFACH 1.05 on 1 km radii: planners get a 100 m margin ((f - 1) 2 r); the checks and the
+    metrics keep the separation itself."""
+
+    class _Margin(_Record):
+        name = "test-sim-margin"
+
+        def plan(self, situation, limits, **options):
+            self.seen.append(situation.limits.margin)
+            return Plan(Status.NOT_FOUND, "recorded", situation.nominal(), NoManoeuvre(), None)
+
+    rec = _Margin()
+    register_method(rec.name, rec)
+    try:
+        res = simulate(flows(2), rec.name, duration=3, resofach=1.05)
+        plain = simulate(flows(2), rec.name, duration=3)
+    finally:
+        unregister_method(rec.name)
+    # each run plans once on a fixed crossing first (the warm-up, default limits)
+    with_rfach, without = rec.seen[1:3], rec.seen[4:]
+    assert with_rfach == pytest.approx([100.0, 100.0]) and without == [0.0, 0.0]
+    assert res.settings["resofach"] == 1.05 and plain.settings["resofach"] == 1.0
+    for bad in (0.9, float("nan"), "1.05"):
+        with pytest.raises(ScenarioError, match="resofach"):
+            simulate(flows(2), "none", duration=1, resofach=bad)

@@ -64,6 +64,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="replan with the method's full search every time (default: a replan of an "
         "aircraft flying a plan starts from that plan, for nlp-heading, nlp-path, scp-path)",
     )
+    p.add_argument(
+        "--resofach",
+        type=float,
+        default=1.0,
+        help="BlueSky's RFACH: plan with a margin of (RFACH - 1) x the separation, check "
+        "without it (default 1: no margin; BlueSky's configuration uses 1.05)",
+    )
     p.add_argument("--animate", action="store_true", help="also write traffic.gif")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument(
@@ -96,6 +103,11 @@ def _check(args: argparse.Namespace) -> None:
                 f"--duration: must be at least --cd-dt ({args.cd_dt:g} s), got {args.duration:g}"
             )
     check_int(args.seed, "--seed", 0)
+    check_number(args.resofach, "--resofach", at_most=100.0)
+    if args.resofach < 1.0:
+        raise ScenarioError(
+            f"--resofach: must be >= 1 (a separation factor), got {args.resofach:g}"
+        )
     check_out_dir(args.out)
 
 
@@ -130,6 +142,7 @@ def run(args: argparse.Namespace) -> int:
         "predict": args.predict,
         "cooperation": args.cooperation,
         "warm_replan": not args.cold_replan,
+        "resofach": args.resofach,
     }
     say = print if not args.quiet else (lambda *a, **k: None)
     say(

@@ -245,6 +245,7 @@ class _Loop:
         retry_dt: float,
         replan_dt: float,
         warm_replan: bool = True,
+        resofach: float = 1.0,
         progress: bool,
     ) -> None:
         self.sc = scenario
@@ -259,6 +260,7 @@ class _Loop:
         self.retry_dt = retry_dt
         self.replan_dt = replan_dt
         self.warm_replan = warm_replan
+        self.resofach = resofach
         self.progress = progress
         methods = scenario.methods(method)
         self.agents = [
@@ -549,13 +551,15 @@ class _Loop:
         zones = [self.zones[k] for k in self._near_zones(p, ag.radius)]
         own = Aircraft(tuple(p), tuple(v), ag.radius, name=ag.name)
         label = f"{ag.name}@{pic.t:g}"
+        limits = ag.limits
+        if self.resofach > 1.0:  # BlueSky's RFACH: plan with the margin, check without it
+            extra = (self.resofach - 1.0) * 2.0 * ag.radius
+            limits = limits.replace(margin=max(limits.margin, extra))
         try:
             if len(intruders) == 1 and isinstance(intruders[0], Aircraft) and not zones:
-                sit: Situation = Encounter(own, intruders[0], self.Hp, ag.limits, name=label)
+                sit: Situation = Encounter(own, intruders[0], self.Hp, limits, name=label)
             else:
-                sit = Situation(
-                    own, intruders, zones, horizon=self.Hp, limits=ag.limits, name=label
-                )
+                sit = Situation(own, intruders, zones, horizon=self.Hp, limits=limits, name=label)
         except ScenarioError as exc:
             self._record(
                 pic.t,
@@ -682,6 +686,7 @@ def simulate(
     retry_dt: float = 5.0,
     replan_dt: float = 0.0,
     warm_replan: bool = True,
+    resofach: float = 1.0,
     progress: bool = False,
 ) -> SimResult:
     """Fly ``scenario`` in closed loop with ``method`` (see the module docstring).
@@ -714,6 +719,11 @@ def simulate(
         (nlp-heading, nlp-path, scp-path) unless ``options`` set ``guess`` or ``search``;
         otherwise, or when that local solve certifies nothing, the full search (False: always
         the full search).
+    resofach : BlueSky's resolution factor RFACH: planners plan with a margin of ``(resofach -
+        1) 2 r`` (``r``: the own radius; ``2 r`` is the separation of two equal aircraft) on top
+        of the scenario's, while every check uses the separation itself, so a plan keeps
+        clearing as the picture moves a little (hysteresis). Default 1.0: no margin (BlueSky's
+        default configuration uses 1.05).
     progress : a tqdm bar on stderr.
     """
     if not isinstance(scenario, SimScenario):
@@ -740,6 +750,9 @@ def simulate(
     hold = val.nonnegative_float(replan_dt, "replan_dt")
     if not isinstance(warm_replan, (bool, np.bool_)):
         raise ScenarioError(f"warm_replan: expected True or False, got {warm_replan!r}")
+    rfach = val.positive_float(resofach, "resofach")
+    if rfach < 1.0:
+        raise ScenarioError(f"resofach: must be >= 1 (a separation factor), got {rfach:g}")
     opts = dict(options or {})
     for m in sorted(set(scenario.methods(method)) - {NONE}):
         planner = get_planner(m)  # an unknown method lists the valid ones
@@ -760,6 +773,7 @@ def simulate(
         retry_dt=retry,
         replan_dt=hold,
         warm_replan=bool(warm_replan),
+        resofach=rfach,
         progress=progress,
     )
     w0 = time.perf_counter()
@@ -775,6 +789,7 @@ def simulate(
         "retry_dt": retry,
         "replan_dt": hold,
         "warm_replan": bool(warm_replan),
+        "resofach": rfach,
     }
     return SimResult(
         scenario=scenario,
