@@ -132,6 +132,27 @@ def test_per_aircraft_methods_and_none():
     assert {p.method for p in res.plans} == {"thesis-position"}
 
 
+def _one_cycle(sc: SimScenario, method: str, plan, **settings) -> _Loop:
+    """A loop on ``sc`` whose aircraft 0 flies ``plan`` (a planner's plan), after one cycle at
+    t = 0 (cd_dt 1 s, look-ahead 300 s, state prediction, cooperation all unless given)."""
+    kw = {
+        "cd_dt": 1.0,
+        "lookahead": 300.0,
+        "plan_horizon": 360.0,
+        "t_max": 10.0,
+        "predict": "state",
+        "cooperation": "all",
+        "retry_dt": 5.0,
+        "replan_dt": 0.0,
+        "progress": False,
+        **settings,
+    }
+    loop = _Loop(sc, method, {}, **kw)
+    loop.agents[0].replace_plan(0.0, plan, AVOID)
+    loop.cycle(0.0)
+    return loop
+
+
 class _Record:
     """A multi-hazard test planner that records the intruders it is given."""
 
@@ -159,23 +180,8 @@ def test_intent_predictions_of_manoeuvring_aircraft_are_their_plans(predict, see
         a, b = flows(2).aircraft
         a = SimAircraft(a.name, a.position, a.velocity, a.radius, a.goal, method="none")
         sc = SimScenario("dog", (a, b))
-        loop = _Loop(
-            sc,
-            rec.name,
-            {},
-            cd_dt=1.0,
-            lookahead=400.0,
-            plan_horizon=400.0,
-            t_max=10.0,
-            predict=predict,
-            cooperation="all",
-            retry_dt=5.0,
-            replan_dt=0.0,
-            progress=False,
-        )
         dog = Trajectory.from_waypoints([(-30_000, 0), (-30_000, 5_000), (30_000, 5_000)], 100)
-        loop.agents[0].replace_plan(0.0, dog, AVOID)
-        loop.cycle(0.0)
+        loop = _one_cycle(sc, rec.name, dog, lookahead=400.0, plan_horizon=400.0, predict=predict)
     finally:
         unregister_method(rec.name)
     assert rec.seen == seen
@@ -349,24 +355,8 @@ def test_a_replan_starts_from_the_flown_plan(warm):
     try:
         a = SimAircraft("A0", (-20_000.0, 0.0), (100.0, 0.0), 1000.0, (20_000.0, 0.0))
         b = SimAircraft("B0", (0.0, -20_000.0), (0.0, 100.0), 1000.0, (0.0, 20_000.0), "none")
-        loop = _Loop(
-            SimScenario("guess", (a, b)),
-            rec.name,
-            {},
-            cd_dt=1.0,
-            lookahead=300.0,
-            plan_horizon=360.0,
-            t_max=10.0,
-            predict="state",
-            cooperation="all",
-            retry_dt=5.0,
-            replan_dt=0.0,
-            warm_replan=warm,
-            progress=False,
-        )
         dog = Trajectory.from_waypoints([(-20_000, 0), (-10_000, 500), (20_000, 500)], 100)
-        loop.agents[0].replace_plan(0.0, dog, AVOID)
-        loop.cycle(0.0)
+        _one_cycle(SimScenario("guess", (a, b)), rec.name, dog, warm_replan=warm)
     finally:
         unregister_method(rec.name)
     ((guess, search),) = rec.given
