@@ -719,9 +719,10 @@ def simulate(
         (nlp-heading, nlp-path, scp-path) unless ``options`` set ``guess`` or ``search``;
         otherwise, or when that local solve certifies nothing, the full search (False: always
         the full search).
-    resofach : BlueSky's resolution factor RFACH: planners plan with a margin of ``(resofach -
-        1) 2 r`` (``r``: the own radius; ``2 r`` is the separation of two equal aircraft) on top
-        of the scenario's, while every check uses the separation itself, so a plan keeps
+    resofach : BlueSky's resolution factor RFACH: planners plan with a margin of at least
+        ``(resofach - 1) 2 r`` (``r``: the own radius; ``2 r`` is the separation of two equal
+        aircraft; the scenario's margin if larger), while every check uses the separation
+        itself, so a plan keeps
         clearing as the picture moves a little (hysteresis). Default 1.0: no margin (BlueSky's
         default configuration uses 1.05).
     progress : a tqdm bar on stderr.
