@@ -42,7 +42,7 @@ import numpy as np
 from ..certify import hazard_clearances
 from ..exceptions import FormulationError, PtcotError
 from ..kinematics import Trajectory, heading_to_track
-from ..planning import Limits, Plan, avoid, check_options, get_planner
+from ..planning import Limits, Plan, avoid, check_options, get_planner, warm_options
 from .fleet import (
     ACCELS,
     PREDICTIONS,
@@ -395,10 +395,9 @@ class Resolver:
         w0, c0 = time.perf_counter(), cpu_seconds()
         plan: Plan | None = None
         opts = flyable_options(s.method, s.options, fleet, i)
-        warm = previous is not None and s.warm and not {"guess", "search"} & set(opts)
-        if warm and previous is not None and "guess" in get_planner(s.method).options:
-            rest = tail(previous.plan.trajectory, max(fleet.t - previous.t0, 0.0))  # from now on
-            opts.update(guess=map_trajectory(rest, previous.plane, plane), search="local")
+        if previous is not None and s.warm:  # the plan it replaces, from now on, in this plane
+            rest = tail(previous.plan.trajectory, max(fleet.t - previous.t0, 0.0))
+            opts = warm_options(s.method, opts, map_trajectory(rest, previous.plane, plane))
         try:
             plan = avoid(sit, s.method, **opts)
             status, message = str(plan.status), plan.message

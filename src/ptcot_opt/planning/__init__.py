@@ -11,7 +11,15 @@ leaked backend traceback.
 """
 
 from ..situation import Encounter, Limits, Situation
-from .avoid import avoid, certify, check_options, no_conflict_plan, option_number, run_many
+from .avoid import (
+    avoid,
+    certify,
+    check_options,
+    no_conflict_plan,
+    option_number,
+    run_many,
+    warm_options,
+)
 from .base import (
     DEFAULT_TIME_LIMIT,
     Deadline,
@@ -54,4 +62,5 @@ __all__ = [
     "register_method",
     "run_many",
     "unregister_method",
+    "warm_options",
 ]

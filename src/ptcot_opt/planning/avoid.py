@@ -11,12 +11,21 @@ from typing import Any
 
 from ..certify import verify
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
+from ..kinematics import Trajectory
 from ..situation import Encounter, Limits, Situation
 from .base import DEFAULT_TIME_LIMIT, NoManoeuvre, Plan, Status
 from .options import TIME_LIMIT, Options
 from .registry import Planner, get_planner
 
-__all__ = ["avoid", "certify", "check_options", "no_conflict_plan", "option_number", "run_many"]
+__all__ = [
+    "avoid",
+    "certify",
+    "check_options",
+    "no_conflict_plan",
+    "option_number",
+    "run_many",
+    "warm_options",
+]
 
 
 def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -48,6 +57,17 @@ def check_options(planner: Planner, options: Mapping[str, Any]) -> dict[str, Any
     allowed.update(options)
     allowed["time_limit"] = TIME_LIMIT.parse("time_limit", allowed["time_limit"])
     return allowed
+
+
+def warm_options(method: str, options: Mapping[str, Any], guess: Trajectory) -> dict[str, Any]:
+    """``options`` for a receding-horizon replan from ``guess`` (the plan being flown, from
+    now on): ``guess=guess, search="local"`` when ``method`` takes a guess (nlp-heading,
+    nlp-path, scp-path) and ``options`` set neither; otherwise ``options`` unchanged (a copy).
+    The closed loop and the BlueSky plugin replan this way."""
+    out = dict(options)
+    if "guess" in get_planner(method).options and not {"guess", "search"} & set(out):
+        out.update(guess=guess, search="local")
+    return out
 
 
 def option_number(options: Mapping[str, Any], name: str) -> float:

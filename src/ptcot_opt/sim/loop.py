@@ -51,7 +51,7 @@ from ..detection import detect_all
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
 from ..hazards import Traffic, Zone
 from ..kinematics import Aircraft, Trajectory
-from ..planning import Status, avoid, check_options, get_planner
+from ..planning import Status, avoid, check_options, get_planner, warm_options
 from ..situation import Encounter, Situation
 from .agents import AVOID, ROUTE, Agent
 from .motion import direct_to, first_within
@@ -293,16 +293,8 @@ class _Loop:
         replan of an aircraft flying a planner's plan starts from that plan (``guess``, a
         local ``search``) when its method takes a guess and the user did not set one."""
         opts = dict(self.options) if agent.method == self.method else {}
-        if (
-            pic is not None
-            and self.warm_replan
-            and agent.mode == AVOID
-            and not agent.straight
-            and "guess" in get_planner(agent.method).options
-            and "guess" not in opts
-            and "search" not in opts
-        ):
-            opts.update(guess=pic.intent(agent.index), search="local")
+        if pic is not None and self.warm_replan and agent.mode == AVOID and not agent.straight:
+            return warm_options(agent.method, opts, pic.intent(agent.index))
         return opts
 
     # ----------------------------------------------------------------- run

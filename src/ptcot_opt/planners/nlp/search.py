@@ -290,22 +290,19 @@ def guided_search(
     when it does not, the global search follows. ``search="global"``: the guess is one more
     start, ahead of the others, in the same search (its certified objective prunes as any
     other's)."""
-    guess = o["guess"]
-    if guess is None:
-        st = plan_starts(sit, limits, s, o, _share(deadline), speed_class=speed_class)
-        return run_search(s, st.starts, solve, deadline, o), st
-    g = Start("guess", guess, source="guess")
+    g = None if o["guess"] is None else Start("guess", o["guess"], source="guess")
     first: Search | None = None
-    if o["search"] == "local":
+    if g is not None and o["search"] == "local":
         first = run_search(s, [g], solve, deadline, o)
         if first.best is not None or deadline.expired():
             return first, Starts([g], {}, 0, "guess (local search)", 0, 0.0)
     st = plan_starts(sit, limits, s, o, _share(deadline), speed_class=speed_class)
-    if first is None:
-        st = replace(st, starts=[g, *st.starts], source=f"guess+{st.source}")
-        return run_search(s, st.starts, solve, deadline, o), st
-    found = run_search(s, st.starts, solve, deadline, o)
-    found.attempts[:0] = first.attempts
+    fresh = st.starts if g is None or first is not None else [g, *st.starts]
+    found = run_search(s, fresh, solve, deadline, o)
+    if g is None:
+        return found, st
+    if first is not None:  # the local solve's attempt, ahead of the global search's
+        found.attempts[:0] = first.attempts
     return found, replace(st, starts=[g, *st.starts], source=f"guess+{st.source}")
 
 
