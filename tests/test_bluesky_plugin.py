@@ -83,6 +83,24 @@ def test_exact_detection_flags_the_crossing_for_mvp(workdir: Path, tmp_path: Pat
     assert max(abs(float(r["trk_deg"]) - first[r["id"]]) for r in rows) > 1.0
 
 
+def test_a_relative_workdir(workdir: Path, tmp_path: Path) -> None:
+    """``--workdir`` relative to the current directory (BlueSky changes into it: the path
+    was once doubled, "wd/wd/ptcot_settings.cfg")."""
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    proc = subprocess.run(
+        [sys.executable, "-m", "ptcot_opt", "bluesky", "crossing.scn", "--reso", "OFF"]
+        + ["--duration", "5", "--quiet", "--out", str(out), "--workdir", "bluesky"],
+        cwd=workdir,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert json.loads((out / "summary.json").read_text())["reso"] == "OFF"
+
+
 def check_flight(out: Path) -> None:
     """The resolved crossing's outputs (separate, to check a kept output directory too)."""
     summary = json.loads((out / "summary.json").read_text())
@@ -94,12 +112,17 @@ def check_flight(out: Path) -> None:
     assert max(float(r["t"]) for r in rows) == pytest.approx(60.0)
     # the resolution turned the aircraft and kept them farther apart than straight flight
     # does (11.3 km at 60 s, then a loss of separation from 67 s); over the default horizon
-    # of 1.5 look-aheads the plan spreads its turn (11.56 km at 60 s; > 12 km over 300 s)
+    # of 1.5 look-aheads the plan spreads its turn (11.41 km at 60 s with the default
+    # accel=split, whose speed changes are at BlueSky's axmax; 11.56 km with accel=turn)
     first = {r["id"]: float(r["trk_deg"]) for r in rows if float(r["t"]) < 0.5}
     turned = max(abs(float(r["trk_deg"]) - first[r["id"]]) for r in rows)
     assert turned > 5.0
-    assert summary["min_separation_m"] > 11_450.0
+    assert summary["min_separation_m"] > 11_380.0
     with open(out / "events.csv", newline="") as fh:
         events = list(csv.DictReader(fh))
     statuses = {e["status"] for e in events if e["kind"] == "plan"}
-    assert "locally-optimal" in statuses and statuses <= {"locally-optimal", "no-conflict"}
+    # certified plans only: with accel=split (speed changes at axmax) fatrop stops the own
+    # aircraft's solve at an acceptable point (feasible; IPOPT reaches the same objective
+    # to 5e-7 relative and calls it optimal)
+    certified = {"locally-optimal", "feasible"}
+    assert statuses & certified and statuses <= certified | {"no-conflict"}

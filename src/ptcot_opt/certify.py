@@ -9,7 +9,8 @@
   vertices' PTCOT quartics and an exact inside/outside record (``formulations/certificate.md``);
 * **bounds** of :class:`~ptcot_opt.situation.Limits`: speed within ``[v_min, v_max]`` (exact per
   segment: ``|v0 + a τ|`` is convex in τ), ``|a| <= a_max`` and velocity jumps at breakpoints,
-  turn rate ``|v × a| / |v|²`` (constant ``v × a`` per segment) and direction jumps, heading
+  the along-track ``|a·v|/|v| <= a_long_max`` (largest at a segment's end), turn rate
+  ``|v × a| / |v|²`` (constant ``v × a`` per segment) and direction jumps, heading
   within ``max_heading_change`` of the nominal heading.
 
 ``Certificate.ok`` means ``min_clearance >= 0``: separation from every hazard. The bounds are
@@ -49,9 +50,9 @@ _REL = 1e-9  # relative slack on bounds: rounding in a plan is not a violation
 class BoundViolation:
     """One bound that a trajectory exceeds, at its worst point.
 
-    ``bound`` is one of ``"v_max"``, ``"v_min"``, ``"a_max"``, ``"turn_rate_max"``,
-    ``"heading"``. ``instantaneous`` marks a jump at a breakpoint (an instantaneous turn or
-    speed change: ``value`` is then ``inf`` for rates).
+    ``bound`` is one of ``"v_max"``, ``"v_min"``, ``"a_max"``, ``"a_long_max"``,
+    ``"turn_rate_max"``, ``"heading"``. ``instantaneous`` marks a jump at a breakpoint (an
+    instantaneous turn or speed change: ``value`` is then ``inf`` for rates).
     """
 
     bound: str
@@ -228,6 +229,13 @@ def check_bounds(
     worst(smax, t_smax, "v_max", v_hi, above=True)
     worst(smin, starts + tau, "v_min", v_lo, above=False)
     worst(np.sqrt(a2), starts, "a_max", limits.a_max, above=True)
+    if limits.a_long_max is not None:
+        # the along-track component a·v/|v| is nondecreasing in τ on a piece (its derivative
+        # is (|a|²|v|² - (a·v)²)/|v|³ >= 0), so its largest magnitude is at an end; at zero
+        # speed the whole of a is along-track
+        along = np.maximum(_along(v0, a, s0), _along(v1, a, s1))
+        t_along = np.where(_along(v1, a, s1) >= _along(v0, a, s0), ends, starts)
+        worst(along, t_along, "a_long_max", limits.a_long_max, above=True)
     if limits.turn_rate_max is not None:
         cross = np.abs(v0[:, 0] * a[:, 1] - v0[:, 1] * a[:, 0])
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -279,6 +287,13 @@ def check_bounds(
             dev = np.where(moving, dev, 0.0)
             worst(dev, times, "heading", limits.max_heading_change, above=True)
     return tuple(out)
+
+
+def _along(v: np.ndarray, a: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """``|a·v|/|v|`` per row (``|a|`` where ``v = 0``)."""
+    dot = np.abs((v * a).sum(axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(speed > 0.0, dot / speed, np.hypot(a[:, 0], a[:, 1]))
 
 
 def _merge(intervals: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:

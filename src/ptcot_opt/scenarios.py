@@ -121,7 +121,13 @@ def _aircraft_towards(
 ) -> Aircraft:
     p0 = np.array(start_km, dtype=float) * 1000.0
     d = np.array(end_km, dtype=float) * 1000.0 - p0
-    return Aircraft(position=p0, velocity=d / np.hypot(*d) * speed, radius=radius, name=name)  # type: ignore[arg-type]
+    v = d / np.hypot(*d) * speed
+    return Aircraft(
+        position=(float(p0[0]), float(p0[1])),
+        velocity=(float(v[0]), float(v[1])),
+        radius=radius,
+        name=name,
+    )
 
 
 def thesis(table: str, case: int) -> Encounter:
@@ -223,6 +229,7 @@ def limits_from_dict(d: Mapping[str, Any]) -> Limits:
         "v_min",
         "v_max",
         "a_max",
+        "a_long_max",
         "turn_rate_max",
         "turn_rate_max_deg",
         "reaction_time",
@@ -236,7 +243,9 @@ def limits_from_dict(d: Mapping[str, Any]) -> Limits:
             f"limits.{extra[0]}: unknown field (known: {', '.join(sorted(fields))})"
         )
     kw: dict[str, Any] = {
-        k: d[k] for k in ("v_min", "v_max", "a_max", "reaction_time", "margin") if k in d
+        k: d[k]
+        for k in ("v_min", "v_max", "a_max", "a_long_max", "reaction_time", "margin")
+        if k in d
     }
     if "turn_rate_max" in d and "turn_rate_max_deg" in d:
         raise ScenarioError(
@@ -268,6 +277,7 @@ def limits_from_dict(d: Mapping[str, Any]) -> Limits:
         ("v_min", val.MAX_SPEED, "m/s"),
         ("v_max", val.MAX_SPEED, "m/s"),
         ("a_max", val.MAX_ACCELERATION, "m/s²"),
+        ("a_long_max", val.MAX_ACCELERATION, "m/s²"),
         ("margin", val.MAX_DISTANCE, "m"),
         ("reaction_time", val.MAX_HORIZON, "s"),
     ):

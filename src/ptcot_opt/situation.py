@@ -36,6 +36,10 @@ class Limits:
     v_min, v_max : airspeed bounds (m/s). ``None`` means 0.5× and 2× the own aircraft's
         nominal speed. The thesis's commands obey these (eq. 4.16-4.17).
     a_max : magnitude of the acceleration vector (m/s²), default 2 (DO-365 practice).
+    a_long_max : bound on the along-track (longitudinal) acceleration ``|a·v|/|v|`` (m/s²),
+        below ``a_max``; ``None`` (default): ``a_max`` alone bounds it. An aircraft that turns
+        harder than it can change speed (BlueSky flies turns at ``g tan(bank)`` and speed
+        changes at its ``axmax``) has ``a_max = g tan(bank)`` and ``a_long_max = axmax``.
     turn_rate_max : heading rate bound (rad/s), default 3°/s (a standard-rate turn).
         ``None`` allows instantaneous turns (like for like with the thesis's dog-leg).
     reaction_time : the thesis's ``t_min`` (s): no manoeuvre may start before it (eq. 4.18).
@@ -52,6 +56,7 @@ class Limits:
     reaction_time: float = 0.0
     margin: float = 0.0
     max_heading_change: float = math.pi / 2.0
+    a_long_max: float | None = None
 
     def __post_init__(self) -> None:
         if self.v_min is not None:
@@ -63,6 +68,10 @@ class Limits:
                 f"v_min: must be < v_max, got v_min={self.v_min} and v_max={self.v_max}"
             )
         object.__setattr__(self, "a_max", val.positive_float(self.a_max, "a_max"))
+        if self.a_long_max is not None:
+            object.__setattr__(
+                self, "a_long_max", val.positive_float(self.a_long_max, "a_long_max")
+            )
         if self.turn_rate_max is not None:
             object.__setattr__(
                 self, "turn_rate_max", val.positive_float(self.turn_rate_max, "turn_rate_max")
@@ -84,6 +93,17 @@ class Limits:
             raise ScenarioError(f"v_min: resolved bounds are empty ({lo} >= {hi} m/s)")
         return lo, hi
 
+    @property
+    def a_along(self) -> float:
+        """The along-track acceleration bound (m/s²): ``min(a_max, a_long_max)``, the bound of
+        a speed change on a straight path."""
+        return self.a_max if self.a_long_max is None else min(self.a_max, self.a_long_max)
+
+    @property
+    def long_bound(self) -> bool:
+        """True when ``a_long_max`` bounds more than ``a_max`` already does."""
+        return self.a_long_max is not None and self.a_long_max < self.a_max
+
     def replace(self, **changes: Any) -> Limits:
         return replace(self, **changes)
 
@@ -92,6 +112,7 @@ class Limits:
             "v_min": self.v_min,
             "v_max": self.v_max,
             "a_max": self.a_max,
+            "a_long_max": self.a_long_max,
             "turn_rate_max": self.turn_rate_max,
             "reaction_time": self.reaction_time,
             "margin": self.margin,

@@ -306,8 +306,9 @@ class _Problem:
             return OwnPieces.straight(sc.p0, u, T)
         if self.kind == "speed":
             dv = x - V
-            D = np.abs(dv) / self.limits.a_max
-            acc = np.sign(dv)[:, None] * self.limits.a_max * self.e0
+            a_sp = self.limits.a_along  # a speed change along the track
+            D = np.abs(dv) / a_sp
+            acc = np.sign(dv)[:, None] * a_sp * self.e0
             D1 = np.minimum(D, T)
             ob = np.stack([np.zeros(C), D1, np.full(C, T)], axis=1)
             p1 = sc.p0 + V * self.e0 * D[:, None] + 0.5 * acc * (D * D)[:, None]

@@ -98,7 +98,8 @@ def turn_controls(
 def speed_change_controls(
     velocity: FloatArray, speed: float, limits: Limits
 ) -> tuple[FloatArray, FloatArray]:
-    """Reach ``speed`` along the current track at ``a_max``: one piece, or none."""
+    """Reach ``speed`` along the current track at ``Limits.a_along`` (``a_max``, or
+    ``a_long_max`` if lower): one piece, or none."""
     v = np.asarray(velocity, dtype=float)
     V = float(math.hypot(*v))
     if V <= 0.0:
@@ -107,4 +108,5 @@ def speed_change_controls(
     if dv == 0.0:
         return np.empty(0), np.empty((0, 2))
     e = v / V
-    return np.array([abs(dv) / limits.a_max]), (math.copysign(limits.a_max, dv) * e)[None, :]
+    a_sp = limits.a_along
+    return np.array([abs(dv) / a_sp]), (math.copysign(a_sp, dv) * e)[None, :]

@@ -69,9 +69,11 @@ G0 = 9.80665  # BlueSky's g0 (m/s²)
 SPEED_ONLY_METHODS = frozenset({"qp-speed", "thesis-speed"})
 #: Methods whose one acceleration bound |a| <= a_max covers speed changes and turns alike.
 POINT_MASS_METHODS = frozenset({"nlp-path", "scp-path"})
-#: How the point-mass methods' acceleration bound is set (the plugin's ``accel`` setting):
-#: ``"turn"`` g tan(bank), ``"axmax"`` BlueSky's longitudinal axmax.
-ACCELS = ("turn", "axmax")
+#: How the acceleration bounds are set (the plugin's ``accel`` setting): ``"split"`` (default)
+#: |a| <= g tan(bank) and the along-track part <= axmax (``Limits.a_long_max``), for every
+#: method: BlueSky's own kinematics; ``"turn"`` the point-mass methods' |a| <= g tan(bank)
+#: alone; ``"axmax"`` their |a| <= axmax (gentle turns).
+ACCELS = ("split", "turn", "axmax")
 
 _FIELDS = (
     "lat",
@@ -273,9 +275,11 @@ def intruders_within_reach(
     return sorted(j for j in keep if j != i and not (skip_noreso and f.noreso[j]))
 
 
-def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "turn") -> Limits:
+def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "split") -> Limits:
     """BlueSky's limits for own ``i`` (module doc), with the planning ``margin`` (m);
-    ``accel`` (:data:`ACCELS`) sets the point-mass methods' acceleration bound."""
+    ``accel`` (:data:`ACCELS`) sets the acceleration bounds: with ``"split"`` ``a_max`` is
+    the lateral acceleration of BlueSky's turns, ``g tan(bank)``, and ``a_long_max`` its
+    longitudinal ``axmax``, at which BlueSky flies every speed change."""
     v = float(f.gs[i])
     lo = min(float(f.v_lo[i]), 0.999 * v)
     hi = max(float(f.v_hi[i]), 1.001 * v, lo * 1.001 + 1e-6)
@@ -284,7 +288,9 @@ def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "turn"
     longitudinal = method in SPEED_ONLY_METHODS or (
         accel == "axmax" and method in POINT_MASS_METHODS
     )
-    a_max = float(f.ax_max[i]) if longitudinal else a_turn
+    ax = float(f.ax_max[i])
+    split = accel == "split" and ax < a_turn
+    a_max = ax if longitudinal and not split else a_turn
     return Limits(
         v_min=max(lo, 0.0),
         v_max=hi,
@@ -292,6 +298,7 @@ def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "turn"
         turn_rate_max=omega,
         reaction_time=0.0,
         margin=max(margin, 0.0),
+        a_long_max=ax if split else None,
     )
 
 

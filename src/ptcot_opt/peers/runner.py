@@ -257,7 +257,8 @@ def run(
         checked = checked.checked()
     wall0, cpu0 = time.perf_counter(), cpu_seconds()
     log = io.StringIO()
-    workdir_path = Path(workdir) if workdir is not None else default_workdir()
+    # absolute: BlueSky changes into its working directory and resolves the config from there
+    workdir_path = (Path(workdir) if workdir is not None else default_workdir()).resolve()
     _start(bs, workdir_path, log)
     init_wall = time.perf_counter() - wall0
     with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):

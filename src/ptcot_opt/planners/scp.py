@@ -55,7 +55,7 @@ from ..planning import (
 from ..solvers import cvxpy as cvxpy_
 from ..solvers.cvxpy import cvxpy_module
 from .multistart import Round, Search, Start
-from .nlp.path import PathForm
+from .nlp.path import LONG_SLACK, PathForm
 from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, check_search, weights
 from .nlp.search import (
     Starts,
@@ -116,11 +116,14 @@ class _SCPSettings:
 class _Subproblem:
     """The convex subproblem for one grid size, with every encounter quantity a Parameter."""
 
-    def __init__(self, N: int, heading_cone: bool, n_hazards: int = 1) -> None:
+    def __init__(
+        self, N: int, heading_cone: bool, n_hazards: int = 1, long_rows: bool = False
+    ) -> None:
         cp = cvxpy_module()
         t0 = time.perf_counter()
         n1 = N + 1
         self.N = N
+        self.long_rows = long_rows
         X, Y, VX, VY = (cp.Variable(n1, name=n) for n in ("X", "Y", "VX", "VY"))
         AX, AY = cp.Variable(N, name="AX"), cp.Variable(N, name="AY")
         E = cp.Variable(nonneg=True, name="E")
@@ -204,6 +207,14 @@ class _Subproblem:
         rhs0 = cp.multiply(P["t0x"], VX[:-1]) + cp.multiply(P["t0y"], VY[:-1]) - P["t0c"]
         rhs1 = cp.multiply(P["t1x"], VX[1:]) + cp.multiply(P["t1y"], VY[1:]) - P["t1c"]
         cons += [cp.abs(cross) <= rhs0, cp.abs(cross) <= rhs1]
+        if long_rows:  # |a·v|/|v| <= a_long at both ends of the step, v's direction frozen
+            for k in ("l0x", "l0y", "l1x", "l1y"):
+                P[k] = cp.Parameter(N, name=k)
+            P["al_hi"] = cp.Parameter(nonneg=True, name="al_hi")
+            cons += [
+                cp.abs(cp.multiply(P["l0x"], AX) + cp.multiply(P["l0y"], AY)) <= P["al_hi"],
+                cp.abs(cp.multiply(P["l1x"], AX) + cp.multiply(P["l1y"], AY)) <= P["al_hi"],
+            ]
         if heading_cone:
             cons.append(P["cpsi"] * cp.norm(cp.vstack([VX[1:], VY[1:]]), 2, axis=0) <= VX[1:])
         else:
@@ -223,7 +234,7 @@ class _Subproblem:
         self.compiled = False
 
 
-_CACHE: dict[tuple[int, bool, int], _Subproblem] = {}
+_CACHE: dict[tuple[int, bool, int, bool], _Subproblem] = {}
 
 
 @dataclass(slots=True)
@@ -260,6 +271,11 @@ def _true_merit(
         else:
             d = separation(h.vertices, pts)[0]
         viol += float(np.maximum(0.0, r - d).sum())
+    if s.limits.long_bound:  # the along-track bound, which the subproblem linearises
+        al = s.limits.a_along * LONG_SLACK / (s.V * s.V / s.L)
+        for vx, vy in ((z.VX[:-1], z.VY[:-1]), (z.VX[1:], z.VY[1:])):
+            sp = np.maximum(np.hypot(vx, vy), 1e-9)
+            viol += float(np.maximum(0.0, np.abs(vx * z.AX + vy * z.AY) / sp - al).sum())
     return J, J + o.penalty * viol
 
 
@@ -301,11 +317,11 @@ class SCPPath:
         n_steps = int(o["n_steps"])
         s = setup(encounter, limits, n_steps, v_hi)
         heading_rows = PathForm.structure(s)[0]
-        key = (n_steps, heading_rows, len(s.hazards))
+        key = (n_steps, heading_rows, len(s.hazards), limits.long_bound)
         sub = _CACHE.get(key)
         cached = sub is not None
         if sub is None:
-            sub = _CACHE[key] = _Subproblem(n_steps, heading_rows, len(s.hazards))
+            sub = _CACHE[key] = _Subproblem(n_steps, *key[1:])
         build_time = 0.0 if cached else sub.build_time
         if deadline.expired():
             msg = f"{deadline.message()} while building the subproblem"
@@ -467,6 +483,8 @@ class SCPPath:
         P["s_nom"].value = s.s_nom
         P["v_hi"].value = v_hi / s.V
         P["a_hi"].value = lim.a_max / acc_unit
+        if sub.long_rows:
+            P["al_hi"].value = lim.a_along * LONG_SLACK / acc_unit
         P["vx_lo"].value = (v_lo / s.V) * math.cos(lim.max_heading_change)
         P["cpsi"].value = max(0.0, math.cos(lim.max_heading_change))
         mask = np.zeros(N)
@@ -560,6 +578,10 @@ class SCPPath:
         ux, uy = mx / m, my / m
         P["ux"].value, P["uy"].value = ux, uy
         P["wlo"].value = np.full(s.N, vmin)
+        if sub.long_rows:  # the along-track directions at both ends of each step
+            for end, vx, vy in (("0", z.VX[:-1], z.VY[:-1]), ("1", z.VX[1:], z.VY[1:])):
+                sp = np.maximum(np.hypot(vx, vy), 1e-9)
+                P[f"l{end}x"].value, P[f"l{end}y"].value = vx / sp, vy / sp
         # v × a ≈ v̄×ā + v̄×(a-ā) + (v-v̄)×ā = -v̄×ā + v̄x ay - v̄y ax + vx āy - vy āx
         vbx, vby = z.VX[:-1], z.VY[:-1]
         P["lin_c0"].value = -(vbx * z.AY - vby * z.AX)

@@ -80,7 +80,7 @@ class Agent:
         if spec.cooperative:
             # the route: straight to the goal at cruise speed (an aircraft whose initial
             # velocity points elsewhere turns towards its goal at t = 0)
-            first = direct_to(p, v, self.goal, self.cruise, limits.a_max)
+            first = direct_to(p, v, self.goal, self.cruise, limits.a_along)
         else:
             first = Trajectory.from_aircraft(spec.aircraft())
         self.mode = ROUTE

@@ -524,7 +524,7 @@ class _Loop:
     def _resume_route(self, pic: _Picture, ag: Agent) -> Trajectory:
         """The resume step: direct to the goal at cruise speed, from the current state."""
         i = ag.index
-        return direct_to(pic.pos[i], pic.vel[i], ag.goal, ag.cruise, ag.limits.a_max)
+        return direct_to(pic.pos[i], pic.vel[i], ag.goal, ag.cruise, ag.limits.a_along)
 
     def _replan(self, pic: _Picture, ag: Agent, against: list[int]) -> Trajectory | None:
         """Plan with ``avoid()`` against ``against``'s predicted motion and the nearby zones;

@@ -31,27 +31,35 @@ INF = np.inf
 POLY_FACE = math.cos(math.pi / 12.0)
 POLY_ANGLES = tuple(k * math.pi / 6.0 for k in (1, 2, 4, 5))
 SMOOTH = 1e-2  # soft-min width (nondimensional v·a) in the nlp-path speed lower bound S_k
+#: The along-track rows bound ``|a·v|/|v|`` by ``a_long_max`` times this (a relative inner slack,
+#: so that a solution within the solver's constraint tolerance is within the bound itself).
+LONG_SLACK = 1.0 - 1e-4
 
 
 class PathForm:
     """nlp-path, stage-wise: state (X, Y, VX, VY, E), control (AX, AY, θ_1..θ_P);
-    p = [dt, w_ct, w_pk, w_lag, w_u, a_max, ω, cos Ψ, s_nom, hazards].
+    p = [dt, w_ct, w_pk, w_lag, w_u, a_max, ω, cos Ψ, s_nom, a_long, hazards].
 
     Kind-major vector ``[X, Y, VX, VY (N+1 each), AX, AY (N each), E (N+1), θ (N per
     piece)]``; the natural vector (warm starts, decoding, and ``scp-path``'s guess) has one
     ``E``. Rows (kind-major): dynamics (5N: the four of the point mass and ``E_{k+1} = E_k``),
     |a| polygon (4N), |v_k|² <= v_max² (N), the speed lower bound S_k >= v_min² (N), turn rate
     (ω S_k)² - (v_k × a_k)² >= 0 (N), [heading (N) when Ψ < 90°], lag (1), separation (N per
-    disc), peak cross-track epigraph (2N), separation from the polygon pieces (N per vertex).
+    disc), peak cross-track epigraph (2N), separation from the polygon pieces (N per vertex),
+    [the along-track bound at both ends of each step (4N) when ``Limits.a_long_max`` binds].
     """
 
     mode = "path"
-    n_head = 9
+    n_head = 10
 
     @staticmethod
     @cache
     def layout(
-        N: int, heading_rows: bool, n_discs: int = 1, piece_sizes: tuple[int, ...] = ()
+        N: int,
+        heading_rows: bool,
+        n_discs: int = 1,
+        piece_sizes: tuple[int, ...] = (),
+        long_rows: bool = False,
     ) -> Layout:
         n1 = stages(0, N + 1)
         u = stages(0, N)
@@ -66,12 +74,19 @@ class PathForm:
         gb.append((stages(N, N + 1), 13, False))
         gb += [(p1, 14 + i, False) for i in range(n_discs)]
         gb += [(p1, 14 + n_discs, False), (p1, 15 + n_discs, False)]
-        gb += [(u, 16 + n_discs + v, False) for v in range(sum(piece_sizes))]
+        n_v = sum(piece_sizes)
+        gb += [(u, 16 + n_discs + v, False) for v in range(n_v)]
+        if long_rows:
+            gb += [(u, 16 + n_discs + n_v + j, False) for j in range(4)]
         return Layout.of(xb, gb)
 
     @staticmethod
     def make(
-        N: int, heading_rows: bool, n_discs: int = 1, piece_sizes: tuple[int, ...] = ()
+        N: int,
+        heading_rows: bool,
+        n_discs: int = 1,
+        piece_sizes: tuple[int, ...] = (),
+        long_rows: bool = False,
     ) -> tuple[Any, ...]:
         import casadi as ca
 
@@ -81,7 +96,7 @@ class PathForm:
         theta = [ca.SX.sym(f"theta{j}", N) for j in range(len(piece_sizes))]
         nh = PathForm.n_head
         P = ca.SX.sym("p", nh + hazard_param_size(N, n_discs, piece_sizes))
-        dt, w_ct, w_pk, w_lag, w_u, amax, om, cpsi, s_nom = (P[i] for i in range(nh))
+        dt, w_ct, w_pk, w_lag, w_u, amax, om, cpsi, s_nom, along = (P[i] for i in range(nh))
         v0x, v0y = VX[:-1], VY[:-1]
         PX = X[:-1] + dt * v0x + 0.5 * dt * dt * AX  # the position at t_{k+1}, stage-k terms
         PY = Y[:-1] + dt * v0y + 0.5 * dt * dt * AY
@@ -107,20 +122,30 @@ class PathForm:
         lag = s_nom - X[N]
         discs, pieces = hazard_rows(ca, P, nh, N, n_discs, piece_sizes, X, Y, PX, PY, theta)
         rows += [lag, *discs, E[1:] - Y[1:], E[1:] + Y[1:], *pieces]
+        if long_rows:
+            # |a·v| <= a_long |v| at both ends of the step: a·v/|v| is monotone along a step
+            # of constant a, so the ends bound it everywhere (formulations/nlp-path.md); the
+            # unsquared rows (|v| >= v_min > 0) converge where the squared ones stalled
+            a2 = AX * AX + AY * AY
+            z1 = z + dt * a2  # v_(k+1)·a_k
+            sp2_1 = sp2[:-1] + 2.0 * dt * z + dt * dt * a2  # |v_(k+1)|², stage-k terms
+            lim0, lim1 = along * ca.sqrt(sp2[:-1]), along * ca.sqrt(sp2_1)
+            rows += [lim0 - z, lim0 + z, lim1 - z1, lim1 + z1]
         f = (
             w_ct * ca.sumsqr(Y[1:]) / N
             + w_pk * E[0] * E[0]
             + w_lag * lag * lag
             + w_u * ca.sumsqr(ca.vertcat(AX, AY)) / (amax * amax * N)
         )
-        lay = PathForm.layout(N, heading_rows, n_discs, piece_sizes)
+        lay = PathForm.layout(N, heading_rows, n_discs, piece_sizes, long_rows)
         w = ca.vertcat(X, Y, VX, VY, AX, AY, E, *theta)
         g = ca.vertcat(*rows)
         return w[lay.px.tolist()], P, f, g[lay.pg.tolist()], lay.equality.tolist()
 
     @staticmethod
-    def structure(s: Setup) -> tuple[bool, int, tuple[int, ...]]:
-        return (s.limits.max_heading_change < 0.5 * math.pi, *s.structure)
+    def structure(s: Setup) -> tuple[bool, int, tuple[int, ...], bool]:
+        lim = s.limits
+        return (lim.max_heading_change < 0.5 * math.pi, *s.structure, lim.long_bound)
 
     @staticmethod
     def params(s: Setup, margins: tuple[float, ...], w: Weights) -> FloatArray:
@@ -137,6 +162,7 @@ class PathForm:
             om,
             math.cos(lim.max_heading_change),
             s.s_nom,
+            lim.a_along * LONG_SLACK / acc_unit,
         ]
         return np.concatenate([head, hazard_params(s, margins)])
 
@@ -144,7 +170,7 @@ class PathForm:
     def bounds(s: Setup, fixed_arrival: bool = False) -> tuple[FloatArray, ...]:
         N, lim = s.N, s.limits
         n1 = N + 1
-        heading_rows, n_discs, sizes = PathForm.structure(s)
+        heading_rows, n_discs, sizes, long_rows = PathForm.structure(s)
         n_theta = N * len(sizes)
         lbx = np.full(5 * n1 + 2 * N + n_theta, -INF)
         ubx = np.full(5 * n1 + 2 * N + n_theta, INF)
@@ -174,10 +200,10 @@ class PathForm:
         if heading_rows:
             lo.append(np.zeros(N))
             hi.append(np.full(N, INF))
-        n_sep = N * (n_discs + 2 + sum(sizes))
+        n_sep = N * (n_discs + 2 + sum(sizes) + (4 if long_rows else 0))
         lo += [np.array([lag_lo]), np.zeros(n_sep)]
         hi += [np.array([lag_hi]), np.full(n_sep, INF)]
-        lay = PathForm.layout(N, heading_rows, n_discs, sizes)
+        lay = PathForm.layout(N, heading_rows, n_discs, sizes, long_rows)
         lbg, ubg = np.concatenate(lo), np.concatenate(hi)
         return lay.to_stages(lbx), lay.to_stages(ubx), lbg[lay.pg], ubg[lay.pg]
 

@@ -124,7 +124,7 @@ class SpeedProblem:
     a_nom: float
     v_lo: float
     v_hi: float
-    a_max: float
+    a_max: float  # the along-track bound: Limits.a_along
     V: float
     origin: FloatArray
     direction: FloatArray
@@ -133,6 +133,7 @@ class SpeedProblem:
     windows: tuple[tuple[float, float], ...] = ()
     window_hazard: tuple[int, ...] = ()
     forced: tuple[int, ...] = ()
+    a_name: str = "a_max"  # the Limits field a_max stands for, in messages
     row_tau: FloatArray = field(default_factory=lambda: np.empty(0))
     row_k: IntArray = field(default_factory=lambda: np.empty(0, dtype=np.int64))
     row_d: FloatArray = field(default_factory=lambda: np.empty(0))
@@ -289,6 +290,11 @@ def sample_inflation(R: float, spacing: float, v_rel: float, a_rel: float) -> fl
 
 A_GUESS = 2.0
 """The own acceleration (m/s²) the first inflation assumes at most (``Limits``' default)."""
+
+
+def along_name(limits: Limits) -> str:
+    """The Limits field that bounds a speed change on a straight path (for messages)."""
+    return "a_long_max" if limits.long_bound else "a_max"
 
 
 def inflation_guess(
@@ -486,7 +492,7 @@ def build_problem(
                 infl[i] = g
             elif inflate:  # the first guess: see inflation_guess
                 v_int, a_int = _near_bounds(trajs[i], origin, u, R0[i], h, H)
-                v_own, a_own = inflation_guess(v0, a_nom, H, v_hi, limits.a_max)
+                v_own, a_own = inflation_guess(v0, a_nom, H, v_hi, limits.a_along)
                 infl[i] = sample_inflation(R0[i], h / substeps, v_own + v_int, a_own + a_int)
             wins.append(path_windows(trajs[i], origin, u, R0[i] + infl[i], H))
         if t_end >= H or all(hi < t_end for ws in wins for _, hi in ws):
@@ -520,7 +526,7 @@ def build_problem(
         a_nom=a_nom,
         v_lo=v_lo,
         v_hi=v_hi,
-        a_max=limits.a_max,
+        a_max=limits.a_along,
         V=max(v0, 1.0),
         origin=origin,
         direction=u,
@@ -528,6 +534,7 @@ def build_problem(
         zones=zones,
         windows=tuple(w for ws in wins for w in ws),
         window_hazard=tuple(i for i, ws in enumerate(wins) for _ in ws),
+        a_name=along_name(limits),
     )
     # separation rows: substeps per step, kept where the circle cuts the path, after t_r;
     # window by window (a time inside two windows gives a row for each)
@@ -575,7 +582,7 @@ def build_problem(
         )
     # zones: one row each, the along-track distance at the horizon behind the stop, for the
     # zones that the fastest profile could reach (the others cannot be met)
-    s_fast = float(base.s_nom_at(t_r)) + float(ramp(H - t_r, v_r, limits.a_max, v_hi))
+    s_fast = float(base.s_nom_at(t_r)) + float(ramp(H - t_r, v_r, limits.a_along, v_hi))
     zk, zd, zb, zhaz = [], [], [], []
     for j, z in enumerate(zones):
         if z.inside and not infeasible:

@@ -27,6 +27,7 @@ from .problem import (
     FloatArray,
     Rows,
     SpeedProblem,
+    along_name,
     cross2,
     path_zone,
     ramp,
@@ -81,7 +82,8 @@ def speed_envelope_proof(situation: Situation, limits: Limits) -> str:
             f"the nominal speed at reaction_time, {v_r:.2f} m/s, is outside "
             f"[v_min, v_max] = [{v_lo:g}, {v_hi:g}] m/s"
         )
-    a_max = limits.a_max
+    a_max = limits.a_along  # a speed change on the straight path: along-track only
+    a_name = along_name(limits)
 
     def s_nom(t: FloatArray) -> FloatArray:
         return v0 * t + 0.5 * a_nom * t * t
@@ -98,7 +100,18 @@ def speed_envelope_proof(situation: Situation, limits: Limits) -> str:
     for i in range(len(situation.intruders)):
         R = situation.separation_to(i) + limits.margin
         why = _intruder_proof(
-            situation.intruder_trajectory(i), own.p, u, R, H, t_r, v_lo, v_hi, a_max, bound, s_nom
+            situation.intruder_trajectory(i),
+            own.p,
+            u,
+            R,
+            H,
+            t_r,
+            v_lo,
+            v_hi,
+            a_max,
+            bound,
+            s_nom,
+            a_name,
         )
         if why:
             return f"intruder {names[i]}: {why}" if several else why
@@ -133,15 +146,17 @@ def speed_envelope_proof(situation: Situation, limits: Limits) -> str:
             how = f"the nominal flight reaches it at t={hi_t:.1f} s, before reaction_time={t_r:g} s"
         elif s_instant <= pz.stop + tol:
             how = (
-                f"even the slowest admissible profile (decelerating at a_max={a_max:g} m/s² from "
-                f"t={t_r:g} s to v_min={v_lo:g} m/s, then holding it) reaches it at "
-                f"t={hi_t:.1f} s, before the horizon {H:g} s: needs |a| > a_max={a_max:g} m/s² "
+                "even the slowest admissible profile (decelerating at "
+                f"{a_name}={a_max:g} m/s² from t={t_r:g} s to v_min={v_lo:g} m/s, then "
+                "holding it) reaches it at "
+                f"t={hi_t:.1f} s, before the horizon {H:g} s: needs |a| > {a_name}={a_max:g} m/s² "
                 "(an instant change to v_min would stop short)"
             )
         else:
             how = (
-                f"even the slowest admissible profile (decelerating at a_max={a_max:g} m/s² from "
-                f"t={t_r:g} s to v_min={v_lo:g} m/s, then holding it) reaches it at "
+                "even the slowest admissible profile (decelerating at "
+                f"{a_name}={a_max:g} m/s² from t={t_r:g} s to v_min={v_lo:g} m/s, then "
+                "holding it) reaches it at "
                 f"t={hi_t:.1f} s, before the horizon {H:g} s: needs v < v_min={v_lo:g} m/s "
                 "even with an instant speed change"
             )
@@ -178,7 +193,7 @@ def _order_proof(
     H = situation.horizon
     t_r = float(limits.reaction_time)
     v_lo, v_hi = limits.speed_bounds(own.speed)
-    a_max = limits.a_max
+    a_max = limits.a_along  # a speed change on the straight path: along-track only
     names = situation.hazard_names
     fast, slow = bound(v_hi, a_max), bound(v_lo, a_max)
     wins: list[tuple[str, FloatArray, FloatArray, FloatArray]] = []  # label, tau, s_lo, s_hi
@@ -326,6 +341,7 @@ def _intruder_proof(
     a_max: float,
     bound: Callable[[float, float], Any],
     s_nom: Callable[[FloatArray], FloatArray],
+    a_name: str = "a_max",
 ) -> str:
     """The envelope proof against one intruder (see :func:`speed_envelope_proof`), or ""."""
     tol = proof_tolerance(R)
@@ -360,9 +376,9 @@ def _intruder_proof(
             if v_ok and not a_ok:
                 binding = f"needs v {rel} {vname}={cap:g} m/s"
             elif a_ok and not v_ok:
-                binding = f"needs |a| > a_max={a_max:g} m/s² (from t={t_r:g} s)"
+                binding = f"needs |a| > {a_name}={a_max:g} m/s² (from t={t_r:g} s)"
             elif v_ok and a_ok:
-                binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= a_max={a_max:g} m/s²"
+                binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= {a_name}={a_max:g} m/s²"
             else:
                 binding = f"needs v {rel} {vname}={cap:g} m/s even with an instant speed change"
             rel_pos = intruder.position(np.array([t_w]))[0] - origin
@@ -440,9 +456,9 @@ def diagnose(prob: SpeedProblem, rows: Rows, sign: int) -> str:
     if v_ok and not a_ok:  # relaxing the speed bound alone helps: it binds
         binding = f"needs v {rel} {vname}={cap:g} m/s"
     elif a_ok and not v_ok:  # relaxing the acceleration bound alone helps
-        binding = f"needs |a| > a_max={prob.a_max:g} m/s² (from t={prob.t_r:g} s)"
+        binding = f"needs |a| > {prob.a_name}={prob.a_max:g} m/s² (from t={prob.t_r:g} s)"
     elif v_ok and a_ok:
-        binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= a_max={prob.a_max:g} m/s²"
+        binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= {prob.a_name}={prob.a_max:g} m/s²"
     else:
         binding = f"needs v {rel} {vname}={cap:g} m/s even with an instant speed change"
     return (
