@@ -113,7 +113,7 @@ def test_settings_and_stack_values() -> None:
         Settings().updated({"colour": "1"})
     with pytest.raises(FormulationError, match="prediction"):
         Settings(prediction="psychic").checked()
-    assert Settings().accel == "split" and Settings().updated({"accel": "AXMAX"}).accel == "axmax"
+    assert Settings().accel == "turn" and Settings().updated({"accel": "SPLIT"}).accel == "split"
     with pytest.raises(FormulationError, match="accel"):
         Settings().updated({"accel": "warp"}).checked()
     assert Settings().warm and not Settings().updated({"warm": "FALSE"}).warm
@@ -124,25 +124,24 @@ def test_settings_and_stack_values() -> None:
 
 
 def test_accel_setting_bounds_point_mass_methods_by_axmax() -> None:
-    """BlueSky turns at g tan(bank) and changes speed at axmax: the default (split) gives
-    every method both bounds (a_max and a_long_max); turn gives nlp-path's one bound
-    |a| <= a_max the turn's value, axmax gives it axmax."""
+    """BlueSky turns at g tan(bank) and changes speed at axmax: split gives every method both
+    bounds (a_max and a_long_max); the default, turn, gives nlp-path's one bound |a| <= a_max
+    the turn's value, axmax gives it axmax."""
     f = _pair_fleet()
     a_turn = 9.80665 * math.tan(float(f.bank[0]))
     ax = float(f.ax_max[0])
     assert ax < a_turn
     for method in ("nlp-path", "qp-speed", "thesis", "mvp"):
-        lim = own_limits(f, 0, method, 0.0)
+        lim = own_limits(f, 0, method, 0.0, "split")
         assert lim.a_max == pytest.approx(a_turn, rel=1e-3)
         assert lim.a_long_max == pytest.approx(ax) and lim.a_along == pytest.approx(ax)
-    assert own_limits(f, 0, "nlp-path", 0.0, "turn").a_max == pytest.approx(a_turn, rel=1e-3)
-    assert own_limits(f, 0, "nlp-path", 0.0, "turn").a_long_max is None
-    assert own_limits(f, 0, "qp-speed", 0.0, "turn").a_max == pytest.approx(ax)
+    assert own_limits(f, 0, "nlp-path", 0.0).a_max == pytest.approx(a_turn, rel=1e-3)
+    assert own_limits(f, 0, "nlp-path", 0.0).a_long_max is None
     assert own_limits(f, 0, "nlp-path", 0.0, "axmax").a_max == pytest.approx(float(f.ax_max[0]))
     assert own_limits(f, 0, "scp-path", 0.0, "axmax").a_max == pytest.approx(float(f.ax_max[0]))
     for method in ("thesis", "nlp-heading", "mvp"):  # not point-mass: the turn's bound
         assert own_limits(f, 0, method, 0.0, "axmax").a_max == pytest.approx(a_turn, rel=1e-3)
-    assert own_limits(f, 0, "qp-speed", 0.0).a_along == pytest.approx(float(f.ax_max[0]))
+    assert own_limits(f, 0, "qp-speed", 0.0).a_max == pytest.approx(float(f.ax_max[0]))
     assert [parse_value(x) for x in ("TRUE", "3", "2.5", "IPOPT")] == [True, 3, 2.5, "ipopt"]
 
 

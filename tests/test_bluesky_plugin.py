@@ -112,17 +112,17 @@ def check_flight(out: Path) -> None:
     assert max(float(r["t"]) for r in rows) == pytest.approx(60.0)
     # the resolution turned the aircraft and kept them farther apart than straight flight
     # does (11.3 km at 60 s, then a loss of separation from 67 s); over the default horizon
-    # of 1.5 look-aheads the plan spreads its turn (11.41 km at 60 s with the default
-    # accel=split, whose speed changes are at BlueSky's axmax; 11.56 km with accel=turn)
+    # of 1.5 look-aheads the plan spreads its turn (11.56 km at 60 s; 11.41 km with
+    # accel=split, whose speed changes are at BlueSky's axmax)
     first = {r["id"]: float(r["trk_deg"]) for r in rows if float(r["t"]) < 0.5}
     turned = max(abs(float(r["trk_deg"]) - first[r["id"]]) for r in rows)
     assert turned > 5.0
-    assert summary["min_separation_m"] > 11_380.0
+    assert summary["min_separation_m"] > 11_450.0
     with open(out / "events.csv", newline="") as fh:
         events = list(csv.DictReader(fh))
     statuses = {e["status"] for e in events if e["kind"] == "plan"}
-    # certified plans only: with accel=split (speed changes at axmax) fatrop stops the own
-    # aircraft's solve at an acceptable point (feasible; IPOPT reaches the same objective
-    # to 5e-7 relative and calls it optimal)
+    # certified plans only (with accel=split, speed changes at axmax, fatrop stops the own
+    # aircraft's solve at an acceptable point: feasible; IPOPT reaches the same objective to
+    # 5e-7 relative and calls it optimal)
     certified = {"locally-optimal", "feasible"}
     assert statuses & certified and statuses <= certified | {"no-conflict"}

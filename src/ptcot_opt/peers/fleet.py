@@ -69,11 +69,11 @@ G0 = 9.80665  # BlueSky's g0 (m/s²)
 SPEED_ONLY_METHODS = frozenset({"qp-speed", "thesis-speed"})
 #: Methods whose one acceleration bound |a| <= a_max covers speed changes and turns alike.
 POINT_MASS_METHODS = frozenset({"nlp-path", "scp-path"})
-#: How the acceleration bounds are set (the plugin's ``accel`` setting): ``"split"`` (default)
-#: |a| <= g tan(bank) and the along-track part <= axmax (``Limits.a_long_max``), for every
-#: method: BlueSky's own kinematics; ``"turn"`` the point-mass methods' |a| <= g tan(bank)
-#: alone; ``"axmax"`` their |a| <= axmax (gentle turns).
-ACCELS = ("split", "turn", "axmax")
+#: How the acceleration bounds are set (the plugin's ``accel`` setting): ``"turn"`` (default)
+#: the point-mass methods' |a| <= g tan(bank) alone; ``"split"`` |a| <= g tan(bank) and the
+#: along-track part <= axmax (``Limits.a_long_max``), for every method: BlueSky's own
+#: kinematics; ``"axmax"`` the point-mass methods' |a| <= axmax (gentle turns).
+ACCELS = ("turn", "split", "axmax")
 
 _FIELDS = (
     "lat",
@@ -275,7 +275,7 @@ def intruders_within_reach(
     return sorted(j for j in keep if j != i and not (skip_noreso and f.noreso[j]))
 
 
-def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "split") -> Limits:
+def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "turn") -> Limits:
     """BlueSky's limits for own ``i`` (module doc), with the planning ``margin`` (m);
     ``accel`` (:data:`ACCELS`) sets the acceleration bounds: with ``"split"`` ``a_max`` is
     the lateral acceleration of BlueSky's turns, ``g tan(bank)``, and ``a_long_max`` its

@@ -122,13 +122,15 @@ class Settings:
         costs one solve per aircraft per second.
     retry : seconds before an aircraft whose planning failed tries again with the same flagged
         intruders.
-    accel : the acceleration bounds: ``"split"`` (the default: BlueSky's kinematics for every
-        method; ``|a| <= g tan(bank)``, the lateral acceleration of its turns, and the
-        along-track part ``<= axmax``, its speed changes: ``Limits.a_long_max``), ``"turn"``
-        (nlp-path's and scp-path's ``|a| <= g tan(bank)`` alone: their speed changes are
-        faster than BlueSky flies them, so the aircraft strays from the plan) or ``"axmax"``
-        (their ``|a| <= axmax``: speed changes as flown, turns far gentler than BlueSky's bank
-        allows). The speed-only methods change speed at ``axmax`` in every mode.
+    accel : the acceleration bounds: ``"turn"`` (the default: nlp-path's and scp-path's
+        ``|a| <= g tan(bank)``, the lateral acceleration of BlueSky's turns, alone; their speed
+        changes are then faster than BlueSky flies them, so the aircraft strays from the
+        plan), ``"split"`` (BlueSky's kinematics for every method: ``|a| <= g tan(bank)`` and
+        the along-track part ``<= axmax``, ``Limits.a_long_max``; in SYN SUPER 8 every search
+        then ended at the 10 s limit without a plan, ``benchmarks/RESULTS.md``) or
+        ``"axmax"`` (their ``|a| <= axmax``: speed changes as flown, turns far gentler than
+        BlueSky's bank allows). The speed-only methods change speed at ``axmax`` in every
+        mode.
     warm : a plan that replaces one being flown starts from it (its rest, mapped into the new
         plane: ``guess``) and stops there when that local solve certifies (``search="local"``,
         a receding-horizon replan), for the methods that take a guess (nlp-heading, nlp-path,
@@ -150,7 +152,7 @@ class Settings:
     hold: float = 5.0
     intent: bool = True
     horizon: float | None = None
-    accel: str = "split"
+    accel: str = "turn"
     warm: bool = True
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
