@@ -43,21 +43,29 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root
 
 
-def fly(workdir: Path, out: Path, *args: str) -> None:
-    """``ptcot bluesky crossing.scn ARGS --duration 60`` in a child process (a generous
-    timeout: a loaded machine must not turn the test into a timeout)."""
+def run_ptcot(cwd: Path, *args: str) -> None:
+    """``ptcot ARGS`` in a child process run in ``cwd`` (a generous timeout: a loaded machine
+    must not turn the test into a timeout)."""
     env = {**os.environ, "PYTHONPATH": f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     proc = subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", "bluesky", str(workdir / "crossing.scn"), *args]
-        + ["--duration", "60", "--quiet", "--out", str(out)]
-        + ["--workdir", str(workdir / "bluesky")],
-        cwd=workdir,
+        [sys.executable, "-m", "ptcot_opt", *args],
+        cwd=cwd,
         env=env,
         capture_output=True,
         text=True,
         timeout=600,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def fly(workdir: Path, out: Path, *args: str) -> None:
+    """``ptcot bluesky crossing.scn ARGS --duration 60``."""
+    run_ptcot(
+        workdir,
+        *("bluesky", str(workdir / "crossing.scn"), *args),
+        *("--duration", "60", "--quiet", "--out", str(out)),
+        *("--workdir", str(workdir / "bluesky")),
+    )
 
 
 def test_plugin_resolves_a_crossing_in_60_seconds(workdir: Path, tmp_path: Path) -> None:
@@ -87,17 +95,11 @@ def test_a_relative_workdir(workdir: Path, tmp_path: Path) -> None:
     """``--workdir`` relative to the current directory (BlueSky changes into it: the path
     was once doubled, "wd/wd/ptcot_settings.cfg")."""
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": f"{SRC}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    proc = subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", "bluesky", "crossing.scn", "--reso", "OFF"]
-        + ["--duration", "5", "--quiet", "--out", str(out), "--workdir", "bluesky"],
-        cwd=workdir,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
+    run_ptcot(
+        workdir,
+        *("bluesky", "crossing.scn", "--reso", "OFF", "--duration", "5", "--quiet"),
+        *("--out", str(out), "--workdir", "bluesky"),
     )
-    assert proc.returncode == 0, proc.stderr[-2000:]
     assert json.loads((out / "summary.json").read_text())["reso"] == "OFF"
 
 
