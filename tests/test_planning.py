@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from ptcot_opt import (
+    Aircraft,
     BackendNotFound,
     Encounter,
     Limits,
@@ -279,3 +280,20 @@ def test_verify_flags_a_velocity_jump_at_t0_and_a_wrong_start() -> None:
     moved = Trajectory.from_controls((0.0, 0.0), enc.own.velocity, [0.0, 300.0], [[0.0, 0.0]])
     with pytest.raises(ScenarioError, match="trajectory: starts at"):
         verify(moved, enc)
+
+
+@pytest.mark.parametrize("method", ["nlp-path", "qp-speed", "scp-path"])
+def test_a_speed_at_the_bound_up_to_rounding_is_not_infeasible(method: str) -> None:
+    """An aircraft that flew a plan at v_max is there up to the solver's tolerance (the closed
+    loop measured 4.6e-9 relative above it): the speed refusal is a proof, so it must not
+    fire on rounding (it did: `infeasible` at t = 278 s of super-8 with resofach 1.1); a
+    speed clearly outside still is a proof."""
+    intruder = Aircraft((12_000.0, -12_000.0), (0.0, 200.0), 500.0)
+    lim = Limits(v_min=50.0, v_max=200.0, a_max=2.0)
+    assert lim.speed_within(200.0 * (1.0 + 4.6e-9), 200.0)
+    for speed, refused in ((200.0 * (1.0 + 4.6e-9), False), (200.001, True)):
+        own = Aircraft((0.0, 0.0), (speed, 0.0), 500.0)
+        plan = avoid(Encounter(own, intruder, 200.0, lim), method)
+        assert (plan.status is Status.INFEASIBLE) == refused, plan.message
+        if not refused:
+            assert plan.safe

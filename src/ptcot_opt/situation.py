@@ -27,6 +27,10 @@ __all__ = ["Encounter", "HazardConflict", "Limits", "Situation", "conflicts"]
 
 
 # --------------------------------------------------------------------------- limits
+#: Relative slack of :meth:`Limits.speed_within`.
+SPEED_SLACK = 1e-6
+
+
 @dataclass(frozen=True, slots=True)
 class Limits:
     """Performance and planning limits, SI units.
@@ -92,6 +96,13 @@ class Limits:
         if lo >= hi:
             raise ScenarioError(f"v_min: resolved bounds are empty ({lo} >= {hi} m/s)")
         return lo, hi
+
+    def speed_within(self, speed: float, nominal_speed: float) -> bool:
+        """Whether ``speed`` lies in the speed bounds, up to a relative :data:`SPEED_SLACK`:
+        a plan flown at a bound within its solver's tolerance (a few 1e-9) is on it, not
+        outside (the planners' speed refusals are proofs, and rounding is no proof)."""
+        lo, hi = self.speed_bounds(nominal_speed)
+        return lo * (1.0 - SPEED_SLACK) <= speed <= hi * (1.0 + SPEED_SLACK)
 
     @property
     def a_along(self) -> float:

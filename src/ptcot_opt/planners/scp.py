@@ -476,6 +476,9 @@ class SCPPath:
         N = s.N
         P, W = sub.P, sub.W
         v_lo, v_hi = lim.speed_bounds(s.V)
+        # a current speed just outside the bounds (within Limits.speed_within's slack, which
+        # the refusal lets through) is their edge: the exact cones would be infeasible at t = 0
+        v_lo, v_hi = min(v_lo, s.V), max(v_hi, s.V)
         acc_unit = s.V * s.V / s.L
         om = None if lim.turn_rate_max is None else 0.98 * lim.turn_rate_max * s.L / s.V
         P["dt"].value = s.dth

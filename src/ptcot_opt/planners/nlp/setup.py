@@ -304,11 +304,13 @@ def speed_refusal(enc: Situation, limits: Limits) -> str | None:
 
     Every plan starts at the own aircraft's current velocity, and bounded acceleration keeps
     the speed continuous, so a current speed outside ``[v_min, v_max]`` breaks the bound at
-    t = 0 (and for a while after) whatever the plan: no plan within the limits exists.
+    t = 0 (and for a while after) whatever the plan: no plan within the limits exists. A speed
+    within :data:`~ptcot_opt.situation.SPEED_SLACK` of a bound counts as on it (an aircraft
+    that flew a plan at ``v_max`` is there up to the solver's tolerance).
     """
     v_lo, v_hi = limits.speed_bounds(enc.own.speed)
     V = enc.own.speed
-    if v_lo <= V <= v_hi:
+    if limits.speed_within(V, V):
         return None
     which = "v_min" if v_lo > V else "v_max"
     return (

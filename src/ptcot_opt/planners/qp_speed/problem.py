@@ -575,7 +575,7 @@ def build_problem(
         else:
             forced.append(int(side[0]) if side.size else 0)
     v_r = v0 + a_nom * t_r
-    if not infeasible and not (v_lo <= v_r <= v_hi):
+    if not infeasible and not limits.speed_within(v_r, v0):
         infeasible = (
             f"the nominal speed at reaction_time, {v_r:.2f} m/s, is outside "
             f"[v_min, v_max] = [{v_lo:g}, {v_hi:g}] m/s"

@@ -77,7 +77,7 @@ def speed_envelope_proof(situation: Situation, limits: Limits) -> str:
             f"flight loses separation at t={t_c:.2f} s: no speed change can act in time"
         )
     v_r = v0 + a_nom * t_r
-    if not (v_lo <= v_r <= v_hi):
+    if not limits.speed_within(v_r, v0):
         return (
             f"the nominal speed at reaction_time, {v_r:.2f} m/s, is outside "
             f"[v_min, v_max] = [{v_lo:g}, {v_hi:g}] m/s"
