@@ -125,6 +125,17 @@ def test_bench_sim_cli(tmp_path, capsys):
     assert rc == 0 and "thesis-position" in out and "2 runs" in out
 
 
+def test_bench_sim_records_how_the_loop_replans(tmp_path, capsys):
+    """``--resofach`` and ``--cold-replan`` reach every run and its recorded configuration."""
+    out = tmp_path / "sw"
+    rc = main(["bench", "--suite", "sim", "--methods", "thesis-position", "--n", "6",
+               "--densities", "400", "--seeds", "0", "--duration", "60", "--cd-dt", "4",
+               "--resofach", "1.1", "--cold-replan", "--out", str(out)])  # fmt: skip
+    capsys.readouterr()
+    (rec,) = [json.loads(p.read_text()) for p in (out / "runs").glob("thesis-position*.json")]
+    assert rc == 0 and rec["config"]["resofach"] == 1.1 and rec["config"]["warm_replan"] is False
+
+
 @pytest.mark.parametrize(
     ("extra", "needle"),
     [
@@ -133,6 +144,7 @@ def test_bench_sim_cli(tmp_path, capsys):
         (["--seeds", "-1", "--out", "x"], "--seeds"),
         (["--duration", "nan", "--out", "x"], "--duration"),
         (["--methods", "nope", "--out", "x"], "nope"),
+        (["--resofach", "0.9", "--out", "x"], "--resofach"),
     ],
 )
 def test_bench_sim_bad_input_exits_2(tmp_path, capsys, monkeypatch, extra, needle):

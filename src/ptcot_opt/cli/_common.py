@@ -34,6 +34,31 @@ def add_radius(p: argparse.ArgumentParser) -> None:
     )
 
 
+def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """``--cold-replan`` and ``--resofach``: how the closed loop replans (``ptcot simulate``
+    and ``ptcot bench --suite sim``)."""
+    p.add_argument(
+        "--cold-replan",
+        action="store_true",
+        help="replan with the method's full search every time (default: a replan of an "
+        "aircraft flying a plan starts from that plan, for nlp-heading, nlp-path, scp-path)",
+    )
+    p.add_argument(
+        "--resofach",
+        type=float,
+        default=1.0,
+        help="BlueSky's RFACH: plan with a margin of (RFACH - 1) x the separation, check "
+        "without it (default 1: no margin; BlueSky's configuration uses 1.05)",
+    )
+
+
+def check_resofach(value: float) -> None:
+    """``--resofach``: a finite separation factor >= 1."""
+    check_number(value, "--resofach", at_most=100.0)
+    if value < 1.0:
+        raise ScenarioError(f"--resofach: must be >= 1 (a separation factor), got {value:g}")
+
+
 def check_number(
     value: float, option: str, *, positive: bool = True, at_most: float | None = None
 ) -> float:

@@ -19,7 +19,7 @@ from typing import Any
 
 from .. import _validation as val
 from ..exceptions import BackendNotFound, ScenarioError
-from ._common import add_radius, check_int, check_number, check_out_dir
+from ._common import add_radius, add_replan, check_int, check_number, check_out_dir, check_resofach
 
 DETECT_DEFAULT_N = 2000
 
@@ -73,6 +73,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     sim.add_argument("--lookahead", type=float, default=300.0, help="look-ahead (s)")
     sim.add_argument("--predict", choices=("state", "intent"), default="state")
     sim.add_argument("--cooperation", choices=("all", "priority"), default="all")
+    add_replan(sim)
     p.add_argument("--out", type=Path, default=None, help="directory for summary.json etc.")
     return p
 
@@ -94,6 +95,7 @@ def _check(args: argparse.Namespace) -> None:
         check_number(args.duration, "--duration", at_most=val.MAX_HORIZON)
         check_number(args.cd_dt, "--cd-dt", at_most=val.MAX_HORIZON)
         check_number(args.lookahead, "--lookahead", at_most=val.MAX_HORIZON)
+        check_resofach(args.resofach)
         if args.out is None:
             raise ScenarioError("--out: the sim suite saves each run there as it finishes")
     check_out_dir(args.out)

@@ -16,7 +16,7 @@ from typing import Any
 
 from .. import _validation as val
 from ..exceptions import PtcotError, ScenarioError
-from ._common import check_int, check_number, check_out_dir
+from ._common import add_replan, check_int, check_number, check_out_dir, check_resofach
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -58,19 +58,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random-airspace seed (>= 0)")
     p.add_argument("--predict", choices=("state", "intent"), default="state")
     p.add_argument("--cooperation", choices=("all", "priority"), default="all")
-    p.add_argument(
-        "--cold-replan",
-        action="store_true",
-        help="replan with the method's full search every time (default: a replan of an "
-        "aircraft flying a plan starts from that plan, for nlp-heading, nlp-path, scp-path)",
-    )
-    p.add_argument(
-        "--resofach",
-        type=float,
-        default=1.0,
-        help="BlueSky's RFACH: plan with a margin of (RFACH - 1) x the separation, check "
-        "without it (default 1: no margin; BlueSky's configuration uses 1.05)",
-    )
+    add_replan(p)
     p.add_argument("--animate", action="store_true", help="also write traffic.gif")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument(
@@ -103,11 +91,7 @@ def _check(args: argparse.Namespace) -> None:
                 f"--duration: must be at least --cd-dt ({args.cd_dt:g} s), got {args.duration:g}"
             )
     check_int(args.seed, "--seed", 0)
-    check_number(args.resofach, "--resofach", at_most=100.0)
-    if args.resofach < 1.0:
-        raise ScenarioError(
-            f"--resofach: must be >= 1 (a separation factor), got {args.resofach:g}"
-        )
+    check_resofach(args.resofach)
     check_out_dir(args.out)
 
 

@@ -528,6 +528,8 @@ def _run_sim_cli(args: argparse.Namespace) -> int:
         lookahead=args.lookahead,
         predict=args.predict,
         cooperation=args.cooperation,
+        warm_replan=not args.cold_replan,
+        resofach=args.resofach,
     )
     print(
         f"... sim sweep: {len(methods)} methods × {len(args.densities or ()) or 5} densities × "

@@ -54,6 +54,8 @@ class SweepConfig:
     lookahead: float = 300.0
     predict: str = "state"
     cooperation: str = "all"
+    warm_replan: bool = True
+    resofach: float = 1.0
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -89,6 +91,8 @@ def run_one(task: tuple[int, RunSpec, SweepConfig]) -> tuple[int, dict[str, Any]
         duration=cfg.duration,
         predict=cfg.predict,
         cooperation=cfg.cooperation,
+        warm_replan=cfg.warm_replan,
+        resofach=cfg.resofach,
     )
     summary = evaluate(res).summary(res)
     rec = {k: summary.get(k) for k in RECORD_KEYS}
