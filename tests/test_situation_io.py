@@ -65,6 +65,14 @@ def test_toml_situation_round_trip(tmp_path) -> None:
     assert back == sit.replace(name="two-and-a-box")
 
 
+def test_the_along_track_bound_survives_a_round_trip(tmp_path) -> None:
+    enc = scenarios.thesis("5.1", 1)
+    enc = enc.replace(limits=enc.limits.replace(a_max=4.0, a_long_max=0.5))
+    path = tmp_path / "e.toml"
+    path.write_text(scenarios.dump_toml(enc))
+    assert scenarios.load_toml(path).limits.a_long_max == 0.5
+
+
 def test_two_aircraft_and_no_zone_stay_an_encounter(tmp_path) -> None:
     enc = scenarios.thesis("5.1", 1)
     path = tmp_path / "e.toml"

@@ -467,7 +467,7 @@ def dump_toml(situation: Situation) -> str:
         lines.append(f"margin = {_fmt(z.margin)}")
     lim = sit.limits
     lines += ["", "[limits]"]
-    for key in ("v_min", "v_max", "a_max", "reaction_time", "margin"):
+    for key in ("v_min", "v_max", "a_max", "a_long_max", "reaction_time", "margin"):
         value = getattr(lim, key)
         if value is not None:
             lines.append(f"{key} = {_fmt(value)}")
