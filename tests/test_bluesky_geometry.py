@@ -325,7 +325,7 @@ def test_a_replacing_plan_starts_from_the_plan_it_replaces(warm: bool) -> None:
     register_method(rec.name, rec)
     try:
         f = _pair_fleet()
-        res = Resolver(Settings(method=rec.name, warm=warm, hold=0.0).checked())
+        res = Resolver(Settings(method=rec.name, warm=warm, hold=0.0, anchor=False).checked())
         res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
         assert [e.kind for e in res.log] == ["plan"]
         old = res.plans["OWN"]
@@ -374,7 +374,7 @@ def test_a_plan_whose_replacement_fails_is_flown_stale_until_one_certifies() -> 
     north = np.array([math.degrees(5000 / 6_371_000), 0.0])
     try:
         f = _pair_fleet()
-        res = Resolver(Settings(method=rec.name, hold=0.0, retry=5.0).checked())
+        res = Resolver(Settings(method=rec.name, hold=0.0, retry=5.0, anchor=False).checked())
         res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
         first = res.plans["OWN"]
         strayed = replace(f, t=1.0, lat=f.lat + north)
@@ -393,3 +393,34 @@ def test_a_plan_whose_replacement_fails_is_flown_stale_until_one_certifies() -> 
     assert [e.kind for e in res.log] == ["plan", "replace", "fail", "plan"]
     assert res.plans["OWN"] is not first and not res.plans["OWN"].stale
     assert [g is not None for g, _, _ in rec.given] == [False, True, True]
+
+
+def test_a_strayed_aircraft_keeps_its_plan_moved_to_it_while_that_clears() -> None:
+    """``anchor`` (default): a stray moves the plan to the aircraft (same velocities) when the
+    moved plan still clears everybody by the margin; otherwise the plan is replaced."""
+    from dataclasses import replace
+
+    km = math.degrees(1000.0 / 6_371_000)
+    f = _pair_fleet()
+    res = Resolver(Settings(method="thesis", hold=0.0).checked())
+    res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    first = res.plans["OWN"]
+    v_plan = first.plan.trajectory.velocity(1.5)
+    # 5 km north of its plan, with the intruder gone far away: the moved plan clears
+    far = replace(f, t=1.0, lat=f.lat + np.array([5 * km, 300 * km]))
+    cmd = res.step(far, {}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    assert res.plans["OWN"] is first and not first.stale
+    assert [e.kind for e in res.log] == ["plan", "anchor"] and "strayed" in res.log[1].reason
+    plane = first.plane
+    here = plane.xy(far.lat[0], far.lon[0])[0]
+    np.testing.assert_allclose(first.trajectory().position(1.0), here, atol=1e-6)
+    np.testing.assert_allclose(first.trajectory().velocity(1.5), v_plan)  # same velocities
+    assert cmd[0].speed == pytest.approx(float(np.hypot(*v_plan)), rel=1e-3)
+    # now onto the intruder's path, 8 km south of it: the moved plan loses separation
+    lat_int, lon_int = float(f.lat[1]), float(f.lon[1])
+    onto = replace(
+        f, t=2.0, lat=np.array([lat_int - 8 * km, lat_int]), lon=np.array([lon_int, lon_int])
+    )
+    res.step(onto, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    replaced = [e for e in res.log if e.kind == "replace"]
+    assert replaced and "comes within the margin of INT" in replaced[0].reason

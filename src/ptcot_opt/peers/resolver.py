@@ -5,7 +5,9 @@ At every ASAS update, for each aircraft that may resolve (not RESOOFF), :meth:`R
 
 1. **checks its plan**, if it has one, in the plan's own plane (the plane of the time it was
    made): the plan is **to be replaced** when the aircraft has **strayed** from it (its
-   position is farther than ``stray`` metres from the plan's position now) or when the
+   position is farther than ``stray`` metres from the plan's position now) and the plan moved
+   to where the aircraft is (``anchor``, default) comes within the margin of an aircraft
+   within reach (otherwise the moved plan is kept: event ``anchor``), or when the
    **conflict set changed**: the rest of the plan, checked exactly against every aircraft
    within reach at its current state-based prediction, loses separation (clearance < 0,
    without the margin; the plan was made with the margin, which is the hysteresis). Otherwise
@@ -90,6 +92,7 @@ SETTING_KEYS = {
     "prediction": "prediction",
     "accel": "accel",
     "warm": "warm",
+    "anchor": "anchor",
 }
 
 
@@ -136,6 +139,12 @@ class Settings:
         a receding-horizon replan), for the methods that take a guess (nlp-heading, nlp-path,
         scp-path) unless the options set ``guess`` or ``search``; otherwise, or when the local
         solve certifies nothing, the method's full search.
+    anchor : an aircraft that strayed from its plan keeps the plan moved to where it is (the
+        same velocities from now on, its positions shifted by the stray) when that moved plan
+        still clears every aircraft within reach by the planning margin over the look-ahead
+        (checked exactly, as the conflict-set test); only otherwise is the plan replaced.
+        BlueSky flies a plan's speed changes at its ``axmax``, so its aircraft stray from
+        nlp-path's plans every 20-25 s, and each replacement is a search that may fail.
     prediction : how the other aircraft are predicted when planning and checking a plan:
         ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
         ``"target"`` (their turn and speed change towards the values they are steering to,
@@ -154,11 +163,12 @@ class Settings:
     horizon: float | None = None
     accel: str = "turn"
     warm: bool = True
+    anchor: bool = True
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
-        retry, hold, intent, horizon, prediction, accel, warm; a number, or ``auto``/``rfach``/
-        None for the default of margin, stray and lead). Bad values raise
+        retry, hold, intent, horizon, prediction, accel, warm, anchor; a number, or
+        ``auto``/``rfach``/None for the default of margin, stray and lead). Bad values raise
         :class:`~ptcot_opt.exceptions.FormulationError` naming the key."""
         changes: dict[str, Any] = {}
         for key, value in values.items():
@@ -170,7 +180,7 @@ class Settings:
             if k in ("prediction", "accel"):
                 changes[k] = str(value).strip().lower()
                 continue
-            if k in ("intent", "warm"):
+            if k in ("intent", "warm", "anchor"):
                 flag = parse_value(str(value))
                 if not isinstance(flag, bool):
                     raise FormulationError(f"{k}: expected true or false, got {value!r}")
@@ -223,7 +233,8 @@ class Event:
     """One line of the plugin's log.
 
     kind : ``"plan"`` (a safe plan now flown), ``"fail"`` (planning gave no safe plan: the
-        autopilot's command is kept), ``"replace"`` (a plan was found invalid), ``"release"``
+        autopilot's command is kept), ``"replace"`` (a plan was found invalid), ``"anchor"``
+        (a plan moved to the aircraft that strayed from it, still clear: kept), ``"release"``
         (BlueSky resumed navigation).
     """
 
@@ -249,6 +260,15 @@ class ActivePlan:
     against: tuple[str, ...]
     margin: float
     stale: str = ""
+    shift: tuple[float, float] = (0.0, 0.0)  # m in ``plane``: where the plan was moved to
+
+    def trajectory(self) -> Trajectory:
+        """The plan's trajectory, moved by ``shift`` (``Settings.anchor``)."""
+        traj = self.plan.trajectory
+        if self.shift == (0.0, 0.0):
+            return traj
+        p = traj.p + np.asarray(self.shift)[None, :]
+        return Trajectory(traj.t, p, traj.v, traj.a, traj.name)
 
 
 def tail(traj: Trajectory, tau: float) -> Trajectory:
@@ -401,7 +421,7 @@ class Resolver:
         plan: Plan | None = None
         opts = flyable_options(s.method, s.options, fleet, i)
         if previous is not None and s.warm:  # the plan it replaces, from now on, in this plane
-            rest = tail(previous.plan.trajectory, max(fleet.t - previous.t0, 0.0))
+            rest = tail(previous.trajectory(), max(fleet.t - previous.t0, 0.0))
             opts = warm_options(s.method, opts, map_trajectory(rest, previous.plane, plane))
         try:
             plan = avoid(sit, s.method, **opts)
@@ -447,7 +467,7 @@ class Resolver:
             ap = self.plans.get(fleet.ids[j])
             if j == i or ap is None:
                 continue
-            rest = tail(ap.plan.trajectory, max(fleet.t - ap.t0, 0.0))
+            rest = tail(ap.trajectory(), max(fleet.t - ap.t0, 0.0))
             out[j] = map_trajectory(rest, ap.plane, plane)
         return out
 
@@ -455,17 +475,34 @@ class Resolver:
         """Why the plan must be replaced ("" if it is kept)."""
         tau = fleet.t - ap.t0
         here = ap.plane.xy(fleet.lat[i], fleet.lon[i])[0]
-        dev = float(np.hypot(*(here - ap.plan.trajectory.position(max(tau, 0.0)))))
+        off = here - ap.trajectory().position(max(tau, 0.0))
+        dev = float(np.hypot(*off))
         stray = self.settings.stray
         tol = max(ap.margin, 50.0) if stray is None else stray
         if dev > tol:
-            return f"strayed {dev:.0f} m from its plan"
+            strayed = f"strayed {dev:.0f} m from its plan"
+            if not self.settings.anchor:
+                return strayed
+            shift = (float(ap.shift[0] + off[0]), float(ap.shift[1] + off[1]))
+            moved = ActivePlan(ap.plan, ap.plane, ap.t0, ap.against, ap.margin, shift=shift)
+            lost = self._clearance_lost(moved, fleet, i, need=ap.margin)
+            if lost:
+                return f"{strayed}, and the plan moved there comes within the margin of {lost}"
+            ap.shift = moved.shift
+            self.log.append(Event(fleet.t, fleet.ids[i], "anchor", reason=strayed))
+            return ""
         if tau < self.settings.hold:
             return ""
+        lost = self._clearance_lost(ap, fleet, i, need=0.0)
+        return f"conflict set changed: {lost}" if lost else ""
+
+    def _clearance_lost(self, ap: ActivePlan, fleet: Fleet, i: int, *, need: float) -> str:
+        """The aircraft within reach that the rest of ``ap`` clears by less than ``need`` (m)
+        over the look-ahead, at their predictions (or intents), exactly; "" if none."""
         others = intruders_within_reach(fleet, i)
         if not others:
             return ""
-        rest = tail(ap.plan.trajectory, max(tau, 0.0))
+        rest = tail(ap.trajectory(), max(fleet.t - ap.t0, 0.0))
         sit = own_situation(
             fleet,
             i,
@@ -477,14 +514,12 @@ class Resolver:
             own_state=(rest.p[0], rest.v[0]),
             intents=self._intents(fleet, i, others, ap.plane),
         )
-        lost = [rec.name for rec in hazard_clearances(rest, sit) if rec.min_clearance < 0.0]
-        if lost:
-            return "conflict set changed: " + ", ".join(lost)
-        return ""
+        lost = [rec.name for rec in hazard_clearances(rest, sit) if rec.min_clearance < need]
+        return ", ".join(lost)
 
     def _command(self, ap: ActivePlan, fleet: Fleet, i: int, lead: float) -> Command:
         tau = max(fleet.t - ap.t0 + lead, 0.0)
-        v = ap.plan.trajectory.velocity(tau)
+        v = ap.trajectory().velocity(tau)
         ve, vn = ap.plane.east_north(fleet.lat[i], fleet.lon[i], v[None])[0]
         return Command(
             heading_to_track(math.degrees(math.atan2(vn, ve))), float(math.hypot(ve, vn))

@@ -382,6 +382,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "prediction": s.prediction,
         "accel": s.accel,
         "warm": s.warm,
+        "anchor": s.anchor,
     }
 
 
