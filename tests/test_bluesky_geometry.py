@@ -424,3 +424,17 @@ def test_a_strayed_aircraft_keeps_its_plan_moved_to_it_while_that_clears() -> No
     res.step(onto, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
     replaced = [e for e in res.log if e.kind == "replace"]
     assert replaced and "comes within the margin of INT" in replaced[0].reason
+
+
+def test_no_plan_is_started_after_the_wall_limit() -> None:
+    """``stop_planning_at`` (set by the runner from ``--wall-limit``): an update after it makes
+    no plan, so one update of many failing searches cannot overrun the limit by minutes."""
+    import time
+
+    f = _pair_fleet()
+    res = Resolver(Settings(method="thesis").checked())
+    res.stop_planning_at = time.perf_counter() - 1.0
+    assert res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0) == {}
+    assert res.log == [] and res.plans == {}
+    res.stop_planning_at = None
+    assert set(res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0)) == {0, 1}

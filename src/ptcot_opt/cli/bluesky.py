@@ -88,7 +88,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--wall-limit", type=float, default=None, metavar="S",
         help="stop the simulation after S seconds of wall clock, with its outputs (summary "
-        "'stopped': 'wall limit', 'duration_s': the simulated time reached)",
+        "'stopped': 'wall limit', 'duration_s': the simulated time reached); no plan is "
+        "started after it",
     )  # fmt: skip
     p.add_argument(
         "--export-scn", type=Path, default=None, metavar="FILE",

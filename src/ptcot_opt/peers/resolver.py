@@ -328,6 +328,9 @@ class Resolver:
         self.log: list[Event] = []
         self.planning_wall = 0.0
         self.planning_cpu = 0.0
+        #: ``time.perf_counter()`` after which no new plan is made (a run's wall limit: one
+        #: update of many failing searches would otherwise overrun it by minutes)
+        self.stop_planning_at: float | None = None
 
     def reset(self) -> None:
         self.plans.clear()
@@ -374,7 +377,11 @@ class Resolver:
                     current.stale = reason
                     self.log.append(Event(fleet.t, acid, "replace", reason=reason))
             flags = frozenset(fleet.ids[j] for j in flagged.get(i, ()))
-            if (reason or (current is None and flags)) and self._may_try(acid, fleet.t, flags):
+            out_of_time = (
+                self.stop_planning_at is not None and time.perf_counter() >= self.stop_planning_at
+            )
+            wants = reason or (current is None and flags)
+            if wants and not out_of_time and self._may_try(acid, fleet.t, flags):
                 previous = current if reason else None
                 self._plan(fleet, i, flagged.get(i, ()), margin, reason or "conflict", previous)
             if acid in self.plans:

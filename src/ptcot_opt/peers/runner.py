@@ -232,7 +232,9 @@ def run(
     prediction) apply to ``reso="PTCOT"``. ``progress`` is called with the simulated time
     every 60 simulated seconds. ``wall_limit`` (s of wall clock for the simulation, None: no
     limit) stops the run early with its outputs: the summary's ``stopped`` is then ``"wall
-    limit"`` (else ``"duration"``) and ``duration_s`` the simulated time reached.
+    limit"`` (else ``"duration"``) and ``duration_s`` the simulated time reached. The plugin
+    makes no new plan once the limit has passed, so the update in progress ends within one
+    search.
     """
     reso = str(reso).upper()
     if reso not in RESOLUTIONS:
@@ -307,6 +309,8 @@ def run(
     next_log = 0.0
     next_progress = 60.0
     sim_wall0 = time.perf_counter()
+    if resolver is not None and wall_limit is not None:  # no new plan after the limit
+        resolver.stop_planning_at = sim_wall0 + wall_limit
     stopped = "duration"
     with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
         while True:
