@@ -320,3 +320,26 @@ def test_signature_says_on_which_side_each_hazard_is_passed() -> None:
     assert plan.safe, plan.message
     sides = [p["side"] for p in plan.manoeuvre.passes]
     assert sides == list(signature(s, plan.trajectory))
+
+
+def test_side_combinations_are_bounded_beyond_eight_hazards() -> None:
+    """All 2^k combinations up to MAX_COMBINATIONS (k = 8), then the rule's sides, all
+    mirrored and each with one flip (2k + 2): 15 intruders in conflict once meant 32768
+    composites and 77 s before the first solve, past a 10 s time limit."""
+    from ptcot_opt.planners.nlp.starts import MAX_COMBINATIONS, _flip_sets
+
+    assert MAX_COMBINATIONS == 256
+    assert len(set(_flip_sets(8, "both"))) == 256
+    big = _flip_sets(15, "both")
+    assert len(big) == len(set(big)) == 32
+    assert (False,) * 15 in big and (True,) * 15 in big
+    assert _flip_sets(15, "thesis") == [(False,) * 15]
+    assert _flip_sets(15, "mirror") == [(True,) * 15]
+
+
+def test_fifteen_intruders_keep_the_time_limit() -> None:
+    from ptcot_opt import avoid, suites
+
+    plan = avoid(suites.super_conflict(16), "nlp-path", time_limit=3.0)
+    assert "before the first solve" not in plan.message
+    assert plan.stats.total_time < 3.0 + 5.0  # the limit, plus one solve's overrun at most

@@ -27,6 +27,7 @@ from ...situation import HazardConflict
 from ..rules.dogleg import dogleg, turn_side
 
 __all__ = [
+    "MAX_COMBINATIONS",
     "Composite",
     "Deviation",
     "mirror",
@@ -37,6 +38,11 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+#: The side combinations are all 2^k only up to this many (k <= 8 hazards in conflict); beyond
+#: it, a bounded family (:func:`side_combinations`): BlueSky's SYN SUPER 16 has 15 intruders in
+#: conflict, whose 32768 composites took 87 s to estimate, far past the 10 s time limit.
+MAX_COMBINATIONS = 256
 
 
 def thesis_dogleg(
@@ -155,6 +161,21 @@ class Composite:
         )
 
 
+def _flip_sets(k: int, which: str) -> list[tuple[bool, ...]]:
+    """Which hazards' dog-legs are mirrored, per side combination (see
+    :func:`side_combinations`)."""
+    if which == "thesis":
+        return [(False,) * k]
+    if which == "mirror":
+        return [(True,) * k]
+    if 2**k <= MAX_COMBINATIONS:
+        return list(itertools.product((False, True), repeat=k))
+    out = [(False,) * k, (True,) * k]
+    out += [tuple(j == i for j in range(k)) for i in range(k)]  # one mirrored
+    out += [tuple(j != i for j in range(k)) for i in range(k)]  # all but one mirrored
+    return out
+
+
 def side_combinations(
     sit: Situation, devs: list[Deviation], which: str = "both"
 ) -> list[tuple[str, Any, tuple[tuple[str, int], ...]]]:
@@ -162,16 +183,14 @@ def side_combinations(
     start, ((hazard name, turn side), ...))``. With one hazard the labels are ``"thesis"``
     (the rule's side: the dog-leg itself) and ``"mirror"`` (its mirror image); otherwise
     the label lists each hazard's turn side, e.g. ``"T0:L,Z1:R"``. ``which`` is ``"both"``
-    (all 2^k), ``"thesis"`` (the rule's sides only) or ``"mirror"`` (all mirrored)."""
+    (all 2^k; when 2^k exceeds :data:`MAX_COMBINATIONS`, the rule's sides, all mirrored, and
+    each of these with one hazard's side flipped: 2k + 2), ``"thesis"`` (the rule's sides
+    only) or ``"mirror"`` (all mirrored)."""
     if not devs:
         return []
     out: list[tuple[str, Any, tuple[tuple[str, int], ...]]] = []
     k = len(devs)
-    for flips in itertools.product((False, True), repeat=k):
-        if which == "thesis" and any(flips):
-            continue
-        if which == "mirror" and not all(flips):
-            continue
+    for flips in _flip_sets(k, which):
         sides = tuple((d.name, -d.side if f else d.side) for d, f in zip(devs, flips, strict=True))
         if k == 1:
             d = devs[0]
