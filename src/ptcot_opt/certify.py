@@ -233,9 +233,9 @@ def check_bounds(
         # the along-track component a·v/|v| is nondecreasing in τ on a piece (its derivative
         # is (|a|²|v|² - (a·v)²)/|v|³ >= 0), so its largest magnitude is at an end; at zero
         # speed the whole of a is along-track
-        along = np.maximum(_along(v0, a, s0), _along(v1, a, s1))
-        t_along = np.where(_along(v1, a, s1) >= _along(v0, a, s0), ends, starts)
-        worst(along, t_along, "a_long_max", limits.a_long_max, above=True)
+        at0, at1 = _along(v0, a, s0), _along(v1, a, s1)
+        worst(np.maximum(at0, at1), np.where(at1 >= at0, ends, starts), "a_long_max",
+              limits.a_long_max, above=True)  # fmt: skip
     if limits.turn_rate_max is not None:
         cross = np.abs(v0[:, 0] * a[:, 1] - v0[:, 1] * a[:, 0])
         with np.errstate(divide="ignore", invalid="ignore"):
