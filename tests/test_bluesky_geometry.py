@@ -271,6 +271,36 @@ def test_the_second_aircraft_plans_against_the_first_ones_plan() -> None:
     assert [e.status for e in alone.log] == ["feasible", "feasible"]
 
 
+def test_the_others_see_a_plan_from_where_its_aircraft_is() -> None:
+    """An aircraft 4 km off its plan (BlueSky flies it late, or it is stale): the others plan
+    against the plan's velocities from the aircraft's position, not against the plan's place."""
+    from dataclasses import replace
+
+    f = _pair_fleet()
+    res = Resolver(Settings(method="thesis").checked())
+    res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    own = res.plans["OWN"]
+    # at t = 2 s, 4 km north of where its plan is then
+    lat, lon = own.plane.latlon((own.plan.trajectory.position(2.0) + [0.0, 4000.0])[None])
+    later = replace(f, t=2.0, lat=np.array([lat[0], f.lat[1]]), lon=np.array([lon[0], f.lon[1]]))
+    plane = LocalPlane(float(later.lat[1]), float(later.lon[1]))
+    seen = res._intents(later, 1, [0], plane)[0]
+    here = plane.xy(later.lat[0], later.lon[0])[0]
+    np.testing.assert_allclose(seen.position(0.0), here, atol=1.0)
+    lat, lon = own.plane.latlon(own.plan.trajectory.position(2.0)[None])
+    assert float(np.hypot(*(seen.position(0.0) - plane.xy(lat, lon)[0]))) == pytest.approx(
+        4000.0, rel=1e-3
+    )
+    for t in (2.5, 30.0, 120.0):  # the plan's velocities
+        v_plan = own.plan.trajectory.velocity(t)
+        ve, vn = own.plane.east_north(later.lat[0], later.lon[0], v_plan[None])[0]
+        np.testing.assert_allclose(
+            seen.velocity(t - 2.0),
+            plane.velocity(later.lat[0], later.lon[0], np.array([ve]), np.array([vn]))[0],
+            atol=0.05,
+        )
+
+
 def test_map_trajectory_between_planes_keeps_positions() -> None:
     from ptcot_opt.kinematics import Trajectory
     from ptcot_opt.peers.geo import map_trajectory

@@ -264,11 +264,7 @@ class ActivePlan:
 
     def trajectory(self) -> Trajectory:
         """The plan's trajectory, moved by ``shift`` (``Settings.anchor``)."""
-        traj = self.plan.trajectory
-        if self.shift == (0.0, 0.0):
-            return traj
-        p = traj.p + np.asarray(self.shift)[None, :]
-        return Trajectory(traj.t, p, traj.v, traj.a, traj.name)
+        return _shifted(self.plan.trajectory, self.shift)
 
 
 def tail(traj: Trajectory, tau: float) -> Trajectory:
@@ -286,6 +282,14 @@ def tail(traj: Trajectory, tau: float) -> Trajectory:
     pos = np.vstack([p0[None], traj.p[first + 1 :]])
     vel = np.vstack([v0[None], traj.v[first + 1 :]])
     return Trajectory(times, pos, vel, traj.a[first:].copy(), traj.name)
+
+
+def _shifted(traj: Trajectory, off: Any) -> Trajectory:
+    """``traj`` moved by ``off`` (m; the same velocities)."""
+    d = np.asarray(off, dtype=float)
+    if not d.any():
+        return traj
+    return Trajectory(traj.t, traj.p + d[None, :], traj.v, traj.a, traj.name)
 
 
 def parse_value(text: str) -> Any:
@@ -464,7 +468,13 @@ class Resolver:
         against them instead of their straight-line prediction. Aircraft plan in index order
         at an update, so of a pair the later one plans against the earlier one's plan and
         the two stay consistent (no mirror-image manoeuvres that cancel). Only for methods
-        that plan against trajectories (``multi_hazard``); the others see straight lines."""
+        that plan against trajectories (``multi_hazard``); the others see straight lines.
+
+        Each plan is moved to where its aircraft is now (its velocities from now on, from
+        its position): BlueSky is commanded the plan's velocities, so that is where the
+        aircraft goes. Unmoved, a plan that BlueSky flies late (speed changes at ``axmax``)
+        or one flown stale after a failed replacement is up to a stray tolerance or more
+        from its aircraft, and the others would plan around the wrong place."""
         if not self.settings.intent or not getattr(
             get_planner(self.settings.method), "multi_hazard", False
         ):
@@ -475,7 +485,8 @@ class Resolver:
             if j == i or ap is None:
                 continue
             rest = tail(ap.trajectory(), max(fleet.t - ap.t0, 0.0))
-            out[j] = map_trajectory(rest, ap.plane, plane)
+            here = ap.plane.xy(fleet.lat[j], fleet.lon[j])[0]
+            out[j] = map_trajectory(_shifted(rest, here - rest.p[0]), ap.plane, plane)
         return out
 
     def _invalid(self, ap: ActivePlan, fleet: Fleet, i: int) -> str:
