@@ -181,6 +181,7 @@ def search(
     prune: bool = True,
     branch: Callable[[Attempt], Sequence[Start]] | None = None,
     prune_ratio: float | None = None,
+    prefetch: Callable[[Start, Margin], None] | None = None,
 ) -> Search:
     """Solve from every start (in increasing bound) and keep every attempt.
 
@@ -200,6 +201,11 @@ def search(
     no smaller than the attempt's own); they join the queue of starts, which is always taken in
     increasing bound (ties: first come, first served), and are pruned, tried or left untried
     like the others.
+
+    ``prefetch(start, margin)``, when given, is told the next start in the queue (not a last
+    resort) before each start is solved, so that the planner can solve its first round ahead,
+    in parallel (:func:`ptcot_opt.solvers.casadi.prefetch`). It changes no decision here: a
+    start is still pruned, solved or left untried exactly as without it.
     """
     out = Search()
     queue = [(st.last_resort, st.bound, i, st) for i, st in enumerate(starts)]
@@ -218,6 +224,9 @@ def search(
         if deadline.expired():
             out.untried.append(st)
             continue
+        if prefetch is not None and queue and not queue[0][-1].last_resort:
+            ahead = queue[0][-1]
+            prefetch(ahead, margin(ahead) if callable(margin) else margin)
         m = margin(st) if callable(margin) else margin
         rounds, iters, spent = 0, 0, 0.0
         prev: Round | None = None

@@ -42,6 +42,15 @@ Two properties the planners rely on:
   held at the fork; it is then killed at the time limit like a looping fatrop, so the budget
   holds either way. Where ``fork`` is unavailable (Windows), fatrop runs in-process and the
   budget is only checked between solves (``NLPResult.guarded`` is False).
+* **Two solves at once** (:func:`prefetch`). A multistart search knows its next start while it
+  solves the current one: :func:`prefetch` sends that next solve to a second worker of the
+  same solver, and :func:`solve`, asked later for the same arguments (compared by a hash of
+  every array), collects its answer instead of solving again. The answer is bit for bit the
+  one a fresh solve would give (the worker is a fork of the same never-advanced solver), so
+  plans do not depend on it; only the wall time does. One solve is in flight per solver;
+  :func:`cancel_prefetch` drops it (the planners call it when a plan ends, so nothing of one
+  plan survives into the next). On by default where ``fork`` exists and the machine has at
+  least two cores; ``PTCOT_PREFETCH=0`` in the environment turns it off.
 """
 
 from __future__ import annotations
@@ -80,7 +89,10 @@ __all__ = [
     "build",
     "cache_clear",
     "can_fork",
+    "cancel_prefetch",
     "map_status",
+    "prefetch",
+    "prefetch_enabled",
     "solve",
 ]
 
@@ -320,8 +332,7 @@ def build(
 def _evict(built: BuiltNLP) -> None:
     for k in [k for k, v in _CACHE.items() if v is built]:
         del _CACHE[k]
-    w = _WORKERS.get(id(built))
-    if w is not None:
+    for w in list(_WORKERS.get(id(built), [])):
         _stop_worker(w)
 
 
@@ -371,19 +382,25 @@ class _Worker:
     pid: int
     send: int  # the parent writes requests here
     recv: int  # ... and reads answers here
+    pending: bytes | None = None  # the hash of the prefetched solve it is running, if any
 
 
-_WORKERS: dict[int, _Worker] = {}  # id(built) -> its worker (the worker keeps `built` alive)
+#: id(built) -> its workers (at most two: see :func:`prefetch`; they keep `built` alive)
+_WORKERS: dict[int, list[_Worker]] = {}
 _WORKER_LOCK = threading.Lock()  # one request at a time (threads of one process share workers)
 
 
 def _forget_workers() -> None:
     """In a freshly forked child: the parent's workers are not ours; close their pipes."""
-    for w in _WORKERS.values():
+    for w in _all_workers():
         for fd in (w.send, w.recv):
             with contextlib.suppress(OSError):
                 os.close(fd)
     _WORKERS.clear()
+
+
+def _all_workers() -> list[_Worker]:
+    return [w for pool in _WORKERS.values() for w in pool]
 
 
 if hasattr(os, "register_at_fork"):
@@ -392,8 +409,11 @@ if hasattr(os, "register_at_fork"):
 
 def _stop_worker(w: _Worker) -> None:
     """Kill ``w`` (it may be looping inside fatrop), reap it and close its pipes."""
-    if _WORKERS.get(id(w.built)) is w:
-        del _WORKERS[id(w.built)]
+    pool = _WORKERS.get(id(w.built), [])
+    if w in pool:
+        pool.remove(w)
+        if not pool:
+            del _WORKERS[id(w.built)]
     with contextlib.suppress(ProcessLookupError):  # already gone
         os.kill(w.pid, signal.SIGKILL)
     with contextlib.suppress(ChildProcessError):
@@ -405,7 +425,7 @@ def _stop_worker(w: _Worker) -> None:
 
 def stop_workers() -> None:
     """Stop every fatrop worker process (:func:`cache_clear` and interpreter exit do it)."""
-    for w in list(_WORKERS.values()):
+    for w in _all_workers():
         _stop_worker(w)
 
 
@@ -473,8 +493,96 @@ def _spawn_worker(built: BuiltNLP) -> _Worker:
     os.close(req_r)
     os.close(resp_w)
     w = _Worker(built=built, pid=pid, send=req_w, recv=resp_r)
-    _WORKERS[id(built)] = w
+    _WORKERS.setdefault(id(built), []).append(w)
     return w
+
+
+def _pool(built: BuiltNLP) -> list[_Worker]:
+    """``built``'s workers (a dead solver's id may be reused: its workers are dropped)."""
+    pool = _WORKERS.get(id(built), [])
+    for w in [w for w in pool if w.built is not built]:
+        _stop_worker(w)
+    return _WORKERS.get(id(built), [])
+
+
+def _idle_worker(built: BuiltNLP, size: int) -> _Worker | None:
+    """An idle worker of ``built`` (forked if the pool has fewer than ``size``), or None."""
+    pool = _pool(built)
+    for w in pool:
+        if w.pending is None:
+            return w
+    return _spawn_worker(built) if len(pool) < size else None
+
+
+def _args_key(args: Mapping[str, Any]) -> bytes:
+    """A hash of a solve's arguments (every array's name, shape and bytes)."""
+    h = hashlib.blake2b(digest_size=16)
+    for name in sorted(args):
+        a = np.ascontiguousarray(args[name], dtype=float)
+        h.update(name.encode())
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.digest()
+
+
+def prefetch_enabled() -> bool:
+    """Whether :func:`prefetch` runs solves ahead (module doc): ``fork`` exists, the machine
+    has at least two cores, and ``PTCOT_PREFETCH`` is not ``0``."""
+    if os.environ.get("PTCOT_PREFETCH", "").strip() == "0":
+        return False
+    return can_fork() and (os.cpu_count() or 1) >= 2
+
+
+def _ready(w: _Worker) -> bool:
+    return bool(select.select([w.recv], [], [], 0.0)[0])
+
+
+def _drop_pending(w: _Worker) -> None:
+    """Forget ``w``'s prefetched solve: read its answer if it is there, else kill ``w``,
+    which is still computing it."""
+    w.pending = None
+    try:
+        if _ready(w) and _read_msg(w.recv, time.perf_counter() + 1.0) is not None:
+            return
+    except (_TimedOut, OSError):
+        pass
+    _stop_worker(w)
+
+
+def prefetch(built: BuiltNLP, **args: FloatArray) -> bool:
+    """Start the solve :func:`solve` would run with ``args`` (its keywords but
+    ``time_limit``) in an idle worker of ``built``, to be collected by the :func:`solve` that
+    asks for the same arguments (module doc). False when nothing was started: not fatrop,
+    :func:`prefetch_enabled` false, no idle worker (at most two per solver), or another
+    thread holds the workers."""
+    if built.backend != "fatrop" or not prefetch_enabled():
+        return False
+    if not _WORKER_LOCK.acquire(blocking=False):
+        return False
+    try:
+        key = _args_key(args)
+        if any(w.pending == key for w in _pool(built)):
+            return True
+        w = _idle_worker(built, 2)
+        if w is None:
+            return False
+        try:
+            _write_msg(w.send, dict(args))
+        except OSError:
+            _stop_worker(w)
+            return False
+        w.pending = key
+        return True
+    finally:
+        _WORKER_LOCK.release()
+
+
+def cancel_prefetch() -> None:
+    """Drop every prefetched solve not collected; the workers stay for later solves."""
+    with _WORKER_LOCK:
+        for w in _all_workers():
+            if w.pending is not None:
+                _drop_pending(w)
 
 
 def _run_in_worker(
@@ -486,14 +594,24 @@ def _run_in_worker(
     no solve ever advances.
     """
     end = time.perf_counter() + timeout
-    if not _WORKER_LOCK.acquire(timeout=max(timeout, 0.0)):
+    wait = -1.0 if math.isinf(timeout) else max(timeout, 0.0)  # (inf overflows the lock)
+    if not _WORKER_LOCK.acquire(timeout=wait):
         raise _TimedOut
     try:
-        w = _WORKERS.get(id(built))
-        if w is None or w.built is not built:
-            w = _spawn_worker(built)
+        pool = _pool(built)
+        key = _args_key(args) if any(w.pending is not None for w in pool) else None
+        ahead = next((w for w in pool if key is not None and w.pending == key), None)
+        if ahead is not None:  # solved ahead (prefetch): collect its answer
+            w, ahead.pending = ahead, None
+        else:
+            idle = _idle_worker(built, 2 if prefetch_enabled() else 1)
+            if idle is None:  # every worker runs a prefetch nobody asked for: drop one
+                _drop_pending(pool[0])  # (it is then idle, or killed and out of the pool)
+                idle = _idle_worker(built, 2)
+            w = idle if idle is not None else _spawn_worker(built)
         try:
-            _write_msg(w.send, dict(args))
+            if ahead is None:
+                _write_msg(w.send, dict(args))
             answer = _read_msg(w.recv, end)
         except (_TimedOut, OSError, KeyboardInterrupt):
             _stop_worker(w)

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ...certify import verify
 from ...exceptions import FormulationError
@@ -82,6 +83,7 @@ __all__ = [
     "check_search",
 ]
 
+FloatArray = NDArray[np.float64]
 _SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
 
 #: fatrop's failures after which the same start is solved again by IPOPT (``fallback``):
@@ -361,22 +363,35 @@ class _NLPBase:
 
         guarded: list[bool] = []
         best: list[float] = []  # the objectives of the certified rounds so far
+        first_x0: dict[int, FloatArray] = {}  # id(start) -> its initial point
+
+        def first_args(start: Start, margins: tuple[float, ...]) -> dict[str, FloatArray]:
+            x0 = first_x0.get(id(start))
+            if x0 is None:
+                x0 = first_x0[id(start)] = self.form.stagewise(s, self.form.guess(s, start.guess))
+            p = self.form.params(s, margins, w)
+            return {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+
+        def prefetch(start: Start, margins: tuple[float, ...]) -> None:
+            # the next start's first solve, in a second worker while this one solves
+            # (casadi_.prefetch; the same arguments, so the same answer)
+            if backend == "fatrop":
+                casadi_.prefetch(get_built(), **first_args(start, margins))
 
         def solve(
             start: Start, margins: tuple[float, ...], prev: Round | None, dl: Deadline
         ) -> Round:
             if prev is None:
-                x0 = self.form.stagewise(s, self.form.guess(s, start.guess))
+                args = first_args(start, margins)
             else:
-                x0 = prev.state
-            args = {
-                "x0": x0,
-                "p": self.form.params(s, margins, w),
-                "lbx": lbx,
-                "ubx": ubx,
-                "lbg": lbg,
-                "ubg": ubg,
-            }
+                args = {
+                    "x0": prev.state,
+                    "p": self.form.params(s, margins, w),
+                    "lbx": lbx,
+                    "ubx": ubx,
+                    "lbg": lbg,
+                    "ubg": ubg,
+                }
             res = casadi_.solve(get_built(), **args, time_limit=dl.remaining())
             raw = res.raw_status
             # a breakdown is re-solved while no start has certified a plan, or when fatrop
@@ -420,9 +435,19 @@ class _NLPBase:
                 best.append(rnd.objective)
             return rnd
 
-        found, st = guided_search(
-            encounter, limits, s, o, deadline, solve, speed_class=self.form.mode == "path"
-        )
+        try:
+            found, st = guided_search(
+                encounter,
+                limits,
+                s,
+                o,
+                deadline,
+                solve,
+                speed_class=self.form.mode == "path",
+                prefetch=prefetch,
+            )
+        finally:
+            casadi_.cancel_prefetch()  # nothing of this plan runs on into the next
         if not found.attempts:
             msg = f"{deadline.message()} before the first solve"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline, backend)

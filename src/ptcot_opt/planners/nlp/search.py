@@ -254,6 +254,7 @@ def run_search(
     solve: Any,
     deadline: Deadline,
     options: Mapping[str, Any],
+    prefetch: Any = None,
 ) -> Search:
     """The multistart loop as nlp-heading, nlp-path and scp-path run it: per-hazard sampling
     margins from ``options["sample_margin"]``, grown per round by :func:`grow_margins`, at most
@@ -268,6 +269,7 @@ def run_search(
         grow=lambda m, r: grow_margins(s, m, r),
         max_rounds=int(options["max_rounds"]),
         prune_ratio=options["prune_ratio"],
+        prefetch=prefetch,
     )
 
 
@@ -280,6 +282,7 @@ def guided_search(
     solve: Any,
     *,
     speed_class: bool,
+    prefetch: Any = None,
 ) -> tuple[Search, Starts]:
     """The search with the caller's ``guess`` (a flight, e.g. the plan being flown), as
     nlp-heading, nlp-path and scp-path run it.
@@ -298,7 +301,7 @@ def guided_search(
             return first, Starts([g], {}, 0, "guess (local search)", 0, 0.0)
     st = plan_starts(sit, limits, s, o, _share(deadline), speed_class=speed_class)
     fresh = st.starts if g is None or first is not None else [g, *st.starts]
-    found = run_search(s, fresh, solve, deadline, o)
+    found = run_search(s, fresh, solve, deadline, o, prefetch)
     if g is None:
         return found, st
     if first is not None:  # the local solve's attempt, ahead of the global search's
