@@ -9,7 +9,10 @@ Where the work runs
 -------------------
 * ``workers=1`` (default): in this process.
 * ``workers=W > 1``: ``W`` local processes (:class:`concurrent.futures.ProcessPoolExecutor`,
-  ``spawn`` start method, so every worker imports the planners afresh on any platform).
+  ``spawn`` start method, so every worker imports the planners afresh on any platform). With
+  at least as many workers as cores, each worker solves one NLP at a time
+  (``PTCOT_PREFETCH=0`` unless set: :func:`ptcot_opt.solvers.casadi.prefetch` would run a
+  second fatrop solve per worker on cores that the other workers already use).
 * ``scheduler=ADDRESS`` (or a ``distributed.Client``): a Dask distributed cluster (the
   optional extra ``distributed``; imported only then). ``ptcot_opt`` must be installed on the
   workers.
@@ -204,6 +207,12 @@ def _progress_bar(total: int, enabled: bool, unit: str = "plan") -> Any:
 Done = Callable[[int, Any], None]
 
 
+def _one_solve_at_a_time() -> None:
+    """A campaign worker whose siblings use every core: no second fatrop solve in parallel
+    (:func:`ptcot_opt.solvers.casadi.prefetch`), unless ``PTCOT_PREFETCH`` is set."""
+    os.environ.setdefault("PTCOT_PREFETCH", "0")
+
+
 def _run_local(
     tasks: list[Any],
     workers: int,
@@ -224,7 +233,11 @@ def _run_local(
             if bar is not None:
                 bar.update(n_methods)
         return results
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+    # as many workers as cores: one NLP solve at a time in each (prefetch would oversubscribe)
+    init = _one_solve_at_a_time if workers >= (os.cpu_count() or 1) else None
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=get_context("spawn"), initializer=init
+    ) as pool:
         futures = [pool.submit(fn, t) for t in tasks]
         for fut in as_completed(futures):
             i, recs = fut.result()
