@@ -47,10 +47,12 @@ Two properties the planners rely on:
   same solver, and :func:`solve`, asked later for the same arguments (compared by a hash of
   every array), collects its answer instead of solving again. The answer is bit for bit the
   one a fresh solve would give (the worker is a fork of the same never-advanced solver), so
-  plans do not depend on it; only the wall time does. One solve is in flight per solver;
-  :func:`cancel_prefetch` drops it (the planners call it when a plan ends, so nothing of one
-  plan survives into the next). On by default where ``fork`` exists and the machine has at
-  least two cores; ``PTCOT_PREFETCH=0`` in the environment turns it off.
+  plans do not depend on it; only the wall time does. A solver has at most two workers, so
+  at most two of its solves run at once; a solve asked for while both run prefetches that
+  nobody collected drops one. :func:`cancel_prefetch` drops every prefetch not collected (the
+  planners call it when a plan ends, so nothing of one plan runs on into the next; a
+  prefetched fatrop that loops is killed then). On by default where ``fork`` exists and the
+  machine has at least two cores; ``PTCOT_PREFETCH=0`` in the environment turns it off.
 """
 
 from __future__ import annotations
