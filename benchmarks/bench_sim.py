@@ -79,6 +79,7 @@ def _super_one(
     cooperation: str = "all",
     warm_replan: bool = True,
     resofach: float = 1.0,
+    replan_dt: float = 0.0,
 ) -> dict[str, Any]:
     load0 = _load()
     c0 = _cpu()
@@ -93,6 +94,7 @@ def _super_one(
         cooperation=cooperation,
         warm_replan=warm_replan,
         resofach=resofach,
+        replan_dt=replan_dt,
     )
     m = evaluate(res)
     total = time.perf_counter() - t0
@@ -105,6 +107,7 @@ def _super_one(
         "cooperation": cooperation,
         "warm_replan": warm_replan,
         "resofach": resofach,
+        "replan_dt": replan_dt,
         "los": m.los,
         "conflicts": m.conflicts,
         "ipr": m.ipr,
@@ -159,6 +162,7 @@ def cmd_super(args: argparse.Namespace) -> None:
             )
             + ("-cold" if args.cold_replan else "")
             + (f"-rfach{args.resofach:g}" if args.resofach != 1.0 else "")
+            + (f"-hold{args.replan_dt:g}" if args.replan_dt else "")
         )
         path = None if out is None else out / f"super-{args.n}-{method}{tag}.json"
         if path is not None and path.exists():
@@ -174,6 +178,7 @@ def cmd_super(args: argparse.Namespace) -> None:
                 args.cooperation,
                 not args.cold_replan,
                 args.resofach,
+                args.replan_dt,
             )
             if path is not None:
                 write_json_atomic(path, rec)
@@ -208,6 +213,9 @@ def main() -> None:
     s.add_argument("--cooperation", choices=("all", "priority"), default="all")
     s.add_argument("--cold-replan", action="store_true", help="the full search at every replan")
     s.add_argument("--resofach", type=float, default=1.0, help="RFACH: the planning margin")
+    s.add_argument(
+        "--replan-dt", type=float, default=0.0, help="seconds a flown plan is held (replan_dt)"
+    )
     s.add_argument("--progress", action="store_true", help="a progress bar on stderr")
     s.add_argument("--log", action="store_true", help="every plan on stderr")
     s.add_argument("--out")

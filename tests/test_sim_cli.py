@@ -48,6 +48,7 @@ def test_a_run_with_losses_exits_0_and_writes_the_files(here, capsys):
     assert s["los"] == 3 and s["method"] == "none" and s["dep"] is None
     assert "3 LoS" in out
     assert s["settings"]["warm_replan"] is True and s["settings"]["resofach"] == 1.0
+    assert s["settings"]["replan_dt"] == 0.0
 
 
 def test_a_file_scenario_with_a_method_and_options_gets_dep(here, capsys):
@@ -88,6 +89,8 @@ def test_a_file_scenario_with_a_method_and_options_gets_dep(here, capsys):
         (["--scenario", "super-3", "--method", "none", "--cd-dt", "0"], "--cd-dt"),
         (["--scenario", "super-3", "--method", "none", "--resofach", "0.95"], "--resofach"),
         (["--scenario", "super-3", "--method", "none", "--resofach", "nan"], "--resofach"),
+        (["--scenario", "super-3", "--method", "none", "--replan-dt", "-1"], "--replan-dt"),
+        (["--scenario", "super-3", "--method", "none", "--replan-dt", "inf"], "--replan-dt"),
         (["--scenario", "super-3", "--method", "none", "--lookahead", "nan"], "--lookahead"),
         (["--scenario", "super-3", "--method", "none", "--duration", "-1"], "--duration"),
         (["--scenario", "super-3", "--method", "none", "--duration", "0.5"], "--duration"),

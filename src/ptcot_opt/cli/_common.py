@@ -35,8 +35,8 @@ def add_radius(p: argparse.ArgumentParser) -> None:
 
 
 def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """``--cold-replan`` and ``--resofach``: how the closed loop replans (``ptcot simulate``
-    and ``ptcot bench --suite sim``)."""
+    """``--cold-replan``, ``--resofach`` and ``--replan-dt``: how the closed loop replans
+    (``ptcot simulate`` and ``ptcot bench --suite sim``)."""
     p.add_argument(
         "--cold-replan",
         action="store_true",
@@ -50,13 +50,21 @@ def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
         help="BlueSky's RFACH: plan with a margin of (RFACH - 1) x the separation, check "
         "without it (default 1: no margin; BlueSky's configuration uses 1.05)",
     )
+    p.add_argument(
+        "--replan-dt",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="seconds a flown plan is held before the aircraft may replan (default 0)",
+    )
 
 
-def check_resofach(value: float) -> None:
-    """``--resofach``: a finite separation factor >= 1."""
+def check_resofach(value: float, replan_dt: float = 0.0) -> None:
+    """``--resofach``: a finite separation factor >= 1; ``--replan-dt``: seconds >= 0."""
     check_number(value, "--resofach", at_most=100.0)
     if value < 1.0:
         raise ScenarioError(f"--resofach: must be >= 1 (a separation factor), got {value:g}")
+    check_number(replan_dt, "--replan-dt", positive=False, at_most=val.MAX_HORIZON)
 
 
 def check_number(

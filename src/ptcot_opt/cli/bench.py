@@ -95,7 +95,7 @@ def _check(args: argparse.Namespace) -> None:
         check_number(args.duration, "--duration", at_most=val.MAX_HORIZON)
         check_number(args.cd_dt, "--cd-dt", at_most=val.MAX_HORIZON)
         check_number(args.lookahead, "--lookahead", at_most=val.MAX_HORIZON)
-        check_resofach(args.resofach)
+        check_resofach(args.resofach, args.replan_dt)
         if args.out is None:
             raise ScenarioError("--out: the sim suite saves each run there as it finishes")
     check_out_dir(args.out)

@@ -91,7 +91,7 @@ def _check(args: argparse.Namespace) -> None:
                 f"--duration: must be at least --cd-dt ({args.cd_dt:g} s), got {args.duration:g}"
             )
     check_int(args.seed, "--seed", 0)
-    check_resofach(args.resofach)
+    check_resofach(args.resofach, args.replan_dt)
     check_out_dir(args.out)
 
 
@@ -127,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
         "cooperation": args.cooperation,
         "warm_replan": not args.cold_replan,
         "resofach": args.resofach,
+        "replan_dt": args.replan_dt,
     }
     say = print if not args.quiet else (lambda *a, **k: None)
     say(

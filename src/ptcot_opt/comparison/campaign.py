@@ -446,7 +446,9 @@ def run_sim_campaign(
                         rec = json.loads(path.read_text(encoding="utf-8"))
                     except (OSError, ValueError) as exc:
                         raise ScenarioError(f"out: cannot read {path} ({exc})") from None
-                    if rec.get("config") != want or rec.get("options") != opts:
+                    # a field added since the record was made had its default then
+                    had = {**SweepConfig().as_dict(), **(rec.get("config") or {})}
+                    if had != want or rec.get("options") != opts:
                         raise ScenarioError(
                             f"out: {path} was made with another configuration "
                             f"({rec.get('config')}, options {rec.get('options')}; now {want}, "
@@ -543,6 +545,7 @@ def _run_sim_cli(args: argparse.Namespace) -> int:
         cooperation=args.cooperation,
         warm_replan=not args.cold_replan,
         resofach=args.resofach,
+        replan_dt=args.replan_dt,
     )
     print(
         f"... sim sweep: {len(methods)} methods × {len(args.densities or ()) or 5} densities × "

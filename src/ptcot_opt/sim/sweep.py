@@ -56,6 +56,7 @@ class SweepConfig:
     cooperation: str = "all"
     warm_replan: bool = True
     resofach: float = 1.0
+    replan_dt: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -93,6 +94,7 @@ def run_one(task: tuple[int, RunSpec, SweepConfig]) -> tuple[int, dict[str, Any]
         cooperation=cfg.cooperation,
         warm_replan=cfg.warm_replan,
         resofach=cfg.resofach,
+        replan_dt=cfg.replan_dt,
     )
     summary = evaluate(res).summary(res)
     rec = {k: summary.get(k) for k in RECORD_KEYS}
