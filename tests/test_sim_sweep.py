@@ -132,7 +132,8 @@ def test_bench_sim_records_how_the_loop_replans(tmp_path, capsys):
     out = tmp_path / "sw"
     rc = main(["bench", "--suite", "sim", "--methods", "thesis-position", "--n", "6",
                "--densities", "400", "--seeds", "0", "--duration", "60", "--cd-dt", "4",
-               "--resofach", "1.1", "--cold-replan", "--replan-dt", "5", "--out", str(out)])  # fmt: skip
+               "--resofach", "1.1", "--cold-replan", "--replan-dt", "5",
+               "--out", str(out)])  # fmt: skip
     capsys.readouterr()
     (path,) = (out / "runs").glob("thesis-position*.json")
     rec = json.loads(path.read_text())
