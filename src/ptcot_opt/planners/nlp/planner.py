@@ -365,10 +365,13 @@ class _NLPBase:
         best: list[float] = []  # the objectives of the certified rounds so far
         first_x0: dict[int, FloatArray] = {}  # id(start) -> its initial point
 
-        def first_args(start: Start, margins: tuple[float, ...]) -> dict[str, FloatArray]:
+        def start_x0(start: Start) -> FloatArray:
             x0 = first_x0.get(id(start))
             if x0 is None:
                 x0 = first_x0[id(start)] = self.form.stagewise(s, self.form.guess(s, start.guess))
+            return x0
+
+        def solve_args(x0: FloatArray, margins: tuple[float, ...]) -> dict[str, FloatArray]:
             p = self.form.params(s, margins, w)
             return {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
 
@@ -376,22 +379,12 @@ class _NLPBase:
             # the next start's first solve, in a second worker while this one solves
             # (casadi_.prefetch; the same arguments, so the same answer)
             if backend == "fatrop":
-                casadi_.prefetch(get_built(), **first_args(start, margins))
+                casadi_.prefetch(get_built(), **solve_args(start_x0(start), margins))
 
         def solve(
             start: Start, margins: tuple[float, ...], prev: Round | None, dl: Deadline
         ) -> Round:
-            if prev is None:
-                args = first_args(start, margins)
-            else:
-                args = {
-                    "x0": prev.state,
-                    "p": self.form.params(s, margins, w),
-                    "lbx": lbx,
-                    "ubx": ubx,
-                    "lbg": lbg,
-                    "ubg": ubg,
-                }
+            args = solve_args(start_x0(start) if prev is None else prev.state, margins)
             res = casadi_.solve(get_built(), **args, time_limit=dl.remaining())
             raw = res.raw_status
             # a breakdown is re-solved while no start has certified a plan, or when fatrop

@@ -260,7 +260,8 @@ def run_search(
     margins from ``options["sample_margin"]``, grown per round by :func:`grow_margins`, at most
     ``options["max_rounds"]`` rounds; a start whose estimate exceeds
     ``options["prune_ratio"]`` times the best certified objective is not solved (None: every
-    start is)."""
+    start is). ``prefetch``: :func:`~ptcot_opt.planners.multistart.search`'s (the next
+    start's first solve, ahead)."""
     return search(
         starts,
         solve,
@@ -292,7 +293,7 @@ def guided_search(
     and no other start is made (a receding-horizon replan: the flown plan's class, refined);
     when it does not, the global search follows. ``search="global"``: the guess is one more
     start, ahead of the others, in the same search (its certified objective prunes as any
-    other's)."""
+    other's). ``prefetch`` goes to the global search (:func:`run_search`)."""
     g = None if o["guess"] is None else Start("guess", o["guess"], source="guess")
     first: Search | None = None
     if g is not None and o["search"] == "local":
