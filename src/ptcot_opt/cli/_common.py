@@ -59,12 +59,15 @@ def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     )
 
 
-def check_resofach(value: float, replan_dt: float = 0.0) -> None:
-    """``--resofach``: a finite separation factor >= 1; ``--replan-dt``: seconds >= 0."""
-    check_number(value, "--resofach", at_most=100.0)
-    if value < 1.0:
-        raise ScenarioError(f"--resofach: must be >= 1 (a separation factor), got {value:g}")
-    check_number(replan_dt, "--replan-dt", positive=False, at_most=val.MAX_HORIZON)
+def check_replan(args: argparse.Namespace) -> None:
+    """The options of :func:`add_replan`: ``--resofach`` a finite separation factor >= 1,
+    ``--replan-dt`` finite seconds >= 0."""
+    check_number(args.resofach, "--resofach", at_most=100.0)
+    if args.resofach < 1.0:
+        raise ScenarioError(
+            f"--resofach: must be >= 1 (a separation factor), got {args.resofach:g}"
+        )
+    check_number(args.replan_dt, "--replan-dt", positive=False, at_most=val.MAX_HORIZON)
 
 
 def check_number(

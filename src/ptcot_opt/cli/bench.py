@@ -19,7 +19,7 @@ from typing import Any
 
 from .. import _validation as val
 from ..exceptions import BackendNotFound, ScenarioError
-from ._common import add_radius, add_replan, check_int, check_number, check_out_dir, check_resofach
+from ._common import add_radius, add_replan, check_int, check_number, check_out_dir, check_replan
 
 DETECT_DEFAULT_N = 2000
 
@@ -95,7 +95,7 @@ def _check(args: argparse.Namespace) -> None:
         check_number(args.duration, "--duration", at_most=val.MAX_HORIZON)
         check_number(args.cd_dt, "--cd-dt", at_most=val.MAX_HORIZON)
         check_number(args.lookahead, "--lookahead", at_most=val.MAX_HORIZON)
-        check_resofach(args.resofach, args.replan_dt)
+        check_replan(args)
         if args.out is None:
             raise ScenarioError("--out: the sim suite saves each run there as it finishes")
     check_out_dir(args.out)

@@ -16,7 +16,7 @@ from typing import Any
 
 from .. import _validation as val
 from ..exceptions import PtcotError, ScenarioError
-from ._common import add_replan, check_int, check_number, check_out_dir, check_resofach
+from ._common import add_replan, check_int, check_number, check_out_dir, check_replan
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -91,7 +91,7 @@ def _check(args: argparse.Namespace) -> None:
                 f"--duration: must be at least --cd-dt ({args.cd_dt:g} s), got {args.duration:g}"
             )
     check_int(args.seed, "--seed", 0)
-    check_resofach(args.resofach, args.replan_dt)
+    check_replan(args)
     check_out_dir(args.out)
 
 

@@ -502,7 +502,7 @@ class Resolver:
             if not self.settings.anchor:
                 return strayed
             shift = (float(ap.shift[0] + off[0]), float(ap.shift[1] + off[1]))
-            moved = ActivePlan(ap.plan, ap.plane, ap.t0, ap.against, ap.margin, shift=shift)
+            moved = replace(ap, shift=shift)
             lost = self._clearance_lost(moved, fleet, i, need=ap.margin)
             if lost:
                 return f"{strayed}, and the plan moved there comes within the margin of {lost}"
