@@ -115,6 +115,9 @@ def test_plans_are_the_same_with_and_without_prefetch(method: str, monkeypatch) 
 def test_prefetch_is_off_by_the_environment(monkeypatch) -> None:
     monkeypatch.setenv("PTCOT_PREFETCH", "0")
     assert not casadi_.prefetch_enabled()
+    for off in ("false", "OFF", " no "):
+        monkeypatch.setenv("PTCOT_PREFETCH", off)
+        assert not casadi_.prefetch_enabled()
     monkeypatch.setenv("PTCOT_PREFETCH", "1")
     monkeypatch.setattr(casadi_.os, "cpu_count", lambda: 1)
     assert not casadi_.prefetch_enabled()  # one core: no gain

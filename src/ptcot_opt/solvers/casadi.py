@@ -529,8 +529,9 @@ def _args_key(args: Mapping[str, Any]) -> bytes:
 
 def prefetch_enabled() -> bool:
     """Whether :func:`prefetch` runs solves ahead (module doc): ``fork`` exists, the machine
-    has at least two cores, and ``PTCOT_PREFETCH`` is not ``0``."""
-    if os.environ.get("PTCOT_PREFETCH", "").strip() == "0":
+    has at least two cores, and ``PTCOT_PREFETCH`` is not ``0`` (or ``false``, ``off``,
+    ``no``)."""
+    if os.environ.get("PTCOT_PREFETCH", "").strip().lower() in ("0", "false", "off", "no"):
         return False
     return can_fork() and (os.cpu_count() or 1) >= 2
 
