@@ -78,7 +78,7 @@ def _super_one(
     predict: str = "state",
     cooperation: str = "all",
     warm_replan: bool = True,
-    resofach: float = 1.0,
+    resofach: float | None = None,
     replan_dt: float = 0.0,
 ) -> dict[str, Any]:
     load0 = _load()
@@ -106,7 +106,7 @@ def _super_one(
         "predict": predict,
         "cooperation": cooperation,
         "warm_replan": warm_replan,
-        "resofach": resofach,
+        "resofach": res.settings["resofach_used"][method],
         "replan_dt": replan_dt,
         "los": m.los,
         "conflicts": m.conflicts,
@@ -161,7 +161,7 @@ def cmd_super(args: argparse.Namespace) -> None:
                 else (f"-{args.predict}-{args.cooperation}")
             )
             + ("-cold" if args.cold_replan else "")
-            + (f"-rfach{args.resofach:g}" if args.resofach != 1.0 else "")
+            + (f"-rfach{args.resofach:g}" if args.resofach is not None else "")
             + (f"-hold{args.replan_dt:g}" if args.replan_dt else "")
         )
         path = None if out is None else out / f"super-{args.n}-{method}{tag}.json"
@@ -212,7 +212,7 @@ def main() -> None:
     s.add_argument("--predict", choices=("state", "intent"), default="state")
     s.add_argument("--cooperation", choices=("all", "priority"), default="all")
     s.add_argument("--cold-replan", action="store_true", help="the full search at every replan")
-    s.add_argument("--resofach", type=float, default=1.0, help="RFACH: the planning margin")
+    s.add_argument("--resofach", type=float, default=None, help="RFACH (default: the method's own)")
     s.add_argument(
         "--replan-dt", type=float, default=0.0, help="seconds a flown plan is held (replan_dt)"
     )

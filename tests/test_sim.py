@@ -368,6 +368,39 @@ def test_a_replan_starts_from_the_flown_plan(warm):
         assert guess is None and search == "global"
 
 
+def test_the_local_optimisers_plan_with_a_10_percent_margin_by_default():
+    """default_resofach: a method that takes a guess (a local optimiser, whose minimal plan
+    lies on the separation) gets RFACH 1.1, a 200 m margin on 1 km radii; the rule-based
+    and one-shot methods 1.0; an explicit factor applies to every method."""
+    from ptcot_opt.sim import default_resofach
+
+    assert {m: default_resofach(m) for m in ("nlp-path", "nlp-heading", "scp-path")} == {
+        "nlp-path": 1.1, "nlp-heading": 1.1, "scp-path": 1.1}  # fmt: skip
+    for m in ("thesis", "thesis-position", "thesis-speed", "qp-speed", "mvp", "none"):
+        assert default_resofach(m) == 1.0, m
+
+    class _Optimiser(_Record):
+        name = "test-sim-optimiser"
+        options = {"guess": None, "search": "global"}
+
+        def plan(self, situation, limits, **options):
+            self.seen.append(situation.limits.margin)
+            return Plan(Status.NOT_FOUND, "recorded", situation.nominal(), NoManoeuvre(), None)
+
+    rec = _Optimiser()
+    register_method(rec.name, rec)
+    try:
+        default = simulate(flows(2), rec.name, duration=3)
+        n = len(rec.seen)
+        explicit = simulate(flows(2), rec.name, duration=3, resofach=1.0)
+    finally:
+        unregister_method(rec.name)
+    assert rec.seen[1:n] == pytest.approx([200.0] * (n - 1)) and n > 1
+    assert rec.seen[n + 1 :] == [0.0] * (len(rec.seen) - n - 1)
+    assert default.settings["resofach_used"] == {rec.name: 1.1}
+    assert explicit.settings["resofach_used"] == {rec.name: 1.0}
+
+
 def test_warm_replan_is_checked():
     with pytest.raises(ScenarioError, match="warm_replan"):
         simulate(flows(2), "none", duration=1, warm_replan="yes")
@@ -394,7 +427,8 @@ def test_resofach_plans_with_a_margin_and_checks_without_it():
     # each run plans once on a fixed crossing first (the warm-up, default limits)
     with_rfach, without = rec.seen[1:3], rec.seen[4:]
     assert with_rfach == pytest.approx([100.0, 100.0]) and without == [0.0, 0.0]
-    assert res.settings["resofach"] == 1.05 and plain.settings["resofach"] == 1.0
+    assert res.settings["resofach"] == 1.05 and plain.settings["resofach"] is None
+    assert plain.settings["resofach_used"] == {rec.name: 1.0}
     for bad in (0.9, float("nan"), "1.05"):
         with pytest.raises(ScenarioError, match="resofach"):
             simulate(flows(2), "none", duration=1, resofach=bad)

@@ -47,7 +47,7 @@ def test_a_run_with_losses_exits_0_and_writes_the_files(here, capsys):
     s = json.loads((here / "res" / "summary.json").read_text())
     assert s["los"] == 3 and s["method"] == "none" and s["dep"] is None
     assert "3 LoS" in out
-    assert s["settings"]["warm_replan"] is True and s["settings"]["resofach"] == 1.0
+    assert s["settings"]["warm_replan"] is True and s["settings"]["resofach"] is None
     assert s["settings"]["replan_dt"] == 0.0
 
 

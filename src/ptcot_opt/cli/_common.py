@@ -46,9 +46,11 @@ def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     p.add_argument(
         "--resofach",
         type=float,
-        default=1.0,
+        default=None,
+        metavar="F",
         help="BlueSky's RFACH: plan with a margin of (RFACH - 1) x the separation, check "
-        "without it (default 1: no margin; BlueSky's configuration uses 1.05)",
+        "without it (default: 1.1 for nlp-heading, nlp-path and scp-path, 1 (no margin) for "
+        "the others; BlueSky's configuration uses 1.05)",
     )
     p.add_argument(
         "--replan-dt",
@@ -60,13 +62,14 @@ def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
 
 
 def check_replan(args: argparse.Namespace) -> None:
-    """The options of :func:`add_replan`: ``--resofach`` a finite separation factor >= 1,
-    ``--replan-dt`` finite seconds >= 0."""
-    check_number(args.resofach, "--resofach", at_most=100.0)
-    if args.resofach < 1.0:
-        raise ScenarioError(
-            f"--resofach: must be >= 1 (a separation factor), got {args.resofach:g}"
-        )
+    """The options of :func:`add_replan`: ``--resofach`` unset (each method's default) or a
+    finite separation factor >= 1, ``--replan-dt`` finite seconds >= 0."""
+    if args.resofach is not None:
+        check_number(args.resofach, "--resofach", at_most=100.0)
+        if args.resofach < 1.0:
+            raise ScenarioError(
+                f"--resofach: must be >= 1 (a separation factor), got {args.resofach:g}"
+            )
     check_number(args.replan_dt, "--replan-dt", positive=False, at_most=val.MAX_HORIZON)
 
 

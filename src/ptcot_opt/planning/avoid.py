@@ -21,6 +21,7 @@ __all__ = [
     "avoid",
     "certify",
     "check_options",
+    "default_resofach",
     "no_conflict_plan",
     "option_number",
     "run_many",
@@ -68,6 +69,27 @@ def warm_options(method: str, options: Mapping[str, Any], guess: Trajectory) -> 
     if "guess" in get_planner(method).options and not {"guess", "search"} & set(out):
         out.update(guess=guess, search="local")
     return out
+
+
+OPTIMISER_RESOFACH = 1.1
+"""The default RFACH of the local optimisers (the methods that take a ``guess``)."""
+
+
+def default_resofach(method: str) -> float:
+    """The planning margin factor RFACH that ``method`` replans with in closed loop (the
+    simulation, the BlueSky plugin) unless one is given: :data:`OPTIMISER_RESOFACH` for the
+    local optimisers (the methods that take a ``guess``, as in :func:`warm_options`:
+    nlp-heading, nlp-path, scp-path), 1.0 for the others and for ``"none"``.
+
+    An optimiser's plan is the smallest change that clears, so it lies on the separation
+    constraint, and under state prediction the next cycle's picture (a neighbour one second
+    further into its own manoeuvre) invalidates it: the aircraft replans almost every cycle.
+    A 10 % margin, checked without it, absorbs that. The rule-based methods overshoot by
+    construction, and the margin cost them losses in the density sweep
+    (``formulations/sim.md``, benchmarks/RESULTS.md), so they keep 1.0."""
+    if method == "none":
+        return 1.0
+    return OPTIMISER_RESOFACH if "guess" in get_planner(method).options else 1.0
 
 
 def option_number(options: Mapping[str, Any], name: str) -> float:

@@ -10,6 +10,7 @@ See ``formulations/sim.md`` for the loop, the resume step, the cooperation rules
 metrics' definitions.
 """
 
+from ..planning import default_resofach
 from .loop import COOPERATION, MAX_DURATION, PREDICT, SimEvent, SimResult, simulate
 from .scenario import (
     DENSITY_LEVELS,
@@ -31,6 +32,7 @@ __all__ = [
     "SimEvent",
     "SimResult",
     "SimScenario",
+    "default_resofach",
     "flows",
     "load_scenario",
     "load_scenario_toml",

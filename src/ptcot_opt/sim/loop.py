@@ -51,7 +51,14 @@ from ..detection import detect_all
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
 from ..hazards import Traffic, Zone
 from ..kinematics import Aircraft, Trajectory
-from ..planning import Status, avoid, check_options, get_planner, warm_options
+from ..planning import (
+    Status,
+    avoid,
+    check_options,
+    default_resofach,
+    get_planner,
+    warm_options,
+)
 from ..situation import Encounter, Situation
 from .agents import AVOID, ROUTE, Agent
 from .motion import direct_to, first_within
@@ -245,7 +252,7 @@ class _Loop:
         retry_dt: float,
         replan_dt: float,
         warm_replan: bool = True,
-        resofach: float = 1.0,
+        resofach: float | None = None,
         progress: bool,
     ) -> None:
         self.sc = scenario
@@ -260,12 +267,14 @@ class _Loop:
         self.retry_dt = retry_dt
         self.replan_dt = replan_dt
         self.warm_replan = warm_replan
-        self.resofach = resofach
         self.progress = progress
         methods = scenario.methods(method)
         self.agents = [
             Agent(i, ac, methods[i], scenario.limits_for(i))
             for i, ac in enumerate(scenario.aircraft)
+        ]
+        self.rfach = [
+            default_resofach(ag.method) if resofach is None else resofach for ag in self.agents
         ]
         self.conflicts: dict[tuple[int, int], ConflictRecord] = {}
         self.plans: list[PlanRecord] = []
@@ -544,8 +553,8 @@ class _Loop:
         own = Aircraft(tuple(p), tuple(v), ag.radius, name=ag.name)
         label = f"{ag.name}@{pic.t:g}"
         limits = ag.limits
-        if self.resofach > 1.0:  # BlueSky's RFACH: plan with the margin, check without it
-            extra = (self.resofach - 1.0) * 2.0 * ag.radius
+        if self.rfach[i] > 1.0:  # BlueSky's RFACH: plan with the margin, check without it
+            extra = (self.rfach[i] - 1.0) * 2.0 * ag.radius
             limits = limits.replace(margin=max(limits.margin, extra))
         try:
             if len(intruders) == 1 and isinstance(intruders[0], Aircraft) and not zones:
@@ -678,7 +687,7 @@ def simulate(
     retry_dt: float = 5.0,
     replan_dt: float = 0.0,
     warm_replan: bool = True,
-    resofach: float = 1.0,
+    resofach: float | None = None,
     progress: bool = False,
 ) -> SimResult:
     """Fly ``scenario`` in closed loop with ``method`` (see the module docstring).
@@ -715,8 +724,9 @@ def simulate(
         ``(resofach - 1) 2 r`` (``r``: the own radius; ``2 r`` is the separation of two equal
         aircraft; the scenario's margin if larger), while every check uses the separation
         itself, so a plan keeps
-        clearing as the picture moves a little (hysteresis). Default 1.0: no margin (BlueSky's
-        default configuration uses 1.05).
+        clearing as the picture moves a little (hysteresis). Default ``None``: each
+        aircraft's method's :func:`default_resofach` (1.1 for nlp-heading, nlp-path and
+        scp-path, 1.0 for the others; BlueSky's default configuration uses 1.05).
     progress : a tqdm bar on stderr.
     """
     if not isinstance(scenario, SimScenario):
@@ -743,8 +753,8 @@ def simulate(
     hold = val.nonnegative_float(replan_dt, "replan_dt")
     if not isinstance(warm_replan, (bool, np.bool_)):
         raise ScenarioError(f"warm_replan: expected True or False, got {warm_replan!r}")
-    rfach = val.positive_float(resofach, "resofach")
-    if rfach < 1.0:
+    rfach = None if resofach is None else val.positive_float(resofach, "resofach")
+    if rfach is not None and rfach < 1.0:
         raise ScenarioError(f"resofach: must be >= 1 (a separation factor), got {rfach:g}")
     opts = dict(options or {})
     for m in sorted(set(scenario.methods(method)) - {NONE}):
@@ -783,6 +793,10 @@ def simulate(
         "replan_dt": hold,
         "warm_replan": bool(warm_replan),
         "resofach": rfach,
+        "resofach_used": {
+            m: default_resofach(m) if rfach is None else rfach
+            for m in sorted(set(scenario.methods(method)))
+        },
     }
     return SimResult(
         scenario=scenario,

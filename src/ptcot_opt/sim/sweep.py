@@ -55,7 +55,7 @@ class SweepConfig:
     predict: str = "state"
     cooperation: str = "all"
     warm_replan: bool = True
-    resofach: float = 1.0
+    resofach: float | None = None  # None: each method's default_resofach
     replan_dt: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
