@@ -110,3 +110,27 @@ def test_scp_path_plans_within_the_bound_or_says_not_found() -> None:
         assert sampled_along(plan.trajectory, 200.0) <= 1.0 * (1.0 + 1e-3)
     else:
         assert str(plan.status) == "not-found"
+
+
+def test_nlp_path_also_starts_from_nlp_heading_when_the_bound_binds() -> None:
+    """``heading_start`` (None: when ``a_long_max`` binds): nlp-heading's certified
+    constant-speed plan is one more start of nlp-path's search; without the bound, or with
+    ``heading_start=False``, it is not; nlp-heading itself never takes it."""
+    from ptcot_opt.planners.nlp.search import heading_start
+
+    bound, free = Limits(a_max=4.0, a_long_max=0.3), Limits(a_max=4.0)
+    assert heading_start(True, bound, {}) and not heading_start(True, free, {})
+    assert heading_start(True, free, {"heading_start": True})
+    assert not heading_start(True, bound, {"heading_start": False})
+    assert not heading_start(False, bound, {"heading_start": True})  # nlp-heading
+
+    def starts(plan):
+        return [d["warm_start"] for d in plan.stats.extra["sides"]]
+
+    plan = avoid(Encounter(OWN, CROSSING, 200.0, bound), "nlp-path")
+    assert plan.safe and "nlp-heading" in starts(plan)
+    assert sampled_along(plan.trajectory, 200.0) <= 0.3 * (1.0 + 1e-9)
+    off = avoid(Encounter(OWN, CROSSING, 200.0, bound), "nlp-path", heading_start=False)
+    assert "nlp-heading" not in starts(off)
+    assert "nlp-heading" not in starts(avoid(Encounter(OWN, CROSSING, 200.0, free), "nlp-path"))
+    assert plan.objective <= off.objective * (1.0 + 1e-6) or off.safe is False

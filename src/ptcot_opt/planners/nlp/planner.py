@@ -218,6 +218,12 @@ PROBLEM_OPTIONS: dict[str, Option] = {
         True, "bool", doc="the nominal path as a last resort, if no other start certifies"
     ),
     "speed_start": Option(False, "bool", doc="also start from qp-speed's profile (not heading)"),
+    "heading_start": Option(
+        None,
+        "bool",
+        optional=True,
+        doc="also start from nlp-heading's plan (not heading; None: when a_long_max binds)",
+    ),
     "warm_start": Option(True, "bool", doc="False: start from the nominal path only"),
     "guess": Option(
         None,

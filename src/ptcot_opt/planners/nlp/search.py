@@ -48,6 +48,7 @@ __all__ = [
     "class_records",
     "grow_margins",
     "guided_search",
+    "heading_start",
     "initial_margins",
     "passes",
     "plan_starts",
@@ -131,6 +132,18 @@ def plan_starts(
             # first: a certified start (qp-speed certifies its plans), so that a search cut
             # short by the time limit still has the speed class's local optimum
             starts.insert(0, Start("qp-speed", qp.trajectory, source="qp-speed"))
+    if heading_start(speed_class, limits, o) and not deadline.expired():
+        try:
+            head = avoid(
+                sit, "nlp-heading", limits=limits, time_limit=max(deadline.remaining(), 1e-3)
+            )
+        except PtcotError:
+            head = None
+        if head is not None and head.safe:
+            # after qp-speed's: a certified constant-speed plan, which meets an along-track
+            # bound (BlueSky's axmax) that the dog-legs' corners violate many times over
+            at = 1 if starts and starts[0].label == "qp-speed" else 0
+            starts.insert(at, Start("nlp-heading", head.trajectory, source="nlp-heading"))
     if o["nominal_start"] or o["nominal_fallback"] or not starts:
         last = not o["nominal_start"] and bool(starts)
         starts.append(Start("nominal", sit.nominal(), source="nominal", last_resort=last))
@@ -145,6 +158,19 @@ def plan_starts(
         tuple((combos[i][0], est) for est, i in ranked),
         same,
     )
+
+
+def heading_start(speed_class: bool, limits: Limits, o: Mapping[str, Any]) -> bool:
+    """Whether a planner that changes speed (``speed_class``: nlp-path, scp-path) also starts
+    from nlp-heading's plan: ``heading_start`` True, or None (the default) when
+    ``Limits.a_long_max`` binds. With BlueSky's kinematics (turns at ``g tan(bank)``, speed
+    changes at ``axmax``, about a tenth of it) every dog-leg start of SYN SUPER 8 ended in
+    fatrop's line search failure, while nlp-heading's constant-speed plan, refined by
+    nlp-path, certified (``formulations/nlp-path.md``)."""
+    want = o.get("heading_start")
+    if not speed_class or want is False or "nlp-heading" not in available_methods():
+        return False
+    return bool(want) or limits.long_bound
 
 
 def passes(s: Setup, traj: Trajectory, cert: Certificate) -> tuple[dict[str, Any], ...]:
