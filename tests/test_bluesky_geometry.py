@@ -100,6 +100,21 @@ def test_resolver_plans_and_commands_a_new_track() -> None:
     assert "OWN" not in res.plans
 
 
+def test_the_margin_is_rfach_raised_to_the_methods_default() -> None:
+    """margin_factor None: BlueSky's RFACH, but at least 1.1 for the local optimisers (the
+    closed loop's default_resofach); a set margin is used as it is."""
+    assert Settings().factor(1.05) == pytest.approx(1.1)  # nlp-path
+    assert Settings().factor(1.25) == 1.25
+    assert Settings(method="thesis").factor(1.05) == 1.05
+    assert Settings(method="nlp-heading").factor(1.0) == pytest.approx(1.1)
+    assert Settings().updated({"margin": "1.02"}).factor(1.05) == 1.02
+    f = _pair_fleet()
+    for method, factor in (("thesis", 1.05), ("nlp-heading", 1.1)):
+        res = Resolver(Settings(method=method, options={"time_limit": 20.0}).checked())
+        res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+        assert res.plans["OWN"].margin == pytest.approx((factor - 1.0) * f.rpz[0]), method
+
+
 def test_settings_and_stack_values() -> None:
     s = Settings().updated({"margin": "1.1", "stray": "auto", "retry": 2, "prediction": "TARGET"})
     assert (s.margin_factor, s.stray, s.retry, s.prediction) == (1.1, None, 2.0, "target")

@@ -8,9 +8,10 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
     PTCOT OPTION time_limit=2   a method option (repeatable; PTCOT OPTION alone lists them,
                                 PTCOT OPTION CLEAR removes them)
     PTCOT SET stray=100         the plugin's settings: margin (a separation factor; default
-                                BlueSky's RFACH), stray (m), lead (s), retry (s),
+                                BlueSky's RFACH, at least 1.1 for nlp-heading, nlp-path
+                                and scp-path), stray (m), lead (s), retry (s),
                                 hold (s), prediction (state or target),
-                                accel (turn or axmax: nlp-path's |a| bound),
+                                accel (turn, split or axmax: nlp-path's |a| bounds),
                                 intent (true: plan against the others' plans),
                                 horizon (s, or AUTO: 1.5 look-aheads),
                                 warm (true: a replan starts from the plan it replaces)
@@ -136,9 +137,10 @@ def ptcot() -> tuple[bool, str]:
         flying = f"\nplans flown: {', '.join(sorted(plans)) or '(none)'}"
         if stale:
             flying += f" (stale, to be replaced: {', '.join(stale)})"
+    margin = s.margin_factor if s.margin_factor is not None else f"RFACH, at least {s.factor(1):g}"
     return True, (
         f"PTCOT method {s.method}, options {opts}; margin factor "
-        f"{'RFACH' if s.margin_factor is None else s.margin_factor}, stray "
+        f"{margin}, stray "
         f"{'auto' if s.stray is None else s.stray} m, lead "
         f"{'auto' if s.lead is None else s.lead} s, retry {s.retry} s, hold {s.hold} s, prediction "
         f"{s.prediction}, accel {s.accel}{flying}"

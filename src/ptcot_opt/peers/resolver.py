@@ -44,7 +44,15 @@ import numpy as np
 from ..certify import hazard_clearances
 from ..exceptions import FormulationError, PtcotError
 from ..kinematics import Trajectory, heading_to_track
-from ..planning import Limits, Plan, avoid, check_options, get_planner, warm_options
+from ..planning import (
+    Limits,
+    Plan,
+    avoid,
+    check_options,
+    default_resofach,
+    get_planner,
+    warm_options,
+)
 from .fleet import (
     ACCELS,
     PREDICTIONS,
@@ -101,8 +109,11 @@ class Settings:
     """How the plugin resolves (``PTCOT METHOD``, ``PTCOT OPTION``, ``PTCOT SET``).
 
     method, options : the planner and its options for :func:`ptcot_opt.avoid`.
-    margin_factor : the separation factor; None uses BlueSky's ``RFACH`` (``resofach``). The
-        planning margin is ``(factor - 1) rpz``.
+    margin_factor : the separation factor; None (the default) uses BlueSky's ``RFACH``
+        (``resofach``), raised to the method's :func:`~ptcot_opt.planning.default_resofach`
+        (1.1 for the local optimisers nlp-heading, nlp-path and scp-path, whose minimal plans
+        otherwise lie on the separation, as in the closed loop). The planning margin is
+        ``(factor - 1) rpz``.
     stray : metres between the aircraft and its plan that make the plan be replaced; None uses
         the margin (at least 50 m): the plan was certified with it, so a deviation up to it
         keeps the separation against the predictions it was made with. (BlueSky changes
@@ -204,6 +215,13 @@ class Settings:
                 raise FormulationError(f"{k}: out of range, got {x:g}")
             changes[SETTING_KEYS[k]] = x
         return replace(self, **changes)
+
+    def factor(self, resofach: float) -> float:
+        """The separation factor planned with under BlueSky's ``RFACH`` ``resofach``
+        (``margin_factor``)."""
+        if self.margin_factor is not None:
+            return self.margin_factor
+        return max(float(resofach), default_resofach(self.method))
 
     def checked(self) -> Settings:
         """These settings with the method and options checked (``avoid``'s own check)."""
@@ -360,7 +378,7 @@ class Resolver:
         active aircraft plus the flagged ones).
         """
         s = self.settings
-        factor = resofach if s.margin_factor is None else s.margin_factor
+        factor = s.factor(resofach)
         lead = 0.5 * asas_dt if s.lead is None else s.lead
         present = set(fleet.ids)
         for gone in [k for k in self.plans if k not in present]:

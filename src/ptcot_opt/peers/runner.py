@@ -375,7 +375,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
     from .resolver import HORIZON_FACTOR
 
     return {
-        "margin_factor": s.margin_factor if s.margin_factor is not None else float(cr.resofach),
+        "margin_factor": s.factor(float(cr.resofach)),
         "stray_m": s.stray,
         "lead_s": s.lead,
         "retry_s": s.retry,
