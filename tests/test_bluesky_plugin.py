@@ -114,8 +114,9 @@ def check_flight(out: Path) -> None:
     assert max(float(r["t"]) for r in rows) == pytest.approx(60.0)
     # the resolution turned the aircraft and kept them farther apart than straight flight
     # does (11.3 km at 60 s, then a loss of separation from 67 s); over the default horizon
-    # of 1.5 look-aheads the plan spreads its turn (11.56 km at 60 s; 11.41 km with
-    # accel=split, whose speed changes are at BlueSky's axmax)
+    # of 1.5 look-aheads the plan spreads its turn (the smallest separation of the 60 s:
+    # 15.67 km with nlp-path's default margin, RFACH raised to 1.1; 11.67 km with BlueSky's
+    # 1.05; 11.41 km once with accel=split, whose speed changes are at BlueSky's axmax)
     first = {r["id"]: float(r["trk_deg"]) for r in rows if float(r["t"]) < 0.5}
     turned = max(abs(float(r["trk_deg"]) - first[r["id"]]) for r in rows)
     assert turned > 5.0
