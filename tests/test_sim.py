@@ -368,6 +368,16 @@ def test_a_replan_starts_from_the_flown_plan(warm):
         assert guess is None and search == "global"
 
 
+class _Margin(_Record):
+    """A test planner that records the planning margin it is given."""
+
+    name = "test-sim-margin"
+
+    def plan(self, situation, limits, **options):
+        self.seen.append(situation.limits.margin)
+        return Plan(Status.NOT_FOUND, "recorded", situation.nominal(), NoManoeuvre(), None)
+
+
 def test_the_local_optimisers_plan_with_a_10_percent_margin_by_default():
     """default_resofach: a method that takes a guess (a local optimiser, whose minimal plan
     lies on the separation) gets RFACH 1.1, a 200 m margin on 1 km radii; the rule-based
@@ -379,13 +389,9 @@ def test_the_local_optimisers_plan_with_a_10_percent_margin_by_default():
     for m in ("thesis", "thesis-position", "thesis-speed", "qp-speed", "mvp", "none"):
         assert default_resofach(m) == 1.0, m
 
-    class _Optimiser(_Record):
+    class _Optimiser(_Margin):
         name = "test-sim-optimiser"
         options = {"guess": None, "search": "global"}
-
-        def plan(self, situation, limits, **options):
-            self.seen.append(situation.limits.margin)
-            return Plan(Status.NOT_FOUND, "recorded", situation.nominal(), NoManoeuvre(), None)
 
     rec = _Optimiser()
     register_method(rec.name, rec)
@@ -409,14 +415,6 @@ def test_warm_replan_is_checked():
 def test_resofach_plans_with_a_margin_and_checks_without_it():
     """RFACH 1.05 on 1 km radii: planners get a 100 m margin ((f - 1) 2 r); the checks and the
     metrics keep the separation itself."""
-
-    class _Margin(_Record):
-        name = "test-sim-margin"
-
-        def plan(self, situation, limits, **options):
-            self.seen.append(situation.limits.margin)
-            return Plan(Status.NOT_FOUND, "recorded", situation.nominal(), NoManoeuvre(), None)
-
     rec = _Margin()
     register_method(rec.name, rec)
     try:
