@@ -164,9 +164,10 @@ def heading_start(speed_class: bool, limits: Limits, o: Mapping[str, Any]) -> bo
     """Whether a planner that changes speed (``speed_class``: nlp-path, scp-path) also starts
     from nlp-heading's plan: ``heading_start`` True, or None (the default) when
     ``Limits.a_long_max`` binds. With BlueSky's kinematics (turns at ``g tan(bank)``, speed
-    changes at ``axmax``, about a tenth of it) every dog-leg start of SYN SUPER 8 ended in
-    fatrop's line search failure, while nlp-heading's constant-speed plan, refined by
-    nlp-path, certified (``formulations/nlp-path.md``)."""
+    changes at ``axmax``, about a tenth of it) every dog-leg start of SYN SUPER 8's first
+    situations ended in fatrop's line search failure, while nlp-heading's constant-speed plan
+    meets the along-track bound, and nlp-path refined it to a certified plan in 5 of 8
+    (``formulations/nlp-heading.md``, "The search", item 3)."""
     want = o.get("heading_start")
     if not speed_class or want is False or "nlp-heading" not in available_methods():
         return False
