@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -122,28 +122,18 @@ def plan_starts(
         for i in keep
     ]
     classes = {label: sides for label, _, sides in combos}  # every combination's turn sides
-    want_qp = speed_class and o["speed_start"] and "qp-speed" in available_methods()
-    if want_qp and not deadline.expired():
-        try:
-            qp = avoid(sit, "qp-speed", limits=limits, time_limit=max(deadline.remaining(), 1e-3))
-        except PtcotError:
-            qp = None
-        if qp is not None and qp.status.solved:
-            # first: a certified start (qp-speed certifies its plans), so that a search cut
-            # short by the time limit still has the speed class's local optimum
-            starts.insert(0, Start("qp-speed", qp.trajectory, source="qp-speed"))
-    if heading_start(speed_class, limits, o) and not deadline.expired():
-        try:
-            head = avoid(
-                sit, "nlp-heading", limits=limits, time_limit=max(deadline.remaining(), 1e-3)
-            )
-        except PtcotError:
-            head = None
-        if head is not None and head.safe:
-            # after qp-speed's: a certified constant-speed plan, which meets an along-track
-            # bound (BlueSky's axmax) that the dog-legs' corners violate many times over
-            at = 1 if starts and starts[0].label == "qp-speed" else 0
-            starts.insert(at, Start("nlp-heading", head.trajectory, source="nlp-heading"))
+    # first: certified starts, so that a search cut short by the time limit still has their
+    # classes' local optima: qp-speed's profile (the speed class), then nlp-heading's
+    # constant-speed plan, which meets an along-track bound (BlueSky's axmax) that the
+    # dog-legs' corners violate many times over
+    first: list[Start | None] = []
+    if speed_class and o["speed_start"] and "qp-speed" in available_methods():
+        first.append(
+            _registered_start(sit, limits, "qp-speed", deadline, lambda p: p.status.solved)
+        )
+    if heading_start(speed_class, limits, o):
+        first.append(_registered_start(sit, limits, "nlp-heading", deadline, lambda p: p.safe))
+    starts[:0] = [st for st in first if st is not None]
     if o["nominal_start"] or o["nominal_fallback"] or not starts:
         last = not o["nominal_start"] and bool(starts)
         starts.append(Start("nominal", sit.nominal(), source="nominal", last_resort=last))
@@ -158,6 +148,20 @@ def plan_starts(
         tuple((combos[i][0], est) for est, i in ranked),
         same,
     )
+
+
+def _registered_start(
+    sit: Situation, limits: Limits, method: str, deadline: Deadline, keep: Callable[[Any], bool]
+) -> Start | None:
+    """``method``'s plan (through the registry, within what is left of ``deadline``) as a
+    start labelled ``method``, when ``keep(plan)``; None otherwise."""
+    if deadline.expired():
+        return None
+    try:
+        plan = avoid(sit, method, limits=limits, time_limit=max(deadline.remaining(), 1e-3))
+    except PtcotError:
+        return None
+    return Start(method, plan.trajectory, source=method) if keep(plan) else None
 
 
 def heading_start(speed_class: bool, limits: Limits, o: Mapping[str, Any]) -> bool:
