@@ -16,6 +16,7 @@ from ptcot_opt import (
     Encounter,
     FormulationError,
     Limits,
+    Situation,
     Status,
     available_methods,
     avoid,
@@ -590,6 +591,26 @@ def test_speed_outside_the_bounds_is_a_proved_status(method: str) -> None:
     assert "v_min" in plan.message and "t = 0" in plan.message
     fast = avoid(enc, method, limits=Limits(v_min=20.0, v_max=80.0))
     assert fast.status is Status.INFEASIBLE and "v_max" in fast.message
+
+
+@pytest.mark.parametrize("method", [*MODES, "scp-path"])
+def test_a_loss_under_way_at_t0_is_a_proved_status(method: str) -> None:
+    """Every plan starts at the own aircraft, so an intruder already within the separation
+    is in every plan: refused at once with the proof naming it (the NLP took 7.6 s to end in
+    local infeasibility), while the zone and intruder that are still clear are not named."""
+    own = Aircraft(position=(0.0, 0.0), velocity=(200.0, 0.0), radius=4630.0, name="U")
+    inside = Aircraft(position=(5000.0, 1000.0), velocity=(-200.0, 0.0), radius=4630.0, name="IN")
+    later = Aircraft(position=(40e3, -40e3), velocity=(0.0, 200.0), radius=4630.0, name="LATER")
+    sit = Situation(own=own, intruders=[inside, later], horizon=300.0)
+    assert [c.name for c in sit.lost_at_start()] == ["IN"]
+    plan = avoid(sit, method, time_limit=30.0)
+    assert plan.status is Status.INFEASIBLE and not plan.safe
+    assert "already within the separation from IN at t = 0" in plan.message
+    assert "LATER" not in plan.message
+    assert not plan.stats.iterations  # refused before any solve (the NLP took 7.6 s)
+    # just outside at t = 0, closing: a conflict, but not one under way; a search runs
+    edge = inside.replace(position=(9270.0, 0.0))
+    assert Situation(own=own, intruders=[edge], horizon=300.0).lost_at_start() == ()
 
 
 @pytest.mark.parametrize("method", [*MODES, "scp-path"])

@@ -282,6 +282,22 @@ class Situation:
         """Every nominal conflict, per hazard, sorted by the time the loss starts."""
         return conflicts(self)
 
+    def lost_at_start(self) -> tuple[HazardConflict, ...]:
+        """The nominal conflicts already under way at t = 0: the own aircraft is strictly
+        within the separation of the hazard now (exactly, without the planning margin). Every
+        plan starts at the own aircraft's position, so no plan clears these hazards."""
+        return tuple(
+            c for c in self.conflicts() if c.t_in <= 0.0 and self._clearance_now(c.index) < 0.0
+        )
+
+    def _clearance_now(self, index: int) -> float:
+        """The own aircraft's clearance (m) from hazard ``index`` at t = 0."""
+        n = len(self.intruders)
+        if index < n:
+            q = self.intruder_trajectory(index).position(0.0)
+            return float(np.hypot(*(self.own.p - q))) - self.separation_to(index)
+        return float(self.zones[index - n].clearance(self.own.p, self.own.radius))
+
     def replace(self, **changes: Any) -> Situation:
         """A copy with some fields changed (validated again); one intruder and no zones make
         an :class:`Encounter`."""

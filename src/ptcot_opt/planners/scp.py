@@ -65,7 +65,7 @@ from .nlp.search import (
     passes,
     summaries,
 )
-from .nlp.setup import Disc, Setup, Weights, setup, speed_refusal
+from .nlp.setup import Disc, Setup, Weights, setup, start_refusal
 from .nlp.zones import separation
 
 __all__ = ["SCP_STATUS", "SCPPath"]
@@ -310,7 +310,7 @@ class SCPPath:
             trust_region=float(o["trust_region"]),
             penalty=float(o["penalty"]),
         )
-        refusal = speed_refusal(encounter, limits)
+        refusal = start_refusal(encounter, limits)
         if refusal is not None:
             return self._give_up(encounter, limits, Status.INFEASIBLE, refusal, deadline)
         v_hi = limits.speed_bounds(encounter.own.speed)[1]

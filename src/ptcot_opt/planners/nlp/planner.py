@@ -71,7 +71,7 @@ from .search import (
     passes,
     summaries,
 )
-from .setup import Setup, Weights, setup, speed_refusal
+from .setup import Setup, Weights, setup, start_refusal
 
 __all__ = [
     "PROBLEM_OPTIONS",
@@ -320,7 +320,7 @@ class _NLPBase:
         deadline = Deadline(o["time_limit"])
         deadline.start = t_begin
         backend = resolve_backend(o)
-        refusal = speed_refusal(encounter, limits)
+        refusal = start_refusal(encounter, limits)
         if refusal is not None:
             return self._give_up(encounter, limits, Status.INFEASIBLE, refusal, deadline, backend)
         n_steps = int(o["n_steps"])

@@ -38,6 +38,7 @@ __all__ = [
     "setup",
     "signature",
     "speed_refusal",
+    "start_refusal",
     "stages",
 ]
 
@@ -317,6 +318,26 @@ def speed_refusal(enc: Situation, limits: Limits) -> str | None:
         f"{which}: the own aircraft's current speed {V:.6g} m/s is outside "
         f"[{v_lo:.6g}, {v_hi:.6g}] m/s; every plan starts at the current velocity and, with "
         f"|a| <= a_max, its speed is continuous, so the bound is broken at t = 0 by any plan"
+    )
+
+
+def start_refusal(enc: Situation, limits: Limits) -> str | None:
+    """The proof that no plan exists from the own aircraft's current state, or None: its
+    speed is outside the limits (:func:`speed_refusal`), or it is already within the
+    separation of a hazard (:meth:`~ptcot_opt.Situation.lost_at_start`). Every plan starts
+    at the current position, so a loss under way at t = 0 is in every plan; refused at once
+    instead of a search that can only end in a local solver's infeasibility (7.6 s for
+    nlp-path at the 10 s limit, the random airspace of ``ptcot bluesky``)."""
+    speed = speed_refusal(enc, limits)
+    if speed is not None:
+        return speed
+    now = enc.lost_at_start()
+    if not now:
+        return None
+    names = ", ".join(c.name for c in now)
+    return (
+        f"proof: the own aircraft is already within the separation from {names} at t = 0; "
+        "every plan starts there, so none is separated"
     )
 
 

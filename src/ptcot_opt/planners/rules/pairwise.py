@@ -422,6 +422,7 @@ def start_proof(situation: Situation, limits: Limits) -> str:
     which no command changes before ``reaction_time``, loses separation (exactly, without
     the planning margin) before it, or already at t = 0."""
     t_min = limits.reaction_time
+    now = {c.index for c in situation.lost_at_start()}
     for c in situation.conflicts():
         if c.t_in < t_min:
             return (
@@ -429,21 +430,12 @@ def start_proof(situation: Situation, limits: Limits) -> str:
                 f"reaction_time={t_min:g} s, loses separation from {c.name} at "
                 f"t={c.t_in:.4g} s (eq. 4.18)"
             )
-        if c.t_in <= 0.0 and _clearance_at_start(situation, c.index) < 0.0:
+        if c.index in now:
             return (
                 f"proof: the own aircraft is already within the separation from {c.name} at "
                 "t = 0, before any command can act"
             )
     return ""
-
-
-def _clearance_at_start(situation: Situation, index: int) -> float:
-    own = situation.own
-    n = len(situation.intruders)
-    if index < n:
-        q = situation.intruder_trajectory(index).position(0.0)
-        return float(np.hypot(*(own.p - q))) - situation.separation_to(index)
-    return float(situation.zones[index - n].clearance(own.p, own.radius))
 
 
 def pairwise_plan(
