@@ -483,3 +483,61 @@ def test_no_plan_is_started_after_the_wall_limit() -> None:
     assert res.log == [] and res.plans == {}
     res.stop_planning_at = None
     assert set(res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0)) == {0, 1}
+
+
+def test_fallback_settings() -> None:
+    """``fallback``: by default nlp-heading after nlp-path and scp-path, none after the
+    others; ``+`` joins methods (a comma splits BlueSky's stack arguments)."""
+    assert Settings().fallbacks() == ("nlp-heading",)
+    assert Settings(method="scp-path").fallbacks() == ("nlp-heading",)
+    assert Settings(method="thesis").fallbacks() == ()
+    assert Settings(method="nlp-heading").fallbacks() == ()
+    s = Settings().updated({"fallback": "NLP-HEADING+thesis"}).checked()
+    assert s.fallbacks() == ("nlp-heading", "thesis")
+    assert Settings().updated({"fallback": "none"}).fallbacks() == ()
+    assert Settings(fallback=()).updated({"fallback": "auto"}).fallback is None
+    # the method itself is not tried twice
+    assert Settings(fallback=("nlp-path", "mvp")).fallbacks() == ("mvp",)
+    with pytest.raises(FormulationError, match="fallback"):
+        Settings().updated({"fallback": "warp-drive"}).checked()
+    with pytest.raises(FormulationError, match="fallback"):
+        Settings().updated({"fallback": "none+thesis"})
+
+
+def test_a_fallback_plans_when_the_method_finds_nothing() -> None:
+    """The method's search gives no safe plan: the next method of the chain plans, and its
+    plan is flown; the log and the counts say which method planned and which failed."""
+    from ptcot_opt import Plan, Status
+    from ptcot_opt.planning import NoManoeuvre, register_method, unregister_method
+
+    rec = _Guessing()
+    rec.name = "test-bluesky-never"
+
+    def plan(situation, limits, **options):
+        rec.given.append((options["guess"], options["search"], situation.horizon))
+        return Plan(Status.NOT_FOUND, "test: none", situation.nominal(), NoManoeuvre(), None)
+
+    rec.plan = plan
+    register_method(rec.name, rec)
+    try:
+        f = _pair_fleet()
+        res = Resolver(Settings(method=rec.name, fallback=("thesis",)).checked())
+        cmds = res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+        alone = Resolver(Settings(method=rec.name, fallback=()).checked())
+        none = alone.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    finally:
+        unregister_method(rec.name)
+    assert [(e.kind, e.method, e.status) for e in res.log] == [
+        ("fail", rec.name, "not-found"),
+        ("plan", "thesis", "feasible"),
+    ]
+    assert "fallback after test-bluesky-never" in res.log[-1].message
+    assert 0 in cmds and res.plans["OWN"].plan.method == "thesis"
+    assert res.counts()["methods"] == {
+        rec.name: {"plan": 0, "fail": 1},
+        "thesis": {"plan": 1, "fail": 0},
+    }
+    assert "OWN" not in res.failed  # the fallback's plan clears the retry
+    # without a fallback the aircraft keeps its command and retries later
+    assert none == {} and [e.kind for e in alone.log] == ["fail"]
+    assert "OWN" in alone.failed

@@ -71,7 +71,8 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE",
         help="a plugin setting (repeatable), as PTCOT SET: margin, stray, lead, retry, hold, "
-        "intent, horizon, prediction, accel, warm, anchor",
+        "intent, horizon, prediction, accel, warm, anchor, fallback (methods joined by +, NONE "
+        "or AUTO)",
     )  # fmt: skip
     p.add_argument(
         "--cd", type=str.upper, choices=("STATEBASED", "PTCOT"), default="STATEBASED",

@@ -14,7 +14,11 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 accel (turn, split or axmax: nlp-path's |a| bounds),
                                 intent (true: plan against the others' plans),
                                 horizon (s, or AUTO: 1.5 look-aheads),
-                                warm (true: a replan starts from the plan it replaces)
+                                warm (true: a replan starts from the plan it replaces),
+                                anchor (true: a strayed plan moved to the aircraft is kept
+                                while it clears), fallback (methods tried when the
+                                method finds no safe plan, e.g. nlp-heading+mvp, NONE, or
+                                AUTO: nlp-heading for nlp-path and scp-path)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
@@ -143,7 +147,7 @@ def ptcot() -> tuple[bool, str]:
         f"{margin}, stray "
         f"{'auto' if s.stray is None else s.stray} m, lead "
         f"{'auto' if s.lead is None else s.lead} s, retry {s.retry} s, hold {s.hold} s, prediction "
-        f"{s.prediction}, accel {s.accel}{flying}"
+        f"{s.prediction}, accel {s.accel}, fallback {'+'.join(s.fallbacks()) or 'none'}{flying}"
     )
 
 
@@ -186,8 +190,9 @@ def ptcot_option(*pairs) -> tuple[bool, str]:
 def ptcot_set(*pairs) -> tuple[bool, str]:
     """SET key=value ...: margin (separation factor >= 1, or RFACH), stray (m, > 0, or AUTO),
     lead (s, >= 0, or AUTO), retry (s, >= 0), hold (s, >= 0), prediction (state or target),
-    accel (turn or axmax: nlp-path's and scp-path's acceleration bound),
-    intent (true or false), horizon (s > 0, or AUTO: 1.5 look-aheads), warm (true or false)."""
+    accel (turn, split or axmax: nlp-path's and scp-path's acceleration bounds),
+    intent (true or false), horizon (s > 0, or AUTO: 1.5 look-aheads), warm (true or false),
+    anchor (true or false), fallback (methods joined by + or ',', NONE, or AUTO)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))
     except PtcotError as exc:

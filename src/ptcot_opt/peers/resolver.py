@@ -64,6 +64,7 @@ from .fleet import (
 from .geo import LocalPlane, map_trajectory
 
 __all__ = [
+    "DEFAULT_FALLBACK",
     "HORIZON_FACTOR",
     "SETTING_KEYS",
     "ActivePlan",
@@ -101,6 +102,14 @@ SETTING_KEYS = {
     "accel": "accel",
     "warm": "warm",
     "anchor": "anchor",
+    "fallback": "fallback",
+}
+
+#: The methods an aircraft tries, in order, when its method's search gives no safe plan
+#: (:attr:`Settings.fallback`), by method; the others have none.
+DEFAULT_FALLBACK: dict[str, tuple[str, ...]] = {
+    "nlp-path": ("nlp-heading",),
+    "scp-path": ("nlp-heading",),
 }
 
 
@@ -156,6 +165,12 @@ class Settings:
         (checked exactly, as the conflict-set test); only otherwise is the plan replaced.
         BlueSky flies a plan's speed changes at its ``axmax``, so its aircraft stray from
         nlp-path's plans every 20-25 s, and each replacement is a search that may fail.
+    fallback : the methods tried in order, each with its default options and its own time
+        limit, when the method's search gives no safe plan; the first safe plan is flown (its
+        method is in the event log). None (``auto``): :data:`DEFAULT_FALLBACK`, nlp-heading for
+        nlp-path and scp-path: its constant-speed plans are flown by BlueSky as planned (turns
+        at the bank's rate), and in SYN SUPER 8 the losses of nlp-path came after runs of
+        failed searches of the same aircraft. ``none``: no fallback.
     prediction : how the other aircraft are predicted when planning and checking a plan:
         ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
         ``"target"`` (their turn and speed change towards the values they are steering to,
@@ -175,11 +190,13 @@ class Settings:
     accel: str = "turn"
     warm: bool = True
     anchor: bool = True
+    fallback: tuple[str, ...] | None = None
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
-        retry, hold, intent, horizon, prediction, accel, warm, anchor; a number, or
-        ``auto``/``rfach``/None for the default of margin, stray and lead). Bad values raise
+        retry, hold, intent, horizon, prediction, accel, warm, anchor, fallback; a number, or
+        ``auto``/``rfach``/None for the default of margin, stray and lead; fallback: method
+        names separated by ``+`` or ``,``, ``none``, or ``auto``). Bad values raise
         :class:`~ptcot_opt.exceptions.FormulationError` naming the key."""
         changes: dict[str, Any] = {}
         for key, value in values.items():
@@ -190,6 +207,9 @@ class Settings:
                 )
             if k in ("prediction", "accel"):
                 changes[k] = str(value).strip().lower()
+                continue
+            if k == "fallback":
+                changes[k] = _fallback_value(value)
                 continue
             if k in ("intent", "warm", "anchor"):
                 flag = parse_value(str(value))
@@ -223,10 +243,23 @@ class Settings:
             return self.margin_factor
         return max(float(resofach), default_resofach(self.method))
 
+    def fallbacks(self) -> tuple[str, ...]:
+        """The methods tried after the method (``fallback``; None: :data:`DEFAULT_FALLBACK`),
+        without the method itself."""
+        chain = DEFAULT_FALLBACK.get(self.method, ()) if self.fallback is None else self.fallback
+        return tuple(m for m in chain if m != self.method)
+
     def checked(self) -> Settings:
-        """These settings with the method and options checked (``avoid``'s own check)."""
+        """These settings with the method, options and fallback methods checked (``avoid``'s
+        own check)."""
         planner = get_planner(self.method)
         check_options(planner, self.options)
+        fallback = self.fallback
+        if fallback is not None:
+            try:
+                fallback = tuple(get_planner(m).name for m in fallback)
+            except PtcotError as exc:
+                raise FormulationError(f"fallback: {exc}") from None
         if self.prediction not in PREDICTIONS:
             raise FormulationError(
                 f"prediction: expected one of {', '.join(PREDICTIONS)}, got {self.prediction!r}"
@@ -235,7 +268,26 @@ class Settings:
             raise FormulationError(
                 f"accel: expected one of {', '.join(ACCELS)}, got {self.accel!r}"
             )
-        return replace(self, method=planner.name, options=dict(self.options))
+        return replace(self, method=planner.name, options=dict(self.options), fallback=fallback)
+
+
+def _fallback_value(value: Any) -> tuple[str, ...] | None:
+    """``PTCOT SET fallback=...``: None for ``auto``, () for ``none``, else the methods."""
+    if value is None:
+        return None
+    if isinstance(value, (list, tuple)):
+        names = [str(m).strip().lower() for m in value]
+    else:
+        text = str(value).strip().lower()
+        if text == "auto":
+            return None
+        names = [m.strip() for m in text.replace("+", ",").split(",")]
+    names = [m for m in names if m]
+    if names in ([], ["none"]):
+        return ()
+    if "none" in names:
+        raise FormulationError(f"fallback: 'none' cannot be combined with methods, got {value!r}")
+    return tuple(names)
 
 
 @dataclass(frozen=True, slots=True)
@@ -250,8 +302,9 @@ class Command:
 class Event:
     """One line of the plugin's log.
 
-    kind : ``"plan"`` (a safe plan now flown), ``"fail"`` (planning gave no safe plan: the
-        autopilot's command is kept), ``"replace"`` (a plan was found invalid), ``"anchor"``
+    kind : ``"plan"`` (a safe plan now flown), ``"fail"`` (a method gave no safe plan;
+        when no method of the chain does, the aircraft keeps its command: the autopilot's,
+        or its stale plan), ``"replace"`` (a plan was found invalid), ``"anchor"``
         (a plan moved to the aircraft that strayed from it, still clear: kept), ``"release"``
         (BlueSky resumed navigation).
     """
@@ -264,6 +317,7 @@ class Event:
     intruders: tuple[str, ...] = ()
     wall_s: float = 0.0
     message: str = ""
+    method: str = ""  # the method that planned (a plan or fail: the method, or a fallback)
 
 
 @dataclass(slots=True)
@@ -446,31 +500,52 @@ class Resolver:
             prediction=s.prediction,
             intents=self._intents(fleet, i, others, plane),
         )
-        w0, c0 = time.perf_counter(), cpu_seconds()
-        plan: Plan | None = None
-        opts = flyable_options(s.method, s.options, fleet, i)
+        rest = None
         if previous is not None and s.warm:  # the plan it replaces, from now on, in this plane
             rest = tail(previous.trajectory(), max(fleet.t - previous.t0, 0.0))
-            opts = warm_options(s.method, opts, map_trajectory(rest, previous.plane, plane))
+            rest = map_trajectory(rest, previous.plane, plane)
+        names = tuple(fleet.ids[j] for j in others)
+        flags = frozenset(fleet.ids[j] for j in flagged)
+        chain = (s.method, *s.fallbacks())
+        for k, method in enumerate(chain):
+            if k and self.stop_planning_at is not None and time.perf_counter() >= (
+                self.stop_planning_at
+            ):
+                break
+            lim = limits if k == 0 else own_limits(fleet, i, method, margin, s.accel)
+            opts = flyable_options(method, s.options if k == 0 else {}, fleet, i)
+            if rest is not None:
+                opts = warm_options(method, opts, rest)
+            plan, status, message, wall = self._avoid(sit, method, lim, opts)
+            if plan is not None and plan.safe:
+                self.plans[acid] = ActivePlan(plan, plane, fleet.t, names, margin)
+                self.failed.pop(acid, None)
+                note = f" (fallback after {', '.join(chain[:k])})" if k else ""
+                self.log.append(
+                    Event(fleet.t, acid, "plan", status, why, names, wall, message + note, method)
+                )
+                return
+            if k == len(chain) - 1 and previous is not None and acid in self.plans:
+                message += "; keeps flying its stale plan"
+            self.log.append(Event(fleet.t, acid, "fail", status, why, names, wall, message, method))
+        self.failed[acid] = (fleet.t + s.retry, flags)
+
+    def _avoid(
+        self, sit: Any, method: str, limits: Limits, opts: Mapping[str, Any]
+    ) -> tuple[Plan | None, str, str, float]:
+        """``avoid(sit, method)`` timed (wall and CPU added to the totals): the plan (None
+        when the situation is refused), its status, message and wall seconds."""
+        w0, c0 = time.perf_counter(), cpu_seconds()
+        plan: Plan | None = None
         try:
-            plan = avoid(sit, s.method, **opts)
+            plan = avoid(sit, method, limits=limits, **opts)
             status, message = str(plan.status), plan.message
         except PtcotError as exc:  # e.g. a situation the method refuses: logged, not raised
             plan, status, message = None, "error", f"{type(exc).__name__}: {exc}"
         wall = time.perf_counter() - w0
         self.planning_wall += wall
         self.planning_cpu += cpu_seconds() - c0
-        names = tuple(fleet.ids[j] for j in others)
-        flags = frozenset(fleet.ids[j] for j in flagged)
-        if plan is not None and plan.safe:
-            self.plans[acid] = ActivePlan(plan, plane, fleet.t, names, margin)
-            self.failed.pop(acid, None)
-            self.log.append(Event(fleet.t, acid, "plan", status, why, names, wall, message))
-        else:
-            self.failed[acid] = (fleet.t + s.retry, flags)
-            if previous is not None and acid in self.plans:
-                message += "; keeps flying its stale plan"
-            self.log.append(Event(fleet.t, acid, "fail", status, why, names, wall, message))
+        return plan, status, message, wall
 
     def _horizon(self, fleet: Fleet, i: int) -> float:
         """The planning horizon of aircraft ``i`` (s): the setting, or by default
@@ -563,16 +638,21 @@ class Resolver:
 
     # ----------------------------------------------------------------- summary
     def counts(self) -> dict[str, Any]:
-        """Plans by status and kind, and the planning time."""
+        """Plans by status, kind and method (a fallback's plans and failures apart from the
+        method's), and the planning time."""
         by_kind: dict[str, int] = {}
         by_status: dict[str, int] = {}
+        by_method: dict[str, dict[str, int]] = {}  # method -> {"plan": n, "fail": m}
         for e in self.log:
             by_kind[e.kind] = by_kind.get(e.kind, 0) + 1
             if e.kind in ("plan", "fail"):
                 by_status[e.status] = by_status.get(e.status, 0) + 1
+                got = by_method.setdefault(e.method, {"plan": 0, "fail": 0})
+                got[e.kind] += 1
         return {
             "events": by_kind,
             "statuses": by_status,
+            "methods": by_method,
             "planning_wall_s": self.planning_wall,
             "planning_cpu_s": self.planning_cpu,
         }

@@ -111,7 +111,17 @@ class RunResult:
         with open(out / "events.csv", "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
             w.writerow(
-                ("t", "aircraft", "kind", "status", "reason", "intruders", "wall_s", "message")
+                (
+                    "t",
+                    "aircraft",
+                    "kind",
+                    "status",
+                    "reason",
+                    "intruders",
+                    "wall_s",
+                    "message",
+                    "method",
+                )
             )
             for e in self.events:
                 w.writerow(
@@ -124,6 +134,7 @@ class RunResult:
                         " ".join(e.intruders),
                         f"{e.wall_s:.4f}",
                         e.message,
+                        e.method,
                     )
                 )
 
@@ -387,6 +398,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "accel": s.accel,
         "warm": s.warm,
         "anchor": s.anchor,
+        "fallback": list(s.fallbacks()),
     }
 
 
