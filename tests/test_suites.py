@@ -9,7 +9,7 @@ import pytest
 from scipy import stats
 
 from ptcot_opt import Limits, ScenarioError, detect, detect_batch, scenarios
-from ptcot_opt.suites import random_encounter, random_limits, random_suite
+from ptcot_opt.suites import random_encounter, random_limits, random_multi, random_suite
 
 N = 400
 
@@ -142,3 +142,30 @@ def test_limits_override():
 def test_bad_arguments_name_the_field(kwargs, match):
     with pytest.raises(ScenarioError, match=match):
         random_suite(**kwargs)
+
+
+def test_random_multi_clear_start_all_keeps_every_pair_apart_at_t0() -> None:
+    """``clear_start="all"`` (BlueSky's random airspace, where every aircraft resolves): no
+    pair starts within twice its separation; the default only keeps the own aircraft clear,
+    and the same seed then draws intruder pairs that start inside each other's zone."""
+    r = (4630.0, 4630.0)
+    kw = {"radius": r, "own_speed": (130.0, 210.0), "intruder_speed": (130.0, 210.0)}
+
+    def closest_intruder_pair(sits) -> float:
+        gaps = [
+            float(np.hypot(*(a.p - b.p))) / (a.radius + b.radius)
+            for s in sits
+            for i, a in enumerate(s.intruders)
+            for b in s.intruders[i + 1 :]
+        ]
+        return min(gaps)
+
+    assert closest_intruder_pair(random_multi(8, 0, **kw)) < 1.0  # a loss at t = 0
+    clear = random_multi(8, 0, clear_start="all", **kw)
+    assert closest_intruder_pair(clear) >= 2.0
+    for s in clear:
+        assert all(float(np.hypot(*(x.p - s.own.p))) >= 2.0 * (x.radius + s.own.radius)
+                   for x in s.intruders)  # fmt: skip
+        assert s.conflicts()  # the first intruder still conflicts with the own aircraft
+    with pytest.raises(ScenarioError, match="clear_start"):
+        random_multi(2, 0, clear_start="some")

@@ -288,6 +288,7 @@ def random_multi(
     radius: tuple[float, float] = (500.0, 1000.0),
     t_cpa: tuple[float, float] = (60.0, 240.0),
     accelerating: bool = False,
+    clear_start: str = "own",
 ) -> list[Situation]:
     """``n`` random situations with several intruders each (seeded, order-independent).
 
@@ -301,9 +302,14 @@ def random_multi(
     first intruder (so every situation has a nominal conflict) and in [0, 2] for the others
     (some conflict, some pass clear). With ``accelerating``, each intruder has the along- and
     cross-track acceleration of :func:`random_encounter` (±0.3 and ±0.1 m/s²). A draw is redrawn
-    when an intruder starts within twice the sum of the radii of the own aircraft. Limits:
+    when an intruder starts within twice the sum of the radii of the own aircraft, and with
+    ``clear_start="all"`` also of an intruder drawn before it: when every aircraft flies and
+    resolves (BlueSky's random airspace, :func:`ptcot_opt.peers.scn.suite_scn`), a pair that
+    starts within its separation is a loss no method can avoid. Limits:
     :func:`random_limits`.
     """
+    if clear_start not in ("own", "all"):
+        raise ScenarioError(f"clear_start: expected 'own' or 'all', got {clear_start!r}")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise ScenarioError(f"n: expected a non-negative integer, got {n!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -349,6 +355,10 @@ def random_multi(
                 v0 = v_tc - acc * tc
                 p0 = p_tc - v_tc * tc + 0.5 * acc * tc * tc
                 if float(np.hypot(*p0)) < 2.0 * (ru + rt):
+                    continue
+                if clear_start == "all" and any(
+                    float(np.hypot(*(p0 - o.p))) < 2.0 * (o.radius + rt) for o in intr
+                ):
                     continue
                 intr.append(Aircraft(tuple(p0), tuple(v0), rt, tuple(acc), name=f"T{j}"))
                 break

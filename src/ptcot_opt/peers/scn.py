@@ -190,8 +190,9 @@ def suite_scn(spec: str, *, n: int = 10, seed: int = 0, **kwargs: Any) -> str:
     """A ptcot suite or scenario file (:func:`~ptcot_opt.scenarios.load_suite`) as ``.scn``
     text (:func:`situations_scn`; ``kwargs`` go there). ``random-multi`` is drawn at BlueSky's
     scale (:func:`~ptcot_opt.suites.random_multi` with radii ``RPZ_DEFAULT/2`` and speeds
-    :data:`BLUESKY_RANDOM_SPEEDS` m/s, ``n`` situations of ``seed``): the random airspace of
-    the comparison. The other suites keep their geometry (their radii are not written:
+    :data:`BLUESKY_RANDOM_SPEEDS` m/s, ``n`` situations of ``seed``, no pair starting within
+    twice its separation: ``clear_start="all"``, since every aircraft of it flies and resolves
+    in BlueSky): the random airspace of the comparison. The other suites keep their geometry (their radii are not written:
     BlueSky's zone applies)."""
     if spec == "random-multi":
         sits = random_multi(
@@ -200,6 +201,7 @@ def suite_scn(spec: str, *, n: int = 10, seed: int = 0, **kwargs: Any) -> str:
             radius=(0.5 * RPZ_DEFAULT, 0.5 * RPZ_DEFAULT),
             own_speed=BLUESKY_RANDOM_SPEEDS,
             intruder_speed=BLUESKY_RANDOM_SPEEDS,
+            clear_start="all",
         )
         name = f"random-multi-bluesky-n{n}-s{seed}"
     else:
