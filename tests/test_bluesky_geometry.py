@@ -128,7 +128,13 @@ def test_settings_and_stack_values() -> None:
         Settings().updated({"colour": "1"})
     with pytest.raises(FormulationError, match="prediction"):
         Settings(prediction="psychic").checked()
-    assert Settings().accel == "turn" and Settings().updated({"accel": "SPLIT"}).accel == "split"
+    # accel: BlueSky's kinematics (split) for nlp-path and scp-path unless set
+    assert Settings().accel is None and Settings().accel_for("nlp-path") == "split"
+    assert Settings().accel_for("scp-path") == "split"
+    assert Settings().accel_for("thesis") == Settings().accel_for("nlp-heading") == "turn"
+    turn = Settings().updated({"accel": "TURN"})
+    assert turn.accel_for("nlp-path") == "turn" and turn.updated({"accel": "auto"}).accel is None
+    assert Settings().updated({"accel": "SPLIT"}).accel == "split"
     with pytest.raises(FormulationError, match="accel"):
         Settings().updated({"accel": "warp"}).checked()
     assert Settings().warm and not Settings().updated({"warm": "FALSE"}).warm
@@ -140,8 +146,8 @@ def test_settings_and_stack_values() -> None:
 
 def test_accel_setting_bounds_point_mass_methods_by_axmax() -> None:
     """BlueSky turns at g tan(bank) and changes speed at axmax: split gives every method both
-    bounds (a_max and a_long_max); the default, turn, gives nlp-path's one bound |a| <= a_max
-    the turn's value, axmax gives it axmax."""
+    bounds (a_max and a_long_max); turn (own_limits' default) gives nlp-path's one bound
+    |a| <= a_max the turn's value, axmax gives it axmax."""
     f = _pair_fleet()
     a_turn = 9.80665 * math.tan(float(f.bank[0]))
     ax = float(f.ax_max[0])
@@ -541,3 +547,35 @@ def test_a_fallback_plans_when_the_method_finds_nothing() -> None:
     # without a fallback the aircraft keeps its command and retries later
     assert none == {} and [e.kind for e in alone.log] == ["fail"]
     assert "OWN" in alone.failed
+
+
+def test_the_plugin_plans_nlp_path_with_blueskys_kinematics_by_default() -> None:
+    """``accel`` unset: a method listed in DEFAULT_ACCEL as split (nlp-path and scp-path;
+    here a recording stand-in added to it) plans with BlueSky's along-track bound axmax;
+    ``accel=turn`` plans without it."""
+    from ptcot_opt import Plan, Status
+    from ptcot_opt.peers import resolver as resolver_mod
+    from ptcot_opt.planning import NoManoeuvre, register_method, unregister_method
+
+    rec = _Guessing()
+    rec.name = "test-bluesky-limits"
+    seen: list[object] = []
+
+    def plan(situation, limits, **options):
+        seen.append(limits.a_long_max)
+        return Plan(Status.NOT_FOUND, "test: none", situation.nominal(), NoManoeuvre(), None)
+
+    rec.plan = plan
+    register_method(rec.name, rec)
+    resolver_mod.DEFAULT_ACCEL[rec.name] = "split"
+    try:
+        f = _pair_fleet()
+        res = Resolver(Settings(method=rec.name, fallback=("thesis",)).checked())
+        res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+        turn = Resolver(Settings(method=rec.name, accel="turn", fallback=()).checked())
+        turn.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    finally:
+        unregister_method(rec.name)
+        del resolver_mod.DEFAULT_ACCEL[rec.name]
+    assert seen == [pytest.approx(float(f.ax_max[0])), None]
+    assert res.plans["OWN"].plan.method == "thesis"  # the fallback planned

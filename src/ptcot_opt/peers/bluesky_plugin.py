@@ -11,7 +11,8 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 BlueSky's RFACH, at least 1.1 for nlp-heading, nlp-path
                                 and scp-path), stray (m), lead (s), retry (s),
                                 hold (s), prediction (state or target),
-                                accel (turn, split or axmax: nlp-path's |a| bounds),
+                                accel (split, turn or axmax: nlp-path's |a| bounds;
+                                AUTO: split for nlp-path and scp-path),
                                 intent (true: plan against the others' plans),
                                 horizon (s, or AUTO: 1.5 look-aheads),
                                 warm (true: a replan starts from the plan it replaces),
@@ -147,7 +148,8 @@ def ptcot() -> tuple[bool, str]:
         f"{margin}, stray "
         f"{'auto' if s.stray is None else s.stray} m, lead "
         f"{'auto' if s.lead is None else s.lead} s, retry {s.retry} s, hold {s.hold} s, prediction "
-        f"{s.prediction}, accel {s.accel}, fallback {'+'.join(s.fallbacks()) or 'none'}{flying}"
+        f"{s.prediction}, accel {s.accel_for(s.method)}, fallback "
+        f"{'+'.join(s.fallbacks()) or 'none'}{flying}"
     )
 
 
@@ -190,7 +192,7 @@ def ptcot_option(*pairs) -> tuple[bool, str]:
 def ptcot_set(*pairs) -> tuple[bool, str]:
     """SET key=value ...: margin (separation factor >= 1, or RFACH), stray (m, > 0, or AUTO),
     lead (s, >= 0, or AUTO), retry (s, >= 0), hold (s, >= 0), prediction (state or target),
-    accel (turn, split or axmax: nlp-path's and scp-path's acceleration bounds),
+    accel (split, turn, axmax, or AUTO: split for nlp-path and scp-path),
     intent (true or false), horizon (s > 0, or AUTO: 1.5 look-aheads), warm (true or false),
     anchor (true or false), fallback (methods joined by + or ',', NONE, or AUTO)."""
     try:

@@ -23,9 +23,10 @@ everything else works on plain arrays, so it is tested without BlueSky.
 * the limits are BlueSky's: the speed envelope (CAS limits and MMO at the current altitude as
   true airspeed, widened to hold the current speed), the turn rate of its bank angle
   ``g tan φ / V``, and an acceleration bound of ``g tan φ`` (the turn's lateral acceleration)
-  for methods that turn, or BlueSky's ``axmax`` for the speed-only methods (and, with the
-  setting ``accel=axmax``, for the point-mass methods nlp-path and scp-path, whose one bound
-  ``|a| <= a_max`` also bounds their speed changes, which BlueSky flies at ``axmax`` only).
+  for methods that turn, or BlueSky's ``axmax`` for the speed-only methods; with ``accel=split``
+  (the plugin's default for nlp-path and scp-path) also the along-track bound ``a_long_max =
+  axmax``, at which BlueSky flies every speed change, and with ``accel=axmax`` the point-mass
+  methods' one bound ``|a| <= a_max`` is ``axmax``.
 """
 
 from __future__ import annotations

@@ -64,6 +64,7 @@ from .fleet import (
 from .geo import LocalPlane, map_trajectory
 
 __all__ = [
+    "DEFAULT_ACCEL",
     "DEFAULT_FALLBACK",
     "HORIZON_FACTOR",
     "SETTING_KEYS",
@@ -105,6 +106,10 @@ SETTING_KEYS = {
     "fallback": "fallback",
 }
 
+#: The acceleration bounds by method when ``accel`` is not set (:attr:`Settings.accel`): BlueSky's
+#: own kinematics for the point-mass planners that change speed; ``"turn"`` for the others.
+DEFAULT_ACCEL: dict[str, str] = {"nlp-path": "split", "scp-path": "split"}
+
 #: The methods an aircraft tries, in order, when its method's search gives no safe plan
 #: (:attr:`Settings.fallback`), by method; the others have none.
 DEFAULT_FALLBACK: dict[str, tuple[str, ...]] = {
@@ -145,15 +150,19 @@ class Settings:
         costs one solve per aircraft per second.
     retry : seconds before an aircraft whose planning failed tries again with the same flagged
         intruders.
-    accel : the acceleration bounds: ``"turn"`` (the default: nlp-path's and scp-path's
-        ``|a| <= g tan(bank)``, the lateral acceleration of BlueSky's turns, alone; their speed
-        changes are then faster than BlueSky flies them, so the aircraft strays from the
-        plan), ``"split"`` (BlueSky's kinematics for every method: ``|a| <= g tan(bank)`` and
-        the along-track part ``<= axmax``, ``Limits.a_long_max``; in SYN SUPER 8 every search
-        then ended at the 10 s limit without a plan, ``benchmarks/RESULTS.md``) or
-        ``"axmax"`` (their ``|a| <= axmax``: speed changes as flown, turns far gentler than
-        BlueSky's bank allows). The speed-only methods change speed at ``axmax`` in every
-        mode.
+    accel : the acceleration bounds: ``"split"`` (BlueSky's kinematics: ``|a| <= g
+        tan(bank)``, the lateral acceleration of BlueSky's turns, and the along-track part
+        ``<= axmax``, ``Limits.a_long_max``, the rate at which BlueSky flies every speed
+        change), ``"turn"`` (nlp-path's and scp-path's ``|a| <= g tan(bank)`` alone: their
+        speed changes are then faster than BlueSky flies them, so the aircraft strays from
+        the plan) or ``"axmax"`` (their ``|a| <= axmax``: speed changes as flown, turns far
+        gentler than BlueSky's bank allows). None (``auto``, the default):
+        :data:`DEFAULT_ACCEL`, split for nlp-path and scp-path, turn for the others (the
+        same bounds for the constant-speed methods). With split the first picture of SYN
+        SUPER 8 is hard (most first searches fail), but the plans are flown as planned, so
+        few are replaced: nlp-path with the nlp-heading fallback had 0 LoS in 450 s, against
+        4-7 LoS with turn (``benchmarks/RESULTS.md``). The speed-only methods change speed
+        at ``axmax`` in every mode.
     warm : a plan that replaces one being flown starts from it (its rest, mapped into the new
         plane: ``guess``) and stops there when that local solve certifies (``search="local"``,
         a receding-horizon replan), for the methods that take a guess (nlp-heading, nlp-path,
@@ -187,7 +196,7 @@ class Settings:
     hold: float = 5.0
     intent: bool = True
     horizon: float | None = None
-    accel: str = "turn"
+    accel: str | None = None
     warm: bool = True
     anchor: bool = True
     fallback: tuple[str, ...] | None = None
@@ -206,7 +215,8 @@ class Settings:
                     f"{key!r} is not a setting; one of {', '.join(SETTING_KEYS)}"
                 )
             if k in ("prediction", "accel"):
-                changes[k] = str(value).strip().lower()
+                text = None if value is None else str(value).strip().lower()
+                changes[k] = None if k == "accel" and text in (None, "auto") else text
                 continue
             if k == "fallback":
                 changes[k] = _fallback_value(value)
@@ -243,6 +253,11 @@ class Settings:
             return self.margin_factor
         return max(float(resofach), default_resofach(self.method))
 
+    def accel_for(self, method: str) -> str:
+        """The acceleration bounds ``method`` plans with (``accel``; None:
+        :data:`DEFAULT_ACCEL`)."""
+        return DEFAULT_ACCEL.get(method, "turn") if self.accel is None else self.accel
+
     def fallbacks(self) -> tuple[str, ...]:
         """The methods tried after the method (``fallback``; None: :data:`DEFAULT_FALLBACK`),
         without the method itself."""
@@ -264,7 +279,7 @@ class Settings:
             raise FormulationError(
                 f"prediction: expected one of {', '.join(PREDICTIONS)}, got {self.prediction!r}"
             )
-        if self.accel not in ACCELS:
+        if self.accel is not None and self.accel not in ACCELS:
             raise FormulationError(
                 f"accel: expected one of {', '.join(ACCELS)}, got {self.accel!r}"
             )
@@ -489,7 +504,7 @@ class Resolver:
         acid = fleet.ids[i]
         plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
         others = intruders_within_reach(fleet, i, flagged)
-        limits = own_limits(fleet, i, s.method, margin, s.accel)
+        limits = own_limits(fleet, i, s.method, margin, s.accel_for(s.method))
         sit = own_situation(
             fleet,
             i,
@@ -512,7 +527,7 @@ class Resolver:
                 self.stop_planning_at
             ):
                 break
-            lim = limits if k == 0 else own_limits(fleet, i, method, margin, s.accel)
+            lim = limits if k == 0 else own_limits(fleet, i, method, margin, s.accel_for(method))
             opts = flyable_options(method, s.options if k == 0 else {}, fleet, i)
             if rest is not None:
                 opts = warm_options(method, opts, rest)

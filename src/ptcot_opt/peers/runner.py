@@ -395,7 +395,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "horizon_s": s.horizon,  # None: HORIZON_FACTOR look-aheads
         "horizon_factor": HORIZON_FACTOR if s.horizon is None else None,
         "prediction": s.prediction,
-        "accel": s.accel,
+        "accel": s.accel_for(s.method),
         "warm": s.warm,
         "anchor": s.anchor,
         "fallback": list(s.fallbacks()),
