@@ -523,8 +523,10 @@ class Resolver:
         flags = frozenset(fleet.ids[j] for j in flagged)
         chain = (s.method, *s.fallbacks())
         for k, method in enumerate(chain):
-            if k and self.stop_planning_at is not None and time.perf_counter() >= (
-                self.stop_planning_at
+            if (
+                k
+                and self.stop_planning_at is not None
+                and time.perf_counter() >= (self.stop_planning_at)
             ):
                 break
             lim = limits if k == 0 else own_limits(fleet, i, method, margin, s.accel_for(method))

@@ -192,8 +192,8 @@ def suite_scn(spec: str, *, n: int = 10, seed: int = 0, **kwargs: Any) -> str:
     scale (:func:`~ptcot_opt.suites.random_multi` with radii ``RPZ_DEFAULT/2`` and speeds
     :data:`BLUESKY_RANDOM_SPEEDS` m/s, ``n`` situations of ``seed``, no pair starting within
     twice its separation: ``clear_start="all"``, since every aircraft of it flies and resolves
-    in BlueSky): the random airspace of the comparison. The other suites keep their geometry (their radii are not written:
-    BlueSky's zone applies)."""
+    in BlueSky): the random airspace of the comparison. The other suites keep their
+    geometry (their radii are not written: BlueSky's zone applies)."""
     if spec == "random-multi":
         sits = random_multi(
             n,

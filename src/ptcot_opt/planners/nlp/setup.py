@@ -38,8 +38,8 @@ __all__ = [
     "setup",
     "signature",
     "speed_refusal",
-    "start_refusal",
     "stages",
+    "start_refusal",
 ]
 
 FloatArray = NDArray[np.float64]

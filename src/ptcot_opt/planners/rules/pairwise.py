@@ -37,8 +37,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from ...certify import verify
 from ...kinematics import Trajectory
 from ...planning import (
