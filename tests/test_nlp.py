@@ -614,6 +614,26 @@ def test_a_loss_under_way_at_t0_is_a_proved_status(method: str) -> None:
 
 
 @pytest.mark.parametrize("method", [*MODES, "scp-path"])
+def test_a_start_inside_the_margin_plans_with_the_margin_it_has(method: str) -> None:
+    """Two aircraft 9.6 km apart, separation 9.26 km, planning margin 926 m, converging: the
+    full margin is violated from the start, and every start ended in local infeasibility.
+    The margin toward that intruder is now half the clearance there is (start_margins), and
+    the plan is certified (exactly, without the margin, as always)."""
+    from ptcot_opt.planners.nlp.setup import START_MARGIN_SHARE, start_margins
+
+    own = Aircraft(position=(0.0, 0.0), velocity=(150.0, 0.0), radius=4630.0)
+    near = Aircraft(position=(0.0, 9598.0), velocity=(170.0, -25.0), radius=4630.0)
+    far = Aircraft(position=(60e3, -40e3), velocity=(-150.0, 100.0), radius=4630.0)
+    lim = Limits(v_min=100.0, v_max=250.0, a_max=4.0, turn_rate_max=0.03, margin=926.0)
+    sit = Situation(own=own, intruders=[near, far], horizon=450.0, limits=lim)
+    assert sit.clearance_at_start(0) == pytest.approx(338.0)
+    assert start_margins(sit, 926.0) == pytest.approx((START_MARGIN_SHARE * 338.0, 926.0))
+    plan = avoid(sit, method, time_limit=30.0)
+    assert plan.safe and plan.certificate.ok, plan.message
+    assert verify(plan.trajectory, sit).min_clearance >= 0.0
+
+
+@pytest.mark.parametrize("method", [*MODES, "scp-path"])
 def test_long_horizon_plans_on_a_window(method: str) -> None:
     """A horizon of 1e6 s put 6667 s steps on the grid (a 1000 km sampling margin): the plan
     is now made on a window that ends 300 s after the conflict, then flies nominal."""

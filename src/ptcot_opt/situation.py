@@ -287,11 +287,13 @@ class Situation:
         within the separation of the hazard now (exactly, without the planning margin). Every
         plan starts at the own aircraft's position, so no plan clears these hazards."""
         return tuple(
-            c for c in self.conflicts() if c.t_in <= 0.0 and self._clearance_now(c.index) < 0.0
+            c for c in self.conflicts() if c.t_in <= 0.0 and self.clearance_at_start(c.index) < 0.0
         )
 
-    def _clearance_now(self, index: int) -> float:
-        """The own aircraft's clearance (m) from hazard ``index`` at t = 0."""
+    def clearance_at_start(self, index: int) -> float:
+        """The own aircraft's clearance (m) from hazard ``index`` (in :attr:`hazards` order) at
+        t = 0: distance minus ``r_own + r_i`` for an intruder, the zone's clearance for a zone;
+        exactly, without the planning margin (negative: a loss under way)."""
         n = len(self.intruders)
         if index < n:
             q = self.intruder_trajectory(index).position(0.0)

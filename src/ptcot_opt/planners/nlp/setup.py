@@ -22,6 +22,7 @@ from ...planning import Limits, Situation
 from .zones import convex_pieces, separation
 
 __all__ = [
+    "START_MARGIN_SHARE",
     "WINDOW_PAD",
     "Disc",
     "Flight",
@@ -39,6 +40,7 @@ __all__ = [
     "signature",
     "speed_refusal",
     "stages",
+    "start_margins",
     "start_refusal",
 ]
 
@@ -210,6 +212,10 @@ def length_unit(r_base: float, chord: float) -> float:
 #: The planning window ends this long (s) after the nominal conflict, at the least.
 WINDOW_PAD = 300.0
 
+#: The largest share of the own aircraft's current clearance from a hazard that its planning
+#: margin may be (:func:`start_margins`).
+START_MARGIN_SHARE = 0.5
+
 
 def planning_window(sit: Situation) -> float:
     """The time (s) by which the plan is back on the nominal path: the horizon, capped at
@@ -235,9 +241,28 @@ def _chord_margin(r: float, chord: float) -> float:
     return math.sqrt(r * r + 0.25 * chord * chord) - r
 
 
+def start_margins(sit: Situation, margin: float) -> tuple[float, ...]:
+    """The planning margin toward each hazard (m, in :attr:`Situation.hazards` order):
+    ``margin``, but at most :data:`START_MARGIN_SHARE` of the clearance the own aircraft has
+    from the hazard now (exactly, without the margin; 0 when it has none). Every plan starts
+    where the aircraft is, and the first sample is one step later: a margin the start
+    already violates is a constraint that no plan meets near it, and the NLP ends in local
+    infeasibility although separated plans exist (a pair 9.6 km apart with 9.26 km
+    separation and a 926 m margin, converging: every start of nlp-path, nlp-heading and
+    scp-path; in BlueSky's random airspace after resume-navigation turned two aircraft
+    back towards each other). The certificate never uses the margin, so a plan is no less
+    safe for it."""
+    out = []
+    for h in range(sit.n_hazards):
+        c = sit.clearance_at_start(h)
+        out.append(min(margin, START_MARGIN_SHARE * max(c, 0.0)))
+    return tuple(out)
+
+
 def setup(sit: Situation, limits: Limits, N: int, own_speed_max: float) -> Setup:
     """The problem data of ``sit`` on an ``N``-step grid; ``own_speed_max`` (m/s) bounds the
-    own aircraft's speed in the chords of the sampling margins."""
+    own aircraft's speed in the chords of the sampling margins. The planning margin toward
+    each hazard is :func:`start_margins`' (``Limits.margin`` unless the start is within it)."""
     T = planning_window(sit)
     dt = T / N
     V = sit.own.speed
@@ -245,6 +270,7 @@ def setup(sit: Situation, limits: Limits, N: int, own_speed_max: float) -> Setup
     t = np.linspace(0.0, T, N + 1)
     r_own = sit.own.radius
     m = limits.margin
+    mh = start_margins(sit, m) if m > 0.0 else (0.0,) * sit.n_hazards
     R = sit.separation_to(0) if sit.intruders else 2.0 * r_own
     names = sit.hazard_names
     # (index, name, kind, centre samples (m), r_base, chord)
@@ -253,7 +279,7 @@ def setup(sit: Situation, limits: Limits, N: int, own_speed_max: float) -> Setup
         tr = sit.intruder_trajectory(i)
         v_i = float(np.hypot(*tr.velocity(t).T).max())
         raw.append(
-            (i, names[i], "intruder", tr.position(t), sit.separation_to(i) + m,
+            (i, names[i], "intruder", tr.position(t), sit.separation_to(i) + mh[i],
              (own_speed_max + v_i) * dt)
         )  # fmt: skip
     n_int = len(sit.intruders)
@@ -262,11 +288,11 @@ def setup(sit: Situation, limits: Limits, N: int, own_speed_max: float) -> Setup
         h = n_int + j
         if z.kind == "circle":
             c = np.broadcast_to(np.asarray(z.centre, dtype=float), (N + 1, 2))
-            rb = float(z.radius) + z.margin + r_own + m  # type: ignore[arg-type]
+            rb = float(z.radius) + z.margin + r_own + mh[h]  # type: ignore[arg-type]
             raw.append((h, names[h], "zone", c, rb, own_speed_max * dt))
         else:
             for pc in convex_pieces(z.vertex_array):
-                polys.append((h, names[h], pc, r_own + z.margin + m))
+                polys.append((h, names[h], pc, r_own + z.margin + mh[h]))
     chords = [c for *_, c in raw] + [own_speed_max * dt] * len(polys)
     L = length_unit(R + m, max(chords, default=0.0))
     kappa = 1.0 if L == R else (L / R) ** 2
