@@ -178,8 +178,10 @@ class Settings:
         limit, when the method's search gives no safe plan; the first safe plan is flown (its
         method is in the event log). None (``auto``): :data:`DEFAULT_FALLBACK`, nlp-heading for
         nlp-path and scp-path: its constant-speed plans are flown by BlueSky as planned (turns
-        at the bank's rate), and in SYN SUPER 8 the losses of nlp-path came after runs of
-        failed searches of the same aircraft. ``none``: no fallback.
+        at the bank's rate). In SYN SUPER 8 it made 3-4 of the 14-17 plans, at the first
+        picture, where nlp-path's searches failed; without it two aircraft never got a plan
+        and the run reached 185 simulated s in 15 min (``benchmarks/RESULTS.md``). ``none``:
+        no fallback.
     prediction : how the other aircraft are predicted when planning and checking a plan:
         ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
         ``"target"`` (their turn and speed change towards the values they are steering to,
