@@ -302,10 +302,11 @@ def random_multi(
     first intruder (so every situation has a nominal conflict) and in [0, 2] for the others
     (some conflict, some pass clear). With ``accelerating``, each intruder has the along- and
     cross-track acceleration of :func:`random_encounter` (±0.3 and ±0.1 m/s²). A draw is redrawn
-    when an intruder starts within twice the sum of the radii of the own aircraft, and with
-    ``clear_start="all"`` also of an intruder drawn before it: when every aircraft flies and
-    resolves (BlueSky's random airspace, :func:`ptcot_opt.peers.scn.suite_scn`), a pair that
-    starts within its separation is a loss no method can avoid. Limits:
+    when an intruder starts within twice the sum of its and the own aircraft's radii, and with
+    ``clear_start="all"`` also within twice the sum of its and an earlier intruder's radii:
+    when every aircraft flies and resolves (BlueSky's random airspace,
+    :func:`ptcot_opt.peers.scn.suite_scn`), a pair that starts within its separation is a
+    loss no method can avoid. Limits:
     :func:`random_limits`.
     """
     if clear_start not in ("own", "all"):
