@@ -15,10 +15,11 @@ At every ASAS update, for each aircraft that may resolve (not RESOOFF), :meth:`R
 2. **plans** when it has no plan and BlueSky flags it in conflict, or when its plan is to be
    replaced: :func:`ptcot_opt.avoid` with the chosen method and options on
    :func:`~ptcot_opt.peers.fleet.own_situation` (a replacing plan starts from the one it
-   replaces: ``warm``). Only a safe plan (a safe status and an ``ok`` certificate;
-   ``no-conflict`` holds the current velocity) is flown. Any other status is logged and
-   changes nothing: an aircraft without a plan keeps BlueSky's autopilot command, and one
-   whose plan is to be replaced keeps flying that plan (marked **stale**: no longer
+   replaces: ``warm``); when it gives no safe plan, each ``fallback`` method tries in turn.
+   Only a safe plan (a safe status and an ``ok`` certificate; ``no-conflict`` holds the
+   current velocity) is flown. Any other status is logged and changes nothing: an aircraft
+   without a plan keeps BlueSky's autopilot command, and one whose plan is to be replaced
+   keeps flying that plan (marked **stale**: no longer
    certified against the current picture, but a manoeuvre already under way, where the
    autopilot would turn back into the conflict; the closed loop's rule too). The aircraft
    tries again ``retry`` seconds later, or at once if BlueSky flags an aircraft it did not
