@@ -471,11 +471,8 @@ class Resolver:
                     current.stale = reason
                     self.log.append(Event(fleet.t, acid, "replace", reason=reason))
             flags = frozenset(fleet.ids[j] for j in flagged.get(i, ()))
-            out_of_time = (
-                self.stop_planning_at is not None and time.perf_counter() >= self.stop_planning_at
-            )
             wants = reason or (current is None and flags)
-            if wants and not out_of_time and self._may_try(acid, fleet.t, flags):
+            if wants and not self._out_of_time() and self._may_try(acid, fleet.t, flags):
                 previous = current if reason else None
                 self._plan(fleet, i, flagged.get(i, ()), margin, reason or "conflict", previous)
             if acid in self.plans:
@@ -490,6 +487,10 @@ class Resolver:
             self.failed.pop(acid, None)
 
     # ----------------------------------------------------------------- pieces
+    def _out_of_time(self) -> bool:
+        """Past :attr:`stop_planning_at` (no plan is started then)."""
+        return self.stop_planning_at is not None and time.perf_counter() >= self.stop_planning_at
+
     def _may_try(self, acid: str, t: float, flags: frozenset[str]) -> bool:
         last = self.failed.get(acid)
         return last is None or t >= last[0] or not flags <= last[1]
@@ -526,13 +527,9 @@ class Resolver:
         flags = frozenset(fleet.ids[j] for j in flagged)
         chain = (s.method, *s.fallbacks())
         for k, method in enumerate(chain):
-            if (
-                k
-                and self.stop_planning_at is not None
-                and time.perf_counter() >= (self.stop_planning_at)
-            ):
+            if k and self._out_of_time():
                 break
-            lim = limits if k == 0 else own_limits(fleet, i, method, margin, s.accel_for(method))
+            lim = own_limits(fleet, i, method, margin, s.accel_for(method))
             opts = flyable_options(method, s.options if k == 0 else {}, fleet, i)
             if rest is not None:
                 opts = warm_options(method, opts, rest)
