@@ -115,8 +115,8 @@ def check_flight(out: Path) -> None:
     # the resolution turned the aircraft and kept them farther apart than straight flight
     # does (11.3 km at 60 s, then a loss of separation from 67 s); over the default horizon
     # of 1.5 look-aheads the plan spreads its turn (the smallest separation of the 60 s:
-    # 15.67 km with nlp-path's default margin, RFACH raised to 1.1; 11.67 km with BlueSky's
-    # 1.05; 11.41 km once with accel=split, whose speed changes are at BlueSky's axmax)
+    # 11.51 km with the defaults, accel=split and RFACH raised to 1.1; with accel=turn 15.67 km,
+    # and 11.67 km with BlueSky's 1.05; 11.41 km once with split and 1.05)
     first = {r["id"]: float(r["trk_deg"]) for r in rows if float(r["t"]) < 0.5}
     turned = max(abs(float(r["trk_deg"]) - first[r["id"]]) for r in rows)
     assert turned > 5.0
