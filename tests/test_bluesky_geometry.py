@@ -579,3 +579,78 @@ def test_the_plugin_plans_nlp_path_with_blueskys_kinematics_by_default() -> None
         del resolver_mod.DEFAULT_ACCEL[rec.name]
     assert seen == [pytest.approx(float(f.ax_max[0])), None]
     assert res.plans["OWN"].plan.method == "thesis"  # the fallback planned
+
+
+def _closing_fleet(order: slice = slice(None)) -> Fleet:
+    """Two aircraft of the random airspace at t = 1 s (``benchmarks/RESULTS.md``): 20 km
+    apart, closing at 360 m/s with BlueSky's 25° bank; neither can turn away in time alone.
+    ``order`` (``slice(None, None, -1)``: T0 first) orders them."""
+    return Fleet.build(
+        1.0,
+        ("UAV", "T0")[order],
+        lat=np.array([0.001118, 0.179521])[order],
+        lon=np.array([-0.000782, 0.029649])[order],
+        alt=np.full(2, 6096.0),
+        v_east=np.array([-91.494555, -125.591306])[order],
+        v_north=np.array([130.804903, -156.951421])[order],
+        v_lo=np.full(2, 91.285492),
+        v_hi=np.full(2, 216.807635),
+        ax_max=np.array([0.653685, 0.5])[order],
+    )
+
+
+def _flown_separation(res: Resolver, f: Fleet, horizon: float) -> float:
+    """The least BlueSky distance between the two plans flown (m), sampled every 0.5 s."""
+    pos = []
+    for acid in f.ids:
+        ap = res.plans[acid]
+        t = np.arange(0.0, horizon, 0.5)
+        lat, lon = ap.plane.latlon(ap.trajectory().position(t))
+        pos.append((lat, lon))
+    return float(np.min(bluesky_distance(pos[0][0], pos[0][1], pos[1][0], pos[1][1])))
+
+
+def test_a_pair_that_neither_aircraft_resolves_alone_shares_the_separation() -> None:
+    """The share step (``Settings.share``): the first aircraft plans for half the separation,
+    the second for the whole against that plan; both are flown, and the plans keep BlueSky's
+    separation (sampled in BlueSky's geometry). Without it neither aircraft gets a plan."""
+    pytest.importorskip("casadi")
+    f = _closing_fleet()
+    flags = {0: {1}, 1: {0}}
+    alone = Resolver(Settings(method="nlp-heading", share=0.0).checked())
+    assert alone.step(f, flags, resofach=1.1, asas_dt=1.0) == {}
+    assert [(e.aircraft, e.kind) for e in alone.log] == [("UAV", "fail"), ("T0", "fail")]
+
+    res = Resolver(Settings(method="nlp-heading").checked())
+    cmds = res.step(f, flags, resofach=1.1, asas_dt=1.0)
+    assert sorted(cmds) == [0, 1]
+    assert [(e.aircraft, e.kind) for e in res.log] == [
+        ("UAV", "fail"),  # alone
+        ("UAV", "plan"),  # for half the separation, certified for the whole against T0's plan
+        ("T0", "plan"),  # for the whole separation against UAV's plan
+    ]
+    first, second = res.log[1], res.log[2]
+    assert "share 0.5 with T0" in first.reason and first.status == "feasible"
+    assert second.reason == "share with UAV" and res.plans["T0"].plan.safe
+    mine = res.plans["UAV"].plan
+    assert mine.safe and mine.certificate.min_clearance >= 0.0
+    assert not res.failed
+    assert _flown_separation(res, f, 450.0) >= 9260.0
+
+
+def test_the_share_step_commands_a_partner_already_passed_and_reads_its_setting() -> None:
+    """A partner of lower index that gets its plan in the share step is commanded at this
+    update; ``share`` takes a number in [0, 1), none/off or auto."""
+    pytest.importorskip("casadi")
+    f = _closing_fleet(slice(None, None, -1))  # T0 first: UAV, flagged, shares with it
+    res = Resolver(Settings(method="nlp-heading").checked())
+    cmds = res.step(f, {1: {0}}, resofach=1.1, asas_dt=1.0, may_resolve=[0, 1])
+    assert [(e.aircraft, e.kind) for e in res.log][-2:] == [("UAV", "plan"), ("T0", "plan")]
+    assert sorted(cmds) == [0, 1]  # T0, index 0, got its plan after its turn
+    assert Settings().share == 0.5
+    assert Settings().updated({"share": "off"}).share == 0.0
+    assert Settings(share=0.0).updated({"share": "AUTO"}).share == 0.5
+    assert Settings().updated({"share": "0.6"}).share == 0.6
+    for bad in ("1", "-0.1", "half"):
+        with pytest.raises(FormulationError, match="share"):
+            Settings().updated({"share": bad})

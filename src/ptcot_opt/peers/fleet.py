@@ -48,6 +48,7 @@ from .prediction import target_trajectory
 
 __all__ = [
     "ACCELS",
+    "MIN_SHARE_RADIUS",
     "POINT_MASS_METHODS",
     "PREDICTIONS",
     "SPEED_ONLY_METHODS",
@@ -57,6 +58,11 @@ __all__ = [
     "own_situation",
     "predict",
 ]
+
+#: The least radius an intruder gets in a shared situation, as a fraction of the pair's
+#: separation (:func:`own_situation`'s ``shares``: a share of 1/2 with equal zones would
+#: otherwise make it 0, and every radius must be positive).
+MIN_SHARE_RADIUS = 1e-3
 
 #: How other aircraft are predicted (:mod:`ptcot_opt.peers.prediction`).
 PREDICTIONS = ("state", "target")
@@ -350,13 +356,17 @@ def own_situation(
     prediction: str = "state",
     own_state: tuple[Any, Any] | None = None,
     intents: Mapping[int, Trajectory] | None = None,
+    shares: Mapping[int, float] | None = None,
 ) -> Situation:
     """Own ``i`` and ``intruders`` in ``plane`` at time 0 = ``f.t``: the own aircraft at its
     current state (or ``own_state``, a plane position and velocity), the intruders as
     :func:`predict` says (``"state"``: straight at their current ground velocity, BlueSky's
     state-based prediction), except those with an entry in ``intents`` (a trajectory in
-    ``plane`` from ``f.t``: the plan that aircraft flies). One straight intruder gives an
-    :class:`~ptcot_opt.Encounter` (the pairwise case every method plans)."""
+    ``plane`` from ``f.t``: the plan that aircraft flies). An intruder ``j`` with an entry in
+    ``shares`` gets the radius that makes the pair's separation ``shares[j]`` (in (0, 1]) of
+    BlueSky's, at least :data:`MIN_SHARE_RADIUS` of it (the plugin's ``share`` step). One
+    straight intruder gives an :class:`~ptcot_opt.Encounter` (the pairwise case every
+    method plans)."""
     r_own = 0.5 * float(f.rpz[i])
     if own_state is None:
         p_own = plane.xy(f.lat[i], f.lon[i])[0]
@@ -367,7 +377,13 @@ def own_situation(
     intr: list[Aircraft | Traffic] = []
     intents = intents or {}
     for j, pred in zip(intruders, predict(f, intruders, plane, prediction), strict=True):
-        r = max(float(f.rpz[i]), float(f.rpz[j])) - r_own
+        sep = max(float(f.rpz[i]), float(f.rpz[j]))
+        r = sep - r_own
+        if shares and j in shares:
+            share = float(shares[j])
+            if not (math.isfinite(share) and 0.0 < share <= 1.0):
+                raise ScenarioError(f"shares: expected a value in (0, 1], got {share!r}")
+            r = max(share * sep - r_own, MIN_SHARE_RADIUS * sep)
         if j in intents:
             intr.append(Traffic(intents[j], r, name=f.ids[j]))
         elif isinstance(pred, Aircraft):

@@ -42,12 +42,13 @@ from typing import Any
 
 import numpy as np
 
-from ..certify import hazard_clearances
+from ..certify import Certificate, hazard_clearances, verify
 from ..exceptions import FormulationError, PtcotError
 from ..kinematics import Trajectory, heading_to_track
 from ..planning import (
     Limits,
     Plan,
+    Status,
     avoid,
     check_options,
     default_resofach,
@@ -62,11 +63,12 @@ from .fleet import (
     own_limits,
     own_situation,
 )
-from .geo import LocalPlane, map_trajectory
+from .geo import LocalPlane, bluesky_distance, map_trajectory
 
 __all__ = [
     "DEFAULT_ACCEL",
     "DEFAULT_FALLBACK",
+    "DEFAULT_SHARE",
     "HORIZON_FACTOR",
     "SETTING_KEYS",
     "ActivePlan",
@@ -105,11 +107,16 @@ SETTING_KEYS = {
     "warm": "warm",
     "anchor": "anchor",
     "fallback": "fallback",
+    "share": "share",
 }
 
 #: The acceleration bounds by method when ``accel`` is not set (:attr:`Settings.accel`): BlueSky's
 #: own kinematics for the point-mass planners that change speed; ``"turn"`` for the others.
 DEFAULT_ACCEL: dict[str, str] = {"nlp-path": "split", "scp-path": "split"}
+
+#: The share of a pair's separation an aircraft plans for in the share step
+#: (:attr:`Settings.share`): MVP's split.
+DEFAULT_SHARE = 0.5
 
 #: The methods an aircraft tries, in order, when its method's search gives no safe plan
 #: (:attr:`Settings.fallback`), by method; the others have none.
@@ -187,6 +194,19 @@ class Settings:
         ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
         ``"target"`` (their turn and speed change towards the values they are steering to,
         :mod:`ptcot_opt.peers.prediction`).
+    share : the share of a pair's separation an aircraft plans for when neither aircraft can
+        find a plan alone (the **share step**, :meth:`Resolver._share`; 0, ``none`` or
+        ``off``: no share step). When the chain gives aircraft A no safe plan, and an
+        aircraft B flagged with A resolves by ptcot, has no plan and is not yet within the
+        separation, A plans with B's zone shrunk so that the pair's separation is ``share``
+        of BlueSky's (every other aircraft at the whole separation); then B plans for the
+        whole separation against A's plan. Both are flown only when A's plan, checked exactly
+        against B's plan, keeps the whole separation: the pair is certified as any pair of
+        intents is. Otherwise nothing is kept and both retry. The default, 1/2, is MVP's
+        split. In the random airspace of ``benchmarks/RESULTS.md`` three fast-closing pairs
+        lost separation because each aircraft alone could not turn away in time (every
+        search failed from t = 1 s); needs ``intent`` and a method that plans against
+        trajectories.
     """
 
     method: str = "nlp-path"
@@ -203,12 +223,14 @@ class Settings:
     warm: bool = True
     anchor: bool = True
     fallback: tuple[str, ...] | None = None
+    share: float = DEFAULT_SHARE
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
-        retry, hold, intent, horizon, prediction, accel, warm, anchor, fallback; a number, or
-        ``auto``/``rfach``/None for the default of margin, stray and lead; fallback: method
-        names separated by ``+`` or ``,``, ``none``, or ``auto``). Bad values raise
+        retry, hold, intent, horizon, prediction, accel, warm, anchor, fallback, share; a
+        number, or ``auto``/``rfach``/None for the default of margin, stray and lead;
+        fallback: method names separated by ``+`` or ``,``, ``none``, or ``auto``; share: a
+        number in [0, 1), ``none``/``off`` (0) or ``auto`` (1/2)). Bad values raise
         :class:`~ptcot_opt.exceptions.FormulationError` naming the key."""
         changes: dict[str, Any] = {}
         for key, value in values.items():
@@ -223,6 +245,9 @@ class Settings:
                 continue
             if k == "fallback":
                 changes[k] = _fallback_value(value)
+                continue
+            if k == "share":
+                changes[k] = _share_value(value)
                 continue
             if k in ("intent", "warm", "anchor"):
                 flag = parse_value(str(value))
@@ -287,6 +312,22 @@ class Settings:
                 f"accel: expected one of {', '.join(ACCELS)}, got {self.accel!r}"
             )
         return replace(self, method=planner.name, options=dict(self.options), fallback=fallback)
+
+
+def _share_value(value: Any) -> float:
+    """``PTCOT SET share=...``: a number in [0, 1); ``none``/``off`` 0, ``auto`` the default."""
+    text = "auto" if value is None else str(value).strip().lower()
+    if text == "auto":
+        return DEFAULT_SHARE
+    if text in ("none", "off", "false"):
+        return 0.0
+    try:
+        x = float(text)
+    except ValueError:
+        raise FormulationError(f"share: expected a number in [0, 1), got {value!r}") from None
+    if not (math.isfinite(x) and 0.0 <= x < 1.0):
+        raise FormulationError(f"share: expected a number in [0, 1), got {x:g}")
+    return x
 
 
 def _fallback_value(value: Any) -> tuple[str, ...] | None:
@@ -456,13 +497,12 @@ class Resolver:
         for gone in [k for k in self.plans if k not in present]:
             del self.plans[gone]
         who = range(fleet.n) if may_resolve is None else sorted(set(may_resolve))
-        out: dict[int, Command] = {}
+        resolving = {i for i in who if not fleet.resooff[i]}
         for i in who:
             acid = fleet.ids[i]
             if fleet.resooff[i]:
                 self.plans.pop(acid, None)
                 continue
-            margin = max(factor - 1.0, 0.0) * float(fleet.rpz[i])
             current = self.plans.get(acid)
             reason = ""
             if current is not None:
@@ -474,10 +514,13 @@ class Resolver:
             wants = reason or (current is None and flags)
             if wants and not self._out_of_time() and self._may_try(acid, fleet.t, flags):
                 previous = current if reason else None
-                self._plan(fleet, i, flagged.get(i, ()), margin, reason or "conflict", previous)
-            if acid in self.plans:
-                out[i] = self._command(self.plans[acid], fleet, i, lead)
-        return out
+                self._plan(fleet, i, flagged, factor, reason or "conflict", previous, resolving)
+        # after the loop: the share step may give a plan to an aircraft already passed
+        return {
+            i: self._command(self.plans[fleet.ids[i]], fleet, i, lead)
+            for i in sorted(resolving)
+            if fleet.ids[i] in self.plans
+        }
 
     def release(self, acids: Collection[str], t: float) -> None:
         """BlueSky resumed navigation for ``acids``: drop their plans."""
@@ -499,11 +542,45 @@ class Resolver:
         self,
         fleet: Fleet,
         i: int,
+        flagged: Mapping[int, Collection[int]],
+        factor: float,
+        why: str,
+        previous: ActivePlan | None = None,
+        resolving: Collection[int] = (),
+    ) -> None:
+        """Plan for aircraft ``i`` (module doc, step 2): the method's chain, then, when it gives
+        no safe plan, the share step (:meth:`_share`); a failure is retried ``retry`` s later."""
+        acid = fleet.ids[i]
+        mine = flagged.get(i, ())
+        margin = self._margin(fleet, i, factor)
+        found, events = self._search(fleet, i, mine, margin, why, previous)
+        self.log.extend(events)
+        if found is not None:
+            self.plans[acid] = found
+            self.failed.pop(acid, None)
+            return
+        if self._share(fleet, i, flagged, factor, why, previous, resolving):
+            return
+        self.failed[acid] = (fleet.t + self.settings.retry, frozenset(fleet.ids[j] for j in mine))
+
+    def _margin(self, fleet: Fleet, i: int, factor: float) -> float:
+        """The planning margin of aircraft ``i`` (m): ``(factor - 1) rpz``."""
+        return max(factor - 1.0, 0.0) * float(fleet.rpz[i])
+
+    def _search(
+        self,
+        fleet: Fleet,
+        i: int,
         flagged: Collection[int],
         margin: float,
         why: str,
         previous: ActivePlan | None = None,
-    ) -> None:
+        *,
+        shares: Mapping[int, float] | None = None,
+    ) -> tuple[ActivePlan | None, list[Event]]:
+        """The first safe plan of the method's chain for aircraft ``i`` against the aircraft
+        within reach (those in ``shares`` with that share of the separation), and the events
+        of its searches (the last one the plan's, when there is one). Nothing is stored."""
         s = self.settings
         acid = fleet.ids[i]
         plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
@@ -518,14 +595,15 @@ class Resolver:
             horizon=self._horizon(fleet, i),
             prediction=s.prediction,
             intents=self._intents(fleet, i, others, plane),
+            shares=shares,
         )
         rest = None
         if previous is not None and s.warm:  # the plan it replaces, from now on, in this plane
             rest = tail(previous.trajectory(), max(fleet.t - previous.t0, 0.0))
             rest = map_trajectory(rest, previous.plane, plane)
         names = tuple(fleet.ids[j] for j in others)
-        flags = frozenset(fleet.ids[j] for j in flagged)
         chain = (s.method, *s.fallbacks())
+        events: list[Event] = []
         for k, method in enumerate(chain):
             if k and self._out_of_time():
                 break
@@ -535,17 +613,153 @@ class Resolver:
                 opts = warm_options(method, opts, rest)
             plan, status, message, wall = self._avoid(sit, method, lim, opts)
             if plan is not None and plan.safe:
-                self.plans[acid] = ActivePlan(plan, plane, fleet.t, names, margin)
-                self.failed.pop(acid, None)
                 note = f" (fallback after {', '.join(chain[:k])})" if k else ""
-                self.log.append(
+                events.append(
                     Event(fleet.t, acid, "plan", status, why, names, wall, message + note, method)
                 )
-                return
+                return ActivePlan(plan, plane, fleet.t, names, margin), events
             if k == len(chain) - 1 and previous is not None and acid in self.plans:
                 message += "; keeps flying its stale plan"
-            self.log.append(Event(fleet.t, acid, "fail", status, why, names, wall, message, method))
-        self.failed[acid] = (fleet.t + s.retry, flags)
+            events.append(Event(fleet.t, acid, "fail", status, why, names, wall, message, method))
+        return None, events
+
+    def _partners(
+        self, fleet: Fleet, i: int, flagged: Collection[int], resolving: Collection[int]
+    ) -> list[int]:
+        """The aircraft flagged with ``i`` that may share its separation (:meth:`_share`):
+        resolving by ptcot at this update, without a plan, not RESOOFF, and not yet within
+        the separation of ``i`` (a loss under way cannot be certified away)."""
+        out = []
+        for j in sorted(set(flagged)):
+            if j == i or j not in resolving or fleet.resooff[j] or fleet.noreso[j]:
+                continue
+            if fleet.ids[j] in self.plans:
+                continue
+            d = float(bluesky_distance(fleet.lat[i], fleet.lon[i], fleet.lat[j], fleet.lon[j]))
+            if d >= max(float(fleet.rpz[i]), float(fleet.rpz[j])):
+                out.append(j)
+        return out
+
+    def _share(
+        self,
+        fleet: Fleet,
+        i: int,
+        flagged: Mapping[int, Collection[int]],
+        factor: float,
+        why: str,
+        previous: ActivePlan | None,
+        resolving: Collection[int],
+    ) -> bool:
+        """The share step (:attr:`Settings.share`) after aircraft ``i`` found no safe plan:
+        ``i`` plans for a share of the separation towards its partners (:meth:`_partners`),
+        then each partner plans for the whole separation against ``i``'s plan (its intent) and
+        the plans made before it; both are flown only if ``i``'s plan, checked exactly
+        against the partners' plans and every other aircraft within reach, keeps the whole
+        separation. Otherwise nothing is kept. True when the plans are flown."""
+        s = self.settings
+        if not s.share or not s.intent or not getattr(get_planner(s.method), "multi_hazard", False):
+            return False
+        acid = fleet.ids[i]
+        partners = self._partners(fleet, i, flagged.get(i, ()), resolving)
+        if not partners or self._out_of_time():
+            return False
+        with_ = ", ".join(fleet.ids[j] for j in partners)
+        reason = f"{why}; share {s.share:g} with {with_}"
+        margin = self._margin(fleet, i, factor)
+        mine, events = self._search(
+            fleet,
+            i,
+            flagged.get(i, ()),
+            margin,
+            reason,
+            previous,
+            shares={j: s.share for j in partners},
+        )
+        if mine is None:
+            self.log.extend(events)
+            return False
+        first = events.pop()  # the share plan's event: logged once the partners have planned
+        self.log.extend(events)
+        saved = self.plans.get(acid)
+        self.plans[acid] = mine
+        theirs: dict[int, tuple[ActivePlan, Event]] = {}
+        failure = ""
+        for j in partners:
+            if self._out_of_time():
+                failure = "the run's wall limit came first"
+                break
+            found, got = self._search(
+                fleet,
+                j,
+                flagged.get(j, ()),
+                self._margin(fleet, j, factor),
+                f"share with {acid}",
+            )
+            if found is None:
+                self.log.extend(got)
+                failure = f"{fleet.ids[j]} found no plan against it"
+                break
+            self.plans[fleet.ids[j]] = found
+            theirs[j] = (found, got.pop())
+            self.log.extend(got)
+        if not failure:
+            cert = self._certify(mine, fleet, i, first.method)
+            if cert.ok:
+                mine.plan = mine.plan.replace(
+                    status=Status.FEASIBLE,
+                    certificate=cert,
+                    message=(
+                        f"planned for {s.share:g} of the separation with {with_} "
+                        f"({first.status}: {first.message}); certified against their plans at "
+                        f"the whole separation, clearance {cert.min_clearance:.0f} m"
+                    ),
+                )
+                self.log.append(
+                    replace(first, status=str(Status.FEASIBLE), message=mine.plan.message)
+                )
+                for j, (_, event) in theirs.items():
+                    self.log.append(event)
+                    self.failed.pop(fleet.ids[j], None)
+                self.failed.pop(acid, None)
+                return True
+            failure = (
+                f"its plan comes within {-cert.min_clearance:.0f} m of the separation against "
+                "the partners' plans"
+            )
+        for j in theirs:
+            del self.plans[fleet.ids[j]]
+        if saved is None:
+            del self.plans[acid]
+        else:
+            self.plans[acid] = saved
+        self.log.append(
+            replace(
+                first,
+                kind="fail",
+                status=str(Status.NOT_FOUND),
+                message=f"a plan for {s.share:g} of the separation ({first.status}), but {failure}",
+            )
+        )
+        return False
+
+    def _certify(self, ap: ActivePlan, fleet: Fleet, i: int, method: str) -> Certificate:
+        """``ap`` (made now) checked exactly against every aircraft it was planned against, at
+        their plans (intents) or predictions and the whole separation, with ``method``'s
+        limits."""
+        s = self.settings
+        others = [j for j in (fleet.index(n) for n in ap.against) if j >= 0]
+        limits = own_limits(fleet, i, method, ap.margin, s.accel_for(method))
+        sit = own_situation(
+            fleet,
+            i,
+            others,
+            ap.plane,
+            limits,
+            horizon=self._horizon(fleet, i),
+            prediction=s.prediction,
+            intents=self._intents(fleet, i, others, ap.plane),
+        )
+        return verify(ap.trajectory(), sit, limits)
 
     def _avoid(
         self, sit: Any, method: str, limits: Limits, opts: Mapping[str, Any]

@@ -399,6 +399,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "warm": s.warm,
         "anchor": s.anchor,
         "fallback": list(s.fallbacks()),
+        "share": s.share,
     }
 
 
