@@ -74,6 +74,24 @@ def test_own_situation_radius_is_half_rpz_and_plane_centred_on_own() -> None:
     assert sit.conflicts()  # they meet at (30 km, 0) after 150 s
 
 
+def test_a_shared_intruder_gets_the_pairs_share_of_the_separation() -> None:
+    """``shares``: the pair's separation becomes that share of BlueSky's (the own radius is
+    unchanged), at least MIN_SHARE_RADIUS of it; a share outside (0, 1] is refused."""
+    from ptcot_opt.peers.fleet import MIN_SHARE_RADIUS
+
+    f = _pair_fleet()
+    plane = LocalPlane(float(f.lat[0]), float(f.lon[0]))
+    lim = own_limits(f, 0, "nlp-path", 0.0)
+    sit = own_situation(f, 0, [1], plane, lim, shares={1: 0.75})
+    assert sit.own.radius == pytest.approx(4630.0)
+    assert sit.separation_to(0) == pytest.approx(0.75 * 9260.0)
+    half = own_situation(f, 0, [1], plane, lim, shares={1: 0.5})
+    assert half.intruders[0].radius == pytest.approx(MIN_SHARE_RADIUS * 9260.0)
+    for bad in (0.0, 1.5, math.nan):
+        with pytest.raises(ScenarioError, match="shares"):
+            own_situation(f, 0, [1], plane, lim, shares={1: bad})
+
+
 def test_far_and_other_layer_aircraft_are_not_planned_against() -> None:
     f = _pair_fleet(alt=np.array([0.0, 3000.0]))
     assert intruders_within_reach(f, 0) == []
@@ -654,3 +672,21 @@ def test_the_share_step_commands_a_partner_already_passed_and_reads_its_setting(
     for bad in ("1", "-0.1", "half"):
         with pytest.raises(FormulationError, match="share"):
             Settings().updated({"share": bad})
+
+
+def test_a_share_plan_that_its_partner_cannot_answer_is_not_flown() -> None:
+    """T0 plans first (UAV is not flagged): its plan for half the separation is made, UAV
+    finds no plan against it, so the closing check finds T0's plan short of the whole
+    separation against UAV's straight line and drops it; nobody flies a plan and T0 retries."""
+    pytest.importorskip("casadi")
+    f = _closing_fleet()
+    res = Resolver(Settings(method="nlp-heading").checked())
+    cmds = res.step(f, {1: {0}}, resofach=1.1, asas_dt=1.0, may_resolve=[0, 1])
+    assert cmds == {} and res.plans == {}
+    assert [(e.aircraft, e.kind, e.reason) for e in res.log] == [
+        ("T0", "fail", "conflict"),
+        ("UAV", "fail", "share with T0"),
+        ("T0", "fail", "conflict; share 0.5 with UAV"),
+    ]
+    assert "comes within" in res.log[-1].message and res.log[-1].status == "not-found"
+    assert "T0" in res.failed and "UAV" not in res.failed  # UAV gets its own turn

@@ -15,7 +15,11 @@ At every ASAS update, for each aircraft that may resolve (not RESOOFF), :meth:`R
 2. **plans** when it has no plan and BlueSky flags it in conflict, or when its plan is to be
    replaced: :func:`ptcot_opt.avoid` with the chosen method and options on
    :func:`~ptcot_opt.peers.fleet.own_situation` (a replacing plan starts from the one it
-   replaces: ``warm``); when it gives no safe plan, each ``fallback`` method tries in turn.
+   replaces: ``warm``); when it gives no safe plan, each ``fallback`` method tries in turn,
+   and then the **share step** (``share``): the aircraft and the flagged aircraft that have
+   no plan yet plan in turn, each for the whole separation against the plans made before it
+   and for a share of it towards the others; a closing check certifies the plans together,
+   exactly, at the whole separation, and only those that pass are flown.
    Only a safe plan (a safe status and an ``ok`` certificate; ``no-conflict`` holds the
    current velocity) is flown. Any other status is logged and changes nothing: an aircraft
    without a plan keeps BlueSky's autopilot command, and one whose plan is to be replaced
@@ -196,17 +200,18 @@ class Settings:
         :mod:`ptcot_opt.peers.prediction`).
     share : the share of a pair's separation an aircraft plans for when neither aircraft can
         find a plan alone (the **share step**, :meth:`Resolver._share`; 0, ``none`` or
-        ``off``: no share step). When the chain gives aircraft A no safe plan, and an
-        aircraft B flagged with A resolves by ptcot, has no plan and is not yet within the
-        separation, A plans with B's zone shrunk so that the pair's separation is ``share``
-        of BlueSky's (every other aircraft at the whole separation); then B plans for the
-        whole separation against A's plan. Both are flown only when A's plan, checked exactly
-        against B's plan, keeps the whole separation: the pair is certified as any pair of
-        intents is. Otherwise nothing is kept and both retry. The default, 1/2, is MVP's
-        split. In the random airspace of ``benchmarks/RESULTS.md`` three fast-closing pairs
-        lost separation because each aircraft alone could not turn away in time (every
-        search failed from t = 1 s); needs ``intent`` and a method that plans against
-        trajectories.
+        ``off``: no share step). When the chain gives aircraft A no safe plan, A and the
+        aircraft flagged with it that resolve by ptcot, have no plan and are not yet within
+        the separation (B, C, ...) plan in that order: each for the whole separation against
+        the plans made before it and for ``share`` of it towards those after it (their zones
+        shrunk; every other aircraft at the whole separation). So each pair is planned for
+        the whole separation by its later member, against the earlier one's plan. A closing
+        check then certifies every plan made against the final plans at the whole
+        separation, exactly, dropping any that fails until the rest pass; only those are
+        flown. The default, 1/2, is MVP's split. In the random airspace of
+        ``benchmarks/RESULTS.md`` three fast-closing pairs lost separation because each
+        aircraft alone could not turn away in time (every search failed from t = 1 s); the
+        step needs ``intent`` and a method that plans against trajectories.
     """
 
     method: str = "nlp-path"
@@ -650,12 +655,18 @@ class Resolver:
         previous: ActivePlan | None,
         resolving: Collection[int],
     ) -> bool:
-        """The share step (:attr:`Settings.share`) after aircraft ``i`` found no safe plan:
-        ``i`` plans for a share of the separation towards its partners (:meth:`_partners`),
-        then each partner plans for the whole separation against ``i``'s plan (its intent) and
-        the plans made before it; both are flown only if ``i``'s plan, checked exactly
-        against the partners' plans and every other aircraft within reach, keeps the whole
-        separation. Otherwise nothing is kept. True when the plans are flown."""
+        """The share step (:attr:`Settings.share`) after aircraft ``i`` found no safe plan.
+
+        The group is ``i`` and its partners (:meth:`_partners`), in that order. Each member
+        plans in turn, for the whole separation against the plans of the members before it
+        (their intents) and for a share of it towards the members after it, which will plan
+        for the whole separation against its plan; the planning stops at the first member
+        that finds no plan. Then the closing check: every plan made is checked exactly
+        against every aircraft within reach, at their final plans or predictions, for the
+        whole separation; a plan that fails is dropped (the one it replaced, if any, is
+        restored) and the others are checked again, until all that remain pass. Those are
+        flown (status ``feasible`` for a plan made with a share: certified, no optimality
+        claim for the whole problem). True when ``i`` has a plan from it."""
         s = self.settings
         if not s.share or not s.intent or not getattr(get_planner(s.method), "multi_hazard", False):
             return False
@@ -663,84 +674,72 @@ class Resolver:
         partners = self._partners(fleet, i, flagged.get(i, ()), resolving)
         if not partners or self._out_of_time():
             return False
-        with_ = ", ".join(fleet.ids[j] for j in partners)
-        reason = f"{why}; share {s.share:g} with {with_}"
-        margin = self._margin(fleet, i, factor)
-        mine, events = self._search(
-            fleet,
-            i,
-            flagged.get(i, ()),
-            margin,
-            reason,
-            previous,
-            shares={j: s.share for j in partners},
-        )
-        if mine is None:
-            self.log.extend(events)
-            return False
-        first = events.pop()  # the share plan's event: logged once the partners have planned
-        self.log.extend(events)
+        group = [i, *partners]
         saved = self.plans.get(acid)
-        self.plans[acid] = mine
-        theirs: dict[int, tuple[ActivePlan, Event]] = {}
-        failure = ""
-        for j in partners:
+        made: dict[int, tuple[ActivePlan, Event, tuple[str, ...]]] = {}
+        for k, j in enumerate(group):
             if self._out_of_time():
-                failure = "the run's wall limit came first"
                 break
-            found, got = self._search(
+            later = group[k + 1 :]
+            names = tuple(fleet.ids[m] for m in later)
+            reason = why if j == i else f"share with {acid}"
+            if names:
+                reason += f"; share {s.share:g} with {', '.join(names)}"
+            found, events = self._search(
                 fleet,
                 j,
                 flagged.get(j, ()),
                 self._margin(fleet, j, factor),
-                f"share with {acid}",
+                reason,
+                previous if j == i else None,
+                shares={m: s.share for m in later},
             )
             if found is None:
-                self.log.extend(got)
-                failure = f"{fleet.ids[j]} found no plan against it"
+                self.log.extend(events)
                 break
+            event = events.pop()  # the plan's event: logged if it passes the closing check
+            self.log.extend(events)
             self.plans[fleet.ids[j]] = found
-            theirs[j] = (found, got.pop())
-            self.log.extend(got)
-        if not failure:
-            cert = self._certify(mine, fleet, i, first.method)
-            if cert.ok:
-                mine.plan = mine.plan.replace(
+            made[j] = (found, event, names)
+        certs: dict[int, Certificate] = {}
+        while made:
+            certs = {j: self._certify(ap, fleet, j, ev.method) for j, (ap, ev, _) in made.items()}
+            lost = [j for j, c in certs.items() if not c.ok]
+            if not lost:
+                break
+            for j in lost:
+                ap, ev, names = made.pop(j)
+                if j == i and saved is not None:
+                    self.plans[acid] = saved
+                else:
+                    del self.plans[fleet.ids[j]]
+                self.log.append(
+                    replace(
+                        ev,
+                        kind="fail",
+                        status=str(Status.NOT_FOUND),
+                        message=(
+                            f"a plan in the share step ({ev.status}) that comes within "
+                            f"{-certs[j].min_clearance:.0f} m of the separation against the "
+                            "others' final plans or predictions"
+                        ),
+                    )
+                )
+        for j, (ap, ev, names) in made.items():
+            if names:  # planned with a share: certified by the closing check
+                ap.plan = ap.plan.replace(
                     status=Status.FEASIBLE,
-                    certificate=cert,
+                    certificate=certs[j],
                     message=(
-                        f"planned for {s.share:g} of the separation with {with_} "
-                        f"({first.status}: {first.message}); certified against their plans at "
-                        f"the whole separation, clearance {cert.min_clearance:.0f} m"
+                        f"planned for {s.share:g} of the separation with {', '.join(names)} "
+                        f"({ev.status}: {ev.message}); certified against their plans at the "
+                        f"whole separation, clearance {certs[j].min_clearance:.0f} m"
                     ),
                 )
-                self.log.append(
-                    replace(first, status=str(Status.FEASIBLE), message=mine.plan.message)
-                )
-                for j, (_, event) in theirs.items():
-                    self.log.append(event)
-                    self.failed.pop(fleet.ids[j], None)
-                self.failed.pop(acid, None)
-                return True
-            failure = (
-                f"its plan comes within {-cert.min_clearance:.0f} m of the separation against "
-                "the partners' plans"
-            )
-        for j in theirs:
-            del self.plans[fleet.ids[j]]
-        if saved is None:
-            del self.plans[acid]
-        else:
-            self.plans[acid] = saved
-        self.log.append(
-            replace(
-                first,
-                kind="fail",
-                status=str(Status.NOT_FOUND),
-                message=f"a plan for {s.share:g} of the separation ({first.status}), but {failure}",
-            )
-        )
-        return False
+                ev = replace(ev, status=str(Status.FEASIBLE), message=ap.plan.message)
+            self.log.append(ev)
+            self.failed.pop(fleet.ids[j], None)
+        return i in made
 
     def _certify(self, ap: ActivePlan, fleet: Fleet, i: int, method: str) -> Certificate:
         """``ap`` (made now) checked exactly against every aircraft it was planned against, at
