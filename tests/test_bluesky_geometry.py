@@ -510,10 +510,10 @@ def test_no_plan_is_started_after_the_wall_limit() -> None:
 
 
 def test_fallback_settings() -> None:
-    """``fallback``: by default nlp-heading after nlp-path and scp-path, none after the
+    """``fallback``: by default nlp-heading and mvp after nlp-path and scp-path, none after the
     others; ``+`` joins methods (a comma splits BlueSky's stack arguments)."""
-    assert Settings().fallbacks() == ("nlp-heading",)
-    assert Settings(method="scp-path").fallbacks() == ("nlp-heading",)
+    assert Settings().fallbacks() == ("nlp-heading", "mvp")
+    assert Settings(method="scp-path").fallbacks() == ("nlp-heading", "mvp")
     assert Settings(method="thesis").fallbacks() == ()
     assert Settings(method="nlp-heading").fallbacks() == ()
     s = Settings().updated({"fallback": "NLP-HEADING+thesis"}).checked()

@@ -19,7 +19,7 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 anchor (true: a strayed plan moved to the aircraft is kept
                                 while it clears), fallback (methods tried when the
                                 method finds no safe plan, e.g. nlp-heading+mvp, NONE, or
-                                AUTO: nlp-heading for nlp-path and scp-path),
+                                AUTO: nlp-heading+mvp for nlp-path and scp-path),
                                 share (the share of a pair's separation planned for when
                                 neither aircraft plans alone; default 0.5, OFF: none)
     PTCOT                       the current settings and the plans being flown

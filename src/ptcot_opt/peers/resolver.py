@@ -125,8 +125,8 @@ DEFAULT_SHARE = 0.5
 #: The methods an aircraft tries, in order, when its method's search gives no safe plan
 #: (:attr:`Settings.fallback`), by method; the others have none.
 DEFAULT_FALLBACK: dict[str, tuple[str, ...]] = {
-    "nlp-path": ("nlp-heading",),
-    "scp-path": ("nlp-heading",),
+    "nlp-path": ("nlp-heading", "mvp"),
+    "scp-path": ("nlp-heading", "mvp"),
 }
 
 
@@ -188,12 +188,15 @@ class Settings:
         nlp-path's plans every 20-25 s, and each replacement is a search that may fail.
     fallback : the methods tried in order, each with its default options and its own time
         limit, when the method's search gives no safe plan; the first safe plan is flown (its
-        method is in the event log). None (``auto``): :data:`DEFAULT_FALLBACK`, nlp-heading for
-        nlp-path and scp-path: its constant-speed plans are flown by BlueSky as planned (turns
-        at the bank's rate). In SYN SUPER 8 it made 3-4 of the 14-17 plans, at the first
-        picture, where nlp-path's searches failed; without it two aircraft never got a plan
-        and the run reached 185 simulated s in 15 min (``benchmarks/RESULTS.md``). ``none``:
-        no fallback.
+        method is in the event log). None (``auto``): :data:`DEFAULT_FALLBACK`, nlp-heading
+        and then mvp for nlp-path and scp-path. nlp-heading's constant-speed plans are flown by
+        BlueSky as planned (turns at the bank's rate): in SYN SUPER 8 it made 3-4 of the 14-17
+        plans, at the first picture, where nlp-path's searches failed; without it two aircraft
+        never got a plan and the run reached 185 simulated s in 15 min. mvp (one certified
+        velocity change, in milliseconds) is the last resort: in the random airspace it made
+        the one plan that resolved a three-aircraft cluster where both NLPs failed from every
+        start, and that run went from 2 LoS to 0 (``benchmarks/RESULTS.md``). ``none``: no
+        fallback.
     prediction : how the other aircraft are predicted when planning and checking a plan:
         ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
         ``"target"`` (their turn and speed change towards the values they are steering to,
