@@ -211,7 +211,9 @@ class Settings:
         the whole separation by its later member, against the earlier one's plan. A closing
         check then certifies every plan made against the final plans at the whole
         separation, exactly, dropping any that fails until the rest pass; only those are
-        flown. The default, 1/2, is MVP's split. In the random airspace of
+        flown. The work is bounded: one chain of searches per member (each with its own time
+        limit), none started after the run's wall limit. The default, 1/2, is MVP's split.
+        In the random airspace of
         ``benchmarks/RESULTS.md`` three fast-closing pairs lost separation because each
         aircraft alone could not turn away in time (every search failed from t = 1 s); the
         step needs ``intent`` and a method that plans against trajectories.
