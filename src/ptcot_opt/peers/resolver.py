@@ -213,9 +213,9 @@ class Settings:
         separation, exactly, dropping any that fails until the rest pass; only those are
         flown. The work is bounded: one chain of searches per member (each with its own time
         limit), none started after the run's wall limit. The default, 1/2, is MVP's split.
-        In the random airspace of
-        ``benchmarks/RESULTS.md`` three fast-closing pairs lost separation because each
-        aircraft alone could not turn away in time (every search failed from t = 1 s); the
+        In the random airspace (``benchmarks/RESULTS.md``) a fast-closing pair had lost
+        separation because neither aircraft alone could turn away in time (every search
+        failed from t = 1 s); the share step certified that group of four at t = 1 s. The
         step needs ``intent`` and a method that plans against trajectories.
     """
 
