@@ -601,7 +601,8 @@ def test_the_plugin_plans_nlp_path_with_blueskys_kinematics_by_default() -> None
 
 def _closing_fleet(order: slice = slice(None)) -> Fleet:
     """Two aircraft of the random airspace at t = 1 s (``benchmarks/RESULTS.md``): 20 km
-    apart, closing at 360 m/s with BlueSky's 25° bank; neither can turn away in time alone.
+    apart, closing at 290 m/s, with BlueSky's 25° bank; neither finds a plan alone (each
+    search ends in the solvers' local infeasibility: no proof that none exists).
     ``order`` (``slice(None, None, -1)``: T0 first) orders them."""
     return Fleet.build(
         1.0,
