@@ -707,11 +707,13 @@ class Resolver:
             self.plans[fleet.ids[j]] = found
             made[j] = (found, event, names)
         certs: dict[int, Certificate] = {}
+        dropped = False  # a plan of the group was dropped: the others' pictures changed
         while made:
             certs = {j: self._certify(ap, fleet, j, ev.method) for j, (ap, ev, _) in made.items()}
             lost = [j for j, c in certs.items() if not c.ok]
             if not lost:
                 break
+            dropped = True
             for j in lost:
                 ap, ev, names = made.pop(j)
                 if j == i and saved is not None:
@@ -731,14 +733,20 @@ class Resolver:
                     )
                 )
         for j, (ap, ev, names) in made.items():
-            if names:  # planned with a share: certified by the closing check
+            # every plan flown carries the closing check's certificate; one made with a share,
+            # or against a plan since dropped, solved another problem: feasible, no more
+            ap.plan = ap.plan.replace(certificate=certs[j])
+            if names or dropped:
+                planned = (
+                    f"planned for {s.share:g} of the separation with {', '.join(names)}"
+                    if names
+                    else "planned against a group plan since dropped"
+                )
                 ap.plan = ap.plan.replace(
                     status=Status.FEASIBLE,
-                    certificate=certs[j],
                     message=(
-                        f"planned for {s.share:g} of the separation with {', '.join(names)} "
-                        f"({ev.status}: {ev.message}); certified against their plans at the "
-                        f"whole separation, clearance {certs[j].min_clearance:.0f} m"
+                        f"{planned} ({ev.status}: {ev.message}); certified against the final "
+                        f"plans at the whole separation, clearance {certs[j].min_clearance:.0f} m"
                     ),
                 )
                 ev = replace(ev, status=str(Status.FEASIBLE), message=ap.plan.message)
