@@ -463,6 +463,17 @@ def flyable_options(
     return out
 
 
+@dataclass(frozen=True, slots=True)
+class _Update:
+    """One ASAS update as the planning sees it: the fleet, BlueSky's flags (aircraft index ->
+    the indices flagged with it), the separation factor, and the aircraft resolving."""
+
+    fleet: Fleet
+    flagged: Mapping[int, Collection[int]]
+    factor: float
+    resolving: Collection[int]
+
+
 class Resolver:
     """Plans per aircraft across ASAS updates (module doc). ``log`` collects :class:`Event`s."""
 
@@ -508,6 +519,7 @@ class Resolver:
             del self.plans[gone]
         who = range(fleet.n) if may_resolve is None else sorted(set(may_resolve))
         resolving = {i for i in who if not fleet.resooff[i]}
+        update = _Update(fleet, flagged, factor, resolving)
         for i in who:
             acid = fleet.ids[i]
             if fleet.resooff[i]:
@@ -524,7 +536,7 @@ class Resolver:
             wants = reason or (current is None and flags)
             if wants and not self._out_of_time() and self._may_try(acid, fleet.t, flags):
                 previous = current if reason else None
-                self._plan(fleet, i, flagged, factor, reason or "conflict", previous, resolving)
+                self._plan(update, i, reason or "conflict", previous)
         # after the loop: the share step may give a plan to an aircraft already passed
         return {
             i: self._command(self.plans[fleet.ids[i]], fleet, i, lead)
@@ -548,18 +560,10 @@ class Resolver:
         last = self.failed.get(acid)
         return last is None or t >= last[0] or not flags <= last[1]
 
-    def _plan(
-        self,
-        fleet: Fleet,
-        i: int,
-        flagged: Mapping[int, Collection[int]],
-        factor: float,
-        why: str,
-        previous: ActivePlan | None = None,
-        resolving: Collection[int] = (),
-    ) -> None:
+    def _plan(self, up: _Update, i: int, why: str, previous: ActivePlan | None = None) -> None:
         """Plan for aircraft ``i`` (module doc, step 2): the method's chain, then, when it gives
         no safe plan, the share step (:meth:`_share`); a failure is retried ``retry`` s later."""
+        fleet, flagged, factor = up.fleet, up.flagged, up.factor
         acid = fleet.ids[i]
         mine = flagged.get(i, ())
         margin = self._margin(fleet, i, factor)
@@ -569,7 +573,7 @@ class Resolver:
             self.plans[acid] = found
             self.failed.pop(acid, None)
             return
-        if self._share(fleet, i, flagged, factor, why, previous, resolving):
+        if self._share(up, i, why, previous):
             return
         self.failed[acid] = (fleet.t + self.settings.retry, frozenset(fleet.ids[j] for j in mine))
 
@@ -650,16 +654,7 @@ class Resolver:
                 out.append(j)
         return out
 
-    def _share(
-        self,
-        fleet: Fleet,
-        i: int,
-        flagged: Mapping[int, Collection[int]],
-        factor: float,
-        why: str,
-        previous: ActivePlan | None,
-        resolving: Collection[int],
-    ) -> bool:
+    def _share(self, up: _Update, i: int, why: str, previous: ActivePlan | None) -> bool:
         """The share step (:attr:`Settings.share`) after aircraft ``i`` found no safe plan.
 
         The group is ``i`` and its partners (:meth:`_partners`), in that order. Each member
@@ -675,8 +670,9 @@ class Resolver:
         s = self.settings
         if not s.share or not s.intent or not getattr(get_planner(s.method), "multi_hazard", False):
             return False
+        fleet, flagged, factor = up.fleet, up.flagged, up.factor
         acid = fleet.ids[i]
-        partners = self._partners(fleet, i, flagged.get(i, ()), resolving)
+        partners = self._partners(fleet, i, flagged.get(i, ()), up.resolving)
         if not partners or self._out_of_time():
             return False
         group = [i, *partners]
