@@ -59,6 +59,7 @@ from ..planning import (
     get_planner,
     warm_options,
 )
+from ..situation import Situation
 from .fleet import (
     ACCELS,
     PREDICTIONS,
@@ -600,17 +601,7 @@ class Resolver:
         plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
         others = intruders_within_reach(fleet, i, flagged)
         limits = own_limits(fleet, i, s.method, margin, s.accel_for(s.method))
-        sit = own_situation(
-            fleet,
-            i,
-            others,
-            plane,
-            limits,
-            horizon=self._horizon(fleet, i),
-            prediction=s.prediction,
-            intents=self._intents(fleet, i, others, plane),
-            shares=shares,
-        )
+        sit = self._situation(fleet, i, others, plane, limits, shares=shares)
         rest = None
         if previous is not None and s.warm:  # the plan it replaces, from now on, in this plane
             rest = tail(previous.trajectory(), max(fleet.t - previous.t0, 0.0))
@@ -668,7 +659,7 @@ class Resolver:
         flown (status ``feasible`` for a plan made with a share: certified, no optimality
         claim for the whole problem). True when ``i`` has a plan from it."""
         s = self.settings
-        if not s.share or not s.intent or not getattr(get_planner(s.method), "multi_hazard", False):
+        if not s.share or not self._uses_intents():
             return False
         fleet, flagged, factor = up.fleet, up.flagged, up.factor
         acid = fleet.ids[i]
@@ -757,17 +748,35 @@ class Resolver:
         s = self.settings
         others = [j for j in (fleet.index(n) for n in ap.against) if j >= 0]
         limits = own_limits(fleet, i, method, ap.margin, s.accel_for(method))
-        sit = own_situation(
+        return verify(ap.trajectory(), self._situation(fleet, i, others, ap.plane, limits), limits)
+
+    def _situation(
+        self,
+        fleet: Fleet,
+        i: int,
+        others: Collection[int],
+        plane: LocalPlane,
+        limits: Limits,
+        *,
+        horizon: float | None = None,
+        own_state: tuple[Any, Any] | None = None,
+        shares: Mapping[int, float] | None = None,
+    ) -> Situation:
+        """:func:`~ptcot_opt.peers.fleet.own_situation` of aircraft ``i`` against ``others``
+        with the settings' prediction and the others' intents (:meth:`_intents`), over
+        ``horizon`` (default: the planning horizon)."""
+        return own_situation(
             fleet,
             i,
-            others,
-            ap.plane,
+            list(others),
+            plane,
             limits,
-            horizon=self._horizon(fleet, i),
-            prediction=s.prediction,
-            intents=self._intents(fleet, i, others, ap.plane),
+            horizon=self._horizon(fleet, i) if horizon is None else horizon,
+            prediction=self.settings.prediction,
+            own_state=own_state,
+            intents=self._intents(fleet, i, others, plane),
+            shares=shares,
         )
-        return verify(ap.trajectory(), sit, limits)
 
     def _avoid(
         self, sit: Any, method: str, limits: Limits, opts: Mapping[str, Any]
@@ -792,6 +801,12 @@ class Resolver:
         h = self.settings.horizon
         return HORIZON_FACTOR * float(fleet.dtlook[i]) if h is None else float(h)
 
+    def _uses_intents(self) -> bool:
+        """Whether aircraft plan against the others' plans: ``intent`` on and a method that
+        plans against trajectories (``multi_hazard``)."""
+        planner = get_planner(self.settings.method)
+        return self.settings.intent and bool(getattr(planner, "multi_hazard", False))
+
     def _intents(
         self, fleet: Fleet, i: int, others: Collection[int], plane: LocalPlane
     ) -> dict[int, Trajectory]:
@@ -807,9 +822,7 @@ class Resolver:
         aircraft goes. Unmoved, a plan that BlueSky flies late (speed changes at ``axmax``)
         or one flown stale after a failed replacement is up to a stray tolerance or more
         from its aircraft, and the others would plan around the wrong place."""
-        if not self.settings.intent or not getattr(
-            get_planner(self.settings.method), "multi_hazard", False
-        ):
+        if not self._uses_intents():
             return {}  # a pairwise-only method plans against straight Aircraft only
         out: dict[int, Trajectory] = {}
         for j in others:
@@ -853,16 +866,14 @@ class Resolver:
         if not others:
             return ""
         rest = tail(ap.trajectory(), max(fleet.t - ap.t0, 0.0))
-        sit = own_situation(
+        sit = self._situation(
             fleet,
             i,
             others,
             ap.plane,
             Limits(),  # only the hazards matter for the clearance
             horizon=min(self._horizon(fleet, i), float(fleet.dtlook[i])),
-            prediction=self.settings.prediction,
             own_state=(rest.p[0], rest.v[0]),
-            intents=self._intents(fleet, i, others, ap.plane),
         )
         lost = [rec.name for rec in hazard_clearances(rest, sit) if rec.min_clearance < need]
         return ", ".join(lost)
