@@ -88,6 +88,61 @@ def test_reaction_time_and_accelerated_realisation():
     assert inst.certificate.exceeds("turn_rate_max")
 
 
+def _fly_like_bluesky(p, v, track_new, speed_new, bank_acc, ax, t_end, dt=1e-3):
+    """BlueSky's kinematics by brute force: heading rate g tan(bank) / V towards the new
+    track the shorter way, speed at axmax towards the new speed, small Euler steps."""
+    p, psi, V = np.array(p, float), math.atan2(v[1], v[0]), math.hypot(*v)
+    target = math.radians(90.0 - track_new)  # compass track -> plane angle
+    out = []
+    for _ in range(round(t_end / dt)):
+        err = (target - psi + math.pi) % (2 * math.pi) - math.pi
+        psi += math.copysign(min(abs(err), bank_acc / V * dt), err)
+        V += math.copysign(min(abs(speed_new - V), ax * dt), speed_new - V)
+        p = p + V * dt * np.array([math.cos(psi), math.sin(psi)])
+        out.append(p.copy())
+    return np.array(out)
+
+
+@pytest.mark.parametrize("case", [3, 5])
+def test_turn_realisation_flies_as_bluesky_does(case):
+    # the plugin's mvp: the new velocity is reached by a turn at the bank's rate and a speed
+    # change at axmax at once, checked against a 1 ms integration of the same kinematics
+    enc = scenarios.thesis("5.1", case)
+    V = enc.own.speed
+    # a_max: the lateral acceleration of a 0.05 rad/s turn; the speed changes at 0.3 m/s²
+    lim = enc.limits.replace(a_max=0.05 * V, turn_rate_max=0.05, a_long_max=0.3)
+    plan = avoid(enc, "mvp", realise="turn", limits=lim)
+    m = plan.manoeuvre
+    instant = avoid(enc, "mvp", limits=lim)
+    assert m.velocity == instant.manoeuvre.velocity  # the same MVP velocity, flown otherwise
+    turn = abs(m.heading_change_deg)
+    assert m.t1 > math.radians(turn) / 0.05 * 0.9 and m.t1 > abs(m.speed_change) / 0.3 * 0.999
+    # exact at the breakpoints: the tail flies MVP's velocity
+    assert np.allclose(plan.trajectory.velocity(np.array([m.t1, m.t1 + 50.0])), m.velocity,
+                       rtol=0.0, atol=1e-9)  # fmt: skip
+    # BlueSky turns at a constant bank, so its rate grows as it slows down (the bound is the
+    # rate at the current speed); the constant-acceleration pieces' along-track part at a
+    # piece's end takes sin(ωh/2) of the lateral acceleration
+    from ptcot_opt.kinematics import TURN_PIECE
+
+    slowest = min(V, V + m.speed_change)
+    slack = {
+        "a_long_max": 0.3 + 0.05 * V * math.sin(0.05 * TURN_PIECE / 2),
+        "turn_rate_max": 0.05 * V / slowest * 1.01,
+        "a_max": math.hypot(0.05 * V, 0.3),
+    }
+    for b in plan.certificate.exceeded:
+        assert not b.instantaneous and b.value <= slack[b.bound], b
+    dt = 1e-3
+    ref = _fly_like_bluesky(enc.own.position, enc.own.velocity, m.track_deg, m.ground_speed,
+                            0.05 * V, 0.3, m.t1 + 20.0, dt)  # fmt: skip
+    ts = dt * np.arange(1, ref.shape[0] + 1)
+    err = np.hypot(*(plan.trajectory.position(ts) - ref).T)
+    assert err.max() < 1.0  # metres: pieces of <= 4 s against the arc, and Euler's O(dt)
+    # the certificate is for this trajectory: the turn takes time, which MVP does not allow
+    assert plan.min_separation < instant.min_separation
+
+
 def test_no_state_based_conflict_means_mvp_does_nothing():
     # the straight-line prediction misses by 3 km; the intruder's acceleration brings it in
     own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)

@@ -30,10 +30,12 @@ from .exceptions import ScenarioError
 from .geometry import wrap_deg
 
 __all__ = [
+    "TURN_PIECE",
     "Aircraft",
     "Segment",
     "Trajectory",
     "heading_to_track",
+    "target_trajectory",
     "track_to_heading",
     "velocity_from_heading",
     "velocity_from_track",
@@ -458,3 +460,96 @@ class Trajectory:
 
     def __repr__(self) -> str:
         return f"Trajectory({self.n_segments} segments, t_end={self.t_end:g}, name={self.name!r})"
+
+
+#: Longest piece (s) of a turn cut into constant-acceleration pieces (:func:`target_trajectory`).
+TURN_PIECE = 2.0
+
+
+def target_trajectory(
+    p: ArrayLike,
+    v: ArrayLike,
+    turn_deg: float,
+    speed_target: float,
+    turn_rate: float,
+    ax_max: float,
+    *,
+    name: str = "",
+) -> Trajectory:
+    """How BlueSky's kinematics fly a track and speed command, in a plane: from position ``p``
+    and plane velocity ``v``, turn by ``turn_deg`` (compass sense: > 0 clockwise, i.e. to the
+    right) at ``turn_rate`` (rad/s, at the current speed; BlueSky's rate follows the speed,
+    ``ω V = g tan φ``, so the lateral acceleration is constant), reach ``speed_target`` at
+    ``ax_max`` (m/s²) at the same time, then fly straight.
+
+    The turn is cut into pieces of at most :data:`TURN_PIECE` seconds, each at the constant
+    acceleration of its chord in velocity space, ``(v(t_{k+1}) - v(t_k)) / h`` with ``v`` the
+    exact velocity of the arc at the breakpoints: the velocity is exact at every breakpoint
+    (so the straight tail flies exactly the commanded track and speed), and the chord is
+    never longer than the arc's acceleration, so the bounds hold. Inside a piece the chord's
+    velocity falls short of the arc's by at most ``V (ωh)² / 8``, so the position lags the
+    arc by at most ``V ω² h³ / 12`` per piece and ``V Δψ ω h² / 12`` over a turn of ``Δψ``
+    (0.4 m for a 56° turn at an airliner's 1°/s and 262 m/s), and no more after it.
+    Used for the plugin's ``"target"`` prediction (:mod:`ptcot_opt.peers.prediction`) and
+    for MVP's ``realise="turn"``."""
+    p0 = np.asarray(p, dtype=float)
+    v0 = np.asarray(v, dtype=float)
+    V0 = float(np.hypot(*v0))
+    dpsi = -math.radians(float(turn_deg))  # plane angles are counter-clockwise
+    lat_acc = turn_rate * V0  # g tan(bank): constant along the turn
+    dv = float(speed_target) - V0
+    t_spd = abs(dv) / ax_max if ax_max > 0.0 else 0.0
+    a_long = math.copysign(ax_max, dv) if t_spd > 0.0 else 0.0
+    if V0 <= 1e-9:
+        return Trajectory(np.array([0.0, math.inf]), p0[None], v0[None], np.zeros((1, 2)), name)
+
+    def speed(t: float) -> float:
+        return V0 + a_long * min(t, t_spd)
+
+    # heading over time: dpsi/dt = sign * lat_acc / V(t), integrated exactly per speed phase
+    sign = math.copysign(1.0, dpsi) if dpsi != 0.0 else 0.0
+
+    def heading_gain(t: float) -> float:
+        """|heading change| after t seconds of turning."""
+        if lat_acc <= 0.0:
+            return 0.0
+        t1 = min(t, t_spd)
+        if a_long != 0.0 and t1 > 0.0:
+            g1 = lat_acc / a_long * math.log(speed(t1) / V0)
+        else:
+            g1 = lat_acc / V0 * t1
+        return g1 + lat_acc / speed(t_spd) * max(t - t_spd, 0.0)
+
+    # turn duration: the time at which the heading change reaches |dpsi|
+    t_turn = 0.0
+    if sign != 0.0 and lat_acc > 0.0:
+        lo, hi = 0.0, 1.0
+        while heading_gain(hi) < abs(dpsi):
+            hi *= 2.0
+            if hi > 1e6:
+                break
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if heading_gain(mid) < abs(dpsi):
+                lo = mid
+            else:
+                hi = mid
+        t_turn = hi
+    t_end = max(t_turn, t_spd)
+    if t_end <= 0.0:
+        return Trajectory(np.array([0.0, math.inf]), p0[None], v0[None], np.zeros((1, 2)), name)
+    cuts = sorted({0.0, t_turn, t_spd, t_end})
+    times: list[float] = [0.0]
+    for a, b in itertools.pairwise(cuts):
+        k = max(1, math.ceil((b - a) / TURN_PIECE))
+        times.extend(a + (b - a) * (m + 1) / k for m in range(k))
+    t = np.array(times)
+    psi0 = math.atan2(v0[1], v0[0])
+    psi = psi0 + sign * np.minimum([heading_gain(tk) for tk in t], abs(dpsi))
+    psi[-1] = psi0 + dpsi  # both the turn and the speed change are over at t_end
+    spd = np.array([speed(tk) for tk in t])
+    spd[-1] = V0 + a_long * t_spd
+    vel = spd[:, None] * np.column_stack([np.cos(psi), np.sin(psi)])
+    acc = np.diff(vel, axis=0) / np.diff(t)[:, None]
+    # after its last breakpoint a Trajectory keeps its last velocity: the straight tail
+    return Trajectory.from_controls(p0, v0, t, acc, name=name)

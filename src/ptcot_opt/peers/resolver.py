@@ -116,8 +116,9 @@ SETTING_KEYS = {
 }
 
 #: The acceleration bounds by method when ``accel`` is not set (:attr:`Settings.accel`): BlueSky's
-#: own kinematics for the point-mass planners that change speed; ``"turn"`` for the others.
-DEFAULT_ACCEL: dict[str, str] = {"nlp-path": "split", "scp-path": "split"}
+#: own kinematics for the planners that change speed and heading at once (mvp flies its turn
+#: at the bank's rate and its speed change at ``axmax``); ``"turn"`` for the others.
+DEFAULT_ACCEL: dict[str, str] = {"nlp-path": "split", "scp-path": "split", "mvp": "split"}
 
 #: The share of a pair's separation an aircraft plans for in the share step
 #: (:attr:`Settings.share`): MVP's split.
@@ -170,8 +171,9 @@ class Settings:
         speed changes are then faster than BlueSky flies them, so the aircraft strays from
         the plan) or ``"axmax"`` (their ``|a| <= axmax``: speed changes as flown, turns far
         gentler than BlueSky's bank allows). None (``auto``, the default):
-        :data:`DEFAULT_ACCEL`, split for nlp-path and scp-path, turn for the others (the
-        same bounds for the constant-speed methods). With split the first picture of SYN
+        :data:`DEFAULT_ACCEL`, split for nlp-path, scp-path and mvp (whose ``realise="turn"``
+        turns at ``a_max`` and changes speed at ``a_long_max``, :func:`flyable_options`),
+        turn for the others (the same bounds for the constant-speed methods). With split the first picture of SYN
         SUPER 8 is hard (most first searches fail), but the plans are flown as planned, so
         few are replaced: nlp-path with the nlp-heading fallback had 0 LoS in 450 s, against
         4-7 LoS with turn (``benchmarks/RESULTS.md``). The speed-only methods change speed
@@ -451,16 +453,21 @@ def parse_value(text: str) -> Any:
 def flyable_options(
     method: str, options: Mapping[str, Any], fleet: Fleet, i: int
 ) -> dict[str, Any]:
-    """``options`` completed so that the plan is one BlueSky can fly: a method with the
-    thesis speed rule's ``a_cap`` (thesis, thesis-speed) is capped at aircraft ``i``'s
-    longitudinal acceleration ``axmax`` (BlueSky changes speed at ``axmax`` whatever it is
-    told), tried in four increments, unless the user set them."""
+    """``options`` completed so that the plan is one BlueSky can fly, unless the user set
+    them: a method with the thesis speed rule's ``a_cap`` (thesis, thesis-speed) is capped at
+    aircraft ``i``'s longitudinal acceleration ``axmax`` (BlueSky changes speed at ``axmax``
+    whatever it is told), tried in four increments; mvp reaches its new velocity as BlueSky
+    flies it (``realise="turn"``: the turn at the bank's rate and the speed change at
+    ``axmax``), not instantly, so that its certificate is for the flight BlueSky makes (an
+    instant 56° turn at 262 m/s is 930 m from BlueSky's after 4 s, ``benchmarks/RESULTS.md``)."""
     out = dict(options)
     specs = get_planner(method).options
     if "a_cap" in specs and "a_cap" not in out:
         a = float(fleet.ax_max[i])
         out["a_cap"] = a
         out.setdefault("a_step", min(0.25 * a, float(specs["a_step"])))
+    if "realise" in specs:
+        out.setdefault("realise", "turn")
     return out
 
 

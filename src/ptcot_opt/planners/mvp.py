@@ -43,12 +43,22 @@ What is BlueSky's and what is ours
   intruder carries ``rpz = rU + rT + margin`` of its pair and the own aircraft the smallest of
   them (with one intruder both carry the same). Vertical resolution is off (the encounter is
   horizontal).
-* The new velocity is reached either instantly (``realise="instant"``, the default: BlueSky's
-  velocity change "at the current time", like the thesis's instantaneous dog-leg turns; the
-  certificate lists the bounds this exceeds) or with a constant acceleration of magnitude
-  ``a_max`` (``realise="accelerate"``: a straight line in velocity space, the shortest time at
-  that bound; the one-shot MVP does not compensate for that time, so it often falls a few
-  metres short).
+* The new velocity is reached in one of three ways. ``realise="instant"`` (the default):
+  BlueSky's velocity change "at the current time", like the thesis's instantaneous dog-leg
+  turns; the certificate lists the bounds this exceeds. ``realise="accelerate"``: a constant
+  acceleration of magnitude ``a_max``, a straight line in velocity space, the shortest time
+  at that bound. ``realise="turn"``: as BlueSky's own kinematics fly the new track and speed
+  (:func:`~ptcot_opt.kinematics.target_trajectory`): a turn the shorter way at
+  ``turn_rate_max`` (its lateral acceleration ``turn_rate_max · V``, at most ``a_max``) and,
+  at the same time, the speed change at the along-track bound (``a_long_max``, else
+  ``a_max``), then straight. That is the plan BlueSky flies when it is commanded MVP's
+  velocity, so the ptcot plugin flies MVP this way (a 56° turn at an airliner's 1°/s takes
+  56 s, over which an instant plan is up to kilometres from the aircraft). The turn and the
+  speed change together may exceed ``a_max`` (as BlueSky's do), and the turn's constant-
+  acceleration pieces exceed the along-track bound at their ends by up to ``sin(ωh/2)`` of
+  the lateral acceleration (a piece of ``h`` <= 2 s: 2% of an airliner's); the certificate
+  lists what is exceeded. The one-shot MVP does not compensate for the time either way takes,
+  so these plans often fall short of the zone: the certificate says so (``uncertified``).
 
 Options
 -------
@@ -74,7 +84,7 @@ import numpy as np
 
 from ..exceptions import BackendNotFound
 from ..geometry import wrap_deg
-from ..kinematics import Trajectory
+from ..kinematics import Trajectory, target_trajectory
 from ..planning import (
     Limits,
     Manoeuvre,
@@ -91,7 +101,7 @@ __all__ = ["MVP", "MVPPair", "MVPResolution", "bluesky_mvp_velocity"]
 
 _LOCK = threading.Lock()  # the flat-plane swap of geo.kwikqdrdist_matrix is process-wide
 _MODES = ("both", "hdg", "spd")
-_REALISE = ("accelerate", "instant")
+_REALISE = ("accelerate", "instant", "turn")
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,7 +109,8 @@ class MVPResolution(Manoeuvre):
     """BlueSky MVP's one-shot resolution (SI; tracks in compass degrees, heading CCW from +x).
 
     ``t0`` is when the velocity change starts and ``t1`` when the new velocity is reached
-    (``t1 == t0`` for ``realise="instant"``). ``velocity`` is the new velocity (m/s),
+    (``t1 == t0`` for ``realise="instant"``; for ``"turn"`` the end of the turn or of the
+    speed change, whichever is later). ``velocity`` is the new velocity (m/s),
     ``dv`` the change, ``heading_change_deg`` its signed heading change (CCW > 0) and
     ``speed_change`` the speed change. ``tcpa``, ``tlos``, ``dcpa`` are BlueSky's state-based
     prediction at ``t0`` (s, s, m) for the pair that loses separation first, and ``pairs``
@@ -315,7 +326,10 @@ class MVP:
             1.01, "float", lo=0.0, lo_open=True, doc="resolution factor on the zone (asas_marh)"
         ),
         realise=Option(
-            "instant", "choice", choices=_REALISE, doc="jump to the new velocity, or at a_max"
+            "instant",
+            "choice",
+            choices=_REALISE,
+            doc="jump to the new velocity, reach it at a_max, or turn to it as BlueSky flies",
         ),
         lookahead=Option(
             None,
@@ -408,6 +422,8 @@ class MVP:
             segs_t = [0.0, t0, math.inf] if t0 > 0.0 else [0.0, math.inf]
             acc = [a_own, np.zeros(2)] if t0 > 0.0 else [np.zeros(2)]
             traj = _piecewise(encounter, segs_t, acc, {t0: v_new})
+        elif realise == "turn":
+            t1, traj = _turned(encounter, limits, t0, own_v, v_new, a_own)
         else:
             dur = float(np.hypot(*dv)) / limits.a_max
             t1 = t0 + dur
@@ -458,6 +474,37 @@ class MVP:
             stats=stats,
             method=self.name,
         )
+
+
+def _turned(
+    encounter: Situation,
+    limits: Limits,
+    t0: float,
+    own_v: np.ndarray,
+    v_new: np.ndarray,
+    a_own: np.ndarray,
+) -> tuple[float, Trajectory]:
+    """``realise="turn"``: the own flight to ``t0``, then the turn to ``v_new``'s direction at
+    ``turn_rate_max`` (lateral acceleration at most ``a_max``) and the speed change at the
+    along-track bound, at once, as BlueSky flies them; the time the new velocity is reached
+    and the trajectory."""
+    V = float(np.hypot(*own_v))
+    rate = math.inf if limits.turn_rate_max is None else float(limits.turn_rate_max)
+    if V > 0.0:
+        rate = min(rate, limits.a_max / V)
+    # compass sense (> 0 clockwise) for target_trajectory; plane headings are CCW
+    turn = -wrap_deg(
+        math.degrees(math.atan2(v_new[1], v_new[0]) - math.atan2(own_v[1], own_v[0]))
+    )
+    steer = target_trajectory(
+        np.zeros(2), own_v, turn, float(np.hypot(*v_new)), rate, limits.a_along
+    )
+    times = [float(x) for x in t0 + steer.t]
+    acc = list(steer.a)
+    if t0 > 0.0:
+        times, acc = [0.0, *times], [a_own, *acc]
+    t_end = float(t0 + steer.t[-1])
+    return (t0 if math.isinf(t_end) else t_end), _piecewise(encounter, times, acc)
 
 
 def _piecewise(
