@@ -173,11 +173,11 @@ class Settings:
         gentler than BlueSky's bank allows). None (``auto``, the default):
         :data:`DEFAULT_ACCEL`, split for nlp-path, scp-path and mvp (whose ``realise="turn"``
         turns at ``a_max`` and changes speed at ``a_long_max``, :func:`flyable_options`),
-        turn for the others (the same bounds for the constant-speed methods). With split the first picture of SYN
-        SUPER 8 is hard (most first searches fail), but the plans are flown as planned, so
-        few are replaced: nlp-path with the nlp-heading fallback had 0 LoS in 450 s, against
-        4-7 LoS with turn (``benchmarks/RESULTS.md``). The speed-only methods change speed
-        at ``axmax`` in every mode.
+        turn for the others (the same bounds for the constant-speed methods). With split
+        the first picture of SYN SUPER 8 is hard (most first searches fail), but the plans
+        are flown as planned, so few are replaced: nlp-path with the nlp-heading fallback
+        had 0 LoS in 450 s, against 4-7 LoS with turn (``benchmarks/RESULTS.md``). The
+        speed-only methods change speed at ``axmax`` in every mode.
     warm : a plan that replaces one being flown starts from it (its rest, mapped into the new
         plane: ``guess``) and stops there when that local solve certifies (``search="local"``,
         a receding-horizon replan), for the methods that take a guess (nlp-heading, nlp-path,

@@ -493,9 +493,7 @@ def _turned(
     if V > 0.0:
         rate = min(rate, limits.a_max / V)
     # compass sense (> 0 clockwise) for target_trajectory; plane headings are CCW
-    turn = -wrap_deg(
-        math.degrees(math.atan2(v_new[1], v_new[0]) - math.atan2(own_v[1], own_v[0]))
-    )
+    turn = -wrap_deg(math.degrees(math.atan2(v_new[1], v_new[0]) - math.atan2(own_v[1], own_v[0])))
     steer = target_trajectory(
         np.zeros(2), own_v, turn, float(np.hypot(*v_new)), rate, limits.a_along
     )
