@@ -120,6 +120,11 @@ def check_flight(out: Path) -> None:
     first = {r["id"]: float(r["trk_deg"]) for r in rows if float(r["t"]) < 0.5}
     turned = max(abs(float(r["trk_deg"]) - first[r["id"]]) for r in rows)
     assert turned > 5.0
+    # stray_m: how far BlueSky flies from the plan; within the stray tolerance (the margin,
+    # 926 m), so the plan was never replaced for straying
+    strays = [float(r["stray_m"]) for r in rows if r["plan"] == "1"]
+    assert strays and all(r["stray_m"] == "" for r in rows if r["plan"] == "0")
+    assert 0.0 <= max(strays) < 926.0
     assert summary["min_separation_m"] > 11_450.0
     with open(out / "events.csv", newline="") as fh:
         events = list(csv.DictReader(fh))

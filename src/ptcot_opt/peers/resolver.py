@@ -214,8 +214,10 @@ class Settings:
         the whole separation by its later member, against the earlier one's plan. A closing
         check then certifies every plan made against the final plans at the whole
         separation, exactly, dropping any that fails until the rest pass; only those are
-        flown. The work is bounded: one chain of searches per member (each with its own time
-        limit), none started after the run's wall limit. The default, 1/2, is MVP's split.
+        flown. The members plan in one pass per method of the chain, each pass going on from
+        the member where the last one failed, so the work is bounded by one failing search
+        per method plus one search per member (each with its own time limit), none started
+        after the run's wall limit. The default, 1/2, is MVP's split.
         In the random airspace (``benchmarks/RESULTS.md``) a fast-closing pair had lost
         separation because neither aircraft alone could turn away in time (every search
         failed from t = 1 s); the share step certified that group of four at t = 1 s. The
@@ -428,6 +430,13 @@ def tail(traj: Trajectory, tau: float) -> Trajectory:
     return Trajectory(times, pos, vel, traj.a[first:].copy(), traj.name)
 
 
+def _offset(ap: ActivePlan, lat: Any, lon: Any, t: float) -> np.ndarray:
+    """Where the aircraft at ``lat``, ``lon`` is from the position ``ap`` has for sim time
+    ``t`` (m, in ``ap``'s plane)."""
+    here = ap.plane.xy(lat, lon)[0]
+    return here - ap.trajectory().position(max(t - ap.t0, 0.0))
+
+
 def _shifted(traj: Trajectory, off: Any) -> Trajectory:
     """``traj`` moved by ``off`` (m; the same velocities)."""
     d = np.asarray(off, dtype=float)
@@ -599,10 +608,12 @@ class Resolver:
         previous: ActivePlan | None = None,
         *,
         shares: Mapping[int, float] | None = None,
+        methods: tuple[str, ...] | None = None,
     ) -> tuple[ActivePlan | None, list[Event]]:
-        """The first safe plan of the method's chain for aircraft ``i`` against the aircraft
-        within reach (those in ``shares`` with that share of the separation), and the events
-        of its searches (the last one the plan's, when there is one). Nothing is stored."""
+        """The first safe plan of the method's chain (or of ``methods``) for aircraft ``i``
+        against the aircraft within reach (those in ``shares`` with that share of the
+        separation), and the events of its searches (the last one the plan's, when there is
+        one). Nothing is stored."""
         s = self.settings
         acid = fleet.ids[i]
         plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
@@ -614,13 +625,13 @@ class Resolver:
             rest = tail(previous.trajectory(), max(fleet.t - previous.t0, 0.0))
             rest = map_trajectory(rest, previous.plane, plane)
         names = tuple(fleet.ids[j] for j in others)
-        chain = (s.method, *s.fallbacks())
+        chain = (s.method, *s.fallbacks()) if methods is None else methods
         events: list[Event] = []
         for k, method in enumerate(chain):
             if k and self._out_of_time():
                 break
             lim = own_limits(fleet, i, method, margin, s.accel_for(method))
-            opts = flyable_options(method, s.options if k == 0 else {}, fleet, i)
+            opts = flyable_options(method, s.options if method == s.method else {}, fleet, i)
             if rest is not None:
                 opts = warm_options(method, opts, rest)
             plan, status, message, wall = self._avoid(sit, method, lim, opts)
@@ -658,8 +669,14 @@ class Resolver:
         The group is ``i`` and its partners (:meth:`_partners`), in that order. Each member
         plans in turn, for the whole separation against the plans of the members before it
         (their intents) and for a share of it towards the members after it, which will plan
-        for the whole separation against its plan; the planning stops at the first member
-        that finds no plan. Then the closing check: every plan made is checked exactly
+        for the whole separation against its plan. The members plan in **passes**, one per
+        method of the chain: the method's pass goes on from the first member without a plan
+        until a member finds none with it, and the next method's pass starts from that
+        member; the planning stops when the last method fails. So the step makes at most
+        one failing search per method plus one search per member (a member-by-member chain
+        would make up to one failing search per method *and* member: in ``SYN SUPER 16``
+        the groups of seven whose NLPs failed took 140 s each, and the run's 30 min went to
+        its first update). Then the closing check: every plan made is checked exactly
         against every aircraft within reach, at their final plans or predictions, for the
         whole separation; a plan that fails is dropped (the one it replaced, if any, is
         restored) and the others are checked again, until all that remain pass. Those are
@@ -676,30 +693,32 @@ class Resolver:
         group = [i, *partners]
         saved = self.plans.get(acid)
         made: dict[int, tuple[ActivePlan, Event, tuple[str, ...]]] = {}
-        for k, j in enumerate(group):
-            if self._out_of_time():
+        k = 0  # the next member to plan
+        for method in (s.method, *s.fallbacks()):
+            while k < len(group) and not self._out_of_time():
+                j, later = group[k], group[k + 1 :]
+                names = tuple(fleet.ids[m] for m in later)
+                reason = why if j == i else f"share with {acid}"
+                if names:
+                    reason += f"; share {s.share:g} with {', '.join(names)}"
+                found, events = self._search(
+                    fleet,
+                    j,
+                    flagged.get(j, ()),
+                    self._margin(fleet, j, factor),
+                    reason,
+                    previous if j == i else None,
+                    shares={m: s.share for m in later},
+                    methods=(method,),
+                )
+                if found is None:
+                    self.log.extend(events)
+                    break  # this member tries the next method
+                self.plans[fleet.ids[j]] = found
+                made[j] = (found, events[-1], names)  # logged if it passes the closing check
+                k += 1
+            if k == len(group) or self._out_of_time():
                 break
-            later = group[k + 1 :]
-            names = tuple(fleet.ids[m] for m in later)
-            reason = why if j == i else f"share with {acid}"
-            if names:
-                reason += f"; share {s.share:g} with {', '.join(names)}"
-            found, events = self._search(
-                fleet,
-                j,
-                flagged.get(j, ()),
-                self._margin(fleet, j, factor),
-                reason,
-                previous if j == i else None,
-                shares={m: s.share for m in later},
-            )
-            if found is None:
-                self.log.extend(events)
-                break
-            event = events.pop()  # the plan's event: logged if it passes the closing check
-            self.log.extend(events)
-            self.plans[fleet.ids[j]] = found
-            made[j] = (found, event, names)
         certs: dict[int, Certificate] = {}
         dropped = False  # a plan of the group was dropped: the others' pictures changed
         while made:
@@ -841,11 +860,17 @@ class Resolver:
             out[j] = map_trajectory(_shifted(rest, here - rest.p[0]), ap.plane, plane)
         return out
 
+    def deviation(self, acid: str, lat: float, lon: float, t: float) -> float:
+        """Metres between aircraft ``acid`` at ``lat``, ``lon`` and where its plan (moved by
+        ``anchor``) has it at sim time ``t``; NaN when it flies no plan (``tracks.csv``'s
+        ``stray_m``)."""
+        ap = self.plans.get(acid)
+        return math.nan if ap is None else float(np.hypot(*_offset(ap, lat, lon, t)))
+
     def _invalid(self, ap: ActivePlan, fleet: Fleet, i: int) -> str:
         """Why the plan must be replaced ("" if it is kept)."""
         tau = fleet.t - ap.t0
-        here = ap.plane.xy(fleet.lat[i], fleet.lon[i])[0]
-        off = here - ap.trajectory().position(max(tau, 0.0))
+        off = _offset(ap, fleet.lat[i], fleet.lon[i], fleet.t)
         dev = float(np.hypot(*off))
         stray = self.settings.stray
         tol = max(ap.margin, 50.0) if stray is None else stray

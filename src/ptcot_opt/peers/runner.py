@@ -95,7 +95,18 @@ class RunResult:
     events: list[Any] = field(default_factory=list)
     log: str = ""
 
-    TRACK_COLUMNS = ("t", "id", "lat", "lon", "alt_m", "trk_deg", "gs_mps", "asas_active", "plan")
+    TRACK_COLUMNS = (
+        "t",
+        "id",
+        "lat",
+        "lon",
+        "alt_m",
+        "trk_deg",
+        "gs_mps",
+        "asas_active",
+        "plan",
+        "stray_m",
+    )
 
     def write(self, out_dir: str | Path) -> None:
         out = Path(out_dir)
@@ -419,5 +430,9 @@ def _log_tracks(bs: Any, simt: float, resolver: Any, rows: list[tuple[Any, ...]]
                 float(traf.gs[k]),
                 int(bool(active[k])) if k < active.size else 0,
                 int(acid in plans),
+                # metres from its plan (empty without one): how BlueSky flies the plans
+                ""
+                if acid not in plans
+                else round(resolver.deviation(acid, traf.lat[k], traf.lon[k], simt), 1),
             )
         )
