@@ -691,3 +691,41 @@ def test_a_share_plan_that_its_partner_cannot_answer_is_not_flown() -> None:
     ]
     assert "comes within" in res.log[-1].message and res.log[-1].status == "not-found"
     assert "T0" in res.failed and "UAV" not in res.failed  # UAV gets its own turn
+
+
+def test_the_share_step_plans_in_one_pass_per_method() -> None:
+    """The share step's passes: the method's pass stops at the first member without a plan,
+    and the fallback's pass goes on from that member. So a method that fails for the first
+    member is not tried again for the others (a member-by-member chain would try it for
+    each), and the step makes one failing search per method plus one per member."""
+    pytest.importorskip("casadi")
+    from ptcot_opt import Plan, Status
+    from ptcot_opt.planning import NoManoeuvre, register_method, unregister_method
+
+    rec = _Guessing()
+    rec.name = "test-bluesky-share-never"
+    calls: list[int] = []
+
+    def plan(situation, limits, **options):
+        calls.append(len(situation.intruders))
+        return Plan(Status.NOT_FOUND, "test: none", situation.nominal(), NoManoeuvre(), None)
+
+    rec.plan = plan
+    register_method(rec.name, rec)
+    try:
+        f = _closing_fleet()
+        res = Resolver(Settings(method=rec.name, fallback=("nlp-heading",)).checked())
+        cmds = res.step(f, {0: {1}, 1: {0}}, resofach=1.1, asas_dt=1.0)
+    finally:
+        unregister_method(rec.name)
+    assert sorted(cmds) == [0, 1]
+    assert [(e.aircraft, e.kind, e.method) for e in res.log] == [
+        ("UAV", "fail", rec.name),  # alone: the chain
+        ("UAV", "fail", "nlp-heading"),
+        ("UAV", "fail", rec.name),  # the share step: the method's pass stops at UAV
+        ("UAV", "plan", "nlp-heading"),  # the fallback's pass from UAV on, for both
+        ("T0", "plan", "nlp-heading"),
+    ]
+    assert len(calls) == 2  # T0 never tried the method that had failed for UAV
+    assert res.plans["UAV"].plan.safe and res.plans["T0"].plan.safe
+    assert _flown_separation(res, f, 450.0) >= 9260.0
