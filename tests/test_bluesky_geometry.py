@@ -184,6 +184,34 @@ def test_accel_setting_bounds_point_mass_methods_by_axmax() -> None:
     assert [parse_value(x) for x in ("TRUE", "3", "2.5", "IPOPT")] == [True, 3, 2.5, "ipopt"]
 
 
+def test_mvp_flies_to_blueskys_capped_speed_as_bluesky_does() -> None:
+    """BlueSky caps every commanded speed to its envelope: mvp (ENVELOPE_METHODS) plans with
+    the envelope itself, not widened to the current speed as the methods whose plans start
+    from it, and the plugin's mvp (``realise="turn"``) slows to the cap at axmax while it
+    turns at the bank's rate, as BlueSky flies it."""
+    pytest.importorskip("bluesky")
+    from ptcot_opt.kinematics import TURN_PIECE
+
+    f = _pair_fleet()  # 200 m/s, above the fleet's 180 m/s envelope
+    assert own_limits(f, 0, "mvp", 0.0, "split").v_max == pytest.approx(180.0)
+    assert own_limits(f, 0, "nlp-path", 0.0, "split").v_max == pytest.approx(200.2)
+    # heading only: BlueSky holds the speed, capped to 180 m/s. The one-shot MVP does not
+    # allow for the time its turn takes, so its 1.01 falls short here; 1.5 does not
+    res = Resolver(Settings(method="mvp", options={"resofach": 1.5, "mode": "hdg"}).checked())
+    res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    ap = res.plans["OWN"]
+    m, traj = ap.plan.manoeuvre, ap.plan.trajectory
+    assert ap.plan.safe and m.realise == "turn" and m.ground_speed == pytest.approx(180.0)
+    ax, rate = float(f.ax_max[0]), f.turn_rate(0)
+    t_slow = (200.0 - m.ground_speed) / ax
+    assert m.t1 == pytest.approx(max(t_slow, math.radians(abs(m.heading_change_deg)) / rate))
+    speeds = np.hypot(*traj.velocity(np.array([0.0, 0.5 * t_slow, m.t1 + 10.0])).T)
+    # inside a piece of the turn the chord's speed is short by at most V (ωh)² / 8 (5 cm)
+    h = TURN_PIECE
+    short = 200.0 * (rate * h) ** 2 / 8.0
+    assert speeds == pytest.approx([200.0, 200.0 - 0.5 * t_slow * ax, m.ground_speed], abs=short)
+
+
 def test_pair_counts_are_unique_unordered_pairs() -> None:
     c = pair_counts([("A", "B"), ("B", "A"), ("A", "B"), ("A", "C")], [("B", "A")])
     assert (c["conflicts"], c["los"], c["conflict_events"], c["los_events"]) == (2, 1, 4, 1)

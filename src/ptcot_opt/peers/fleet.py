@@ -21,10 +21,11 @@ everything else works on plain arrays, so it is tested without BlueSky.
   separation is at most the sum of the ground speeds times the look-ahead; vertically: inside
   the ``hpz`` layer at some time of the look-ahead, BlueSky's vertical test), minus NORESO ones;
 * the limits are BlueSky's: the speed envelope (CAS limits and MMO at the current altitude as
-  true airspeed, widened to hold the current speed), the turn rate of its bank angle
-  ``g tan φ / V``, and an acceleration bound of ``g tan φ`` (the turn's lateral acceleration)
-  for methods that turn, or BlueSky's ``axmax`` for the speed-only methods; with ``accel=split``
-  (the plugin's default for nlp-path and scp-path) also the along-track bound ``a_long_max =
+  true airspeed, widened to hold the current speed, except for :data:`ENVELOPE_METHODS`), the
+  turn rate of its bank angle ``g tan φ / V``, and an acceleration bound of ``g tan φ`` (the
+  turn's lateral acceleration) for methods that turn, or BlueSky's ``axmax`` for the
+  speed-only methods; with ``accel=split`` (the plugin's default for nlp-path, scp-path and
+  mvp) also the along-track bound ``a_long_max =
   axmax``, at which BlueSky flies every speed change, and with ``accel=axmax`` the point-mass
   methods' one bound ``|a| <= a_max`` is ``axmax``.
 """
@@ -48,6 +49,7 @@ from .prediction import target_trajectory
 
 __all__ = [
     "ACCELS",
+    "ENVELOPE_METHODS",
     "MIN_SHARE_RADIUS",
     "POINT_MASS_METHODS",
     "PREDICTIONS",
@@ -76,6 +78,11 @@ G0 = 9.80665  # BlueSky's g0 (m/s²)
 SPEED_ONLY_METHODS = frozenset({"qp-speed", "thesis-speed"})
 #: Methods whose one acceleration bound |a| <= a_max covers speed changes and turns alike.
 POINT_MASS_METHODS = frozenset({"nlp-path", "scp-path"})
+#: Methods that command a velocity and fly to it as BlueSky does (mvp's ``realise="turn"``):
+#: their speed envelope is BlueSky's own, not widened to hold the current speed, because
+#: BlueSky caps every commanded speed to it (``SYN SUPER``'s 262 m/s is above a B744's
+#: 238 m/s at FL200: BlueSky slows every aircraft there to 238 m/s at ``axmax``).
+ENVELOPE_METHODS = frozenset({"mvp"})
 #: How the acceleration bounds are set (the plugin's ``accel`` setting): ``"turn"`` (default)
 #: the point-mass methods' |a| <= g tan(bank) alone; ``"split"`` |a| <= g tan(bank) and the
 #: along-track part <= axmax (``Limits.a_long_max``), for every method: BlueSky's own
@@ -288,8 +295,11 @@ def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "turn"
     the lateral acceleration of BlueSky's turns, ``g tan(bank)``, and ``a_long_max`` its
     longitudinal ``axmax``, at which BlueSky flies every speed change."""
     v = float(f.gs[i])
-    lo = min(float(f.v_lo[i]), 0.999 * v)
-    hi = max(float(f.v_hi[i]), 1.001 * v, lo * 1.001 + 1e-6)
+    if method in ENVELOPE_METHODS and f.v_lo[i] < f.v_hi[i]:  # flown to a capped speed
+        lo, hi = float(f.v_lo[i]), float(f.v_hi[i])
+    else:  # widened to hold the current speed: a plan starts at it
+        lo = min(float(f.v_lo[i]), 0.999 * v)
+        hi = max(float(f.v_hi[i]), 1.001 * v, lo * 1.001 + 1e-6)
     omega = f.turn_rate(i)
     a_turn = G0 * math.tan(float(f.bank[i]))
     longitudinal = method in SPEED_ONLY_METHODS or (
