@@ -143,6 +143,27 @@ def test_turn_realisation_flies_as_bluesky_does(case):
     assert plan.min_separation < instant.min_separation
 
 
+@pytest.mark.parametrize("case", [1, 5])
+def test_inflate_raises_resofach_until_the_flown_plan_certifies(case):
+    # the one-shot MVP flown as a turn falls short (it does not allow for the turn's time);
+    # inflate tries resofach x 1.25, x 1.25², ... and keeps the least that certifies
+    enc = scenarios.thesis("5.1", case)
+    lim = enc.limits.replace(a_max=0.05 * enc.own.speed, turn_rate_max=0.05, a_long_max=0.3)
+    one = avoid(enc, "mvp", realise="turn", limits=lim)
+    assert one.status is Status.UNCERTIFIED and one.manoeuvre.resofach == 1.01
+    plan = avoid(enc, "mvp", realise="turn", inflate=4, limits=lim)
+    f = plan.manoeuvre.resofach
+    k = round(math.log(f / 1.01) / math.log(1.25))
+    assert plan.safe and k >= 1 and f == pytest.approx(1.01 * 1.25**k)
+    assert plan.stats.iterations == k + 1 and f"resofach raised to {f:.4g}" in plan.message
+    assert not avoid(enc, "mvp", realise="turn", resofach=f / 1.25, limits=lim).safe
+    # the same factor given directly gives the same plan
+    direct = avoid(enc, "mvp", realise="turn", resofach=f, limits=lim)
+    assert direct.manoeuvre.velocity == plan.manoeuvre.velocity and direct.safe
+    # a plan that certifies at once is not inflated
+    assert avoid(enc, "mvp", inflate=4, limits=lim).manoeuvre.resofach == 1.01
+
+
 def test_no_state_based_conflict_means_mvp_does_nothing():
     # the straight-line prediction misses by 3 km; the intruder's acceleration brings it in
     own = Aircraft((0.0, 0.0), (100.0, 0.0), 1000.0)
@@ -169,6 +190,9 @@ def test_options_are_checked():
         avoid(enc, "mvp", resofach=-1)
     with pytest.raises(FormulationError, match="lookahead"):
         avoid(enc, "mvp", lookahead=0)
+    for bad in (-1, 11, 1.5):
+        with pytest.raises(FormulationError, match="inflate"):
+            avoid(enc, "mvp", inflate=bad)
     with pytest.raises(FormulationError, match="unknown option"):
         avoid(enc, "mvp", priority="FF1")
     m = avoid(enc, "mvp").manoeuvre.as_dict()

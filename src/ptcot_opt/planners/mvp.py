@@ -63,8 +63,15 @@ What is BlueSky's and what is ours
 Options
 -------
 ``mode``: ``"both"`` (heading and speed, BlueSky's default), ``"hdg"`` or ``"spd"`` (BlueSky's
-``RMETHH``). ``resofach``: the resolution factor (1.01). ``realise``: ``"instant"`` or
-``"accelerate"``. ``lookahead``: BlueSky's look-ahead time (s), default the rest of the horizon.
+``RMETHH``). ``resofach``: the resolution factor (1.01). ``realise``: ``"instant"``,
+``"accelerate"`` or ``"turn"``. ``lookahead``: BlueSky's look-ahead time (s), default the rest
+of the horizon. ``inflate`` (0, BlueSky's one shot): when the flown plan loses separation
+(exactly checked), MVP again with ``resofach`` times :data:`INFLATE_STEP` (1.25), up to
+``inflate`` times, and keep the first plan that certifies (else the last, ``uncertified``).
+This is ours, not BlueSky's: inside BlueSky MVP runs at every ASAS step and so keeps adding
+to a resolution that falls short while the aircraft turns; a one-shot plan can only allow
+for its turn's time up front. The plugin's mvp uses ``inflate=4`` (up to 1.01 x 1.25⁴ =
+2.47); the manoeuvre records the factor used.
 """
 
 from __future__ import annotations
@@ -82,6 +89,7 @@ from typing import Any
 
 import numpy as np
 
+from ..certify import verify
 from ..exceptions import BackendNotFound
 from ..geometry import wrap_deg
 from ..kinematics import Trajectory, target_trajectory
@@ -102,6 +110,9 @@ __all__ = ["MVP", "MVPPair", "MVPResolution", "bluesky_mvp_velocity"]
 _LOCK = threading.Lock()  # the flat-plane swap of geo.kwikqdrdist_matrix is process-wide
 _MODES = ("both", "hdg", "spd")
 _REALISE = ("accelerate", "instant", "turn")
+#: The factor by which ``inflate`` raises ``resofach`` at each step, and its most steps.
+INFLATE_STEP = 1.25
+MAX_INFLATE = 10
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,8 +126,9 @@ class MVPResolution(Manoeuvre):
     ``speed_change`` the speed change. ``tcpa``, ``tlos``, ``dcpa`` are BlueSky's state-based
     prediction at ``t0`` (s, s, m) for the pair that loses separation first, and ``pairs``
     every pair in conflict (:class:`MVPPair`), over which MVP sums; ``capped`` says whether
-    BlueSky capped the speed. ``zones_ignored`` counts the situation's zones, which MVP does
-    not see (the plan is certified against them all the same).
+    BlueSky capped the speed; ``resofach`` is the resolution factor used (the option's, or
+    the ``inflate`` step that certified). ``zones_ignored`` counts the situation's zones,
+    which MVP does not see (the plan is certified against them all the same).
     """
 
     kind: str = "mvp"
@@ -134,6 +146,7 @@ class MVPResolution(Manoeuvre):
     capped: bool = False
     mode: str = "both"
     realise: str = "instant"
+    resofach: float = 1.01
     pairs: tuple[MVPPair, ...] = ()
     zones_ignored: int = 0
 
@@ -339,6 +352,14 @@ class MVP:
             optional=True,
             doc="BlueSky's look-ahead (s); None: the rest of the horizon",
         ),
+        inflate=Option(
+            0,
+            "int",
+            lo=0,
+            hi=MAX_INFLATE,
+            doc="when the flown plan loses separation, MVP again with resofach x 1.25, "
+            "up to this many times",
+        ),
     )
 
     multi_hazard = True
@@ -352,6 +373,7 @@ class MVP:
         resofach: float,
         realise: str,
         lookahead: float | None,
+        inflate: int,
         time_limit: float,
     ) -> Plan:
         H = encounter.horizon
@@ -394,11 +416,31 @@ class MVP:
         int_v = np.array([tr.velocity(t0) for tr in tracks])
         v_lo, v_hi = limits.speed_bounds(encounter.v_nom)
         rpz = np.array([encounter.separation_to(i) + limits.margin for i in range(k)])
+        # the least factor of the ladder resofach * INFLATE_STEP**k, k <= inflate, whose
+        # flown plan certifies (a larger zone only adds conflicts, so MVP answers each step)
+        factor, cert, tried = resofach, None, 0
         res = bluesky_mvp_velocity(
-            own_p, own_v, int_p, int_v, rpz, lookahead, (v_lo, v_hi), mode=mode, resofach=resofach
-        )
+            own_p, own_v, int_p, int_v, rpz, lookahead, (v_lo, v_hi), mode=mode,
+            resofach=factor,
+        )  # fmt: skip
+        while res is not None:
+            traj, t1 = self._flight(encounter, limits, t0, own_v, res, realise)
+            if not inflate:
+                break
+            cert = verify(traj, encounter, limits)
+            if cert.ok or tried == inflate or time.perf_counter() - start > time_limit:
+                break
+            bigger = bluesky_mvp_velocity(
+                own_p, own_v, int_p, int_v, rpz, lookahead, (v_lo, v_hi), mode=mode,
+                resofach=factor * INFLATE_STEP,
+            )  # fmt: skip
+            if bigger is None:
+                break
+            res, factor, tried = bigger, factor * INFLATE_STEP, tried + 1
         solve = time.perf_counter() - start
-        stats = SolveStats(solve_time=solve, backend="bluesky", raw_status="resolved")
+        stats = SolveStats(
+            solve_time=solve, iterations=tried + 1, backend="bluesky", raw_status="resolved"
+        )
         if res is None:
             msg = (
                 "BlueSky's state-based detection sees no conflict at t0 (the conflict comes "
@@ -416,22 +458,6 @@ class MVP:
             )
         v_new = np.array(res["velocity"])
         dv = v_new - own_v
-        a_own = np.array(encounter.own.acceleration)
-        if realise == "instant" or float(np.hypot(*dv)) == 0.0:
-            t1 = t0
-            segs_t = [0.0, t0, math.inf] if t0 > 0.0 else [0.0, math.inf]
-            acc = [a_own, np.zeros(2)] if t0 > 0.0 else [np.zeros(2)]
-            traj = _piecewise(encounter, segs_t, acc, {t0: v_new})
-        elif realise == "turn":
-            t1, traj = _turned(encounter, limits, t0, own_v, v_new, a_own)
-        else:
-            dur = float(np.hypot(*dv)) / limits.a_max
-            t1 = t0 + dur
-            a_turn = dv / dur
-            if t0 > 0.0:
-                traj = _piecewise(encounter, [0.0, t0, t1, math.inf], [a_own, a_turn, np.zeros(2)])
-            else:
-                traj = _piecewise(encounter, [0.0, t1, math.inf], [a_turn, np.zeros(2)])
         h_old = math.degrees(math.atan2(own_v[1], own_v[0]))
         h_new = math.degrees(math.atan2(v_new[1], v_new[0]))
         man = MVPResolution(
@@ -449,6 +475,7 @@ class MVP:
             capped=res["capped"],
             mode=mode,
             realise=realise,
+            resofach=factor,
             pairs=tuple(
                 MVPPair(
                     encounter.hazard_names[q["index"]], q["index"], q["tcpa"], q["tlos"], q["dcpa"]
@@ -463,17 +490,46 @@ class MVP:
             if len(man.pairs) > 1
             else ""
         )
+        inflated = f", resofach raised to {factor:.4g}" if tried else ""
         return Plan(
             Status.FEASIBLE,
             f"BlueSky MVP at t={t0:g} s: heading {man.heading_change_deg:+.1f}°, speed "
             f"{man.speed_change:+.1f} m/s (state-based tcpa {man.tcpa:.1f} s, dcpa "
-            f"{man.dcpa:.0f} m{summed}){ignored}",
+            f"{man.dcpa:.0f} m{summed}{inflated}){ignored}",
             traj,
             man,
-            None,
+            cert,
             stats=stats,
             method=self.name,
         )
+
+    @staticmethod
+    def _flight(
+        encounter: Situation,
+        limits: Limits,
+        t0: float,
+        own_v: np.ndarray,
+        res: Mapping[str, Any],
+        realise: str,
+    ) -> tuple[Trajectory, float]:
+        """The own flight to MVP's new velocity ``res["velocity"]`` from ``t0``
+        (``realise``), and the time it is reached."""
+        v_new = np.array(res["velocity"])
+        dv = v_new - own_v
+        a_own = np.array(encounter.own.acceleration)
+        if realise == "instant" or float(np.hypot(*dv)) == 0.0:
+            segs_t = [0.0, t0, math.inf] if t0 > 0.0 else [0.0, math.inf]
+            acc = [a_own, np.zeros(2)] if t0 > 0.0 else [np.zeros(2)]
+            return _piecewise(encounter, segs_t, acc, {t0: v_new}), t0
+        if realise == "turn":
+            t1, traj = _turned(encounter, limits, t0, own_v, v_new, a_own)
+            return traj, t1
+        dur = float(np.hypot(*dv)) / limits.a_max
+        t1 = t0 + dur
+        a_turn = dv / dur
+        if t0 > 0.0:
+            return _piecewise(encounter, [0.0, t0, t1, math.inf], [a_own, a_turn, np.zeros(2)]), t1
+        return _piecewise(encounter, [0.0, t1, math.inf], [a_turn, np.zeros(2)]), t1
 
 
 def _turned(
