@@ -45,7 +45,9 @@ def test_plane_velocity_round_trip_and_north_is_y() -> None:
 
 
 def _pair_fleet(**extra: object) -> Fleet:
-    # own flies east at 200 m/s; the intruder comes from the north, 30 km ahead and 30 km up
+    # own flies east at 200 m/s; the intruder comes from the north, 30 km ahead and 30 km up;
+    # both within their speed envelope (72-250 m/s) unless ``v_hi`` says otherwise
+    extra.setdefault("v_hi", np.full(2, 250.0))
     lat_i = math.degrees(30_000.0 / 6_371_000.0)
     lon_i = math.degrees(30_000.0 / 6_371_000.0)
     return Fleet.build(
@@ -192,7 +194,7 @@ def test_mvp_flies_to_blueskys_capped_speed_as_bluesky_does() -> None:
     pytest.importorskip("bluesky")
     from ptcot_opt.kinematics import TURN_PIECE
 
-    f = _pair_fleet()  # 200 m/s, above the fleet's 180 m/s envelope
+    f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
     assert own_limits(f, 0, "mvp", 0.0, "split").v_max == pytest.approx(180.0)
     assert own_limits(f, 0, "nlp-path", 0.0, "split").v_max == pytest.approx(200.2)
     # heading only: BlueSky holds the speed, capped to 180 m/s. The one-shot MVP does not
@@ -210,6 +212,37 @@ def test_mvp_flies_to_blueskys_capped_speed_as_bluesky_does() -> None:
     h = TURN_PIECE
     short = 200.0 * (rate * h) ** 2 / 8.0
     assert speeds == pytest.approx([200.0, 200.0 - 0.5 * t_slow * ax, m.ground_speed], abs=short)
+
+
+def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
+    """``overspeed=cap`` (default): BlueSky slows an aircraft above its envelope to it
+    whatever it is told, so a method whose plan starts from the current velocity plans from
+    the envelope's speed on the same track, and the event says by how much the aircraft
+    leads the plan while it slows; ``hold`` plans from the current speed."""
+    f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
+    lead = (200.0 - 180.0) ** 2 / (2.0 * float(f.ax_max[0]))
+    speeds, messages = {}, {}
+    for mode in ("cap", "hold"):
+        res = Resolver(Settings(method="thesis", overspeed=mode).checked())
+        res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+        ap = res.plans["OWN"]
+        v0 = ap.plan.trajectory.velocity(0.0)
+        speeds[mode] = float(np.hypot(*v0))
+        assert math.degrees(math.atan2(v0[1], v0[0])) == pytest.approx(0.0, abs=1e-6)  # east
+        assert ap.plan.safe
+        messages[mode] = res.log[-1].message
+    assert speeds == pytest.approx({"cap": 180.0, "hold": 200.0})
+    assert "capped speed 180.0 m/s" in messages["cap"] and "capped" not in messages["hold"]
+    assert f"leads the plan by up to {lead:.0f} m" in messages["cap"]
+    # within the envelope nothing changes
+    g = _pair_fleet()
+    res = Resolver(Settings(method="thesis").checked())
+    res.step(g, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    assert float(np.hypot(*res.plans["OWN"].plan.trajectory.velocity(0.0))) == pytest.approx(200.0)
+    assert "capped" not in res.log[-1].message
+    assert Settings().updated({"overspeed": "HOLD"}).overspeed == "hold"
+    with pytest.raises(FormulationError, match="overspeed"):
+        Settings().updated({"overspeed": "ignore"}).checked()
 
 
 def test_pair_counts_are_unique_unordered_pairs() -> None:

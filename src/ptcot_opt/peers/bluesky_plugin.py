@@ -21,7 +21,9 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 method finds no safe plan, e.g. nlp-heading+mvp, NONE, or
                                 AUTO: nlp-heading+mvp for nlp-path and scp-path),
                                 share (the share of a pair's separation planned for when
-                                neither aircraft plans alone; default 0.5, OFF: none)
+                                neither aircraft plans alone; default 0.5, OFF: none),
+                                overspeed (cap: an aircraft above its envelope plans
+                                from the envelope's speed, as BlueSky flies it; hold)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
@@ -151,7 +153,8 @@ def ptcot() -> tuple[bool, str]:
         f"{'auto' if s.stray is None else s.stray} m, lead "
         f"{'auto' if s.lead is None else s.lead} s, retry {s.retry} s, hold {s.hold} s, prediction "
         f"{s.prediction}, accel {s.accel_for(s.method)}, fallback "
-        f"{'+'.join(s.fallbacks()) or 'none'}, share {s.share:g}{flying}"
+        f"{'+'.join(s.fallbacks()) or 'none'}, share {s.share:g}, overspeed "
+        f"{s.overspeed}{flying}"
     )
 
 
@@ -197,7 +200,7 @@ def ptcot_set(*pairs) -> tuple[bool, str]:
     accel (split, turn, axmax, or AUTO: split for nlp-path and scp-path),
     intent (true or false), horizon (s > 0, or AUTO: 1.5 look-aheads), warm (true or false),
     anchor (true or false), fallback (methods joined by + or ',', NONE, or AUTO), share (in
-    [0, 1), OFF, or AUTO: 0.5)."""
+    [0, 1), OFF, or AUTO: 0.5), overspeed (cap or hold)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))
     except PtcotError as exc:

@@ -289,12 +289,22 @@ def intruders_within_reach(
     return sorted(j for j in keep if j != i and not (skip_noreso and f.noreso[j]))
 
 
-def own_limits(f: Fleet, i: int, method: str, margin: float, accel: str = "turn") -> Limits:
+def own_limits(
+    f: Fleet,
+    i: int,
+    method: str,
+    margin: float,
+    accel: str = "turn",
+    *,
+    speed: float | None = None,
+) -> Limits:
     """BlueSky's limits for own ``i`` (module doc), with the planning ``margin`` (m);
     ``accel`` (:data:`ACCELS`) sets the acceleration bounds: with ``"split"`` ``a_max`` is
     the lateral acceleration of BlueSky's turns, ``g tan(bank)``, and ``a_long_max`` its
-    longitudinal ``axmax``, at which BlueSky flies every speed change."""
-    v = float(f.gs[i])
+    longitudinal ``axmax``, at which BlueSky flies every speed change. ``speed`` (default
+    its ground speed) is the speed the plan starts from, which the envelope is widened to
+    hold."""
+    v = float(f.gs[i]) if speed is None else float(speed)
     if method in ENVELOPE_METHODS and f.v_lo[i] < f.v_hi[i]:  # flown to a capped speed
         lo, hi = float(f.v_lo[i]), float(f.v_hi[i])
     else:  # widened to hold the current speed: a plan starts at it

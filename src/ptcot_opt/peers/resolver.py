@@ -62,6 +62,7 @@ from ..planning import (
 from ..situation import Situation
 from .fleet import (
     ACCELS,
+    ENVELOPE_METHODS,
     PREDICTIONS,
     Fleet,
     intruders_within_reach,
@@ -113,7 +114,12 @@ SETTING_KEYS = {
     "anchor": "anchor",
     "fallback": "fallback",
     "share": "share",
+    "overspeed": "overspeed",
 }
+
+#: How a plan starts when its aircraft flies outside BlueSky's speed envelope
+#: (:attr:`Settings.overspeed`).
+OVERSPEEDS = ("cap", "hold")
 
 #: The acceleration bounds by method when ``accel`` is not set (:attr:`Settings.accel`): BlueSky's
 #: own kinematics for the planners that change speed and heading at once (mvp flies its turn
@@ -204,6 +210,19 @@ class Settings:
         ``"state"`` (straight at the current ground velocity, BlueSky's state-based view) or
         ``"target"`` (their turn and speed change towards the values they are steering to,
         :mod:`ptcot_opt.peers.prediction`).
+    overspeed : how a plan starts when its aircraft flies outside BlueSky's speed envelope
+        (which BlueSky caps every commanded speed to: ``SYN SUPER``'s 262 m/s is above a
+        B744's 238 m/s at FL200, and BlueSky slows each aircraft to it at ``axmax`` whatever
+        it is told). ``"cap"`` (default): the methods whose plans start from the current
+        velocity plan from it at the envelope's speed (the same track), so that their plan
+        is one BlueSky flies; the aircraft then leads the plan by what it flies faster while
+        it slows, at most ``(V - v_cap)² / (2 axmax)`` (576 m in SYN SUPER), and no more
+        after that; the plan's event says so. ``"hold"``: plan from the current speed, with
+        the envelope widened to hold it; BlueSky flies such a plan 24 m/s slower in SYN
+        SUPER, so every plan of its first picture strayed past the 926 m tolerance at 62 s
+        (``benchmarks/RESULTS.md``). mvp (:data:`~ptcot_opt.peers.fleet.ENVELOPE_METHODS`)
+        always plans from the current speed with the envelope itself: its flight models the
+        slowing down.
     share : the share of a pair's separation an aircraft plans for when neither aircraft can
         find a plan alone (the **share step**, :meth:`Resolver._share`; 0, ``none`` or
         ``off``: no share step). When the chain gives aircraft A no safe plan, A and the
@@ -226,6 +245,7 @@ class Settings:
 
     method: str = "nlp-path"
     options: Mapping[str, Any] = field(default_factory=dict)
+    overspeed: str = "cap"
     margin_factor: float | None = None
     stray: float | None = None
     lead: float | None = None
@@ -242,8 +262,9 @@ class Settings:
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
-        retry, hold, intent, horizon, prediction, accel, warm, anchor, fallback, share; a
-        number, or ``auto``/``rfach``/None for the default of margin, stray and lead;
+        retry, hold, intent, horizon, prediction, accel, warm, anchor, fallback, share,
+        overspeed; a number, or ``auto``/``rfach``/None for the default of margin, stray and
+        lead; overspeed: ``cap`` or ``hold``;
         fallback: method names separated by ``+`` or ``,``, ``none``, or ``auto``; share: a
         number in [0, 1), ``none``/``off`` (0) or ``auto`` (1/2)). Bad values raise
         :class:`~ptcot_opt.exceptions.FormulationError` naming the key."""
@@ -254,7 +275,7 @@ class Settings:
                 raise FormulationError(
                     f"{key!r} is not a setting; one of {', '.join(SETTING_KEYS)}"
                 )
-            if k in ("prediction", "accel"):
+            if k in ("prediction", "accel", "overspeed"):
                 text = None if value is None else str(value).strip().lower()
                 changes[k] = None if k == "accel" and text in (None, "auto") else text
                 continue
@@ -321,6 +342,10 @@ class Settings:
         if self.prediction not in PREDICTIONS:
             raise FormulationError(
                 f"prediction: expected one of {', '.join(PREDICTIONS)}, got {self.prediction!r}"
+            )
+        if self.overspeed not in OVERSPEEDS:
+            raise FormulationError(
+                f"overspeed: expected one of {', '.join(OVERSPEEDS)}, got {self.overspeed!r}"
             )
         if self.accel is not None and self.accel not in ACCELS:
             raise FormulationError(
@@ -621,8 +646,23 @@ class Resolver:
         acid = fleet.ids[i]
         plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
         others = intruders_within_reach(fleet, i, flagged)
-        limits = own_limits(fleet, i, s.method, margin, s.accel_for(s.method))
-        sit = self._situation(fleet, i, others, plane, limits, shares=shares)
+        capped = self._start_speed(fleet, i)
+        sits: dict[bool, Situation] = {}  # by whether the plan starts at the capped speed
+
+        def situation(cap: bool) -> Situation:
+            if cap not in sits:
+                speed = capped if cap else None
+                lim = own_limits(fleet, i, s.method, margin, s.accel_for(s.method), speed=speed)
+                start = None
+                if cap:  # the same position and track, at the capped speed
+                    lat, lon = fleet.lat[i], fleet.lon[i]
+                    v = plane.velocity(lat, lon, fleet.v_east[i], fleet.v_north[i])[0]
+                    start = (plane.xy(lat, lon)[0], v * (capped / float(np.hypot(*v))))
+                sits[cap] = self._situation(
+                    fleet, i, others, plane, lim, own_state=start, shares=shares
+                )
+            return sits[cap]
+
         rest = None
         if previous is not None and s.warm:  # the plan it replaces, from now on, in this plane
             rest = tail(previous.trajectory(), max(fleet.t - previous.t0, 0.0))
@@ -633,11 +673,22 @@ class Resolver:
         for k, method in enumerate(chain):
             if k and self._out_of_time():
                 break
-            lim = own_limits(fleet, i, method, margin, s.accel_for(method))
+            cap = capped is not None and method not in ENVELOPE_METHODS
+            speed = capped if cap else None
+            lim = own_limits(fleet, i, method, margin, s.accel_for(method), speed=speed)
             opts = flyable_options(method, s.options if method == s.method else {}, fleet, i)
             if rest is not None:
                 opts = warm_options(method, opts, rest)
-            plan, status, message, wall = self._avoid(sit, method, lim, opts)
+            plan, status, message, wall = self._avoid(situation(cap), method, lim, opts)
+            if cap:
+                v = float(fleet.gs[i])
+                lead = (v - capped) ** 2 / (2.0 * float(fleet.ax_max[i]))
+                ahead = "leads" if v > capped else "trails"
+                message += (
+                    f"; planned from BlueSky's capped speed {capped:.1f} m/s (it flies "
+                    f"{v:.1f} m/s: it {ahead} the plan by up to {lead:.0f} m until BlueSky "
+                    "has brought it into its envelope)"
+                )
             if plan is not None and plan.safe:
                 note = f" (fallback after {', '.join(chain[:k])})" if k else ""
                 events.append(
@@ -648,6 +699,17 @@ class Resolver:
                 message += "; keeps flying its stale plan"
             events.append(Event(fleet.t, acid, "fail", status, why, names, wall, message, method))
         return None, events
+
+    def _start_speed(self, fleet: Fleet, i: int) -> float | None:
+        """The speed a plan of aircraft ``i`` starts from when it flies outside BlueSky's
+        envelope and ``overspeed`` is ``"cap"``: the envelope's nearer bound; else None."""
+        if self.settings.overspeed != "cap":
+            return None
+        v, lo, hi = float(fleet.gs[i]), float(fleet.v_lo[i]), float(fleet.v_hi[i])
+        if not lo < hi:
+            return None
+        capped = min(max(v, lo), hi)
+        return capped if abs(capped - v) > 1e-6 * max(v, 1.0) else None
 
     def _partners(
         self, fleet: Fleet, i: int, flagged: Collection[int], resolving: Collection[int]

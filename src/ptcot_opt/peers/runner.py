@@ -411,6 +411,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "anchor": s.anchor,
         "fallback": list(s.fallbacks()),
         "share": s.share,
+        "overspeed": s.overspeed,
     }
 
 
