@@ -220,7 +220,6 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
     the envelope's speed on the same track, and the event says by how much the aircraft
     leads the plan while it slows; ``hold`` plans from the current speed."""
     f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
-    lead = (200.0 - 180.0) ** 2 / (2.0 * float(f.ax_max[0]))
     speeds, messages = {}, {}
     for mode in ("cap", "hold"):
         res = Resolver(Settings(method="thesis", overspeed=mode).checked())
@@ -233,7 +232,7 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
         messages[mode] = res.log[-1].message
     assert speeds == pytest.approx({"cap": 180.0, "hold": 200.0})
     assert "capped speed 180.0 m/s" in messages["cap"] and "capped" not in messages["hold"]
-    assert f"leads the plan by up to {lead:.0f} m" in messages["cap"]
+    assert "m along the track from it" in messages["cap"]
     # within the envelope nothing changes
     g = _pair_fleet()
     res = Resolver(Settings(method="thesis").checked())
@@ -243,6 +242,30 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
     assert Settings().updated({"overspeed": "HOLD"}).overspeed == "hold"
     with pytest.raises(FormulationError, match="overspeed"):
         Settings().updated({"overspeed": "ignore"}).checked()
+
+
+def test_speed_lead_is_blueskys_speed_response_to_the_plan() -> None:
+    """How far along the track BlueSky's aircraft gets from a plan made from its capped
+    speed: (V - v_cap)² / (2 ax) for a plan that holds the cap; a plan that slows at ax at
+    once keeps the gap V - v_cap for as long as it slows; none within the envelope."""
+    from ptcot_opt.kinematics import Trajectory
+    from ptcot_opt.peers.resolver import LEAD_STEP, speed_lead
+
+    ax, V, cap = 0.5, 262.0, 238.0
+
+    def straight(v0: float, slow_for: float) -> Trajectory:
+        if slow_for == 0.0:
+            return Trajectory.from_controls((0, 0), (v0, 0), [0.0, 1.0], [(0.0, 0.0)])
+        return Trajectory.from_controls((0, 0), (v0, 0), [0.0, slow_for], [(-ax, 0.0)])
+
+    tol = (V - cap) * LEAD_STEP  # the integration step
+    hold = speed_lead(straight(cap, 0.0), V, (100.0, cap), ax, 450.0)
+    assert hold == pytest.approx((V - cap) ** 2 / (2 * ax), abs=tol)
+    slowing = speed_lead(straight(cap, 40.0), V, (100.0, cap), ax, 450.0)
+    assert slowing == pytest.approx((V - cap) ** 2 / (2 * ax) + (V - cap) * 40.0, abs=2 * tol)
+    # within the envelope BlueSky follows the plan a step behind: ax dt per second slowing
+    inside = speed_lead(straight(cap, 40.0), cap, (100.0, 250.0), ax, 450.0)
+    assert inside <= ax * LEAD_STEP * 40.0 + 1e-9
 
 
 def test_pair_counts_are_unique_unordered_pairs() -> None:

@@ -85,6 +85,7 @@ __all__ = [
     "cpu_seconds",
     "flyable_options",
     "parse_value",
+    "speed_lead",
     "tail",
 ]
 
@@ -216,9 +217,11 @@ class Settings:
         it is told). ``"cap"`` (default): the methods whose plans start from the current
         velocity plan from it at the envelope's speed (the same track), so that their plan
         is one BlueSky flies; the aircraft then leads the plan by what it flies faster while
-        it slows, at most ``(V - v_cap)² / (2 axmax)`` (576 m in SYN SUPER), and no more
-        after that; the plan's event says so. ``"hold"``: plan from the current speed, with
-        the envelope widened to hold it; BlueSky flies such a plan 24 m/s slower in SYN
+        it slows: at most ``(V - v_cap)² / (2 axmax)`` (576 m in SYN SUPER) for a plan that
+        holds its speed, more for one that slows down at once (the gap ``V - v_cap`` then
+        lasts as long as the plan slows at ``axmax``). The plan's event gives the largest
+        lead for its speed profile (:func:`speed_lead`). ``"hold"``: plan from the current
+        speed, with the envelope widened to hold it; BlueSky flies such a plan 24 m/s slower in SYN
         SUPER, so every plan of its first picture strayed past the 926 m tolerance at 62 s
         (``benchmarks/RESULTS.md``). mvp (:data:`~ptcot_opt.peers.fleet.ENVELOPE_METHODS`)
         always plans from the current speed with the envelope itself: its flight models the
@@ -455,6 +458,33 @@ def tail(traj: Trajectory, tau: float) -> Trajectory:
     return Trajectory(times, pos, vel, traj.a[first:].copy(), traj.name)
 
 
+#: Step (s) of :func:`speed_lead`'s integration of BlueSky's speed response.
+LEAD_STEP = 0.05
+
+
+def speed_lead(
+    traj: Trajectory, speed: float, envelope: tuple[float, float], ax_max: float, horizon: float
+) -> float:
+    """The largest along-track distance (m) over ``[0, horizon]`` between an aircraft that
+    flies ``speed`` now and ``traj``'s speed profile as BlueSky flies it: BlueSky caps the
+    commanded speed to ``envelope`` and changes speed towards it at ``ax_max``, stepping
+    :data:`LEAD_STEP` s (BlueSky's own ``simdt``). A plan made from the capped speed
+    (``overspeed=cap``) that holds or raises its speed is led by at most ``(V - v_cap)² /
+    (2 axmax)``; one that slows at ``axmax`` at once keeps the gap ``V - v_cap`` for as long
+    as it slows, so the lead can be larger, and this says by how much."""
+    t = np.arange(0.0, horizon + LEAD_STEP, LEAD_STEP)
+    plan = np.hypot(*traj.velocity(t).T)
+    cmd = np.clip(plan, *envelope)
+    step = ax_max * LEAD_STEP
+    flown = np.empty_like(plan)
+    v = float(speed)
+    for k, c in enumerate(cmd):  # BlueSky's rule: move by axmax·dt towards the command
+        flown[k] = v
+        v = c if abs(c - v) <= step else v + math.copysign(step, c - v)
+    gap = np.cumsum(flown - plan) * LEAD_STEP
+    return float(np.max(np.abs(gap)))
+
+
 def _offset(ap: ActivePlan, lat: Any, lon: Any, t: float) -> np.ndarray:
     """Where the aircraft at ``lat``, ``lon`` is from the position ``ap`` has for sim time
     ``t`` (m, in ``ap``'s plane)."""
@@ -680,14 +710,19 @@ class Resolver:
             if rest is not None:
                 opts = warm_options(method, opts, rest)
             plan, status, message, wall = self._avoid(situation(cap), method, lim, opts)
-            if cap:
+            if cap and plan is not None:
                 v = float(fleet.gs[i])
-                lead = (v - capped) ** 2 / (2.0 * float(fleet.ax_max[i]))
-                ahead = "leads" if v > capped else "trails"
+                lead = speed_lead(
+                    plan.trajectory,
+                    v,
+                    (float(fleet.v_lo[i]), float(fleet.v_hi[i])),
+                    float(fleet.ax_max[i]),
+                    self._horizon(fleet, i),
+                )
                 message += (
                     f"; planned from BlueSky's capped speed {capped:.1f} m/s (it flies "
-                    f"{v:.1f} m/s: it {ahead} the plan by up to {lead:.0f} m until BlueSky "
-                    "has brought it into its envelope)"
+                    f"{v:.1f} m/s, and BlueSky's speed response to the plan puts it up to "
+                    f"{lead:.0f} m along the track from it)"
                 )
             if plan is not None and plan.safe:
                 note = f" (fallback after {', '.join(chain[:k])})" if k else ""
