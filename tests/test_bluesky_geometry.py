@@ -215,10 +215,10 @@ def test_mvp_flies_to_blueskys_capped_speed_as_bluesky_does() -> None:
 
 
 def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
-    """``overspeed=cap`` (default): BlueSky slows an aircraft above its envelope to it
+    """``overspeed=cap``: BlueSky slows an aircraft above its envelope to it
     whatever it is told, so a method whose plan starts from the current velocity plans from
     the envelope's speed on the same track, and the event says by how much the aircraft
-    leads the plan while it slows; ``hold`` plans from the current speed."""
+    leads the plan while it slows; ``hold`` (default) plans from the current speed."""
     f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
     speeds, messages = {}, {}
     for mode in ("cap", "hold"):
@@ -235,11 +235,12 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
     assert "m along the track from it" in messages["cap"]
     # within the envelope nothing changes
     g = _pair_fleet()
-    res = Resolver(Settings(method="thesis").checked())
+    res = Resolver(Settings(method="thesis", overspeed="cap").checked())
     res.step(g, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
     assert float(np.hypot(*res.plans["OWN"].plan.trajectory.velocity(0.0))) == pytest.approx(200.0)
     assert "capped" not in res.log[-1].message
-    assert Settings().updated({"overspeed": "HOLD"}).overspeed == "hold"
+    assert Settings().overspeed == "hold"  # the default (benchmarks/RESULTS.md)
+    assert Settings().updated({"overspeed": "CAP"}).overspeed == "cap"
     with pytest.raises(FormulationError, match="overspeed"):
         Settings().updated({"overspeed": "ignore"}).checked()
 

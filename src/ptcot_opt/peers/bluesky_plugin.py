@@ -22,8 +22,8 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 AUTO: nlp-heading+mvp for nlp-path and scp-path),
                                 share (the share of a pair's separation planned for when
                                 neither aircraft plans alone; default 0.5, OFF: none),
-                                overspeed (cap: an aircraft above its envelope plans
-                                from the envelope's speed, as BlueSky flies it; hold)
+                                overspeed (hold, the default: an aircraft above its
+                                envelope plans from its speed; cap: from the envelope's)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 

@@ -214,18 +214,21 @@ class Settings:
     overspeed : how a plan starts when its aircraft flies outside BlueSky's speed envelope
         (which BlueSky caps every commanded speed to: ``SYN SUPER``'s 262 m/s is above a
         B744's 238 m/s at FL200, and BlueSky slows each aircraft to it at ``axmax`` whatever
-        it is told). ``"cap"`` (default): the methods whose plans start from the current
-        velocity plan from it at the envelope's speed (the same track), so that their plan
-        is one BlueSky flies; the aircraft then leads the plan by what it flies faster while
-        it slows: at most ``(V - v_cap)² / (2 axmax)`` (576 m in SYN SUPER) for a plan that
-        holds its speed, more for one that slows down at once (the gap ``V - v_cap`` then
-        lasts as long as the plan slows at ``axmax``). The plan's event gives the largest
-        lead for its speed profile (:func:`speed_lead`). ``"hold"``: plan from the current
-        speed, with the envelope widened to hold it; BlueSky flies such a plan 24 m/s slower in SYN
-        SUPER, so every plan of its first picture strayed past the 926 m tolerance at 62 s
-        (``benchmarks/RESULTS.md``). mvp (:data:`~ptcot_opt.peers.fleet.ENVELOPE_METHODS`)
-        always plans from the current speed with the envelope itself: its flight models the
-        slowing down.
+        it is told). ``"hold"`` (default): plan from the current speed, with the envelope
+        widened to hold it; BlueSky flies such a plan up to 24 m/s slower in SYN SUPER, so
+        every plan of its first picture strayed past the 926 m tolerance at 62 s, and the
+        anchor and the replacements absorb it. ``"cap"``: the methods whose plans start from
+        the current velocity plan from the envelope's speed on the same track, a plan BlueSky
+        flies; the aircraft then leads it by what it covers while it slows: ``(V - v_cap)² /
+        (2 axmax)`` (576 m in SYN SUPER) for a plan that holds its speed, more for one that
+        slows at once (the gap then lasts as long as the plan slows at ``axmax``); the plan's
+        event gives the lead of its speed profile (:func:`speed_lead`). Measured
+        (``benchmarks/RESULTS.md``): cap flew super-8 in 198 s (0 LoS, 8 failed searches;
+        hold 372 s), but on super-16 its NLPs found plans for part of the first picture and
+        not the rest, and the run reached only 60 simulated s in 30 min (270 failed searches;
+        hold: the whole run in 125 s, 0 LoS), so hold stays the default. mvp
+        (:data:`~ptcot_opt.peers.fleet.ENVELOPE_METHODS`) always plans from the current speed
+        with the envelope itself: its flight models the slowing down.
     share : the share of a pair's separation an aircraft plans for when neither aircraft can
         find a plan alone (the **share step**, :meth:`Resolver._share`; 0, ``none`` or
         ``off``: no share step). When the chain gives aircraft A no safe plan, A and the
@@ -248,7 +251,7 @@ class Settings:
 
     method: str = "nlp-path"
     options: Mapping[str, Any] = field(default_factory=dict)
-    overspeed: str = "cap"
+    overspeed: str = "hold"
     margin_factor: float | None = None
     stray: float | None = None
     lead: float | None = None
