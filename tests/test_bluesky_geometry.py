@@ -465,6 +465,22 @@ class _Guessing:
         return avoid(situation, "thesis-position", limits=limits)
 
 
+def _never(name: str) -> _Guessing:
+    """A test planner that records what it is given (``given``) and never finds a plan."""
+    from ptcot_opt import Plan, Status
+    from ptcot_opt.planning import NoManoeuvre
+
+    rec = _Guessing()
+    rec.name = name
+
+    def plan(situation, limits, **options):
+        rec.given.append((options["guess"], options["search"], situation.horizon))
+        return Plan(Status.NOT_FOUND, "test: none", situation.nominal(), NoManoeuvre(), None)
+
+    rec.plan = plan
+    return rec
+
+
 @pytest.mark.parametrize("warm", [True, False])
 def test_a_replacing_plan_starts_from_the_plan_it_replaces(warm: bool) -> None:
     """The plan is replaced when the aircraft strays from it: the new one is planned from the
@@ -616,17 +632,9 @@ def test_fallback_settings() -> None:
 def test_a_fallback_plans_when_the_method_finds_nothing() -> None:
     """The method's search gives no safe plan: the next method of the chain plans, and its
     plan is flown; the log and the counts say which method planned and which failed."""
-    from ptcot_opt import Plan, Status
-    from ptcot_opt.planning import NoManoeuvre, register_method, unregister_method
+    from ptcot_opt.planning import register_method, unregister_method
 
-    rec = _Guessing()
-    rec.name = "test-bluesky-never"
-
-    def plan(situation, limits, **options):
-        rec.given.append((options["guess"], options["search"], situation.horizon))
-        return Plan(Status.NOT_FOUND, "test: none", situation.nominal(), NoManoeuvre(), None)
-
-    rec.plan = plan
+    rec = _never("test-bluesky-never")
     register_method(rec.name, rec)
     try:
         f = _pair_fleet()
@@ -784,18 +792,9 @@ def test_the_share_step_plans_in_one_pass_per_method() -> None:
     member is not tried again for the others (a member-by-member chain would try it for
     each), and the step makes one failing search per method plus one per member."""
     pytest.importorskip("casadi")
-    from ptcot_opt import Plan, Status
-    from ptcot_opt.planning import NoManoeuvre, register_method, unregister_method
+    from ptcot_opt.planning import register_method, unregister_method
 
-    rec = _Guessing()
-    rec.name = "test-bluesky-share-never"
-    calls: list[int] = []
-
-    def plan(situation, limits, **options):
-        calls.append(len(situation.intruders))
-        return Plan(Status.NOT_FOUND, "test: none", situation.nominal(), NoManoeuvre(), None)
-
-    rec.plan = plan
+    rec = _never("test-bluesky-share-never")
     register_method(rec.name, rec)
     try:
         f = _closing_fleet()
@@ -811,6 +810,6 @@ def test_the_share_step_plans_in_one_pass_per_method() -> None:
         ("UAV", "plan", "nlp-heading"),  # the fallback's pass from UAV on, for both
         ("T0", "plan", "nlp-heading"),
     ]
-    assert len(calls) == 2  # T0 never tried the method that had failed for UAV
+    assert len(rec.given) == 2  # T0 never tried the method that had failed for UAV
     assert res.plans["UAV"].plan.safe and res.plans["T0"].plan.safe
     assert _flown_separation(res, f, 450.0) >= 9260.0
