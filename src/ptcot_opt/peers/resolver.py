@@ -687,7 +687,7 @@ class Resolver:
                 speed = capped if cap else None
                 lim = own_limits(fleet, i, s.method, margin, s.accel_for(s.method), speed=speed)
                 start = None
-                if cap:  # the same position and track, at the capped speed
+                if capped is not None and cap:  # the same position and track, capped speed
                     lat, lon = fleet.lat[i], fleet.lon[i]
                     v = plane.velocity(lat, lon, fleet.v_east[i], fleet.v_north[i])[0]
                     start = (plane.xy(lat, lon)[0], v * (capped / float(np.hypot(*v))))
