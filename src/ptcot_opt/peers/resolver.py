@@ -526,9 +526,9 @@ def flyable_options(
     whatever it is told), tried in four increments; mvp reaches its new velocity as BlueSky
     flies it (``realise="turn"``: the turn at the bank's rate and the speed change at
     ``axmax``), not instantly, so that its certificate is for the flight BlueSky makes (an
-    instant 56° turn at 262 m/s is 930 m from BlueSky's after 4 s, ``benchmarks/RESULTS.md``),
-    and allows for that flight's time with ``inflate=4`` (resofach raised up to four times
-    by 1.25 until the flown plan certifies: a few ms)."""
+    instant 56° turn at 262 m/s is 930 m from BlueSky's after 4 s, ``benchmarks/RESULTS.md``).
+    mvp's ``inflate`` stays 0 (BlueSky's one shot): with ``inflate=4`` both super-8 runs had
+    the same loss of separation, without it super-8 had none (``benchmarks/RESULTS.md``)."""
     out = dict(options)
     specs = get_planner(method).options
     if "a_cap" in specs and "a_cap" not in out:
@@ -537,7 +537,6 @@ def flyable_options(
         out.setdefault("a_step", min(0.25 * a, float(specs["a_step"])))
     if "realise" in specs:
         out.setdefault("realise", "turn")
-        out.setdefault("inflate", 4)
     return out
 
 
