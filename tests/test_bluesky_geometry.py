@@ -245,6 +245,37 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
         Settings().updated({"overspeed": "ignore"}).checked()
 
 
+def test_recover_plans_the_slowing_back_into_the_envelope() -> None:
+    """``overspeed=recover``: nlp-path and nlp-heading (RECOVERY_METHODS) plan within the
+    envelope itself from the current speed, slowing back to it just below axmax as BlueSky
+    slows the aircraft (``Limits.overspeed_decay``); the other methods hold the speed."""
+    from ptcot_opt.peers.fleet import RECOVERY_SLACK
+
+    f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
+    ax = float(f.ax_max[0])
+    for method in ("nlp-path", "nlp-heading"):
+        lim = own_limits(f, 0, method, 0.0, "split", recover=True)
+        assert lim.v_max == pytest.approx(180.0)
+        assert lim.overspeed_decay == pytest.approx(ax * (1.0 - RECOVERY_SLACK))
+        assert own_limits(f, 0, method, 0.0, "split").overspeed_decay is None  # hold
+    assert own_limits(f, 0, "thesis", 0.0, recover=True).v_max == pytest.approx(200.2)
+    assert own_limits(f, 0, "thesis", 0.0, recover=True).overspeed_decay is None
+    # within the envelope nothing changes
+    assert own_limits(_pair_fleet(), 0, "nlp-path", 0.0, recover=True).overspeed_decay is None
+    res = Resolver(Settings(method="nlp-path", overspeed="recover").checked())
+    res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    ap = res.plans["OWN"]
+    assert ap.plan.safe and res.log[-1].method == "nlp-path", res.log[-1].message
+    t_rec = (200.0 - 180.0) / (ax * (1.0 - RECOVERY_SLACK))
+    ts = np.linspace(0.0, 3.0 * t_rec, 3001)
+    speed = np.hypot(*ap.plan.trajectory.velocity(ts).T)
+    assert speed[0] == pytest.approx(200.0)
+    bound = np.maximum(180.0, 200.0 - ax * (1.0 - RECOVERY_SLACK) * ts)
+    assert float(np.max(speed - bound)) <= 1e-6
+    assert float(speed[ts >= t_rec].max()) <= 180.0 * (1.0 + 1e-9)
+    assert Settings().updated({"overspeed": "RECOVER"}).overspeed == "recover"
+
+
 def test_speed_lead_is_blueskys_speed_response_to_the_plan() -> None:
     """How far along the track BlueSky's aircraft gets from a plan made from its capped
     speed: (V - v_cap)² / (2 ax) for a plan that holds the cap; a plan that slows at ax at

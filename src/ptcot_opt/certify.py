@@ -202,6 +202,9 @@ def check_bounds(
     """
     v_lo, v_hi = limits.speed_bounds(nominal_speed)
     edges = traj.windows(horizon)
+    t_rec = limits.recovery_time(nominal_speed, nominal_speed)
+    if 0.0 < t_rec < horizon:  # the kink of the recovering bound max(v_max, V0 - r t)
+        edges = np.union1d(edges, [t_rec])
     starts, ends = edges[:-1], edges[1:]
     _, v0, a, dt0 = traj._locate(starts)
     v0 = v0 + a * dt0[:, None]  # velocity at each window start
@@ -219,14 +222,24 @@ def check_bounds(
     smax = np.maximum(s0, s1)
     out: list[BoundViolation] = []
 
-    def worst(values: np.ndarray, times: np.ndarray, bound: str, limit: float, above: bool) -> None:
-        excess = values - limit if above else limit - values
+    def worst(values: np.ndarray, times: np.ndarray, bound: str, limit: Any, above: bool) -> None:
+        lim = np.broadcast_to(np.asarray(limit, dtype=float), values.shape)
+        excess = values - lim if above else lim - values
         k = int(np.argmax(excess))
-        if excess[k] > _REL * max(1.0, abs(limit)):
-            out.append(BoundViolation(bound, float(values[k]), limit, float(times[k])))
+        if excess[k] > _REL * max(1.0, abs(float(lim[k]))):
+            out.append(BoundViolation(bound, float(values[k]), float(lim[k]), float(times[k])))
 
-    t_smax = np.where(s1 >= s0, ends, starts)
-    worst(smax, t_smax, "v_max", v_hi, above=True)
+    if t_rec > 0.0:
+        # |v| is convex on a window and the bound linear on it (the kink is an edge), so
+        # |v| - bound is largest at an end
+        b0 = limits.v_max_at(starts, nominal_speed, nominal_speed)
+        b1 = limits.v_max_at(ends, nominal_speed, nominal_speed)
+        at_end = s1 - b1 >= s0 - b0
+        worst(np.where(at_end, s1, s0), np.where(at_end, ends, starts), "v_max",
+              np.where(at_end, b1, b0), above=True)  # fmt: skip
+    else:
+        t_smax = np.where(s1 >= s0, ends, starts)
+        worst(smax, t_smax, "v_max", v_hi, above=True)
     worst(smin, starts + tau, "v_min", v_lo, above=False)
     worst(np.sqrt(a2), starts, "a_max", limits.a_max, above=True)
     if limits.a_long_max is not None:

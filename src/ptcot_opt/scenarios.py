@@ -221,6 +221,18 @@ def aircraft_from_dict(d: Mapping[str, Any], where: str) -> Aircraft:
     return Aircraft(position, velocity, radius, acceleration, name)
 
 
+#: The ``[limits]`` fields that are plain numbers of :class:`Limits` (in the file's order).
+_LIMIT_NUMBERS = (
+    "v_min",
+    "v_max",
+    "a_max",
+    "a_long_max",
+    "overspeed_decay",
+    "reaction_time",
+    "margin",
+)
+
+
 def limits_from_dict(d: Mapping[str, Any]) -> Limits:
     """The ``[limits]`` table (errors name the field as ``limits.field``)."""
     if not isinstance(d, Mapping):
@@ -230,6 +242,7 @@ def limits_from_dict(d: Mapping[str, Any]) -> Limits:
         "v_max",
         "a_max",
         "a_long_max",
+        "overspeed_decay",
         "turn_rate_max",
         "turn_rate_max_deg",
         "reaction_time",
@@ -242,11 +255,7 @@ def limits_from_dict(d: Mapping[str, Any]) -> Limits:
         raise ScenarioError(
             f"limits.{extra[0]}: unknown field (known: {', '.join(sorted(fields))})"
         )
-    kw: dict[str, Any] = {
-        k: d[k]
-        for k in ("v_min", "v_max", "a_max", "a_long_max", "reaction_time", "margin")
-        if k in d
-    }
+    kw: dict[str, Any] = {k: d[k] for k in _LIMIT_NUMBERS if k in d}
     if "turn_rate_max" in d and "turn_rate_max_deg" in d:
         raise ScenarioError(
             "limits.turn_rate_max: give turn_rate_max (rad/s) or "
@@ -278,6 +287,7 @@ def limits_from_dict(d: Mapping[str, Any]) -> Limits:
         ("v_max", val.MAX_SPEED, "m/s"),
         ("a_max", val.MAX_ACCELERATION, "m/s²"),
         ("a_long_max", val.MAX_ACCELERATION, "m/s²"),
+        ("overspeed_decay", val.MAX_ACCELERATION, "m/s²"),
         ("margin", val.MAX_DISTANCE, "m"),
         ("reaction_time", val.MAX_HORIZON, "s"),
     ):
@@ -467,7 +477,7 @@ def dump_toml(situation: Situation) -> str:
         lines.append(f"margin = {_fmt(z.margin)}")
     lim = sit.limits
     lines += ["", "[limits]"]
-    for key in ("v_min", "v_max", "a_max", "a_long_max", "reaction_time", "margin"):
+    for key in _LIMIT_NUMBERS:
         value = getattr(lim, key)
         if value is not None:
             lines.append(f"{key} = {_fmt(value)}")

@@ -51,6 +51,16 @@ class Limits:
         detection or certification.
     max_heading_change : bound on ``|ψ - ψ_nom|`` for the optimisers (rad), default 90°, so an
         aircraft never flies backwards along its route.
+    overspeed_decay : the rate (m/s², > 0) at which a current speed above ``v_max`` must fall
+        back to it; ``None`` (default): a speed above ``v_max`` breaks the bound at t = 0, and
+        the planners that start from the current velocity prove that no plan exists. With a
+        rate ``r`` the speed bound is ``max(v_max, V0 - r t)`` (:meth:`v_max_at`; ``V0`` the
+        current speed): the aircraft is over its envelope now and may stay over it only while
+        it slows back at ``r`` at least, as BlueSky's autopilot slows an aircraft above its
+        envelope at ``axmax`` whatever it is commanded. Nothing changes for a speed within
+        the bounds. Only the planners that declare ``recovers_speed`` plan such a recovery
+        (nlp-path); :func:`~ptcot_opt.avoid` answers ``not-found`` for the others when it
+        applies, and the certificate checks the bound exactly.
     """
 
     v_min: float | None = None
@@ -61,6 +71,7 @@ class Limits:
     margin: float = 0.0
     max_heading_change: float = math.pi / 2.0
     a_long_max: float | None = None
+    overspeed_decay: float | None = None
 
     def __post_init__(self) -> None:
         if self.v_min is not None:
@@ -75,6 +86,10 @@ class Limits:
         if self.a_long_max is not None:
             object.__setattr__(
                 self, "a_long_max", val.positive_float(self.a_long_max, "a_long_max")
+            )
+        if self.overspeed_decay is not None:
+            object.__setattr__(
+                self, "overspeed_decay", val.positive_float(self.overspeed_decay, "overspeed_decay")
             )
         if self.turn_rate_max is not None:
             object.__setattr__(
@@ -104,6 +119,26 @@ class Limits:
         lo, hi = self.speed_bounds(nominal_speed)
         return lo * (1.0 - SPEED_SLACK) <= speed <= hi * (1.0 + SPEED_SLACK)
 
+    def recovery_time(self, speed: float, nominal_speed: float) -> float:
+        """How long (s) a current ``speed`` above ``v_max`` may stay above it
+        (:attr:`overspeed_decay`): ``(speed - v_max) / overspeed_decay``; 0 when there is no
+        decay or the speed is within the bounds (up to :data:`SPEED_SLACK`)."""
+        hi = self.speed_bounds(nominal_speed)[1]
+        if self.overspeed_decay is None or speed <= hi * (1.0 + SPEED_SLACK):
+            return 0.0
+        return (speed - hi) / self.overspeed_decay
+
+    def v_max_at(self, t: Any, speed: float, nominal_speed: float) -> np.ndarray:
+        """The speed bound (m/s) at times ``t`` (s) of an aircraft flying ``speed`` at t = 0:
+        ``max(v_max, speed - overspeed_decay t)`` while it recovers
+        (:meth:`recovery_time`), else ``v_max``."""
+        hi = self.speed_bounds(nominal_speed)[1]
+        tt = np.asarray(t, dtype=float)
+        r = self.overspeed_decay
+        if r is None or self.recovery_time(speed, nominal_speed) == 0.0:
+            return np.full(tt.shape, hi)
+        return np.maximum(hi, speed - r * tt)
+
     @property
     def a_along(self) -> float:
         """The along-track acceleration bound (m/s²): ``min(a_max, a_long_max)``, the bound of
@@ -128,6 +163,7 @@ class Limits:
             "reaction_time": self.reaction_time,
             "margin": self.margin,
             "max_heading_change": self.max_heading_change,
+            "overspeed_decay": self.overspeed_decay,
         }
 
 

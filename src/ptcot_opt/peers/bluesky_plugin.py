@@ -23,7 +23,8 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 share (the share of a pair's separation planned for when
                                 neither aircraft plans alone; default 0.5, OFF: none),
                                 overspeed (hold, the default: an aircraft above its
-                                envelope plans from its speed; cap: from the envelope's)
+                                envelope plans from its speed; cap: from the envelope's;
+                                recover: nlp-path plans the slowing back into it)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
@@ -200,7 +201,7 @@ def ptcot_set(*pairs) -> tuple[bool, str]:
     accel (split, turn, axmax, or AUTO: split for nlp-path and scp-path),
     intent (true or false), horizon (s > 0, or AUTO: 1.5 look-aheads), warm (true or false),
     anchor (true or false), fallback (methods joined by + or ',', NONE, or AUTO), share (in
-    [0, 1), OFF, or AUTO: 0.5), overspeed (cap or hold)."""
+    [0, 1), OFF, or AUTO: 0.5), overspeed (cap, hold or recover)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))
     except PtcotError as exc:

@@ -53,6 +53,8 @@ __all__ = [
     "MIN_SHARE_RADIUS",
     "POINT_MASS_METHODS",
     "PREDICTIONS",
+    "RECOVERY_METHODS",
+    "RECOVERY_SLACK",
     "SPEED_ONLY_METHODS",
     "Fleet",
     "intruders_within_reach",
@@ -83,6 +85,15 @@ POINT_MASS_METHODS = frozenset({"nlp-path", "scp-path"})
 #: BlueSky caps every commanded speed to it (``SYN SUPER``'s 262 m/s is above a B744's
 #: 238 m/s at FL200: BlueSky slows every aircraft there to 238 m/s at ``axmax``).
 ENVELOPE_METHODS = frozenset({"mvp"})
+#: Methods that plan the slowing down from above the envelope (``Limits.overspeed_decay``,
+#: the planners that declare ``recovers_speed``): with ``recover=True`` :func:`own_limits`
+#: gives them the envelope itself and the decay :data:`RECOVERY_SLACK` below ``axmax``.
+RECOVERY_METHODS = frozenset({"nlp-path", "nlp-heading"})
+#: ``Limits.overspeed_decay`` is ``axmax`` times ``1 - RECOVERY_SLACK``: nlp-path meets its
+#: along-track bound at ``axmax (1 - 1e-4)`` (its inner slack), so it can follow a decay
+#: just below ``axmax``; BlueSky slows at ``axmax`` itself, so the aircraft then leads the
+#: plan by ``RECOVERY_SLACK axmax t²/2``, 0.6 m after SYN SUPER's 48 s recovery.
+RECOVERY_SLACK = 1e-3
 #: How the acceleration bounds are set (the plugin's ``accel`` setting): ``"turn"`` (default)
 #: the point-mass methods' |a| <= g tan(bank) alone; ``"split"`` |a| <= g tan(bank) and the
 #: along-track part <= axmax (``Limits.a_long_max``), for every method: BlueSky's own
@@ -297,16 +308,24 @@ def own_limits(
     accel: str = "turn",
     *,
     speed: float | None = None,
+    recover: bool = False,
 ) -> Limits:
     """BlueSky's limits for own ``i`` (module doc), with the planning ``margin`` (m);
     ``accel`` (:data:`ACCELS`) sets the acceleration bounds: with ``"split"`` ``a_max`` is
     the lateral acceleration of BlueSky's turns, ``g tan(bank)``, and ``a_long_max`` its
     longitudinal ``axmax``, at which BlueSky flies every speed change. ``speed`` (default
     its ground speed) is the speed the plan starts from, which the envelope is widened to
-    hold."""
+    hold. With ``recover``, a :data:`RECOVERY_METHODS` method above the envelope gets the
+    envelope itself and ``overspeed_decay`` (:data:`RECOVERY_SLACK`): its plan slows back
+    as BlueSky slows the aircraft."""
     v = float(f.gs[i]) if speed is None else float(speed)
-    if method in ENVELOPE_METHODS and f.v_lo[i] < f.v_hi[i]:  # flown to a capped speed
+    decay = None
+    envelope = f.v_lo[i] < f.v_hi[i]
+    if method in ENVELOPE_METHODS and envelope:  # flown to a capped speed
         lo, hi = float(f.v_lo[i]), float(f.v_hi[i])
+    elif recover and method in RECOVERY_METHODS and envelope and v > float(f.v_hi[i]):
+        lo, hi = float(f.v_lo[i]), float(f.v_hi[i])  # slowed back to it at axmax
+        decay = float(f.ax_max[i]) * (1.0 - RECOVERY_SLACK)
     else:  # widened to hold the current speed: a plan starts at it
         lo = min(float(f.v_lo[i]), 0.999 * v)
         hi = max(float(f.v_hi[i]), 1.001 * v, lo * 1.001 + 1e-6)
@@ -326,6 +345,7 @@ def own_limits(
         reaction_time=0.0,
         margin=max(margin, 0.0),
         a_long_max=ax if split else None,
+        overspeed_decay=decay,
     )
 
 

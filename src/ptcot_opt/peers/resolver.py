@@ -120,7 +120,7 @@ SETTING_KEYS = {
 
 #: How a plan starts when its aircraft flies outside BlueSky's speed envelope
 #: (:attr:`Settings.overspeed`).
-OVERSPEEDS = ("cap", "hold")
+OVERSPEEDS = ("cap", "hold", "recover")
 
 #: The acceleration bounds by method when ``accel`` is not set (:attr:`Settings.accel`): BlueSky's
 #: own kinematics for the planners that change speed and heading at once (mvp flies its turn
@@ -226,7 +226,11 @@ class Settings:
         (``benchmarks/RESULTS.md``): cap flew super-8 in 198 s (0 LoS, 8 failed searches;
         hold 372 s), but on super-16 its NLPs found plans for part of the first picture and
         not the rest, and the run reached only 60 simulated s in 30 min (270 failed searches;
-        hold: the whole run in 125 s, 0 LoS), so hold stays the default. mvp
+        hold: the whole run in 125 s, 0 LoS), so hold stays the default. ``"recover"``:
+        the methods that plan a recovery (:data:`~ptcot_opt.peers.fleet.RECOVERY_METHODS`,
+        nlp-path) plan within the envelope itself from the current speed, slowing back to
+        it at ``axmax`` as BlueSky slows the aircraft (``Limits.overspeed_decay``), so
+        BlueSky flies the plan as made; the other methods hold. mvp
         (:data:`~ptcot_opt.peers.fleet.ENVELOPE_METHODS`) always plans from the current speed
         with the envelope itself: its flight models the slowing down.
     share : the share of a pair's separation an aircraft plans for when neither aircraft can
@@ -270,7 +274,7 @@ class Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
         retry, hold, intent, horizon, prediction, accel, warm, anchor, fallback, share,
         overspeed; a number, or ``auto``/``rfach``/None for the default of margin, stray and
-        lead; overspeed: ``cap`` or ``hold``;
+        lead; overspeed: ``cap``, ``hold`` or ``recover``;
         fallback: method names separated by ``+`` or ``,``, ``none``, or ``auto``; share: a
         number in [0, 1), ``none``/``off`` (0) or ``auto`` (1/2)). Bad values raise
         :class:`~ptcot_opt.exceptions.FormulationError` naming the key."""
@@ -684,7 +688,10 @@ class Resolver:
         def situation(cap: bool) -> Situation:
             if cap not in sits:
                 speed = capped if cap else None
-                lim = own_limits(fleet, i, s.method, margin, s.accel_for(s.method), speed=speed)
+                lim = own_limits(
+                    fleet, i, s.method, margin, s.accel_for(s.method), speed=speed,
+                    recover=self.recovers,
+                )  # fmt: skip
                 start = None
                 if capped is not None and cap:  # the same position and track, capped speed
                     lat, lon = fleet.lat[i], fleet.lon[i]
@@ -707,7 +714,9 @@ class Resolver:
                 break
             cap = capped is not None and method not in ENVELOPE_METHODS
             speed = capped if cap else None
-            lim = own_limits(fleet, i, method, margin, s.accel_for(method), speed=speed)
+            lim = own_limits(
+                fleet, i, method, margin, s.accel_for(method), speed=speed, recover=self.recovers
+            )
             opts = flyable_options(method, s.options if method == s.method else {}, fleet, i)
             if rest is not None:
                 opts = warm_options(method, opts, rest)
@@ -736,6 +745,12 @@ class Resolver:
                 message += "; keeps flying its stale plan"
             events.append(Event(fleet.t, acid, "fail", status, why, names, wall, message, method))
         return None, events
+
+    @property
+    def recovers(self) -> bool:
+        """Whether the plans of :data:`~ptcot_opt.peers.fleet.RECOVERY_METHODS` slow back
+        into the envelope (``overspeed=recover``)."""
+        return self.settings.overspeed == "recover"
 
     def _start_speed(self, fleet: Fleet, i: int) -> float | None:
         """The speed a plan of aircraft ``i`` starts from when it flies outside BlueSky's
@@ -875,7 +890,7 @@ class Resolver:
         limits."""
         s = self.settings
         others = [j for j in (fleet.index(n) for n in ap.against) if j >= 0]
-        limits = own_limits(fleet, i, method, ap.margin, s.accel_for(method))
+        limits = own_limits(fleet, i, method, ap.margin, s.accel_for(method), recover=self.recovers)
         return verify(ap.trajectory(), self._situation(fleet, i, others, ap.plane, limits), limits)
 
     def _situation(

@@ -175,6 +175,19 @@ def avoid(
             method=name,
         )
         plan = certify(plan, encounter, lim)
+    elif _recovering(encounter, lim) and not getattr(planner, "recovers_speed", False):
+        v = encounter.own.speed
+        plan = Plan(
+            status=Status.NOT_FOUND,
+            message=f"overspeed_decay: {name} plans no recovery from a speed above v_max "
+            f"(the own aircraft flies {v:.6g} m/s, v_max is "
+            f"{lim.speed_bounds(v)[1]:.6g} m/s); nlp-path and nlp-heading do",
+            trajectory=encounter.nominal(),
+            manoeuvre=NoManoeuvre(reason="speed recovery"),
+            certificate=None,
+            method=name,
+        )
+        plan = certify(plan, encounter, lim)
     else:
         try:
             if "time_limit" not in planner.options:  # a user planner that does not take it
@@ -206,6 +219,12 @@ def avoid(
         plan = certify(plan.replace(method=name), encounter, lim)
     total = time.perf_counter() - t0
     return plan.replace(stats=replace(plan.stats, total_time=total))
+
+
+def _recovering(sit: Situation, limits: Limits) -> bool:
+    """Whether the own aircraft is above ``v_max`` and ``limits`` let it slow back
+    (:attr:`Limits.overspeed_decay`)."""
+    return limits.recovery_time(sit.own.speed, sit.own.speed) > 0.0
 
 
 def run_many(encounters: Iterable[Encounter], method: str | Planner, **options: Any) -> list[Plan]:

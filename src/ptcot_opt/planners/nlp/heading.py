@@ -1,5 +1,6 @@
-"""nlp-heading's NLP in stage-wise form (``formulations/nlp-heading.md``): constant speed,
-piecewise-constant headings, exact polyline dynamics."""
+"""nlp-heading's NLP in stage-wise form (``formulations/nlp-heading.md``): the nominal speed
+profile (constant, or the slowing back from above ``v_max``), piecewise-constant headings,
+exact polyline dynamics."""
 
 from __future__ import annotations
 
@@ -29,7 +30,8 @@ INF = np.inf
 
 class HeadingForm:
     """nlp-heading, stage-wise: state (X, Y, Q, E), control (ψ, θ_1..θ_P); p = [dt, w_ct, w_pk,
-    w_lag, w_u, ω_ref, hazards (:func:`~.setup.hazard_params`)].
+    w_lag, w_u, ω_ref, D_0..D_(N-1), hazards (:func:`~.setup.hazard_params`)], ``D_k`` the
+    length of step k (units of L): ``V Δt``, or the recovering nominal's (:meth:`steps`).
 
     ``Q_k`` is the previous step's heading (``Q_0 = 0``, ``Q_{k+1} = ψ_k``), so that the turn
     row ``ψ_k - Q_k`` is local to a stage, and ``E_k`` (``E_{k+1} = E_k``) carries the peak
@@ -71,13 +73,14 @@ class HeadingForm:
         E = ca.SX.sym("E", N + 1)  # peak cross-track (epigraph variable), one copy per stage
         theta = [ca.SX.sym(f"theta{j}", N) for j in range(len(piece_sizes))]
         nh = HeadingForm.n_head
-        P = ca.SX.sym("p", nh + hazard_param_size(N, n_discs, piece_sizes))
+        P = ca.SX.sym("p", nh + N + hazard_param_size(N, n_discs, piece_sizes))
         dt, w_ct, w_pk, w_lag, w_u, w_ref = (P[i] for i in range(nh))
+        D = P[nh : nh + N]  # the step lengths
         dpsi = psi - Q[:-1]
-        PX = X[:-1] + dt * ca.cos(psi)  # the position at t_{k+1}, in stage-k variables
-        PY = Y[:-1] + dt * ca.sin(psi)
-        discs, pieces = hazard_rows(ca, P, nh, N, n_discs, piece_sizes, X, Y, PX, PY, theta)
-        lag = N * dt - X[N]
+        PX = X[:-1] + D * ca.cos(psi)  # the position at t_{k+1}, in stage-k variables
+        PY = Y[:-1] + D * ca.sin(psi)
+        discs, pieces = hazard_rows(ca, P, nh + N, N, n_discs, piece_sizes, X, Y, PX, PY, theta)
+        lag = ca.sum1(D) - X[N]
         f = (
             w_ct * ca.sumsqr(Y[1:]) / N
             + w_pk * E[0] * E[0]
@@ -85,8 +88,8 @@ class HeadingForm:
             + w_u * ca.sumsqr(dpsi / (w_ref * dt)) / N
         )
         g = ca.vertcat(
-            X[1:] - X[:-1] - dt * ca.cos(psi),
-            Y[1:] - Y[:-1] - dt * ca.sin(psi),
+            X[1:] - X[:-1] - D * ca.cos(psi),
+            Y[1:] - Y[:-1] - D * ca.sin(psi),
             Q[1:] - psi,
             E[1:] - E[:-1],
             dpsi,
@@ -106,7 +109,17 @@ class HeadingForm:
             s.L / s.V
         )
         head = [s.dth, w.w_cross_track, w.w_peak, w.w_lag, w.w_effort / s.kappa, w_ref]
-        return np.concatenate([head, hazard_params(s, margins)])
+        return np.concatenate([head, HeadingForm.steps(s), hazard_params(s, margins)])
+
+    @staticmethod
+    def steps(s: Setup) -> FloatArray:
+        """The length of each step (units of L): ``V Δt``, or, while the own aircraft slows
+        back to ``v_max`` (``s.t_rec > 0``), what the recovering nominal covers in it
+        (:meth:`Setup.distance`): nlp-heading flies the nominal's speed profile and chooses
+        the headings."""
+        if s.t_rec == 0.0:
+            return np.full(s.N, s.dth)
+        return np.diff(s.distance(s.times)) / s.L
 
     @staticmethod
     def bounds(s: Setup, fixed_arrival: bool = False) -> tuple[FloatArray, ...]:
@@ -134,15 +147,14 @@ class HeadingForm:
     def guess(s: Setup, traj: Flight) -> FloatArray:
         """The natural vector that flies ``traj``'s headings at constant speed (and the
         separating directions of its positions)."""
-        t = s.times
-        X, Y = s.local(traj.position(t))
+        X, Y = s.local(traj.position(s.start_times))
         psi = np.arctan2(np.diff(Y), np.diff(X))
         psi = np.clip(psi, -s.limits.max_heading_change, s.limits.max_heading_change)
         psi[: s.k_start] = 0.0
         psi[-1] = 0.0
-        dth = s.dth
-        Xi = np.concatenate([[0.0], np.cumsum(dth * np.cos(psi))])
-        Yi = np.concatenate([[0.0], np.cumsum(dth * np.sin(psi))])
+        D = HeadingForm.steps(s)
+        Xi = np.concatenate([[0.0], np.cumsum(D * np.cos(psi))])
+        Yi = np.concatenate([[0.0], np.cumsum(D * np.sin(psi))])
         theta = s.piece_angles(Xi[1:], Yi[1:]).ravel()
         return np.concatenate([psi, Xi, Yi, [np.abs(Yi).max()], theta])
 
@@ -166,12 +178,25 @@ class HeadingForm:
     @staticmethod
     def decode(s: Setup, w: FloatArray) -> Trajectory:
         psi = HeadingForm.natural(s, w)[: s.N]
-        vx, vy = np.cos(psi), np.sin(psi)
-        v = s.world_vec(vx, vy, s.V)
+        u = s.world_vec(np.cos(psi), np.sin(psi), 1.0)  # unit heading of each step
         t = s.times
-        steps = v * s.dt
-        p = s.sit.own.p + np.vstack([np.zeros(2), np.cumsum(steps, axis=0)[:-1]])
-        return Trajectory(t=t, p=p, v=v, a=np.zeros_like(v), name=s.sit.own.name)
+        if s.t_rec == 0.0:
+            v = s.V * u
+            p = s.sit.own.p + np.vstack([np.zeros(2), np.cumsum(v * s.dt, axis=0)[:-1]])
+            return Trajectory(t=t, p=p, v=v, a=np.zeros_like(v), name=s.sit.own.name)
+        # the recovering nominal's speed along each step's heading: slowing at
+        # overspeed_decay up to t_rec (a breakpoint of its own), then v_max
+        tk = np.union1d(t[:-1], [s.t_rec]) if s.t_rec < s.T else t[:-1]
+        k = np.searchsorted(t, tk, side="right") - 1
+        speed = s.nominal_speed(tk)
+        r = float(s.limits.overspeed_decay or 0.0)
+        slowing = (tk < s.t_rec)[:, None]
+        uk = u[k]
+        v, a = speed[:, None] * uk, np.where(slowing, -r * uk, 0.0)
+        edges = np.append(tk, s.T)
+        dist = np.diff(s.distance(edges))
+        p = s.sit.own.p + np.vstack([np.zeros(2), np.cumsum(dist[:, None] * uk, axis=0)[:-1]])
+        return Trajectory(t=edges, p=p, v=v, a=a, name=s.sit.own.name)
 
     @staticmethod
     def peak_turn_rate(s: Setup, w: FloatArray) -> float:

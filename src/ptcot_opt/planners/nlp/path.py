@@ -34,6 +34,10 @@ SMOOTH = 1e-2  # soft-min width (nondimensional v·a) in the nlp-path speed lowe
 #: The along-track rows bound ``|a·v|/|v|`` by ``a_long_max`` times this (a relative inner slack,
 #: so that a solution within the solver's constraint tolerance is within the bound itself).
 LONG_SLACK = 1.0 - 1e-4
+#: The recovering speed bound ``max(v_max, V - r t)`` is imposed times this (an inner slack:
+#: the plan rides the bound while it slows, and a solution within the solver's tolerance,
+#: measured 6e-9 relative above it, is then within the bound itself).
+CAP_SLACK = 1.0 - 1e-6
 
 
 class PathForm:
@@ -177,11 +181,12 @@ class PathForm:
         iX, iY, iVX, iVY, iAX, iAY = 0, n1, 2 * n1, 3 * n1, 4 * n1, 4 * n1 + N
         iE = 4 * n1 + 2 * N
         lbx[iE] = 0.0
-        v_lo, v_hi = lim.speed_bounds(s.V)
-        lo2, hi2 = (v_lo / s.V) ** 2, (v_hi / s.V) ** 2
+        v_lo = lim.speed_bounds(s.V)[0]
+        lo2 = (v_lo / s.V) ** 2
         if not heading_rows:  # Ψ >= 90°: vx >= v_min cos Ψ suffices (exact at 90°: vx >= 0)
             lbx[iVX : iVX + n1] = (v_lo / s.V) * math.cos(lim.max_heading_change)
-        fixed = {iX: 0.0, iY: 0.0, iVX: 1.0, iVY: 0.0, iY + N: 0.0, iVX + N: 1.0, iVY + N: 0.0}
+        hi_k, v_end = PathForm.speed_caps(s)
+        fixed = {iX: 0.0, iY: 0.0, iVX: 1.0, iVY: 0.0, iY + N: 0.0, iVX + N: v_end, iVY + N: 0.0}
         for i, val in fixed.items():
             lbx[i] = ubx[i] = val
         acc_unit = s.V * s.V / s.L
@@ -194,7 +199,7 @@ class PathForm:
         lag_lo, lag_hi = (0.0, 0.0) if fixed_arrival else (-INF, INF)
         npoly = len(POLY_ANGLES) * N
         lo = [np.zeros(5 * N), np.full(npoly, -a_face), np.full(N, -INF), np.full(N, lo2)]
-        hi = [np.zeros(5 * N), np.full(npoly, a_face), np.full(N, hi2), np.full(N, INF)]
+        hi = [np.zeros(5 * N), np.full(npoly, a_face), hi_k * hi_k, np.full(N, INF)]
         lo.append(np.full(N, turn_lo))
         hi.append(np.full(N, INF))
         if heading_rows:
@@ -208,13 +213,43 @@ class PathForm:
         return lay.to_stages(lbx), lay.to_stages(ubx), lbg[lay.pg], ubg[lay.pg]
 
     @staticmethod
+    def speed_caps(s: Setup) -> tuple[FloatArray, float]:
+        """The bound of ``|v_k|``, k = 1..N (units of V), and the end speed ``|v_N|``.
+
+        Without a recovery: ``v_max`` and ``V`` (the nominal velocity). While the own aircraft
+        slows back from above ``v_max`` (``s.t_rec > 0``, :attr:`Limits.overspeed_decay`)
+        the bound is ``b(t_k) = max(v_max, V - r t_k)`` and the plan ends at ``b(T)``, the
+        nominal's speed. ``|v(τ)| - b(τ)`` is convex on a step inside either part of ``b``
+        (``|v|`` is convex, ``b`` linear), so the ends bound it. On the step that holds the
+        kink ``t_rec`` the end's bound is lowered by ``a_along (t_(k+1) - t_rec)``: the speed
+        changes by at most ``a_along`` per second (the along-track rows, or ``|a| <= a_max``),
+        so ``|v(t_rec)| <= v_max`` too, and the step is bounded on both of its parts."""
+        N, lim = s.N, s.limits
+        v_lo, v_hi = lim.speed_bounds(s.V)
+        if s.t_rec == 0.0:
+            return np.full(N, v_hi / s.V), 1.0
+        t = s.times[1:]
+        b = lim.v_max_at(t, s.V, s.V) * CAP_SLACK
+        k = int(np.searchsorted(t, s.t_rec))  # the first sample at or after the kink
+        if k < N and t[k] > s.t_rec:  # (not below the middle of the bounds, for a step
+            # so long that a_along Δt is most of them; the certificate still checks it)
+            b[k] = max(v_hi * CAP_SLACK - lim.a_along * (t[k] - s.t_rec), 0.5 * (v_lo + v_hi))
+        return b / s.V, float(b[-1] / s.V)
+
+    @staticmethod
     def guess(s: Setup, traj: Flight) -> FloatArray:
-        """The natural vector ``[X, Y, VX, VY, AX, AY, E, θ]`` resampled from ``traj``."""
-        t = s.times
-        X, Y = s.local(traj.position(t))
-        VX, VY = s.vec_local(traj.velocity(t), s.V)
+        """The natural vector ``[X, Y, VX, VY, AX, AY, E, θ]`` resampled from ``traj``.
+
+        While the own aircraft slows back to ``v_max`` (``s.t_rec > 0``) the starts are
+        constant-speed paths (the pairwise rule's, nlp-heading's) flown at ``V``: ``traj``
+        is sampled at ``τ(t) = d(t)/V`` (``d`` the recovering nominal distance,
+        :meth:`Setup.distance`) with its velocity scaled by ``d'(t)/V``, the same path
+        flown at the nominal's speed profile."""
+        tau, scale = s.start_times, s.nominal_speed(s.times) / s.V
+        X, Y = s.local(traj.position(tau))
+        VX, VY = s.vec_local(traj.velocity(tau) * scale[:, None], s.V)
         VX[0], VY[0] = 1.0, 0.0
-        VX[-1], VY[-1] = 1.0, 0.0
+        VX[-1], VY[-1] = PathForm.speed_caps(s)[1], 0.0
         acc_unit = s.V * s.V / s.L
         AX, AY = np.diff(VX) / s.dth, np.diff(VY) / s.dth
         amax = s.limits.a_max / acc_unit * POLY_FACE

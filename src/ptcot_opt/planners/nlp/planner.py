@@ -643,6 +643,9 @@ class NLPHeading(_NLPBase):
 
     name = "nlp-heading"
     form = HeadingForm
+    #: flies the recovering nominal's speed profile from above ``v_max``
+    #: (``Limits.overspeed_decay``)
+    recovers_speed = True
     options = Options(
         check=_check_heading, **_search_defaults(nominal_start=True), **_solver_options_spec(1e-7)
     )
@@ -681,6 +684,8 @@ class NLPPath(_NLPBase):
 
     name = "nlp-path"
     form = PathForm
+    #: plans the recovery from a speed above ``v_max`` (``Limits.overspeed_decay``)
+    recovers_speed = True
     options = Options(
         check=_check_backend_settings,
         **_search_defaults(speed_start=True),
@@ -688,4 +693,6 @@ class NLPPath(_NLPBase):
     )
 
     def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
-        return limits.speed_bounds(enc.own.speed)[1]
+        V = enc.own.speed  # above v_max while it slows back (Limits.overspeed_decay)
+        hi = limits.speed_bounds(V)[1]
+        return max(hi, V) if limits.recovery_time(V, V) > 0.0 else hi

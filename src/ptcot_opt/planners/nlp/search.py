@@ -32,7 +32,7 @@ from ...kinematics import Trajectory
 from ...measures import cross_track
 from ...planning import Deadline, Limits, Situation, available_methods, avoid
 from ..multistart import Round, Search, Start, search
-from .setup import Setup, Weights, estimate, signature
+from .setup import Setup, Weights, estimate, holding, signature
 from .starts import rule_deviations, side_combinations
 from .zones import convex_pieces, separation
 
@@ -88,6 +88,7 @@ def plan_starts(
     other start certified a plan (``nominal_fallback``), and always when there is no other
     start. ``warm_start=False`` is the nominal path alone ("cold")."""
     t0 = time.perf_counter()
+    limits = holding(limits, sit.own.speed)  # the starts hold the speed; the guess re-times
     if not o["warm_start"]:
         start = Start("cold", sit.nominal(), source="nominal")
         return Starts([start], {}, 0, "nominal (cold)", 0, 0.0)

@@ -34,7 +34,9 @@ __all__ = [
     "hazard_param_size",
     "hazard_params",
     "hazard_rows",
+    "holding",
     "length_unit",
+    "nominal_distance",
     "planning_window",
     "setup",
     "signature",
@@ -133,6 +135,7 @@ class Setup:
     s_nom: float  # nominal along-track progress at T, units of L
     R: float  # the objective's length unit (m)
     kappa: float = 1.0  # (L / R)²: the objective in units of R is kappa * J_nlp
+    t_rec: float = 0.0  # s: how long the own aircraft slows back to v_max (Limits.recovery_time)
 
     @property
     def enc(self) -> Situation:
@@ -168,6 +171,28 @@ class Setup:
     def chord_margin(self) -> float:
         return self.discs[0].chord_margin
 
+    def distance(self, t: Any) -> FloatArray:
+        """The nominal along-track distance (m) at times ``t`` (s): ``V t``, or, while the
+        own aircraft slows back to ``v_max`` (``t_rec > 0``), that recovery at
+        ``Limits.overspeed_decay`` followed by ``v_max``."""
+        return nominal_distance(t, self.V, self.limits, self.t_rec)
+
+    @property
+    def start_times(self) -> FloatArray:
+        """Where a start is sampled for the grid's times: the times themselves, or, while
+        the own aircraft slows back to ``v_max``, ``d(t_k)/V`` (:meth:`distance`): a start
+        is a path flown at ``V`` (the rule's, nlp-heading's, the nominal), and the samples
+        put it on the recovering nominal's schedule (:meth:`~.path.PathForm.guess`)."""
+        t = self.times
+        return t if self.t_rec == 0.0 else self.distance(t) / self.V
+
+    def nominal_speed(self, t: Any) -> FloatArray:
+        """The nominal speed (m/s) at times ``t`` (s): the derivative of :meth:`distance`."""
+        tt = np.asarray(t, dtype=float)
+        if self.t_rec == 0.0:
+            return np.full(tt.shape, self.V)
+        return self.limits.v_max_at(tt, self.V, self.V)
+
     @property
     def dth(self) -> float:
         return self.dt * self.V / self.L
@@ -195,6 +220,29 @@ class Setup:
             _, d = separation(pc.vertices, pts)
             out[j] = np.arctan2(d[:, 1], d[:, 0])
         return out
+
+
+def nominal_distance(t: Any, V: float, limits: Limits, t_rec: float) -> FloatArray:
+    """The along-track distance (m) at times ``t`` of an aircraft that starts at ``V`` and
+    slows at ``limits.overspeed_decay`` for ``t_rec`` s (0: it holds ``V``), then holds the
+    speed reached."""
+    tt = np.asarray(t, dtype=float)
+    if t_rec == 0.0 or limits.overspeed_decay is None:
+        return V * tt
+    r = limits.overspeed_decay
+    tr = np.minimum(tt, t_rec)
+    return V * tr - 0.5 * r * tr * tr + (V - r * t_rec) * np.maximum(tt - t_rec, 0.0)
+
+
+def holding(limits: Limits, speed: float) -> Limits:
+    """``limits`` for the starts of a search that plans a recovery from ``speed`` above
+    ``v_max`` (:attr:`Limits.overspeed_decay`): no decay, and ``v_max`` raised to hold the
+    speed. The planners that give the starts (the pairwise rule, qp-speed, nlp-heading)
+    plan no recovery; their constant-speed paths are re-timed to the recovery by the
+    formulation's guess (:meth:`~.path.PathForm.guess`)."""
+    if limits.recovery_time(speed, speed) == 0.0:
+        return limits
+    return limits.replace(overspeed_decay=None, v_max=1.001 * speed)
 
 
 def length_unit(r_base: float, chord: float) -> float:
@@ -305,7 +353,11 @@ def setup(sit: Situation, limits: Limits, N: int, own_speed_max: float) -> Setup
         vl = (pc - origin) / L
         pieces.append(Piece(h, name, vl @ e1, vl @ e2, rb, _chord_margin(rb, own_speed_max * dt)))
     k_start = math.ceil(limits.reaction_time / dt - 1e-9)
-    s_nom = float((sit.nominal().position(T) - origin) @ e1) / L
+    t_rec = limits.recovery_time(V, V)
+    if t_rec == 0.0:
+        s_nom = float((sit.nominal().position(T) - origin) @ e1) / L
+    else:
+        s_nom = float(nominal_distance(T, V, limits, t_rec)) / L
     return Setup(
         sit=sit,
         limits=limits,
@@ -323,6 +375,7 @@ def setup(sit: Situation, limits: Limits, N: int, own_speed_max: float) -> Setup
         s_nom=s_nom,
         R=R,
         kappa=kappa,
+        t_rec=t_rec,
     )
 
 
@@ -337,8 +390,8 @@ def speed_refusal(enc: Situation, limits: Limits) -> str | None:
     """
     v_lo, v_hi = limits.speed_bounds(enc.own.speed)
     V = enc.own.speed
-    if limits.speed_within(V, V):
-        return None
+    if limits.speed_within(V, V) or limits.recovery_time(V, V) > 0.0:
+        return None  # within the bounds, or above v_max and allowed to slow back
     which = "v_min" if v_lo > V else "v_max"
     return (
         f"{which}: the own aircraft's current speed {V:.6g} m/s is outside "
@@ -475,8 +528,7 @@ def estimate(s: Setup, flight: Flight, w: Weights) -> float:
     ``prune_ratio``; not a bound): the objective's cross-track, peak and lag terms at the
     start's samples (units of R), plus 10 times the largest sampled loss of separation
     (units of R)."""
-    t = s.times
-    X, Y = s.local(flight.position(t))
+    X, Y = s.local(flight.position(s.start_times))
     scale = s.L / s.R
     y = Y[1:] * scale
     lag = (s.s_nom - X[-1]) * scale
@@ -500,8 +552,7 @@ def signature(s: Setup, flight: Flight) -> tuple[int, ...]:
     samples (the sign convention of :func:`~.search.passes`: +1 counter-clockwise about the
     hazard in the relative motion); for a polygon piece the same about its vertices' mean.
     0 where the flight passes through the hazard's centre (no side)."""
-    t = s.times
-    X, Y = s.local(flight.position(t))
+    X, Y = s.local(flight.position(s.start_times))
     centres = [(d.qx, d.qy) for d in s.discs]
     centres += [(np.full_like(X, pc.vx.mean()), np.full_like(X, pc.vy.mean())) for pc in s.pieces]
     out = []
