@@ -276,6 +276,21 @@ def test_recover_plans_the_slowing_back_into_the_envelope() -> None:
     assert Settings().updated({"overspeed": "RECOVER"}).overspeed == "recover"
 
 
+def test_the_inflate_setting_reaches_mvp_as_method_or_fallback() -> None:
+    from ptcot_opt.peers.resolver import flyable_options
+
+    assert Settings().inflate == 0
+    assert Settings().updated({"inflate": "4"}).inflate == 4
+    for bad in ("-1", "11", "2.5", "many"):
+        with pytest.raises(FormulationError, match="inflate"):
+            Settings().updated({"inflate": bad})
+    f = _pair_fleet()
+    assert "inflate" not in flyable_options("nlp-path", {}, f, 0, inflate=4)
+    pytest.importorskip("bluesky")
+    assert flyable_options("mvp", {}, f, 0, inflate=4)["inflate"] == 4
+    assert flyable_options("mvp", {"inflate": 1}, f, 0, inflate=4)["inflate"] == 1
+
+
 def test_speed_lead_is_blueskys_speed_response_to_the_plan() -> None:
     """How far along the track BlueSky's aircraft gets from a plan made from its capped
     speed: (V - v_cap)² / (2 ax) for a plan that holds the cap; a plan that slows at ax at

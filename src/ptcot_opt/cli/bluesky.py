@@ -72,7 +72,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "--set", action="append", default=[], metavar="KEY=VALUE",
         help="a plugin setting (repeatable), as PTCOT SET: margin, stray, lead, retry, hold, "
         "intent, horizon, prediction, accel, warm, anchor, fallback (methods joined by +, NONE "
-        "or AUTO), share (0-1, OFF or AUTO), overspeed (cap, hold or recover)",
+        "or AUTO), share (0-1, OFF or AUTO), overspeed (cap, hold or recover), inflate (0-10)",
     )  # fmt: skip
     p.add_argument(
         "--cd", type=str.upper, choices=("STATEBASED", "PTCOT"), default="STATEBASED",

@@ -24,7 +24,9 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 neither aircraft plans alone; default 0.5, OFF: none),
                                 overspeed (hold, the default: an aircraft above its
                                 envelope plans from its speed; cap: from the envelope's;
-                                recover: nlp-path plans the slowing back into it)
+                                recover: nlp-path and nlp-heading plan the slowing back
+                                into it), inflate (mvp's resofach x 1.25 steps until its
+                                flown plan certifies, 0-10; default 0)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 
@@ -155,7 +157,7 @@ def ptcot() -> tuple[bool, str]:
         f"{'auto' if s.lead is None else s.lead} s, retry {s.retry} s, hold {s.hold} s, prediction "
         f"{s.prediction}, accel {s.accel_for(s.method)}, fallback "
         f"{'+'.join(s.fallbacks()) or 'none'}, share {s.share:g}, overspeed "
-        f"{s.overspeed}{flying}"
+        f"{s.overspeed}, inflate {s.inflate}{flying}"
     )
 
 
@@ -201,7 +203,7 @@ def ptcot_set(*pairs) -> tuple[bool, str]:
     accel (split, turn, axmax, or AUTO: split for nlp-path and scp-path),
     intent (true or false), horizon (s > 0, or AUTO: 1.5 look-aheads), warm (true or false),
     anchor (true or false), fallback (methods joined by + or ',', NONE, or AUTO), share (in
-    [0, 1), OFF, or AUTO: 0.5), overspeed (cap, hold or recover)."""
+    [0, 1), OFF, or AUTO: 0.5), overspeed (cap, hold or recover), inflate (0-10)."""
     try:
         new = _settings().updated(_pairs(pairs, "SET", str))
     except PtcotError as exc:

@@ -21,7 +21,8 @@ everything else works on plain arrays, so it is tested without BlueSky.
   separation is at most the sum of the ground speeds times the look-ahead; vertically: inside
   the ``hpz`` layer at some time of the look-ahead, BlueSky's vertical test), minus NORESO ones;
 * the limits are BlueSky's: the speed envelope (CAS limits and MMO at the current altitude as
-  true airspeed, widened to hold the current speed, except for :data:`ENVELOPE_METHODS`), the
+  true airspeed, widened to hold the current speed, except for :data:`ENVELOPE_METHODS` and,
+  with ``recover``, for :data:`RECOVERY_METHODS` above it, which slow back into it), the
   turn rate of its bank angle ``g tan φ / V``, and an acceleration bound of ``g tan φ`` (the
   turn's lateral acceleration) for methods that turn, or BlueSky's ``axmax`` for the
   speed-only methods; with ``accel=split`` (the plugin's default for nlp-path, scp-path and

@@ -49,6 +49,7 @@ import numpy as np
 from ..certify import Certificate, hazard_clearances, verify
 from ..exceptions import FormulationError, PtcotError
 from ..kinematics import Trajectory, heading_to_track
+from ..planners.mvp import MAX_INFLATE
 from ..planning import (
     Limits,
     Plan,
@@ -116,6 +117,7 @@ SETTING_KEYS = {
     "fallback": "fallback",
     "share": "share",
     "overspeed": "overspeed",
+    "inflate": "inflate",
 }
 
 #: How a plan starts when its aircraft flies outside BlueSky's speed envelope
@@ -251,6 +253,11 @@ class Settings:
         separation because neither aircraft alone could turn away in time (every search
         failed from t = 1 s); the share step certified that group of four at t = 1 s. The
         step needs ``intent`` and a method that plans against trajectories.
+    inflate : mvp's ``inflate`` (its options unless they set it), whether mvp is the method
+        or a fallback: raise ``resofach`` by 1.25 up to this many times until the plan, as
+        BlueSky flies it, certifies (0, the default: BlueSky's one shot). The one-shot MVP
+        does not allow for the time its turn takes, so its plan often fails the exact check
+        where an inflated one passes (``benchmarks/RESULTS.md``).
     """
 
     method: str = "nlp-path"
@@ -269,12 +276,14 @@ class Settings:
     anchor: bool = True
     fallback: tuple[str, ...] | None = None
     share: float = DEFAULT_SHARE
+    inflate: int = 0
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
         retry, hold, intent, horizon, prediction, accel, warm, anchor, fallback, share,
-        overspeed; a number, or ``auto``/``rfach``/None for the default of margin, stray and
-        lead; overspeed: ``cap``, ``hold`` or ``recover``;
+        overspeed, inflate; a number, or ``auto``/``rfach``/None for the default of margin,
+        stray and lead; overspeed: ``cap``, ``hold`` or ``recover``; inflate: an integer in
+        ``[0, MAX_INFLATE]``;
         fallback: method names separated by ``+`` or ``,``, ``none``, or ``auto``; share: a
         number in [0, 1), ``none``/``off`` (0) or ``auto`` (1/2)). Bad values raise
         :class:`~ptcot_opt.exceptions.FormulationError` naming the key."""
@@ -294,6 +303,9 @@ class Settings:
                 continue
             if k == "share":
                 changes[k] = _share_value(value)
+                continue
+            if k == "inflate":
+                changes[k] = _inflate_value(value)
                 continue
             if k in ("intent", "warm", "anchor"):
                 flag = parse_value(str(value))
@@ -362,6 +374,18 @@ class Settings:
                 f"accel: expected one of {', '.join(ACCELS)}, got {self.accel!r}"
             )
         return replace(self, method=planner.name, options=dict(self.options), fallback=fallback)
+
+
+def _inflate_value(value: Any) -> int:
+    """``PTCOT SET inflate=...``: mvp's ``inflate`` steps, an integer in ``[0, MAX_INFLATE]``."""
+    text = str(value).strip().lower()
+    try:
+        x = float(text)
+    except ValueError:
+        raise FormulationError(f"inflate: expected an integer, got {value!r}") from None
+    if not (x.is_integer() and 0 <= x <= MAX_INFLATE):
+        raise FormulationError(f"inflate: expected an integer in [0, {MAX_INFLATE}], got {x:g}")
+    return int(x)
 
 
 def _share_value(value: Any) -> float:
@@ -522,7 +546,7 @@ def parse_value(text: str) -> Any:
 
 
 def flyable_options(
-    method: str, options: Mapping[str, Any], fleet: Fleet, i: int
+    method: str, options: Mapping[str, Any], fleet: Fleet, i: int, *, inflate: int = 0
 ) -> dict[str, Any]:
     """``options`` completed so that the plan is one BlueSky can fly, unless the user set
     them: a method with the thesis speed rule's ``a_cap`` (thesis, thesis-speed) is capped at
@@ -531,8 +555,8 @@ def flyable_options(
     flies it (``realise="turn"``: the turn at the bank's rate and the speed change at
     ``axmax``), not instantly, so that its certificate is for the flight BlueSky makes (an
     instant 56° turn at 262 m/s is 930 m from BlueSky's after 4 s, ``benchmarks/RESULTS.md``).
-    mvp's ``inflate`` stays 0 (BlueSky's one shot): with ``inflate=4`` both super-8 runs had
-    the same loss of separation, without it super-8 had none (``benchmarks/RESULTS.md``)."""
+    mvp's ``inflate`` is the plugin's ``inflate`` setting (:attr:`Settings.inflate`) unless
+    the options set it."""
     out = dict(options)
     specs = get_planner(method).options
     if "a_cap" in specs and "a_cap" not in out:
@@ -541,6 +565,8 @@ def flyable_options(
         out.setdefault("a_step", min(0.25 * a, float(specs["a_step"])))
     if "realise" in specs:
         out.setdefault("realise", "turn")
+    if "inflate" in specs:
+        out.setdefault("inflate", inflate)
     return out
 
 
@@ -717,7 +743,9 @@ class Resolver:
             lim = own_limits(
                 fleet, i, method, margin, s.accel_for(method), speed=speed, recover=self.recovers
             )
-            opts = flyable_options(method, s.options if method == s.method else {}, fleet, i)
+            opts = flyable_options(
+                method, s.options if method == s.method else {}, fleet, i, inflate=s.inflate
+            )
             if rest is not None:
                 opts = warm_options(method, opts, rest)
             plan, status, message, wall = self._avoid(situation(cap), method, lim, opts)

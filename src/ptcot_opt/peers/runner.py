@@ -412,6 +412,7 @@ def _settings_record(s: Any, cr: Any) -> dict[str, Any]:
         "fallback": list(s.fallbacks()),
         "share": s.share,
         "overspeed": s.overspeed,
+        "inflate": s.inflate,
     }
 
 
