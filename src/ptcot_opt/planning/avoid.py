@@ -165,29 +165,25 @@ def avoid(
     if not encounter.conflicts():
         plan = no_conflict_plan(encounter, lim, name)
     elif not (isinstance(encounter, Encounter) or getattr(planner, "multi_hazard", False)):
-        plan = Plan(
-            status=Status.NOT_FOUND,
-            message=f"{name} plans against one Aircraft intruder and no zone; this situation "
+        plan = _not_planned(
+            encounter,
+            lim,
+            name,
+            f"{name} plans against one Aircraft intruder and no zone; this situation "
             f"has {len(encounter.intruders)} intruders and {len(encounter.zones)} zones",
-            trajectory=encounter.nominal(),
-            manoeuvre=NoManoeuvre(reason="several hazards"),
-            certificate=None,
-            method=name,
+            "several hazards",
         )
-        plan = certify(plan, encounter, lim)
     elif _recovering(encounter, lim) and not getattr(planner, "recovers_speed", False):
         v = encounter.own.speed
-        plan = Plan(
-            status=Status.NOT_FOUND,
-            message=f"overspeed_decay: {name} plans no recovery from a speed above v_max "
+        plan = _not_planned(
+            encounter,
+            lim,
+            name,
+            f"overspeed_decay: {name} plans no recovery from a speed above v_max "
             f"(the own aircraft flies {v:.6g} m/s, v_max is "
             f"{lim.speed_bounds(v)[1]:.6g} m/s); nlp-path and nlp-heading do",
-            trajectory=encounter.nominal(),
-            manoeuvre=NoManoeuvre(reason="speed recovery"),
-            certificate=None,
-            method=name,
+            "speed recovery",
         )
-        plan = certify(plan, encounter, lim)
     else:
         try:
             if "time_limit" not in planner.options:  # a user planner that does not take it
@@ -219,6 +215,19 @@ def avoid(
         plan = certify(plan.replace(method=name), encounter, lim)
     total = time.perf_counter() - t0
     return plan.replace(stats=replace(plan.stats, total_time=total))
+
+
+def _not_planned(sit: Situation, limits: Limits, name: str, message: str, reason: str) -> Plan:
+    """A ``not-found`` plan for a situation ``name`` does not plan: the nominal, certified."""
+    plan = Plan(
+        status=Status.NOT_FOUND,
+        message=message,
+        trajectory=sit.nominal(),
+        manoeuvre=NoManoeuvre(reason=reason),
+        certificate=None,
+        method=name,
+    )
+    return certify(plan, sit, limits)
 
 
 def _recovering(sit: Situation, limits: Limits) -> bool:
