@@ -218,7 +218,7 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
     """``overspeed=cap``: BlueSky slows an aircraft above its envelope to it
     whatever it is told, so a method whose plan starts from the current velocity plans from
     the envelope's speed on the same track, and the event says by how much the aircraft
-    leads the plan while it slows; ``hold`` (default) plans from the current speed."""
+    leads the plan while it slows; ``hold`` plans from the current speed."""
     f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
     speeds, messages = {}, {}
     for mode in ("cap", "hold"):
@@ -239,7 +239,7 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
     res.step(g, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
     assert float(np.hypot(*res.plans["OWN"].plan.trajectory.velocity(0.0))) == pytest.approx(200.0)
     assert "capped" not in res.log[-1].message
-    assert Settings().overspeed == "hold"  # the default (benchmarks/RESULTS.md)
+    assert Settings().overspeed == "recover"  # the default (benchmarks/RESULTS.md)
     assert Settings().updated({"overspeed": "CAP"}).overspeed == "cap"
     with pytest.raises(FormulationError, match="overspeed"):
         Settings().updated({"overspeed": "ignore"}).checked()
@@ -279,7 +279,7 @@ def test_recover_plans_the_slowing_back_into_the_envelope() -> None:
 def test_the_inflate_setting_reaches_mvp_as_method_or_fallback() -> None:
     from ptcot_opt.peers.resolver import flyable_options
 
-    assert Settings().inflate == 0
+    assert Settings().inflate == 4  # the default (benchmarks/RESULTS.md)
     assert Settings().updated({"inflate": "4"}).inflate == 4
     for bad in ("-1", "11", "2.5", "many"):
         with pytest.raises(FormulationError, match="inflate"):

@@ -22,11 +22,11 @@ file BlueSky's plugin finder needs into a BlueSky working directory's ``plugins`
                                 AUTO: nlp-heading+mvp for nlp-path and scp-path),
                                 share (the share of a pair's separation planned for when
                                 neither aircraft plans alone; default 0.5, OFF: none),
-                                overspeed (hold, the default: an aircraft above its
-                                envelope plans from its speed; cap: from the envelope's;
-                                recover: nlp-path and nlp-heading plan the slowing back
-                                into it), inflate (mvp's resofach x 1.25 steps until its
-                                flown plan certifies, 0-10; default 0)
+                                overspeed (recover, the default: above its envelope
+                                nlp-path and nlp-heading plan the slowing back into it;
+                                hold: plan from the current speed; cap: from the
+                                envelope's), inflate (mvp's resofach x 1.25 steps until
+                                its flown plan certifies, 0-10; default 4)
     PTCOT                       the current settings and the plans being flown
     CDMETHOD PTCOT              exact PTCOT detection instead of BlueSky's state-based one
 

@@ -129,6 +129,9 @@ OVERSPEEDS = ("cap", "hold", "recover")
 #: at the bank's rate and its speed change at ``axmax``); ``"turn"`` for the others.
 DEFAULT_ACCEL: dict[str, str] = {"nlp-path": "split", "scp-path": "split", "mvp": "split"}
 
+#: mvp's ``inflate`` steps in the plugin (:attr:`Settings.inflate`).
+DEFAULT_INFLATE = 4
+
 #: The share of a pair's separation an aircraft plans for in the share step
 #: (:attr:`Settings.share`): MVP's split.
 DEFAULT_SHARE = 0.5
@@ -216,23 +219,20 @@ class Settings:
     overspeed : how a plan starts when its aircraft flies outside BlueSky's speed envelope
         (which BlueSky caps every commanded speed to: ``SYN SUPER``'s 262 m/s is above a
         B744's 238 m/s at FL200, and BlueSky slows each aircraft to it at ``axmax`` whatever
-        it is told). ``"hold"`` (default): plan from the current speed, with the envelope
-        widened to hold it; BlueSky flies such a plan up to 24 m/s slower in SYN SUPER, so
-        every plan of its first picture strayed past the 926 m tolerance at 62 s, and the
-        anchor and the replacements absorb it. ``"cap"``: the methods whose plans start from
-        the current velocity plan from the envelope's speed on the same track, a plan BlueSky
-        flies; the aircraft then leads it by what it covers while it slows: ``(V - v_cap)² /
-        (2 axmax)`` (576 m in SYN SUPER) for a plan that holds its speed, more for one that
-        slows at once (the gap then lasts as long as the plan slows at ``axmax``); the plan's
-        event gives the lead of its speed profile (:func:`speed_lead`). Measured
-        (``benchmarks/RESULTS.md``): cap flew super-8 in 198 s (0 LoS, 8 failed searches;
-        hold 372 s), but on super-16 its NLPs found plans for part of the first picture and
-        not the rest, and the run reached only 60 simulated s in 30 min (270 failed searches;
-        hold: the whole run in 125 s, 0 LoS), so hold stays the default. ``"recover"``:
-        the methods that plan a recovery (:data:`~ptcot_opt.peers.fleet.RECOVERY_METHODS`,
-        nlp-path) plan within the envelope itself from the current speed, slowing back to
-        it at ``axmax`` as BlueSky slows the aircraft (``Limits.overspeed_decay``), so
-        BlueSky flies the plan as made; the other methods hold. mvp
+        it is told). ``"recover"`` (default): the methods that plan a recovery
+        (:data:`~ptcot_opt.peers.fleet.RECOVERY_METHODS`: nlp-path, nlp-heading) plan within
+        the envelope itself from the current speed, slowing back into it just below
+        ``axmax`` (``Limits.overspeed_decay``), which is how BlueSky flies the aircraft; the
+        other methods hold. ``"hold"``: plan from the current speed, with the envelope widened
+        to hold it. BlueSky flies such a plan up to 24 m/s slower in SYN SUPER: every plan of
+        its first picture strayed past the 926 m tolerance at 62 s, and a plan that sped back
+        up to 262 m/s later made super-8's one loss with ``inflate=4``. ``"cap"``: the methods
+        whose plans start from the current velocity plan from the envelope's speed on the
+        same track. BlueSky flies that plan, but the aircraft leads it by what it covers
+        while it slows; the plan's event gives that lead (:func:`speed_lead`). Measured
+        (``benchmarks/RESULTS.md``): with ``inflate=4``, recover flew super-8 in 148 s and
+        super-16 in 573 s, both with 0 LoS and strays of at most 903 m and 1014 m. cap flew
+        super-8 in 198 s, but super-16 reached only 60 simulated s in 30 min. mvp
         (:data:`~ptcot_opt.peers.fleet.ENVELOPE_METHODS`) always plans from the current speed
         with the envelope itself: its flight models the slowing down.
     share : the share of a pair's separation an aircraft plans for when neither aircraft can
@@ -255,14 +255,17 @@ class Settings:
         step needs ``intent`` and a method that plans against trajectories.
     inflate : mvp's ``inflate`` (its options unless they set it), whether mvp is the method
         or a fallback: raise ``resofach`` by 1.25 up to this many times until the plan, as
-        BlueSky flies it, certifies (0, the default: BlueSky's one shot). The one-shot MVP
+        BlueSky flies it, certifies (default 4; 0 is BlueSky's one shot). The one-shot MVP
         does not allow for the time its turn takes, so its plan often fails the exact check
-        where an inflated one passes (``benchmarks/RESULTS.md``).
+        where an inflated one passes. In the random airspace with ``inflate=0`` no method
+        found a plan for a group of four, and two of its pairs lost separation (2 LoS
+        against MVP's 1); with 4, mvp planned in that group and the run had 0 LoS
+        (``benchmarks/RESULTS.md``).
     """
 
     method: str = "nlp-path"
     options: Mapping[str, Any] = field(default_factory=dict)
-    overspeed: str = "hold"
+    overspeed: str = "recover"
     margin_factor: float | None = None
     stray: float | None = None
     lead: float | None = None
@@ -276,7 +279,7 @@ class Settings:
     anchor: bool = True
     fallback: tuple[str, ...] | None = None
     share: float = DEFAULT_SHARE
-    inflate: int = 0
+    inflate: int = DEFAULT_INFLATE
 
     def updated(self, values: Mapping[str, Any]) -> Settings:
         """These settings with ``values`` (``PTCOT SET`` / ``--set`` keys: margin, stray, lead,
