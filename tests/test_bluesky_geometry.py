@@ -286,6 +286,11 @@ def test_the_inflate_setting_reaches_mvp_as_method_or_fallback() -> None:
             Settings().updated({"inflate": bad})
     f = _pair_fleet()
     assert "inflate" not in flyable_options("nlp-path", {}, f, 0, inflate=4)
+    # qp-speed's ``inflate`` is its own (a flag): the setting is mvp's only
+    assert "inflate" not in flyable_options("qp-speed", {}, f, 0, inflate=4)
+    res = Resolver(Settings(method="qp-speed").checked())
+    res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
+    assert res.log and all(e.status != "error" for e in res.log), res.log[-1].message
     pytest.importorskip("bluesky")
     assert flyable_options("mvp", {}, f, 0, inflate=4)["inflate"] == 4
     assert flyable_options("mvp", {"inflate": 1}, f, 0, inflate=4)["inflate"] == 1

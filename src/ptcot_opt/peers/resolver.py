@@ -561,14 +561,15 @@ def flyable_options(
     mvp's ``inflate`` is the plugin's ``inflate`` setting (:attr:`Settings.inflate`) unless
     the options set it."""
     out = dict(options)
-    specs = get_planner(method).options
+    planner = get_planner(method)
+    specs = planner.options
     if "a_cap" in specs and "a_cap" not in out:
         a = float(fleet.ax_max[i])
         out["a_cap"] = a
         out.setdefault("a_step", min(0.25 * a, float(specs["a_step"])))
     if "realise" in specs:
         out.setdefault("realise", "turn")
-    if "inflate" in specs:
+    if planner.name == "mvp":  # (qp-speed's own ``inflate`` is another option)
         out.setdefault("inflate", inflate)
     return out
 
