@@ -59,8 +59,8 @@ class Limits:
         it slows back at ``r`` at least, as BlueSky's autopilot slows an aircraft above its
         envelope at ``axmax`` whatever it is commanded. Nothing changes for a speed within
         the bounds. Only the planners that declare ``recovers_speed`` plan such a recovery
-        (nlp-path); :func:`~ptcot_opt.avoid` answers ``not-found`` for the others when it
-        applies, and the certificate checks the bound exactly.
+        (nlp-path, nlp-heading); :func:`~ptcot_opt.avoid` answers ``not-found`` for the
+        others when it applies, and the certificate checks the bound exactly.
     """
 
     v_min: float | None = None
