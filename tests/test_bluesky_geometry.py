@@ -246,7 +246,7 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
 
 
 def test_recover_plans_the_slowing_back_into_the_envelope() -> None:
-    """``overspeed=recover``: nlp-path and nlp-heading (RECOVERY_METHODS) plan within the
+    """``overspeed=recover``: nlp-path and nlp-heading (``recovers_speed``) plan within the
     envelope itself from the current speed, slowing back to it just below axmax as BlueSky
     slows the aircraft (``Limits.overspeed_decay``); the other methods hold the speed."""
     from ptcot_opt.peers.fleet import RECOVERY_SLACK

@@ -22,7 +22,8 @@ everything else works on plain arrays, so it is tested without BlueSky.
   the ``hpz`` layer at some time of the look-ahead, BlueSky's vertical test), minus NORESO ones;
 * the limits are BlueSky's: the speed envelope (CAS limits and MMO at the current altitude as
   true airspeed, widened to hold the current speed, except for :data:`ENVELOPE_METHODS` and,
-  with ``recover``, for :data:`RECOVERY_METHODS` above it, which slow back into it), the
+  with ``recover``, for the methods that plan a recovery (:func:`recovers_speed`) above it,
+  which slow back into it), the
   turn rate of its bank angle ``g tan φ / V``, and an acceleration bound of ``g tan φ`` (the
   turn's lateral acceleration) for methods that turn, or BlueSky's ``axmax`` for the
   speed-only methods; with ``accel=split`` (the plugin's default for nlp-path, scp-path and
@@ -41,9 +42,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..exceptions import ScenarioError
+from ..exceptions import PtcotError, ScenarioError
 from ..hazards import Traffic
 from ..kinematics import Aircraft, Trajectory
+from ..planning import get_planner
 from ..situation import Encounter, Limits, Situation
 from .geo import LocalPlane, bluesky_distance
 from .prediction import target_trajectory
@@ -54,7 +56,6 @@ __all__ = [
     "MIN_SHARE_RADIUS",
     "POINT_MASS_METHODS",
     "PREDICTIONS",
-    "RECOVERY_METHODS",
     "RECOVERY_SLACK",
     "SPEED_ONLY_METHODS",
     "Fleet",
@@ -62,6 +63,7 @@ __all__ = [
     "own_limits",
     "own_situation",
     "predict",
+    "recovers_speed",
 ]
 
 #: The least radius an intruder gets in a shared situation, as a fraction of the pair's
@@ -86,10 +88,6 @@ POINT_MASS_METHODS = frozenset({"nlp-path", "scp-path"})
 #: BlueSky caps every commanded speed to it (``SYN SUPER``'s 262 m/s is above a B744's
 #: 238 m/s at FL200: BlueSky slows every aircraft there to 238 m/s at ``axmax``).
 ENVELOPE_METHODS = frozenset({"mvp"})
-#: Methods that plan the slowing down from above the envelope (``Limits.overspeed_decay``,
-#: the planners that declare ``recovers_speed``): with ``recover=True`` :func:`own_limits`
-#: gives them the envelope itself and the decay :data:`RECOVERY_SLACK` below ``axmax``.
-RECOVERY_METHODS = frozenset({"nlp-path", "nlp-heading"})
 #: ``Limits.overspeed_decay`` is ``axmax`` times ``1 - RECOVERY_SLACK``: nlp-path meets its
 #: along-track bound at ``axmax (1 - 1e-4)`` (its inner slack), so it can follow a decay
 #: just below ``axmax``; BlueSky slows at ``axmax`` itself, so the aircraft then leads the
@@ -301,6 +299,16 @@ def intruders_within_reach(
     return sorted(j for j in keep if j != i and not (skip_noreso and f.noreso[j]))
 
 
+def recovers_speed(method: str) -> bool:
+    """Whether ``method``'s planner plans the slowing down from above ``v_max``
+    (``Limits.overspeed_decay``): it declares ``recovers_speed`` (nlp-path, nlp-heading).
+    A method whose backend is missing plans nothing, so False."""
+    try:
+        return bool(getattr(get_planner(method), "recovers_speed", False))
+    except PtcotError:
+        return False
+
+
 def own_limits(
     f: Fleet,
     i: int,
@@ -316,7 +324,8 @@ def own_limits(
     the lateral acceleration of BlueSky's turns, ``g tan(bank)``, and ``a_long_max`` its
     longitudinal ``axmax``, at which BlueSky flies every speed change. ``speed`` (default
     its ground speed) is the speed the plan starts from, which the envelope is widened to
-    hold. With ``recover``, a :data:`RECOVERY_METHODS` method above the envelope gets the
+    hold. With ``recover``, a method that plans a recovery (:func:`recovers_speed`) above
+    the envelope gets the
     envelope itself and ``overspeed_decay`` (:data:`RECOVERY_SLACK`): its plan slows back
     as BlueSky slows the aircraft."""
     v = float(f.gs[i]) if speed is None else float(speed)
@@ -324,7 +333,7 @@ def own_limits(
     envelope = f.v_lo[i] < f.v_hi[i]
     if method in ENVELOPE_METHODS and envelope:  # flown to a capped speed
         lo, hi = float(f.v_lo[i]), float(f.v_hi[i])
-    elif recover and method in RECOVERY_METHODS and envelope and v > float(f.v_hi[i]):
+    elif recover and envelope and v > float(f.v_hi[i]) and recovers_speed(method):
         lo, hi = float(f.v_lo[i]), float(f.v_hi[i])  # slowed back to it at axmax
         decay = float(f.ax_max[i]) * (1.0 - RECOVERY_SLACK)
     else:  # widened to hold the current speed: a plan starts at it

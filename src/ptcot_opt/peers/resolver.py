@@ -220,7 +220,7 @@ class Settings:
         (which BlueSky caps every commanded speed to: ``SYN SUPER``'s 262 m/s is above a
         B744's 238 m/s at FL200, and BlueSky slows each aircraft to it at ``axmax`` whatever
         it is told). ``"recover"`` (default): the methods that plan a recovery
-        (:data:`~ptcot_opt.peers.fleet.RECOVERY_METHODS`: nlp-path, nlp-heading) plan within
+        (:func:`~ptcot_opt.peers.fleet.recovers_speed`: nlp-path, nlp-heading) plan within
         the envelope itself from the current speed, slowing back into it just below
         ``axmax`` (``Limits.overspeed_decay``), which is how BlueSky flies the aircraft; the
         other methods hold. ``"hold"``: plan from the current speed, with the envelope widened
@@ -780,7 +780,8 @@ class Resolver:
 
     @property
     def recovers(self) -> bool:
-        """Whether the plans of :data:`~ptcot_opt.peers.fleet.RECOVERY_METHODS` slow back
+        """Whether the plans of the methods that plan a recovery
+        (:func:`~ptcot_opt.peers.fleet.recovers_speed`) slow back
         into the envelope (``overspeed=recover``)."""
         return self.settings.overspeed == "recover"
 

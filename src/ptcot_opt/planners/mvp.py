@@ -71,7 +71,8 @@ of the horizon. ``inflate`` (0, BlueSky's one shot): when the flown plan loses s
 This is ours, not BlueSky's: inside BlueSky MVP runs at every ASAS step and so keeps adding
 to a resolution that falls short while the aircraft turns; a one-shot plan can only allow
 for its turn's time up front (``inflate=4``: up to 1.01 x 1.25⁴ = 2.47); the manoeuvre
-records the factor used. The BlueSky plugin leaves it at 0 (``benchmarks/RESULTS.md``).
+records the factor used. The BlueSky plugin uses ``inflate=4`` (its ``inflate`` setting;
+``benchmarks/RESULTS.md``).
 """
 
 from __future__ import annotations
