@@ -20,6 +20,8 @@ apart, in ``Certificate.exceeded``.
 from __future__ import annotations
 
 import math
+import threading
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,6 +40,7 @@ __all__ = [
     "BoundViolation",
     "Certificate",
     "HazardRecord",
+    "certify_clock",
     "check_bounds",
     "hazard_clearances",
     "verify",
@@ -436,7 +439,53 @@ def hazard_clearances(
     return tuple(out)
 
 
+class _Clock(threading.local):
+    seconds = 0.0
+    calls = 0
+
+
+_CLOCK = _Clock()
+
+
+def certify_clock() -> tuple[float, int]:
+    """The time (s) this thread has spent in :func:`verify`, and its number of calls, since
+    it started: a profile counter (``avoid`` reports the difference over a plan as
+    ``stats.extra["certify_time"]``, ``ptcot bench --suite speed`` splits plans with it); no
+    result depends on it."""
+    return _CLOCK.seconds, _CLOCK.calls
+
+
 def verify(
+    trajectory: Trajectory,
+    against: Situation | Aircraft | Traffic | Trajectory,
+    limits: Limits | None = None,
+    *,
+    own_radius: float | None = None,
+    intruder_radius: float | None = None,
+    horizon: float | None = None,
+    nominal_speed: float | None = None,
+    nominal_heading: float | None = None,
+) -> Certificate:
+    """Certify ``trajectory`` against every hazard in continuous time, exactly (see
+    :func:`_verify`; timed by :func:`certify_clock`)."""
+    t0 = time.perf_counter()
+    try:
+        return _verify(
+            trajectory,
+            against,
+            limits,
+            own_radius=own_radius,
+            intruder_radius=intruder_radius,
+            horizon=horizon,
+            nominal_speed=nominal_speed,
+            nominal_heading=nominal_heading,
+        )
+    finally:
+        _CLOCK.seconds += time.perf_counter() - t0
+        _CLOCK.calls += 1
+
+
+def _verify(
     trajectory: Trajectory,
     against: Situation | Aircraft | Traffic | Trajectory,
     limits: Limits | None = None,

@@ -1,6 +1,8 @@
 """``ptcot bench``: benchmark suites.
 
-``--suite detect`` is the detection benchmark (``comparison.detect_bench``). Planner campaigns
+``--suite detect`` is the detection benchmark (``comparison.detect_bench``), ``--suite speed``
+the planners' speed benchmark (``comparison.speed_bench``: every method interleaved on the
+thesis cases and random 1- and 5-intruder sets, as ratios to thesis-position). Planner campaigns
 (``random``, ``random-acc``, ``thesis``, a TOML or ``.daa`` file or a directory of them) run
 through ``comparison.campaign``: local processes (``--workers``) or a Dask cluster
 (``--scheduler``). ``--suite sim`` is the closed-loop density sweep (methods × ``--densities``
@@ -22,19 +24,21 @@ from ..exceptions import BackendNotFound, ScenarioError
 from ._common import add_radius, add_replan, check_int, check_number, check_out_dir, check_replan
 
 DETECT_DEFAULT_N = 2000
+SPEED_DEFAULT_N = 30  # single-intruder encounters of the speed benchmark
+SPEED_DEFAULT_N5 = 12  # five-intruder situations
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "bench",
-        help="run a benchmark suite (detect, random, situations, thesis, PATH)",
+        help="run a benchmark suite (detect, speed, random, situations, thesis, PATH)",
         description="Benchmarks: detection speed, or planners over encounter suites.",
     )
     p.add_argument(
         "--suite",
         required=True,
         help=(
-            "detect | random | random-acc | random-multi | random-multi-acc | thesis | "
+            "detect | speed | random | random-acc | random-multi | random-multi-acc | thesis | "
             "thesis-all | super-N | zones | sim | PATH (a TOML or .daa file, or a directory)"
         ),
     )
@@ -43,7 +47,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         type=int,
         default=None,
         help=f"aircraft (detect, >= 2, default {DETECT_DEFAULT_N}; sim, default 40) or "
-        "encounters (random, default 100; files: the first N)",
+        f"encounters (random, default 100; speed: single-intruder ones, default "
+        f"{SPEED_DEFAULT_N}; files: the first N)",
+    )
+    p.add_argument(
+        "--n5",
+        type=int,
+        default=SPEED_DEFAULT_N5,
+        help=f"speed: five-intruder situations (default {SPEED_DEFAULT_N5})",
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (>= 0)")
     p.add_argument("--repeat", type=int, default=5, help="timed repetitions (detect, >= 1)")
@@ -85,6 +96,7 @@ def _check(args: argparse.Namespace) -> None:
     check_int(args.seed, "--seed", 0)
     check_int(args.repeat, "--repeat", 1)
     check_int(args.workers, "--workers", 1)
+    check_int(args.n5, "--n5", 1)
     if args.radius is not None:
         check_number(args.radius, "--radius", at_most=val.MAX_DISTANCE)
     if args.suite == "sim":
@@ -105,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     if args.suite == "detect":
         return _run_detect(args)
+    if args.suite == "speed":
+        return _run_speed(args)
     try:
         campaign = importlib.import_module("ptcot_opt.comparison.campaign")
     except ImportError as exc:  # pragma: no cover - until the campaign module lands
@@ -129,5 +143,37 @@ def _run_detect(args: argparse.Namespace) -> int:
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "summary.json").write_text(json.dumps(rec, indent=2) + "\n")
+        print(f"wrote {args.out / 'summary.json'}")
+    return 0
+
+
+def _run_speed(args: argparse.Namespace) -> int:
+    from ..comparison.campaign import progress_bar
+    from ..comparison.speed_bench import format_speed_benchmark, run_speed_benchmark
+    from ..planning import available_methods
+
+    known = available_methods()
+    for m in args.methods or ():
+        if m not in known:
+            raise BackendNotFound(
+                f"--methods: unknown method {m!r} for the speed suite (plain names, no "
+                f"options); available: {', '.join(known)}"
+            )
+
+    def say(msg: str) -> None:
+        print(f"... {msg}", file=sys.stderr, flush=True)
+
+    rec = run_speed_benchmark(
+        args.methods,
+        n1=SPEED_DEFAULT_N if args.n is None else args.n,
+        n5=args.n5,
+        seed=args.seed,
+        progress=say,
+        bar=lambda total: progress_bar(total, sys.stderr.isatty()),
+    )
+    print(format_speed_benchmark(rec))
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "summary.json").write_text(json.dumps(rec, indent=1) + "\n")
         print(f"wrote {args.out / 'summary.json'}")
     return 0

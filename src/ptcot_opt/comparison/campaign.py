@@ -79,6 +79,7 @@ __all__ = [
     "CampaignResult",
     "load_campaign_suite",
     "parse_method",
+    "progress_bar",
     "run_campaign",
     "run_cli",
     "run_sim_campaign",
@@ -196,7 +197,8 @@ def _percentiles(values: Iterable[Any]) -> dict[str, float | None]:
 
 
 # --------------------------------------------------------------------------- runners
-def _progress_bar(total: int, enabled: bool, unit: str = "plan") -> Any:
+def progress_bar(total: int, enabled: bool, unit: str = "plan") -> Any:
+    """A tqdm bar on stderr for ``total`` items, or None when not ``enabled``."""
     if not enabled:
         return None
     from tqdm import tqdm
@@ -336,7 +338,7 @@ def run_campaign(
         sample_dt = check_sampling(e, sample_dt)
     method_specs = tuple(specs)
     tasks: list[Task] = [(i, e, method_specs, limits, float(sample_dt)) for i, e in enumerate(encs)]
-    bar = _progress_bar(len(tasks) * len(specs), progress)
+    bar = progress_bar(len(tasks) * len(specs), progress)
     t0 = time.perf_counter()
     try:
         if scheduler is not None:
@@ -461,7 +463,7 @@ def run_sim_campaign(
     def save(i: int, rec: Any) -> None:
         write_json_atomic(runs / f"{rec['key']}.json", rec)
 
-    bar = _progress_bar(len(tasks), progress and bool(tasks), unit="run")
+    bar = progress_bar(len(tasks), progress and bool(tasks), unit="run")
     t0 = time.perf_counter()
     results: dict[int, Any] = {}
     try:

@@ -182,6 +182,7 @@ def search(
     branch: Callable[[Attempt], Sequence[Start]] | None = None,
     prune_ratio: float | None = None,
     prefetch: Callable[[Start, Margin], None] | None = None,
+    max_solved: int | None = None,
 ) -> Search:
     """Solve from every start (in increasing bound) and keep every attempt.
 
@@ -206,6 +207,10 @@ def search(
     resort) before each start is solved, so that the planner can solve its first round ahead,
     in parallel (:func:`ptcot_opt.solvers.casadi.prefetch`). It changes no decision here: a
     start is still pruned, solved or left untried exactly as without it.
+
+    ``max_solved`` is a work budget: once a plan is certified and that many starts have been
+    solved, every start left is pruned (the NLPs' count of refined classes,
+    :func:`ptcot_opt.planners.nlp.search.run_search`). None: no such budget.
     """
     out = Search()
     queue = [(st.last_resort, st.bound, i, st) for i, st in enumerate(starts)]
@@ -214,8 +219,10 @@ def search(
     while queue:
         *_, st = heapq.heappop(queue)
         best = out.best
+        enough = max_solved is not None and len(out.attempts) >= max_solved
         if best is not None and (
-            (prune and st.bound >= best.objective)
+            enough
+            or (prune and st.bound >= best.objective)
             or st.last_resort
             or (prune_ratio is not None and st.estimate > prune_ratio * best.objective)
         ):
@@ -224,7 +231,13 @@ def search(
         if deadline.expired():
             out.untried.append(st)
             continue
-        if prefetch is not None and queue and not queue[0][-1].last_resort:
+        last = max_solved is not None and len(out.attempts) + 1 >= max_solved
+        if (
+            prefetch is not None
+            and queue
+            and not queue[0][-1].last_resort
+            and not (last and best is not None)  # the budget ends the search after this one
+        ):
             ahead = queue[0][-1]
             prefetch(ahead, margin(ahead) if callable(margin) else margin)
         m = margin(st) if callable(margin) else margin

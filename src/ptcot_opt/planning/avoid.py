@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import replace
 from typing import Any
 
-from ..certify import verify
+from ..certify import certify_clock, verify
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
 from ..kinematics import Trajectory
 from ..situation import Encounter, Limits, Situation
@@ -162,6 +162,7 @@ def avoid(
     opts = check_options(planner, options)
     name = planner.name
     t0 = time.perf_counter()
+    c0, n0 = certify_clock()
     if not encounter.conflicts():
         plan = no_conflict_plan(encounter, lim, name)
     elif not (isinstance(encounter, Encounter) or getattr(planner, "multi_hazard", False)):
@@ -214,7 +215,9 @@ def avoid(
             )
         plan = certify(plan.replace(method=name), encounter, lim)
     total = time.perf_counter() - t0
-    return plan.replace(stats=replace(plan.stats, total_time=total))
+    c1, n1 = certify_clock()
+    extra = {**plan.stats.extra, "certify_time": c1 - c0, "certify_calls": n1 - n0}
+    return plan.replace(stats=replace(plan.stats, total_time=total, extra=extra))
 
 
 def _not_planned(sit: Situation, limits: Limits, name: str, message: str, reason: str) -> Plan:

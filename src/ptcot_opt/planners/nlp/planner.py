@@ -64,10 +64,12 @@ from ..multistart import Round, Search, Start
 from .heading import HeadingForm
 from .path import PathForm
 from .search import (
+    Screened,
     Starts,
     certificate_of,
     class_records,
     guided_search,
+    initial_margins,
     passes,
     summaries,
 )
@@ -75,6 +77,8 @@ from .setup import Setup, Weights, setup, start_refusal
 
 __all__ = [
     "PROBLEM_OPTIONS",
+    "REFINE_FROM",
+    "SCREEN_OPTIONS",
     "SEARCHES",
     "SIDES",
     "NLPHeading",
@@ -97,6 +101,9 @@ SIDES = ("both", "thesis", "mirror")
 #: How far the search goes (the ``search`` option): every class, or the guess alone when it
 #: certifies a plan.
 SEARCHES = ("global", "local")
+#: Where a refinement on the full grid starts (the ``refine_from`` option): the screen's
+#: coarse solution, or the start itself (the screen only ranks it).
+REFINE_FROM = ("screen", "start")
 
 
 # --------------------------------------------------------------------------- manoeuvre
@@ -251,6 +258,42 @@ PROBLEM_OPTIONS: dict[str, Option] = {
 }
 
 
+#: The screening search of nlp-heading and nlp-path (``formulations/nlp-path.md``, "The
+#: search"): every start solved on a coarse grid first, the full grid for the best only.
+SCREEN_OPTIONS: dict[str, Option] = {
+    "screen_steps": Option(
+        30,
+        "int",
+        lo=0,
+        hi=5000,
+        doc="steps of the coarse grid every start is solved on first, to rank them (0: none)",
+    ),
+    "screen_max_iter": Option(
+        150, "int", lo=1, hi=100_000, doc="solver iterations per screening solve"
+    ),
+    "max_refine": Option(
+        3,
+        "int",
+        lo=1,
+        hi=4096,
+        doc="starts solved on the full grid, best screened first, once one is certified",
+    ),
+    "refine_from": Option(
+        "start",
+        "choice",
+        choices=REFINE_FROM,
+        doc="full-grid solves start from the screen's solution, or from the start itself",
+    ),
+}
+
+
+def _screen_defaults(**defaults: Any) -> dict[str, Option]:
+    return {
+        k: replace(opt, default=defaults[k]) if k in defaults else opt
+        for k, opt in SCREEN_OPTIONS.items()
+    }
+
+
 def _search_defaults(**defaults: Any) -> dict[str, Option]:
     """:data:`PROBLEM_OPTIONS` with the given search defaults (scp-path keeps the shared ones)."""
     return {
@@ -269,18 +312,30 @@ def _solver_options_spec(tol: float) -> dict[str, Option]:
         "ipopt": Option(None, "mapping", optional=True, doc="extra IPOPT options"),
         "fatrop": Option(None, "mapping", optional=True, doc="extra fatrop options"),
         "fallback": Option(True, "bool", doc="re-solve a start by IPOPT when fatrop breaks down"),
+        "fallback_max_iter": Option(
+            150, "int", lo=1, hi=100_000, doc="IPOPT iterations of a fallback solve"
+        ),
+        "iter_budget": Option(
+            1500,
+            "int",
+            lo=1,
+            hi=10_000_000,
+            doc="solver iterations of the whole plan on the full grid; then no new solve",
+        ),
     }
 
 
-def solver_options(o: Mapping[str, Any], backend: str) -> dict[str, Any]:
-    """The backend's options: this module's defaults, overridden by ``ipopt``/``fatrop``."""
+def solver_options(o: Mapping[str, Any], backend: str, *, fallback: bool = False) -> dict[str, Any]:
+    """The backend's options: this module's defaults, overridden by ``ipopt``/``fatrop``.
+    ``fallback``: IPOPT's when it solves a start again after fatrop (``fallback_max_iter``
+    iterations)."""
     tol = float(o["tol"])
     # the "acceptable" level: 1e-5 (or 10 tol) as before for tol >= 1e-7; 100 tol below, so
     # that a tight tol (nlp-path's 1e-9) is not undone by an early acceptable stop
     acceptable = max(10.0 * tol, min(1e-5, 100.0 * tol))
     if backend == "ipopt":
         out: dict[str, Any] = {
-            "max_iter": o["max_iter"],
+            "max_iter": o["fallback_max_iter"] if fallback else o["max_iter"],
             "tol": tol,
             "acceptable_tol": acceptable,
             # no forced iterative-refinement step per KKT solve: IPOPT still refines when the
@@ -317,7 +372,7 @@ class _NLPBase:
         each solve gets what is left of it.
         """
         t_begin = time.perf_counter()
-        deadline = Deadline(o["time_limit"])
+        deadline = Deadline(o["time_limit"], iterations=int(o["iter_budget"]))
         deadline.start = t_begin
         backend = resolve_backend(o)
         refusal = start_refusal(encounter, limits)
@@ -349,7 +404,7 @@ class _NLPBase:
 
         def get_built(which: str = backend) -> casadi_.BuiltNLP:
             # fetched for every solve: a solver that raised is dropped from the cache
-            opts = solver_opts if which == backend else solver_options(o, which)
+            opts = solver_opts if which == backend else solver_options(o, which, fallback=True)
             got, hit = casadi_.build(
                 (self.form.mode, n_steps, struct, tuple(sorted(opts.items()))),
                 lambda: self.form.make(n_steps, *struct),
@@ -367,6 +422,7 @@ class _NLPBase:
             msg = f"{deadline.message()} while building the NLP"
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline, backend)
 
+        screen = self._screener(encounter, limits, o, backend, solver_opts, deadline, builds)
         guarded: list[bool] = []
         best: list[float] = []  # the objectives of the certified rounds so far
         first_x0: dict[int, FloatArray] = {}  # id(start) -> its initial point
@@ -392,14 +448,16 @@ class _NLPBase:
         ) -> Round:
             args = solve_args(start_x0(start) if prev is None else prev.state, margins)
             res = casadi_.solve(get_built(), **args, time_limit=dl.remaining())
+            dl.spend(res.iterations)
             raw = res.raw_status
-            # a breakdown is re-solved while no start has certified a plan, or when fatrop
-            # stopped below the best certified objective (a fresh IPOPT solve costs seconds:
-            # it serves to find a plan at all, or a better one); running out of iterations
-            # is always continued (IPOPT goes on from fatrop's last iterate)
+            # a breakdown, or a run out of iterations, is solved again by IPOPT while no
+            # start has certified a plan, or when fatrop stopped below the best certified
+            # objective (an IPOPT solve costs several of fatrop's: it serves to find a plan
+            # at all, or a better one); a run out of iterations is continued from fatrop's
+            # last iterate, a breakdown from the start
             fall = backend == "fatrop" and o["fallback"] and raw in FALLBACK_ON
             hopeless = bool(best) and not res.objective * s.kappa < min(best)
-            if fall and raw != "MaxIterExceeded" and hopeless:
+            if fall and hopeless:
                 raw = f"{raw} (not re-solved by IPOPT: no better than a certified plan)"
             elif fall and not dl.expired():
                 # fatrop's line search or step computation broke down, or it ran out of
@@ -410,6 +468,7 @@ class _NLPBase:
                 if raw == "MaxIterExceeded":  # continue from where fatrop stopped
                     args["x0"] = first.x
                 res = casadi_.solve(get_built("ipopt"), **args, time_limit=dl.remaining())
+                dl.spend(res.iterations)
                 raw = f"fatrop {raw}, then IPOPT {res.raw_status}"
                 res = replace(
                     res,
@@ -444,6 +503,7 @@ class _NLPBase:
                 solve,
                 speed_class=self.form.mode == "path",
                 prefetch=prefetch,
+                screen=screen,
             )
         finally:
             casadi_.cancel_prefetch()  # nothing of this plan runs on into the next
@@ -467,9 +527,80 @@ class _NLPBase:
                 "time_limit": o["time_limit"],
                 "guarded": all(guarded),
                 "classes_skipped": st.skipped,
+                "cut_by": deadline.cut or None,
+                "iter_budget": deadline.iterations,
+                "screen_time": st.screen_time,
+                "screen_iterations": sum(r.iterations for r in st.screened.values()),
+                "search": _search_counts(found, st),
             },
             build_time=sum(builds),
         )
+
+    def _screener(
+        self,
+        sit: Situation,
+        limits: Limits,
+        o: Mapping[str, Any],
+        backend: str,
+        solver_opts: Mapping[str, Any],
+        deadline: Deadline,
+        builds: list[float],
+    ) -> Any:
+        """The screening solves (:func:`~.search.rank_screened`): every start on the coarse
+        grid of ``screen_steps`` steps, with its own chord margins, one solve each (no
+        certificate: a screen ranks and warm-starts, it is never the plan), the next start's
+        solve prefetched. None when screening is off (``screen_steps`` 0, or not below
+        ``n_steps``)."""
+        n_c = int(o["screen_steps"])
+        if n_c <= 0 or n_c >= int(o["n_steps"]):
+            return None
+        sc = setup(sit, limits, n_c, self._own_speed_max(sit, limits))
+        struct = self.form.structure(sc)
+        bounds = self.form.bounds(sc, o["fixed_arrival"])
+        opts = {**solver_opts, "max_iter": int(o["screen_max_iter"])}
+        p = self.form.params(sc, initial_margins(sc, o["sample_margin"]), weights(o))
+        lbx, ubx, lbg, ubg = bounds
+
+        def get_built() -> casadi_.BuiltNLP:
+            got, hit = casadi_.build(
+                (self.form.mode, n_c, struct, tuple(sorted(opts.items()))),
+                lambda: self.form.make(n_c, *struct),
+                backend=backend,
+                options=opts,
+                bounds=bounds,
+            )
+            if not hit:
+                builds.append(got.build_time)
+            return got
+
+        def args(start: Start) -> dict[str, FloatArray]:
+            x0 = self.form.stagewise(sc, self.form.guess(sc, start.guess))
+            return {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+
+        def screen(starts: list[Start]) -> list[Screened]:
+            out: list[Screened] = []
+            made = [args(st) for st in starts]
+            for i, st in enumerate(starts):
+                if deadline.expired():
+                    break
+                if i + 1 < len(starts):
+                    casadi_.prefetch(get_built(), **made[i + 1])
+                res = casadi_.solve(get_built(), **made[i], time_limit=deadline.remaining())
+                claims = res.status in (Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
+                out.append(
+                    Screened(
+                        label=st.label,
+                        status=res.status,
+                        raw_status=res.raw_status,
+                        objective=res.objective * sc.kappa,
+                        iterations=res.iterations,
+                        solve_time=res.solve_time,
+                        trajectory=self.form.decode(sc, res.x) if claims else None,
+                    )
+                )
+            return out
+
+        return screen
 
     def _plan(
         self,
@@ -594,6 +725,25 @@ class _NLPBase:
         )
 
 
+def _search_counts(found: Search, st: Starts) -> dict[str, int]:
+    """The search in numbers (``plan.stats.extra["search"]``): side combinations made,
+    starts screened on the coarse grid, solved on the full grid (``refined``), pruned
+    (by the estimate, the refinement budget or a certified plan before a last resort),
+    merged into a class of lower estimate, skipped (beyond ``max_classes``, or left at the
+    time limit), and ``proved``: classes shown by a bound unable to beat the plan. The
+    classes are non-convex and no bound is computed for them, so ``proved`` is 0: every
+    class left out was left out by a heuristic or a budget, never by a proof."""
+    return {
+        "combinations": len(st.estimates),
+        "screened": len(st.screened),
+        "refined": len(found.attempts),
+        "pruned": len(found.pruned),
+        "same_class": len(st.same_class),
+        "skipped": st.skipped + len(found.untried),
+        "proved": 0,
+    }
+
+
 class NLPHeading(_NLPBase):
     r"""``nlp-heading``: constant-speed heading optimisation (``formulations/nlp-heading.md``).
 
@@ -647,7 +797,10 @@ class NLPHeading(_NLPBase):
     #: (``Limits.overspeed_decay``)
     recovers_speed = True
     options = Options(
-        check=_check_heading, **_search_defaults(nominal_start=True), **_solver_options_spec(1e-7)
+        check=_check_heading,
+        **_search_defaults(nominal_start=True),
+        **_screen_defaults(),
+        **_solver_options_spec(1e-7),
     )
 
     def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
@@ -689,6 +842,7 @@ class NLPPath(_NLPBase):
     options = Options(
         check=_check_backend_settings,
         **_search_defaults(speed_start=True),
+        **_screen_defaults(screen_steps=0),
         **_solver_options_spec(1e-9),
     )
 

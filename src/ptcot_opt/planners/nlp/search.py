@@ -30,7 +30,7 @@ from ...certify import Certificate
 from ...exceptions import PtcotError
 from ...kinematics import Trajectory
 from ...measures import cross_track
-from ...planning import Deadline, Limits, Situation, available_methods, avoid
+from ...planning import Deadline, Limits, Situation, Status, available_methods, avoid
 from ..multistart import Round, Search, Start, search
 from .setup import Setup, Weights, estimate, holding, signature
 from .starts import rule_deviations, side_combinations
@@ -43,6 +43,7 @@ NAN = math.nan
 STARTS_SHARE = 0.5
 
 __all__ = [
+    "Screened",
     "Starts",
     "certificate_of",
     "class_records",
@@ -52,9 +53,43 @@ __all__ = [
     "initial_margins",
     "passes",
     "plan_starts",
+    "rank_screened",
     "run_search",
     "summaries",
 ]
+
+
+@dataclass(frozen=True, slots=True)
+class Screened:
+    """One start solved on the coarse screening grid (``screen_steps``): the solver's word,
+    the objective (units of R, as the full grid's), its iterations and time, and the coarse
+    solution as a flight (None where the solver claims none)."""
+
+    label: str
+    status: Status
+    raw_status: str
+    objective: float
+    iterations: int
+    solve_time: float
+    trajectory: Trajectory | None
+
+    @property
+    def claims(self) -> bool:
+        return self.status in (Status.OPTIMAL, Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "status": self.status.value,
+            "raw_status": self.raw_status,
+            "objective": self.objective if self.claims else None,
+            "iterations": self.iterations,
+            "solve_time": self.solve_time,
+        }
+
+
+#: What the planner's screening does: solve the given starts on the coarse grid, in order,
+#: and return what it solved (fewer at the time limit).
+Screen = Callable[[list[Start]], list[Screened]]
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,6 +104,8 @@ class Starts:
     time: float  # s spent making them (the dog-legs and qp-speed's plan)
     estimates: tuple[tuple[str, float], ...] = ()  # every side combination's estimate, ranked
     same_class: Mapping[str, str] = field(default_factory=dict)  # label -> the solved label
+    screened: Mapping[str, Screened] = field(default_factory=dict)  # label -> its screen
+    screen_time: float = 0.0  # s spent screening
 
 
 def plan_starts(
@@ -129,8 +166,12 @@ def plan_starts(
     # dog-legs' corners violate many times over
     first: list[Start | None] = []
     if speed_class and o["speed_start"] and "qp-speed" in available_methods():
+        # (without qp-speed's thesis-speed witness, which only explains a failure in words:
+        # 0.26 s in 3 of 12 five-intruder situations, for a start that is then not used)
         first.append(
-            _registered_start(sit, limits, "qp-speed", deadline, lambda p: p.status.solved)
+            _registered_start(
+                sit, limits, "qp-speed", deadline, lambda p: p.status.solved, reference=False
+            )
         )
     if heading_start(speed_class, limits, o):
         first.append(_registered_start(sit, limits, "nlp-heading", deadline, lambda p: p.safe))
@@ -152,14 +193,21 @@ def plan_starts(
 
 
 def _registered_start(
-    sit: Situation, limits: Limits, method: str, deadline: Deadline, keep: Callable[[Any], bool]
+    sit: Situation,
+    limits: Limits,
+    method: str,
+    deadline: Deadline,
+    keep: Callable[[Any], bool],
+    **options: Any,
 ) -> Start | None:
-    """``method``'s plan (through the registry, within what is left of ``deadline``) as a
-    start labelled ``method``, when ``keep(plan)``; None otherwise."""
+    """``method``'s plan (through the registry, with ``options``, within what is left of
+    ``deadline``) as a start labelled ``method``, when ``keep(plan)``; None otherwise."""
     if deadline.expired():
         return None
     try:
-        plan = avoid(sit, method, limits=limits, time_limit=max(deadline.remaining(), 1e-3))
+        plan = avoid(
+            sit, method, limits=limits, time_limit=max(deadline.remaining(), 1e-3), **options
+        )
     except PtcotError:
         return None
     return Start(method, plan.trajectory, source=method) if keep(plan) else None
@@ -250,10 +298,13 @@ def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
     side per hazard, its estimate, whether it was solved (False: beyond ``max_classes``,
     pruned by its estimate (status ``pruned``), a last resort not needed or left untried at
     the time limit (status ``skipped``), or the class of a combination of lower estimate:
-    status ``same-class`` and ``same_as`` that one's label), its status and its certified
-    objective (None where it certified nothing)."""
+    status ``same-class`` and ``same_as`` that one's label; screened but not refined once
+    the refinement budget was spent: status ``screened-out``), its status, its certified
+    objective (None where it certified nothing) and, where it was screened, its ``screen``
+    (:meth:`Screened.summary`)."""
     solved = {a.start.label: a for a in found.attempts}
     pruned = {p.label for p in found.pruned if not p.last_resort}
+    screened = st.screened
     labels = [lab for lab, _ in st.estimates]
     labels += [s.label for s in st.starts if s.label not in st.classes]
     est = dict(st.estimates)
@@ -271,10 +322,15 @@ def class_records(found: Search, st: Starts) -> list[dict[str, Any]]:
                 else (
                     "same-class"
                     if lab in st.same_class
-                    else ("pruned" if lab in pruned else "skipped")
+                    else (
+                        ("screened-out" if lab in screened else "pruned")
+                        if lab in pruned
+                        else "skipped"
+                    )
                 ),
                 "objective": a.objective if a is not None and a.certified else None,
                 **({"same_as": st.same_class[lab]} if lab in st.same_class else {}),
+                **({"screen": screened[lab].summary()} if lab in screened else {}),
             }
         )
     return out
@@ -287,13 +343,15 @@ def run_search(
     deadline: Deadline,
     options: Mapping[str, Any],
     prefetch: Any = None,
+    max_solved: int | None = None,
 ) -> Search:
     """The multistart loop as nlp-heading, nlp-path and scp-path run it: per-hazard sampling
     margins from ``options["sample_margin"]``, grown per round by :func:`grow_margins`, at most
     ``options["max_rounds"]`` rounds; a start whose estimate exceeds
     ``options["prune_ratio"]`` times the best certified objective is not solved (None: every
     start is). ``prefetch``: :func:`~ptcot_opt.planners.multistart.search`'s (the next
-    start's first solve, ahead)."""
+    start's first solve, ahead); ``max_solved``: its budget of solved starts once a plan is
+    certified (the refinement budget of a screened search)."""
     return search(
         starts,
         solve,
@@ -303,6 +361,7 @@ def run_search(
         max_rounds=int(options["max_rounds"]),
         prune_ratio=options["prune_ratio"],
         prefetch=prefetch,
+        max_solved=max_solved,
     )
 
 
@@ -316,6 +375,7 @@ def guided_search(
     *,
     speed_class: bool,
     prefetch: Any = None,
+    screen: Screen | None = None,
 ) -> tuple[Search, Starts]:
     """The search with the caller's ``guess`` (a flight, e.g. the plan being flown), as
     nlp-heading, nlp-path and scp-path run it.
@@ -325,7 +385,14 @@ def guided_search(
     and no other start is made (a receding-horizon replan: the flown plan's class, refined);
     when it does not, the global search follows. ``search="global"``: the guess is one more
     start, ahead of the others, in the same search (its certified objective prunes as any
-    other's). ``prefetch`` goes to the global search (:func:`run_search`)."""
+    other's). ``prefetch`` goes to the global search (:func:`run_search`).
+
+    ``screen`` (the planner's coarse solves; None: no screening): the global search's starts,
+    but the guess and the last resorts, are solved on the coarse grid first and ranked by
+    :func:`rank_screened`; the full grid then solves them in that order, until a plan is
+    certified and ``max_refine`` starts (and the guess) have been solved. A screen that only
+    ranks (``refine_from="start"``) is skipped when there are no more starts than
+    ``max_refine``: every one of them is solved on the full grid anyway."""
     g = None if o["guess"] is None else Start("guess", o["guess"], source="guess")
     first: Search | None = None
     if g is not None and o["search"] == "local":
@@ -333,13 +400,53 @@ def guided_search(
         if first.best is not None or deadline.expired():
             return first, Starts([g], {}, 0, "guess (local search)", 0, 0.0)
     st = plan_starts(sit, limits, s, o, _share(deadline), speed_class=speed_class)
+    budget = None
+    n_open = sum(not x.last_resort for x in st.starts)
+    if screen is not None and (o["refine_from"] == "screen" or n_open > int(o["max_refine"])):
+        # (a screen that only ranks, refine_from="start", is worth its solves only when
+        # there are more starts than the full grid will solve)
+        t0 = time.perf_counter()
+        ranked, done = rank_screened(st.starts, screen, o["refine_from"] == "screen")
+        st = replace(st, starts=ranked, screened=done, screen_time=time.perf_counter() - t0)
+        budget = int(o["max_refine"]) + (1 if g is not None and first is None else 0)
     fresh = st.starts if g is None or first is not None else [g, *st.starts]
-    found = run_search(s, fresh, solve, deadline, o, prefetch)
+    found = run_search(s, fresh, solve, deadline, o, prefetch, max_solved=budget)
     if g is None:
         return found, st
     if first is not None:  # the local solve's attempt, ahead of the global search's
         found.attempts[:0] = first.attempts
     return found, replace(st, starts=[g, *st.starts], source=f"guess+{st.source}")
+
+
+def rank_screened(
+    starts: list[Start], screen: Screen, from_screen: bool
+) -> tuple[list[Start], dict[str, Screened]]:
+    """The starts screened on the coarse grid and ranked for the full grid.
+
+    Every start but the last resorts is screened (in the given order; fewer at the time
+    limit). The ranking: the screens the solver claims a solution for, by increasing coarse
+    objective, then the others (and those not screened) in their given order, then the last
+    resorts. With ``from_screen`` a claimed screen's coarse solution is the start's guess on
+    the full grid (its source says so); otherwise the start keeps its own guess and the screen
+    only ranks it. Ties keep the given order, so the ranking is the same on every run.
+    """
+    todo = [st for st in starts if not st.last_resort]
+    last = [st for st in starts if st.last_resort]
+    done = {r.label: r for r in screen(todo)}
+
+    def key(item: tuple[int, Start]) -> tuple[int, float, int]:
+        i, st = item
+        r = done.get(st.label)
+        claimed = r is not None and r.claims and math.isfinite(r.objective)
+        return (0 if claimed else 1, r.objective if claimed and r is not None else 0.0, i)
+
+    ranked = []
+    for _, st in sorted(enumerate(todo), key=key):
+        r = done.get(st.label)
+        if from_screen and r is not None and r.claims and r.trajectory is not None:
+            st = replace(st, guess=r.trajectory, source=f"{st.source}, screened")
+        ranked.append(st)
+    return [*ranked, *last], done
 
 
 def _share(deadline: Deadline) -> Deadline:
