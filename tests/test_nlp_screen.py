@@ -36,14 +36,24 @@ def test_rank_screened_orders_by_the_coarse_objective_then_keeps_the_rest() -> N
             _screened("d", 2.0),
         ]
 
-    ranked, done = rank_screened(starts, screen, from_screen=False)
+    ranked, done, free = rank_screened(starts, screen, from_screen=False)
+    assert free == 0
     assert seen == ["a", "b", "c", "d"]  # the last resort is not screened
     assert [s.label for s in ranked] == ["b", "d", "a", "c", "n"]
     assert [s.guess for s in ranked] == ["gb", "gd", "ga", "gc", "gn"]  # ranked, not replaced
     assert set(done) == {"a", "b", "c", "d"}
-    ranked, _ = rank_screened(starts, screen, from_screen=True)
+    ranked, _, _ = rank_screened(starts, screen, from_screen=True)
     assert [s.guess for s in ranked] == ["coarse b", "coarse d", "coarse a", "gc", "gn"]
     assert "screened" in ranked[0].source and "screened" not in ranked[3].source
+
+
+def test_the_nominal_start_is_refined_whatever_the_screens() -> None:
+    starts = [Start("a", "ga"), Start("nominal", "gn"), Start("b", "gb")]
+    ranked, done, free = rank_screened(
+        starts, lambda todo: [_screened(s.label, 1.0) for s in todo], from_screen=False
+    )
+    assert [s.label for s in ranked] == ["nominal", "a", "b"] and free == 1
+    assert "nominal" not in done
 
 
 def test_the_multistart_budget_of_solved_starts() -> None:

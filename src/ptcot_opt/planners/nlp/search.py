@@ -43,6 +43,7 @@ NAN = math.nan
 STARTS_SHARE = 0.5
 
 __all__ = [
+    "ALWAYS_REFINED",
     "Screened",
     "Starts",
     "certificate_of",
@@ -401,14 +402,14 @@ def guided_search(
             return first, Starts([g], {}, 0, "guess (local search)", 0, 0.0)
     st = plan_starts(sit, limits, s, o, _share(deadline), speed_class=speed_class)
     budget = None
-    n_open = sum(not x.last_resort for x in st.starts)
+    n_open = sum(not x.last_resort and x.label not in ALWAYS_REFINED for x in st.starts)
     if screen is not None and (o["refine_from"] == "screen" or n_open > int(o["max_refine"])):
         # (a screen that only ranks, refine_from="start", is worth its solves only when
         # there are more starts than the full grid will solve)
         t0 = time.perf_counter()
-        ranked, done = rank_screened(st.starts, screen, o["refine_from"] == "screen")
+        ranked, done, free = rank_screened(st.starts, screen, o["refine_from"] == "screen")
         st = replace(st, starts=ranked, screened=done, screen_time=time.perf_counter() - t0)
-        budget = int(o["max_refine"]) + (1 if g is not None and first is None else 0)
+        budget = int(o["max_refine"]) + free + (1 if g is not None and first is None else 0)
     fresh = st.starts if g is None or first is not None else [g, *st.starts]
     found = run_search(s, fresh, solve, deadline, o, prefetch, max_solved=budget)
     if g is None:
@@ -418,19 +419,30 @@ def guided_search(
     return found, replace(st, starts=[g, *st.starts], source=f"guess+{st.source}")
 
 
+#: The starts a screen never ranks out: the nominal path (a start of nlp-heading's search,
+#: ``nominal_start``). From the straight path the coarse grid often finds no solution, or a
+#: poor one, where the full grid reaches the smoothest optimum of the situation: the best
+#: plan of 2 of 12 five-intruder situations of ``random_multi(12, 0)`` and of
+#: ``random_multi(12, 7)`` came from it while its screen had failed.
+ALWAYS_REFINED = ("nominal",)
+
+
 def rank_screened(
     starts: list[Start], screen: Screen, from_screen: bool
-) -> tuple[list[Start], dict[str, Screened]]:
-    """The starts screened on the coarse grid and ranked for the full grid.
+) -> tuple[list[Start], dict[str, Screened], int]:
+    """The starts screened on the coarse grid and ranked for the full grid; and how many of
+    them the refinement budget does not count.
 
-    Every start but the last resorts is screened (in the given order; fewer at the time
+    The starts of :data:`ALWAYS_REFINED` come first, unscreened, and are not counted. Every
+    other start but the last resorts is screened (in the given order; fewer at the time
     limit). The ranking: the screens the solver claims a solution for, by increasing coarse
     objective, then the others (and those not screened) in their given order, then the last
     resorts. With ``from_screen`` a claimed screen's coarse solution is the start's guess on
     the full grid (its source says so); otherwise the start keeps its own guess and the screen
     only ranks it. Ties keep the given order, so the ranking is the same on every run.
     """
-    todo = [st for st in starts if not st.last_resort]
+    always = [st for st in starts if not st.last_resort and st.label in ALWAYS_REFINED]
+    todo = [st for st in starts if not st.last_resort and st.label not in ALWAYS_REFINED]
     last = [st for st in starts if st.last_resort]
     done = {r.label: r for r in screen(todo)}
 
@@ -446,7 +458,7 @@ def rank_screened(
         if from_screen and r is not None and r.claims and r.trajectory is not None:
             st = replace(st, guess=r.trajectory, source=f"{st.source}, screened")
         ranked.append(st)
-    return [*ranked, *last], done
+    return [*always, *ranked, *last], done, len(always)
 
 
 def _share(deadline: Deadline) -> Deadline:
