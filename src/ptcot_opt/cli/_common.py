@@ -10,16 +10,26 @@ from __future__ import annotations
 import argparse
 import math
 import os
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from .. import _validation as val
-from ..exceptions import ScenarioError
+from ..exceptions import PtcotError, ScenarioError
 from ..scenarios import load_suite
 from ..situation import Situation
 
-__all__ = ["add_radius", "check_int", "check_number", "check_out_dir", "encounters_from"]
+__all__ = [
+    "add_radius",
+    "check_int",
+    "check_number",
+    "check_out_dir",
+    "check_out_file",
+    "encounters_from",
+    "naming",
+]
 
 
 def add_radius(p: argparse.ArgumentParser) -> None:
@@ -97,23 +107,79 @@ def check_int(value: int, option: str, lo: int, hi: int | None = None) -> int:
     return value
 
 
-def check_out_dir(path: Path | None, option: str = "--out") -> None:
-    """``path`` can be a results directory: not an existing file, under a writable directory.
+@contextmanager
+def naming(flag: str) -> Iterator[None]:
+    """The package's errors raised inside name ``flag`` first, the option as the user typed
+    it (``--methods``, ``--option nlp-path:time_limit=-3``): the library names its own
+    parameter, the command line names its flag."""
+    try:
+        yield
+    except PtcotError as exc:
+        text = str(exc)
+        if text.startswith(f"{flag}:"):
+            raise
+        for field in ("method: ", "methods: "):  # the library's own name for what the flag is
+            text = text.removeprefix(field)
+        raise type(exc)(f"{flag}: {text}") from None
 
-    Checked before any work, so that a long run does not fail at its end."""
+
+def check_out_dir(path: Path | None, option: str = "--out") -> None:
+    """``path`` can be a results directory: it is made now (with its parents) and a file can
+    be written into it, else a :class:`ScenarioError` naming ``option``.
+
+    Checked before any work, so that a long run does not fail at its end: a file in the way,
+    a path under a file, a name too long, a read-only or virtual file system (``/proc``), no
+    permission. The directory stays, empty, if the run then fails."""
     if path is None:
         return
-    if path.exists() and not path.is_dir():
-        raise ScenarioError(f"{option}: {str(path)!r} exists and is not a directory")
-    parent = path
-    while not parent.exists():
-        if parent.parent == parent:
-            break
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ScenarioError(f"{option}: {str(parent)!r} is not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ScenarioError(f"{option}: cannot write into {str(parent)!r} (permission denied)")
+    try:
+        if path.exists() and not path.is_dir():
+            raise ScenarioError(f"{option}: {str(path)!r} exists and is not a directory")
+        parent = path
+        while not parent.exists():
+            if parent.parent == parent:
+                break
+            parent = parent.parent
+        if not parent.is_dir():
+            raise ScenarioError(f"{option}: {str(parent)!r} is not a directory")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise ScenarioError(f"{option}: cannot write into {str(parent)!r} (permission denied)")
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ScenarioError(f"{option}: cannot write into {_short(path)!r} ({reason})") from None
+
+
+def check_out_file(path: Path, option: str) -> None:
+    """A file can be written at ``path``: not a directory, in an existing directory that
+    takes a new file of its name's length, else a :class:`ScenarioError` naming ``option``.
+    Checked before any work (``--plot``, ``--export-scn``)."""
+    parent = path.parent if str(path.parent) else Path(".")
+    try:
+        if path.is_dir():
+            raise ScenarioError(f"{option}: {_short(path)!r} is a directory")
+        if not parent.is_dir():
+            raise ScenarioError(f"{option}: directory {_short(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise ScenarioError(
+                f"{option}: cannot write into {_short(parent)!r} (permission denied)"
+            )
+        longest = os.pathconf(parent, "PC_NAME_MAX") if hasattr(os, "pathconf") else 255
+        if len(os.fsencode(path.name)) > longest:
+            raise ScenarioError(f"{option}: the file name is longer than {longest} bytes")
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ScenarioError(f"{option}: cannot write into {_short(parent)!r} ({reason})") from None
+
+
+def _short(path: Path, limit: int = 80) -> str:
+    """``path`` as text, its middle elided past ``limit`` characters (one readable line)."""
+    text = str(path)
+    return text if len(text) <= limit else f"{text[: limit // 2]}...{text[-limit // 2 :]}"
 
 
 def encounters_from(

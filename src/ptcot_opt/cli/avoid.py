@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ from ..io.jsonutil import to_jsonable
 from ..planning import Plan, avoid
 from ..reporting import text_table
 from ..situation import Situation
-from ._common import add_radius, check_int, encounters_from
+from ._common import add_radius, check_int, check_out_file, encounters_from
 
 __all__ = ["add_parser", "parse_option", "plan_table", "run"]
 
@@ -207,12 +206,7 @@ def _plot_paths(target: str, encounters: list[Situation]) -> list[Path]:
     out = Path(target)
     if out.suffix.lower() != ".png" or not out.stem:
         raise ScenarioError(f"--plot: expected a .png path, got {target!r}")
-    if out.is_dir():
-        raise ScenarioError(f"--plot: {target!r} is a directory")
-    if not out.parent.is_dir():
-        raise ScenarioError(f"--plot: directory {str(out.parent)!r} does not exist")
-    if not os.access(out.parent, os.W_OK | os.X_OK):
-        raise ScenarioError(f"--plot: cannot write into {str(out.parent)!r} (permission denied)")
+    check_out_file(out, "--plot")
     if len(encounters) == 1:
         return [out]
     return [

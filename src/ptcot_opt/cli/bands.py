@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +22,7 @@ from ..exceptions import ScenarioError
 from ..io.daa import daa_time_steps
 from ..scenarios import load_toml
 from ..situation import Situation
-from ._common import add_radius, check_number
+from ._common import add_radius, check_number, check_out_file
 
 __all__ = ["add_parser", "run"]
 
@@ -72,13 +71,7 @@ def _check_plot(path: Path | None) -> None:
         raise ScenarioError(
             f"--plot: expected a {', '.join(_FIGURES)} file name, got {str(path)!r}"
         )
-    if path.exists() and path.is_dir():
-        raise ScenarioError(f"--plot: {str(path)!r} is a directory")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise ScenarioError(f"--plot: directory {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ScenarioError(f"--plot: cannot write into {str(parent)!r} (permission denied)")
+    check_out_file(path, "--plot")
 
 
 def _situations(args: argparse.Namespace) -> tuple[list[tuple[float, Situation, float]], bool]:

@@ -21,7 +21,15 @@ from typing import Any
 
 from .. import _validation as val
 from ..exceptions import BackendNotFound, ScenarioError
-from ._common import add_radius, add_replan, check_int, check_number, check_out_dir, check_replan
+from ._common import (
+    add_radius,
+    add_replan,
+    check_int,
+    check_number,
+    check_out_dir,
+    check_replan,
+    naming,
+)
 
 DETECT_DEFAULT_N = 2000
 SPEED_DEFAULT_N = 30  # single-intruder encounters of the speed benchmark
@@ -99,6 +107,14 @@ def _check(args: argparse.Namespace) -> None:
     check_int(args.n5, "--n5", 1)
     if args.radius is not None:
         check_number(args.radius, "--radius", at_most=val.MAX_DISTANCE)
+    if args.suite not in ("detect", "speed"):
+        from ..comparison.campaign import parse_method
+
+        for m in args.methods or ():
+            if args.suite == "sim" and m.strip() == "none":
+                continue
+            with naming("--methods"):
+                parse_method(m)  # an unknown method or option fails before any output
     if args.suite == "sim":
         for d in args.densities or ():
             check_number(d, "--densities", at_most=1e6)

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ScenarioError
-from ._common import check_int, check_number, check_out_dir
+from ._common import check_int, check_number, check_out_dir, check_out_file
 
 __all__ = ["add_parser", "run"]
 
@@ -153,8 +153,7 @@ def run(args: argparse.Namespace) -> int:
         path = args.export_scn
         if path.suffix.lower() != ".scn":
             raise ScenarioError(f"--export-scn: expected a .scn file name, got {str(path)!r}")
-        if not path.parent.is_dir():
-            raise ScenarioError(f"--export-scn: directory {str(path.parent)!r} does not exist")
+        check_out_file(path, "--export-scn")
         if scenario is not None:
             text = scenario.scn_text()
         path.write_text(text, encoding="utf-8")

@@ -25,10 +25,11 @@ from typing import Any
 
 from ..comparison.metrics import MAX_SAMPLES, check_sampling
 from ..exceptions import ScenarioError
-from ._common import add_radius, check_number, check_out_dir, encounters_from
+from ..planning import available_methods, check_options, get_planner
+from ._common import add_radius, check_number, check_out_dir, encounters_from, naming
 from .avoid import parse_option
 
-__all__ = ["add_parser", "parse_method_option", "run"]
+__all__ = ["add_parser", "check_method_options", "parse_method_option", "run"]
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -87,15 +88,37 @@ def parse_method_option(text: str) -> tuple[str, str, Any]:
     return method, key, value
 
 
+def check_method_options(methods: list[str] | None, texts: list[str]) -> dict[str, dict[str, Any]]:
+    """``--methods`` and every ``--option METHOD:KEY=VALUE``, checked before any work: each
+    method exists, each option is for a method that runs, and its value is valid; the error
+    names the flag and the option as typed. Returns the options per method."""
+    with naming("--methods"):
+        planners = {get_planner(m).name: get_planner(m) for m in (methods or available_methods())}
+    options: dict[str, dict[str, Any]] = {}
+    for text in texts:
+        method, key, value = parse_method_option(text)
+        with naming("--option"):
+            planner = planners.get(get_planner(method).name)
+        if planner is None:
+            raise ScenarioError(
+                f"--option: {text!r} is for {method!r}, which --methods does not run "
+                f"(it runs {', '.join(planners)})"
+            )
+        options.setdefault(planner.name, {})[key] = value
+        with naming(f"--option {text}"):
+            check_options(planner, {key: value})
+    for name, opts in options.items():  # the cross-option checks (backend and its settings)
+        with naming(f"--option {name}:..."):
+            check_options(planners[name], opts)
+    return options
+
+
 def run(args: argparse.Namespace) -> int:
     from ..comparison.harness import compare
 
     check_number(args.sample_dt, "--sample-dt")
     check_out_dir(args.out)
-    options: dict[str, dict[str, Any]] = {}
-    for text in args.option:
-        method, key, value = parse_method_option(text)
-        options.setdefault(method, {})[key] = value
+    options = check_method_options(args.methods, args.option)
     encounters = encounters_from([], args.suite, radius=args.radius)
     for enc in encounters:
         check_sampling(enc, args.sample_dt, field="--sample-dt")

@@ -77,12 +77,14 @@ from .tables import status_text
 __all__ = [
     "TIMING_FIELDS",
     "CampaignResult",
+    "connect_scheduler",
     "load_campaign_suite",
     "parse_method",
     "progress_bar",
     "run_campaign",
     "run_cli",
     "run_sim_campaign",
+    "scheduler_name",
     "without_timings",
 ]
 
@@ -251,6 +253,31 @@ def _run_local(
     return results
 
 
+def connect_scheduler(address: str) -> Any:
+    """A ``distributed.Client`` of the Dask scheduler at ``address`` (within 10 s), or a
+    :class:`BackendNotFound` naming ``scheduler``, in one line: Dask not installed, or no
+    scheduler there. The command line connects before any output."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise BackendNotFound(
+            "scheduler: Dask distributed is not installed (pip install 'ptcot-opt[distributed]')"
+        ) from None
+    try:
+        return Client(address, timeout=_CONNECT_TIMEOUT)
+    except (OSError, ValueError, TypeError) as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise BackendNotFound(f"scheduler: cannot connect to {address!r} ({reason})") from None
+
+
+def scheduler_name(scheduler: Any) -> str | None:
+    """The scheduler's address as given (a string), or a Client's scheduler address."""
+    if scheduler is None or isinstance(scheduler, str):
+        return scheduler
+    info = getattr(scheduler, "scheduler", None)
+    return str(getattr(info, "address", None) or scheduler)
+
+
 def _run_dask(
     tasks: list[Any],
     scheduler: Any,
@@ -267,10 +294,7 @@ def _run_dask(
             "scheduler: Dask distributed is not installed (pip install 'ptcot-opt[distributed]')"
         ) from None
     own_client = not isinstance(scheduler, Client)
-    try:
-        client = Client(scheduler, timeout=_CONNECT_TIMEOUT) if own_client else scheduler
-    except (OSError, ValueError, TypeError) as exc:
-        raise BackendNotFound(f"scheduler: cannot connect to {scheduler!r} ({exc})") from None
+    client = connect_scheduler(scheduler) if own_client else scheduler
     results: dict[int, Any] = {}
     try:
         futures = client.map(fn, tasks, pure=False)
@@ -355,7 +379,7 @@ def run_campaign(
         "n_encounters": len(encs),
         "methods": labels,
         "workers": None if scheduler is not None else workers,
-        "scheduler": None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
+        "scheduler": scheduler_name(scheduler),
         "limits_override": None if limits is None else limits.as_dict(),
         "sample_dt": float(sample_dt),
         "wall_time": wall,
@@ -489,7 +513,7 @@ def run_sim_campaign(
         "ran": len(tasks),
         "reused": len(done),
         "workers": None if scheduler is not None else workers,
-        "scheduler": None if scheduler is None else str(getattr(scheduler, "scheduler", scheduler)),
+        "scheduler": scheduler_name(scheduler),
         "wall_time": wall,
         "machine": machine_info(),
         "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
@@ -549,22 +573,27 @@ def _run_sim_cli(args: argparse.Namespace) -> int:
         resofach=args.resofach,
         replan_dt=args.replan_dt,
     )
+    client = None if args.scheduler is None else _connect_flag(args.scheduler)
     print(
         f"... sim sweep: {len(methods)} methods × {len(args.densities or ()) or 5} densities × "
         f"{len(args.seeds)} seeds of random-airspace with {cfg.n} aircraft",
         file=sys.stderr,
         flush=True,
     )
-    doc = run_sim_campaign(
-        methods,
-        args.out,
-        densities=args.densities,
-        seeds=args.seeds,
-        config=cfg,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        progress=True,
-    )
+    try:
+        doc = run_sim_campaign(
+            methods,
+            args.out,
+            densities=args.densities,
+            seeds=args.seeds,
+            config=cfg,
+            workers=args.workers,
+            scheduler=client,
+            progress=True,
+        )
+    finally:
+        if client is not None:
+            client.close()
     print(_format_sim(doc))
     for name in ("summary.json", "records.csv", "density.png", "runs/"):
         print(f"wrote {Path(args.out) / name}")
@@ -648,6 +677,14 @@ def format_summary(summary: Mapping[str, Mapping[str, Any]], meta: Mapping[str, 
     return "\n".join(lines)
 
 
+def _connect_flag(address: str) -> Any:
+    """:func:`connect_scheduler`, its error naming ``--scheduler``."""
+    try:
+        return connect_scheduler(address)
+    except BackendNotFound as exc:
+        raise BackendNotFound(f"--{exc}") from None
+
+
 def run_cli(args: argparse.Namespace) -> int:
     """``ptcot bench --suite random|random-acc|thesis|PATH`` (see :mod:`ptcot_opt.cli.bench`).
 
@@ -660,19 +697,24 @@ def run_cli(args: argparse.Namespace) -> int:
     methods = args.methods
     for m in methods or ():
         parse_method(m)  # an unknown method or option fails before any output
+    client = None if args.scheduler is None else _connect_flag(args.scheduler)
     say: Callable[[str], None] = lambda msg: print(f"... {msg}", file=sys.stderr, flush=True)  # noqa: E731
     say(
         f"{len(encs)} encounters × {len(methods) if methods else len(available_methods())} "
         f"methods ({'Dask ' + args.scheduler if args.scheduler else f'{args.workers} worker(s)'})"
     )
-    res = run_campaign(
-        encs,
-        methods,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        progress=True,
-        meta=desc,
-    )
+    try:
+        res = run_campaign(
+            encs,
+            methods,
+            workers=args.workers,
+            scheduler=client,
+            progress=True,
+            meta=desc,
+        )
+    finally:
+        if client is not None:
+            client.close()
     print(res.table())
     if args.out is not None:
         for p in res.write(args.out):
