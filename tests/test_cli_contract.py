@@ -131,10 +131,10 @@ def test_geodetic_traffic_far_away_exits_2(files, capsys):
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
-        (["bench", "--suite", "detect", "--n", "-3"], "--n: expected an integer >= 2, got -3"),
-        (["bench", "--suite", "detect", "--n", "0"], "--n: expected an integer >= 2, got 0"),
+        (["bench", "--suite", "detect", "--n", "-3"], "--n: expected an integer 2..20000, got -3"),
+        (["bench", "--suite", "detect", "--n", "0"], "--n: expected an integer 2..20000, got 0"),
         (["bench", "--suite", "detect", "--repeat", "0"], "--repeat"),
-        (["bench", "--suite", "random", "--n", "0"], "--n: expected an integer >= 1"),
+        (["bench", "--suite", "random", "--n", "0"], "--n: expected an integer 1..100000"),
         (["bench", "--suite", "random", "--seed", "-1"], "--seed"),
         (["bench", "--suite", "random", "--n", "1", "--workers", "0"], "--workers"),
         (["bench", "--suite", "random", "--n", "1", "--methods", "nope"], "nope"),
@@ -232,7 +232,7 @@ def test_no_traceback_through_the_real_command(files):
         timeout=120,
     )
     assert proc.returncode == 2
-    assert proc.stderr.strip() == "ptcot bench: error: --n: expected an integer >= 2, got -3"
+    assert proc.stderr.strip() == "ptcot bench: error: --n: expected an integer 2..20000, got -3"
 
 
 # --------------------------------------------------------------------------- statuses

@@ -3,7 +3,16 @@ sizes beyond the documented ceilings are refused the same way; memory stays boun
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
+
+try:
+    import resource
+except ImportError:  # pragma: no cover - not POSIX
+    resource = None  # type: ignore[assignment]
 
 from cli_helpers import expect_exit_2
 from ptcot_opt.comparison import campaign
@@ -84,3 +93,95 @@ def test_an_unreachable_scheduler_is_one_line(capsys, monkeypatch) -> None:
     argv = ["bench", "--suite", "random", "--n", "1", "--methods", "thesis", "--scheduler",
             "tcp://127.0.0.1:1"]  # fmt: skip
     expect_exit_2(capsys, argv, "--scheduler", "tcp://127.0.0.1:1")
+
+
+# --------------------------------------------------------------------------- 1-2. ceilings
+def _limited(argv: list[str], gib: float = 4.0) -> subprocess.CompletedProcess[str]:
+    """``ptcot ARGV`` in a subprocess under an address-space limit of ``gib`` GiB."""
+    limit = int(gib * 2**30)
+
+    def cap() -> None:  # pragma: no cover - runs in the child
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+    exe = Path(sys.executable).with_name("ptcot")
+    return subprocess.run(
+        [str(exe), *argv], preexec_fn=cap, capture_output=True, text=True, timeout=300
+    )
+
+
+@pytest.mark.skipif(resource is None, reason="needs POSIX resource limits")
+@pytest.mark.parametrize(
+    ("argv", "flag", "largest"),
+    [
+        (
+            [
+                "simulate",
+                "--scenario",
+                "random-airspace",
+                "--n",
+                "1000000000",
+                "--duration",
+                "1",
+                "--method",
+                "none",
+            ],
+            "--n",
+            "10000",
+        ),
+        (
+            ["simulate", "--scenario", "super-100000", "--duration", "1", "--method", "none"],
+            "--scenario",
+            "super-10000",
+        ),
+        (
+            [
+                "simulate",
+                "--scenario",
+                "super-4",
+                "--cd-dt",
+                "1e-9",
+                "--duration",
+                "100",
+                "--method",
+                "none",
+            ],
+            "--cd-dt",
+            "1,000,000",
+        ),
+        (["bench", "--suite", "detect", "--n", "1000000000000"], "--n", "20000"),
+        (
+            ["bench", "--suite", "random", "--n", "1000000000000", "--methods", "thesis"],
+            "--n",
+            "100000",
+        ),
+        (
+            ["bench", "--suite", "sim", "--n", "100", "--cd-dt", "1e-4", "--duration", "3600"],
+            "--cd-dt",
+            "1,000,000",
+        ),
+    ],
+)
+def test_sizes_beyond_the_ceilings_are_refused_under_4_gib(tmp_path, argv, flag, largest) -> None:
+    if argv[0] in ("simulate", "bench") and "--out" not in argv:
+        argv = [*argv, "--out", str(tmp_path / "out")]
+    r = _limited(argv)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr
+    assert flag in lines[0] and largest in lines[0], lines[0]
+
+
+def test_the_library_refuses_the_same_sizes() -> None:
+    from ptcot_opt import _validation as val
+    from ptcot_opt.exceptions import ScenarioError
+    from ptcot_opt.sim import load_scenario, simulate
+    from ptcot_opt.suites import random_multi, random_suite, super_conflict
+
+    with pytest.raises(ScenarioError, match="n: at most 100,000"):
+        random_suite(val.MAX_CASES + 1)
+    with pytest.raises(ScenarioError, match="n: at most 100,000"):
+        random_multi(val.MAX_CASES + 1)
+    with pytest.raises(ScenarioError, match="n: at most 10,000"):
+        super_conflict(val.MAX_AIRCRAFT + 1)
+    with pytest.raises(ScenarioError, match="cd_dt: .* at most 1,000,000"):
+        simulate(load_scenario("super-4"), "none", cd_dt=1e-9, duration=100.0)

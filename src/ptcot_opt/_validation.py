@@ -152,6 +152,54 @@ MAX_ACCELERATION = 1e4
 MAX_HORIZON = 1e9
 """Longest horizon or reaction time (s) a scenario file may give."""
 
+# Work ceilings (issue 29): the sizes a run may ask for, checked before any work starts, so that
+# no request ends in an out-of-memory kill or a run without end. Each is stated with the memory
+# or time it costs in the README ("Ceilings").
+MAX_AIRCRAFT = 10_000
+"""Most aircraft of one simulation (``ptcot simulate``, ``super-N``, ``random-airspace``)."""
+MAX_STEPS = 1_000_000
+"""Most detection steps of one simulation (duration / cd_dt)."""
+MAX_AIRCRAFT_STEPS = 100_000_000
+"""Most aircraft × detection steps of one simulation."""
+MAX_CASES = 100_000
+"""Most encounters or situations of one generated suite or campaign."""
+MAX_DETECT_AIRCRAFT = 20_000
+"""Most aircraft of the detection benchmark. Its traffic fills a fixed 100 km square, so the
+conflicts grow with the square of the aircraft: 20,000 give about 3·10⁶ conflicting pairs
+(their arrays about 0.2 GB) among 2·10⁸ pairs (``detect_all`` screens them in bounded blocks,
+in about 6 s here)."""
+MAX_BLUESKY_DETECT = 3_000
+"""Most aircraft of the benchmark's BlueSky comparison: BlueSky's ``StateBased`` allocates
+several n × n matrices (874 MiB at 2,000 aircraft, about 2 GB at 3,000); above, it is skipped."""
+
+
+def count(value: Any, field: str, lo: int, hi: int) -> int:
+    """An integer in ``[lo, hi]``, else a :class:`ScenarioError` naming ``field`` and the range
+    (the largest accepted value included)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
+        raise ScenarioError(f"{field}: expected an integer >= {lo}, got {value!r}")
+    if value > hi:
+        raise ScenarioError(f"{field}: at most {hi:,} accepted, got {int(value):,}")
+    return int(value)
+
+
+def steps(
+    duration: float, dt: float, n_aircraft: int, *, dt_field: str, duration_field: str
+) -> int:
+    """The detection steps of ``duration`` s at ``dt`` s, checked against :data:`MAX_STEPS`
+    and :data:`MAX_AIRCRAFT_STEPS` (``n_aircraft`` aircraft); the error names both fields and
+    the smallest ``dt`` accepted for that duration."""
+    n = math.ceil(duration / dt - 1e-9)
+    cap = min(MAX_STEPS, MAX_AIRCRAFT_STEPS // max(n_aircraft, 1))
+    if n > cap:
+        who = f" for {n_aircraft:,} aircraft" if n_aircraft > 1 else ""
+        raise ScenarioError(
+            f"{dt_field}: {duration:g} s ({duration_field}) at {dt:g} s is {n:,} detection "
+            f"steps{who}; at most {cap:,} accepted "
+            f"({dt_field} >= {duration / cap:.3g} s for this {duration_field})"
+        )
+    return n
+
 
 def at_most(value: Any, cap: float, field: str, unit: str) -> None:
     """Raise naming ``field`` when a number (or the norm of a vector) exceeds ``cap``."""

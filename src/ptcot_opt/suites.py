@@ -223,8 +223,7 @@ def random_suite(
     >>> all(e.conflict().conflict for e in suite)
     True
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ScenarioError(f"n: expected a non-negative integer, got {n!r}")
+    n = val.count(n, "n", 0, val.MAX_CASES)
     return [
         random_encounter(
             seed,
@@ -255,8 +254,7 @@ def super_conflict(
     Aircraft 0 is the own aircraft; its goal is its antipode. The horizon defaults to the time
     to reach the antipode, ``2 ring_radius / speed`` (1000 s).
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ScenarioError(f"n: expected an integer >= 2, got {n!r}")
+    n = val.count(n, "n", 2, val.MAX_AIRCRAFT)
     ring = val.positive_float(ring_radius, "ring_radius")
     v = val.positive_float(speed, "speed")
     r = val.positive_float(radius, "radius")
@@ -311,8 +309,7 @@ def random_multi(
     """
     if clear_start not in ("own", "all"):
         raise ScenarioError(f"clear_start: expected 'own' or 'all', got {clear_start!r}")
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ScenarioError(f"n: expected a non-negative integer, got {n!r}")
+    n = val.count(n, "n", 0, val.MAX_CASES)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ScenarioError(f"seed: expected a non-negative integer, got {seed!r}")
     k_lo, k_hi = (int(x) for x in _range(intruders, "intruders", lo=1.0))

@@ -118,7 +118,8 @@ def naming(flag: str) -> Iterator[None]:
         text = str(exc)
         if text.startswith(f"{flag}:"):
             raise
-        for field in ("method: ", "methods: "):  # the library's own name for what the flag is
+        own = flag.lstrip("-").replace("-", "_")  # the library's own name for what the flag is
+        for field in ("method: ", "methods: ", f"{own}: "):
             text = text.removeprefix(field)
         raise type(exc)(f"{flag}: {text}") from None
 

@@ -100,7 +100,12 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 def _check(args: argparse.Namespace) -> None:
     """Every numeric option, before any work (and before any progress line)."""
     if args.n is not None:
-        check_int(args.n, "--n", 2 if args.suite == "detect" else 1)
+        if args.suite == "detect":
+            check_int(args.n, "--n", 2, val.MAX_DETECT_AIRCRAFT)
+        elif args.suite == "sim":
+            check_int(args.n, "--n", 1, val.MAX_AIRCRAFT)
+        else:
+            check_int(args.n, "--n", 1, val.MAX_CASES)
     check_int(args.seed, "--seed", 0)
     check_int(args.repeat, "--repeat", 1)
     check_int(args.workers, "--workers", 1)
@@ -122,6 +127,13 @@ def _check(args: argparse.Namespace) -> None:
             check_int(sd, "--seeds", 0)
         check_number(args.duration, "--duration", at_most=val.MAX_HORIZON)
         check_number(args.cd_dt, "--cd-dt", at_most=val.MAX_HORIZON)
+        val.steps(
+            args.duration,
+            args.cd_dt,
+            40 if args.n is None else args.n,
+            dt_field="--cd-dt",
+            duration_field="--duration",
+        )
         check_number(args.lookahead, "--lookahead", at_most=val.MAX_HORIZON)
         check_replan(args)
         if args.out is None:

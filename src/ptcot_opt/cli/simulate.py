@@ -16,7 +16,7 @@ from typing import Any
 
 from .. import _validation as val
 from ..exceptions import PtcotError, ScenarioError
-from ._common import add_replan, check_int, check_number, check_out_dir, check_replan
+from ._common import add_replan, check_int, check_number, check_out_dir, check_replan, naming
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -73,9 +73,9 @@ def _check(args: argparse.Namespace) -> None:
     """Every option, before any work."""
     if args.n is not None:
         if args.scenario == "random-airspace":
-            check_int(args.n, "--n", 1)
+            check_int(args.n, "--n", 1, val.MAX_AIRCRAFT)
         elif args.scenario == "flows":
-            check_int(args.n, "--n", 2)
+            check_int(args.n, "--n", 2, val.MAX_AIRCRAFT)
         else:
             raise ScenarioError(f"--n: only for random-airspace and flows (not {args.scenario!r})")
     if args.density is not None:
@@ -90,9 +90,19 @@ def _check(args: argparse.Namespace) -> None:
             raise ScenarioError(
                 f"--duration: must be at least --cd-dt ({args.cd_dt:g} s), got {args.duration:g}"
             )
+    _check_steps(args, 1)
     check_int(args.seed, "--seed", 0)
     check_replan(args)
     check_out_dir(args.out)
+
+
+def _check_steps(args: argparse.Namespace, n_aircraft: int) -> None:
+    """The run's detection steps (``--duration`` / ``--cd-dt``, and times the aircraft)
+    within the ceilings, before any work."""
+    from ..sim.loop import MAX_DURATION
+
+    duration = MAX_DURATION if args.duration is None else args.duration
+    val.steps(duration, args.cd_dt, n_aircraft, dt_field="--cd-dt", duration_field="--duration")
 
 
 def _method(spec: str) -> tuple[str, str, dict[str, Any]]:
@@ -118,7 +128,9 @@ def run(args: argparse.Namespace) -> int:
     from ..sim.metrics import evaluate
 
     label, name, options = _method(args.method)
-    scenario = load_scenario(args.scenario, n=args.n, density=args.density, seed=args.seed)
+    with naming("--scenario"):
+        scenario = load_scenario(args.scenario, n=args.n, density=args.density, seed=args.seed)
+    _check_steps(args, scenario.n)
     settings = {
         "cd_dt": args.cd_dt,
         "lookahead": args.lookahead,

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _validation as val
 from ..detection import detect_all, detect_batch
 from .machine import machine_info
 
@@ -135,6 +136,7 @@ def run_detect_benchmark(
 ) -> dict[str, Any]:
     """Run every detection measurement and return one JSON-friendly record."""
     say = progress or (lambda _msg: None)
+    n = val.count(n, "n", 2, val.MAX_DETECT_AIRCRAFT)
     traffic = random_traffic(n, seed=seed)
     pos, vel, rad = traffic["positions"], traffic["velocities"], traffic["radii"]
     n_pairs = n * (n - 1) // 2
@@ -158,7 +160,10 @@ def run_detect_benchmark(
         "peak_traced_bytes": _peak_memory(lambda: detect_all(pos, vel, rad, horizon)),
     }
 
-    bs = bluesky_statebased() if with_bluesky else None
+    bs = bluesky_statebased() if with_bluesky and n <= val.MAX_BLUESKY_DETECT else None
+    if with_bluesky and n > val.MAX_BLUESKY_DETECT:
+        say(f"BlueSky StateBased skipped: its n x n matrices above {val.MAX_BLUESKY_DETECT:,} "
+            "aircraft do not fit in a few GB")  # fmt: skip
     if bs is not None:
         say("BlueSky StateBased (numpy, flat plane) on the same traffic")
         bmed, btimes, bpairs = _timeit(

@@ -747,6 +747,7 @@ def simulate(
     else:
         t_max = val.positive_float(duration, "duration")
         val.at_most(t_max, val.MAX_HORIZON, "duration", "s")
+    val.steps(t_max, cd, scenario.n, dt_field="cd_dt", duration_field="duration")
     pred = _check_choice(predict, PREDICT, "predict")
     coop = _check_choice(cooperation, COOPERATION, "cooperation")
     retry = val.nonnegative_float(retry_dt, "retry_dt")

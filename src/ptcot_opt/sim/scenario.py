@@ -333,9 +333,8 @@ def _conflict_soon(
 
 
 def _count(value: Any, field: str, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < lo:
-        raise ScenarioError(f"{field}: expected an integer >= {lo}, got {value!r}")
-    return int(value)
+    """An aircraft count in ``[lo, MAX_AIRCRAFT]`` (:data:`ptcot_opt._validation.MAX_AIRCRAFT`)."""
+    return val.count(value, field, lo, val.MAX_AIRCRAFT)
 
 
 # --------------------------------------------------------------------------- TOML
@@ -391,6 +390,10 @@ def scenario_from_dict(data: Mapping[str, Any], name: str = "") -> SimScenario:
     acs = data.get("aircraft")
     if not isinstance(acs, list) or not acs:
         raise ScenarioError("aircraft: need at least one [[aircraft]] table")
+    if len(acs) > val.MAX_AIRCRAFT:
+        raise ScenarioError(
+            f"aircraft: at most {val.MAX_AIRCRAFT:,} [[aircraft]] tables accepted, got {len(acs):,}"
+        )
     aircraft = [_sim_aircraft(ac, f"aircraft[{i}]") for i, ac in enumerate(acs)]
     aircraft = [
         a
@@ -442,6 +445,11 @@ def load_scenario(
         tail = s[len("super-") :]
         if not tail.isdigit() or int(tail) < 2:
             raise ScenarioError(f"scenario: {s!r}: expected super-N with an integer N >= 2")
+        if int(tail) > val.MAX_AIRCRAFT:
+            raise ScenarioError(
+                f"scenario: {s!r}: at most super-{val.MAX_AIRCRAFT} ({val.MAX_AIRCRAFT:,} "
+                "aircraft) accepted"
+            )
         return super_ring(int(tail))
     if s == "random-airspace":
         return random_airspace(50 if n is None else n, 100.0 if density is None else density, seed)
