@@ -311,7 +311,9 @@ def test_traffic_and_zones_agree_with_sweep_and_bisection() -> None:
 
 def test_zone_window_minima_are_the_certificate_per_window() -> None:
     """Zone.window_minima (the bands' vectorised use of the polygon certificate) equals
-    window_clearance window by window."""
+    window_clearance window by window wherever the path stays outside the zone; inside, it is
+    a clearance the path actually reaches there: negative, and never below the exact minimum
+    (so the bands' Lipschitz proofs, which need no more than that, stay sound)."""
     rng = np.random.default_rng(3)
     zones = [
         Zone.polygon([(0, 0), (3e3, 0), (3e3, 3e3), (2e3, 3e3), (2e3, 1e3), (1e3, 1e3),
@@ -324,9 +326,19 @@ def test_zone_window_minima_are_the_certificate_per_window() -> None:
     T = rng.uniform(5, 120, size=40)
     for z in zones:
         got = z.window_minima(p, v, a, T, 150.0)
+        n_inside = 0
         for w in range(40):
             want = z.window_clearance(p[w : w + 1], v[w : w + 1], a[w : w + 1], T[w : w + 1], 150.0)
-            assert got[w] == pytest.approx(want.min_clearance, abs=1e-9)
+            t = np.linspace(0.0, T[w], 2001)
+            pts = p[w] + t[:, None] * (v[w] + 0.5 * t[:, None] * a[w])
+            entered = bool((z.signed_distance(pts) < 0.0).any())
+            if not entered:
+                assert got[w] == pytest.approx(want.min_clearance, abs=1e-9)
+            else:
+                n_inside += 1
+                assert want.min_clearance - 1e-9 <= got[w] < -150.0 - z.margin
+        if z.kind == "polygon":
+            assert n_inside > 0  # the test reaches the inside case
 
 
 def test_no_hazards_and_a_current_speed_outside_the_range() -> None:
@@ -359,3 +371,70 @@ def test_doctests() -> None:
     import ptcot_opt.conflict_bands as module
 
     assert doctest.testmod(module, raise_on_error=True).failed == 0
+
+
+# --------------------------------------------------------------------------- many-vertex zones
+def _star(n: int, rng: np.random.Generator, centre: tuple[float, float], r: float) -> Zone:
+    """A star-shaped (concave) polygon of ``n`` vertices: radii in [0.5 r, r]."""
+    ang = np.sort(rng.uniform(0.0, 2.0 * math.pi, n))
+    ang += np.linspace(0.0, 1e-3, n)  # distinct
+    rad = rng.uniform(0.5 * r, r, n)
+    pts = [
+        (centre[0] + a * math.cos(b), centre[1] + a * math.sin(b))
+        for a, b in zip(rad, ang, strict=True)
+    ]
+    return Zone.polygon(pts, name="star")
+
+
+@settings(max_examples=6, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 10_000), n=st.integers(12, 60))
+def test_many_vertex_polygons_agree_with_the_sweep(seed: int, n: int) -> None:
+    """The per-primitive closed form of a polygon's straight-flight bands (O(E log E)) against
+    the sweep and bisection of the exact certificate: concave stars of 12-60 vertices, the own
+    aircraft outside, beside, or within its separation of the zone."""
+    rng = np.random.default_rng(seed)
+    zone = _star(n, rng, (float(rng.uniform(3e3, 9e3)), float(rng.uniform(-3e3, 3e3))), 3e3)
+    start = (float(rng.uniform(-2e3, 2e3)), float(rng.uniform(-2e3, 2e3)))
+    own = Aircraft(start, (100.0, 0.0), float(rng.uniform(50.0, 600.0)))
+    sit = Situation(own, (), [zone], horizon=float(rng.uniform(40.0, 150.0)))
+    for kind in ("track", "speed"):
+        b = _agree(sit, kind, False, 360 if kind == "track" else 150)
+        assert b.complete
+
+
+def test_a_400_vertex_polygon_stays_small(tmp_path) -> None:
+    """bands() and bands-resolution against a 400-vertex polygon (a circle drawn as one) in a
+    subprocess: peak resident memory under 1.5 GB (issue 29)."""
+    import subprocess
+    import sys
+
+    code = """
+import math, resource
+from ptcot_opt import Aircraft, Situation, Zone, avoid, bands
+a = [2 * math.pi * k / 400 for k in range(400)]
+pts = [(15000 + 5000 * math.cos(x), 2000 + 5000 * math.sin(x)) for x in a]
+sit = Situation(Aircraft((0, 0), (100, 0), 1000), [Aircraft((10000, -10000), (0, 100), 1000)],
+                [Zone.polygon(pts)], horizon=300)
+for kinematic in (False, True):
+    for kind in ("track", "speed"):
+        assert bands(sit, kind, kinematic=kinematic).complete
+plan = avoid(sit, "bands-resolution")
+assert plan.safe, plan.message
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout.split()[-1]) * 1024 < 1.5e9
+
+
+def test_an_absurd_look_ahead_ends_at_the_work_budget() -> None:
+    """At a 10⁹ s look-ahead the kinematic search's Lipschitz constant asks for ever finer
+    cells: it stops at its evaluation budget, says so, and stays small (issue 29)."""
+    from ptcot_opt.conflict_bands import MAX_EVALUATIONS
+
+    sit = Situation(OWN, [INTRUDER], [Zone.polygon([(0, 0), (4e3, 0), (2e3, 3e3)])], horizon=300)
+    b = bands(sit, "track", kinematic=True, lookahead=1e9)
+    assert not b.complete and b.stats["cut"] == "evaluations"
+    assert b.stats["evaluations"] <= MAX_EVALUATIONS
+    assert b.as_dict()["stats"]["cut"] == "evaluations"
+    assert bands(sit, "track", kinematic=True).complete

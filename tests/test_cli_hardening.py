@@ -185,3 +185,31 @@ def test_the_library_refuses_the_same_sizes() -> None:
         super_conflict(val.MAX_AIRCRAFT + 1)
     with pytest.raises(ScenarioError, match="cd_dt: .* at most 1,000,000"):
         simulate(load_scenario("super-4"), "none", cd_dt=1e-9, duration=100.0)
+
+
+def _polygon_file(tmp_path: Path, n: int) -> Path:
+    import math
+
+    verts = [
+        [15000 + 5000 * math.cos(2 * math.pi * k / n), 2000 + 5000 * math.sin(2 * math.pi * k / n)]
+        for k in range(n)
+    ]
+    path = tmp_path / f"poly{n}.toml"
+    path.write_text(
+        "horizon = 300\n\n[[aircraft]]\nposition = [0, 0]\nvelocity = [100, 0]\nradius = 1000\n"
+        "\n[[aircraft]]\nposition = [10000, -10000]\nvelocity = [0, 100]\nradius = 1000\n"
+        f'\n[[zone]]\ntype = "polygon"\nvertices = {verts}\n'
+    )
+    return path
+
+
+@pytest.mark.skipif(resource is None, reason="needs POSIX resource limits")
+@pytest.mark.parametrize(
+    "extra", [[], ["--kinematic"], ["--lookahead", "1e9", "--kinematic"], ["--lookahead", "1e9"]]
+)
+def test_bands_against_a_400_vertex_polygon_under_4_gib(tmp_path, extra) -> None:
+    r = _limited(["bands", str(_polygon_file(tmp_path, 400)), *extra])
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr and "conflict" in r.stdout
+    if extra[:2] == ["--lookahead", "1e9"] and "--kinematic" in extra:
+        assert "not certified" in r.stdout

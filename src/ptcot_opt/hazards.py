@@ -274,9 +274,8 @@ class Zone:
             R = float(self.radius) + rho  # type: ignore[arg-type]
             sol = solve_windows(p - np.asarray(self.centre), v, a, np.full(T.size, R), T)
             return sol.dmin - R
-        _, inside, sd_m, _ = _polygon_split(self._edges, p, v, a, T, rho)
-        sd_w, _ = _polygon_minimum(self._edges, p, v, a, T, inside)
-        return np.minimum(sd_m, sd_w) - rho
+        scan = _polygon_scan(self._edges, p, v, a, T, rho, exact_inside=False)
+        return scan.sd - rho
 
 
 Hazard = Aircraft | Traffic | Zone
@@ -361,24 +360,224 @@ def _polygon_windows(
     violations: list[tuple[int, float, float]] = [
         (int(w), 0.0, float(T[w])) for w in np.flatnonzero(whole)
     ]
-    if near.size:
-        viol, ins, sd_m, tau_m = _polygon_split(edges, p[near], v[near], a[near], T[near], rho)
-        violations += [(int(near[w]), lo_, hi_) for w, lo_, hi_ in viol]
-        violations.sort()
-        inside[near] = ins
-        # the split's own evaluations are points of the path too: a violation found there is
-        # always below the reported minimum, so the two never contradict each other
-        j = int(np.argmin(sd_m))
-        if sd_m[j] < best_sd:
-            best_sd, best_w, best_tau = float(sd_m[j]), int(near[j]), float(tau_m[j])
     # 2. the exact minimum, on the windows whose bound does not exclude it
     cand = np.flatnonzero(gap <= best_sd)
-    if cand.size:
-        sd_w, tau_w = _polygon_minimum(edges, p[cand], v[cand], a[cand], T[cand], inside[cand])
-        j = int(np.argmin(sd_w))
-        if sd_w[j] < best_sd:
-            best_sd, best_w, best_tau = float(sd_w[j]), int(cand[j]), float(tau_w[j])
+    todo = np.union1d(near, cand)
+    if todo.size:
+        scan = _polygon_scan(edges, p[todo], v[todo], a[todo], T[todo], rho, exact_inside=True)
+        split = set(near.tolist())
+        violations += [(int(todo[w]), lo_, hi_) for w, lo_, hi_ in scan.violations
+                       if int(todo[w]) in split]  # fmt: skip
+        violations.sort()
+        inside[todo] = scan.inside
+        j = int(np.argmin(scan.sd))
+        if scan.sd[j] < best_sd:
+            best_sd, best_w, best_tau = float(scan.sd[j]), int(todo[j]), float(scan.tau[j])
     return WindowClearance(best_sd - rho, best_w, best_tau, tuple(violations))
+
+
+#: Windows × edges of one block of the polygon scan: its arrays hold a few times this many
+#: floats, whatever the number of windows and vertices (memory bounded; time linear in both).
+_POLY_BLOCK = 1 << 15
+#: Up to this many edges the deepest point inside a polygon is found exactly
+#: (:func:`_polygon_minimum`: every time two primitives are equally far, O(E²) times per
+#: window, each evaluated against every edge); above, the certificate reports the deepest
+#: evaluated point (formulations/certificate.md, "Polygons").
+EXACT_DEPTH_EDGES = 48
+
+
+@dataclass(frozen=True, slots=True)
+class _PolygonScan:
+    """One polygon against ``w`` windows: ``violations`` ``(window, t_in, t_out)`` where the
+    signed distance is below ``rho``; ``inside`` whether the path enters the polygon; ``sd``
+    and ``tau`` the minimum signed distance per window and where (exact outside; inside, exact
+    for a polygon of at most :data:`EXACT_DEPTH_EDGES` edges with ``exact_inside``, otherwise
+    the deepest of the evaluated points: a signed distance the path reaches, so at least the
+    true minimum)."""
+
+    violations: list[tuple[int, float, float]]
+    inside: NDArray[np.bool_]
+    sd: FloatArray
+    tau: FloatArray
+
+
+def _polygon_scan(
+    edges: Any,
+    p: FloatArray,
+    v: FloatArray,
+    a: FloatArray,
+    T: FloatArray,
+    rho: float,
+    *,
+    exact_inside: bool,
+) -> _PolygonScan:
+    """The clearance of a polygon on each window in O(E) per window, in bounded blocks.
+
+    Each primitive is treated on its own: an edge segment ``e`` (the signed line distance
+    ``s_e(τ)`` and the position along it ``w_e(τ)``, both quadratics) and a vertex (the PTCOT
+    quartic of its disc). The distance to the boundary is the least of the primitives', so its
+    minimum on a window is the least of their minima: a vertex's from the window solver, an
+    edge's among ``τ`` in ``{0, T}``, the vertex of ``s_e``, and the roots of ``s_e = 0``,
+    ``w_e = 0`` and ``w_e = L_e`` where ``0 <= w_e <= L_e``. Likewise ``{sd < rho}`` outside is
+    the union of the primitives' ``{distance < rho}``, each bounded by the roots of its own
+    polynomials. Inside and outside can only change where the path crosses an edge
+    (``s_e = 0`` within it): the signed distance at one point between consecutive crossings
+    decides each piece. So nothing is evaluated against every edge but those points.
+    """
+    W = p.shape[0]
+    E = edges[0].shape[0]
+    step = max(1, _POLY_BLOCK // max(E, 1))
+    violations: list[tuple[int, float, float]] = []
+    inside = np.zeros(W, dtype=bool)
+    sd = np.empty(W)
+    tau = np.empty(W)
+    for lo in range(0, W, step):
+        hi = min(W, lo + step)
+        viol, ins, sd_b, tau_b = _polygon_block(edges, p[lo:hi], v[lo:hi], a[lo:hi], T[lo:hi], rho)
+        violations += [(lo + w, t0, t1) for w, t0, t1 in viol]
+        inside[lo:hi], sd[lo:hi], tau[lo:hi] = ins, sd_b, tau_b
+    if exact_inside and E <= EXACT_DEPTH_EDGES and np.any(inside):
+        deep_rows = np.flatnonzero(inside)
+        deep_step = max(1, (_POLY_BLOCK * 8) // (6 * E * E * E + 1))
+        for lo in range(0, deep_rows.size, deep_step):
+            rows = deep_rows[lo : lo + deep_step]
+            sd_w, tau_w = _polygon_minimum(
+                edges, p[rows], v[rows], a[rows], T[rows], np.ones(rows.size, dtype=bool)
+            )
+            better = sd_w < sd[rows]
+            sd[rows[better]], tau[rows[better]] = sd_w[better], tau_w[better]
+    violations.sort()
+    return _PolygonScan(violations, inside, sd, tau)
+
+
+def _quad_at(c0: FloatArray, c1: FloatArray, c2: FloatArray, t: FloatArray) -> FloatArray:
+    """``c0 + c1 t + c2 t²`` with the coefficients broadcast over the last axis of ``t``."""
+    return c0[..., None] + t * (c1[..., None] + t * c2[..., None])
+
+
+def _polygon_block(
+    edges: Any, p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray, rho: float
+) -> tuple[list[tuple[int, float, float]], NDArray[np.bool_], FloatArray, FloatArray]:
+    """:func:`_polygon_scan` on one block of windows (inside: the deepest evaluated point)."""
+    V, tangent, normal, length = edges[0], edges[1], edges[2], edges[3]
+    W, E = p.shape[0], V.shape[0]
+    Tc = T[:, None, None]
+    q = p[:, None, :] - V[None, :, :]  # (W, E, 2): the own position about each vertex
+    al0 = q[..., 0] * normal[:, 0] + q[..., 1] * normal[:, 1]
+    al1 = v[:, None, 0] * normal[:, 0] + v[:, None, 1] * normal[:, 1]
+    al2 = 0.5 * (a[:, None, 0] * normal[:, 0] + a[:, None, 1] * normal[:, 1])
+    be0 = q[..., 0] * tangent[:, 0] + q[..., 1] * tangent[:, 1]
+    be1 = v[:, None, 0] * tangent[:, 0] + v[:, None, 1] * tangent[:, 1]
+    be2 = 0.5 * (a[:, None, 0] * tangent[:, 0] + a[:, None, 1] * tangent[:, 1])
+    L = np.broadcast_to(length, (W, E))
+
+    def roots(c0: FloatArray, c1: FloatArray, c2: FloatArray) -> FloatArray:
+        return _quad_all_roots(c0, np.broadcast_to(c1, c0.shape), np.broadcast_to(c2, c0.shape))
+
+    def clip(t: FloatArray) -> FloatArray:  # times in [0, T]; a missing root becomes 0
+        return np.where(np.isfinite(t), np.clip(t, 0.0, Tc), 0.0)
+
+    on_edge_tol = 1e-12 * (np.abs(L) + 1.0)
+    r_s0 = roots(al0, al1, al2)
+    r_w0 = roots(be0, be1, be2)
+    r_wL = roots(be0 - L, be1, be2)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        crit = np.where(al2 != 0.0, -al1 / (2.0 * al2), np.nan)[..., None]
+
+    # --- the vertices: their discs (violations) and their minima, by the window solver
+    disc = solve_windows(
+        q.reshape(-1, 2),
+        np.repeat(v, E, axis=0),
+        np.repeat(a, E, axis=0),
+        np.full(W * E, rho),
+        np.repeat(T, E),
+    )
+    vert_d = disc.dmin.reshape(W, E)
+    vert_t = disc.tmin.reshape(W, E)
+
+    # --- the edges' interiors: their minima
+    zeros = np.zeros((W, E, 1))
+    cand = clip(np.concatenate([zeros, zeros + Tc, crit, r_s0, r_w0, r_wL], axis=2))
+    s_c = _quad_at(al0, al1, al2, cand)
+    w_c = _quad_at(be0, be1, be2, cand)
+    inner = (w_c >= -on_edge_tol[..., None]) & (w_c <= L[..., None] + on_edge_tol[..., None])
+    d_c = np.where(inner, np.abs(s_c), np.inf)
+    k = np.argmin(d_c, axis=2)
+    edge_d = np.take_along_axis(d_c, k[..., None], axis=2)[..., 0]
+    edge_t = np.take_along_axis(cand, k[..., None], axis=2)[..., 0]
+    both_d = np.concatenate([vert_d, edge_d], axis=1)
+    both_t = np.concatenate([vert_t, edge_t], axis=1)
+    j = np.argmin(both_d, axis=1)
+    rows = np.arange(W)
+    out_d, out_t = both_d[rows, j], both_t[rows, j]
+
+    # --- inside/outside: crossings of an edge, then one point per piece between them
+    s0_w = _quad_at(be0, be1, be2, np.where(np.isfinite(r_s0), r_s0, 0.0))
+    crossing = (
+        np.isfinite(r_s0)
+        & (r_s0 > 0.0)
+        & (r_s0 < Tc)
+        & (s0_w >= -on_edge_tol[..., None])
+        & (s0_w <= L[..., None] + on_edge_tol[..., None])
+    )
+    times = np.where(crossing, r_s0, np.nan).reshape(W, -1)
+    n_cross = np.count_nonzero(crossing.reshape(W, -1), axis=1)
+    width = int(n_cross.max()) if W else 0
+    cut = np.sort(times, axis=1)[:, :width]  # NaN sort last: the crossings, in order
+    bounds = np.concatenate([np.zeros((W, 1)), cut, T[:, None]], axis=1)  # (W, width + 2)
+    ends = np.where(np.isfinite(bounds), bounds, T[:, None])
+    mids = 0.5 * (ends[:, :-1] + ends[:, 1:])
+    real = (np.arange(width + 1)[None, :] <= n_cross[:, None]) & (ends[:, 1:] > ends[:, :-1])
+    wi, ki = np.nonzero(real)
+    pts = _eval_state(p[wi], v[wi], a[wi], mids[wi, ki][:, None])[:, 0, :]
+    sd_pts = np.full(wi.size, np.inf)
+    chunk = max(1, _POLY_BLOCK // max(E, 1))
+    for c0 in range(0, wi.size, chunk):
+        sd_pts[c0 : c0 + chunk] = _polygon_signed_distance(edges, pts[c0 : c0 + chunk])
+    piece_in = np.zeros((W, width + 1), dtype=bool)
+    piece_in[wi, ki] = sd_pts < 0.0
+    ins = np.asarray(piece_in.any(axis=1), dtype=bool)
+    sd_out = out_d.copy()
+    tau_out = out_t.copy()
+    if np.any(ins):  # inside: the deepest evaluated point (a signed distance actually reached)
+        deep = np.full((W, width + 1), np.inf)
+        deep[wi, ki] = np.where(sd_pts < 0.0, sd_pts, np.inf)
+        kk = np.argmin(deep, axis=1)
+        sd_out = np.where(ins, deep[rows, kk], sd_out)
+        tau_out = np.where(ins, mids[rows, kk], tau_out)
+
+    # --- violations: inside pieces, edge strips and vertex discs within rho
+    spans: list[list[tuple[float, float]]] = [[] for _ in range(W)]
+    for w, kk_ in zip(*np.nonzero(piece_in), strict=True):
+        spans[w].append((float(ends[w, kk_]), float(ends[w, kk_ + 1])))
+    brk = clip(np.concatenate([zeros, zeros + Tc, roots(al0 - rho, al1, al2),
+                               roots(al0 + rho, al1, al2), r_w0, r_wL], axis=2))  # fmt: skip
+    brk.sort(axis=2)
+    mid = 0.5 * (brk[..., :-1] + brk[..., 1:])
+    s_m = _quad_at(al0, al1, al2, mid)
+    w_m = _quad_at(be0, be1, be2, mid)
+    strip = (np.abs(s_m) < rho) & (w_m >= 0.0) & (w_m <= L[..., None])
+    strip &= brk[..., 1:] > brk[..., :-1]
+    for w, e, kk_ in zip(*np.nonzero(strip), strict=True):
+        spans[w].append((float(brk[w, e, kk_]), float(brk[w, e, kk_ + 1])))
+    t_in = disc.t_in.reshape(W, E, -1)
+    t_out = disc.t_out.reshape(W, E, -1)
+    for w, e, kk_ in zip(*np.nonzero(np.isfinite(t_in)), strict=True):
+        spans[w].append((float(t_in[w, e, kk_]), float(t_out[w, e, kk_])))
+    violations: list[tuple[int, float, float]] = []
+    for w, sp in enumerate(spans):
+        if not sp:
+            continue
+        sp.sort()
+        start, end = sp[0]
+        for a0, a1 in sp[1:]:
+            if a0 <= end:
+                end = max(end, a1)
+            else:
+                violations.append((w, start, end))
+                start, end = a0, a1
+        violations.append((w, start, end))
+    return violations, ins, sd_out, tau_out
 
 
 def _line_coefficients(

@@ -125,6 +125,12 @@ def _text(b: Bands) -> list[str]:
     ways = ("right", "left") if b.kind == "track" else ("up", "down")
     res = ", ".join(f"{w} {_fmt(b.resolution(w))}" for w in ways)
     lines.append(f"    resolution: {res}")
+    if not b.complete:
+        lines.append(
+            f"    not certified: the search stopped at its {b.stats['cut']} budget "
+            f"({b.stats['evaluations']:,} evaluations); its last cells were decided by their "
+            "ends' signs"
+        )
     return lines
 
 

@@ -49,7 +49,16 @@ from ._scene import OwnPieces, Scene, build_scene, clearance, piece_clearance, r
 from ._search import SearchResult, search
 from .motion import TURN_STEP, piece_duration
 
-__all__ = ["KINDS", "Bands", "bands", "compute_bands"]
+__all__ = [
+    "EVAL_BLOCK",
+    "KINDS",
+    "MAX_EVALUATIONS",
+    "MAX_WORK",
+    "MIN_EVALUATIONS",
+    "Bands",
+    "bands",
+    "compute_bands",
+]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -59,6 +68,18 @@ _TWO_PI = 2.0 * math.pi
 _TOL = 1e-12  # relative width of a converged bracket
 _H_MIN_TRACK = 1e-9  # rad: the search's resolution (5.7e-8 degree)
 _H_MIN_SPEED = 1e-9  # relative to the largest speed
+#: Candidates evaluated at once (the memory of an evaluation is a few arrays of this many
+#: candidates times the hazards' pieces).
+EVAL_BLOCK = 4096
+#: The search's work budget: exact evaluations of one bands call, at most this many, and at
+#: most :data:`MAX_WORK` evaluations × edges (a polygon of E edges costs E per evaluation, any
+#: other hazard 1), but never fewer than :data:`MIN_EVALUATIONS`. A search that would need more
+#: (a look-ahead of 10⁹ s turns a degree of track into 10⁹ m: its Lipschitz constant asks for
+#: ever finer cells) stops, and its bands say so (``stats["cut"]``, ``complete`` False). An
+#: ordinary kinematic search takes about 500 evaluations.
+MAX_EVALUATIONS = 200_000
+MAX_WORK = 2_000_000
+MIN_EVALUATIONS = 5_000
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -95,6 +116,13 @@ class Bands:
     conflict_now: bool
     hazards: tuple[str, ...] = ()
     stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        """The search ran to its end: no work budget, round cap or deadline cut it
+        (``stats["cut"]`` None). A cut search decided its last cells by their ends' signs:
+        its edges are then not certified."""
+        return not self.stats.get("cut")
 
     @property
     def unit(self) -> str:
@@ -339,6 +367,15 @@ class _Problem:
         )  # fmt: skip
 
     def evaluate(self, hazard: IntArray, x: FloatArray) -> FloatArray:
+        """The exact clearance of each (hazard, candidate) pair, in blocks of
+        :data:`EVAL_BLOCK` candidates (memory bounded whatever the search asks for)."""
+        if x.size > EVAL_BLOCK:
+            return np.concatenate(
+                [
+                    self.evaluate(hazard[i : i + EVAL_BLOCK], x[i : i + EVAL_BLOCK])
+                    for i in range(0, x.size, EVAL_BLOCK)
+                ]
+            )
         self.evaluations += int(x.size)
         own = self.own(x)
         g = clearance(self.scene, hazard, own, np.arange(x.size))
@@ -368,22 +405,31 @@ class _Problem:
             raw += _classify(self.evaluate, idx, cand, self.lo, self.hi)
             done.update(idx.tolist())
         for ph in sc.polygons:
-            V_ = ph.zone.vertex_array  # counter-clockwise: edge k's outward normal is (dy, -dx)
-            d = np.roll(V_, -1, axis=0) - V_
-            normal = np.stack([d[:, 1], -d[:, 0]], axis=1) / np.hypot(d[:, 0], d[:, 1])[:, None]
+            V_ = ph.zone.vertex_array
             rho = ph.own_radius + ph.zone.margin
+            within = bool(ph.zone.signed_distance(sc.p0) < rho)
             if self.kind == "track":
-                c = _exact.polygon_track_candidates(V_, normal, sc.p0, rho, self.V * self.T)
+                spans = _exact.polygon_track_pieces(
+                    V_, sc.p0, rho, self.V * self.T, self.lo, self.hi, within
+                )
             else:
-                c = _exact.polygon_speed_candidates(V_, normal, sc.p0, rho, self.e0, self.T)
-            raw += _classify(
-                self.evaluate, np.array([ph.index], dtype=np.int64), c[None], self.lo, self.hi
-            )
+                spans = _exact.polygon_speed_pieces(
+                    V_, sc.p0, rho, self.e0, self.T, self.lo, self.hi, within
+                )
+            raw += [(a, b, ph.index) for a, b in spans]
             done.add(ph.index)
         return raw, done
 
 
 # --------------------------------------------------------------------------- the call
+def _evaluation_budget(scene: Scene, searched: list[int]) -> int:
+    """:data:`MAX_EVALUATIONS`, scaled down by the searched hazards' edges (the work of one
+    evaluation) to :data:`MAX_WORK`, and at least :data:`MIN_EVALUATIONS`."""
+    edges = {ph.index: len(ph.zone.vertices) for ph in scene.polygons}
+    work = sum(edges.get(h, 1) for h in searched)
+    return max(MIN_EVALUATIONS, min(MAX_EVALUATIONS, MAX_WORK // max(work, 1)))
+
+
 def _check(
     situation: Situation, kind: str, lookahead: Any, t: Any, kinematic: Any
 ) -> tuple[float, float]:
@@ -438,6 +484,7 @@ def compute_bands(
         result = search(
             ev, sub.size, prob.lo, prob.hi, L, slack,
             n0=prob.n0, h_min=prob.h_min, tol=_TOL, expired=expired,
+            max_evaluations=_evaluation_budget(scene, rest),
         )  # fmt: skip
         for k, h in enumerate(rest):
             raw += [(a, b, h) for a, b, neg in result.pieces[k] if neg]
@@ -476,6 +523,7 @@ def compute_bands(
         "rounds": 0 if result is None else result.rounds,
         "slivers": 0 if result is None else result.slivers,
         "resolution": prob.h_min if result is not None else 0.0,
+        "cut": None if result is None or not result.cut else result.cut,
     }
     return Bands(
         kind=kind,

@@ -17,13 +17,22 @@ separation within ``T`` is the collision cone of the disc ``(-p, R)`` cut by the
 Track candidates are the intersections of the circle ``u = w + s, |u| = V`` with both; speed
 candidates of the line ``u = v ê`` with both.
 
-Polygon (own radius plus margins ``ρ``), own path the segment from ``p0`` of length ``ℓ``:
-tangents from ``p0`` to each vertex circle ``(V_k, ρ)``; the end circle ``|x - p0| = ℓ`` against
-each vertex circle and each edge line offset by ``0, ±ρ``; for speed, the end point
-``p0 + v T ê`` on the same circles and lines.
+Polygon (own radius plus margins ``ρ``), own path the segment from ``p0`` of length ``ℓ``. The
+path loses separation when it comes within ``ρ`` of the boundary (to enter, it must cross an
+edge) or starts within ``ρ`` of it or inside: so the conflict set is the union, over the
+boundary's *primitives*, of each primitive's own set: a vertex disc ``(V_k, ρ)`` and an edge
+strip (the open rectangle ``|(x - A)·n| < ρ``, ``0 < (x - A)·t < L``). Each primitive has a
+handful of candidates (tangents from ``p0`` to its disc or through its rectangle's corners, the
+end circle ``|x - p0| = ℓ`` against its circle or sides) and an O(1) test (point to segment,
+segment against a rectangle), so a polygon of ``E`` edges costs O(E log E), not an evaluation
+of every edge at each of O(E) candidates (:func:`polygon_track_pieces`). For speed the path
+grows along ``ê``: ``S(v) ⊂ S(v')`` for ``v < v'``, so the conflict set is ``(v*, v_max]``
+with ``v* T`` the nearest entry of the ray into any primitive (:func:`polygon_speed_pieces`).
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -191,3 +200,159 @@ def scene_cv_rows(scene: Scene) -> tuple[NDArray[np.int64], FloatArray, FloatArr
     if not parts:
         return np.empty(0, dtype=np.int64), np.empty((0, 2)), np.empty((0, 2)), np.empty(0)
     return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))  # type: ignore[return-value]
+
+
+# --------------------------------------------------------------------------- polygons, O(E)
+def _rect_planes(
+    vertices: FloatArray, rho: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Each edge's strip as four half-planes ``m·x < d`` (m: (E, 4, 2), d: (E, 4)), with the
+    edges' start points, unit tangents and lengths."""
+    A = np.asarray(vertices, dtype=float)
+    B = np.roll(A, -1, axis=0)
+    t = B - A
+    L = np.hypot(t[:, 0], t[:, 1])
+    t = t / L[:, None]
+    n = np.stack([t[:, 1], -t[:, 0]], axis=1)
+    an, at = (A * n).sum(axis=1), (A * t).sum(axis=1)
+    m = np.stack([n, -n, -t, t], axis=1)
+    d = np.stack([an + rho, rho - an, -at, at + L], axis=1)
+    return m, d, A, t, L
+
+
+def _segment_hits(
+    m: FloatArray, d: FloatArray, p0: FloatArray, u: FloatArray, ell: float
+) -> tuple[FloatArray, FloatArray]:
+    """Cyrus-Beck: the parameter range ``(λ_in, λ_out)`` of ``p0 + λ u`` inside the open
+    intersection of the half-planes ``m·x < d`` (rows), for ``λ`` in ``[0, ell]``; empty where
+    ``λ_in >= λ_out``. ``m`` (n, k, 2), ``d`` (n, k), ``u`` (n, 2)."""
+    num = d - (m * p0).sum(axis=2)  # m·(p0 + λu) < d  <=>  λ (m·u) < num
+    den = (m * u[:, None, :]).sum(axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = num / den
+    lo = np.where(den < 0.0, r, -np.inf).max(axis=1)
+    hi = np.where(den > 0.0, r, np.inf).min(axis=1)
+    never = ((den == 0.0) & (num <= 0.0)).any(axis=1)  # parallel, outside
+    lo = np.maximum(lo, 0.0)
+    hi = np.where(never, -np.inf, np.minimum(hi, ell))
+    return lo, hi
+
+
+def _pieces(candidates: FloatArray, lo: float, hi: float, hit: Any) -> list[tuple[float, float]]:
+    """The conflict pieces of rows of candidates (n, k; NaN padded): sorted within
+    ``(lo, hi)``, each piece between consecutive ones classified at its midpoint by
+    ``hit(rows, x) -> bool``; merged."""
+    n, k = candidates.shape
+    c = np.where(np.isfinite(candidates) & (candidates > lo) & (candidates < hi), candidates, hi)
+    c.sort(axis=1)
+    Bd = np.concatenate([np.full((n, 1), lo), c, np.full((n, 1), hi)], axis=1)
+    mids = 0.5 * (Bd[:, :-1] + Bd[:, 1:])
+    rows = np.repeat(np.arange(n), k + 1)
+    yes = np.asarray(hit(rows, mids.ravel()), dtype=bool).reshape(n, k + 1)
+    yes &= Bd[:, 1:] > Bd[:, :-1]
+    r, j = np.nonzero(yes)
+    return _merge(list(zip(Bd[r, j].tolist(), Bd[r, j + 1].tolist(), strict=True)))
+
+
+def _merge(spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    out: list[tuple[float, float]] = []
+    for a, b in sorted(spans):
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def polygon_track_pieces(
+    vertices: FloatArray, p0: FloatArray, rho: float, ell: float, lo: float, hi: float,
+    starts_within: bool,
+) -> list[tuple[float, float]]:  # fmt: skip
+    """The compass tracks in ``[lo, hi]`` whose straight path of length ``ell`` from ``p0``
+    comes within ``rho`` of the polygon (or enters it): the union of its primitives' sets (the
+    module doc). ``starts_within``: ``p0`` itself is inside or within ``rho`` (every track)."""
+    if starts_within:
+        return [(lo, hi)]
+    m, d, A, t, L = _rect_planes(vertices, rho)
+    E = A.shape[0]
+    c = A - p0
+    dist = np.hypot(c[:, 0], c[:, 1])
+    # vertex discs: tangents from p0, and the end circle against the disc
+    ok = dist > rho
+    base = np.arctan2(c[:, 0], c[:, 1])
+    half = np.arcsin(np.clip(rho / np.where(ok, dist, 1.0), 0.0, 1.0))
+    vc = np.concatenate(
+        [
+            np.where(ok, base - half, np.nan)[:, None],
+            np.where(ok, base + half, np.nan)[:, None],
+            _circle_circle_angles(c, np.full(E, rho), ell),
+        ],
+        axis=1,
+    )
+
+    def disc_hit(rows: NDArray[np.int64], x: FloatArray) -> NDArray[np.bool_]:
+        u = np.stack([np.sin(x), np.cos(x)], axis=1)
+        cr = c[rows]
+        lam = np.clip((cr * u).sum(axis=1), 0.0, ell)
+        e = cr - lam[:, None] * u
+        return np.hypot(e[:, 0], e[:, 1]) < rho
+
+    # edge strips: the lines through their corners, and the end circle against their sides
+    n = np.stack([t[:, 1], -t[:, 0]], axis=1)
+    corners = np.stack([A + rho * n, A - rho * n, A + L[:, None] * t + rho * n,
+                        A + L[:, None] * t - rho * n], axis=1) - p0  # fmt: skip
+    rc = [np.arctan2(corners[..., 0], corners[..., 1])]
+    for axis_v, offs in ((n, (rho, -rho)), (t, (0.0, None))):
+        s0 = -(c * axis_v).sum(axis=1)  # (p0 - A)·axis
+        ab = np.arctan2(axis_v[:, 0], axis_v[:, 1])
+        for off in offs:
+            level = L if off is None else np.full(E, off)
+            cosang = (level - s0) / ell
+            good = np.abs(cosang) <= 1.0
+            ang = np.arccos(np.clip(cosang, -1.0, 1.0))
+            rc += [
+                np.where(good, ab - ang, np.nan)[:, None],
+                np.where(good, ab + ang, np.nan)[:, None],
+            ]
+    rect_c = np.concatenate(rc, axis=1)
+
+    def rect_hit(rows: NDArray[np.int64], x: FloatArray) -> NDArray[np.bool_]:
+        u = np.stack([np.sin(x), np.cos(x)], axis=1)
+        a, b = _segment_hits(m[rows], d[rows], p0, u, ell)
+        return a < b
+
+    two_pi = 2.0 * np.pi
+    spans = _pieces(_wrap(vc, lo, two_pi), lo, hi, disc_hit)
+    spans += _pieces(_wrap(rect_c, lo, two_pi), lo, hi, rect_hit)
+    return _merge(spans)
+
+
+def _wrap(angles: FloatArray, lo: float, period: float) -> FloatArray:
+    """Angles brought into ``[lo, lo + period)``."""
+    return lo + np.mod(angles - lo, period)
+
+
+def polygon_speed_pieces(
+    vertices: FloatArray, p0: FloatArray, rho: float, e_hat: FloatArray, T: float,
+    lo: float, hi: float, starts_within: bool,
+) -> list[tuple[float, float]]:  # fmt: skip
+    """The speeds in ``[lo, hi]`` whose straight path ``p0 + v τ ê``, ``τ`` in ``[0, T]``,
+    comes within ``rho`` of the polygon: ``(v*, hi]`` with ``v* T`` the nearest entry of the
+    ray into a primitive (every speed when ``starts_within``)."""
+    if starts_within:
+        return [(lo, hi)]
+    m, d, A, _, _ = _rect_planes(vertices, rho)
+    c = A - p0
+    ec = c @ e_hat
+    exc = c[:, 0] * e_hat[1] - c[:, 1] * e_hat[0]
+    disc = rho * rho - exc * exc
+    sq = np.sqrt(np.where(disc > 0.0, disc, 0.0))
+    d_in = np.where((disc > 0.0) & (ec + sq > 0.0), np.maximum(ec - sq, 0.0), np.inf)
+    u = np.broadcast_to(e_hat, (A.shape[0], 2))
+    a, b = _segment_hits(m, d, p0, u, np.inf)
+    r_in = np.where(a < b, a, np.inf)
+    first = float(min(d_in.min(initial=np.inf), r_in.min(initial=np.inf)))
+    v_star = first / T
+    if not np.isfinite(v_star) or v_star >= hi:
+        return []
+    return [(max(lo, v_star), hi)]

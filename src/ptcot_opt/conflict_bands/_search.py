@@ -50,6 +50,7 @@ class SearchResult:
     evaluations: int
     rounds: int
     slivers: int
+    cut: str = ""  # what ended the search early: "evaluations", "rounds", "clock", or ""
 
 
 def _split_points(
@@ -124,14 +125,16 @@ def search(
     tol: float,
     max_rounds: int = 200,
     expired: Callable[[], bool] | None = None,
+    max_evaluations: int | None = None,
 ) -> SearchResult:
     """The negative set of every ``g_h`` on ``[lo, hi]`` (see the module doc).
 
     ``L`` and ``slack`` (per hazard) are the Lipschitz constant and the evaluation's absolute
     error bound; ``n0`` initial cells; ``h_min`` the resolution; ``tol`` the relative width at
-    which a bracket's midpoint is its edge. ``expired`` (polled each round) or ``max_rounds``
-    end the search early: the cells left are then decided by the signs of their ends (and
-    counted as slivers).
+    which a bracket's midpoint is its edge. ``expired`` (polled each round), ``max_rounds``
+    or ``max_evaluations`` (a work budget: a round that would take the evaluations past it is
+    not run) end the search early: the cells left are then decided by the signs of their ends
+    (and counted as slivers; ``SearchResult.cut`` says which budget ended it).
     """
     H = n_hazards
     xs = np.linspace(lo, hi, n0 + 1)
@@ -144,6 +147,7 @@ def search(
     done: list[tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_]]] = []
     slivers = 0
     rounds = 0
+    cut = ""
     tol_x = tol * max(1.0, abs(lo), abs(hi))
     while h.size:
         rounds += 1
@@ -154,7 +158,15 @@ def search(
         cert = ~br & (np.abs(ga) + np.abs(gb) > Lh * width * (1.0 + 1e-9) + slack[h])
         tiny = ~br & ~cert & (width <= h_min)
         conv = br & (width <= tol_x)
-        if rounds >= max_rounds or (expired is not None and expired()):
+        # the next round's points, and whether the work budget allows them
+        bi = np.flatnonzero(br & ~conv)
+        si = np.flatnonzero(~br & ~cert & ~tiny)
+        b_cell, b_x = _bracket_points(xa[bi], xb[bi], ga[bi], gb[bi])
+        s_cell, s_x = _split_points(xa[si], xb[si], ga[si], gb[si], Lh[si], h_min)
+        over = max_evaluations is not None and evaluations + b_x.size + s_x.size > max_evaluations
+        stop = rounds >= max_rounds or over or (expired is not None and expired())
+        if stop:
+            cut = cut or ("evaluations" if over else "rounds" if rounds >= max_rounds else "clock")
             tiny = ~br & ~cert
             conv = br
         slivers += int(np.count_nonzero(tiny))
@@ -166,12 +178,8 @@ def search(
             mid = 0.5 * (xa[k] + xb[k])
             done.append((h[k], xa[k], mid, na[k]))
             done.append((h[k], mid, xb[k], nb[k]))
-        bi = np.flatnonzero(br & ~conv)
-        si = np.flatnonzero(~br & ~cert & ~tiny)
-        if bi.size == 0 and si.size == 0:
+        if stop or (bi.size == 0 and si.size == 0):
             break
-        b_cell, b_x = _bracket_points(xa[bi], xb[bi], ga[bi], gb[bi])
-        s_cell, s_x = _split_points(xa[si], xb[si], ga[si], gb[si], Lh[si], h_min)
         parent = np.concatenate([bi[b_cell], si[s_cell]])
         px = np.concatenate([b_x, s_x])
         pg = evaluate(h[parent], px) if px.size else np.empty(0)
@@ -204,4 +212,4 @@ def search(
         dh[s0].tolist(), dl[s0].tolist(), du[s1].tolist(), dn[s0].tolist(), strict=True
     ):
         out[hz].append((a, b, bool(n)))
-    return SearchResult(tuple(tuple(o) for o in out), evaluations, rounds, slivers)
+    return SearchResult(tuple(tuple(o) for o in out), evaluations, rounds, slivers, cut)

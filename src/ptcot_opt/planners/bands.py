@@ -241,6 +241,16 @@ class BandsPlanner:
                 nominal, NoManoeuvre(reason="time limit"), None,
                 stats=SolveStats(backend="bands", raw_status="time limit"), method=self.name,
             )  # fmt: skip
+        cut = next((b for b in (tb, sb) if b is not None and not b.complete), None)
+        if cut is not None:  # a work budget ended the search: its edges are not certified
+            return Plan(
+                Status.NOT_FOUND,
+                f"the {cut.kind} bands at t={t0:g} s were not certified: their search "
+                f"stopped at its {cut.stats['cut']} budget ({cut.stats['evaluations']:,} "
+                "evaluations)",
+                nominal, NoManoeuvre(reason="bands budget"), None,
+                stats=SolveStats(backend="bands", raw_status="budget"), method=self.name,
+            )  # fmt: skip
         if choice is None:
             why = []
             if tb is not None:
