@@ -189,6 +189,77 @@ def _bluesky() -> tuple[Any, Any, Any]:
     return statebased, BlueSkyMVP, nm
 
 
+class _QuietThread:
+    """``sys.stdout`` while BlueSky loads in a thread: that thread's prints (BlueSky reports
+    its plugins as it loads) are dropped, every other thread's pass through."""
+
+    def __init__(self, real: Any, quiet: threading.Thread) -> None:
+        self.real, self.quiet = real, quiet
+
+    def write(self, text: str) -> int:
+        if threading.current_thread() is self.quiet:
+            return len(text)
+        return int(self.real.write(text))
+
+    def flush(self) -> None:
+        self.real.flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.real, name)
+
+
+_LOADER: list[threading.Thread] = []
+_LOAD_ERRORS: list[BaseException] = []
+_LOAD_LOCK = threading.Lock()
+
+
+def _bluesky_within(timeout: float) -> bool:
+    """Load BlueSky (:func:`_bluesky`) in a thread, waiting at most ``timeout`` s: whether it
+    is loaded. Its first import takes about 1.3 s; a call whose time limit is shorter returns
+    at its limit and the load goes on, for the next call. A failed load raises
+    :class:`BackendNotFound` as :func:`_bluesky` does."""
+    with _LOAD_LOCK:
+        if not _LOADER:
+
+            def load() -> None:
+                try:
+                    import sys
+
+                    sys.stdout = _QuietThread(sys.stdout, threading.current_thread())
+                    try:
+                        _bluesky_loud()
+                    finally:
+                        if isinstance(sys.stdout, _QuietThread):
+                            sys.stdout = sys.stdout.real
+                except BaseException as exc:  # reported to the caller
+                    _LOAD_ERRORS.append(exc)
+
+            thread = threading.Thread(target=load, name="ptcot-bluesky-load", daemon=True)
+            _LOADER.append(thread)
+            thread.start()
+        thread = _LOADER[0]
+    thread.join(max(timeout, 0.0))
+    if thread.is_alive():
+        return False
+    if _LOAD_ERRORS:
+        raise _LOAD_ERRORS[0]
+    return True
+
+
+def _bluesky_loud() -> tuple[Any, Any, Any]:
+    """:func:`_bluesky` without its own redirection (the loader thread filters its prints)."""
+    try:
+        from bluesky.tools.aero import nm
+        from bluesky.traffic.asas import statebased
+        from bluesky.traffic.asas.mvp import MVP as BlueSkyMVP
+    except Exception as exc:  # ImportError, or BlueSky failing to initialise
+        raise BackendNotFound(
+            f"mvp: BlueSky is not available ({type(exc).__name__}: {exc}); "
+            "pip install 'ptcot-opt[peers]'"
+        ) from None
+    return statebased, BlueSkyMVP, nm
+
+
 def _traffic(pos: np.ndarray, vel: np.ndarray, v_lo: float, v_hi: float) -> SimpleNamespace:
     """A stand-in for BlueSky's Traffic (the own aircraft first, then each intruder): "lat"
     carries y (m), "lon" x (m)."""
@@ -377,6 +448,7 @@ class MVP:
         inflate: int,
         time_limit: float,
     ) -> Plan:
+        t_call = time.perf_counter()
         H = encounter.horizon
         t0 = float(limits.reaction_time)
         lookahead = H - t0 if lookahead is None else lookahead
@@ -408,7 +480,17 @@ class MVP:
                 None,
                 method=self.name,
             )
-        _bluesky()  # import BlueSky (once) outside the timed part
+        if not _bluesky_within(time_limit - (time.perf_counter() - t_call)):
+            msg = (
+                f"time limit of {time_limit:g} s reached (time_limit option) while loading "
+                "BlueSky (the load goes on in the background; a later call uses it)"
+            )
+            return Plan(
+                Status.NOT_FOUND, msg, nominal, NoManoeuvre(reason="time limit"), None,
+                stats=SolveStats(backend="bluesky", raw_status="time limit",
+                                 extra={"cut_by": "clock"}),
+                method=self.name,
+            )  # fmt: skip
         start = time.perf_counter()
         own_p, own_v = encounter.own.state_at(t0)
         k = len(encounter.intruders)

@@ -85,6 +85,7 @@ __all__ = [
     "IPOPT_STATUS",
     "SOLVER_STATUS",
     "TIME_LIMIT_STATUS",
+    "BuildTimeout",
     "BuiltNLP",
     "NLPResult",
     "bound_pattern",
@@ -96,6 +97,7 @@ __all__ = [
     "prefetch",
     "prefetch_enabled",
     "solve",
+    "wait_for_builds",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -275,8 +277,13 @@ def build(
     backend: str = "ipopt",
     options: Mapping[str, Any] | None = None,
     bounds: Sequence[FloatArray] | None = None,
+    timeout: float | None = None,
 ) -> tuple[BuiltNLP, bool]:
     """Return the solver cached under ``(backend, key)``, building it with ``make()`` if needed.
+
+    ``timeout`` (s): build in a background thread and wait at most that long, else raise
+    :class:`BuildTimeout` (the build finishes in the background and is cached: the wall-clock
+    budget of the caller is kept even with a cold cache). None: build here.
 
     ``make`` returns SX expressions ``(x, p, f, g)``, or ``(x, p, f, g, equality)`` where
     ``equality`` tags each row of ``g`` that is a gap-closing dynamics row (required by
@@ -295,6 +302,82 @@ def build(
     hit = _CACHE.get(full_key)
     if hit is not None:
         return hit, True
+    if timeout is not None:
+        return _build_within(full_key, timeout, make, ipopt, backend, options)
+    return _construct(full_key, make, ipopt, backend, options), False
+
+
+class BuildTimeout(Exception):
+    """:func:`build` ran out of its ``timeout``; the build goes on in the background and is
+    cached when done (the next :func:`build` of the key waits for it or finds it)."""
+
+
+_BUILDING: dict[Hashable, threading.Thread] = {}
+_BUILD_LOCK = threading.Lock()
+
+
+def _build_within(
+    full_key: Hashable,
+    timeout: float,
+    make: Callable[[], Sequence[Any]],
+    ipopt: Mapping[str, Any] | None,
+    backend: str,
+    options: Mapping[str, Any] | None,
+) -> tuple[BuiltNLP, bool]:
+    """Build in a thread (CasADi releases the GIL while it builds) and wait for it at most
+    ``timeout`` s; :class:`BuildTimeout` beyond. One thread per key at a time."""
+    errors: list[BaseException] = []
+    with _BUILD_LOCK:
+        thread = _BUILDING.get(full_key)
+        if thread is None:
+
+            def work() -> None:
+                try:
+                    _construct(full_key, make, ipopt, backend, options)
+                except BaseException as exc:  # reported to the waiting caller
+                    errors.append(exc)
+                finally:
+                    with _BUILD_LOCK:
+                        _BUILDING.pop(full_key, None)
+
+            thread = threading.Thread(target=work, name="ptcot-nlp-build", daemon=True)
+            _BUILDING[full_key] = thread
+            thread.start()
+    thread.join(max(timeout, 0.0))
+    if thread.is_alive():
+        raise BuildTimeout(f"the solver's build did not finish in {timeout:.3g} s")
+    if errors:
+        raise errors[0]
+    hit = _CACHE.get(full_key)
+    if hit is None:  # pragma: no cover - another thread's build failed
+        raise BuildTimeout("the solver's build failed in another thread")
+    return hit, False
+
+
+def wait_for_builds(timeout: float) -> bool:
+    """Wait at most ``timeout`` s for the background builds to finish; whether they did. A
+    fatrop worker is forked only when none runs (a fork while a thread of CasADi builds could
+    copy a lock it holds)."""
+    end = time.perf_counter() + max(timeout, 0.0)
+    while True:
+        with _BUILD_LOCK:
+            pending = list(_BUILDING.values())
+        if not pending:
+            return True
+        left = end - time.perf_counter()
+        if left <= 0.0:
+            return False
+        pending[0].join(left)
+
+
+def _construct(
+    full_key: Hashable,
+    make: Callable[[], Sequence[Any]],
+    ipopt: Mapping[str, Any] | None,
+    backend: str,
+    options: Mapping[str, Any] | None,
+) -> BuiltNLP:
+    """Build the ``nlpsol`` of ``make()`` and cache it under ``full_key``."""
     ca = _casadi()
     t0 = time.perf_counter()
     spec = tuple(make())
@@ -328,7 +411,7 @@ def build(
         deadline=deadline,
     )
     _CACHE[full_key] = built
-    return built, False
+    return built
 
 
 def _evict(built: BuiltNLP) -> None:
@@ -478,7 +561,9 @@ def _serve(built: BuiltNLP, recv: int, send: int) -> None:  # pragma: no cover -
         _write_msg(send, out)
 
 
-def _spawn_worker(built: BuiltNLP) -> _Worker:
+def _spawn_worker(built: BuiltNLP, timeout: float = math.inf) -> _Worker:
+    if not wait_for_builds(timeout):  # never fork while a thread of CasADi builds
+        raise _TimedOut
     req_r, req_w = os.pipe()
     resp_r, resp_w = os.pipe()
     with warnings.catch_warnings():  # Python >= 3.12 warns when other threads are running
@@ -507,13 +592,13 @@ def _pool(built: BuiltNLP) -> list[_Worker]:
     return _WORKERS.get(id(built), [])
 
 
-def _idle_worker(built: BuiltNLP, size: int) -> _Worker | None:
+def _idle_worker(built: BuiltNLP, size: int, timeout: float = math.inf) -> _Worker | None:
     """An idle worker of ``built`` (forked if the pool has fewer than ``size``), or None."""
     pool = _pool(built)
     for w in pool:
         if w.pending is None:
             return w
-    return _spawn_worker(built) if len(pool) < size else None
+    return _spawn_worker(built, timeout) if len(pool) < size else None
 
 
 def _args_key(args: Mapping[str, Any]) -> bytes:
@@ -566,7 +651,10 @@ def prefetch(built: BuiltNLP, **args: FloatArray) -> bool:
         key = _args_key(args)
         if any(w.pending == key for w in _pool(built)):
             return True
-        w = _idle_worker(built, 2)
+        try:
+            w = _idle_worker(built, 2, timeout=0.0)
+        except _TimedOut:  # a build runs in the background: no fork now
+            return False
         if w is None:
             return False
         try:
@@ -607,11 +695,12 @@ def _run_in_worker(
         if ahead is not None:  # solved ahead (prefetch): collect its answer
             w, ahead.pending = ahead, None
         else:
-            idle = _idle_worker(built, 2 if prefetch_enabled() else 1)
+            left = max(end - time.perf_counter(), 0.0)
+            idle = _idle_worker(built, 2 if prefetch_enabled() else 1, timeout=left)
             if idle is None:  # every worker runs a prefetch nobody asked for: drop one
                 _drop_pending(pool[0])  # (it is then idle, or killed and out of the pool)
-                idle = _idle_worker(built, 2)
-            w = idle if idle is not None else _spawn_worker(built)
+                idle = _idle_worker(built, 2, timeout=left)
+            w = idle if idle is not None else _spawn_worker(built, left)
         try:
             if ahead is None:
                 _write_msg(w.send, dict(args))

@@ -411,12 +411,21 @@ class _NLPBase:
                 backend=which,
                 options=opts,
                 bounds=(lbx, ubx, lbg, ubg),
+                timeout=max(deadline.remaining(), 0.0),
             )
             if not hit:
                 builds.append(got.build_time)
             return got
 
-        built = get_built()
+        try:
+            built = get_built()
+        except casadi_.BuildTimeout:
+            deadline.cut = deadline.cut or "clock"
+            msg = (
+                f"{deadline.message()} while building the NLP (the build goes on in the "
+                "background; a later call with this problem's structure reuses it)"
+            )
+            return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline, backend)
         cached = not builds
         if deadline.expired():
             msg = f"{deadline.message()} while building the NLP"
@@ -467,14 +476,21 @@ class _NLPBase:
                 first = res
                 if raw == "MaxIterExceeded":  # continue from where fatrop stopped
                     args["x0"] = first.x
-                res = casadi_.solve(get_built("ipopt"), **args, time_limit=dl.remaining())
-                dl.spend(res.iterations)
-                raw = f"fatrop {raw}, then IPOPT {res.raw_status}"
-                res = replace(
-                    res,
-                    iterations=first.iterations + res.iterations,
-                    solve_time=first.solve_time + res.solve_time,
-                )
+                try:
+                    fb = get_built("ipopt")
+                except casadi_.BuildTimeout:  # the clock ran out while IPOPT was built
+                    fb = None
+                    dl.cut = dl.cut or "clock"
+                    raw = f"{raw} (IPOPT's fallback not built: {dl.message()})"
+                if fb is not None:
+                    res = casadi_.solve(fb, **args, time_limit=dl.remaining())
+                    dl.spend(res.iterations)
+                    raw = f"fatrop {raw}, then IPOPT {res.raw_status}"
+                    res = replace(
+                        res,
+                        iterations=first.iterations + res.iterations,
+                        solve_time=first.solve_time + res.solve_time,
+                    )
             guarded.append(res.guarded)
             traj = self.form.decode(s, res.x)
             cert = verify(traj, s.sit, s.limits)
@@ -568,6 +584,7 @@ class _NLPBase:
                 backend=backend,
                 options=opts,
                 bounds=bounds,
+                timeout=max(deadline.remaining(), 0.0),
             )
             if not hit:
                 builds.append(got.build_time)
@@ -580,12 +597,16 @@ class _NLPBase:
         def screen(starts: list[Start]) -> list[Screened]:
             out: list[Screened] = []
             made = [args(st) for st in starts]
+            try:
+                built = get_built()
+            except casadi_.BuildTimeout:  # no screen in time: the starts keep their order
+                return out
             for i, st in enumerate(starts):
                 if deadline.expired():
                     break
                 if i + 1 < len(starts):
-                    casadi_.prefetch(get_built(), **made[i + 1])
-                res = casadi_.solve(get_built(), **made[i], time_limit=deadline.remaining())
+                    casadi_.prefetch(built, **made[i + 1])
+                res = casadi_.solve(built, **made[i], time_limit=deadline.remaining())
                 claims = res.status in (Status.LOCALLY_OPTIMAL, Status.FEASIBLE)
                 out.append(
                     Screened(
