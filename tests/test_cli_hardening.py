@@ -213,3 +213,32 @@ def test_bands_against_a_400_vertex_polygon_under_4_gib(tmp_path, extra) -> None
     assert "Traceback" not in r.stderr and "conflict" in r.stdout
     if extra[:2] == ["--lookahead", "1e9"] and "--kinematic" in extra:
         assert "not certified" in r.stdout
+
+
+# --------------------------------------------------------------------------- 2. Ctrl-C
+def test_ctrl_c_ends_a_simulation_and_keeps_what_was_flown(tmp_path) -> None:
+    """The first Ctrl-C lets the cycle under way finish, writes the run so far (marked
+    ``interrupted``) and exits 130 with one line on stderr."""
+    import json
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    exe = Path(sys.executable).with_name("ptcot")
+    p = subprocess.Popen(
+        [str(exe), "simulate", "--scenario", "random-airspace", "--n", "40", "--method",
+         "nlp-path", "--duration", "3600", "--no-baseline", "--no-figures", "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert p.stderr is not None
+    first = p.stderr.readline()  # "... random-airspace: ...", printed as the loop starts
+    assert first.startswith("..."), first
+    time.sleep(3.0)  # some cycles flown
+    p.send_signal(signal.SIGINT)
+    _, rest = p.communicate(timeout=120)
+    stderr = first + rest
+    assert p.returncode == 130, stderr
+    assert stderr.strip().splitlines()[-1].startswith("ptcot simulate: interrupted at t="), stderr
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["interrupted"] is True and 0 < doc["duration"] < 3600
+    assert (out / "tracks.json").exists()

@@ -16,6 +16,7 @@ import time
 import pytest
 
 from ptcot_opt import Aircraft, Situation, Status, Zone, avoid
+from ptcot_opt.planners import scp
 from ptcot_opt.solvers import casadi as casadi_
 
 
@@ -39,9 +40,10 @@ def _allowance(limit: float) -> float:
     return limit + max(1.0, 0.5 * limit)
 
 
-@pytest.mark.parametrize("method", ["nlp-heading", "nlp-path", "bands-resolution"])
+@pytest.mark.parametrize("method", ["nlp-heading", "nlp-path", "scp-path", "bands-resolution"])
 def test_a_cold_cache_keeps_the_time_limit(method: str) -> None:
     casadi_.cache_clear()  # every solver is built again
+    scp.cache_clear()  # and every cvxpy subproblem
     t0 = time.perf_counter()
     plan = avoid(STAR, method, time_limit=0.3)
     assert time.perf_counter() - t0 < _allowance(0.3)

@@ -148,8 +148,9 @@ def run(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     result = simulate(scenario, name, options=options, progress=not args.quiet, **settings)
+    interrupted = bool(result.extra.get("interrupted"))
     baseline = None
-    if name != "none" and not args.no_baseline:
+    if name != "none" and not args.no_baseline and not interrupted:
         say("... the same traffic without resolution (for DEP)", file=sys.stderr)
         base = simulate(scenario.without_resolution(), "none", progress=False, **settings)
         baseline = evaluate(base).conflicts
@@ -177,4 +178,10 @@ def run(args: argparse.Namespace) -> int:
     )
     for p in paths:
         print(f"wrote {p}")
+    if interrupted:
+        print(
+            f"ptcot simulate: interrupted at t={result.duration:g} s; the run so far is written",
+            file=sys.stderr,
+        )
+        return 130
     return 0

@@ -29,7 +29,9 @@ sampling-margin rounds and the best certified plan are the one multistart loop
 from __future__ import annotations
 
 import math
+import threading
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -68,7 +70,7 @@ from .nlp.search import (
 from .nlp.setup import Disc, Setup, Weights, setup, start_refusal
 from .nlp.zones import separation
 
-__all__ = ["SCP_STATUS", "SCPPath"]
+__all__ = ["SCP_STATUS", "SCPPath", "cache_clear"]
 
 FloatArray = NDArray[np.float64]
 
@@ -231,10 +233,46 @@ class _Subproblem:
         self.problem = cp.Problem(cp.Minimize(obj), cons)
         self.vars = (X, Y, VX, VY, AX, AY, E)
         self.build_time = time.perf_counter() - t0
-        self.compiled = False
+        self.compile_time = 0.0
+        self._compiler: threading.Thread | None = None
+        self._compile_error: list[BaseException] = []
+        self._lock = threading.Lock()
+
+    def ready(self, timeout: float) -> bool:
+        """Whether cvxpy's compilation of the problem (its parameters' map into Clarabel's
+        data, done once and cached by cvxpy: 1.6-5.8 s for a comb or a 40-vertex star) is
+        done, waiting at most ``timeout`` s. It runs in a background thread, so that a call
+        keeps its time limit with a cold cache; the next call finds it done. A failed
+        compilation is reported by the solve itself (it compiles again there)."""
+        cp = cvxpy_module()
+        with self._lock:
+            if self._compiler is None:
+
+                def work() -> None:
+                    t0 = time.perf_counter()
+                    try:
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            self.problem.get_problem_data(cp.CLARABEL)
+                    except Exception as exc:  # the solve reports it
+                        self._compile_error.append(exc)
+                    self.compile_time = time.perf_counter() - t0
+
+                self._compiler = threading.Thread(
+                    target=work, name="ptcot-scp-compile", daemon=True
+                )
+                self._compiler.start()
+            thread = self._compiler
+        thread.join(max(timeout, 0.0))
+        return not thread.is_alive()
 
 
 _CACHE: dict[tuple[int, bool, int, bool], _Subproblem] = {}
+
+
+def cache_clear() -> None:
+    """Forget every cached subproblem (the next plan builds and compiles again)."""
+    _CACHE.clear()
 
 
 @dataclass(slots=True)
@@ -325,6 +363,12 @@ class SCPPath:
         build_time = 0.0 if cached else sub.build_time
         if deadline.expired():
             msg = f"{deadline.message()} while building the subproblem"
+            return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
+        if not sub.ready(deadline.remaining()):
+            msg = (
+                f"{deadline.message()} while cvxpy compiled the subproblem (the compilation "
+                "goes on in the background; a later call with this structure reuses it)"
+            )
             return self._give_up(encounter, limits, Status.NOT_FOUND, msg, deadline)
 
         def solve(

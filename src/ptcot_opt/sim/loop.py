@@ -36,7 +36,9 @@ make mirror decisions against each other's old plans.
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -280,6 +282,7 @@ class _Loop:
         self.plans: list[PlanRecord] = []
         self.events: list[SimEvent] = []
         self.compute_s = 0.0
+        self.interrupted = False  # a Ctrl-C ended the run early (:meth:`run`)
         self.aircraft_seconds = 0.0
         self.aircraft_cycles = 0
         self.edges = np.linspace(0.0, self.H, _CHUNKS + 1)
@@ -315,15 +318,37 @@ class _Loop:
 
             bar = tqdm(total=n_steps, unit="cycle", file=sys.stderr, smoothing=0.05)
         cycles = 0
+        t = 0.0
+        stop: list[bool] = []
+
+        def on_interrupt(signum: int, frame: Any) -> None:
+            if stop:  # a second Ctrl-C: at once, nothing kept
+                raise KeyboardInterrupt
+            stop.append(True)
+            print(
+                "\n... Ctrl-C: stopping after this cycle and writing what was flown "
+                "(Ctrl-C again to abort)",
+                file=sys.stderr,
+                flush=True,
+            )
+
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.getsignal(signal.SIGINT) if main else None
+        if main:
+            signal.signal(signal.SIGINT, on_interrupt)
         try:
             for k in range(n_steps):
                 t = k * self.cd_dt
                 if not any(a.active for a in self.agents):
                     break
+                if stop:
+                    self.interrupted = True
+                    break
                 self.cycle(t)
                 cycles += 1
                 t_next = min((k + 1) * self.cd_dt, self.t_max)
                 self.advance(t, t_next)
+                t = t_next
                 if bar is not None:
                     bar.update(1)
                     bar.set_postfix(
@@ -332,10 +357,15 @@ class _Loop:
                         refresh=False,
                     )
         finally:
+            if main:
+                signal.signal(signal.SIGINT, previous or signal.default_int_handler)
             if bar is not None:
                 bar.close()
         left = [a for a in self.agents if a.active]
-        t_end = self.t_max if left else max(a.t_leave for a in self.agents)
+        if self.interrupted:
+            t_end = t
+        else:
+            t_end = self.t_max if left else max(a.t_leave for a in self.agents)
         for a in left:
             a.leave(t_end, arrived=False)
         return t_end, cycles
@@ -815,7 +845,11 @@ def simulate(
         wall_s=wall,
         compute_s=loop.compute_s,
         aircraft_seconds=loop.aircraft_seconds,
-        extra={"aircraft_cycles": loop.aircraft_cycles, "warmup_s": warmup},
+        extra={
+            "aircraft_cycles": loop.aircraft_cycles,
+            "warmup_s": warmup,
+            "interrupted": loop.interrupted,
+        },
     )
 
 

@@ -101,6 +101,7 @@ class SimMetrics:
             "compute_s": self.compute_s,
             "wall_s": self.wall_s,
             # details
+            "interrupted": bool(result.extra.get("interrupted", False)),  # by a Ctrl-C
             "flown_plans": self.flown_plans,
             "statuses": self.statuses,
             "compute_per_plan_s": self.compute_s / self.plans if self.plans else None,
