@@ -72,3 +72,20 @@ print("|" + plan.message)
     if status == "not-found":  # BlueSky was not loaded within 0.3 s (a cold import is ~1.3 s)
         assert cut == "clock" and "while loading BlueSky" in message
     assert "Successfully loaded" not in r.stdout  # BlueSky's own prints stay quiet
+
+
+@pytest.mark.parametrize("method", ["thesis-position-smooth", "thesis-position", "thesis"])
+def test_a_head_on_at_a_billion_metres_keeps_the_time_limit(method: str) -> None:
+    """A head-on at ±10⁹ m over a 10⁹ s horizon (the rules' turn-time searches would sweep
+    10¹³ candidates): refused or planned within the limit."""
+    from ptcot_opt import Encounter
+
+    enc = Encounter(
+        Aircraft((-1e9, 0), (100, 0), 1000, name="own"),
+        Aircraft((1e9, 0), (-100, 0), 1000, name="T"),
+        horizon=1e9,
+    )
+    t0 = time.perf_counter()
+    plan = avoid(enc, method, time_limit=0.3)
+    assert time.perf_counter() - t0 < _allowance(0.3)
+    assert plan.status in (Status.NOT_FOUND, Status.INFEASIBLE) or plan.safe

@@ -33,13 +33,15 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import BSpline
 
 from ...certify import Certificate, verify
+
+if TYPE_CHECKING:  # scipy.interpolate costs 0.7 s to import: only where a curve is made
+    from scipy.interpolate import BSpline
 from ...geometry import nominal_frame
 from ...kinematics import Trajectory
 from ...planning import (
@@ -199,6 +201,8 @@ def smooth_path(
     Returns the trajectory (chords within ``tolerance`` of the curve, then the nominal line
     from U'5 on), the time U'5 is reached and the number of chords.
     """
+    from scipy.interpolate import BSpline  # (here: a plan that refuses never pays its import)
+
     own = encounter.own
     spline = BSpline(np.array(knots, dtype=float), np.asarray(polygon, dtype=float), DEGREE)
     pts = chord_points(spline, tolerance)
