@@ -16,7 +16,6 @@ from ptcot_opt.sim.motion import (
     first_within,
     is_straight,
     pieces,
-    rebase,
     states,
     trajectory_from_pieces,
 )
@@ -56,8 +55,9 @@ def test_states_match_the_trajectory(tr, ts):
 
 @settings(max_examples=60, derandomize=True, deadline=None)
 @given(trajectories(), st.floats(0.0, 600.0), st.lists(st.floats(0.0, 500.0), min_size=1))
-def test_rebase_is_the_same_motion(tr, t0, ts):
-    rb = rebase(tr, t0)
+def test_after_is_the_same_motion(tr, t0, ts):
+    """Trajectory.after (the loop's intents, the plugin's replans: one implementation)."""
+    rb = tr.after(t0)
     s = np.array(ts)
     np.testing.assert_allclose(rb.position(s), tr.position(t0 + s), rtol=1e-9, atol=1e-6)
     np.testing.assert_allclose(rb.velocity(s), tr.velocity(t0 + s), rtol=1e-9, atol=1e-9)

@@ -403,6 +403,32 @@ class Trajectory:
             self.v[-1] + self.a[-1] * dt,
         )
 
+    def after(self, t0: float) -> Trajectory:
+        """The same motion from ``t0`` on, re-timed so that its t = 0 is ``t0``: the rest of a
+        plan being flown (the closed loop's intents, the BlueSky plugin's replans).
+
+        >>> tr = Trajectory.from_controls((0, 0), (100, 0), [0, 10, 20], [[0, 1], [0, -1]])
+        >>> rest = tr.after(5.0)
+        >>> bool(np.allclose(rest.position([0.0, 10.0]), tr.position([5.0, 15.0])))
+        True
+        """
+        if t0 <= 0.0:
+            return self
+        end = self.t_end
+        if t0 >= end:  # the constant-velocity tail
+            p, v = self.end_state()
+            dt = t0 - end
+            return Trajectory(
+                np.array([0.0, math.inf]), (p + v * dt)[None, :], v[None, :], np.zeros((1, 2)),
+                name=self.name,
+            )  # fmt: skip
+        starts = np.concatenate([[t0], self.t[(self.t > t0) & (self.t < end)]])
+        t = np.concatenate([starts - t0, [end - t0]])
+        k = np.clip(np.searchsorted(self.t, starts, side="right") - 1, 0, self.t.size - 2)
+        p0, v0, a = self.p[k], self.v[k], self.a[k]
+        dt = (starts - self.t[k])[:, None]
+        return Trajectory(t, p0 + v0 * dt + 0.5 * a * dt * dt, v0 + a * dt, a, name=self.name)
+
     def _locate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Per time: start position, start velocity, acceleration and elapsed time of its piece."""
         idx = np.searchsorted(self.t, t, side="right") - 1

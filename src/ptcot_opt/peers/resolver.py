@@ -87,7 +87,6 @@ __all__ = [
     "flyable_options",
     "parse_value",
     "speed_lead",
-    "tail",
 ]
 
 
@@ -475,23 +474,6 @@ class ActivePlan:
         return _shifted(self.plan.trajectory, self.shift)
 
 
-def tail(traj: Trajectory, tau: float) -> Trajectory:
-    """The part of ``traj`` after ``tau``, re-timed to start at 0 (same plane)."""
-    if tau <= 0.0:
-        return traj
-    t = traj.t
-    keep = np.flatnonzero(t[1:] > tau)
-    if keep.size == 0:  # past the last breakpoint: the constant-velocity tail
-        p, v = traj.position(tau), traj.velocity(tau)
-        return Trajectory(np.array([0.0, math.inf]), p[None], v[None], np.zeros((1, 2)), traj.name)
-    first = int(keep[0])
-    p0, v0 = traj.position(tau), traj.velocity(tau)
-    times = np.concatenate([[0.0], t[first + 1 :] - tau])
-    pos = np.vstack([p0[None], traj.p[first + 1 :]])
-    vel = np.vstack([v0[None], traj.v[first + 1 :]])
-    return Trajectory(times, pos, vel, traj.a[first:].copy(), traj.name)
-
-
 #: Step (s) of :func:`speed_lead`'s integration of BlueSky's speed response.
 LEAD_STEP = 0.05
 
@@ -734,7 +716,7 @@ class Resolver:
 
         rest = None
         if previous is not None and s.warm:  # the plan it replaces, from now on, in this plane
-            rest = tail(previous.trajectory(), max(fleet.t - previous.t0, 0.0))
+            rest = previous.trajectory().after(max(fleet.t - previous.t0, 0.0))
             rest = map_trajectory(rest, previous.plane, plane)
         names = tuple(fleet.ids[j] for j in others)
         chain = (s.method, *s.fallbacks()) if methods is None else methods
@@ -1005,7 +987,7 @@ class Resolver:
             ap = self.plans.get(fleet.ids[j])
             if j == i or ap is None:
                 continue
-            rest = tail(ap.trajectory(), max(fleet.t - ap.t0, 0.0))
+            rest = ap.trajectory().after(max(fleet.t - ap.t0, 0.0))
             here = ap.plane.xy(fleet.lat[j], fleet.lon[j])[0]
             out[j] = map_trajectory(_shifted(rest, here - rest.p[0]), ap.plane, plane)
         return out
@@ -1047,7 +1029,7 @@ class Resolver:
         others = intruders_within_reach(fleet, i)
         if not others:
             return ""
-        rest = tail(ap.trajectory(), max(fleet.t - ap.t0, 0.0))
+        rest = ap.trajectory().after(max(fleet.t - ap.t0, 0.0))
         sit = self._situation(
             fleet,
             i,

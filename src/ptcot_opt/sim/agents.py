@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from ..kinematics import Trajectory
 from ..situation import Limits
-from .motion import direct_to, is_straight, pieces, rebase, states, trajectory_from_pieces
+from .motion import direct_to, is_straight, pieces, states, trajectory_from_pieces
 from .scenario import NONE, SimAircraft
 
 __all__ = ["AVOID", "ROUTE", "Agent"]
@@ -125,7 +125,7 @@ class Agent:
 
     def intent(self, t: float) -> Trajectory:
         """The current plan from ``t`` on, with its t = 0 at ``t``."""
-        return rebase(self.plan, t - self.t_plan)
+        return self.plan.after(t - self.t_plan)
 
     def speed_bound(self, t0: float, t1: float) -> float:
         """An upper bound of the speed on ``[t0, t1]`` (exact per piece: |v| + |a| dt)."""

@@ -20,7 +20,6 @@ __all__ = [
     "first_within",
     "is_straight",
     "pieces",
-    "rebase",
     "states",
     "trajectory_from_pieces",
 ]
@@ -60,27 +59,6 @@ def pieces(traj: Trajectory, a: float, b: float) -> FloatArray:
     out[:, 1] = ends
     out[:, 2:4], out[:, 4:6], out[:, 6:8] = states(traj, starts)
     return out
-
-
-def rebase(traj: Trajectory, t0: float) -> Trajectory:
-    """``traj`` from ``t0`` on, as a trajectory whose t = 0 is ``t0`` (the same motion)."""
-    if t0 <= 0.0:
-        return traj
-    end = traj.t_end
-    if t0 >= end:  # the constant-velocity tail
-        p, v = traj.end_state()
-        dt = t0 - end
-        return Trajectory(
-            np.array([0.0, math.inf]),
-            (p + v * dt)[None, :],
-            v[None, :],
-            np.zeros((1, 2)),
-            name=traj.name,
-        )
-    starts = np.concatenate([[t0], traj.t[(traj.t > t0) & (traj.t < end)]])
-    t = np.concatenate([starts - t0, [end - t0]])
-    p, v, a = states(traj, starts)
-    return Trajectory(t, p, v, a, name=traj.name)
 
 
 def is_straight(traj: Trajectory) -> bool:
