@@ -19,6 +19,12 @@ Per plan it records the wall time of the whole :func:`~ptcot_opt.avoid` call and
 * ``build``: the rest, the planner's own work around them (the problem data, the starts'
   geometry, the search's bookkeeping), ``total - compile - solve - certify``.
 
+A fourth set, ``replan-1``, is the closed loop's step at 1 Hz: each ``random-1`` encounter
+one second later, every method replanning from its own plan (the own aircraft where that
+plan has it at 1 s, the intruder moved on, the rest of the plan as the start of the
+optimisers' local search, :func:`~ptcot_opt.planning.avoid.warm_options`), as ``ptcot
+simulate`` and the BlueSky plugin replan.
+
 Every method's first plan of the run (on the first thesis case) is timed apart as ``cold``:
 it pays the solver construction that the cache then saves. Summaries per set and method:
 the median, p95 and slowest plan, the medians of the parts, the plans over 1 s, and the
@@ -37,15 +43,29 @@ from typing import Any
 import numpy as np
 
 from .. import scenarios, suites
+from ..exceptions import ScenarioError
+from ..kinematics import Aircraft
 from ..planning import Plan, Situation, available_methods, avoid
+from ..planning.avoid import warm_options
+from ..situation import Encounter
 from .machine import machine_info
 
-__all__ = ["BASELINE", "SETS", "format_speed_benchmark", "run_speed_benchmark", "speed_sets"]
+__all__ = [
+    "BASELINE",
+    "REPLAN_DT",
+    "SETS",
+    "format_speed_benchmark",
+    "one_second_later",
+    "run_speed_benchmark",
+    "speed_sets",
+]
 
 #: The method every figure is a ratio to (the thesis's position change command).
 BASELINE = "thesis-position"
 #: The sets, in the order they are run.
-SETS = ("thesis", "random-1", "random-5")
+SETS = ("thesis", "random-1", "random-5", "replan-1")
+#: The replanning period of ``replan-1`` (s): a 1 Hz loop.
+REPLAN_DT = 1.0
 
 
 def speed_sets(n1: int, n5: int, seed: int) -> dict[str, list[Situation]]:
@@ -76,10 +96,30 @@ def _parts(plan: Plan, total: float) -> dict[str, Any]:
     }
 
 
-def _time_plan(case: Situation, method: str) -> dict[str, Any]:
+def _time_plan(case: Situation, method: str, **options: Any) -> dict[str, Any]:
     t0 = time.perf_counter()
-    plan = avoid(case, method)
-    return _parts(plan, time.perf_counter() - t0)
+    plan = avoid(case, method, **options)
+    rec = _parts(plan, time.perf_counter() - t0)
+    rec["_plan"] = plan
+    return rec
+
+
+def one_second_later(case: Situation, plan: Plan, dt: float = REPLAN_DT) -> Situation:
+    """``case`` ``dt`` s later with the own aircraft flying ``plan``: its state on the plan
+    (its nominal the straight line from there), every Aircraft intruder moved on, the
+    horizon ``dt`` shorter."""
+    traj = plan.trajectory
+    p, v = traj.position(dt), traj.velocity(dt)
+    own = case.own.replace(position=tuple(p), velocity=tuple(v), acceleration=(0.0, 0.0))
+    intruders = []
+    for x in case.intruders:
+        if not isinstance(x, Aircraft):
+            raise ScenarioError("replan-1: only Aircraft intruders are moved on")
+        q, w = x.state_at(dt)
+        intruders.append(x.replace(position=tuple(q), velocity=tuple(w)))
+    if isinstance(case, Encounter):
+        return case.replace(own=own, intruder=intruders[0], horizon=case.horizon - dt)
+    return case.replace(own=own, intruders=tuple(intruders), horizon=case.horizon - dt)
 
 
 def _median(values: Sequence[float]) -> float | None:
@@ -136,18 +176,30 @@ def run_speed_benchmark(
     load_before = os.getloadavg()
     first = sets["thesis"][0]
     cold = {m: _time_plan(first, m) for m in names}  # a fresh cache: solver construction
-    total = sum(len(cases) for cases in sets.values()) * len(names)
+    for c in cold.values():
+        c.pop("_plan")
+    total = (sum(len(cases) for cases in sets.values()) + len(sets["random-1"])) * len(names)
     pb = bar(total) if bar is not None else None
     out_sets: dict[str, Any] = {}
+    fresh: dict[str, list[Plan]] = {m: [] for m in names}  # random-1's plans, for replan-1
     try:
         for set_name in SETS:
-            cases = sets[set_name]
+            cases = sets.get(set_name, sets["random-1"])
             say(f"{set_name}: {len(cases)} cases x {len(names)} methods")
             recs: dict[str, list[dict[str, Any]]] = {m: [] for m in names}
             for i, case in enumerate(cases):
                 k = i % len(names)
                 for m in names[k:] + names[:k]:  # the order rotates: no method always first
-                    rec = _time_plan(case, m)
+                    if set_name == "replan-1":
+                        before = fresh[m][i]
+                        later = one_second_later(case, before)
+                        guess = before.trajectory.after(REPLAN_DT)
+                        rec = _time_plan(later, m, **warm_options(m, {}, guess))
+                    else:
+                        rec = _time_plan(case, m)
+                    plan = rec.pop("_plan")
+                    if set_name == "random-1":
+                        fresh[m].append(plan)
                     rec["case"] = case.name
                     recs[m].append(rec)
                     if pb is not None:

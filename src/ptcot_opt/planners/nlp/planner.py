@@ -287,22 +287,25 @@ SCREEN_OPTIONS: dict[str, Option] = {
 }
 
 
+def _with_defaults(spec: Mapping[str, Option], **defaults: Any) -> dict[str, Option]:
+    """``spec`` with some options' defaults changed (a planner's own defaults)."""
+    return {k: replace(o, default=defaults[k]) if k in defaults else o for k, o in spec.items()}
+
+
 def _screen_defaults(**defaults: Any) -> dict[str, Option]:
-    return {
-        k: replace(opt, default=defaults[k]) if k in defaults else opt
-        for k, opt in SCREEN_OPTIONS.items()
-    }
+    return _with_defaults(SCREEN_OPTIONS, **defaults)
 
 
 def _search_defaults(**defaults: Any) -> dict[str, Option]:
     """:data:`PROBLEM_OPTIONS` with the given search defaults (scp-path keeps the shared ones)."""
-    return {
-        k: replace(opt, default=defaults[k]) if k in defaults else opt
-        for k, opt in PROBLEM_OPTIONS.items()
-    }
+    return _with_defaults(PROBLEM_OPTIONS, **defaults)
 
 
-def _solver_options_spec(tol: float) -> dict[str, Option]:
+def _solver_options_spec(tol: float, **defaults: Any) -> dict[str, Option]:
+    return _with_defaults(_solver_options(tol), **defaults)
+
+
+def _solver_options(tol: float) -> dict[str, Option]:
     return {
         "max_iter": Option(500, "int", lo=1, hi=100_000, doc="solver iterations per solve"),
         "tol": Option(tol, "float", lo=0.0, lo_open=True, doc="solver tolerance"),
@@ -314,6 +317,14 @@ def _solver_options_spec(tol: float) -> dict[str, Option]:
         "fallback": Option(True, "bool", doc="re-solve a start by IPOPT when fatrop breaks down"),
         "fallback_max_iter": Option(
             150, "int", lo=1, hi=100_000, doc="IPOPT iterations of a fallback solve"
+        ),
+        "local_mu_init": Option(
+            None,
+            "float",
+            lo=0.0,
+            lo_open=True,
+            optional=True,
+            doc="barrier parameter's start of a local search from a guess (None: the solver's)",
         ),
         "iter_budget": Option(
             1500,
@@ -402,9 +413,11 @@ class _NLPBase:
 
         builds: list[float] = []
 
-        def get_built(which: str = backend) -> casadi_.BuiltNLP:
+        def get_built(which: str = backend, local: bool = False) -> casadi_.BuiltNLP:
             # fetched for every solve: a solver that raised is dropped from the cache
             opts = solver_opts if which == backend else solver_options(o, which, fallback=True)
+            if local and o["local_mu_init"] is not None and which == backend:
+                opts = {"mu_init": float(o["local_mu_init"]), **opts}
             got, hit = casadi_.build(
                 (self.form.mode, n_steps, struct, tuple(sorted(opts.items()))),
                 lambda: self.form.make(n_steps, *struct),
@@ -456,7 +469,12 @@ class _NLPBase:
             start: Start, margins: tuple[float, ...], prev: Round | None, dl: Deadline
         ) -> Round:
             args = solve_args(start_x0(start) if prev is None else prev.state, margins)
-            res = casadi_.solve(get_built(), **args, time_limit=dl.remaining())
+            local = start.label == "guess" and o["search"] == "local"
+            try:
+                solver = get_built(local=local)
+            except casadi_.BuildTimeout:  # the local variant's first build: the default one
+                solver = get_built()
+            res = casadi_.solve(solver, **args, time_limit=dl.remaining())
             dl.spend(res.iterations)
             raw = res.raw_status
             # a breakdown, or a run out of iterations, is solved again by IPOPT while no
@@ -864,7 +882,7 @@ class NLPPath(_NLPBase):
         check=_check_backend_settings,
         **_search_defaults(speed_start=True),
         **_screen_defaults(screen_steps=0),
-        **_solver_options_spec(1e-9),
+        **_solver_options_spec(1e-9, local_mu_init=1e-5),
     )
 
     def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
