@@ -882,7 +882,7 @@ class NLPPath(_NLPBase):
         check=_check_backend_settings,
         **_search_defaults(speed_start=True),
         **_screen_defaults(screen_steps=0),
-        **_solver_options_spec(1e-9, local_mu_init=1e-5),
+        **_solver_options_spec(1e-9),
     )
 
     def _own_speed_max(self, enc: Situation, limits: Limits) -> float:
