@@ -280,10 +280,10 @@ def test_iteration_limit_is_a_status(method: str, backend: str, raw: str) -> Non
         fb = avoid(enc, method, max_iter=1, fallback_max_iter=1, n_steps=40, backend=backend)
         assert fb.status is Status.SOLVER_ERROR and not fb.safe
         assert fb.stats.raw_status == f"fatrop {raw}, then IPOPT Maximum_Iterations_Exceeded"
-        # the fallback has its own iteration limit (fallback_max_iter, 150 by default)
-        ok = avoid(enc, method, max_iter=1, n_steps=40, backend=backend)
+        # the fallback has its own iteration limit (fallback_max_iter, 500 by default)
+        ok = avoid(enc, method, max_iter=1, fallback_max_iter=80, n_steps=40, backend=backend)
         assert ok.stats.raw_status.startswith(f"fatrop {raw}, then IPOPT ")
-        assert all(rec["iterations"] <= 1 + 150 for rec in ok.manoeuvre.sides)
+        assert all(rec["iterations"] <= 1 + 80 for rec in ok.manoeuvre.sides)
     assert raw in plan.message
     assert plan.stats.backend == f"casadi-{backend}"
 

@@ -316,7 +316,7 @@ def _solver_options(tol: float) -> dict[str, Option]:
         "fatrop": Option(None, "mapping", optional=True, doc="extra fatrop options"),
         "fallback": Option(True, "bool", doc="re-solve a start by IPOPT when fatrop breaks down"),
         "fallback_max_iter": Option(
-            150, "int", lo=1, hi=100_000, doc="IPOPT iterations of a fallback solve"
+            500, "int", lo=1, hi=100_000, doc="IPOPT iterations of a fallback solve"
         ),
         "local_mu_init": Option(
             None,
