@@ -66,7 +66,7 @@ def test_the_iteration_budget_cuts_at_the_same_point() -> None:
 
 def test_the_clock_cut_is_reported_as_such() -> None:
     plan = avoid(random_multi(1, 5, intruders=(3, 3))[0], "nlp-path", time_limit=0.02)
-    assert plan.stats.extra.get("cut_by") in ("clock", None)  # None: cut before the search
+    assert plan.stats.extra.get("cut_by") == "clock"
     assert "time limit of 0.02 s reached" in plan.message
 
 

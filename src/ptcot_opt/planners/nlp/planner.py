@@ -759,7 +759,11 @@ class _NLPBase:
             trajectory=traj,
             manoeuvre=NoManoeuvre(reason=message),
             certificate=verify(traj, enc, limits),
-            stats=SolveStats(total_time=deadline.elapsed(), backend=f"casadi-{backend}"),
+            stats=SolveStats(
+                total_time=deadline.elapsed(),
+                backend=f"casadi-{backend}",
+                extra={"cut_by": deadline.cut or None},
+            ),
             method=self.name,
         )
 
