@@ -28,11 +28,9 @@ from typing import Any
 import numpy as np
 
 from . import _validation as val
-from .detection._core import needed_windows, solve_windows
-from .detection.single import relative_windows
 from .exceptions import ScenarioError
 from .geometry import wrap_pi
-from .hazards import Traffic
+from .hazards import HazardRecord, Traffic, hazard_clearances, merge_intervals
 from .kinematics import Aircraft, Trajectory
 from .situation import Limits, Situation
 
@@ -70,41 +68,6 @@ class BoundViolation:
                 f"{self.bound}: instantaneous change at t={self.t:.2f} s (limit {self.limit:.4g})"
             )
         return f"{self.bound}: {self.value:.4g} vs limit {self.limit:.4g} at t={self.t:.2f} s"
-
-
-@dataclass(frozen=True, slots=True)
-class HazardRecord:
-    """The exact clearance from one hazard over ``[0, horizon]``.
-
-    index : position in :attr:`Situation.hazards` (intruders, then zones).
-    name : the hazard's name, or ``T<i>`` / ``Z<j>``.
-    kind : ``"intruder"`` or ``"zone"``.
-    min_clearance : m; for an intruder the centre distance minus both radii, for a zone the
-        signed distance minus the own radius and the zone's margin. Negative is a loss.
-    t_min : when it is reached (s).
-    violations : the exact, sorted, disjoint intervals where the clearance is < 0.
-    """
-
-    index: int
-    name: str
-    kind: str
-    min_clearance: float
-    t_min: float
-    violations: tuple[tuple[float, float], ...]
-
-    @property
-    def ok(self) -> bool:
-        return self.min_clearance >= 0.0
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "index": self.index,
-            "name": self.name,
-            "kind": self.kind,
-            "min_clearance": self.min_clearance,
-            "t_min": self.t_min,
-            "violations": [list(v) for v in self.violations],
-        }
 
 
 @dataclass(frozen=True, slots=True)
@@ -312,133 +275,6 @@ def _along(v: np.ndarray, a: np.ndarray, speed: np.ndarray) -> np.ndarray:
         return np.where(speed > 0.0, dot / speed, np.hypot(a[:, 0], a[:, 1]))
 
 
-def _merge(intervals: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
-    """Sort and merge intervals that overlap or touch (across window boundaries)."""
-    out: list[list[float]] = []
-    for lo, hi in sorted(intervals):
-        if out and out[-1][1] >= lo:
-            out[-1][1] = max(out[-1][1], hi)
-        else:
-            out.append([lo, hi])
-    return tuple((a, b) for a, b in out)
-
-
-def _window_states(
-    traj: Trajectory, horizon: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Window edges (w + 1,) and the state (p, v, a), each (w, 2), at each window start."""
-    edges = traj.windows(horizon)
-    p0, v0, a, dt = traj._locate(edges[:-1])
-    d = dt[:, None]
-    return edges, p0 + d * (v0 + d * (0.5 * a)), v0 + a * d, a, np.diff(edges)
-
-
-def hazard_clearances(
-    trajectory: Trajectory,
-    situation: Situation,
-    *,
-    own_radius: float | None = None,
-    horizon: float | None = None,
-) -> tuple[HazardRecord, ...]:
-    """The exact clearance of ``trajectory`` from each hazard of ``situation`` (in order).
-
-    Intruders and circle zones are solved together in one vectorised call of the window
-    solver; polygons by :meth:`~ptcot_opt.hazards.Zone.window_clearance`.
-    """
-    H = situation.horizon if horizon is None else val.horizon(horizon)
-    r_own = situation.own.radius if own_radius is None else own_radius
-    names = situation.hazard_names
-    edges, p, v, a, T = _window_states(trajectory, H)
-    t0 = edges[:-1]
-    W = T.size
-    # rows: (hazard index, window start, p, v, a, R, T)
-    idx_parts: list[np.ndarray] = []
-    t0_parts: list[np.ndarray] = []
-    P: list[np.ndarray] = []
-    Vv: list[np.ndarray] = []
-    A: list[np.ndarray] = []
-    Rr: list[np.ndarray] = []
-    TT: list[np.ndarray] = []
-    plain = [i for i, x in enumerate(situation.intruders) if isinstance(x, Aircraft)]
-    if plain:
-        K = len(plain)
-        ip = np.array([situation.intruders[i].position for i in plain])
-        iv = np.array([situation.intruders[i].velocity for i in plain])
-        ia = np.array([situation.intruders[i].acceleration for i in plain])  # type: ignore[union-attr]
-        ts = t0[None, :, None]
-        pi = ip[:, None, :] + ts * (iv[:, None, :] + ts * (0.5 * ia[:, None, :]))
-        vi = iv[:, None, :] + ts * ia[:, None, :]
-        P.append((p[None] - pi).reshape(-1, 2))
-        Vv.append((v[None] - vi).reshape(-1, 2))
-        A.append((a[None] - ia[:, None, :]).reshape(-1, 2))
-        R = np.array([r_own + situation.intruders[i].radius for i in plain])
-        Rr.append(np.repeat(R, W))
-        TT.append(np.tile(T, K))
-        idx_parts.append(np.repeat(np.array(plain), W))
-        t0_parts.append(np.tile(t0, K))
-    for i, x in enumerate(situation.intruders):
-        if isinstance(x, Traffic):
-            e, rp, rv, ra = relative_windows(trajectory, x.trajectory, H)
-            P.append(rp)
-            Vv.append(rv)
-            A.append(ra)
-            Rr.append(np.full(e.size - 1, r_own + x.radius))
-            TT.append(np.diff(e))
-            idx_parts.append(np.full(e.size - 1, i))
-            t0_parts.append(e[:-1])
-    n_int = len(situation.intruders)
-    for j, z in enumerate(situation.zones):
-        if z.kind == "circle":
-            P.append(p - np.asarray(z.centre))
-            Vv.append(v)
-            A.append(a)
-            Rr.append(np.full(W, float(z.radius) + r_own + z.margin))  # type: ignore[arg-type]
-            TT.append(T)
-            idx_parts.append(np.full(W, n_int + j))
-            t0_parts.append(t0)
-
-    n_h = situation.n_hazards
-    best = np.full(n_h, np.inf)
-    t_best = np.zeros(n_h)
-    viol: list[list[tuple[float, float]]] = [[] for _ in range(n_h)]
-    if P:
-        hz = np.concatenate(idx_parts)
-        ts0 = np.concatenate(t0_parts)
-        Rall = np.concatenate(Rr)
-        Pa, Va, Aa, Ta = (
-            np.concatenate(P),
-            np.concatenate(Vv),
-            np.concatenate(A),
-            np.concatenate(TT),
-        )
-        # only the windows that can hold a loss or a hazard's minimum are solved exactly
-        keep = needed_windows(Pa, Va, Aa, Rall, Ta, hz, n_h)
-        hz, ts0, Rall = hz[keep], ts0[keep], Rall[keep]
-        sol = solve_windows(Pa[keep], Va[keep], Aa[keep], Rall, Ta[keep])
-        clr = sol.dmin - Rall
-        order = np.lexsort((clr, hz))  # per hazard, smallest clearance first
-        first = order[np.r_[True, hz[order][1:] != hz[order][:-1]]]
-        best[hz[first]] = clr[first]
-        t_best[hz[first]] = ts0[first] + sol.tmin[first]
-        for r in np.flatnonzero(sol.n):
-            for k in range(int(sol.n[r])):
-                viol[hz[r]].append((ts0[r] + sol.t_in[r, k], ts0[r] + sol.t_out[r, k]))
-    for j, z in enumerate(situation.zones):
-        if z.kind == "polygon":
-            wc = z.window_clearance(p, v, a, T, r_own)
-            best[n_int + j] = wc.min_clearance
-            t_best[n_int + j] = t0[wc.window] + wc.t_min
-            viol[n_int + j] = [(t0[w] + lo, t0[w] + hi) for w, lo, hi in wc.violations]
-    out = []
-    for h in range(n_h):
-        ivs = _merge([(float(lo), float(hi)) for lo, hi in viol[h]])
-        m, tm = float(best[h]), float(t_best[h])
-        if m < 0.0 and not ivs:  # rounding at a tangency: the verdict follows the minimum
-            ivs = ((tm, tm),)
-        out.append(HazardRecord(h, names[h], "intruder" if h < n_int else "zone", m, tm, ivs))
-    return tuple(out)
-
-
 class _Clock(threading.local):
     seconds = 0.0
     calls = 0
@@ -581,7 +417,7 @@ def _verify(
         ok=m >= 0.0,
         min_clearance=m,
         hazards=records,
-        violations=_merge([iv for r in records for iv in r.violations]),
+        violations=merge_intervals([iv for r in records for iv in r.violations]),
         exceeded=exceeded,
         horizon=H,
         min_separation=min_sep,

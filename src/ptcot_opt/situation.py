@@ -20,7 +20,14 @@ import numpy as np
 from . import _validation as val
 from .detection.single import Conflict, detect
 from .exceptions import ScenarioError
-from .hazards import Intruder, Traffic, Zone, intruder_radius, intruder_trajectory
+from .hazards import (
+    Intruder,
+    Traffic,
+    Zone,
+    hazard_clearances,
+    intruder_radius,
+    intruder_trajectory,
+)
 from .kinematics import Aircraft, Trajectory
 
 __all__ = ["Encounter", "HazardConflict", "Limits", "Situation", "conflicts"]
@@ -476,8 +483,6 @@ def conflicts(situation: Situation) -> tuple[HazardConflict, ...]:
 
 @functools.lru_cache(maxsize=1024)
 def _nominal_conflicts(situation: Situation) -> tuple[HazardConflict, ...]:
-    from .certify import hazard_clearances  # certify sits above this module
-
     records = hazard_clearances(situation.nominal(), situation)
     out = [
         HazardConflict(r.index, r.name, r.kind, r.violations, r.min_clearance, r.t_min)
