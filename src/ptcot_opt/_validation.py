@@ -15,11 +15,9 @@ import numbers
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ._types import FloatArray
 from .exceptions import ScenarioError
-
-FloatArray = NDArray[np.float64]
 
 
 def _short(value: Any) -> str:

@@ -11,11 +11,12 @@ import math
 from typing import Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
+
+from ._types import FloatArray
 
 __all__ = ["Side", "nominal_frame", "rotation", "side_name", "wrap_deg", "wrap_pi"]
 
-FloatArray = NDArray[np.float64]
 Side = Literal[-1, 1]
 """A turn side: +1 is left (counter-clockwise), -1 is right."""
 

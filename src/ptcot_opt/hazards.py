@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _validation as val
+from ._types import FloatArray
 from .detection._core import _cubic_points, _quadratic_roots, needed_windows, solve_windows
 from .detection.single import relative_windows
 from .exceptions import ScenarioError
@@ -43,8 +44,6 @@ __all__ = [
     "merge_intervals",
     "smallest_enclosing_circle",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 # --------------------------------------------------------------------------- intruders

@@ -23,9 +23,10 @@ from dataclasses import dataclass, field
 from typing import Annotated, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from . import _validation as val
+from ._types import FloatArray
 from .exceptions import ScenarioError
 from .geometry import wrap_deg
 
@@ -46,7 +47,6 @@ MetresPerSecond = Annotated[float, "m/s"]
 Seconds = Annotated[float, "s"]
 Degrees = Annotated[float, "deg"]
 Vec2 = tuple[float, float]
-FloatArray = NDArray[np.float64]
 
 
 def heading_to_track(heading_deg: Degrees) -> Degrees:

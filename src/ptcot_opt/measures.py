@@ -41,15 +41,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ._types import FloatArray
 from .geometry import nominal_frame, wrap_pi
 from .kinematics import Trajectory
 from .situation import Situation
 
 __all__ = ["Measures", "cross_track", "first_crossing", "measure", "path_length", "window_states"]
 
-FloatArray = NDArray[np.float64]
 
 TURN_EPS = 1e-7  # rad: a direction change at a breakpoint larger than this is a turn
 _JUMP_RTOL = 1e-7  # relative speed jump at a breakpoint that counts as a velocity jump

@@ -30,8 +30,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
-from numpy.typing import NDArray
 
+from ._types import FloatArray
 from .certify import verify
 from .exceptions import ScenarioError
 from .hazards import Zone
@@ -50,7 +50,6 @@ __all__ = [
     "separation",
 ]
 
-FloatArray = NDArray[np.float64]
 PlansLike = Plan | Sequence[Plan] | Mapping[str, Plan] | None
 
 _COLOURS = ("#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",

@@ -78,9 +78,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.optimize import minimize_scalar
 
+from .._types import FloatArray
 from ..certify import Certificate, verify
 from ..exceptions import ScenarioError
 from ..kinematics import Trajectory
@@ -102,7 +102,6 @@ __all__ = [
     "sampled_separation",
 ]
 
-FloatArray = NDArray[np.float64]
 Value = float | str | bool | list[float] | None
 
 CROSSCHECK_RTOL = 1e-6  # of rU + rT: 2 mm for the thesis's 2 km

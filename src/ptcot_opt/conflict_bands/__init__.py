@@ -38,9 +38,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from .. import _validation as val
+from .._types import FloatArray, IntArray
 from ..exceptions import FormulationError, ScenarioError
 from ..io.jsonutil import to_jsonable
 from ..situation import Limits, Situation
@@ -60,8 +60,6 @@ __all__ = [
     "compute_bands",
 ]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 KINDS = ("track", "speed")
 _DIRECTIONS = {"track": ("right", "left"), "speed": ("up", "down")}
 _TWO_PI = 2.0 * math.pi

@@ -37,9 +37,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ._scene import Scene
 
-FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * np.pi
 
 

@@ -22,12 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import FloatArray, IntArray
 from ..hazards import Traffic, Zone
 from ..kinematics import Aircraft
 from ..situation import Situation
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 _EPS = float(np.finfo(float).eps)
 

@@ -30,8 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
+from .._types import FloatArray, IntArray
 
 Evaluate = Callable[[IntArray, FloatArray], FloatArray]
 """``evaluate(hazard, x) -> g``: the exact clearance of each (hazard, candidate) pair."""

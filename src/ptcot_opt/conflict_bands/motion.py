@@ -27,8 +27,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..exceptions import ScenarioError
 from ..situation import Limits
 
@@ -39,7 +39,6 @@ __all__ = [
     "turn_controls",
 ]
 
-FloatArray = NDArray[np.float64]
 
 TURN_STEP = math.radians(2.0)
 """The largest heading change of one constant-acceleration piece of a turn (rad)."""

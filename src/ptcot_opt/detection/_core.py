@@ -42,9 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
+from .._types import BoolArray, FloatArray, IntArray
 
 _EPS = float(np.finfo(float).eps)
 _NEGLIGIBLE = 1e-13  # of the sum of a cubic's term sizes: its leading term is absent

@@ -10,13 +10,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _validation as val
+from .._types import FloatArray, IntArray
 from ..exceptions import ScenarioError
 from ._core import solve_windows
 
 __all__ = ["AllPairsConflicts", "BatchConflicts", "detect_all", "detect_batch", "sweep_blocks"]
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 
 @dataclass(frozen=True, slots=True)

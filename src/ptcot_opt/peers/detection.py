@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..detection import detect_batch
 from ..detection.single import relative_windows
 from ..kinematics import Aircraft, Trajectory
@@ -33,8 +34,6 @@ from .fleet import Fleet, intruders_within_reach, predict
 from .geo import LocalPlane, bluesky_bearing_distance
 
 __all__ = ["FleetConflicts", "fleet_conflicts"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)

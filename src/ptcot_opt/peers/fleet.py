@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import BoolArray, FloatArray
 from ..exceptions import PtcotError, ScenarioError
 from ..hazards import Traffic
 from ..kinematics import Aircraft, Trajectory
@@ -74,8 +75,6 @@ MIN_SHARE_RADIUS = 1e-3
 #: How other aircraft are predicted (:mod:`ptcot_opt.peers.prediction`).
 PREDICTIONS = ("state", "target")
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 G0 = 9.80665  # BlueSky's g0 (m/s²)
 

@@ -23,8 +23,9 @@ import math
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from .._types import FloatArray
 from ..io.daa import local_projection, plane_jacobians
 from ..kinematics import Trajectory
 
@@ -36,7 +37,6 @@ __all__ = [
     "map_trajectory",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: BlueSky's Earth radius (m): ``bluesky.tools.geo.Rearth`` and its ``kwikqdrdist``.
 BLUESKY_EARTH_RADIUS = 6_371_000.0

@@ -35,8 +35,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..certify import verify
 from ..conflict_bands import Bands, compute_bands
 from ..conflict_bands.motion import speed_change_controls, turn_controls
@@ -56,8 +56,6 @@ from ..planning import (
 )
 
 __all__ = ["BandsPlanner", "BandsResolution"]
-
-FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)

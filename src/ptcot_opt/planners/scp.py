@@ -37,8 +37,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..certify import verify
 from ..geometry import side_name
 from ..kinematics import Trajectory
@@ -72,7 +72,6 @@ from .nlp.zones import separation
 
 __all__ = ["SCP_STATUS", "SCPPath", "cache_clear"]
 
-FloatArray = NDArray[np.float64]
 
 #: How an SCP run ended (the plan's ``raw_status``, after "SCP ") -> the plan's status before
 #: certification. SCP is a local method: it never proves anything, so its failures are

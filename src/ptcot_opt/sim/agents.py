@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..kinematics import Trajectory
 from ..situation import Limits
 from .motion import direct_to, is_straight, pieces, states, trajectory_from_pieces
@@ -15,7 +15,6 @@ from .scenario import NONE, SimAircraft
 
 __all__ = ["AVOID", "ROUTE", "Agent"]
 
-FloatArray = NDArray[np.float64]
 ROUTE = "route"
 """Flying the straight line to the goal (at t = 0, or after a resume)."""
 AVOID = "avoid"

@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _validation as val
+from .._types import FloatArray
 from ..certify import verify
 from ..detection import detect_all
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
@@ -78,7 +79,6 @@ __all__ = [
     "simulate",
 ]
 
-FloatArray = NDArray[np.float64]
 PREDICT = ("state", "intent")
 COOPERATION = ("all", "priority")
 MAX_DURATION = 3600.0

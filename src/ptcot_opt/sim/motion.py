@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..detection import detect
 from ..kinematics import Aircraft, Trajectory
 
@@ -24,7 +24,6 @@ __all__ = [
     "trajectory_from_pieces",
 ]
 
-FloatArray = NDArray[np.float64]
 SEGMENT_COLUMNS = ("t0", "t1", "x", "y", "vx", "vy", "ax", "ay")
 """The columns of a piece (and of a segment of ``tracks.json``): times, then the position and
 velocity at ``t0`` and the constant acceleration on ``[t0, t1]``."""

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .._types import FloatArray, IntArray
 from ..detection import detect_batch
 from ..detection.batch import sweep_blocks
 from ..detection.single import relative_windows
@@ -27,9 +28,6 @@ from ..kinematics import Trajectory
 from .motion import states
 
 __all__ = ["box_pairs", "exact_pairs", "line_boxes", "swept_boxes"]
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 
 def swept_boxes(traj: Trajectory, edges: FloatArray) -> FloatArray:

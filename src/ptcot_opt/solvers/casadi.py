@@ -73,8 +73,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from .._types import FloatArray
 from ..exceptions import BackendNotFound, FormulationError
 from ..planning import Status
 
@@ -100,7 +100,6 @@ __all__ = [
     "wait_for_builds",
 ]
 
-FloatArray = NDArray[np.float64]
 
 BACKENDS = ("fatrop", "ipopt")
 

@@ -9,10 +9,10 @@ from typing import Any
 
 import numpy as np
 
+from ..._types import FloatArray
 from ...kinematics import Trajectory
 from .setup import (
     Flight,
-    FloatArray,
     Layout,
     Setup,
     Weights,

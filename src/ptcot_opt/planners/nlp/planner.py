@@ -40,8 +40,8 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..._types import FloatArray
 from ...certify import verify
 from ...exceptions import FormulationError
 from ...geometry import side_name
@@ -87,7 +87,6 @@ __all__ = [
     "check_search",
 ]
 
-FloatArray = NDArray[np.float64]
 _SOLVER_NAME = {"ipopt": "IPOPT", "fatrop": "fatrop"}
 
 #: fatrop's failures after which the same start is solved again by IPOPT (``fallback``):

@@ -17,6 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._types import FloatArray
 from ...geometry import nominal_frame
 from ...planning import Limits, Situation
 from .zones import convex_pieces, separation
@@ -45,8 +46,6 @@ __all__ = [
     "start_margins",
     "start_refusal",
 ]
-
-FloatArray = NDArray[np.float64]
 
 
 class Flight(Protocol):

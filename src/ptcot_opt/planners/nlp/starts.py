@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..._types import FloatArray
 from ...exceptions import PtcotError
 from ...geometry import nominal_frame
 from ...kinematics import Aircraft, Trajectory
@@ -37,7 +37,6 @@ __all__ = [
     "thesis_dogleg",
 ]
 
-FloatArray = NDArray[np.float64]
 
 #: The side combinations are all 2^k only up to this many (k <= 8 hazards in conflict); beyond
 #: it, a bounded family (:func:`side_combinations`): BlueSky's SYN SUPER 16 has 15 intruders in

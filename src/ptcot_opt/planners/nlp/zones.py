@@ -20,11 +20,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
+
+from ..._types import FloatArray
 
 __all__ = ["convex_pieces", "separation"]
-
-FloatArray = NDArray[np.float64]
 
 
 def _cross(o: FloatArray, a: FloatArray, b: FloatArray) -> float:

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._types import FloatArray
 from ...detection._core import solve_windows
 from ...detection.single import detect
 from ...geometry import rotation, wrap_deg
@@ -50,7 +51,6 @@ __all__ = [
     "turn_side",
 ]
 
-FloatArray = NDArray[np.float64]
 
 _IP_TOL = 1e-6  # relative to rU + rT: "the nominal paths meet at distance 0"
 

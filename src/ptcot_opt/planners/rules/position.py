@@ -45,8 +45,8 @@ from dataclasses import replace as dc_replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..._types import FloatArray
 from ...kinematics import Trajectory
 from ...planning import (
     Deadline,
@@ -67,8 +67,6 @@ from .targets import Check, Problem, Verdict, encounter_check, encounter_problem
 
 __all__ = ["PositionChange", "ThesisPosition", "position_change", "turn_side"]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 SIDES = ("auto", "left", "right", "best")
 _MAX_CANDIDATES = 10**8

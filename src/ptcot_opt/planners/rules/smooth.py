@@ -36,12 +36,12 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
-from numpy.typing import NDArray
 
 from ...certify import Certificate, verify
 
 if TYPE_CHECKING:  # scipy.interpolate costs 0.7 s to import: only where a curve is made
     from scipy.interpolate import BSpline
+from ..._types import FloatArray
 from ...geometry import nominal_frame
 from ...kinematics import Trajectory
 from ...planning import (
@@ -60,7 +60,6 @@ from .position import PositionChange, ThesisPosition, position_resolver
 
 __all__ = ["THESIS_KNOTS", "SmoothPositionChange", "ThesisPositionSmooth", "smooth_path"]
 
-FloatArray = NDArray[np.float64]
 
 #: The knot sequence of §4.3.3 (14 knots: 11 control points + order 3).
 THESIS_KNOTS: tuple[float, ...] = (

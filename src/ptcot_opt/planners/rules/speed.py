@@ -58,8 +58,8 @@ from dataclasses import replace as dc_replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..._types import BoolArray, FloatArray, IntArray
 from ...detection._core import _cubic_points
 from ...detection.single import detect
 from ...exceptions import FormulationError
@@ -105,9 +105,6 @@ __all__ = [
     "speed_resolver",
 ]
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
 
 BRANCHES = ("auto", "accelerate", "decelerate")
 _MAX_INCREMENTS = 1000

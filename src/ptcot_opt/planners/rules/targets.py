@@ -29,8 +29,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from ..._types import BoolArray, FloatArray
 from ...certify import Certificate, hazard_clearances, verify
 from ...detection.single import detect
 from ...hazards import Traffic, Zone
@@ -53,8 +53,6 @@ __all__ = [
     "targets_check",
 ]
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 POLYGON_MODEL = "smallest enclosing circle of the polygon"
 CIRCLE_MODEL = "stationary circle"
