@@ -599,55 +599,6 @@ def _line_coefficients(
     return q, al0, al1, al2
 
 
-def _polygon_split(
-    edges: Any, p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray, rho: float
-) -> tuple[list[tuple[int, float, float]], NDArray[np.bool_], FloatArray, FloatArray]:
-    """Violation intervals (clearance < 0), whether the path enters the polygon, and the
-    smallest signed distance among the evaluation points (and where), per window.
-
-    The verdict ``sd < rho`` can only change where some primitive is at distance rho: a vertex
-    disc ``|x - V| = rho`` (the PTCOT quartic) or an edge line ``s_e = ±rho`` (a quadratic);
-    inside/outside only where ``s_e = 0``. Between consecutive such times both are constant,
-    so one evaluation at the midpoint decides each piece.
-    """
-    W, E = p.shape[0], edges[0].shape[0]
-    q, al0, al1, al2 = _line_coefficients(edges, p, v, a)
-    disc = solve_windows(
-        q.reshape(-1, 2),
-        np.repeat(v, E, axis=0),
-        np.repeat(a, E, axis=0),
-        np.full(W * E, rho),
-        np.repeat(T, E),
-    )
-    vert_roots = np.concatenate([disc.t_in, disc.t_out], axis=1).reshape(W, -1)
-    strip_roots = np.concatenate(
-        [_quad_all_roots(al0 + c, al1, al2) for c in (-rho, rho, 0.0)], axis=2
-    ).reshape(W, -1)
-    S = np.concatenate([np.zeros((W, 1)), T[:, None], vert_roots, strip_roots], axis=1)
-    S = np.where(np.isfinite(S), np.clip(S, 0.0, T[:, None]), 0.0)
-    S.sort(axis=1)
-    mid = 0.5 * (S[:, :-1] + S[:, 1:])
-    sd_mid = _polygon_signed_distance(edges, _eval_state(p, v, a, mid))
-    nonempty = S[:, 1:] > S[:, :-1]
-    bad = (sd_mid < rho) & nonempty
-    inside = np.asarray(((sd_mid < 0.0) & nonempty).any(axis=1), dtype=bool)
-    violations: list[tuple[int, float, float]] = []
-    for w in np.flatnonzero(bad.any(axis=1)):
-        start: float | None = None
-        for k in np.flatnonzero(nonempty[w]):
-            if bad[w, k] and start is None:
-                start = float(S[w, k])
-            elif not bad[w, k] and start is not None:
-                violations.append((int(w), start, float(S[w, k])))
-                start = None
-        if start is not None:
-            violations.append((int(w), start, float(T[w])))
-    sd_ok = np.where(nonempty, sd_mid, np.inf)
-    j = np.argmin(sd_ok, axis=1)
-    rows = np.arange(W)
-    return violations, inside, sd_ok[rows, j], mid[rows, j]
-
-
 def _polygon_minimum(
     edges: Any,
     p: FloatArray,

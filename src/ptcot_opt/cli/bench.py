@@ -168,11 +168,17 @@ def _run_detect(args: argparse.Namespace) -> int:
         progress=say,
     )
     print(format_detect_benchmark(rec))
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "summary.json").write_text(json.dumps(rec, indent=2) + "\n")
-        print(f"wrote {args.out / 'summary.json'}")
+    _write_summary(args.out, rec)
     return 0
+
+
+def _write_summary(out: Path | None, rec: Any) -> None:
+    """``summary.json`` of a benchmark into ``out`` (checked before the run), if given."""
+    if out is None:
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(rec, indent=1) + "\n")
+    print(f"wrote {out / 'summary.json'}")
 
 
 def _run_speed(args: argparse.Namespace) -> int:
@@ -200,8 +206,5 @@ def _run_speed(args: argparse.Namespace) -> int:
         bar=lambda total: progress_bar(total, sys.stderr.isatty()),
     )
     print(format_speed_benchmark(rec))
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "summary.json").write_text(json.dumps(rec, indent=1) + "\n")
-        print(f"wrote {args.out / 'summary.json'}")
+    _write_summary(args.out, rec)
     return 0

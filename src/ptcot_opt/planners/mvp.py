@@ -176,17 +176,8 @@ class MVPPair:
 
 def _bluesky() -> tuple[Any, Any, Any]:
     """BlueSky's StateBased, MVP and nm, imported quietly; BackendNotFound if absent."""
-    try:
-        with contextlib.redirect_stdout(io.StringIO()):
-            from bluesky.tools.aero import nm
-            from bluesky.traffic.asas import statebased
-            from bluesky.traffic.asas.mvp import MVP as BlueSkyMVP
-    except Exception as exc:  # ImportError, or BlueSky failing to initialise
-        raise BackendNotFound(
-            f"mvp: BlueSky is not available ({type(exc).__name__}: {exc}); "
-            "pip install 'ptcot-opt[peers]'"
-        ) from None
-    return statebased, BlueSkyMVP, nm
+    with contextlib.redirect_stdout(io.StringIO()):
+        return _bluesky_loud()
 
 
 class _QuietThread:
