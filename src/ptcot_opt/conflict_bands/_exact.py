@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._types import FloatArray
+from ..hazards import merge_intervals
 from ._scene import Scene
 
 TWO_PI = 2.0 * np.pi
@@ -255,13 +256,8 @@ def _pieces(candidates: FloatArray, lo: float, hi: float, hit: Any) -> list[tupl
 
 
 def _merge(spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    out: list[tuple[float, float]] = []
-    for a, b in sorted(spans):
-        if out and a <= out[-1][1]:
-            out[-1] = (out[-1][0], max(out[-1][1], b))
-        else:
-            out.append((a, b))
-    return out
+    """Overlapping or touching spans merged, sorted (:func:`~ptcot_opt.hazards.merge_intervals`)."""
+    return list(merge_intervals(spans))
 
 
 def polygon_track_pieces(
