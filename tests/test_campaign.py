@@ -157,7 +157,7 @@ def test_bad_input():
         run_campaign(enc, ["nope"])
     with pytest.raises(FormulationError, match="colour: unknown option"):
         run_campaign(enc, ["thesis-position:colour=red"])
-    with pytest.raises(FormulationError, match="expected key=value"):
+    with pytest.raises(FormulationError, match="(?i)expected key=value"):
         parse_method("thesis-position:side")
     with pytest.raises(ScenarioError, match="given twice"):
         run_campaign(enc, ["thesis-position", "thesis-position"])

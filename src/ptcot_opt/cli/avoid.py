@@ -25,7 +25,7 @@ import numpy as np
 
 from ..exceptions import ScenarioError
 from ..io.jsonutil import to_jsonable
-from ..planning import Plan, avoid
+from ..planning import Plan, avoid, parse_assignment
 from ..reporting import text_table
 from ..situation import Situation
 from ._common import add_radius, check_int, check_out_file, encounters_from
@@ -72,30 +72,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def parse_option(text: str) -> tuple[str, Any]:
-    """``"key=value"`` -> ``(key, value)``; values become bool, None (``none``/``null``: the
-    optional options' "off", e.g. ``prune_ratio=none``), int, float or str."""
-    if "=" not in text:
-        raise ScenarioError(f"--option: expected KEY=VALUE, got {text!r}")
-    key, raw = (s.strip() for s in text.split("=", 1))
-    if not key:
-        raise ScenarioError(f"--option: empty option name in {text!r}")
-    low = raw.lower()
-    value: Any
-    if low in ("true", "false"):
-        value = low == "true"
-    elif low in ("none", "null"):
-        value = None
-    else:
-        try:
-            value = int(raw)
-        except ValueError:
-            try:
-                value = float(raw)
-            except ValueError:
-                value = raw
-    if key in ("step", "delta_theta_deg", "tolerance", "max_factor") and isinstance(value, int):
-        value = float(value)
-    return key, value
+    """``"key=value"`` -> ``(key, value)``, in the package's one grammar
+    (:func:`~ptcot_opt.planning.options.parse_value`), naming ``--option``."""
+    return parse_assignment(text, "--option")
 
 
 def _encounters(args: argparse.Namespace) -> list[Situation]:

@@ -107,11 +107,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def _pairs(items: list[str], option: str) -> dict[str, str]:
+    """``KEY=VALUE`` items as text, keys lower-cased (the plugin's SET and OPTION read them
+    as BlueSky would pass them)."""
     out: dict[str, str] = {}
     for item in items:
-        if "=" not in item:
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
             raise ScenarioError(f"{option}: expected KEY=VALUE, got {item!r}")
-        key, value = item.split("=", 1)
         out[key.strip().lower()] = value.strip()
     return out
 

@@ -64,9 +64,9 @@ from typing import Any
 import numpy as np
 
 from .. import scenarios
-from ..exceptions import BackendNotFound, FormulationError, ScenarioError
+from ..exceptions import BackendNotFound, ScenarioError
 from ..io.jsonutil import to_jsonable
-from ..planning import available_methods, check_options, get_planner
+from ..planning import available_methods, check_options, get_planner, parse_spec
 from ..situation import Limits, Situation
 from ..suites import random_multi, random_suite
 from .harness import REFERENCES, Record, run_one, summarise
@@ -95,29 +95,14 @@ Task = tuple[int, Situation, tuple[tuple[str, str, dict[str, Any]], ...], Limits
 
 
 # --------------------------------------------------------------------------- methods
-def _value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
 def parse_method(spec: str) -> tuple[str, str, dict[str, Any]]:
-    """``"name[:key=value,...]"`` -> ``(label, name, options)``, checked against the planner.
+    """``"name[:key=value,...]"`` -> ``(label, name, options)``, checked against the planner
+    (the package's one grammar: :func:`~ptcot_opt.planning.options.parse_spec`).
 
     >>> parse_method("mvp:realise=accelerate,resofach=1.05")[1:]
     ('mvp', {'realise': 'accelerate', 'resofach': 1.05})
     """
-    if not isinstance(spec, str) or not spec.strip():
-        raise BackendNotFound(f"methods: expected a method name, got {spec!r}")
-    name, _, rest = spec.strip().partition(":")
-    opts: dict[str, Any] = {}
-    if rest:
-        for item in rest.split(","):
-            key, eq, val = item.partition("=")
-            if not eq or not key.strip():
-                raise FormulationError(f"methods: {spec!r}: expected key=value, got {item!r}")
-            opts[key.strip()] = _value(val.strip())
+    name, opts = parse_spec(spec, "methods")
     planner = get_planner(name)  # BackendNotFound lists the available methods
     check_options(planner, opts)  # FormulationError names an unknown option
     return spec.strip(), planner.name, opts

@@ -60,6 +60,7 @@ from ..planning import (
     get_planner,
     warm_options,
 )
+from ..planning import parse_value as parse_text_value
 from ..situation import Situation
 from .fleet import (
     ACCELS,
@@ -517,17 +518,10 @@ def _shifted(traj: Trajectory, off: Any) -> Trajectory:
 
 
 def parse_value(text: str) -> Any:
-    """A stack argument as a Python value: true/false, an int, a float, or the lower-cased
-    text (every choice of ptcot's options is lower case)."""
-    low = text.strip().lower()
-    if low in ("true", "false"):
-        return low == "true"
-    for kind in (int, float):
-        try:
-            return kind(low)
-        except ValueError:
-            pass
-    return low
+    """A stack argument as a Python value: the package's one grammar
+    (:func:`ptcot_opt.planning.options.parse_value`) on the lower-cased text (BlueSky
+    upper-cases its commands, and every choice of ptcot's options is lower case)."""
+    return parse_text_value(text.strip().lower())
 
 
 def flyable_options(

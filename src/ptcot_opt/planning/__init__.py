@@ -30,7 +30,7 @@ from .base import (
     SolveStats,
     Status,
 )
-from .options import Option, Options
+from .options import Option, Options, parse_assignment, parse_spec, parse_value
 from .registry import (
     Planner,
     available_methods,
@@ -61,6 +61,9 @@ __all__ = [
     "get_planner",
     "no_conflict_plan",
     "option_number",
+    "parse_assignment",
+    "parse_spec",
+    "parse_value",
     "register_method",
     "run_many",
     "unregister_method",

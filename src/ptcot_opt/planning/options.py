@@ -13,10 +13,19 @@ planner runs: an unknown name, a value of the wrong type or out of bounds raises
 every option, typed and checked, as keyword arguments. ``time_limit`` is part of every set.
 An ``Options`` is also a read-only mapping from each name to its default, so ``dict(planner.
 options)`` lists the defaults.
+
+**One grammar for options written as text** (:func:`parse_value`, :func:`parse_assignment`,
+:func:`parse_spec`), whatever the entry: the method suffix ``nlp-path:time_limit=5,n_steps=100``
+(``ptcot simulate --method``, ``ptcot bench --methods``), ``ptcot avoid -o KEY=VALUE``, ``ptcot
+compare --option METHOD:KEY=VALUE``, ``ptcot bluesky --option`` and the plugin's ``PTCOT
+OPTION`` (BlueSky upper-cases its commands: the plugin lower-cases their text first). A TOML
+file's values are typed already. The values are then checked once, by the planner's
+:class:`Options`, with the option's name in the error.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
@@ -25,7 +34,14 @@ from typing import Any
 from ..exceptions import FormulationError
 from ..kinematics import Trajectory
 
-__all__ = ["TIME_LIMIT", "Option", "Options"]
+__all__ = [
+    "TIME_LIMIT",
+    "Option",
+    "Options",
+    "parse_assignment",
+    "parse_spec",
+    "parse_value",
+]
 
 _KINDS = ("float", "int", "bool", "choice", "mapping", "trajectory", "any")
 
@@ -195,3 +211,77 @@ class Options(Mapping[str, Any]):
             (name, repr(spec.default), spec.describe(), spec.doc)
             for name, spec in self._specs.items()
         ]
+
+
+# --------------------------------------------------------------------------- text
+def parse_value(text: str) -> Any:
+    """An option's value written as text: ``true``/``false`` (any case), ``none``/``null``
+    (an optional option's "off", e.g. ``prune_ratio=none``), an integer, a number (``1e-5``,
+    ``inf``), a JSON object, list or quoted string (``{"mu_init": 0.01}``), else the text
+    itself.
+
+    >>> [parse_value(t) for t in ("True", "null", "12", "1e-5", '{"tol": 1e-8}', "left")]
+    [True, None, 12, 1e-05, {'tol': 1e-08}, 'left']
+    """
+    raw = text.strip()
+    low = raw.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    if low in ("none", "null"):
+        return None
+    for kind in (int, float):
+        try:
+            return kind(raw)
+        except ValueError:
+            pass
+    if raw[:1] in ("{", "[", '"'):
+        try:
+            return json.loads(raw)
+        except json.JSONDecodeError:
+            pass
+    return raw
+
+
+def parse_assignment(text: str, what: str) -> tuple[str, Any]:
+    """``"key=value"`` as ``(key, parse_value(value))``; a :class:`FormulationError` naming
+    ``what`` (the flag or command as the user typed it) when it is not one."""
+    key, eq, raw = text.partition("=")
+    if not eq:
+        raise FormulationError(f"{what}: expected KEY=VALUE, got {text!r}")
+    if not key.strip():
+        raise FormulationError(f"{what}: empty option name in {text!r}")
+    return key.strip(), parse_value(raw)
+
+
+def parse_spec(text: str, what: str) -> tuple[str, dict[str, Any]]:
+    """A method with options, ``"name[:key=value,...]"``, as ``(name, options)`` (values by
+    :func:`parse_value`; a JSON value with commas inside braces or brackets stays whole)."""
+    if not isinstance(text, str) or not text.strip():
+        raise FormulationError(f"{what}: expected a method name, got {text!r}")
+    name, _, rest = text.strip().partition(":")
+    opts: dict[str, Any] = {}
+    for item in _split_items(rest) if rest else []:
+        key, value = parse_assignment(item, f"{what}: {text.strip()!r}")
+        opts[key] = value
+    return name.strip(), opts
+
+
+def _split_items(text: str) -> list[str]:
+    """``text`` split at the commas outside braces, brackets and quotes."""
+    out: list[str] = []
+    cur: list[str] = []
+    depth, quote = 0, False
+    for ch in text:
+        if ch == '"':
+            quote = not quote
+        elif not quote and ch in "{[":
+            depth += 1
+        elif not quote and ch in "}]":
+            depth -= 1
+        if ch == "," and depth == 0 and not quote:
+            out.append("".join(cur))
+            cur = []
+        else:
+            cur.append(ch)
+    out.append("".join(cur))
+    return [x for x in out if x.strip()]
