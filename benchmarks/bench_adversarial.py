@@ -13,9 +13,10 @@ each ``--limits`` value, in a fresh order of methods per situation, and checked:
 * the call returns (any exception is a failure: ``avoid`` must turn a planner's failure into
   a status);
 * its wall time is within ``time_limit + max(1 s, 50 %)``;
-* a plan called safe is checked independently by dense sampling: the own position every
-  0.05 s (and at every breakpoint) against every hazard's clearance, which must not be below
-  ``-1e-6`` of the separation.
+* a plan called safe is checked independently by dense sampling
+  (:func:`ptcot_opt.comparison.metrics.sampled_clearance`: every 0.05 s, or the sample cap's
+  step on a long horizon, and every breakpoint, refined) against every hazard's clearance,
+  which must not be below ``-1e-6`` of the clearance scale.
 
 Prints a table and the counts; exit status 1 on any failure.
 """
@@ -41,6 +42,7 @@ from ptcot_opt import (
     avoid,
 )
 from ptcot_opt.comparison.machine import machine_info
+from ptcot_opt.comparison.metrics import CROSSCHECK_RTOL, clearance_scale, sampled_clearance
 from ptcot_opt.suites import random_multi
 
 
@@ -94,23 +96,14 @@ def situations() -> dict[str, Situation]:
     }  # fmt: skip
 
 
-def sampled_clearance(sit: Situation, traj: Trajectory, dt: float = 0.05) -> float:
-    """The least clearance from every hazard at samples every ``dt`` s and every breakpoint,
-    without the certificate's maths: distances to the intruders' positions and the zones'
-    signed distances."""
-    H = sit.horizon
-    n = min(int(H / dt) + 1, 200_000)
-    t = np.union1d(np.linspace(0.0, H, n), traj.t[np.isfinite(traj.t) & (traj.t <= H)])
-    p = traj.position(t)
-    worst = math.inf
-    for i in range(len(sit.intruders)):
-        q = sit.intruder_trajectory(i).position(t)
-        d = np.hypot(*(p - q).T) - sit.separation_to(i)
-        worst = min(worst, float(d.min()) / sit.separation_to(i))
-    for z in sit.zones:
-        c = z.signed_distance(p) - sit.own.radius - z.margin
-        worst = min(worst, float(c.min()) / max(sit.own.radius, 1e-9))
-    return worst
+def false_safe(sit: Situation, traj: Trajectory) -> bool:
+    """True if dense sampling finds ``traj`` closer than separation to some hazard by more than
+    ``CROSSCHECK_RTOL`` of the clearance scale: the cross-check of
+    :func:`ptcot_opt.comparison.metrics.sampled_clearance` (its grid of 0.05 s, or the coarsest
+    step its sample cap allows on a long horizon, plus every breakpoint, refined)."""
+    dt = max(0.05, sit.horizon / 200_000)
+    best, _, _ = sampled_clearance(sit, traj, dt)
+    return best < -CROSSCHECK_RTOL * clearance_scale(sit)
 
 
 def main() -> int:
@@ -133,14 +126,12 @@ def main() -> int:
                     plan, err = None, f"{type(exc).__name__}: {exc}"
                 wall = time.perf_counter() - t0
                 over = wall > limit + max(1.0, 0.5 * limit)
-                false_safe = False
-                if plan is not None and plan.safe:
-                    false_safe = sampled_clearance(sit, plan.trajectory) < -1e-6
+                unsafe = plan is not None and plan.safe and false_safe(sit, plan.trajectory)
                 rows.append({"limit": limit, "situation": name, "method": m, "wall": wall,
                              "status": plan.status.value if plan else "EXCEPTION",
-                             "over": over, "false_safe": false_safe, "error": err})  # fmt: skip
+                             "over": over, "false_safe": unsafe, "error": err})  # fmt: skip
                 flag = " OVER" if over else ""
-                flag += " FALSE-SAFE" if false_safe else ""
+                flag += " FALSE-SAFE" if unsafe else ""
                 flag += f" {err}" if err else ""
                 print(f"{limit:4g} s  {name:16s} {m:24s} {wall:6.2f} s  {rows[-1]['status']}{flag}",
                       flush=True)  # fmt: skip

@@ -53,6 +53,38 @@ def test_a_cold_cache_keeps_the_time_limit(method: str) -> None:
     casadi_.wait_for_builds(60.0)  # the background build ends; the next call reuses it
 
 
+_EXIT_CODE = """
+import atexit, math
+done = []
+atexit.register(lambda: print("built at exit:", done[0].wait_for_builds(0.0)))  # runs last
+from ptcot_opt import Aircraft, Situation, Zone, avoid, scenarios
+from ptcot_opt.solvers import casadi as casadi_
+done.append(casadi_)
+if {star}:  # a build of seconds, running at exit
+    pts = [(16000 + (4000 if k % 2 == 0 else 1800) * math.cos(2 * math.pi * k / 40),
+            600 + (4000 if k % 2 == 0 else 1800) * math.sin(2 * math.pi * k / 40))
+           for k in range(40)]
+    sit = Situation(Aircraft((0, 0), (100, 0), 500), [Aircraft((15000, -15000), (0, 100), 500)],
+                    [Zone.polygon(pts)], horizon=300)
+else:  # a short build, ending while the interpreter shuts down (that crashed it)
+    sit = scenarios.thesis("5.1", 1)
+print(avoid(sit, "nlp-path", time_limit=0.05).status.value)
+"""
+
+
+@pytest.mark.parametrize("star", [True, False, False, False])
+def test_a_process_may_exit_while_a_solver_builds(star: bool) -> None:
+    """A plan cut by the clock leaves its solver's build running; exiting then waits for it
+    (the last exit handler finds no build running) instead of tearing CasADi down under its
+    thread, which crashed the interpreter (SIGSEGV or SIGABRT, "pure virtual method called")."""
+    code = _EXIT_CODE.format(star=star)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.split("\n")
+    assert lines[0] in ("not-found", "locally-optimal", "feasible")
+    assert lines[1] == "built at exit: True"
+
+
 def test_mvp_keeps_the_time_limit_while_bluesky_loads() -> None:
     pytest.importorskip("bluesky")
     code = """

@@ -278,7 +278,9 @@ class Zone:
             R = float(self.radius) + rho  # type: ignore[arg-type]
             sol = solve_windows(p - np.asarray(self.centre), v, a, np.full(T.size, R), T)
             return sol.dmin - R
-        scan = _polygon_scan(self._edges, p, v, a, T, rho, exact_inside=False)
+        scan = _polygon_scan(
+            self._edges, p, v, a, T, rho, exact_inside=False, with_violations=False
+        )
         return scan.sd - rho
 
 
@@ -414,6 +416,7 @@ def _polygon_scan(
     rho: float,
     *,
     exact_inside: bool,
+    with_violations: bool = True,
 ) -> _PolygonScan:
     """The clearance of a polygon on each window in O(E) per window, in bounded blocks.
 
@@ -427,6 +430,7 @@ def _polygon_scan(
     polynomials. Inside and outside can only change where the path crosses an edge
     (``s_e = 0`` within it): the signed distance at one point between consecutive crossings
     decides each piece. So nothing is evaluated against every edge but those points.
+    ``with_violations=False`` skips the violation intervals (the bands need the minima only).
     """
     W = p.shape[0]
     E = edges[0].shape[0]
@@ -437,7 +441,9 @@ def _polygon_scan(
     tau = np.empty(W)
     for lo in range(0, W, step):
         hi = min(W, lo + step)
-        viol, ins, sd_b, tau_b = _polygon_block(edges, p[lo:hi], v[lo:hi], a[lo:hi], T[lo:hi], rho)
+        viol, ins, sd_b, tau_b = _polygon_block(
+            edges, p[lo:hi], v[lo:hi], a[lo:hi], T[lo:hi], rho, with_violations
+        )
         violations += [(lo + w, t0, t1) for w, t0, t1 in viol]
         inside[lo:hi], sd[lo:hi], tau[lo:hi] = ins, sd_b, tau_b
     if exact_inside and E <= EXACT_DEPTH_EDGES and np.any(inside):
@@ -460,7 +466,13 @@ def _quad_at(c0: FloatArray, c1: FloatArray, c2: FloatArray, t: FloatArray) -> F
 
 
 def _polygon_block(
-    edges: Any, p: FloatArray, v: FloatArray, a: FloatArray, T: FloatArray, rho: float
+    edges: Any,
+    p: FloatArray,
+    v: FloatArray,
+    a: FloatArray,
+    T: FloatArray,
+    rho: float,
+    with_violations: bool = True,
 ) -> tuple[list[tuple[int, float, float]], NDArray[np.bool_], FloatArray, FloatArray]:
     """:func:`_polygon_scan` on one block of windows (inside: the deepest evaluated point)."""
     V, tangent, normal, length = edges[0], edges[1], edges[2], edges[3]
@@ -550,6 +562,8 @@ def _polygon_block(
         sd_out = np.where(ins, deep[rows, kk], sd_out)
         tau_out = np.where(ins, mids[rows, kk], tau_out)
 
+    if not with_violations:
+        return [], ins, sd_out, tau_out
     # --- violations: inside pieces, edge strips and vertex discs within rho
     spans: list[list[tuple[float, float]]] = [[] for _ in range(W)]
     for w, kk_ in zip(*np.nonzero(piece_in), strict=True):
@@ -568,19 +582,7 @@ def _polygon_block(
     t_out = disc.t_out.reshape(W, E, -1)
     for w, e, kk_ in zip(*np.nonzero(np.isfinite(t_in)), strict=True):
         spans[w].append((float(t_in[w, e, kk_]), float(t_out[w, e, kk_])))
-    violations: list[tuple[int, float, float]] = []
-    for w, sp in enumerate(spans):
-        if not sp:
-            continue
-        sp.sort()
-        start, end = sp[0]
-        for a0, a1 in sp[1:]:
-            if a0 <= end:
-                end = max(end, a1)
-            else:
-                violations.append((w, start, end))
-                start, end = a0, a1
-        violations.append((w, start, end))
+    violations = [(w, t0, t1) for w, sp in enumerate(spans) for t0, t1 in merge_intervals(sp)]
     return violations, ins, sd_out, tau_out
 
 

@@ -308,7 +308,9 @@ def build(
 
 class BuildTimeout(Exception):
     """:func:`build` ran out of its ``timeout``; the build goes on in the background and is
-    cached when done (the next :func:`build` of the key waits for it or finds it)."""
+    cached when done (the next :func:`build` of the key waits for it or finds it). A process
+    that exits meanwhile waits for it first (at most :data:`EXIT_WAIT` s): CasADi building
+    in a thread while the interpreter shuts down crashes the process."""
 
 
 _BUILDING: dict[Hashable, threading.Thread] = {}
@@ -367,6 +369,16 @@ def wait_for_builds(timeout: float) -> bool:
         if left <= 0.0:
             return False
         pending[0].join(left)
+
+
+EXIT_WAIT = 600.0  # s: the longest an exiting process waits for a background build
+
+
+def _finish_builds() -> None:
+    wait_for_builds(EXIT_WAIT)
+
+
+atexit.register(_finish_builds)
 
 
 def _construct(

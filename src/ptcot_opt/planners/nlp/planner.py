@@ -300,11 +300,7 @@ def _search_defaults(**defaults: Any) -> dict[str, Option]:
     return _with_defaults(PROBLEM_OPTIONS, **defaults)
 
 
-def _solver_options_spec(tol: float, **defaults: Any) -> dict[str, Option]:
-    return _with_defaults(_solver_options(tol), **defaults)
-
-
-def _solver_options(tol: float) -> dict[str, Option]:
+def _solver_options_spec(tol: float) -> dict[str, Option]:
     return {
         "max_iter": Option(500, "int", lo=1, hi=100_000, doc="solver iterations per solve"),
         "tol": Option(tol, "float", lo=0.0, lo_open=True, doc="solver tolerance"),
@@ -587,37 +583,34 @@ class _NLPBase:
         n_c = int(o["screen_steps"])
         if n_c <= 0 or n_c >= int(o["n_steps"]):
             return None
-        sc = setup(sit, limits, n_c, self._own_speed_max(sit, limits))
-        struct = self.form.structure(sc)
-        bounds = self.form.bounds(sc, o["fixed_arrival"])
         opts = {**solver_opts, "max_iter": int(o["screen_max_iter"])}
-        p = self.form.params(sc, initial_margins(sc, o["sample_margin"]), weights(o))
-        lbx, ubx, lbg, ubg = bounds
-
-        def get_built() -> casadi_.BuiltNLP:
-            got, hit = casadi_.build(
-                (self.form.mode, n_c, struct, tuple(sorted(opts.items()))),
-                lambda: self.form.make(n_c, *struct),
-                backend=backend,
-                options=opts,
-                bounds=bounds,
-                timeout=max(deadline.remaining(), 0.0),
-            )
-            if not hit:
-                builds.append(got.build_time)
-            return got
-
-        def args(start: Start) -> dict[str, FloatArray]:
-            x0 = self.form.stagewise(sc, self.form.guess(sc, start.guess))
-            return {"x0": x0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
 
         def screen(starts: list[Start]) -> list[Screened]:
+            # the coarse problem is made here, when the search screens (not for every plan)
+            sc = setup(sit, limits, n_c, self._own_speed_max(sit, limits))
+            struct = self.form.structure(sc)
+            bounds = self.form.bounds(sc, o["fixed_arrival"])
+            p = self.form.params(sc, initial_margins(sc, o["sample_margin"]), weights(o))
+            lbx, ubx, lbg, ubg = bounds
             out: list[Screened] = []
-            made = [args(st) for st in starts]
             try:
-                built = get_built()
+                built, hit = casadi_.build(
+                    (self.form.mode, n_c, struct, tuple(sorted(opts.items()))),
+                    lambda: self.form.make(n_c, *struct),
+                    backend=backend,
+                    options=opts,
+                    bounds=bounds,
+                    timeout=max(deadline.remaining(), 0.0),
+                )
             except casadi_.BuildTimeout:  # no screen in time: the starts keep their order
                 return out
+            if not hit:
+                builds.append(built.build_time)
+            made = [
+                {"x0": self.form.stagewise(sc, self.form.guess(sc, st.guess)), "p": p,
+                 "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+                for st in starts
+            ]  # fmt: skip
             for i, st in enumerate(starts):
                 if deadline.expired():
                     break
