@@ -290,7 +290,7 @@ def test_the_inflate_setting_reaches_mvp_as_method_or_fallback() -> None:
     assert "inflate" not in flyable_options("qp-speed", {}, f, 0, inflate=4)
     res = Resolver(Settings(method="qp-speed").checked())
     res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
-    assert res.log and all(e.status != "error" for e in res.log), res.log[-1].message
+    assert res.log and all(e.status != "solver-error" for e in res.log), res.log[-1].message
     pytest.importorskip("bluesky")
     assert flyable_options("mvp", {}, f, 0, inflate=4)["inflate"] == 4
     assert flyable_options("mvp", {"inflate": 1}, f, 0, inflate=4)["inflate"] == 1
@@ -423,7 +423,7 @@ def test_cli_export_scn_and_bad_input(tmp_path, capsys) -> None:
 
 def test_a_failed_aircraft_retries_later_or_for_a_new_intruder() -> None:
     res = Resolver(Settings(method="thesis", retry=5.0))
-    res.failed["OWN"] = (15.0, frozenset({"B", "C"}))  # failed at t=10 against B and C
+    res.failed.failed("OWN", 10.0, frozenset({"B", "C"}))  # failed at t=10 against B and C
     assert not res._may_try("OWN", 11.0, frozenset({"B", "C"}))
     assert not res._may_try("OWN", 11.0, frozenset({"B"}))  # one fewer: still wait
     assert res._may_try("OWN", 11.0, frozenset({"B", "D"}))  # a new one: at once

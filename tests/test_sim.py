@@ -23,6 +23,7 @@ from ptcot_opt.sim.io import tracks_document
 from ptcot_opt.sim.loop import MAX_DURATION, _Loop
 from ptcot_opt.sim.metrics import evaluate
 from ptcot_opt.sim.motion import is_straight
+from ptcot_opt.sim.replan import Policy
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
@@ -132,22 +133,30 @@ def test_per_aircraft_methods_and_none():
     assert {p.method for p in res.plans} == {"thesis-position"}
 
 
-def _one_cycle(sc: SimScenario, method: str, plan, **settings) -> _Loop:
+def _one_cycle(
+    sc: SimScenario,
+    method: str,
+    plan,
+    *,
+    lookahead: float = 300.0,
+    plan_horizon: float = 360.0,
+    predict: str = "state",
+    warm_replan: bool = True,
+) -> _Loop:
     """A loop on ``sc`` whose aircraft 0 flies ``plan`` (a planner's plan), after one cycle at
-    t = 0 (cd_dt 1 s, look-ahead 300 s, state prediction, cooperation all unless given)."""
-    kw = {
-        "cd_dt": 1.0,
-        "lookahead": 300.0,
-        "plan_horizon": 360.0,
-        "t_max": 10.0,
-        "predict": "state",
-        "cooperation": "all",
-        "retry_dt": 5.0,
-        "replan_dt": 0.0,
-        "progress": False,
-        **settings,
-    }
-    loop = _Loop(sc, method, {}, **kw)
+    t = 0 (cd_dt 1 s, cooperation all; the policy ``simulate`` builds)."""
+    policy = Policy(
+        method=method, fallback=(), fly_clearer=True, intent=predict == "intent", warm=warm_replan
+    )
+    loop = _Loop(
+        sc,
+        policy,
+        cd_dt=1.0,
+        lookahead=lookahead,
+        plan_horizon=plan_horizon,
+        t_max=10.0,
+        progress=False,
+    )
     loop.agents[0].replace_plan(0.0, plan, AVOID)
     loop.cycle(0.0)
     return loop

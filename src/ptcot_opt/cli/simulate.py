@@ -58,6 +58,14 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random-airspace seed (>= 0)")
     p.add_argument("--predict", choices=("state", "intent"), default="state")
     p.add_argument("--cooperation", choices=("all", "priority"), default="all")
+    p.add_argument(
+        "--fallback",
+        default="none",
+        metavar="METHODS",
+        help="methods tried in turn, with their defaults, when an aircraft's method gives "
+        "nothing to fly (joined by + or ,; AUTO: nlp-heading then mvp for nlp-path and "
+        "scp-path, as the BlueSky plugin; default NONE)",
+    )
     add_replan(p)
     p.add_argument("--animate", action="store_true", help="also write traffic.gif")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -140,6 +148,7 @@ def run(args: argparse.Namespace) -> int:
         "warm_replan": not args.cold_replan,
         "resofach": args.resofach,
         "replan_dt": args.replan_dt,
+        "fallback": args.fallback,
     }
     say = print if not args.quiet else (lambda *a, **k: None)
     say(

@@ -38,29 +38,30 @@ Plans are dropped when BlueSky's resume-navigation releases the aircraft (:meth:
 from __future__ import annotations
 
 import math
-import os
 import time
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ..certify import Certificate, hazard_clearances, verify
-from ..exceptions import FormulationError, PtcotError
+from ..exceptions import FormulationError
 from ..kinematics import Trajectory, heading_to_track
 from ..planners.mvp import MAX_INFLATE
-from ..planning import (
-    Limits,
-    Plan,
-    Status,
-    avoid,
-    check_options,
-    default_resofach,
-    get_planner,
-    warm_options,
-)
+from ..planning import Limits, Plan, Status, get_planner
 from ..planning import parse_value as parse_text_value
+from ..sim.replan import (
+    DEFAULT_FALLBACK,
+    DEFAULT_SHARE,
+    Outcome,
+    Policy,
+    Replanner,
+    Retry,
+    cpu_seconds,
+    parse_fallback,
+    share_step,
+)
 from ..situation import Situation
 from .fleet import (
     ACCELS,
@@ -89,13 +90,6 @@ __all__ = [
     "parse_value",
     "speed_lead",
 ]
-
-
-def cpu_seconds() -> float:
-    """CPU time of this process and its finished children (CasADi compiles its NLPs with a C
-    compiler in a child process), user + system."""
-    t = os.times()
-    return t.user + t.system + t.children_user + t.children_system
 
 
 #: The planning horizon by default, in look-aheads (:attr:`Settings.horizon`).
@@ -131,17 +125,6 @@ DEFAULT_ACCEL: dict[str, str] = {"nlp-path": "split", "scp-path": "split", "mvp"
 
 #: mvp's ``inflate`` steps in the plugin (:attr:`Settings.inflate`).
 DEFAULT_INFLATE = 4
-
-#: The share of a pair's separation an aircraft plans for in the share step
-#: (:attr:`Settings.share`): MVP's split.
-DEFAULT_SHARE = 0.5
-
-#: The methods an aircraft tries, in order, when its method's search gives no safe plan
-#: (:attr:`Settings.fallback`), by method; the others have none.
-DEFAULT_FALLBACK: dict[str, tuple[str, ...]] = {
-    "nlp-path": ("nlp-heading", "mvp"),
-    "scp-path": ("nlp-heading", "mvp"),
-}
 
 
 @dataclass(frozen=True, slots=True)
@@ -302,7 +285,7 @@ class Settings:
                 changes[k] = None if k == "accel" and text in (None, "auto") else text
                 continue
             if k == "fallback":
-                changes[k] = _fallback_value(value)
+                changes[k] = parse_fallback(value)
                 continue
             if k == "share":
                 changes[k] = _share_value(value)
@@ -335,12 +318,26 @@ class Settings:
             changes[SETTING_KEYS[k]] = x
         return replace(self, **changes)
 
+    def policy(self) -> Policy:
+        """The replanning policy these settings declare (:mod:`ptcot_opt.sim.replan`, the
+        engine the closed loop flies too); the other settings are the translation to and from
+        BlueSky."""
+        return Policy(
+            method=self.method,
+            options=self.options,
+            fallback=self.fallback,
+            resofach=self.margin_factor,
+            hold=self.hold,
+            retry=self.retry,
+            warm=self.warm,
+            intent=self.intent,
+            share=self.share,
+        )
+
     def factor(self, resofach: float) -> float:
         """The separation factor planned with under BlueSky's ``RFACH`` ``resofach``
-        (``margin_factor``)."""
-        if self.margin_factor is not None:
-            return self.margin_factor
-        return max(float(resofach), default_resofach(self.method))
+        (``margin_factor``; :meth:`Policy.factor`)."""
+        return self.policy().factor(base=resofach)
 
     def accel_for(self, method: str) -> str:
         """The acceleration bounds ``method`` plans with (``accel``; None:
@@ -350,20 +347,12 @@ class Settings:
     def fallbacks(self) -> tuple[str, ...]:
         """The methods tried after the method (``fallback``; None: :data:`DEFAULT_FALLBACK`),
         without the method itself."""
-        chain = DEFAULT_FALLBACK.get(self.method, ()) if self.fallback is None else self.fallback
-        return tuple(m for m in chain if m != self.method)
+        return self.policy().fallbacks()
 
     def checked(self) -> Settings:
-        """These settings with the method, options and fallback methods checked (``avoid``'s
-        own check)."""
-        planner = get_planner(self.method)
-        check_options(planner, self.options)
-        fallback = self.fallback
-        if fallback is not None:
-            try:
-                fallback = tuple(get_planner(m).name for m in fallback)
-            except PtcotError as exc:
-                raise FormulationError(f"fallback: {exc}") from None
+        """These settings with the method, options and fallback methods checked (the policy's
+        own check, :meth:`Policy.checked`)."""
+        policy = self.policy().checked()
         if self.prediction not in PREDICTIONS:
             raise FormulationError(
                 f"prediction: expected one of {', '.join(PREDICTIONS)}, got {self.prediction!r}"
@@ -376,7 +365,9 @@ class Settings:
             raise FormulationError(
                 f"accel: expected one of {', '.join(ACCELS)}, got {self.accel!r}"
             )
-        return replace(self, method=planner.name, options=dict(self.options), fallback=fallback)
+        return replace(
+            self, method=policy.method, options=dict(policy.options), fallback=policy.fallback
+        )
 
 
 def _inflate_value(value: Any) -> int:
@@ -405,25 +396,6 @@ def _share_value(value: Any) -> float:
     if not (math.isfinite(x) and 0.0 <= x < 1.0):
         raise FormulationError(f"share: expected a number in [0, 1), got {x:g}")
     return x
-
-
-def _fallback_value(value: Any) -> tuple[str, ...] | None:
-    """``PTCOT SET fallback=...``: None for ``auto``, () for ``none``, else the methods."""
-    if value is None:
-        return None
-    if isinstance(value, (list, tuple)):
-        names = [str(m).strip().lower() for m in value]
-    else:
-        text = str(value).strip().lower()
-        if text == "auto":
-            return None
-        names = [m.strip() for m in text.replace("+", ",").split(",")]
-    names = [m for m in names if m]
-    if names in ([], ["none"]):
-        return ()
-    if "none" in names:
-        raise FormulationError(f"fallback: 'none' cannot be combined with methods, got {value!r}")
-    return tuple(names)
 
 
 @dataclass(frozen=True, slots=True)
@@ -567,20 +539,41 @@ class Resolver:
     def __init__(self, settings: Settings | None = None) -> None:
         self.settings = Settings() if settings is None else settings
         self.plans: dict[str, ActivePlan] = {}
-        self.failed: dict[str, tuple[float, frozenset[str]]] = {}
         self.log: list[Event] = []
-        self.planning_wall = 0.0
-        self.planning_cpu = 0.0
         #: ``time.perf_counter()`` after which no new plan is made (a run's wall limit: one
         #: update of many failing searches would otherwise overrun it by minutes)
         self.stop_planning_at: float | None = None
 
+    @property
+    def settings(self) -> Settings:
+        return self._settings
+
+    @settings.setter
+    def settings(self, value: Settings) -> None:
+        """New settings start a new engine (:class:`~ptcot_opt.sim.replan.Replanner`) on their
+        policy; the plans flown are kept."""
+        self._settings = value
+        self.engine = Replanner(value.policy())
+
+    @property
+    def failed(self) -> Retry[str]:
+        """The aircraft whose last search gave nothing to fly (the engine's retry rule)."""
+        return self.engine.retry
+
+    @property
+    def planning_wall(self) -> float:
+        """Wall seconds spent in :func:`~ptcot_opt.avoid`."""
+        return self.engine.wall_s
+
+    @property
+    def planning_cpu(self) -> float:
+        """CPU seconds spent in :func:`~ptcot_opt.avoid`."""
+        return self.engine.cpu_s
+
     def reset(self) -> None:
         self.plans.clear()
-        self.failed.clear()
         self.log.clear()
-        self.planning_wall = 0.0
-        self.planning_cpu = 0.0
+        self.engine.reset()
 
     # ----------------------------------------------------------------- the step
     def step(
@@ -636,7 +629,7 @@ class Resolver:
         for acid in acids:
             if self.plans.pop(acid, None) is not None:
                 self.log.append(Event(t, acid, "release", reason="resume navigation"))
-            self.failed.pop(acid, None)
+            self.failed.clear(acid)
 
     # ----------------------------------------------------------------- pieces
     def _out_of_time(self) -> bool:
@@ -644,8 +637,7 @@ class Resolver:
         return self.stop_planning_at is not None and time.perf_counter() >= self.stop_planning_at
 
     def _may_try(self, acid: str, t: float, flags: frozenset[str]) -> bool:
-        last = self.failed.get(acid)
-        return last is None or t >= last[0] or not flags <= last[1]
+        return self.failed.may_try(acid, t, flags)
 
     def _plan(self, up: _Update, i: int, why: str, previous: ActivePlan | None = None) -> None:
         """Plan for aircraft ``i`` (module doc, step 2): the method's chain, then, when it gives
@@ -658,15 +650,16 @@ class Resolver:
         self.log.extend(events)
         if found is not None:
             self.plans[acid] = found
-            self.failed.pop(acid, None)
+            self.failed.clear(acid)
             return
         if self._share(up, i, why, previous):
             return
-        self.failed[acid] = (fleet.t + self.settings.retry, frozenset(fleet.ids[j] for j in mine))
+        self.failed.failed(acid, fleet.t, frozenset(fleet.ids[j] for j in mine))
 
     def _margin(self, fleet: Fleet, i: int, factor: float) -> float:
-        """The planning margin of aircraft ``i`` (m): ``(factor - 1) rpz``."""
-        return max(factor - 1.0, 0.0) * float(fleet.rpz[i])
+        """The planning margin of aircraft ``i`` (m): ``(factor - 1) rpz`` (``rpz``: the
+        separation; :meth:`Policy.margin`)."""
+        return Policy(resofach=factor).margin(float(fleet.rpz[i]))
 
     def _search(
         self,
@@ -685,7 +678,6 @@ class Resolver:
         separation), and the events of its searches (the last one the plan's, when there is
         one). Nothing is stored."""
         s = self.settings
-        acid = fleet.ids[i]
         plane = LocalPlane(float(fleet.lat[i]), float(fleet.lon[i]))
         others = intruders_within_reach(fleet, i, flagged)
         capped = self._start_speed(fleet, i)
@@ -713,46 +705,81 @@ class Resolver:
             rest = previous.trajectory().after(max(fleet.t - previous.t0, 0.0))
             rest = map_trajectory(rest, previous.plane, plane)
         names = tuple(fleet.ids[j] for j in others)
-        chain = (s.method, *s.fallbacks()) if methods is None else methods
-        events: list[Event] = []
-        for k, method in enumerate(chain):
-            if k and self._out_of_time():
-                break
-            cap = capped is not None and method not in ENVELOPE_METHODS
-            speed = capped if cap else None
+        chain = s.policy().chain() if methods is None else tuple(methods)
+
+        def capped_for(method: str) -> bool:
+            return capped is not None and method not in ENVELOPE_METHODS
+
+        def setup(method: str) -> tuple[Situation, Limits]:
             lim = own_limits(
-                fleet, i, method, margin, s.accel_for(method), speed=speed, recover=self.recovers
+                fleet,
+                i,
+                method,
+                margin,
+                s.accel_for(method),
+                speed=capped if capped_for(method) else None,
+                recover=self.recovers,
             )
-            opts = flyable_options(
-                method, s.options if method == s.method else {}, fleet, i, inflate=s.inflate
+            return situation(capped_for(method)), lim
+
+        def complete(method: str, opts: dict[str, Any]) -> dict[str, Any]:
+            return flyable_options(method, opts, fleet, i, inflate=s.inflate)
+
+        def annotate(method: str, plan: Plan) -> str:
+            if not capped_for(method):
+                return ""
+            v = float(fleet.gs[i])
+            lead = speed_lead(
+                plan.trajectory,
+                v,
+                (float(fleet.v_lo[i]), float(fleet.v_hi[i])),
+                float(fleet.ax_max[i]),
+                self._horizon(fleet, i),
             )
-            if rest is not None:
-                opts = warm_options(method, opts, rest)
-            plan, status, message, wall = self._avoid(situation(cap), method, lim, opts)
-            if cap and plan is not None:
-                v = float(fleet.gs[i])
-                lead = speed_lead(
-                    plan.trajectory,
-                    v,
-                    (float(fleet.v_lo[i]), float(fleet.v_hi[i])),
-                    float(fleet.ax_max[i]),
-                    self._horizon(fleet, i),
-                )
-                message += (
-                    f"; planned from BlueSky's capped speed {capped:.1f} m/s (it flies "
-                    f"{v:.1f} m/s, and BlueSky's speed response to the plan puts it up to "
-                    f"{lead:.0f} m along the track from it)"
-                )
-            if plan is not None and plan.safe:
-                note = f" (fallback after {', '.join(chain[:k])})" if k else ""
-                events.append(
-                    Event(fleet.t, acid, "plan", status, why, names, wall, message + note, method)
-                )
-                return ActivePlan(plan, plane, fleet.t, names, margin), events
-            if k == len(chain) - 1 and previous is not None and acid in self.plans:
+            return (
+                f"; planned from BlueSky's capped speed {capped:.1f} m/s (it flies "
+                f"{v:.1f} m/s, and BlueSky's speed response to the plan puts it up to "
+                f"{lead:.0f} m along the track from it)"
+            )
+
+        outcome = self.engine.search(
+            setup,
+            methods=chain,
+            warm=rest,
+            complete=complete,
+            annotate=annotate,
+            stop=self._out_of_time,
+        )
+        return self._active(outcome, fleet, i, why, names, margin, plane, len(chain), previous)
+
+    def _active(
+        self,
+        outcome: Outcome,
+        fleet: Fleet,
+        i: int,
+        why: str,
+        names: tuple[str, ...],
+        margin: float,
+        plane: LocalPlane,
+        n_chain: int,
+        previous: ActivePlan | None,
+    ) -> tuple[ActivePlan | None, list[Event]]:
+        """The plan flown from a search (None: none) and its events."""
+        acid = fleet.ids[i]
+        events: list[Event] = []
+        for k, a in enumerate(outcome.attempts):
+            message = a.message
+            last = k == n_chain - 1
+            if not a.adopted and last and previous is not None and acid in self.plans:
                 message += "; keeps flying its stale plan"
-            events.append(Event(fleet.t, acid, "fail", status, why, names, wall, message, method))
-        return None, events
+            kind = "plan" if a.adopted else "fail"
+            events.append(
+                Event(fleet.t, acid, kind, a.status, why, names, a.wall_s, message, a.method)
+            )
+        flown = outcome.plan
+        if flown is None:
+            return None, events
+        return ActivePlan(flown, plane, fleet.t, names, margin), events
 
     @property
     def recovers(self) -> bool:
@@ -816,65 +843,66 @@ class Resolver:
         partners = self._partners(fleet, i, flagged.get(i, ()), up.resolving)
         if not partners or self._out_of_time():
             return False
-        group = [i, *partners]
         saved = self.plans.get(acid)
-        made: dict[int, tuple[ActivePlan, Event, tuple[str, ...]]] = {}
-        k = 0  # the next member to plan
-        for method in (s.method, *s.fallbacks()):
-            while k < len(group) and not self._out_of_time():
-                j, later = group[k], group[k + 1 :]
-                names = tuple(fleet.ids[m] for m in later)
-                reason = why if j == i else f"share with {acid}"
-                if names:
-                    reason += f"; share {s.share:g} with {', '.join(names)}"
-                found, events = self._search(
-                    fleet,
-                    j,
-                    flagged.get(j, ()),
-                    self._margin(fleet, j, factor),
-                    reason,
-                    previous if j == i else None,
-                    shares={m: s.share for m in later},
-                    methods=(method,),
+        made: dict[int, tuple[Event, tuple[str, ...]]] = {}  # member -> its plan's event, later
+
+        def plan(j: int, later: Sequence[int], method: str) -> ActivePlan | None:
+            names = tuple(fleet.ids[m] for m in later)
+            reason = why if j == i else f"share with {acid}"
+            if names:
+                reason += f"; share {s.share:g} with {', '.join(names)}"
+            found, events = self._search(
+                fleet,
+                j,
+                flagged.get(j, ()),
+                self._margin(fleet, j, factor),
+                reason,
+                previous if j == i else None,
+                shares={m: s.share for m in later},
+                methods=(method,),
+            )
+            if found is None:
+                self.log.extend(events)
+                return None
+            self.plans[fleet.ids[j]] = found  # the later members plan against it
+            made[j] = (events[-1], names)  # logged if it passes the closing check
+            return found
+
+        def certify(j: int, ap: ActivePlan) -> Certificate:
+            return self._certify(ap, fleet, j, made[j][0].method)
+
+        def drop(j: int, ap: ActivePlan, cert: Certificate) -> None:
+            ev, _ = made[j]
+            if j == i and saved is not None:
+                self.plans[acid] = saved
+            else:
+                del self.plans[fleet.ids[j]]
+            self.log.append(
+                replace(
+                    ev,
+                    kind="fail",
+                    status=str(Status.NOT_FOUND),
+                    message=(
+                        f"a plan in the share step ({ev.status}) that comes within "
+                        f"{-cert.min_clearance:.0f} m of the separation against the "
+                        "others' final plans or predictions"
+                    ),
                 )
-                if found is None:
-                    self.log.extend(events)
-                    break  # this member tries the next method
-                self.plans[fleet.ids[j]] = found
-                made[j] = (found, events[-1], names)  # logged if it passes the closing check
-                k += 1
-            if k == len(group) or self._out_of_time():
-                break
-        certs: dict[int, Certificate] = {}
-        dropped = False  # a plan of the group was dropped: the others' pictures changed
-        while made:
-            certs = {j: self._certify(ap, fleet, j, ev.method) for j, (ap, ev, _) in made.items()}
-            lost = [j for j, c in certs.items() if not c.ok]
-            if not lost:
-                break
-            dropped = True
-            for j in lost:
-                ap, ev, names = made.pop(j)
-                if j == i and saved is not None:
-                    self.plans[acid] = saved
-                else:
-                    del self.plans[fleet.ids[j]]
-                self.log.append(
-                    replace(
-                        ev,
-                        kind="fail",
-                        status=str(Status.NOT_FOUND),
-                        message=(
-                            f"a plan in the share step ({ev.status}) that comes within "
-                            f"{-certs[j].min_clearance:.0f} m of the separation against the "
-                            "others' final plans or predictions"
-                        ),
-                    )
-                )
-        for j, (ap, ev, names) in made.items():
+            )
+
+        stand, dropped = share_step(
+            [i, *partners],
+            (s.method, *s.fallbacks()),
+            plan,
+            certify,
+            drop,
+            stop=self._out_of_time,
+        )
+        for j, (ap, cert) in stand.items():
+            ev, names = made[j]
             # every plan flown carries the closing check's certificate; one made with a share,
             # or against a plan since dropped, solved another problem: feasible, no more
-            ap.plan = ap.plan.replace(certificate=certs[j])
+            ap.plan = ap.plan.replace(certificate=cert)
             if names or dropped:
                 planned = (
                     f"planned for {s.share:g} of the separation with {', '.join(names)}"
@@ -885,13 +913,13 @@ class Resolver:
                     status=Status.FEASIBLE,
                     message=(
                         f"{planned} ({ev.status}: {ev.message}); certified against the final "
-                        f"plans at the whole separation, clearance {certs[j].min_clearance:.0f} m"
+                        f"plans at the whole separation, clearance {cert.min_clearance:.0f} m"
                     ),
                 )
                 ev = replace(ev, status=str(Status.FEASIBLE), message=ap.plan.message)
             self.log.append(ev)
-            self.failed.pop(fleet.ids[j], None)
-        return i in made
+            self.failed.clear(fleet.ids[j])
+        return i in stand
 
     def _certify(self, ap: ActivePlan, fleet: Fleet, i: int, method: str) -> Certificate:
         """``ap`` (made now) checked exactly against every aircraft it was planned against, at
@@ -929,23 +957,6 @@ class Resolver:
             intents=self._intents(fleet, i, others, plane),
             shares=shares,
         )
-
-    def _avoid(
-        self, sit: Any, method: str, limits: Limits, opts: Mapping[str, Any]
-    ) -> tuple[Plan | None, str, str, float]:
-        """``avoid(sit, method)`` timed (wall and CPU added to the totals): the plan (None
-        when the situation is refused), its status, message and wall seconds."""
-        w0, c0 = time.perf_counter(), cpu_seconds()
-        plan: Plan | None = None
-        try:
-            plan = avoid(sit, method, limits=limits, **opts)
-            status, message = str(plan.status), plan.message
-        except PtcotError as exc:  # e.g. a situation the method refuses: logged, not raised
-            plan, status, message = None, "error", f"{type(exc).__name__}: {exc}"
-        wall = time.perf_counter() - w0
-        self.planning_wall += wall
-        self.planning_cpu += cpu_seconds() - c0
-        return plan, status, message, wall
 
     def _horizon(self, fleet: Fleet, i: int) -> float:
         """The planning horizon of aircraft ``i`` (s): the setting, or by default

@@ -36,7 +36,6 @@ class Agent:
         "arrived",
         "cooperative",
         "cruise",
-        "failed_with",
         "goal",
         "index",
         "limits",
@@ -47,7 +46,6 @@ class Agent:
         "radius",
         "resolves",
         "resolving",
-        "retry_at",
         "spec",
         "t_flushed",
         "t_leave",
@@ -70,8 +68,6 @@ class Agent:
         self.arrived = False
         self.t_leave = math.nan
         self.resolving: set[int] = set()
-        self.retry_at = -math.inf  # after a plan that was not flown: when to try again
-        self.failed_with: frozenset[int] = frozenset()
         self.track: list[FloatArray] = []
         self.t_flushed = 0.0
         p = np.array(spec.position)

@@ -54,17 +54,11 @@ from ..detection import detect_all
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
 from ..hazards import Traffic, Zone
 from ..kinematics import Aircraft, Trajectory
-from ..planning import (
-    Status,
-    avoid,
-    check_options,
-    default_resofach,
-    get_planner,
-    warm_options,
-)
+from ..planning import avoid, check_options, default_resofach, get_planner
 from ..situation import Encounter, Situation
 from .agents import AVOID, ROUTE, Agent
 from .motion import direct_to, first_within
+from .replan import COOPERATION, Policy, Replanner, parse_fallback
 from .scenario import NONE, SimScenario
 from .screen import exact_pairs, line_boxes, swept_boxes
 
@@ -80,7 +74,6 @@ __all__ = [
 ]
 
 PREDICT = ("state", "intent")
-COOPERATION = ("all", "priority")
 MAX_DURATION = 3600.0
 """Simulated seconds a run lasts at most when no duration is given."""
 PLAN_MARGIN = 60.0
@@ -242,46 +235,31 @@ class _Loop:
     def __init__(
         self,
         scenario: SimScenario,
-        method: str,
-        options: Mapping[str, Any],
+        policy: Policy,
         *,
         cd_dt: float,
         lookahead: float,
         plan_horizon: float,
         t_max: float,
-        predict: str,
-        cooperation: str,
-        retry_dt: float,
-        replan_dt: float,
-        warm_replan: bool = True,
-        resofach: float | None = None,
         progress: bool,
     ) -> None:
         self.sc = scenario
-        self.method = method
-        self.options = dict(options)
+        self.policy = policy
+        self.replanner = Replanner(policy)
         self.cd_dt = cd_dt
         self.H = lookahead
         self.Hp = plan_horizon
         self.t_max = t_max
-        self.predict = predict
-        self.cooperation = cooperation
-        self.retry_dt = retry_dt
-        self.replan_dt = replan_dt
-        self.warm_replan = warm_replan
+        self.predict = "intent" if policy.intent else "state"
         self.progress = progress
-        methods = scenario.methods(method)
+        methods = scenario.methods(policy.method)
         self.agents = [
             Agent(i, ac, methods[i], scenario.limits_for(i))
             for i, ac in enumerate(scenario.aircraft)
         ]
-        self.rfach = [
-            default_resofach(ag.method) if resofach is None else resofach for ag in self.agents
-        ]
         self.conflicts: dict[tuple[int, int], ConflictRecord] = {}
         self.plans: list[PlanRecord] = []
         self.events: list[SimEvent] = []
-        self.compute_s = 0.0
         self.interrupted = False  # a Ctrl-C ended the run early (:meth:`run`)
         self.aircraft_seconds = 0.0
         self.aircraft_cycles = 0
@@ -293,21 +271,13 @@ class _Loop:
 
     # ----------------------------------------------------------------- rules
     def gives_way(self, i: int, j: int) -> bool:
-        """Aircraft ``i`` (which resolves) must avoid ``j``."""
-        if j == i:
-            return False
-        if self.cooperation == "all":
-            return True
-        return j < i or not self.agents[j].resolves
+        """Aircraft ``i`` (which resolves) must avoid ``j`` (:meth:`Policy.gives_way`)."""
+        return self.policy.gives_way(i, j, self.agents[j].resolves)
 
-    def _opts(self, agent: Agent, pic: _Picture | None = None) -> dict[str, Any]:
-        """The planner options of ``agent``'s method; with ``warm_replan`` and a ``pic``, a
-        replan of an aircraft flying a planner's plan starts from that plan (``guess``, a
-        local ``search``) when its method takes a guess and the user did not set one."""
-        opts = dict(self.options) if agent.method == self.method else {}
-        if pic is not None and self.warm_replan and agent.mode == AVOID and not agent.straight:
-            return warm_options(agent.method, opts, pic.intent(agent.index))
-        return opts
+    @property
+    def compute_s(self) -> float:
+        """Wall seconds spent in :func:`avoid`."""
+        return self.replanner.wall_s
 
     # ----------------------------------------------------------------- run
     def run(self) -> tuple[float, int]:
@@ -434,15 +404,16 @@ class _Loop:
             if not ag.straight:  # the planner's nominal is the state's straight line
                 against |= set(self._conflicts(pic, [(i, None)])[i])
             attempt = frozenset(against)
-            if t < ag.retry_at and attempt == ag.failed_with:
+            retry = self.replanner.retry
+            if not retry.may_try(i, t, attempt):
                 continue  # the same attempt failed a moment ago
-            if ag.mode == AVOID and t < ag.t_plan + self.replan_dt:
+            if ag.mode == AVOID and self.policy.held(ag.t_plan, t):
                 continue  # the plan is held for replan_dt seconds
             traj = self._replan(pic, ag, sorted(against))
             if traj is None:
-                ag.retry_at, ag.failed_with = t + self.retry_dt, attempt
+                retry.failed(i, t, attempt)
                 continue
-            ag.retry_at, ag.failed_with = -math.inf, frozenset()
+            retry.clear(i)
             ag.replace_plan(t, traj, AVOID)
             ag.resolving |= against
             pic.update(i)
@@ -583,9 +554,9 @@ class _Loop:
         own = Aircraft(tuple(p), tuple(v), ag.radius, name=ag.name)
         label = f"{ag.name}@{pic.t:g}"
         limits = ag.limits
-        if self.rfach[i] > 1.0:  # BlueSky's RFACH: plan with the margin, check without it
-            extra = (self.rfach[i] - 1.0) * 2.0 * ag.radius
-            limits = limits.replace(margin=max(limits.margin, extra))
+        margin = self.policy.margin(2.0 * ag.radius, ag.method)
+        if margin > 0.0:  # BlueSky's RFACH: plan with the margin, check without it
+            limits = limits.replace(margin=max(limits.margin, margin))
         try:
             if len(intruders) == 1 and isinstance(intruders[0], Aircraft) and not zones:
                 sit: Situation = Encounter(own, intruders[0], self.Hp, limits, name=label)
@@ -595,6 +566,7 @@ class _Loop:
             self._record(
                 pic.t,
                 ag,
+                ag.method,
                 "solver-error",
                 False,
                 0.0,
@@ -603,46 +575,25 @@ class _Loop:
                 f"cannot build the situation: {exc}",
             )
             return None
-        t0 = time.perf_counter()
-        try:
-            plan = avoid(sit, ag.method, **self._opts(ag, pic))
-        except (FormulationError, BackendNotFound):
-            raise  # bad options or a missing backend: the caller's input
-        except PtcotError as exc:  # e.g. a plan that does not start at the aircraft
-            dt = time.perf_counter() - t0
-            self.compute_s += dt
-            self._record(
-                pic.t,
-                ag,
-                "solver-error",
-                False,
-                dt,
-                against,
-                len(zones),
-                f"avoid() failed on this situation: {exc}",
-            )
-            return None
-        dt = time.perf_counter() - t0
-        self.compute_s += dt
-        traj = plan.trajectory
-        adopt = plan.safe
-        note = ""
-        start = traj.position(0.0)
-        if float(np.hypot(*(start - p))) > 1e-6 * (1.0 + float(np.hypot(*p))):
-            adopt, note = False, "; not flown: the plan does not start at the aircraft"
-        elif plan.status is Status.UNCERTIFIED and plan.certificate is not None:
-            current = verify(pic.intent(i), sit)
-            if plan.certificate.min_clearance > current.min_clearance:
-                adopt, note = True, "; flown: it clears more than the current plan"
-        self._record(
-            pic.t, ag, str(plan.status), adopt, dt, against, len(zones), plan.message + note
+        flying = ag.mode == AVOID and not ag.straight
+        outcome = self.replanner.search(
+            lambda _method: (sit, None),
+            method=ag.method,
+            warm=pic.intent(i) if flying else None,
+            current=pic.intent(i),
         )
-        return traj if adopt else None
+        for a in outcome.attempts:
+            self._record(
+                pic.t, ag, a.method, a.status, a.adopted, a.wall_s, against, len(zones), a.message
+            )
+        plan = outcome.plan
+        return None if plan is None else plan.trajectory
 
     def _record(
         self,
         t: float,
         ag: Agent,
+        method: str,
         status: str,
         adopted: bool,
         dt: float,
@@ -651,7 +602,7 @@ class _Loop:
         message: str,
     ) -> None:
         self.plans.append(
-            PlanRecord(t, ag.index, ag.method, status, adopted, dt, tuple(against), zones, message)
+            PlanRecord(t, ag.index, method, status, adopted, dt, tuple(against), zones, message)
         )
         others = " ".join(self.agents[j].name for j in against)
         self.events.append(
@@ -718,6 +669,7 @@ def simulate(
     replan_dt: float = 0.0,
     warm_replan: bool = True,
     resofach: float | None = None,
+    fallback: Sequence[str] | str | None = (),
     progress: bool = False,
 ) -> SimResult:
     """Fly ``scenario`` in closed loop with ``method`` (see the module docstring).
@@ -757,6 +709,11 @@ def simulate(
         clearing as the picture moves a little (hysteresis). Default ``None``: each
         aircraft's method's :func:`default_resofach` (1.1 for nlp-heading, nlp-path and
         scp-path, 1.0 for the others; BlueSky's default configuration uses 1.05).
+    fallback : the methods an aircraft tries in turn, each with its default options, when its
+        method gives nothing to fly (:attr:`~ptcot_opt.sim.replan.Policy.fallback`, the
+        BlueSky plugin's rule): a sequence of names, or text joined by ``+`` or ``,``;
+        ``"auto"`` (or None) is the plugin's default chain (nlp-heading then mvp for nlp-path
+        and scp-path); default ``()``: none.
     progress : a tqdm bar on stderr.
     """
     if not isinstance(scenario, SimScenario):
@@ -793,22 +750,28 @@ def simulate(
         check_options(planner, opts if m == method else {})
     if method == NONE and opts:
         raise FormulationError(f"{sorted(opts)[0]}: method 'none' takes no options")
-    warmup = _warm_up(scenario, method, opts)
-    loop = _Loop(
-        scenario,
-        method,
-        opts,
-        cd_dt=cd,
-        lookahead=H,
-        plan_horizon=Hp,
-        t_max=t_max,
-        predict=pred,
-        cooperation=coop,
-        retry_dt=retry,
-        replan_dt=hold,
-        warm_replan=bool(warm_replan),
+    chain = parse_fallback(fallback)
+    if chain is not None:
+        try:
+            chain = tuple(get_planner(m).name for m in chain)
+        except PtcotError as exc:
+            raise FormulationError(f"fallback: {exc}") from None
+    policy = Policy(
+        method=method,
+        options=opts,
+        fallback=chain,
         resofach=rfach,
-        progress=progress,
+        hold=hold,
+        retry=retry,
+        warm=bool(warm_replan),
+        intent=pred == "intent",
+        cooperation=coop,
+        fly_clearer=True,
+    )
+    chains = {f for m in set(scenario.methods(method)) - {NONE} for f in policy.fallbacks(m)}
+    warmup = _warm_up(scenario, method, opts, sorted(chains))
+    loop = _Loop(
+        scenario, policy, cd_dt=cd, lookahead=H, plan_horizon=Hp, t_max=t_max, progress=progress
     )
     w0 = time.perf_counter()
     t_end, cycles = loop.run()
@@ -824,6 +787,7 @@ def simulate(
         "replan_dt": hold,
         "warm_replan": bool(warm_replan),
         "resofach": rfach,
+        "fallback": None if chain is None else list(chain),
         "resofach_used": {
             m: default_resofach(m) if rfach is None else rfach
             for m in sorted(set(scenario.methods(method)))
@@ -853,17 +817,19 @@ def simulate(
     )
 
 
-def _warm_up(scenario: SimScenario, method: str, options: Mapping[str, Any]) -> float:
-    """Plan once per method on a fixed crossing before the run, so that one-off costs
-    (importing BlueSky, building a solver) do not count as the first plan's compute time.
-    Returns the seconds it took."""
+def _warm_up(
+    scenario: SimScenario, method: str, options: Mapping[str, Any], fallback: Sequence[str] = ()
+) -> float:
+    """Plan once per method (and fallback method) on a fixed crossing before the run, so that
+    one-off costs (importing BlueSky, building a solver) do not count as the first plan's
+    compute time. Returns the seconds it took."""
     t0 = time.perf_counter()
     enc = Encounter(
         Aircraft((-10_000.0, 0.0), (100.0, 0.0), 1000.0),
         Aircraft((0.0, -10_000.0), (0.0, 100.0), 1000.0),
         300.0,
     )
-    for m in sorted(set(scenario.methods(method)) - {NONE}):
+    for m in sorted((set(scenario.methods(method)) | set(fallback)) - {NONE}):
         try:
             avoid(enc, m, **(options if m == method else {}))
         except (FormulationError, BackendNotFound):
