@@ -424,10 +424,10 @@ def test_cli_export_scn_and_bad_input(tmp_path, capsys) -> None:
 def test_a_failed_aircraft_retries_later_or_for_a_new_intruder() -> None:
     res = Resolver(Settings(method="thesis", retry=5.0))
     res.failed.failed("OWN", 10.0, frozenset({"B", "C"}))  # failed at t=10 against B and C
-    assert not res._may_try("OWN", 11.0, frozenset({"B", "C"}))
-    assert not res._may_try("OWN", 11.0, frozenset({"B"}))  # one fewer: still wait
-    assert res._may_try("OWN", 11.0, frozenset({"B", "D"}))  # a new one: at once
-    assert res._may_try("OWN", 15.0, frozenset({"B", "C"}))
+    assert not res.failed.may_try("OWN", 11.0, frozenset({"B", "C"}))
+    assert not res.failed.may_try("OWN", 11.0, frozenset({"B"}))  # one fewer: still wait
+    assert res.failed.may_try("OWN", 11.0, frozenset({"B", "D"}))  # a new one: at once
+    assert res.failed.may_try("OWN", 15.0, frozenset({"B", "C"}))
 
 
 def test_the_second_aircraft_plans_against_the_first_ones_plan() -> None:

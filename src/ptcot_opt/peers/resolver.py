@@ -525,12 +525,54 @@ def flyable_options(
 @dataclass(frozen=True, slots=True)
 class _Update:
     """One ASAS update as the planning sees it: the fleet, BlueSky's flags (aircraft index ->
-    the indices flagged with it), the separation factor, and the aircraft resolving."""
+    the indices flagged with it), the separation factor, and the aircraft resolving; the
+    engine's picture (:class:`~ptcot_opt.sim.replan.Picture`, keyed by callsign: BlueSky
+    renumbers its aircraft as they leave)."""
 
+    resolver: Resolver
     fleet: Fleet
     flagged: Mapping[int, Collection[int]]
     factor: float
     resolving: Collection[int]
+    index: Mapping[str, int]
+
+    @property
+    def t(self) -> float:
+        return float(self.fleet.t)
+
+    def release(self, acid: str) -> bool:
+        """RESOOFF: the aircraft's plan is dropped (BlueSky's resume-navigation releases the
+        others, :meth:`Resolver.release`)."""
+        if self.fleet.resooff[self.index[acid]]:
+            self.resolver.plans.pop(acid, None)
+            return True
+        return False
+
+    def t_plan(self, acid: str) -> float | None:
+        ap = self.resolver.plans.get(acid)
+        return None if ap is None else ap.t0
+
+    def reason(self, acid: str, held: bool) -> str:
+        """Its plan must be replaced (stale: strayed, or the conflict set changed unless
+        ``held``), or it flies none and BlueSky flags it."""
+        res, i = self.resolver, self.index[acid]
+        current = res.plans.get(acid)
+        if current is None:
+            return "conflict" if self.flagged.get(i) else ""
+        reason = current.stale or res._invalid(current, self.fleet, i, held)
+        if reason and not current.stale:
+            current.stale = reason
+            res.log.append(Event(self.fleet.t, acid, "replace", reason=reason))
+        return reason
+
+    def attempt(self, acid: str) -> frozenset[str]:
+        return frozenset(self.fleet.ids[j] for j in self.flagged.get(self.index[acid], ()))
+
+    def replan(self, acid: str, reason: str) -> bool:
+        return self.resolver._plan(self, self.index[acid], reason, self.resolver.plans.get(acid))
+
+    def stopped(self) -> bool:
+        return self.resolver._out_of_time()
 
 
 class Resolver:
@@ -599,24 +641,9 @@ class Resolver:
             del self.plans[gone]
         who = range(fleet.n) if may_resolve is None else sorted(set(may_resolve))
         resolving = {i for i in who if not fleet.resooff[i]}
-        update = _Update(fleet, flagged, factor, resolving)
-        for i in who:
-            acid = fleet.ids[i]
-            if fleet.resooff[i]:
-                self.plans.pop(acid, None)
-                continue
-            current = self.plans.get(acid)
-            reason = ""
-            if current is not None:
-                reason = current.stale or self._invalid(current, fleet, i)
-                if reason and not current.stale:
-                    current.stale = reason
-                    self.log.append(Event(fleet.t, acid, "replace", reason=reason))
-            flags = frozenset(fleet.ids[j] for j in flagged.get(i, ()))
-            wants = reason or (current is None and flags)
-            if wants and not self._out_of_time() and self._may_try(acid, fleet.t, flags):
-                previous = current if reason else None
-                self._plan(update, i, reason or "conflict", previous)
+        index = {acid: k for k, acid in enumerate(fleet.ids)}
+        update = _Update(self, fleet, flagged, factor, resolving, index)
+        self.engine.step(update, [fleet.ids[i] for i in who])
         # after the loop: the share step may give a plan to an aircraft already passed
         return {
             i: self._command(self.plans[fleet.ids[i]], fleet, i, lead)
@@ -636,25 +663,18 @@ class Resolver:
         """Past :attr:`stop_planning_at` (no plan is started then)."""
         return self.stop_planning_at is not None and time.perf_counter() >= self.stop_planning_at
 
-    def _may_try(self, acid: str, t: float, flags: frozenset[str]) -> bool:
-        return self.failed.may_try(acid, t, flags)
-
-    def _plan(self, up: _Update, i: int, why: str, previous: ActivePlan | None = None) -> None:
+    def _plan(self, up: _Update, i: int, why: str, previous: ActivePlan | None = None) -> bool:
         """Plan for aircraft ``i`` (module doc, step 2): the method's chain, then, when it gives
-        no safe plan, the share step (:meth:`_share`); a failure is retried ``retry`` s later."""
+        no safe plan, the share step (:meth:`_share`); true when a plan is flown (the engine
+        retries a failure ``retry`` s later)."""
         fleet, flagged, factor = up.fleet, up.flagged, up.factor
-        acid = fleet.ids[i]
-        mine = flagged.get(i, ())
         margin = self._margin(fleet, i, factor)
-        found, events = self._search(fleet, i, mine, margin, why, previous)
+        found, events = self._search(fleet, i, flagged.get(i, ()), margin, why, previous)
         self.log.extend(events)
         if found is not None:
-            self.plans[acid] = found
-            self.failed.clear(acid)
-            return
-        if self._share(up, i, why, previous):
-            return
-        self.failed.failed(acid, fleet.t, frozenset(fleet.ids[j] for j in mine))
+            self.plans[fleet.ids[i]] = found
+            return True
+        return self._share(up, i, why, previous)
 
     def _margin(self, fleet: Fleet, i: int, factor: float) -> float:
         """The planning margin of aircraft ``i`` (m): ``(factor - 1) rpz`` (``rpz``: the
@@ -1004,9 +1024,9 @@ class Resolver:
         ap = self.plans.get(acid)
         return math.nan if ap is None else float(np.hypot(*_offset(ap, lat, lon, t)))
 
-    def _invalid(self, ap: ActivePlan, fleet: Fleet, i: int) -> str:
-        """Why the plan must be replaced ("" if it is kept)."""
-        tau = fleet.t - ap.t0
+    def _invalid(self, ap: ActivePlan, fleet: Fleet, i: int, held: bool = False) -> str:
+        """Why the plan must be replaced ("" if it is kept); a ``held`` plan (the policy's
+        ``hold``) is replaced only when the aircraft strayed from it."""
         off = _offset(ap, fleet.lat[i], fleet.lon[i], fleet.t)
         dev = float(np.hypot(*off))
         stray = self.settings.stray
@@ -1023,7 +1043,7 @@ class Resolver:
             ap.shift = moved.shift
             self.log.append(Event(fleet.t, fleet.ids[i], "anchor", reason=strayed))
             return ""
-        if tau < self.settings.hold:
+        if held:
             return ""
         lost = self._clearance_lost(ap, fleet, i, need=0.0)
         return f"conflict set changed: {lost}" if lost else ""

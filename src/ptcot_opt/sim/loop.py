@@ -190,6 +190,8 @@ class _Picture:
         self.boxes = boxes  # (n, K, 4) boxes of the predictions, inflated by the radius
         self.pred_traj: dict[int, Trajectory] = {}  # predictions that are not state lines
         self.changed: set[int] = set()  # aircraft with a new plan this cycle
+        self.plan_conf: dict[int, dict[int, float]] = {}  # step 2: each plan's conflicts
+        self.against: dict[int, set[int]] = {}  # step 4: whom each aircraft plans against
         self._lines: dict[int, Trajectory] = {}
         self._intents: dict[int, Trajectory] = {}
 
@@ -229,6 +231,60 @@ class _Picture:
     def pred(self, j: int) -> Trajectory:
         """``j``'s predicted motion."""
         return self.pred_traj.get(j) or self.line(j)
+
+    # ------------------------------------------- the engine's view (sim.replan.Picture)
+    def release(self, i: int) -> bool:
+        """3. Resume: an aircraft flying a plan whose resolution pairs have all passed turns
+        direct to its goal, if that route is clear."""
+        loop, ag = self.loop, self.loop.agents[i]
+        if not (ag.mode == AVOID and loop._past_conflicts(self, ag)):
+            return False
+        route = loop._resume_route(self, ag)
+        if loop._conflicts(self, [(i, route)])[i] or loop._zone_conflicts(self, i, route):
+            return False
+        ag.replace_plan(self.t, route, ROUTE)
+        self.update(i)
+        loop.events.append(SimEvent(self.t, "resume", ag.name, detail="direct to the goal"))
+        return True
+
+    def t_plan(self, i: int) -> float | None:
+        ag = self.loop.agents[i]
+        return ag.t_plan if ag.mode == AVOID else None
+
+    def reason(self, i: int, held: bool) -> str:
+        """4. Its plan (rechecked when a plan it gives way to changed this cycle) conflicts
+        with an aircraft it gives way to or enters a zone, and is not held; then whom it
+        plans against: those, and those its state's straight line (a planner's nominal)
+        conflicts with."""
+        loop, ag = self.loop, self.loop.agents[i]
+        if self.changed and any(loop.gives_way(i, j) for j in self.changed):
+            self.plan_conf[i] = loop._conflicts(self, [(i, rows_traj(ag, self))])[i]
+        if not (self.plan_conf[i] or loop._zone_conflicts(self, i, rows_traj(ag, self))):
+            return ""
+        if held:
+            return ""  # the plan is held for replan_dt seconds
+        against = set(self.plan_conf[i])
+        if not ag.straight:  # the planner's nominal is the state's straight line
+            against |= set(loop._conflicts(self, [(i, None)])[i])
+        self.against[i] = against
+        return "conflict"
+
+    def attempt(self, i: int) -> frozenset[int]:
+        return frozenset(self.against[i])
+
+    def replan(self, i: int, reason: str) -> bool:
+        ag = self.loop.agents[i]
+        against = self.against[i]
+        traj = self.loop._replan(self, ag, sorted(against))
+        if traj is None:
+            return False
+        ag.replace_plan(self.t, traj, AVOID)
+        ag.resolving |= against
+        self.update(i)
+        return True
+
+    def stopped(self) -> bool:
+        return False
 
 
 class _Loop:
@@ -383,40 +439,11 @@ class _Loop:
         pic = self._picture(t, idx, pos, vel, state_pairs, P, V, R)
 
         # 2. check every resolving aircraft's plan (all at once, on the cycle's picture)
-        plan_conf = self._conflicts(pic, [(i, rows_traj(self.agents[i], pic)) for i in resolvers])
-
-        # 3.-4. in index order, each aircraft seeing the plans adopted before it this cycle
-        for i in resolvers:
-            ag = self.agents[i]
-            if pic.changed and any(self.gives_way(i, j) for j in pic.changed):
-                plan_conf[i] = self._conflicts(pic, [(i, rows_traj(ag, pic))])[i]
-            if ag.mode == AVOID and self._past_conflicts(pic, ag):  # 3. resume
-                route = self._resume_route(pic, ag)
-                clear = not self._conflicts(pic, [(i, route)])[i]
-                if clear and not self._zone_conflicts(pic, i, route):
-                    ag.replace_plan(t, route, ROUTE)
-                    pic.update(i)
-                    self.events.append(SimEvent(t, "resume", ag.name, detail="direct to the goal"))
-                    continue
-            if not (plan_conf[i] or self._zone_conflicts(pic, i, rows_traj(ag, pic))):
-                continue
-            against = set(plan_conf[i])  # 4. replan
-            if not ag.straight:  # the planner's nominal is the state's straight line
-                against |= set(self._conflicts(pic, [(i, None)])[i])
-            attempt = frozenset(against)
-            retry = self.replanner.retry
-            if not retry.may_try(i, t, attempt):
-                continue  # the same attempt failed a moment ago
-            if ag.mode == AVOID and self.policy.held(ag.t_plan, t):
-                continue  # the plan is held for replan_dt seconds
-            traj = self._replan(pic, ag, sorted(against))
-            if traj is None:
-                retry.failed(i, t, attempt)
-                continue
-            retry.clear(i)
-            ag.replace_plan(t, traj, AVOID)
-            ag.resolving |= against
-            pic.update(i)
+        pic.plan_conf = self._conflicts(
+            pic, [(i, rows_traj(self.agents[i], pic)) for i in resolvers]
+        )
+        # 3.-4. the engine, in index order, each aircraft seeing the plans adopted before it
+        self.replanner.step(pic, resolvers)
 
     def _picture(
         self,

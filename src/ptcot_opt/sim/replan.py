@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Generic, Protocol, TypeVar
 
@@ -74,6 +74,7 @@ __all__ = [
     "DEFAULT_SHARE",
     "Attempt",
     "Outcome",
+    "Picture",
     "Policy",
     "Replanner",
     "Retry",
@@ -216,6 +217,7 @@ class Policy:
 
 
 K = TypeVar("K", bound=Hashable)
+K_in = TypeVar("K_in", bound=Hashable, contravariant=True)
 
 
 class Retry(Generic[K]):
@@ -284,6 +286,42 @@ class Outcome:
         return None if a is None else a.plan
 
 
+class Picture(Protocol[K_in]):
+    """What a clock shows the engine at one update (:meth:`Replanner.step`): the traffic at
+    time ``t`` and the clock's own checks. The loop's and the plugin's pictures implement it;
+    the engine decides the order of the rules and when an aircraft may plan."""
+
+    @property
+    def t(self) -> float: ...
+
+    def release(self, key: K_in) -> bool:
+        """The clock releases ``key`` from resolution at this update (the loop's resume to its
+        route, BlueSky's RESOOFF); true: nothing more for it now."""
+        ...
+
+    def t_plan(self, key: K_in) -> float | None:
+        """When the plan ``key`` flies was adopted; None when it flies none."""
+        ...
+
+    def reason(self, key: K_in, held: bool) -> str:
+        """Why ``key`` must plan now ("" if not). ``held``: its plan is within the policy's
+        hold, so a changed picture alone does not replace it."""
+        ...
+
+    def attempt(self, key: K_in) -> frozenset[Any]:
+        """Whom ``key`` must avoid now (what the retry rule remembers of a failed search)."""
+        ...
+
+    def replan(self, key: K_in, reason: str) -> bool:
+        """Plan for ``key`` (the clock builds its situations and calls
+        :meth:`Replanner.search`) and fly what is flown; true when a plan is flown."""
+        ...
+
+    def stopped(self) -> bool:
+        """True when no search may start (a run's wall limit)."""
+        ...
+
+
 class Replanner:
     """Applies a :class:`Policy` (module doc). ``retry`` is the retry rule's memory;
     ``wall_s`` and ``cpu_s`` total the planning time."""
@@ -298,6 +336,29 @@ class Replanner:
         self.retry = Retry(self.policy.retry)
         self.wall_s = 0.0
         self.cpu_s = 0.0
+
+    def step(self, picture: Picture[K], keys: Iterable[K]) -> None:
+        """One update of the aircraft ``keys``, in that order, each seeing the plans adopted
+        before it (module doc). For each: the clock may release it; otherwise, when the clock
+        gives a reason to plan (its plan within ``hold`` is protected from a changed picture,
+        as the clock defines it), it plans unless the retry rule makes it wait or the clock
+        has stopped; a flown plan clears its retry memory, a failure records it."""
+        t = picture.t
+        for key in keys:
+            if picture.release(key):
+                continue
+            t_plan = picture.t_plan(key)
+            held = t_plan is not None and self.policy.held(t_plan, t)
+            reason = picture.reason(key, held)
+            if not reason:
+                continue
+            attempt = picture.attempt(key)
+            if not self.retry.may_try(key, t, attempt) or picture.stopped():
+                continue
+            if picture.replan(key, reason):
+                self.retry.clear(key)
+            else:
+                self.retry.failed(key, t, attempt)
 
     def search(
         self,
