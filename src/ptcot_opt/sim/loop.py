@@ -777,16 +777,10 @@ def simulate(
         check_options(planner, opts if m == method else {})
     if method == NONE and opts:
         raise FormulationError(f"{sorted(opts)[0]}: method 'none' takes no options")
-    chain = parse_fallback(fallback)
-    if chain is not None:
-        try:
-            chain = tuple(get_planner(m).name for m in chain)
-        except PtcotError as exc:
-            raise FormulationError(f"fallback: {exc}") from None
     policy = Policy(
         method=method,
         options=opts,
-        fallback=chain,
+        fallback=parse_fallback(fallback),
         resofach=rfach,
         hold=hold,
         retry=retry,
@@ -794,7 +788,8 @@ def simulate(
         intent=pred == "intent",
         cooperation=coop,
         fly_clearer=True,
-    )
+    ).checked()
+    chain = policy.fallback
     chains = {f for m in set(scenario.methods(method)) - {NONE} for f in policy.fallbacks(m)}
     warmup = _warm_up(scenario, method, opts, sorted(chains))
     loop = _Loop(
