@@ -159,11 +159,13 @@ def run(args: argparse.Namespace) -> int:
     result = simulate(scenario, name, options=options, progress=not args.quiet, **settings)
     interrupted = bool(result.extra.get("interrupted"))
     baseline = None
+    base_pairs = None
     if name != "none" and not args.no_baseline and not interrupted:
         say("... the same traffic without resolution (for DEP)", file=sys.stderr)
         base = simulate(scenario.without_resolution(), "none", progress=False, **settings)
-        baseline = evaluate(base).conflicts
-    metrics = evaluate(result, baseline_conflicts=baseline)
+        base_pairs = evaluate(base).conflict_pairs
+        baseline = len(base_pairs)
+    metrics = evaluate(result, baseline_pairs=base_pairs)
     summary = metrics.summary(result)
     summary["method"] = label
     summary["baseline_conflicts"] = baseline
@@ -177,7 +179,8 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"{scenario.name} / {label}: {summary['duration']:.0f} s simulated, "
         f"{summary['conflicts']} conflicts, {summary['los']} LoS, IPR {_fmt(summary['ipr'])}, "
-        f"DEP {_fmt(summary['dep'])}, severity {summary['severity']:.3f}, "
+        f"DEP {_fmt(summary['dep'])} ({_fmt(summary['secondary_conflicts'], 'd')} secondary), "
+        f"severity {summary['severity']:.3f}, "
         f"arrived {summary['arrived']}/{summary['n_aircraft']}"
     )
     print(

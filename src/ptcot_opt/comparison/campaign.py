@@ -505,7 +505,7 @@ def run_sim_campaign(
     }
     doc = {"meta": meta, "methods": summary["methods"]}
     write_json_atomic(root / "summary.json", doc)
-    cols = [*RECORD_KEYS, "dep"]
+    cols = [*RECORD_KEYS, "dep", "secondary"]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
     w.writeheader()
@@ -520,7 +520,8 @@ def run_sim_campaign(
 
 def _format_sim(doc: Mapping[str, Any]) -> str:
     head = (
-        f"{'method':<24} {'density':>8} {'IPR':>6} {'LoS':>6} {'DEP':>6} {'conf':>6} {'plans':>7}"
+        f"{'method':<24} {'density':>8} {'IPR':>6} {'LoS':>6} {'DEP':>6} {'2nd':>6} {'conf':>6} "
+        f"{'plans':>7}"
     )
     lines = [head, "-" * len(head)]
     for m, per in doc["methods"].items():
@@ -528,6 +529,7 @@ def _format_sim(doc: Mapping[str, Any]) -> str:
             lines.append(
                 f"{m:<24} {d:>8} {_fmt(st['ipr']['mean'], '.2f'):>6} "
                 f"{_fmt(st['los']['mean'], '.1f'):>6} {_fmt(st['dep']['mean'], '.2f'):>6} "
+                f"{_fmt(st['secondary']['mean'], '.1f'):>6} "
                 f"{_fmt(st['conflicts']['mean'], '.1f'):>6} {_fmt(st['plans']['mean'], '.0f'):>7}"
             )
     meta = doc["meta"]

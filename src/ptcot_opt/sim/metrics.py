@@ -18,6 +18,7 @@ tracks (``formulations/sim.md`` defines each one).
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,6 +62,7 @@ class SimMetrics:
     los: int
     ipr: float | None
     dep: float | None
+    secondary: int | None
     severity: float
     extra_path_m: float
     delay_s: float
@@ -101,6 +103,7 @@ class SimMetrics:
             "compute_s": self.compute_s,
             "wall_s": self.wall_s,
             # details
+            "secondary_conflicts": self.secondary,
             "interrupted": bool(result.extra.get("interrupted", False)),  # by a Ctrl-C
             "flown_plans": self.flown_plans,
             "statuses": self.statuses,
@@ -188,9 +191,18 @@ def _zone_intrusions(result: SimResult, trajs: list[Trajectory]) -> list[tuple[s
     return out
 
 
-def evaluate(result: SimResult, *, baseline_conflicts: int | None = None) -> SimMetrics:
-    """The metrics of ``result``; ``baseline_conflicts`` (the conflicts of the same traffic
-    without resolution) gives DEP."""
+def evaluate(
+    result: SimResult,
+    *,
+    baseline_conflicts: int | None = None,
+    baseline_pairs: Collection[tuple[int, int]] | None = None,
+) -> SimMetrics:
+    """The metrics of ``result``. The same traffic flown without resolution gives DEP, from
+    its number of conflicts (``baseline_conflicts``, or the size of ``baseline_pairs``), and
+    the **secondary conflicts**, from its conflicting pairs ``baseline_pairs`` (``(i, j)``,
+    ``i < j``): the pairs in conflict in this run that were not in conflict without
+    resolution, the conflicts the resolutions made (Hoekstra's "domino effect" counted pair
+    by pair, where DEP counts them in bulk)."""
     trajs = result.trajectories()
     loss = losses(result)
     los_pairs = {(r.i, r.j) for r in loss}
@@ -198,6 +210,12 @@ def evaluate(result: SimResult, *, baseline_conflicts: int | None = None) -> Sim
     n_conf = len(conflict_pairs)
     n_los = len(los_pairs)
     ipr = (n_conf - n_los) / n_conf if n_conf else None
+    secondary = None
+    if baseline_pairs is not None:
+        base = {(min(i, j), max(i, j)) for i, j in baseline_pairs}
+        secondary = len(set(conflict_pairs) - base)
+        if baseline_conflicts is None:
+            baseline_conflicts = len(base)
     dep = None
     if baseline_conflicts is not None and baseline_conflicts > 0:
         dep = n_conf / baseline_conflicts - 1.0
@@ -220,6 +238,7 @@ def evaluate(result: SimResult, *, baseline_conflicts: int | None = None) -> Sim
         los=n_los,
         ipr=ipr,
         dep=dep,
+        secondary=secondary,
         severity=float(severity),
         extra_path_m=float(extra.mean()),
         delay_s=float(delay.mean()),

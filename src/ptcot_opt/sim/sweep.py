@@ -96,7 +96,8 @@ def run_one(task: tuple[int, RunSpec, SweepConfig]) -> tuple[int, dict[str, Any]
         resofach=cfg.resofach,
         replan_dt=cfg.replan_dt,
     )
-    summary = evaluate(res).summary(res)
+    metrics = evaluate(res)
+    summary = metrics.summary(res)
     rec = {k: summary.get(k) for k in RECORD_KEYS}
     rec.update(
         key=run_key(spec.label, spec.density, spec.seed),
@@ -106,6 +107,7 @@ def run_one(task: tuple[int, RunSpec, SweepConfig]) -> tuple[int, dict[str, Any]
         statuses=summary["statuses"],
         config=cfg.as_dict(),
         options=dict(spec.options),
+        conflict_pairs=[list(p) for p in metrics.conflict_pairs],
     )
     return index, rec
 
@@ -119,14 +121,21 @@ def _stats(values: Sequence[Any]) -> dict[str, float | None]:
 
 
 def summarise(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """DEP for every run that has its run without resolution, then per method and density the
-    mean, min and max over seeds of IPR, LoS, DEP, conflicts, severity, cost and work."""
-    base = {(r["density"], r["seed"]): r["conflicts"] for r in records if r["method"] == NONE}
+    """DEP and the secondary conflicts (the pairs in conflict that were not without
+    resolution, :func:`~ptcot_opt.sim.metrics.evaluate`) for every run that has its run
+    without resolution, then per method and density the mean, min and max over seeds of IPR,
+    LoS, DEP, secondary conflicts, conflicts, severity, cost and work. (A record without
+    ``conflict_pairs``, from before they were recorded, has no secondary count.)"""
+    base = {(r["density"], r["seed"]): r for r in records if r["method"] == NONE}
     rows: list[dict[str, Any]] = []
     for r in records:
         b = base.get((r["density"], r["seed"]))
-        dep = r["conflicts"] / b - 1.0 if b else None
-        rows.append({**r, "dep": dep})
+        dep = r["conflicts"] / b["conflicts"] - 1.0 if b and b["conflicts"] else None
+        secondary = None
+        if b is not None and "conflict_pairs" in r and "conflict_pairs" in b:
+            before = {tuple(p) for p in b["conflict_pairs"]}
+            secondary = sum(tuple(p) not in before for p in r["conflict_pairs"])
+        rows.append({**r, "dep": dep, "secondary": secondary})
     out: dict[str, Any] = {}
     methods = list(dict.fromkeys(r["method"] for r in rows))
     densities = sorted({r["density"] for r in rows})
@@ -138,7 +147,7 @@ def summarise(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
                 continue
             per[f"{d:g}"] = {
                 k: _stats([r[k] for r in rs])
-                for k in ("ipr", "los", "dep", "conflicts", "severity", "extra_path_m",
+                for k in ("ipr", "los", "dep", "secondary", "conflicts", "severity", "extra_path_m",
                           "delay_s", "plans", "compute_per_plan_s", "wall_s")
             }  # fmt: skip
         out[m] = per
