@@ -117,3 +117,19 @@ def test_figures(tmp_path):
 
     with Image.open(gif) as im:
         assert im.n_frames == 3
+
+
+def test_secondary_conflicts_are_the_pairs_new_to_the_run(dense):
+    """The pairs in conflict that the run without resolution did not have; DEP from the same
+    baseline; a pair given as (j, i) is the pair (i, j)."""
+    res, m = dense
+    pairs = list(m.conflict_pairs)
+    assert pairs, "the dense fixture must have conflicts"
+    same = evaluate(res, baseline_pairs=[(j, i) for i, j in pairs])
+    assert same.secondary == 0 and same.dep == pytest.approx(0.0)
+    fewer = evaluate(res, baseline_pairs=pairs[1:] + [(998, 999)])
+    assert fewer.secondary == 1
+    assert fewer.dep == pytest.approx(len(pairs) / len(pairs) - 1.0)  # as many, one other
+    assert evaluate(res, baseline_pairs=[]).secondary == len(pairs)
+    assert evaluate(res, baseline_pairs=[]).dep is None  # no conflict without resolution
+    assert m.secondary is None and m.summary(res)["secondary_conflicts"] is None

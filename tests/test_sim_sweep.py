@@ -91,6 +91,12 @@ def test_dep_joins_each_run_with_its_run_without_resolution():
     assert m["dep"] == {"mean": 0.5, "min": 0.5, "max": 0.5, "n": 1}
     assert m["ipr"]["mean"] == 0.75 and m["los"]["max"] == 1
     assert density_figure(s).axes[0].get_title() == "IPR"
+    assert [r["secondary"] for r in s["runs"]] == [None] * 3  # no pairs recorded
+    recs[0]["conflict_pairs"] = [[0, 1], [2, 3]]
+    recs[1]["conflict_pairs"] = [[0, 1], [1, 2], [4, 5]]  # two pairs new to the run
+    s = summarise(recs)
+    assert [r["secondary"] for r in s["runs"]] == [0, 2, None]
+    assert s["methods"]["m"]["1"]["secondary"]["mean"] == 2
 
 
 def test_dask_local_cluster(tmp_path):
