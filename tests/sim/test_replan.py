@@ -316,3 +316,45 @@ def test_the_fallback_rule_is_flown_by_both_clocks(scripted) -> None:
     assert "OWN" in nothing.failed
     with pytest.raises(FormulationError, match="fallback"):
         simulate(sc, fail.name, fallback="no-such-method", duration=10.0)
+
+
+def test_resolve_plans_again_with_the_aircraft_a_plan_conflicts_with(scripted) -> None:
+    """A plan the clock's check finds in conflict with aircraft outside its situation is not
+    flown; they join, and it is made again, at most ``rounds`` more times."""
+    ok = scripted("test-replan-rounds", status=Status.FEASIBLE, away=True)
+    built: list[frozenset] = []
+
+    def situation(against):
+        built.append(against)
+        return lambda m: (ENC, None)
+
+    def check(plan):  # the picture: C and D are in the way until both are planned against
+        return frozenset({"C", "D"}) - built[-1]
+
+    seen: list = []
+    out = Replanner(Policy(method=ok.name, rounds=2)).resolve(
+        frozenset({"B"}), situation, check=check, record=seen.append
+    )
+    assert built == [frozenset({"B"}), frozenset({"B", "C", "D"})]
+    assert [a.adopted for a in out.attempts] == [False, True] and seen == list(out.attempts)
+    first = out.attempts[0]
+    assert first.conflicts == frozenset({"C", "D"}) and first.against == frozenset({"B"})
+    assert "not flown: it conflicts with C, D within the look-ahead" in first.message
+    assert out.flown is not None and out.flown.against == frozenset({"B", "C", "D"})
+
+    # out of rounds: nothing flown, the last conflicts reported
+    built.clear()
+    always = Replanner(Policy(method=ok.name, rounds=1)).resolve(
+        frozenset({"B"}), situation, check=lambda plan: frozenset({f"X{len(built)}"})
+    )
+    assert always.flown is None and len(always.attempts) == 2
+    assert always.conflicts == frozenset({"X2"})
+    # rounds 0: one search; the check still refuses a plan in conflict
+    once = Replanner(Policy(method=ok.name)).resolve(
+        frozenset(), situation, check=lambda plan: frozenset({"C"})
+    )
+    assert len(once.attempts) == 1 and once.flown is None
+    with pytest.raises(ScenarioError, match="rounds"):
+        Policy(method="thesis", rounds=-1).checked()
+    with pytest.raises(ScenarioError, match="rounds"):
+        Policy(method="thesis", rounds=1.5).checked()

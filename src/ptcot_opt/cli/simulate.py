@@ -66,6 +66,15 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         "nothing to fly (joined by + or ,; AUTO: nlp-heading then mvp for nlp-path and "
         "scp-path, as the BlueSky plugin; default NONE)",
     )
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=0,
+        metavar="K",
+        help="check a plan against every aircraft its aircraft gives way to before flying it; "
+        "one in conflict with others is made again with them, at most K times, and never "
+        "flown (default 0: no such check)",
+    )
     add_replan(p)
     p.add_argument("--animate", action="store_true", help="also write traffic.gif")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -149,6 +158,7 @@ def run(args: argparse.Namespace) -> int:
         "resofach": args.resofach,
         "replan_dt": args.replan_dt,
         "fallback": args.fallback,
+        "rounds": args.rounds,
     }
     say = print if not args.quiet else (lambda *a, **k: None)
     say(

@@ -275,7 +275,7 @@ class _Picture:
     def replan(self, i: int, reason: str) -> bool:
         ag = self.loop.agents[i]
         against = self.against[i]
-        traj = self.loop._replan(self, ag, sorted(against))
+        traj = self.loop._replan(self, ag, against)
         if traj is None:
             return False
         ag.replace_plan(self.t, traj, AVOID)
@@ -563,9 +563,10 @@ class _Loop:
         i = ag.index
         return direct_to(pic.pos[i], pic.vel[i], ag.goal, ag.cruise, ag.limits.a_along)
 
-    def _replan(self, pic: _Picture, ag: Agent, against: list[int]) -> Trajectory | None:
-        """Plan with ``avoid()`` against ``against``'s predicted motion and the nearby zones;
-        the trajectory to fly, or ``None`` to keep the current plan."""
+    def _situation(self, pic: _Picture, ag: Agent, against: Sequence[int]) -> Situation:
+        """``ag``'s situation now: ``against``'s predicted motion and the nearby zones, over
+        the planning horizon, with the policy's margin (BlueSky's RFACH: plan with the margin,
+        check without it). Raises :class:`ScenarioError` when it cannot be built."""
         i = ag.index
         p, v = pic.pos[i], pic.vel[i]
         intruders: list[Aircraft | Traffic] = []
@@ -582,37 +583,53 @@ class _Loop:
         label = f"{ag.name}@{pic.t:g}"
         limits = ag.limits
         margin = self.policy.margin(2.0 * ag.radius, ag.method)
-        if margin > 0.0:  # BlueSky's RFACH: plan with the margin, check without it
+        if margin > 0.0:
             limits = limits.replace(margin=max(limits.margin, margin))
+        if len(intruders) == 1 and isinstance(intruders[0], Aircraft) and not zones:
+            return Encounter(own, intruders[0], self.Hp, limits, name=label)
+        return Situation(own, intruders, zones, horizon=self.Hp, limits=limits, name=label)
+
+    def _replan(self, pic: _Picture, ag: Agent, against: set[int]) -> Trajectory | None:
+        """Plan with ``avoid()`` against ``against`` (which grows by the aircraft a plan is
+        found in conflict with: :meth:`Replanner.resolve`); the trajectory to fly, or ``None``
+        to keep the current plan. Every attempt is recorded."""
+        i = ag.index
+        flying = ag.mode == AVOID and not ag.straight
+
+        def build(who: frozenset[Any]) -> Any:
+            sit = self._situation(pic, ag, sorted(who))
+            n_zones[0] = len(sit.zones)
+            return lambda _method: (sit, None)
+
+        def check(plan: Any) -> frozenset[int]:
+            return frozenset(self._conflicts(pic, [(i, plan.trajectory)])[i])
+
+        def record(a: Any) -> None:
+            self._record(
+                pic.t, ag, a.method, a.status, a.adopted, a.wall_s, sorted(a.against),
+                n_zones[0], a.message,
+            )  # fmt: skip
+
+        n_zones = [0]
         try:
-            if len(intruders) == 1 and isinstance(intruders[0], Aircraft) and not zones:
-                sit: Situation = Encounter(own, intruders[0], self.Hp, limits, name=label)
-            else:
-                sit = Situation(own, intruders, zones, horizon=self.Hp, limits=limits, name=label)
+            outcome = self.replanner.resolve(
+                frozenset(against),
+                build,
+                check=check if self.policy.rounds else None,
+                record=record,
+                method=ag.method,
+                warm=pic.intent(i) if flying else None,
+                current=pic.intent(i),
+            )
         except ScenarioError as exc:
             self._record(
-                pic.t,
-                ag,
-                ag.method,
-                "solver-error",
-                False,
-                0.0,
-                against,
-                0,
+                pic.t, ag, ag.method, "solver-error", False, 0.0, sorted(against), 0,
                 f"cannot build the situation: {exc}",
-            )
+            )  # fmt: skip
             return None
-        flying = ag.mode == AVOID and not ag.straight
-        outcome = self.replanner.search(
-            lambda _method: (sit, None),
-            method=ag.method,
-            warm=pic.intent(i) if flying else None,
-            current=pic.intent(i),
-        )
-        for a in outcome.attempts:
-            self._record(
-                pic.t, ag, a.method, a.status, a.adopted, a.wall_s, against, len(zones), a.message
-            )
+        if outcome.flown is None:
+            return None
+        against |= outcome.flown.against
         plan = outcome.plan
         return None if plan is None else plan.trajectory
 
@@ -697,6 +714,7 @@ def simulate(
     warm_replan: bool = True,
     resofach: float | None = None,
     fallback: Sequence[str] | str | None = (),
+    rounds: int = 0,
     progress: bool = False,
 ) -> SimResult:
     """Fly ``scenario`` in closed loop with ``method`` (see the module docstring).
@@ -741,6 +759,11 @@ def simulate(
         BlueSky plugin's rule): a sequence of names, or text joined by ``+`` or ``,``;
         ``"auto"`` (or None) is the plugin's default chain (nlp-heading then mvp for nlp-path
         and scp-path); default ``()``: none.
+    rounds : a plan that would be flown is first checked exactly against the predicted motion
+        of every aircraft the own one gives way to over the look-ahead; one in conflict with
+        aircraft it was not planned against is never flown, and is made again with them, at
+        most ``rounds`` times (:attr:`~ptcot_opt.sim.replan.Policy.rounds`; 0, the default:
+        no such check, a plan is flown when it clears the aircraft it was planned against).
     progress : a tqdm bar on stderr.
     """
     if not isinstance(scenario, SimScenario):
@@ -788,6 +811,7 @@ def simulate(
         intent=pred == "intent",
         cooperation=coop,
         fly_clearer=True,
+        rounds=rounds,
     ).checked()
     chain = policy.fallback
     chains = {f for m in set(scenario.methods(method)) - {NONE} for f in policy.fallbacks(m)}
@@ -810,6 +834,7 @@ def simulate(
         "warm_replan": bool(warm_replan),
         "resofach": rfach,
         "fallback": None if chain is None else list(chain),
+        "rounds": policy.rounds,
         "resofach_used": {
             m: default_resofach(m) if rfach is None else rfach
             for m in sorted(set(scenario.methods(method)))

@@ -85,6 +85,9 @@ __all__ = [
 
 COOPERATION = ("all", "priority")
 
+#: The most rounds a plan may be made again against the aircraft it conflicts with.
+MAX_ROUNDS = 10
+
 #: The share of a pair's separation an aircraft plans for in the share step
 #: (:attr:`Policy.share`): MVP's split.
 DEFAULT_SHARE = 0.5
@@ -124,6 +127,10 @@ class Policy:
     cooperation : ``"all"`` or ``"priority"`` (:meth:`gives_way`).
     fly_clearer : an ``uncertified`` plan is flown when it clears more than the current plan.
     share : the share of a pair's separation planned for in the share step; 0: no share step.
+    rounds : how many times a plan that the clock's check of the picture finds in conflict
+        with aircraft it was not planned against is made again with them (:meth:`Replanner.
+        resolve`); such a plan is never flown. 0: the plan is checked against the aircraft it
+        was planned against only.
     """
 
     method: str = "nlp-path"
@@ -137,6 +144,7 @@ class Policy:
     cooperation: str = "all"
     fly_clearer: bool = False
     share: float = 0.0
+    rounds: int = 0
 
     def checked(self) -> Policy:
         """This policy with every field checked (:class:`~ptcot_opt.exceptions.
@@ -170,6 +178,10 @@ class Policy:
             raise ScenarioError(
                 f"cooperation: expected one of {', '.join(COOPERATION)}, got {self.cooperation!r}"
             )
+        if isinstance(self.rounds, bool) or not isinstance(self.rounds, (int, np.integer)):
+            raise ScenarioError(f"rounds: expected a whole number, got {self.rounds!r}")
+        if not 0 <= self.rounds <= MAX_ROUNDS:
+            raise ScenarioError(f"rounds: expected 0 to {MAX_ROUNDS}, got {self.rounds}")
         share = val.nonnegative_float(self.share, "share")
         if share >= 1.0:
             raise ScenarioError(f"share: expected a number in [0, 1), got {share:g}")
@@ -256,7 +268,9 @@ class Retry(Generic[K]):
 class Attempt:
     """One call to :func:`~ptcot_opt.avoid` in a search: the method, the plan (None when
     ``avoid`` raised), its status and message (the engine's notes appended), whether it is
-    flown, and its wall and CPU seconds."""
+    flown, its wall and CPU seconds, the aircraft it was planned against (as the clock names
+    them; empty when the clock does not say) and those the clock's check of the picture found
+    its plan in conflict with (:meth:`Replanner.search`'s ``check``)."""
 
     method: str
     status: str
@@ -265,6 +279,8 @@ class Attempt:
     wall_s: float
     cpu_s: float
     plan: Plan | None = None
+    against: frozenset[Any] = frozenset()
+    conflicts: frozenset[Any] = frozenset()
 
 
 @dataclass(frozen=True, slots=True)
@@ -272,6 +288,12 @@ class Outcome:
     """A search: every attempt in order; the last is the flown one when there is one."""
 
     attempts: tuple[Attempt, ...] = ()
+
+    @property
+    def conflicts(self) -> frozenset[Any]:
+        """The aircraft the last attempt's plan conflicts with beyond those it was planned
+        against (the clock's check): why a safe plan was not flown."""
+        return self.attempts[-1].conflicts if self.attempts else frozenset()
 
     @property
     def flown(self) -> Attempt | None:
@@ -371,6 +393,8 @@ class Replanner:
         complete: Callable[[str, dict[str, Any]], dict[str, Any]] | None = None,
         annotate: Callable[[str, Plan], str] | None = None,
         stop: Callable[[], bool] | None = None,
+        check: Callable[[Plan], frozenset[Any]] | None = None,
+        against: frozenset[Any] = frozenset(),
     ) -> Outcome:
         """The method chain (module doc, 4-5) for one aircraft: the attempts until the first
         plan that is flown.
@@ -386,6 +410,11 @@ class Replanner:
             plan flyable by BlueSky).
         annotate : ``(method, plan) -> text`` appended to the attempt's message.
         stop : true when no further method may be started (a run's wall limit).
+        check : the clock's exact check of a plan that would be flown against the rest of the
+            picture: the aircraft (outside ``against``) it conflicts with. A plan in conflict
+            is not flown, and the search ends there (the situation lacks those aircraft: a
+            fallback against it would not do better; :meth:`resolve` plans again with them).
+        against : the aircraft the situation holds (recorded in the attempts).
         """
         pol = self.policy
         chain = tuple(pol.chain(method) if methods is None else methods)
@@ -416,14 +445,48 @@ class Replanner:
             self.wall_s += wall
             self.cpu_s += cpu
             adopt = False
+            new: frozenset[Any] = frozenset()
             if plan is not None:
                 adopt, note = self._flown(plan, sit, current)
                 message += note
+            if adopt and check is not None and plan is not None:
+                new = frozenset(check(plan)) - against
+                if new:
+                    adopt = False
+                    names = ", ".join(str(x) for x in sorted(new, key=str))
+                    message += f"; not flown: it conflicts with {names} within the look-ahead"
             if adopt and k:
                 message += f" (fallback after {', '.join(chain[:k])})"
-            attempts.append(Attempt(m, status, message, adopt, wall, cpu, plan))
-            if adopt:
+            attempts.append(Attempt(m, status, message, adopt, wall, cpu, plan, against, new))
+            if adopt or new:
                 break
+        return Outcome(tuple(attempts))
+
+    def resolve(
+        self,
+        against: frozenset[Any],
+        situation: Callable[[frozenset[Any]], Callable[[str], tuple[Situation, Limits | None]]],
+        *,
+        check: Callable[[Plan], frozenset[Any]] | None = None,
+        record: Callable[[Attempt], None] | None = None,
+        **search: Any,
+    ) -> Outcome:
+        """:meth:`search` against ``against`` (``situation(against)`` is the search's
+        ``situation``), closed over the picture (module doc, 5): a plan that ``check`` finds in
+        conflict with other aircraft is not flown, those aircraft join ``against`` and the
+        search runs again, at most :attr:`Policy.rounds` more times. The attempts of every
+        round, in order; ``record`` is called with each round's attempts as they are made (so
+        that a clock keeps them if building a later round's situation raises)."""
+        attempts: list[Attempt] = []
+        for k in range(self.policy.rounds + 1):
+            out = self.search(situation(against), check=check, against=against, **search)
+            attempts += out.attempts
+            if record is not None:
+                for a in out.attempts:
+                    record(a)
+            if out.flown is not None or not out.conflicts or k == self.policy.rounds:
+                break
+            against = against | out.conflicts
         return Outcome(tuple(attempts))
 
     def _flown(self, plan: Plan, sit: Situation, current: Trajectory | None) -> tuple[bool, str]:
