@@ -14,7 +14,7 @@ when that bound is not below a certified plan's value. Before any QP is solved, 
   and no rows;
 * two sides of two windows (or a side and a zone) are incompatible when no admissible profile
   can be at or past ``s_hi`` of one and at or behind ``s_lo`` of the other, in either time
-  order (:func:`~ptcot_opt.planners.qp_speed.problem.ramp` bounds the distance flown in
+  order (:func:`~ptcot_opt.planners.along_track.ramp_distance` bounds the distance flown in
   between); a node that decides both is ruled out without a solve.
 
 A node whose relaxed profile happens to keep one side of every open window (at the samples)
@@ -37,6 +37,7 @@ import numpy as np
 from ...certify import Certificate
 from ...kinematics import Trajectory
 from ...planning import Deadline, Status
+from ..along_track import ramp_distance, reach_speeds
 from ..multistart import Attempt, Round, Start, search
 from .problem import (
     AFTER,
@@ -47,8 +48,6 @@ from .problem import (
     SpeedProblem,
     grid_profile,
     problem_rows,
-    ramp,
-    reach_speeds,
 )
 from .proof import at_rows, diagnose, envelope
 
@@ -354,10 +353,11 @@ def analyse(prob: SpeedProblem, tol: float | None = None) -> Analysis:
 
     Fastest and slowest profiles (:func:`~ptcot_opt.planners.qp_speed.proof.envelope`) bound
     every admissible profile pointwise; between two times ``τ1 < τ2`` a profile flies at least
-    ``ramp(τ2 - τ1, v_low(τ1), a_max, v_min)`` and at most ``ramp(τ2 - τ1, v_high(τ1),
-    a_max, v_max)``, where ``v_low``, ``v_high`` are the lowest and highest speeds reachable
-    at ``τ1`` (:func:`~ptcot_opt.planners.qp_speed.problem.reach_speeds`). A margin ``tol``
-    (default ``1e-6 (1 + radius)``) keeps rounding from counting as a proof.
+    ``ramp_distance(τ2 - τ1, v_low(τ1), a_max, v_min)`` and at most
+    ``ramp_distance(τ2 - τ1, v_high(τ1), a_max, v_max)``, where ``v_low``, ``v_high`` are the
+    lowest and highest speeds reachable at ``τ1``
+    (:func:`~ptcot_opt.planners.along_track.reach_speeds`). A margin ``tol`` (default
+    ``1e-6 (1 + radius)``) keeps rounding from counting as a proof.
     """
     n = len(prob.windows)
     tol = 1e-6 * (1.0 + prob.radius) if tol is None else tol
@@ -436,8 +436,8 @@ def analyse(prob: SpeedProblem, tol: float | None = None) -> Analysis:
         later = dt_ >= 0.0
         gap = np.abs(dt_)
         # τ_j after τ_i: s(τ_j) >= L_i + D_min(τ_i -> τ_j); before: s(τ_i) <= U_j + D_max
-        d_min = ramp(gap, v_dn_b[:, None], prob.a_max, prob.v_lo)
-        d_max = ramp(gap, v_up_a[None, :], prob.a_max, prob.v_hi)
+        d_min = ramp_distance(gap, v_dn_b[:, None], prob.a_max, prob.v_lo)
+        d_max = ramp_distance(gap, v_up_a[None, :], prob.a_max, prob.v_hi)
         bad = np.where(
             later, L[:, None] + d_min > U[None, :] + tol, L[:, None] > U[None, :] + d_max + tol
         )

@@ -50,6 +50,7 @@ from ...planning import (
     Status,
     available_methods,
 )
+from ..along_track import cross2
 from .assemble import CACHE, solve_sides
 from .orders import Order, OrderAttempt, OrderSearch, Relaxed, branch_and_bound, flat_search
 from .problem import (
@@ -61,7 +62,6 @@ from .problem import (
     Rows,
     SpeedProblem,
     build_problem,
-    cross2,
     grid_profile,
     intruder_bounds,
     profile_cost,

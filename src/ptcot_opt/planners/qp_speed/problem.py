@@ -23,7 +23,7 @@ from ...exceptions import FormulationError
 from ...hazards import Zone
 from ...kinematics import Trajectory
 from ...situation import Limits, Situation
-from ..rules.speed import path_windows
+from ..along_track import along_name, cross2, path_windows, ramp_distance
 
 __all__ = [
     "AFTER",
@@ -35,7 +35,6 @@ __all__ = [
     "Rows",
     "SpeedProblem",
     "build_problem",
-    "cross2",
     "grid_profile",
     "inflation_guess",
     "intruder_bounds",
@@ -232,10 +231,6 @@ class SpeedProblem:
         return [w for w, i in enumerate(self.window_hazard) if i == intruder]
 
 
-def cross2(u: FloatArray, w: FloatArray) -> float:
-    return float(u[0] * w[1] - u[1] * w[0])
-
-
 def intruder_bounds(
     intruder: Trajectory, windows: Sequence[tuple[float, float]], pad: float, H: float
 ) -> tuple[float, float]:
@@ -290,11 +285,6 @@ def sample_inflation(R: float, spacing: float, v_rel: float, a_rel: float) -> fl
 
 A_GUESS = 2.0
 """The own acceleration (m/s²) the first inflation assumes at most (``Limits``' default)."""
-
-
-def along_name(limits: Limits) -> str:
-    """The Limits field that bounds a speed change on a straight path (for messages)."""
-    return "a_long_max" if limits.long_bound else "a_max"
 
 
 def inflation_guess(
@@ -396,28 +386,6 @@ def path_zone(
     ahead = [lo for lo, _ in fp if lo >= 0.0]
     stop = min(ahead, default=math.inf)
     return PathZone(index, name, zone.kind, rho, fp, stop, inside)
-
-
-def reach_speeds(
-    tau: ArrayLike, t_r: float, v_r: float, a_max: float, v_lo: float, v_hi: float
-) -> tuple[FloatArray, FloatArray]:
-    """The lowest and highest speeds (m/s) any admissible profile can have at times ``tau``
-    (``>= t_r``): ``v_r ∓ a_max (τ - t_r)``, clipped to ``[v_lo, v_hi]``."""
-    dur: FloatArray = np.maximum(np.asarray(tau, dtype=float) - t_r, 0.0)
-    return np.maximum(v_lo, v_r - a_max * dur), np.minimum(v_hi, v_r + a_max * dur)
-
-
-def ramp(dt_: ArrayLike, v0: ArrayLike, a: float, v_cap: float) -> FloatArray:
-    """Distance (m) flown in ``dt_ >= 0`` s from speed ``v0`` (arrays broadcast), changing it
-    at the rate ``a > 0`` towards ``v_cap`` and then holding it (the extreme profiles)."""
-    dur: FloatArray = np.maximum(np.asarray(dt_, dtype=float), 0.0)
-    v: FloatArray = np.asarray(v0, dtype=float)
-    dv = v_cap - v
-    t_sat = np.abs(dv) / a
-    sa = np.sign(dv) * a
-    ramp_d = v * dur + 0.5 * sa * dur * dur
-    held = v * t_sat + 0.5 * sa * t_sat * t_sat + v_cap * (dur - t_sat)
-    return np.where(dur <= t_sat, ramp_d, held)
 
 
 def build_problem(
@@ -582,7 +550,7 @@ def build_problem(
         )
     # zones: one row each, the along-track distance at the horizon behind the stop, for the
     # zones that the fastest profile could reach (the others cannot be met)
-    s_fast = float(base.s_nom_at(t_r)) + float(ramp(H - t_r, v_r, limits.a_along, v_hi))
+    s_fast = float(base.s_nom_at(t_r)) + float(ramp_distance(H - t_r, v_r, limits.a_along, v_hi))
     zk, zd, zb, zhaz = [], [], [], []
     for j, z in enumerate(zones):
         if z.inside and not infeasible:

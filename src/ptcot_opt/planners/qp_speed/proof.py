@@ -12,27 +12,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ...kinematics import Trajectory
 from ...situation import Limits, Situation
-from ..rules.speed import envelope_gaps, path_windows, proof_tolerance, ramp_distance
-from .problem import (
-    AFTER,
-    BEFORE,
-    ORDER_NAME,
-    FloatArray,
-    Rows,
-    SpeedProblem,
+from ..along_track import (
+    EnvelopeGap,
+    Profile,
     along_name,
-    cross2,
-    path_zone,
-    ramp,
+    chord,
+    envelope_gaps,
+    held_ramp,
+    path_windows,
+    proof_tolerance,
+    ramp_distance,
     reach_speeds,
 )
+from .problem import AFTER, BEFORE, ORDER_NAME, FloatArray, Rows, SpeedProblem, path_zone
 
 __all__ = ["at_rows", "diagnose", "envelope", "speed_envelope_proof"]
 
@@ -88,12 +86,8 @@ def speed_envelope_proof(situation: Situation, limits: Limits) -> str:
     def s_nom(t: FloatArray) -> FloatArray:
         return v0 * t + 0.5 * a_nom * t * t
 
-    def bound(v_cap: float, acc: float) -> Any:
-        def f(t: FloatArray) -> FloatArray:
-            late = float(s_nom(np.array(t_r))) + ramp_distance(t - t_r, v_r, acc, v_cap)
-            return np.where(t <= t_r, s_nom(t), late)
-
-        return f
+    def bound(v_cap: float, acc: float) -> Profile:
+        return held_ramp(v0, a_nom, t_r, acc, v_cap)
 
     names = situation.hazard_names
     several = not situation.single
@@ -178,14 +172,14 @@ MAX_PROOF_NODES = 1 << 16
 
 
 def _order_proof(
-    situation: Situation, limits: Limits, bound: Callable[[float, float], Any], v_r: float
+    situation: Situation, limits: Limits, bound: Callable[[float, float], Profile], v_r: float
 ) -> str:
     """A proof that no passing order is possible, or "": every window of every intruder
     (true circles: ``r_own + r_i + margin``) must be passed on one side; a side is impossible
     when the fastest (slowest) profile cannot reach it at some time of the window, and two
     sides of two windows (or a side and a zone's stop) clash when no admissible profile can
     be at or past ``s_hi`` of one and at or behind ``s_lo`` of the other, in either time
-    order (the distance flown between two times lies between ``ramp`` from the lowest and
+    order (the distance flown between two times lies between ``ramp_distance`` from the lowest and
     from the highest speed reachable at the first). If no order survives, the facts used are
     the proof."""
     own = situation.own
@@ -205,12 +199,8 @@ def _order_proof(
             if hi <= t_r:
                 continue  # over before any change: the nominal flight passed it
             tau = np.linspace(max(lo, t_r), hi, PROOF_SAMPLES)[1:-1]
-            rel = traj.position(tau) - own.p
-            along = rel @ u
-            ac = np.abs(u[0] * rel[:, 1] - u[1] * rel[:, 0])
-            half = np.sqrt(np.maximum((R - ac) * (R + ac), 0.0))
             label = names[i] if len(ws) == 1 else f"{names[i]} (window {j + 1})"
-            wins.append((label, tau, along - half, along + half))
+            wins.append((label, tau, *chord(traj, tau, own.p, u, R)))
     if len(wins) < 1:
         return ""
     tol = 1e-6 * max(
@@ -269,8 +259,8 @@ def _order_proof(
             _, v_up = reach_speeds(ta, t_r, v_r, a_max, v_lo, v_hi)
             dt_ = ta[None, :] - tb[:, None]
             gap = np.abs(dt_)
-            d_min = ramp(gap, v_dn[:, None], a_max, v_lo)
-            d_max = ramp(gap, v_up[None, :], a_max, v_hi)
+            d_min = ramp_distance(gap, v_dn[:, None], a_max, v_lo)
+            d_max = ramp_distance(gap, v_up[None, :], a_max, v_hi)
             excess = np.where(
                 dt_ >= 0.0, L[:, None] + d_min - U[None, :], L[:, None] - U[None, :] - d_max
             )
@@ -339,14 +329,14 @@ def _intruder_proof(
     v_lo: float,
     v_hi: float,
     a_max: float,
-    bound: Callable[[float, float], Any],
+    bound: Callable[[float, float], Profile],
     s_nom: Callable[[FloatArray], FloatArray],
     a_name: str = "a_max",
 ) -> str:
     """The envelope proof against one intruder (see :func:`speed_envelope_proof`), or ""."""
     tol = proof_tolerance(R)
 
-    def gaps(lo_cap: float, hi_cap: float, acc: float) -> list[Any]:
+    def gaps(lo_cap: float, hi_cap: float, acc: float) -> list[EnvelopeGap]:
         return envelope_gaps(
             intruder, origin, u, R, H, bound(lo_cap, acc), bound(hi_cap, acc), t_fixed=t_r
         )
@@ -381,10 +371,8 @@ def _intruder_proof(
                 binding = f"needs v {rel} {vname}={cap:g} m/s with |a| <= {a_name}={a_max:g} m/s²"
             else:
                 binding = f"needs v {rel} {vname}={cap:g} m/s even with an instant speed change"
-            rel_pos = intruder.position(np.array([t_w]))[0] - origin
-            along, ac = float(rel_pos @ u), abs(cross2(u, rel_pos))
-            half = math.sqrt(max((R - ac) * (R + ac), 0.0))
-            s_need = along + half if side == "before" else along - half
+            s_lo, s_hi = chord(intruder, np.array([t_w]), origin, u, R)
+            s_need = float(s_hi[0] if side == "before" else s_lo[0])
             v_avg = (s_need - float(s_nom(np.array(t_r)))) / max(t_w - t_r, 1e-12)
             parts.append(
                 f"{side}: {binding} by t={t_w:.1f} s (an average of {v_avg:.1f} m/s from "

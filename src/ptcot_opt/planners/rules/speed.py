@@ -49,7 +49,6 @@ search that ends without a plan is ``not-found``. The rule and the proofs are in
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -78,6 +77,7 @@ from ...planning import (
     Status,
 )
 from ...situation import Situation
+from ..along_track import Profile, envelope_gaps, held_ramp, proof_tolerance
 from .pairwise import MAX_ROUNDS_OPTION, Resolver, StepPlan, pairwise_plan
 from .targets import (
     Check,
@@ -92,13 +92,9 @@ from .targets import (
 )
 
 __all__ = [
-    "EnvelopeGap",
     "SpeedChange",
     "ThesisSpeed",
     "check_increments",
-    "envelope_gaps",
-    "path_windows",
-    "ramp_distance",
     "speed_change",
     "speed_change_on",
     "speed_profile_proof",
@@ -399,152 +395,6 @@ def _setup_problem(problem: Problem, limits: Limits) -> _Setup | tuple[Status, s
 
 
 # --------------------------------------------------------------------------- envelope proof
-def _cross2(u: FloatArray, w: FloatArray) -> float:
-    return float(u[0] * w[1] - u[1] * w[0])
-
-
-def path_windows(
-    intruder: Trajectory, origin: FloatArray, u: FloatArray, R: float, H: float
-) -> list[tuple[float, float]]:
-    """Maximal intervals of ``[0, H]`` where the circle of radius ``R`` about the intruder
-    cuts the line ``origin + s u`` (exact).
-
-    On every constant-acceleration piece of the intruder the cross-track offset is a quadratic
-    in time, so the edges are roots of ``cross(t) = ±R``.
-    """
-    edges = intruder.windows(H)
-    out: list[list[float]] = []
-    for t0, t1 in itertools.pairwise(edges):
-        p0 = intruder.position(float(t0)) - origin
-        v0 = intruder.velocity(float(t0))
-        a = intruder.acceleration(float(t0))
-        c0, c1, c2 = _cross2(u, p0), _cross2(u, v0), 0.5 * _cross2(u, a)
-        T = float(t1 - t0)
-        cand = [0.0, T]
-        for rhs in (R, -R):
-            coef = [c2, c1, c0 - rhs] if c2 != 0.0 else [c1, c0 - rhs]
-            if all(c == 0.0 for c in coef[:-1]):
-                continue
-            for r in np.roots(coef):
-                if abs(r.imag) < 1e-12 * (1.0 + abs(r.real)) and 0.0 < r.real < T:
-                    cand.append(float(r.real))
-        cand = sorted(set(cand))
-        for lo, hi in itertools.pairwise(cand):
-            m = 0.5 * (lo + hi)
-            if abs(c0 + c1 * m + c2 * m * m) < R:
-                a_lo, a_hi = float(t0) + lo, float(t0) + hi
-                if out and abs(out[-1][1] - a_lo) <= 1e-9 * (1.0 + H):
-                    out[-1][1] = a_hi
-                else:
-                    out.append([a_lo, a_hi])
-    return [(lo, hi) for lo, hi in out if hi > lo]
-
-
-def ramp_distance(tau: FloatArray, v0: float, a: float, v_cap: float) -> FloatArray:
-    """Distance flown in ``tau >= 0`` seconds from speed ``v0``, changing the speed at the rate
-    ``a >= 0`` (``inf``: at once) towards ``v_cap`` (``±inf``: no cap), then holding it."""
-    tau = np.maximum(np.asarray(tau, dtype=float), 0.0)
-    dv = v_cap - v0
-    if dv == 0.0 or a == 0.0:
-        return v0 * tau
-    if math.isinf(a):
-        return v_cap * tau  # an infinite v_cap with an infinite rate is not a bound
-    sa = math.copysign(a, dv)
-    t_sat = abs(dv) / a
-    ramp = v0 * tau + 0.5 * sa * tau * tau
-    if math.isinf(t_sat):
-        return ramp
-    held = v0 * t_sat + 0.5 * sa * t_sat * t_sat + v_cap * (tau - t_sat)
-    return np.where(tau <= t_sat, ramp, held)
-
-
-@dataclass(frozen=True, slots=True)
-class EnvelopeGap:
-    """One overlap window and how far the reachable along-track interval misses each side.
-
-    ``before`` / ``after`` (m) is the largest shortfall over the window of passing ahead of
-    the circle (its front ``s_hi`` minus the upper bound of ``s``) / behind it (the lower
-    bound of ``s`` minus its back ``s_lo``), at the times ``t_before`` / ``t_after``; a
-    positive value at some time proves that side impossible (``s`` is continuous and the chord
-    ``(s_lo, s_hi)`` is never empty inside the window, so a safe flight stays on one side).
-    ``t_inside`` is a time at or before ``t_fixed`` where the (fixed) flight is inside the
-    circle, or NaN.
-    """
-
-    window: tuple[float, float]
-    before: float
-    t_before: float
-    after: float
-    t_after: float
-    t_inside: float = math.nan
-
-    def blocked(self, tol: float) -> bool:
-        return self.before > tol and self.after > tol
-
-
-def envelope_gaps(
-    intruder: Trajectory,
-    origin: FloatArray,
-    u: FloatArray,
-    R: float,
-    H: float,
-    lower: Callable[[FloatArray], FloatArray],
-    upper: Callable[[FloatArray], FloatArray],
-    *,
-    t_fixed: float = 0.0,
-    n: int = 2049,
-) -> list[EnvelopeGap]:
-    """:class:`EnvelopeGap` of every window of :func:`path_windows`, for the along-track
-    bounds ``lower(t) <= s(t) <= upper(t)`` of every flight of a family (m from ``origin``).
-
-    The largest shortfalls are found on ``n`` interior samples of the window, refined around
-    the best one; a sampled shortfall is an exact witness (the proof needs one time only).
-    """
-
-    def chord(tau: FloatArray) -> tuple[FloatArray, FloatArray]:
-        rel = intruder.position(tau) - origin
-        along = rel @ u
-        ac = np.abs(u[0] * rel[:, 1] - u[1] * rel[:, 0])
-        half = np.sqrt(np.maximum((R - ac) * (R + ac), 0.0))
-        return along - half, along + half
-
-    def worst(tau: FloatArray, gap: Callable[[FloatArray], FloatArray]) -> tuple[float, float]:
-        g = gap(tau)
-        j = int(np.argmax(g))
-        fine = np.linspace(tau[max(j - 1, 0)], tau[min(j + 1, tau.size - 1)], 257)
-        gf = gap(fine)
-        k = int(np.argmax(gf))
-        return (float(gf[k]), float(fine[k])) if gf[k] > g[j] else (float(g[j]), float(tau[j]))
-
-    def before(tau: FloatArray) -> FloatArray:
-        return chord(tau)[1] - upper(tau)
-
-    def after(tau: FloatArray) -> FloatArray:
-        return lower(tau) - chord(tau)[0]
-
-    out = []
-    for w0, w1 in path_windows(intruder, origin, u, R, H):
-        tau = np.linspace(w0, w1, n)[1:-1]
-        if tau.size == 0:
-            continue
-        b, tb = worst(tau, before)
-        a, ta = worst(tau, after)
-        t_in = math.nan
-        fixed = tau[tau <= t_fixed]
-        if fixed.size:
-            inside = np.minimum(before(fixed), after(fixed))
-            j = int(np.argmax(inside))
-            if inside[j] > 0.0:
-                t_in = float(fixed[j])
-        out.append(EnvelopeGap((w0, w1), b, tb, a, ta, t_in))
-    return out
-
-
-def proof_tolerance(R: float) -> float:
-    """A shortfall must exceed this (m) to count as a proof: far above rounding."""
-    return 1e-6 * R
-
-
 def _branch_proof(S: _Setup, sign: float, a_top: float, t_min: float, v_lim: float) -> str:
     """A proof that no profile of the branch is clear, or "": every profile of the branch
     lies between the nominal and the extreme one (the largest increment from ``t_min`` up to
@@ -555,9 +405,7 @@ def _branch_proof(S: _Setup, sign: float, a_top: float, t_min: float, v_lim: flo
     def nominal(t: FloatArray) -> FloatArray:
         return V * t
 
-    def extreme(t: FloatArray) -> FloatArray:
-        return np.where(t <= t_min, V * t, V * t_min + ramp_distance(t - t_min, V, a_top, v_lim))
-
+    extreme = held_ramp(V, 0.0, t_min, a_top, v_lim)
     lower, upper = (nominal, extreme) if sign > 0 else (extreme, nominal)
     for tg in S.targets:
         tol = proof_tolerance(tg.R)
@@ -1283,13 +1131,8 @@ def speed_profile_proof(situation: Situation, limits: Limits, a_step: float, a_c
     v_lo, v_hi = limits.speed_bounds(V)
     t_min = limits.reaction_time
 
-    def bound(v_lim: float) -> Callable[[FloatArray], FloatArray]:
-        def f(t: FloatArray) -> FloatArray:
-            return np.where(
-                t <= t_min, V * t, V * t_min + ramp_distance(t - t_min, V, a_top, v_lim)
-            )
-
-        return f
+    def bound(v_lim: float) -> Profile:
+        return held_ramp(V, 0.0, t_min, a_top, v_lim)
 
     exact = [t for t in situation_targets(situation, limits.replace(margin=0.0)) if t.exact]
     for tg in exact:
