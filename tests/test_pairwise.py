@@ -33,7 +33,8 @@ from ptcot_opt.hazards import Traffic, Zone
 from ptcot_opt.planners.rules.dogleg import build, setup_problem
 from ptcot_opt.planners.rules.pairwise import MAX_ROUNDS, PairwiseResolution
 from ptcot_opt.planners.rules.position import PositionChange
-from ptcot_opt.planners.rules.speed import SpeedChange, speed_profile_proof
+from ptcot_opt.planners.rules.speed_command import SpeedChange
+from ptcot_opt.planners.rules.speed_proof import speed_profile_proof
 from ptcot_opt.planners.rules.targets import Problem, situation_targets
 from ptcot_opt.suites import random_multi, super_conflict, zones_suite
 

@@ -11,7 +11,7 @@ from ptcot_opt import Aircraft, Encounter, FormulationError, Limits, Status, avo
 from ptcot_opt.certify import verify
 from ptcot_opt.planners.rules.position import PositionChange
 from ptcot_opt.planners.rules.selection import BRANCH_ORDER, Selection, ThesisSelection
-from ptcot_opt.planners.rules.speed import SpeedChange
+from ptcot_opt.planners.rules.speed_command import SpeedChange
 
 CASES = [(t, c) for t in ("5.1", "5.5") for c in range(1, 6)]
 # Table 5.1: acceleration (§5.3.1); Table 5.5: deceleration (§5.3.2) where acceleration within

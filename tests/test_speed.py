@@ -26,9 +26,11 @@ from ptcot_opt import (
     scenarios,
 )
 from ptcot_opt.certify import verify
-from ptcot_opt.planners.rules import speed as sp
 from ptcot_opt.planners.rules.pairwise import MAX_ROUNDS
-from ptcot_opt.planners.rules.speed import SpeedChange, ThesisSpeed, speed_change
+from ptcot_opt.planners.rules.speed import ThesisSpeed
+from ptcot_opt.planners.rules.speed_command import SpeedChange, build_trajectory, speed_change
+from ptcot_opt.planners.rules.speed_search import allowed_shift, earliest_stop, latest_start
+from ptcot_opt.planners.rules.speed_setup import setup, window_min_distance
 
 CASES = [(t, c) for t in ("5.1", "5.5") for c in range(1, 6)]
 ROOT = Path(__file__).resolve().parents[1]
@@ -156,7 +158,7 @@ def test_deceleration_on_table_5_1_needs_the_whole_speed_range() -> None:
 # ----------------------------------------------------------------- the rule
 def _setup(table: str, case: int, limits: Limits | None = None):
     enc = scenarios.thesis(table, case)
-    S = sp._setup(enc, limits or enc.limits)
+    S = setup(enc, limits or enc.limits)
     assert not isinstance(S, str)
     return enc, S
 
@@ -171,14 +173,14 @@ def test_start_is_the_latest_and_stop_the_earliest_on_the_grid(table, case, plan
     step = m.step
     # t1 clear with the saturating profile, t1 + step not (exact test of the certificate)
     for t1, ok in ((m.t1, True), (m.t1 + step, False)):
-        traj = sp._trajectory(enc, S, t1, min(t1 + dv / m.a, enc.horizon), acc)
+        traj = build_trajectory(enc, S, t1, min(t1 + dv / m.a, enc.horizon), acc)
         assert verify(traj, enc).ok is ok
     # t_stop clear, one step earlier not (unless t_stop is the saturation time)
-    assert verify(sp._trajectory(enc, S, m.t1, m.t_stop, acc), enc).ok
-    assert not verify(sp._trajectory(enc, S, m.t1, m.t_stop - step, acc), enc).ok
+    assert verify(build_trajectory(enc, S, m.t1, m.t_stop, acc), enc).ok
+    assert not verify(build_trajectory(enc, S, m.t1, m.t_stop - step, acc), enc).ok
     # every smaller increment has no clear start at all
     for a in m.increments[:-1]:
-        t1, _ = sp._latest_start(S, sign * a, dv, step, 0.0, S.t_a)
+        t1, _ = latest_start(S, sign * a, dv, step, 0.0, S.t_a)
         assert t1 is None
 
 
@@ -193,7 +195,7 @@ def test_branch_and_bound_equals_the_exhaustive_scan(table, case, sign) -> None:
     dv = (S.v_hi - S.V) if sign > 0 else (S.V - S.v_lo)
     for a in (1.0, 2.0):
         acc = sign * a
-        t1, found = sp._latest_start(S, acc, dv, step, 0.0, S.t_a)
+        t1, found = latest_start(S, acc, dv, step, 0.0, S.t_a)
         n = np.arange(0, math.ceil(S.t_a / step - 1e-9))
         cand = n * step
         clear, _, _ = S.evaluate(cand, cand + dv / a, acc)
@@ -202,7 +204,7 @@ def test_branch_and_bound_equals_the_exhaustive_scan(table, case, sign) -> None:
             continue
         assert t1 == pytest.approx(cand[clear].max(), abs=1e-12)
         assert found.evaluated < cand.size
-        t_stop, _ = sp._earliest_stop(S, acc, dv, t1, step)
+        t_stop, _ = earliest_stop(S, acc, dv, t1, step)
         t_last = min(t1 + dv / a, S.H)
         stops = np.minimum(
             t1 + np.arange(1, math.ceil((t_last - t1) / step - 1e-9) + 1) * step, t_last
@@ -218,7 +220,7 @@ def test_window_minimum_against_dense_sampling() -> None:
     V = rng.normal(0.0, 150.0, (m, 2))
     A = rng.normal(0.0, 2.0, (m, 2)) * (rng.random((m, 1)) < 0.7)
     T = rng.uniform(1.0, 120.0, m)
-    d, tm = sp._window_min_distance(P, V, A, T)
+    d, tm = window_min_distance(P, V, A, T)
     s = np.linspace(0.0, 1.0, 20001)
     tau = s[None, :] * T[:, None]
     x = P[:, :1] + V[:, :1] * tau + 0.5 * A[:, :1] * tau * tau
@@ -243,7 +245,7 @@ def test_search_test_agrees_with_the_detection_core() -> None:
     t_stop = t1 + rng.uniform(0.0, 100.0, 200)
     clear, dmin, _ = S.evaluate(t1, t_stop, 1.0)
     for k in range(200):
-        c = detect(sp._trajectory(enc, S, t1[k], t_stop[k], 1.0), enc.intruder_trajectory(),
+        c = detect(build_trajectory(enc, S, t1[k], t_stop[k], 1.0), enc.intruder_trajectory(),
                    enc.horizon, separation=S.R)  # fmt: skip
         assert (not c.conflict) is bool(clear[k])
         assert c.min_separation == pytest.approx(dmin[k], abs=1e-6)
@@ -330,7 +332,7 @@ def test_near_tangent_head_on_is_proven_infeasible_quickly() -> None:
     assert plan.status is Status.INFEASIBLE, plan.message
     assert plan.message.count("proof: in the overlap window") == 2  # one per branch
     # the proof is true: a dense family of speed changes all conflict
-    S = sp._setup(enc, enc.limits)
+    S = setup(enc, enc.limits)
     for sign, dv in ((1.0, S.v_hi - S.V), (-1.0, S.V - S.v_lo)):
         for a in (1.0, 10.0):
             t1 = np.linspace(0.0, S.t_a - 1e-3, 2001)
@@ -357,7 +359,7 @@ def test_allowed_shift_is_the_exact_chord() -> None:
     R = 2000.0
     dmin = np.array([1999.0, 1999.0, 1500.0])
     along = np.array([0.0, 1999.0, 300.0])
-    D = sp._allowed_shift(R, dmin, along, 0.0)
+    D = allowed_shift(R, dmin, along, 0.0)
     assert D[0] == pytest.approx(math.sqrt(R * R - 1999.0**2))  # across the track
     assert D[1] == pytest.approx(1.0)  # along the track: the margin
     cross = math.sqrt(1500.0**2 - 300.0**2)  # the shifted point is on the circle
@@ -392,9 +394,9 @@ def test_increment_cap() -> None:
     plan = avoid(enc, "thesis-speed", branch="accelerate", a_cap=2.0)
     assert plan.status is Status.INFEASIBLE  # proven: even 2 m/s² to v_max is too slow
     assert "increments up to 2 m/s²" in plan.message and "proof" in plan.message
-    S = sp._setup(enc, enc.limits)  # the search agrees with the proof
+    S = setup(enc, enc.limits)  # the search agrees with the proof
     for a in (1.0, 2.0):
-        assert sp._latest_start(S, a, S.v_hi - S.V, 1e-2, 0.0, S.t_a)[0] is None
+        assert latest_start(S, a, S.v_hi - S.V, 1e-2, 0.0, S.t_a)[0] is None
     half = avoid(enc, "thesis-speed", a_step=0.5, a_cap=4.0)
     assert half.safe
     assert half.manoeuvre.increments == (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
@@ -481,12 +483,12 @@ def test_random_crossings_against_sampling(enc) -> None:
     if plan.status is Status.INFEASIBLE:
         assert plan.message.count("proof") == 2  # one per branch
         # the proof agrees with the search: no increment has a clear start on a 0.01 s grid
-        S = sp._setup(enc, enc.limits)
+        S = setup(enc, enc.limits)
         t_min = enc.limits.reaction_time
         for sign, dv in ((1.0, S.v_hi - S.V), (-1.0, S.V - S.v_lo)):
             for a in (1.0, 4.0, 10.0):
                 if t_min < S.t_a:
-                    assert sp._latest_start(S, sign * a, dv, 1e-2, t_min, S.t_a)[0] is None
+                    assert latest_start(S, sign * a, dv, 1e-2, t_min, S.t_a)[0] is None
         return
     assert plan.safe, plan.message
     _check_profile(enc, plan)
@@ -496,12 +498,12 @@ def test_random_crossings_against_sampling(enc) -> None:
     d = np.hypot(*(plan.trajectory.position(t) - enc.intruder_trajectory().position(t)).T)
     assert d.min() >= enc.required_separation - 1e-6
     # latest start: one grid step later is not clear (the exact certificate says so)
-    S = sp._setup(enc, enc.limits)
+    S = setup(enc, enc.limits)
     sign = 1.0 if m.branch == "accelerate" else -1.0
     dv = (S.v_hi - S.V) if sign > 0 else (S.V - S.v_lo)
     t1 = m.t1 + m.step
     if t1 < S.t_a:
-        later = sp._trajectory(enc, S, t1, min(t1 + dv / m.a, enc.horizon), sign * m.a)
+        later = build_trajectory(enc, S, t1, min(t1 + dv / m.a, enc.horizon), sign * m.a)
         assert not verify(later, enc).ok
 
 

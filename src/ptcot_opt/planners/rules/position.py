@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from ..._types import FloatArray
+from ..._types import BoolArray, FloatArray, IntArray
 from ...kinematics import Trajectory
 from ...planning import (
     Deadline,
@@ -62,6 +62,7 @@ from ...planning import (
 )
 from ...situation import Situation
 from .dogleg import DoglegSetup, build, problem_side, setup_problem, turn_side
+from .grid_search import MAX_TESTS, first_clear
 from .pairwise import MAX_ROUNDS_OPTION, Resolver, StepPlan, pairwise_plan
 from .targets import Check, Problem, Verdict, encounter_check, encounter_problem, targets_check
 
@@ -70,9 +71,6 @@ __all__ = ["PositionChange", "ThesisPosition", "position_change", "turn_side"]
 
 SIDES = ("auto", "left", "right", "best")
 _MAX_CANDIDATES = 10**8
-MAX_TESTS = 250_000
-"""Work bound of one search: exact candidate tests (about 2-3 s)."""
-_CHUNK = 32_768  # candidates per vectorised evaluation (the deadline is polled in between)
 
 
 # --------------------------------------------------------------------------- manoeuvre
@@ -178,61 +176,23 @@ def _search(
     J = n_max - n_min + 1
     if J <= 0:
         return _Search(None, 0, 0, 0)
-    stopped = ""
     L = S.lipschitz() * (1.0 + 1e-9)
     Rk = S.separations
     guard = 1e-7 * Rk  # margins this small are re-tested, never used to exclude
-    lo = np.array([0], dtype=np.int64)
-    hi = np.array([J - 1], dtype=np.int64)
-    best = J  # smallest clear j found so far
-    spacing = max(1, J // 1024)
-    evaluated = 0
-    rounds = 0
-    while lo.size:
-        rounds += 1
-        counts = (hi - lo) // spacing + 1
-        owner = np.repeat(np.arange(lo.size), counts)
-        offs = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-        js = lo[owner] + offs * spacing
-        # make sure every interval's last index is sampled too
-        tail = (hi - lo) % spacing != 0
-        js = np.concatenate([js, hi[tail]])
-        owner = np.concatenate([owner, np.flatnonzero(tail)])
-        order = np.lexsort((js, owner))
-        js, owner = js[order], owner[order]
-        if evaluated + js.size > budget:  # test the most wanted (latest) times, then stop
-            js = np.sort(js)[: max(budget - evaluated, 0)]
-            stopped = "work"
-        parts = []
-        for c in range(0, js.size, _CHUNK):
-            if deadline is not None and deadline.expired():
-                stopped = "time"
-                break
-            parts.append(S.evaluate(((n_max - js[c : c + _CHUNK]) * step).astype(float)))
-        n_done = sum(p[0].size for p in parts)
-        evaluated += n_done
-        if n_done:
-            clear = np.concatenate([p[0] for p in parts])
-            dmin = np.concatenate([p[1] for p in parts])
-            if np.any(clear):
-                best = min(best, int(js[:n_done][clear].min()))
-        if stopped:
-            break
+
+    def evaluate(js: IntArray) -> tuple[BoolArray, FloatArray]:
+        return S.evaluate(((n_max - js) * step).astype(float))
+
+    def exclusion(js: IntArray, clear: BoolArray, dmin: FloatArray) -> IntArray:
         margin = Rk - dmin  # (candidates, targets)
         per_target = np.where(margin <= guard, 0.0, np.floor((margin - guard) / (L * step)))
-        radius = np.where(clear, 0, per_target.max(axis=1)).astype(np.int64)
-        # unknown gaps between consecutive samples of the same interval
-        same = owner[1:] == owner[:-1]
-        g_lo = js[:-1] + radius[:-1] + 1
-        g_hi = js[1:] - radius[1:] - 1
-        keep = same & (g_lo <= g_hi)
-        lo, hi = g_lo[keep], np.minimum(g_hi[keep], best - 1)
-        keep = lo <= hi
-        lo, hi = lo[keep], hi[keep]
-        spacing = 1 if spacing <= 32 else max(1, spacing // 32)
-    if best >= J:
-        return _Search(None, evaluated, rounds, J, stopped)
-    return _Search(float((n_max - best) * step), evaluated, rounds, J, stopped)
+        return np.where(clear, 0, per_target.max(axis=1)).astype(np.int64)
+
+    found = first_clear(
+        evaluate, J, exclusion, divisions=1024, refine=32, budget=budget, deadline=deadline
+    )
+    t1 = None if found.index is None else float((n_max - found.index) * step)
+    return _Search(t1, found.evaluated, found.rounds, J, found.stopped)
 
 
 # --------------------------------------------------------------------------- building

@@ -9,7 +9,7 @@ initiated." (§4.4.3)
 A branch is "suitable" when its command gives a plan that the exact certificate proves safe
 (status ``feasible``); anything else (no clear start within the speed limits, the reaction
 time, an accelerating nominal flight, a certificate that disagrees) passes to the next branch.
-The speed branches are :func:`~ptcot_opt.planners.rules.speed.speed_change` (method
+The speed branches are :func:`~ptcot_opt.planners.rules.speed_command.speed_change` (method
 ``thesis-speed``) and the position change is
 :class:`~ptcot_opt.planners.rules.position.ThesisPosition` (method ``thesis-position``). See
 ``formulations/thesis-speed.md``, section "Selection".
@@ -34,7 +34,8 @@ from ...planning import (
 from ...situation import Situation
 from .pairwise import Resolver, StepPlan, pairwise_plan
 from .position import ThesisPosition, position_resolver
-from .speed import ThesisSpeed, check_increments, speed_change, speed_resolver
+from .speed import ThesisSpeed, check_increments, speed_resolver
+from .speed_command import speed_change
 from .targets import Problem
 
 __all__ = ["BRANCH_ORDER", "Selection", "ThesisSelection"]
