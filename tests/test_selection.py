@@ -126,9 +126,21 @@ def test_options_reach_the_commands() -> None:
     assert right.manoeuvre.chosen.side == "right"
 
 
+def test_the_speed_commands_take_the_limits_bound_when_asked() -> None:
+    """accel_bound reaches both speed commands of Fig 4.18: with "limits" the acceleration
+    branch tries increments up to a_max = 2 m/s² only, as a_cap=2 does."""
+    enc = scenarios.thesis("5.1", 5)
+    assert avoid(enc, "thesis").manoeuvre.branch == "accelerate"  # at 3 m/s², above a_max
+    plan = avoid(enc, "thesis", accel_bound="limits")
+    capped = avoid(enc, "thesis", a_cap=2.0)
+    assert plan.manoeuvre.branch == capped.manoeuvre.branch == "decelerate"
+    assert plan.message == capped.message and not plan.certificate.exceeded
+
+
 @pytest.mark.parametrize(
     ("option", "value"),
     [
+        ("accel_bound", "g"),
         ("a_step", -1.0),
         ("a_cap", 0.1),
         ("step", 0.0),

@@ -403,9 +403,40 @@ def test_increment_cap() -> None:
     assert half.stats.extra["increments_tried"] == [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
 
 
+def test_the_increments_end_at_the_limits_bound_when_asked() -> None:
+    """accel_bound="limits": Limits is the one source of the acceleration bound (issue 31,
+    item 3). The default keeps the thesis's unbounded rule (T5.1 case 5 accelerates at 3 m/s²,
+    above a_max = 2 m/s², and the certificate says so)."""
+    enc = scenarios.thesis("5.1", 5)
+    thesis = avoid(enc, "thesis-speed")
+    assert thesis.manoeuvre.a == 3.0 and [b.bound for b in thesis.certificate.exceeded] == ["a_max"]
+    bounded = avoid(enc, "thesis-speed", accel_bound="limits")
+    assert bounded.manoeuvre.increments[-1] <= enc.limits.a_max
+    assert bounded.safe and not bounded.certificate.exceeded
+    same = avoid(enc, "thesis-speed", a_cap=2.0)  # = a_max: the same increments, the same plan
+    assert (bounded.status, bounded.message) == (same.status, same.message)
+    np.testing.assert_array_equal(bounded.trajectory.a, same.trajectory.a)
+    np.testing.assert_array_equal(bounded.trajectory.t, same.trajectory.t)
+    # a_cap only narrows the limits' bound: 5 m/s² is not tried under a_max = 2 m/s²
+    wide = avoid(enc, "thesis-speed", accel_bound="limits", a_cap=5.0, branch="accelerate")
+    assert wide.status is Status.INFEASIBLE and "increments up to 2 m/s²" in wide.message
+    narrow = avoid(enc, "thesis-speed", accel_bound="limits", a_cap=1.0, branch="decelerate")
+    assert narrow.manoeuvre.increments == (1.0,)
+    # the along-track bound a_long_max binds below a_max
+    lim = enc.limits.replace(a_max=4.0, a_long_max=1.5)
+    long = avoid(enc, "thesis-speed", limits=lim, accel_bound="limits", a_step=0.5)
+    assert max(long.manoeuvre.increments) <= 1.5 and not long.certificate.exceeded
+    # no increment fits under the bound: the option is refused, naming it
+    with pytest.raises(FormulationError, match=r"a_step: 3 m/s² is above .* a_max=2"):
+        avoid(enc, "thesis-speed", accel_bound="limits", a_step=3.0)
+    with pytest.raises(FormulationError, match="a_step: .* exceeds 1000 increments"):
+        avoid(enc, "thesis-speed", accel_bound="limits", a_step=1e-3)
+
+
 @pytest.mark.parametrize(
     ("option", "value"),
     [
+        ("accel_bound", "bank"),
         ("branch", "sideways"),
         ("a_step", 0.0),
         ("a_step", -1.0),
@@ -441,7 +472,8 @@ def test_planner_object_and_defaults() -> None:
     assert dict(p.options) == {
         "branch": "auto",
         "a_step": 1.0,
-        "a_cap": 10.0,
+        "accel_bound": "none",  # the thesis: no acceleration bound, increments up to 10 m/s²
+        "a_cap": None,
         "step": 1e-4,
         "max_rounds": MAX_ROUNDS,  # the pairwise loop's bound, for situations
         "time_limit": 10.0,

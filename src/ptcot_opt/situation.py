@@ -36,6 +36,14 @@ __all__ = ["Encounter", "HazardConflict", "Limits", "Situation", "conflicts"]
 # --------------------------------------------------------------------------- limits
 #: Relative slack of :meth:`Limits.speed_within`.
 SPEED_SLACK = 1e-6
+#: The defaults of :class:`Limits`, named once: a planner that needs a scale where a bound is
+#: unset reads it here, never from a number of its own (issue 31, item 3). ``a_max`` (m/s²),
+#: ``turn_rate_max`` (rad/s, a standard-rate turn), and the factors of the nominal speed that
+#: give ``v_min`` and ``v_max`` when they are None.
+DEFAULT_A_MAX = 2.0
+DEFAULT_TURN_RATE_MAX = math.radians(3.0)
+V_MIN_FACTOR = 0.5
+V_MAX_FACTOR = 2.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,7 +53,8 @@ class Limits:
     Attributes
     ----------
     v_min, v_max : airspeed bounds (m/s). ``None`` means 0.5× and 2× the own aircraft's
-        nominal speed. The thesis's commands obey these (eq. 4.16-4.17).
+        nominal speed (:data:`V_MIN_FACTOR`, :data:`V_MAX_FACTOR`). The thesis's commands obey
+        these (eq. 4.16-4.17).
     a_max : magnitude of the acceleration vector (m/s²), default 2 (DO-365 practice).
     a_long_max : bound on the along-track (longitudinal) acceleration ``|a·v|/|v|`` (m/s²),
         below ``a_max``; ``None`` (default): ``a_max`` alone bounds it. An aircraft that turns
@@ -72,8 +81,8 @@ class Limits:
 
     v_min: float | None = None
     v_max: float | None = None
-    a_max: float = 2.0
-    turn_rate_max: float | None = math.radians(3.0)
+    a_max: float = DEFAULT_A_MAX
+    turn_rate_max: float | None = DEFAULT_TURN_RATE_MAX
     reaction_time: float = 0.0
     margin: float = 0.0
     max_heading_change: float = math.pi / 2.0
@@ -113,8 +122,8 @@ class Limits:
 
     def speed_bounds(self, nominal_speed: float) -> tuple[float, float]:
         """Concrete ``(v_min, v_max)`` for an aircraft whose nominal speed is given."""
-        lo = 0.5 * nominal_speed if self.v_min is None else self.v_min
-        hi = 2.0 * nominal_speed if self.v_max is None else self.v_max
+        lo = V_MIN_FACTOR * nominal_speed if self.v_min is None else self.v_min
+        hi = V_MAX_FACTOR * nominal_speed if self.v_max is None else self.v_max
         if lo >= hi:
             raise ScenarioError(f"v_min: resolved bounds are empty ({lo} >= {hi} m/s)")
         return lo, hi

@@ -528,21 +528,26 @@ def flyable_options(
     method: str, options: Mapping[str, Any], fleet: Fleet, i: int, *, inflate: int = 0
 ) -> dict[str, Any]:
     """``options`` completed so that the plan is one BlueSky can fly, unless the user set
-    them: a method with the thesis speed rule's ``a_cap`` (thesis, thesis-speed) is capped at
-    aircraft ``i``'s longitudinal acceleration ``axmax`` (BlueSky changes speed at ``axmax``
-    whatever it is told), tried in four increments; mvp reaches its new velocity as BlueSky
-    flies it (``realise="turn"``: the turn at the bank's rate and the speed change at
-    ``axmax``), not instantly, so that its certificate is for the flight BlueSky makes (an
-    instant 56° turn at 262 m/s is 930 m from BlueSky's after 4 s, ``benchmarks/RESULTS.md``).
-    mvp's ``inflate`` is the plugin's ``inflate`` setting (:attr:`Settings.inflate`) unless
-    the options set it."""
+    them: a method with the thesis speed rule's increments (thesis, thesis-speed) takes its
+    acceleration bound from the limits (``accel_bound="limits"``: ``Limits.a_along``, which
+    :func:`~ptcot_opt.peers.fleet.own_limits` sets to aircraft ``i``'s longitudinal
+    acceleration ``axmax`` for thesis-speed), with ``a_cap = axmax`` narrowing it where the
+    limits allow more (thesis, whose ``a_max`` is the bank's ``g tan(bank)``: BlueSky changes
+    speed at ``axmax`` whatever it is told), tried in four increments; mvp reaches its new
+    velocity as BlueSky flies it (``realise="turn"``: the turn at the bank's rate and the speed
+    change at ``axmax``), not instantly, so that its certificate is for the flight BlueSky
+    makes (an instant 56° turn at 262 m/s is 930 m from BlueSky's after 4 s,
+    ``benchmarks/RESULTS.md``). mvp's ``inflate`` is the plugin's ``inflate`` setting
+    (:attr:`Settings.inflate`) unless the options set it."""
     out = dict(options)
     planner = get_planner(method)
     specs = planner.options
-    if "a_cap" in specs and "a_cap" not in out:
-        a = float(fleet.ax_max[i])
-        out["a_cap"] = a
-        out.setdefault("a_step", min(0.25 * a, float(specs["a_step"])))
+    if "accel_bound" in specs:
+        out.setdefault("accel_bound", "limits")
+        if "a_cap" not in out:
+            a = float(fleet.ax_max[i])
+            out["a_cap"] = a
+            out.setdefault("a_step", min(0.25 * a, float(specs["a_step"])))
     if "realise" in specs:
         out.setdefault("realise", "turn")
     if planner.name == "mvp":  # (qp-speed's own ``inflate`` is another option)

@@ -4,7 +4,6 @@ exact polyline dynamics."""
 
 from __future__ import annotations
 
-import math
 from functools import cache
 from typing import Any
 
@@ -12,6 +11,7 @@ import numpy as np
 
 from ..._types import FloatArray
 from ...kinematics import Trajectory
+from ...situation import DEFAULT_TURN_RATE_MAX
 from .setup import (
     Flight,
     Layout,
@@ -105,9 +105,8 @@ class HeadingForm:
     @staticmethod
     def params(s: Setup, margins: tuple[float, ...], w: Weights) -> FloatArray:
         lim = s.limits
-        w_ref = (lim.turn_rate_max if lim.turn_rate_max is not None else math.radians(3.0)) * (
-            s.L / s.V
-        )
+        rate = DEFAULT_TURN_RATE_MAX if lim.turn_rate_max is None else lim.turn_rate_max
+        w_ref = rate * (s.L / s.V)
         head = [s.dth, w.w_cross_track, w.w_peak, w.w_lag, w.w_effort / s.kappa, w_ref]
         return np.concatenate([head, HeadingForm.steps(s), hazard_params(s, margins)])
 

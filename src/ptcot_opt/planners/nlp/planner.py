@@ -798,7 +798,8 @@ class NLPHeading(_NLPBase):
     :math:`|p_k - q_k|^2 \ge (r_U + r_T + m + \delta)^2` at every sample (eq. 3.17 at the
     samples). :math:`\hat y` is the cross-track and :math:`\hat\ell = s_{nom}(T) - \hat x_N`
     the along-track lag, both in units of :math:`r_U + r_T`; :math:`\omega_{ref}` is
-    ``turn_rate_max`` (3°/s if None).
+    ``turn_rate_max`` (if None, Limits' default 3°/s,
+    ``situation.DEFAULT_TURN_RATE_MAX``).
 
     Options (declared in :attr:`options`, parsed once by :func:`~ptcot_opt.planning.avoid`):
     ``time_limit`` (10 s: one wall-clock budget for the whole call; running out without a

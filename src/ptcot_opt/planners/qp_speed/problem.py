@@ -22,12 +22,11 @@ from numpy.typing import ArrayLike, NDArray
 from ...exceptions import FormulationError
 from ...hazards import Zone
 from ...kinematics import Trajectory
-from ...situation import Limits, Situation
+from ...situation import DEFAULT_A_MAX, V_MAX_FACTOR, Limits, Situation
 from ..along_track import along_name, cross2, path_windows, ramp_distance
 
 __all__ = [
     "AFTER",
-    "A_GUESS",
     "BEFORE",
     "MAX_STEPS",
     "OBJECTIVES",
@@ -283,22 +282,20 @@ def sample_inflation(R: float, spacing: float, v_rel: float, a_rel: float) -> fl
     return math.sqrt(R * R + M * spacing * spacing / 8.0) - R
 
 
-A_GUESS = 2.0
-"""The own acceleration (m/s²) the first inflation assumes at most (``Limits``' default)."""
-
-
 def inflation_guess(
     v0: float, a_nom: float, H: float, v_hi: float, a_max: float
 ) -> tuple[float, float]:
     """The own speed and acceleration bounds (m/s, m/s²) of the first inflation guess: at most
-    the limits, and at most twice the nominal speed (the default ``v_max``) and ``A_GUESS``.
+    the limits, and at most the defaults of :class:`~ptcot_opt.situation.Limits` (``v_max``,
+    twice the nominal speed, and ``a_max``, 2 m/s²; ``situation.V_MAX_FACTOR`` and
+    ``DEFAULT_A_MAX``).
 
     Capped, so that relaxing ``v_max`` or ``a_max`` never enlarges the planning circle (a
     relaxed limit must never lose a plan); a plan that moves faster is certified exactly, and
     re-planned with the inflation of its own motion if it fails (:meth:`QPSpeed.plan`).
     """
-    v_own = min(v_hi, max(2.0 * v0, abs(v0 + a_nom * H)))
-    return v_own, min(a_max, max(A_GUESS, abs(a_nom)))
+    v_own = min(v_hi, max(V_MAX_FACTOR * v0, abs(v0 + a_nom * H)))
+    return v_own, min(a_max, max(DEFAULT_A_MAX, abs(a_nom)))
 
 
 def _disc_chord(c: FloatArray, R: float, origin: FloatArray, u: FloatArray) -> tuple[float, float]:

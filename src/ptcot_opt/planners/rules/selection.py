@@ -34,8 +34,15 @@ from ...planning import (
 from ...situation import Situation
 from .pairwise import Resolver, StepPlan, pairwise_plan
 from .position import ThesisPosition, position_resolver
-from .speed import ThesisSpeed, check_increments, speed_resolver
+from .speed import (
+    A_CAP_OPTION,
+    A_STEP_OPTION,
+    ACCEL_BOUND_OPTION,
+    check_increments,
+    speed_resolver,
+)
 from .speed_command import speed_change
+from .speed_setup import increment_cap
 from .targets import Problem
 
 __all__ = ["BRANCH_ORDER", "Selection", "ThesisSelection"]
@@ -93,8 +100,10 @@ class ThesisSelection:
 
     Options
     -------
-    a_step, a_cap : the speed commands' increment and largest magnitude (m/s², default 1 and
-        10).
+    a_step, accel_bound, a_cap : the speed commands' increment (m/s², default 1) and what
+        ends the increments (as ``thesis-speed``'s: by default ``a_cap`` = 10 m/s², the
+        thesis bounding no acceleration; ``accel_bound="limits"``: ``Limits.a_along``, which
+        ``a_cap`` may only narrow).
     step : the time grid of every search (s, default 1e-4, eq. 4.6).
     delta_theta_deg, side : the position change's heading change (default 45°) and turn side
         (default "auto", the thesis's rule).
@@ -116,8 +125,9 @@ class ThesisSelection:
     # the position change's options (delta_theta_deg, side, step) and the speed commands'
     # increments; ``step`` is the grid of every search
     options = ThesisPosition.options.extend(
-        a_step=ThesisSpeed.options.spec("a_step"),
-        a_cap=ThesisSpeed.options.spec("a_cap"),
+        a_step=A_STEP_OPTION,
+        accel_bound=ACCEL_BOUND_OPTION,
+        a_cap=A_CAP_OPTION,
         check=check_increments,
     )
 
@@ -129,7 +139,8 @@ class ThesisSelection:
         limits: Limits,
         *,
         a_step: float,
-        a_cap: float,
+        accel_bound: str,
+        a_cap: float | None,
         step: float,
         delta_theta_deg: float,
         side: str,
@@ -139,6 +150,7 @@ class ThesisSelection:
         dth, pos_step = delta_theta_deg, step
         deadline = Deadline(time_limit)
         t0 = time.perf_counter()
+        a_top = increment_cap(limits, accel_bound, a_step, a_cap)
         if not isinstance(encounter, Encounter):
             plan = pairwise_plan(
                 encounter,
@@ -146,7 +158,7 @@ class ThesisSelection:
                 selection_resolver(
                     limits,
                     a_step=a_step,
-                    a_cap=a_cap,
+                    a_cap=a_top,
                     step=step,
                     delta_theta_deg=delta_theta_deg,
                     side=side,
@@ -174,7 +186,7 @@ class ThesisSelection:
                     limits,
                     branch=branch,
                     a_step=a_step,
-                    a_cap=a_cap,
+                    a_cap=a_top,
                     step=step,
                     rejected=_joined(reasons)
                     or "decelerate: not tried (Fig 4.18 tries acceleration first)",

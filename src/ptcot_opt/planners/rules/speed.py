@@ -26,10 +26,20 @@ from .pairwise import MAX_ROUNDS_OPTION, Resolver, StepPlan, pairwise_plan
 from .speed_command import SpeedChange, speed_change, speed_change_on
 from .speed_proof import speed_profile_proof
 from .speed_search import earliest_stop, latest_start
-from .speed_setup import increments, setup
+from .speed_setup import (
+    ACCEL_BOUNDS,
+    MAX_INCREMENTS,
+    THESIS_A_CAP,
+    increment_cap,
+    increments,
+    setup,
+)
 from .targets import Problem
 
 __all__ = [
+    "ACCEL_BOUND_OPTION",
+    "A_CAP_OPTION",
+    "A_STEP_OPTION",
     "ThesisSpeed",
     "check_increments",
     "combine_branches",
@@ -37,7 +47,6 @@ __all__ = [
 ]
 
 BRANCHES = ("auto", "accelerate", "decelerate")
-_MAX_INCREMENTS = 1000
 
 # The old private names of the searches, for benchmarks/bench_speed.py only (its owner is to
 # import speed_setup.setup, speed_setup.increments, speed_search.latest_start and
@@ -47,15 +56,41 @@ _setup, _increments, _latest_start, _earliest_stop = setup, increments, latest_s
 
 # --------------------------------------------------------------------------- planner
 def check_increments(options: Mapping[str, Any]) -> None:
-    """The options' cross-check: ``a_cap >= a_step`` and at most ``_MAX_INCREMENTS``
-    increments; FormulationError names ``a_cap`` otherwise."""
+    """The options' cross-check: ``a_cap >= a_step`` and at most :data:`MAX_INCREMENTS`
+    increments; FormulationError names ``a_cap`` otherwise. With ``accel_bound="limits"``
+    the increments end at the limits' bound, known when planning
+    (:func:`~.speed_setup.increment_cap` checks them then)."""
     a_step, a_cap = options["a_step"], options["a_cap"]
+    if a_cap is None:
+        if options["accel_bound"] == "limits":
+            return
+        a_cap = THESIS_A_CAP
     if a_cap < a_step:
         raise FormulationError(f"a_cap: must be >= a_step={a_step:g}, got {a_cap:g}")
-    if a_cap / a_step > _MAX_INCREMENTS:
+    if a_cap / a_step > MAX_INCREMENTS:
         raise FormulationError(
-            f"a_cap: a_cap / a_step = {a_cap / a_step:.0f} exceeds {_MAX_INCREMENTS} increments"
+            f"a_cap: a_cap / a_step = {a_cap / a_step:.0f} exceeds {MAX_INCREMENTS} increments"
         )
+
+
+A_STEP_OPTION = Option(
+    1.0, "float", lo=0.0, lo_open=True, doc="increment of the acceleration (m/s²), §4.4.1"
+)
+ACCEL_BOUND_OPTION = Option(
+    "none",
+    "choice",
+    choices=ACCEL_BOUNDS,
+    doc="what ends the increments: none (the thesis: a_cap, default 10 m/s²) or the limits' "
+    "along-track bound (Limits.a_along, which a_cap may only narrow)",
+)
+A_CAP_OPTION = Option(
+    None,
+    "float",
+    lo=0.0,
+    lo_open=True,
+    optional=True,
+    doc="largest increment (m/s²); None: 10 m/s² (accel_bound=none) or Limits.a_along (limits)",
+)
 
 
 class ThesisSpeed:
@@ -72,7 +107,14 @@ class ThesisSpeed:
     -------
     branch : "auto" (accelerate, else decelerate), "accelerate" or "decelerate".
     a_step : the increment of the acceleration magnitude (m/s², default 1, §4.4.1).
-    a_cap : the largest magnitude tried (m/s², default 10, about 1 g; the thesis gives none).
+    accel_bound : what ends the increments ``a_step, 2 a_step, ...``. ``"none"`` (default, as
+        the thesis, which imposes no acceleration bound): ``a_cap``, default
+        :data:`~.speed_setup.THESIS_A_CAP` = 10 m/s² (about 1 g), the end of the rule's search
+        and not a limit of the aircraft: ``verify`` reports an increment above ``a_max`` in
+        ``exceeded``. ``"limits"``: the aircraft's along-track bound ``Limits.a_along``
+        (``min(a_max, a_long_max)``), the one source of the bound; ``a_cap`` may then only
+        narrow it.
+    a_cap : the largest magnitude tried (m/s²), see ``accel_bound``.
     step : the grid of the start and stop times (s, default 1e-4, as eq. 4.6 for t1).
     time_limit : wall-clock budget (s, default ``planning.DEFAULT_TIME_LIMIT``), polled by the
         searches of both branches; a branch stopped by it is ``not-found``.
@@ -94,10 +136,9 @@ class ThesisSpeed:
             choices=BRANCHES,
             doc="accelerate, else decelerate (auto, Fig 4.18), or one branch only",
         ),
-        a_step=Option(
-            1.0, "float", lo=0.0, lo_open=True, doc="increment of the acceleration (m/s²), §4.4.1"
-        ),
-        a_cap=Option(10.0, "float", lo=0.0, lo_open=True, doc="largest magnitude tried (m/s²)"),
+        a_step=A_STEP_OPTION,
+        accel_bound=ACCEL_BOUND_OPTION,
+        a_cap=A_CAP_OPTION,
         step=Option(
             1e-4, "float", lo=0.0, lo_open=True, doc="grid of the start and stop times (s)"
         ),
@@ -114,13 +155,15 @@ class ThesisSpeed:
         *,
         branch: str,
         a_step: float,
-        a_cap: float,
+        accel_bound: str,
+        a_cap: float | None,
         step: float,
         max_rounds: int,
         time_limit: float,
     ) -> Plan:
         deadline = Deadline(time_limit)
         t0 = time.perf_counter()
+        a_cap = increment_cap(limits, accel_bound, a_step, a_cap)
         if not isinstance(encounter, Encounter):
             plan = pairwise_plan(
                 encounter,

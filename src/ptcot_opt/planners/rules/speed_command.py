@@ -16,7 +16,9 @@ The rule (the decisions the text leaves open are argued in ``formulations/thesis
 and ``benchmarks/REPRODUCTION.md``, section "speed"):
 
 * **Increment** (§4.4.1-4.4.2): ``a = a_step, 2 a_step, ...`` up to ``a_cap`` (default 1, 2,
-  ..., 10 m/s²); the first ``a`` for which some start is clear is used.
+  ..., 10 m/s²; the planner's ``accel_bound="limits"`` ends them at ``Limits.a_along``
+  instead, :func:`~.speed_setup.increment_cap`); the first ``a`` for which some start is
+  clear is used.
 * **Limits** (eq. 4.16-4.17, §6.1 "the new velocity after the increment/decrement must not
   exceed the maximum/minimum velocity limit"): the speed is held at ``v_max`` (``v_min``) once
   it reaches it, so the new velocity never exceeds the limit; a branch fails when no clear
@@ -67,7 +69,7 @@ from ...planning import (
 from .grid_search import MAX_TESTS
 from .speed_proof import branch_proof
 from .speed_search import earliest_stop, latest_start
-from .speed_setup import SpeedSetup, increments, setup_problem
+from .speed_setup import THESIS_A_CAP, SpeedSetup, increments, setup_problem
 from .targets import Check, Problem, Verdict, encounter_check, encounter_problem, targets_check
 
 __all__ = ["SpeedChange", "build_trajectory", "speed_change", "speed_change_on"]
@@ -221,7 +223,7 @@ def speed_change(
     *,
     branch: str,
     a_step: float = 1.0,
-    a_cap: float = 10.0,
+    a_cap: float = THESIS_A_CAP,
     step: float = 1e-4,
     rejected: str = "",
     deadline: Deadline | None = None,
@@ -257,7 +259,7 @@ def speed_change_on(
     *,
     branch: str,
     a_step: float = 1.0,
-    a_cap: float = 10.0,
+    a_cap: float = THESIS_A_CAP,
     step: float = 1e-4,
     rejected: str = "",
     deadline: Deadline | None = None,

@@ -21,12 +21,18 @@ import numpy as np
 from ..._types import BoolArray, FloatArray
 from ...detection._core import _cubic_points
 from ...detection.single import detect
+from ...exceptions import FormulationError
 from ...geometry import nominal_frame
 from ...planning import Encounter, Limits, Status
+from ..along_track import along_name
 from .targets import Problem, Target, encounter_problem, own_state
 
 __all__ = [
+    "ACCEL_BOUNDS",
+    "MAX_INCREMENTS",
+    "THESIS_A_CAP",
     "SpeedSetup",
+    "increment_cap",
     "increments",
     "setup",
     "setup_problem",
@@ -35,11 +41,47 @@ __all__ = [
 ]
 
 
+ACCEL_BOUNDS = ("none", "limits")
+"""What ends the increments: nothing but ``a_cap`` (the thesis) or the limits' bound."""
+THESIS_A_CAP = 10.0
+"""Where the increments end when no acceleration bound applies (m/s², about 1 g): the thesis
+gives none (§4.4.1), so this is the end of the rule's search, not a limit of the aircraft; the
+plan is judged against :class:`~ptcot_opt.situation.Limits` by ``verify`` (``exceeded``)."""
+MAX_INCREMENTS = 1000
+"""Most increments one branch tries (a work bound)."""
+
+
 def increments(a_step: float, a_cap: float) -> tuple[float, ...]:
     """The increments of the acceleration tried in turn (§4.4.1): ``a_step, 2 a_step, ...``
     up to ``a_cap`` (m/s²)."""
     n = math.floor(a_cap / a_step + 1e-9)
     return tuple(a_step * k for k in range(1, n + 1))
+
+
+def increment_cap(limits: Limits, accel_bound: str, a_step: float, a_cap: float | None) -> float:
+    """The largest increment (m/s²) of the speed commands' ``accel_bound`` option.
+
+    ``"none"`` (the thesis, which bounds no acceleration): ``a_cap``, default
+    :data:`THESIS_A_CAP`. ``"limits"``: the aircraft's along-track bound
+    :attr:`Limits.a_along <ptcot_opt.situation.Limits.a_along>` (``min(a_max, a_long_max)``),
+    which ``a_cap`` may only narrow; FormulationError names ``a_step`` when no increment fits
+    under it, or too many do (:data:`MAX_INCREMENTS`)."""
+    if accel_bound == "none":
+        return THESIS_A_CAP if a_cap is None else a_cap
+    bound = limits.a_along
+    top = bound if a_cap is None else min(a_cap, bound)
+    where = f"{along_name(limits)}={bound:g} m/s²" + ("" if a_cap is None else f", a_cap={a_cap:g}")
+    if not increments(a_step, top):
+        raise FormulationError(
+            f"a_step: {a_step:g} m/s² is above the largest increment {top:g} m/s² "
+            f"(accel_bound='limits': {where}); no increment to try"
+        )
+    if top / a_step > MAX_INCREMENTS:
+        raise FormulationError(
+            f"a_step: {top:g} / {a_step:g} m/s² exceeds {MAX_INCREMENTS} increments "
+            f"(accel_bound='limits': {where})"
+        )
+    return top
 
 
 @dataclass(frozen=True, slots=True)
