@@ -8,7 +8,7 @@ import math
 from ptcot_opt import Aircraft, Encounter, Status
 from ptcot_opt.certify import verify
 from ptcot_opt.planners.multistart import Round, Start, search
-from ptcot_opt.planning import Deadline
+from ptcot_opt.planning import Deadline, NoManoeuvre
 
 OWN = Aircraft((0.0, 0.0), (100.0, 0.0), 500.0)
 CLEAR = Encounter(OWN, Aircraft((0.0, 50_000.0), (100.0, 0.0), 500.0), 100.0)
@@ -101,3 +101,27 @@ def test_a_last_resort_is_solved_last_and_only_when_nothing_certified() -> None:
     out = search(starts, solve, Deadline(10.0))
     assert seen == ["a", "b", "cold"]  # nothing certified before it: solved, after the others
     assert out.best is not None and out.best.start.label == "cold"
+
+
+def test_the_search_sums_its_attempts_and_builds_the_plan_of_its_best() -> None:
+    def solve(st: Start, margin: float, prev: Round | None, dl: Deadline) -> Round:
+        value = {"a": 2.0, "b": 1.0}[st.label]
+        return Round(
+            status=Status.OPTIMAL,
+            raw_status="Solved",
+            trajectory=NOMINAL,
+            certificate=OK,
+            objective=value,
+            iterations=int(10 * value),
+            solve_time=0.5 * value,
+        )
+
+    found = search([Start("a"), Start("b")], solve, Deadline(10.0), prune=False)
+    stats = found.stats(build_time=0.25, backend="test")
+    assert (stats.solve_time, stats.iterations, stats.rounds) == (1.5, 30, 2)
+    assert (stats.build_time, stats.backend) == (0.25, "test")
+    best = found.best
+    assert best is not None and best.start.label == "b"
+    plan = best.plan(Status.OPTIMAL, "best", NoManoeuvre(), OK, stats, "m")
+    assert plan.objective == 1.0 and plan.trajectory is NOMINAL and plan.method == "m"
+    assert plan.certificate is OK and plan.stats is stats

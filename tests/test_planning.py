@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,8 @@ from ptcot_opt import (
     verify,
 )
 from ptcot_opt.exceptions import FormulationError
-from ptcot_opt.planning import NoManoeuvre
+from ptcot_opt.planning import NoManoeuvre, SolveStats
+from ptcot_opt.situation import DEFAULT_A_MAX, DEFAULT_TURN_RATE_MAX, V_MAX_FACTOR, V_MIN_FACTOR
 
 
 class _Fixed:
@@ -67,6 +69,9 @@ def test_limits_defaults_resolve_against_nominal_speed() -> None:
     assert Limits(v_min=60).speed_bounds(100.0) == (60.0, 200.0)
     assert Limits().turn_rate_max == pytest.approx(math.radians(3))
     assert Limits().a_max == 2.0
+    # the defaults are named once (situation.py), and the planners read them from there
+    assert (Limits().a_max, Limits().turn_rate_max) == (DEFAULT_A_MAX, DEFAULT_TURN_RATE_MAX)
+    assert Limits().speed_bounds(80.0) == (V_MIN_FACTOR * 80.0, V_MAX_FACTOR * 80.0)
 
 
 def test_bad_encounter() -> None:
@@ -111,7 +116,8 @@ def test_crash_becomes_solver_error_status() -> None:
     enc = scenarios.thesis("5.1", 1)
     plan = avoid(enc, _Fixed(crash=True))
     assert plan.status is Status.SOLVER_ERROR
-    assert "ZeroDivisionError" in plan.message
+    assert plan.message.startswith("ZeroDivisionError: ") and " (at " in plan.message
+    assert plan.manoeuvre == NoManoeuvre(reason="solver error")
     assert plan.certificate is not None  # still certified (the nominal: unsafe)
     assert not plan.safe
 
@@ -133,6 +139,21 @@ def test_a_package_error_inside_a_planner_is_a_status_not_an_exception() -> None
     assert "raising failed on this situation: t: breakpoints must be strictly increasing" in (
         plan.message
     )
+    assert plan.manoeuvre == NoManoeuvre(reason="planner error")
+
+
+def test_a_plan_without_manoeuvre_and_the_total_time() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    nominal = enc.nominal()
+    plan = Plan.unplanned(Status.NOT_FOUND, "no luck", nominal, method="m")
+    assert (plan.status, plan.message, plan.method) == (Status.NOT_FOUND, "no luck", "m")
+    assert plan.trajectory is nominal and plan.certificate is None
+    assert plan.manoeuvre == NoManoeuvre(reason="no luck") and plan.stats == SolveStats()
+    why = Plan.unplanned(Status.INFEASIBLE, "proof: ...", nominal, reason="no time")
+    assert why.manoeuvre == NoManoeuvre(reason="no time")
+    t0 = time.perf_counter()
+    timed = why.replace(stats=SolveStats(iterations=3)).timed(t0)
+    assert 0.0 < timed.stats.total_time < 60.0 and timed.stats.iterations == 3
 
 
 def test_options_and_batch_inputs_take_numbers_only() -> None:

@@ -46,7 +46,6 @@ from ..planning import (
     Deadline,
     Limits,
     Manoeuvre,
-    NoManoeuvre,
     Option,
     Options,
     Plan,
@@ -173,20 +172,19 @@ class BandsPlanner:
         t0 = float(limits.reaction_time)
         nominal = situation.nominal()
         if t0 >= H:
-            return Plan(
+            return Plan.unplanned(
                 Status.INFEASIBLE,
                 f"the reaction time {t0:g} s is not before the horizon {H:g} s: no manoeuvre "
                 "can start, and the nominal flight is in conflict",
-                nominal, NoManoeuvre(reason="no time"), None, method=self.name,
+                nominal, reason="no time", method=self.name,
             )  # fmt: skip
         first = situation.conflicts()[0]
         if first.t_in < t0:
-            return Plan(
+            return Plan.unplanned(
                 Status.INFEASIBLE,
                 f"the nominal flight loses separation from {first.name} at t={first.t_in:.2f} "
                 f"s, before the reaction time {t0:g} s: no manoeuvre can start in time",
-                nominal, NoManoeuvre(reason="conflict before the reaction time"), None,
-                method=self.name,
+                nominal, reason="conflict before the reaction time", method=self.name,
             )  # fmt: skip
         look = H - t0 if o["lookahead"] is None else float(o["lookahead"])
         kin = bool(o["kinematic"])
@@ -233,20 +231,20 @@ class BandsPlanner:
                     choice = ("speed", best[1], best[0], best[2], sb)
         stats = SolveStats(backend="bands", raw_status="resolved" if choice else "no clear value")
         if deadline.expired():  # the bands' search was cut short: they are not exact
-            return Plan(
+            return Plan.unplanned(
                 Status.NOT_FOUND,
                 f"the bands at t={t0:g} s were not finished: {deadline.message()}",
-                nominal, NoManoeuvre(reason="time limit"), None,
+                nominal, reason="time limit",
                 stats=SolveStats(backend="bands", raw_status="time limit"), method=self.name,
             )  # fmt: skip
         cut = next((b for b in (tb, sb) if b is not None and not b.complete), None)
         if cut is not None:  # a work budget ended the search: its edges are not certified
-            return Plan(
+            return Plan.unplanned(
                 Status.NOT_FOUND,
                 f"the {cut.kind} bands at t={t0:g} s were not certified: their search "
                 f"stopped at its {cut.stats['cut']} budget ({cut.stats['evaluations']:,} "
                 "evaluations)",
-                nominal, NoManoeuvre(reason="bands budget"), None,
+                nominal, reason="bands budget",
                 stats=SolveStats(backend="bands", raw_status="budget"), method=self.name,
             )  # fmt: skip
         if choice is None:
@@ -261,11 +259,10 @@ class BandsPlanner:
                 why.append(f"no clear speed in [{lo:g}, {hi:g}] m/s (speed bands {_fmt(sb)})")
             if deadline.expired():
                 why.append(deadline.message())
-            return Plan(
+            return Plan.unplanned(
                 Status.NOT_FOUND,
                 f"bands at t={t0:g} s: " + "; ".join(why),
-                nominal, NoManoeuvre(reason="no clear track or speed"), None,
-                stats=stats, method=self.name,
+                nominal, reason="no clear track or speed", stats=stats, method=self.name,
             )  # fmt: skip
         axis, target, change, edge, used = choice
         return self._fly(situation, limits, deadline, o, axis, target, change, edge, used, stats)

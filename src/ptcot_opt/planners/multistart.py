@@ -30,7 +30,7 @@ from typing import Any
 
 from ..certify import Certificate
 from ..kinematics import Trajectory
-from ..planning import Deadline, Status
+from ..planning import Deadline, Manoeuvre, Plan, SolveStats, Status
 
 __all__ = ["Attempt", "Margin", "Round", "Search", "Start", "search"]
 
@@ -109,6 +109,27 @@ class Attempt:
     def status(self) -> Status:
         return self.last.status
 
+    def plan(
+        self,
+        status: Status,
+        message: str,
+        manoeuvre: Manoeuvre,
+        certificate: Certificate | None,
+        stats: SolveStats,
+        method: str,
+    ) -> Plan:
+        """The plan that flies this attempt's last round (its trajectory and objective)."""
+        return Plan(
+            status=status,
+            message=message,
+            trajectory=self.last.trajectory,
+            manoeuvre=manoeuvre,
+            certificate=certificate,
+            objective=self.objective,
+            stats=stats,
+            method=method,
+        )
+
     def summary(self) -> dict[str, Any]:
         """The record of this start (``plan.manoeuvre.sides``)."""
         c = self.last.certificate
@@ -168,6 +189,17 @@ class Search:
 
     def summaries(self) -> list[dict[str, Any]]:
         return [a.summary() for a in self.attempts]
+
+    def stats(self, **fields: Any) -> SolveStats:
+        """The search's :class:`~ptcot_opt.planning.SolveStats`: the solve time, iterations
+        and rounds summed over its attempts, with ``fields`` (build and total time, backend,
+        raw status, extra)."""
+        return SolveStats(
+            solve_time=sum(a.solve_time for a in self.attempts),
+            iterations=sum(a.iterations for a in self.attempts),
+            rounds=sum(a.rounds for a in self.attempts),
+            **fields,
+        )
 
 
 def search(

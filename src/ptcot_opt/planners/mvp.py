@@ -97,7 +97,6 @@ from ..kinematics import Trajectory, target_trajectory
 from ..planning import (
     Limits,
     Manoeuvre,
-    NoManoeuvre,
     Option,
     Options,
     Plan,
@@ -445,13 +444,12 @@ class MVP:
         lookahead = H - t0 if lookahead is None else lookahead
         nominal = encounter.nominal()
         if t0 >= H:
-            return Plan(
+            return Plan.unplanned(
                 Status.INFEASIBLE,
                 f"proof: reaction time {t0:g} s leaves no time before the horizon {H:g} s, "
                 "within which the nominal flight conflicts",
                 nominal,
-                NoManoeuvre(reason="no time"),
-                None,
+                reason="no time",
                 method=self.name,
             )
         zones = len(encounter.zones)
@@ -463,21 +461,14 @@ class MVP:
         )
         if not encounter.intruders:
             msg = "BlueSky's MVP resolves conflicts with traffic only" + ignored
-            return Plan(
-                Status.NOT_FOUND,
-                msg,
-                nominal,
-                NoManoeuvre(reason=msg),
-                None,
-                method=self.name,
-            )
+            return Plan.unplanned(Status.NOT_FOUND, msg, nominal, method=self.name)
         if not _bluesky_within(time_limit - (time.perf_counter() - t_call)):
             msg = (
                 f"time limit of {time_limit:g} s reached (time_limit option) while loading "
                 "BlueSky (the load goes on in the background; a later call uses it)"
             )
-            return Plan(
-                Status.NOT_FOUND, msg, nominal, NoManoeuvre(reason="time limit"), None,
+            return Plan.unplanned(
+                Status.NOT_FOUND, msg, nominal, reason="time limit",
                 stats=SolveStats(backend="bluesky", raw_status="time limit",
                                  extra={"cut_by": "clock"}),
                 method=self.name,
@@ -521,12 +512,11 @@ class MVP:
                 "from an intruder's acceleration or turn, lies beyond the look-ahead, or is "
                 "with a zone): MVP does nothing" + ignored
             )
-            return Plan(
+            return Plan.unplanned(
                 Status.NOT_FOUND,
                 msg,
                 nominal,
-                NoManoeuvre(reason="BlueSky sees no conflict"),
-                None,
+                reason="BlueSky sees no conflict",
                 stats=SolveStats(solve_time=solve, backend="bluesky", raw_status="no-conflict"),
                 method=self.name,
             )

@@ -47,7 +47,6 @@ from ..planning import (
     Deadline,
     Encounter,
     Limits,
-    NoManoeuvre,
     Option,
     Options,
     Plan,
@@ -62,9 +61,7 @@ from .nlp.planner import PROBLEM_OPTIONS, NLPManoeuvre, check_search, weights
 from .nlp.search import (
     Starts,
     certificate_of,
-    class_records,
     guided_search,
-    passes,
     summaries,
 )
 from .nlp.setup import Disc, Setup, Weights, setup, start_refusal
@@ -414,26 +411,8 @@ class SCPPath:
         ms = measure(best.last.trajectory, encounter)
         side = ms.side
         records = summaries(found, encounter, st, best, side)
-        margins = best.margin if isinstance(best.margin, tuple) else (best.margin,)
-        man = NLPManoeuvre(
-            kind=self.name,
-            side=side,
-            thesis_side=st.thesis_side,
-            thesis_side_better=(side in (0, st.thesis_side)) if ok else None,
-            max_cross_track=ms.max_cross_track,
-            arrival_delay=ms.delay,
-            path_length_increase=ms.extra_path_length,
-            peak_turn_rate=ms.turn_rate,
-            min_speed=ms.speed_min,
-            max_speed=ms.speed_max,
-            margin=max(margins, default=0.0),
-            margins=margins,
-            n_steps=s.N,
-            dt=s.dt,
-            warm_start=st.source,
-            sides=tuple(records),
-            classes=tuple(class_records(found, st)),
-            passes=passes(s, best.last.trajectory, certificate_of(best.last)),
+        man = NLPManoeuvre.of_search(
+            self.name, s, found, st, best, ms, records, peak_turn_rate=ms.turn_rate
         )
         cert = certificate_of(best.last)
         raw = best.last.raw_status
@@ -463,14 +442,11 @@ class SCPPath:
             )
         else:
             status, message = best.status, f"SCP {raw}"
-        stats = SolveStats(
+        stats = found.stats(
             build_time=build_time,
-            solve_time=sum(a.solve_time for a in found.attempts),
             total_time=time.perf_counter() - t_begin,
-            iterations=sum(a.iterations for a in found.attempts),
             backend="cvxpy-clarabel",
             raw_status=raw,
-            rounds=sum(a.rounds for a in found.attempts),
             extra={
                 "cached_build": cached,
                 "length_unit": s.L,
@@ -480,29 +456,16 @@ class SCPPath:
                 "classes_skipped": st.skipped,
             },
         )
-        return Plan(
-            status=status,
-            message=message,
-            trajectory=best.last.trajectory,
-            manoeuvre=man,
-            certificate=cert,
-            objective=best.objective,
-            stats=stats,
-            method=self.name,
-        )
+        return best.plan(status, message, man, cert, stats, self.name)
 
     def _give_up(
         self, enc: Encounter, limits: Limits, status: Status, message: str, deadline: Deadline
     ) -> Plan:
         traj = enc.nominal()
-        return Plan(
-            status=status,
-            message=message,
-            trajectory=traj,
-            manoeuvre=NoManoeuvre(reason=message),
-            certificate=verify(traj, enc, limits),
-            stats=SolveStats(total_time=deadline.elapsed(), backend="cvxpy-clarabel"),
-            method=self.name,
+        stats = SolveStats(total_time=deadline.elapsed(), backend="cvxpy-clarabel")
+        cert = verify(traj, enc, limits)
+        return Plan.unplanned(
+            status, message, traj, certificate=cert, stats=stats, method=self.name
         )
 
     # ----------------------------------------------------------------- one start

@@ -13,7 +13,7 @@ from ..certify import certify_clock, verify
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
 from ..kinematics import Trajectory
 from ..situation import Encounter, Limits, Situation
-from .base import DEFAULT_TIME_LIMIT, NoManoeuvre, Plan, Status
+from .base import DEFAULT_TIME_LIMIT, Plan, Status
 from .options import TIME_LIMIT, Options
 from .registry import Planner, get_planner
 
@@ -128,12 +128,11 @@ def certify(plan: Plan, encounter: Situation, limits: Limits) -> Plan:
 
 def no_conflict_plan(encounter: Situation, limits: Limits, method: str) -> Plan:
     nominal = encounter.nominal()
-    plan = Plan(
-        status=Status.NO_CONFLICT,
-        message="no conflict within the horizon: keep the nominal plan",
-        trajectory=nominal,
-        manoeuvre=NoManoeuvre(reason="no conflict"),
-        certificate=None,
+    plan = Plan.unplanned(
+        Status.NO_CONFLICT,
+        "no conflict within the horizon: keep the nominal plan",
+        nominal,
+        reason="no conflict",
         method=method,
     )
     return certify(plan, encounter, limits)
@@ -192,26 +191,17 @@ def avoid(
             plan = planner.plan(encounter, lim, **opts)
         except (FormulationError, BackendNotFound):
             raise  # a bad option value, or a missing backend: the caller's input
-        except PtcotError as exc:
-            # the situation was validated when it was built: an error from inside a planner
-            # is the planner's failure on valid input, which is a status (issue 11, item 8)
-            plan = Plan(
-                status=Status.SOLVER_ERROR,
-                message=f"{name} failed on this situation: {exc}",
-                trajectory=encounter.nominal(),
-                manoeuvre=NoManoeuvre(reason="planner error"),
-                certificate=None,
-                method=name,
-            )
-        except Exception as exc:  # a backend crash becomes a status, not a traceback
-            last = traceback.extract_tb(exc.__traceback__)[-1]
-            plan = Plan(
-                status=Status.SOLVER_ERROR,
-                message=f"{type(exc).__name__}: {exc} (at {last.filename}:{last.lineno})",
-                trajectory=encounter.nominal(),
-                manoeuvre=NoManoeuvre(reason="solver error"),
-                certificate=None,
-                method=name,
+        except Exception as exc:
+            if isinstance(exc, PtcotError):
+                # the situation was validated when it was built: an error from inside a
+                # planner is its failure on valid input, which is a status (issue 11, item 8)
+                message, reason = f"{name} failed on this situation: {exc}", "planner error"
+            else:  # a backend crash becomes a status, not a traceback
+                last = traceback.extract_tb(exc.__traceback__)[-1]
+                where = f"(at {last.filename}:{last.lineno})"
+                message, reason = f"{type(exc).__name__}: {exc} {where}", "solver error"
+            plan = Plan.unplanned(
+                Status.SOLVER_ERROR, message, encounter.nominal(), reason=reason, method=name
             )
         plan = certify(plan.replace(method=name), encounter, lim)
     total = time.perf_counter() - t0
@@ -222,14 +212,7 @@ def avoid(
 
 def _not_planned(sit: Situation, limits: Limits, name: str, message: str, reason: str) -> Plan:
     """A ``not-found`` plan for a situation ``name`` does not plan: the nominal, certified."""
-    plan = Plan(
-        status=Status.NOT_FOUND,
-        message=message,
-        trajectory=sit.nominal(),
-        manoeuvre=NoManoeuvre(reason=reason),
-        certificate=None,
-        method=name,
-    )
+    plan = Plan.unplanned(Status.NOT_FOUND, message, sit.nominal(), reason=reason, method=name)
     return certify(plan, sit, limits)
 
 

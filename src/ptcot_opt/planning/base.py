@@ -216,5 +216,35 @@ class Plan:
     def replace(self, **changes: Any) -> Plan:
         return replace(self, **changes)
 
+    def timed(self, since: float) -> Plan:
+        """This plan with ``stats.total_time`` the time since ``since`` (a
+        ``time.perf_counter()`` reading): what every planner does before it returns."""
+        return replace(self, stats=replace(self.stats, total_time=time.perf_counter() - since))
+
+    @classmethod
+    def unplanned(
+        cls,
+        status: Status,
+        message: str,
+        trajectory: Trajectory,
+        *,
+        reason: str | None = None,
+        certificate: Certificate | None = None,
+        stats: SolveStats | None = None,
+        method: str = "",
+    ) -> Plan:
+        """A plan that makes no manoeuvre and flies ``trajectory`` (its nominal flight):
+        ``infeasible`` with a proof in ``message``, ``not-found`` or an error saying why, or
+        ``no-conflict``. Its :class:`NoManoeuvre` gives ``reason`` (default: the message)."""
+        return cls(
+            status=status,
+            message=message,
+            trajectory=trajectory,
+            manoeuvre=NoManoeuvre(reason=message if reason is None else reason),
+            certificate=certificate,
+            stats=SolveStats() if stats is None else stats,
+            method=method,
+        )
+
 
 # --------------------------------------------------------------------------- planners

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -46,12 +46,11 @@ from ...certify import verify
 from ...exceptions import FormulationError
 from ...geometry import side_name
 from ...kinematics import Trajectory
-from ...measures import measure
+from ...measures import Measures, measure
 from ...planning import (
     Deadline,
     Limits,
     Manoeuvre,
-    NoManoeuvre,
     Option,
     Options,
     Plan,
@@ -60,7 +59,7 @@ from ...planning import (
     Status,
 )
 from ...solvers import casadi as casadi_
-from ..multistart import Round, Search, Start
+from ..multistart import Attempt, Round, Search, Start
 from .heading import HeadingForm
 from .path import PathForm
 from .search import (
@@ -150,6 +149,47 @@ class NLPManoeuvre(Manoeuvre):
     sides: tuple[Mapping[str, Any], ...] = field(default=())
     classes: tuple[Mapping[str, Any], ...] = field(default=())
     passes: tuple[Mapping[str, Any], ...] = field(default=())
+
+    @classmethod
+    def of_search(
+        cls,
+        kind: str,
+        s: Setup,
+        found: Search,
+        st: Starts,
+        best: Attempt,
+        ms: Measures,
+        sides: Sequence[Mapping[str, Any]],
+        *,
+        peak_turn_rate: float,
+        **extra: Any,
+    ) -> NLPManoeuvre:
+        """The record of a path optimiser's search (nlp-heading, nlp-path, scp-path): the
+        ``best`` attempt's flight as measured (``ms``), its start and side, and the search's
+        sides, classes and passes; ``extra`` sets the other fields."""
+        side = ms.side
+        margins = best.margin if isinstance(best.margin, tuple) else (best.margin,)
+        return cls(
+            kind=kind,
+            side=side,
+            thesis_side=st.thesis_side,
+            thesis_side_better=(side in (0, st.thesis_side)) if best.certified else None,
+            max_cross_track=ms.max_cross_track,
+            arrival_delay=ms.delay,
+            path_length_increase=ms.extra_path_length,
+            peak_turn_rate=peak_turn_rate,
+            min_speed=ms.speed_min,
+            max_speed=ms.speed_max,
+            margin=max(margins, default=0.0),
+            margins=margins,
+            n_steps=s.N,
+            dt=s.dt,
+            warm_start=st.source,
+            sides=tuple(sides),
+            classes=tuple(class_records(found, st)),
+            passes=passes(s, best.last.trajectory, certificate_of(best.last)),
+            **extra,
+        )
 
 
 # --------------------------------------------------------------------------- options
@@ -658,29 +698,17 @@ class _NLPBase:
             peak = ms.turn_rate
         ct = np.abs(s.local(best.last.trajectory.position(s.times))[1]) * s.L
         off = np.flatnonzero(ct > 1.0)
-        n_steps = s.N
-        margins = best.margin if isinstance(best.margin, tuple) else (best.margin,)
-        man = NLPManoeuvre(
-            kind=self.name,
-            side=side,
-            thesis_side=st.thesis_side,
-            thesis_side_better=(side in (0, st.thesis_side)) if certified else None,
-            max_cross_track=ms.max_cross_track,
-            arrival_delay=ms.delay,
-            path_length_increase=ms.extra_path_length,
+        man = NLPManoeuvre.of_search(
+            self.name,
+            s,
+            found,
+            st,
+            best,
+            ms,
+            sides,
             peak_turn_rate=peak,
-            min_speed=ms.speed_min,
-            max_speed=ms.speed_max,
-            margin=max(margins, default=0.0),
-            margins=margins,
-            n_steps=n_steps,
-            dt=s.dt,
             t_start=float(s.times[max(off[0] - 1, 0)]) if off.size else math.nan,
-            t_end=float(s.times[min(off[-1] + 1, n_steps)]) if off.size else math.nan,
-            warm_start=st.source,
-            sides=tuple(sides),
-            classes=tuple(class_records(found, st)),
-            passes=passes(s, best.last.trajectory, certificate_of(best.last)),
+            t_end=float(s.times[min(off[-1] + 1, s.N)]) if off.size else math.nan,
         )
         solver = _SOLVER_NAME[backend]
         timed_out = found.timed_out
@@ -714,26 +742,14 @@ class _NLPBase:
         else:
             status = best.status
             message = f"{solver}: {raw}"
-        stats = SolveStats(
+        stats = found.stats(
             build_time=build_time,
-            solve_time=sum(a.solve_time for a in found.attempts),
             total_time=time.perf_counter() - t_begin,
-            iterations=sum(a.iterations for a in found.attempts),
             backend=f"casadi-{backend}",
             raw_status=raw,
-            rounds=sum(a.rounds for a in found.attempts),
             extra={**stats_extra, "timed_out": timed_out, "sides": sides},
         )
-        return Plan(
-            status=status,
-            message=message,
-            trajectory=best.last.trajectory,
-            manoeuvre=man,
-            certificate=cert,
-            objective=best.objective,
-            stats=stats,
-            method=self.name,
-        )
+        return best.plan(status, message, man, cert, stats, self.name)
 
     def _give_up(
         self,
@@ -745,18 +761,14 @@ class _NLPBase:
         backend: str,
     ) -> Plan:
         traj: Trajectory = enc.nominal()
-        return Plan(
-            status=status,
-            message=message,
-            trajectory=traj,
-            manoeuvre=NoManoeuvre(reason=message),
-            certificate=verify(traj, enc, limits),
-            stats=SolveStats(
-                total_time=deadline.elapsed(),
-                backend=f"casadi-{backend}",
-                extra={"cut_by": deadline.cut or None},
-            ),
-            method=self.name,
+        stats = SolveStats(
+            total_time=deadline.elapsed(),
+            backend=f"casadi-{backend}",
+            extra={"cut_by": deadline.cut or None},
+        )
+        cert = verify(traj, enc, limits)
+        return Plan.unplanned(
+            status, message, traj, certificate=cert, stats=stats, method=self.name
         )
 
 

@@ -215,6 +215,18 @@ class OrderSearch:
     def exhaustive(self) -> bool:
         return not self.unresolved and not self.untried
 
+    def add(self, att: OrderAttempt, label: str) -> None:
+        """Record an order's attempt (``label`` names it): its QPs, a proof of infeasibility,
+        a better certified plan, or what left it unresolved."""
+        self.attempts.append(att)
+        self.qps += att.qps
+        if att.proven_infeasible:
+            self.infeasible.append(f"{label}: infeasible ({att.note})")
+        if att.certified and (self.best is None or att.value < self.best.value):
+            self.best = att
+        if not att.resolved:
+            self.unresolved.append(f"{label} ({att.note or att.raw_status})")
+
     def summary(self) -> dict[str, Any]:
         return {
             "method": "branch and bound",
@@ -570,14 +582,8 @@ def branch_and_bound(
         inc = out.best.value if out.best is not None else math.inf
         att = solver.attempt(order, inc, deadline, first)
         done[order_sides] = att
-        out.attempts.append(att)
-        out.qps += att.qps
-        if att.proven_infeasible:
-            out.infeasible.append(f"{order.name}: infeasible ({att.note})")
-        if att.certified and (out.best is None or att.value < out.best.value):
-            out.best = att
+        out.add(att, order.name)
         if not att.resolved:
-            out.unresolved.append(f"{order.name} ({att.note or att.raw_status})")
             unresolved_bounds.append(node.bound)
         return att
 
@@ -711,15 +717,8 @@ def flat_search(
     def solve(start: Start, margin: float, prev: Round | None, dl: Deadline) -> Round:
         inc = out.best.value if out.best is not None else math.inf
         att = solver.attempt(start.guess, inc if prune else math.inf, dl, None)
-        out.attempts.append(att)
         out.nodes += 1
-        out.qps += att.qps
-        if att.proven_infeasible:
-            out.infeasible.append(f"{start.label}: infeasible ({att.note})")
-        if att.certified and (out.best is None or att.value < out.best.value):
-            out.best = att
-        if not att.resolved:
-            out.unresolved.append(f"{start.label} ({att.note or att.raw_status})")
+        out.add(att, start.label)
         return att.round(nominal, att)
 
     found = search(starts, solve, deadline, prune=prune)

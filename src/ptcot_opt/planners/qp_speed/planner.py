@@ -41,7 +41,6 @@ from ...planning import (
     Deadline,
     Limits,
     Manoeuvre,
-    NoManoeuvre,
     Option,
     Options,
     Plan,
@@ -747,15 +746,7 @@ class QPSpeed:
         message: str,
         stats: SolveStats,
     ) -> Plan:
-        return Plan(
-            status=status,
-            message=message,
-            trajectory=situation.nominal(),
-            manoeuvre=NoManoeuvre(reason=message),
-            certificate=None,
-            stats=stats,
-            method=self.name,
-        )
+        return Plan.unplanned(status, message, situation.nominal(), stats=stats, method=self.name)
 
     def _manoeuvre(
         self,

@@ -210,24 +210,17 @@ def _order_proof(
     allowed: list[list[int]] = []
     for label, tau, s_lo, s_hi in wins:
         sides = []
-        short_b = s_hi - fast(tau)
-        jb = int(np.argmax(short_b))
-        if short_b[jb] > tol:
-            facts.append(
-                f"{label} cannot be passed before (even the fastest profile is "
-                f"{short_b[jb]:.1f} m short of its circle at t={tau[jb]:.1f} s)"
-            )
-        else:
-            sides.append(BEFORE)
-        over_a = slow(tau) - s_lo
-        ja = int(np.argmax(over_a))
-        if over_a[ja] > tol:
-            facts.append(
-                f"{label} cannot be passed after (even the slowest profile is "
-                f"{over_a[ja]:.1f} m into its circle at t={tau[ja]:.1f} s)"
-            )
-        else:
-            sides.append(AFTER)
+        for side, gap, why in (
+            (BEFORE, s_hi - fast(tau), "before (even the fastest profile is {:.1f} m short of"),
+            (AFTER, slow(tau) - s_lo, "after (even the slowest profile is {:.1f} m into"),
+        ):
+            j = int(np.argmax(gap))
+            if gap[j] > tol:
+                facts.append(
+                    f"{label} cannot be passed {why.format(gap[j])} its circle at t={tau[j]:.1f} s)"
+                )
+            else:
+                sides.append(side)
         allowed.append(sides)
     if any(not a for a in allowed):
         return ""  # one window alone is blocked: the envelope proof says it better
