@@ -39,7 +39,7 @@ from ...detection.single import detect
 from ...geometry import rotation, wrap_deg
 from ...kinematics import Segment, Trajectory
 from ...planning import Encounter, Limits, Status
-from .targets import Problem, Target, encounter_problem, own_state
+from .targets import Problem, Target, encounter_problem, first_conflict, own_state
 
 __all__ = [
     "DoglegSetup",
@@ -80,6 +80,15 @@ def turn_side(encounter: Encounter, t: float = 0.0) -> tuple[str, float, str]:
     return _bearing_rule(pu, vu, pt, t, closest)
 
 
+def _relative_bearing(pu: FloatArray, vu: FloatArray, pt: FloatArray) -> tuple[float, bool]:
+    """θ_rel (degrees, (-180, 180]): the bearing of ``pt`` from ``pu`` relative to the heading
+    of ``vu``; and whether it is off the track line (neither dead ahead nor behind)."""
+    psi = math.atan2(vu[1], vu[0])
+    d = pt - pu
+    rel = wrap_deg(math.degrees(math.atan2(d[1], d[0]) - psi))
+    return rel, abs(rel) > 1e-9 and abs(abs(rel) - 180.0) > 1e-9
+
+
 def _bearing_rule(
     pu: FloatArray,
     vu: FloatArray,
@@ -87,10 +96,8 @@ def _bearing_rule(
     t: float,
     closest: Callable[[], tuple[float, FloatArray, FloatArray, FloatArray]],
 ) -> tuple[str, float, str]:
-    psi = math.atan2(vu[1], vu[0])
-    d = pt - pu
-    rel = wrap_deg(math.degrees(math.atan2(d[1], d[0]) - psi))
-    if abs(rel) > 1e-9 and abs(abs(rel) - 180.0) > 1e-9:
+    rel, off_track = _relative_bearing(pu, vu, pt)
+    if off_track:
         side = "left" if rel > 0 else "right"
         where = "left" if rel > 0 else "right"
         return (
@@ -125,10 +132,8 @@ def problem_side(problem: Problem, target: Target | None = None) -> tuple[str, f
     pu, vu, _ = own_state(problem)
     pt, _ = tg.state(np.array(t0))
     if tg.stationary:
-        psi = math.atan2(vu[1], vu[0])
-        d = pt - pu
-        rel = wrap_deg(math.degrees(math.atan2(d[1], d[0]) - psi))
-        if abs(rel) > 1e-9 and abs(abs(rel) - 180.0) > 1e-9:
+        rel, off_track = _relative_bearing(pu, vu, pt)
+        if off_track:
             side = "right" if rel > 0 else "left"
             where = "left" if rel > 0 else "right"
             return (
@@ -294,26 +299,18 @@ def setup_problem(problem: Problem, limits: Limits, dth: float) -> DoglegSetup |
         )
     along = float(u @ a0)
     R = first.R
-    c = detect(problem.base, first.trajectory, H, separation=R)
-    ivs = [iv for iv in c.intervals if iv[1] > t0]
-    if not ivs:
-        return Status.NOT_FOUND, (
-            f"the {'nominal flight' if t0 == 0.0 else 'path'} has no conflict with "
-            f"{'the planning separation' if t0 == 0.0 else first.name + ' at'} {R:g} m: "
-            "no dog-leg to plan"
-        )
-    t_a, t_b = ivs[0]
+    found = first_conflict(
+        problem,
+        command="dog-leg",
+        act="turn",
+        none=f"the {'nominal flight' if t0 == 0.0 else 'path'} has no conflict with "
+        f"{'the planning separation' if t0 == 0.0 else first.name + ' at'} {R:g} m: "
+        "no dog-leg to plan",
+    )
+    if isinstance(found, tuple):
+        return found
+    c, t_a, t_b = found.conflict, found.t_a, found.t_b
     proven = Status.INFEASIBLE if t0 == 0.0 else Status.NOT_FOUND
-    if t_a <= t0:
-        if t0 == 0.0:
-            return Status.INFEASIBLE, (
-                f"proof: the circles (separation {R:g} m) already overlap at t = 0, before "
-                "any turn can act"
-            )
-        return Status.NOT_FOUND, (
-            f"the path already conflicts with {first.name} at t={t0:.4g} s, where this "
-            "dog-leg would start"
-        )
     if max(limits.reaction_time, t0) >= t_a:
         return proven, (
             f"{'proof: ' if t0 == 0.0 else ''}the conflict starts at t_a={t_a:.4g} s, not "

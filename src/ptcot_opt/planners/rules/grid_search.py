@@ -16,6 +16,7 @@ smallest. The bounds are in ``formulations/thesis-position.md`` and
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -25,7 +26,7 @@ import numpy as np
 from ..._types import IntArray
 from ...planning import Deadline
 
-__all__ = ["CHUNK", "MAX_TESTS", "Found", "first_clear"]
+__all__ = ["CHUNK", "MAX_TESTS", "Found", "first_clear", "search_stats", "stop_reason"]
 
 MAX_TESTS = 250_000
 """Work bound of one search: exact candidate tests."""
@@ -111,3 +112,28 @@ def first_clear(
         lo, hi = lo[keep], hi[keep]
         spacing = 1 if spacing <= refine else max(1, spacing // refine)
     return Found(best if best < J else None, evaluated, rounds, stopped)
+
+
+def stop_reason(stopped: str, budget: int, deadline: Deadline | None) -> str:
+    """Why a command's search stopped before it was complete, in words ("" if it did not):
+    its work bound of ``budget`` tests ("work") or its ``deadline`` ("time")."""
+    return {
+        "work": f"the search stopped at its work bound of {budget} exact tests",
+        "time": deadline.message() if deadline is not None else "",
+    }.get(stopped, "")
+
+
+def search_stats(
+    t0: float, t_build: float, tests: int, rounds: int, extra: dict[str, Any]
+) -> dict[str, Any]:
+    """A command's :class:`~ptcot_opt.planning.SolveStats` fields but its raw status: the
+    setup from ``t0`` to ``t_build`` (``time.perf_counter()`` readings) and the search from
+    ``t_build`` to now, its exact tests and rounds (numpy)."""
+    return {
+        "build_time": t_build - t0,
+        "solve_time": time.perf_counter() - t_build,
+        "iterations": tests,
+        "backend": "numpy",
+        "rounds": rounds,
+        "extra": extra,
+    }

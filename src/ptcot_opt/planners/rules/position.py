@@ -53,7 +53,6 @@ from ...planning import (
     Encounter,
     Limits,
     Manoeuvre,
-    NoManoeuvre,
     Option,
     Options,
     Plan,
@@ -62,9 +61,9 @@ from ...planning import (
 )
 from ...situation import Situation
 from .dogleg import DoglegSetup, build, problem_side, setup_problem, turn_side
-from .grid_search import MAX_TESTS, first_clear
+from .grid_search import MAX_TESTS, first_clear, search_stats, stop_reason
 from .pairwise import MAX_ROUNDS_OPTION, Resolver, StepPlan, pairwise_plan
-from .targets import Check, Problem, Verdict, encounter_check, encounter_problem, targets_check
+from .targets import Check, Problem, Verdict, encounter_check, encounter_problem, problem_check
 
 __all__ = ["PositionChange", "ThesisPosition", "position_change", "turn_side"]
 
@@ -201,40 +200,7 @@ def _tup(x: FloatArray) -> tuple[float, float]:
 
 
 def position_change(
-    encounter: Encounter,
-    limits: Limits,
-    *,
-    side: str,
-    delta_theta_deg: float = 45.0,
-    step: float = 1e-4,
-    side_reason: str = "",
-    theta_rel_deg: float = math.nan,
-    deadline: Deadline | None = None,
-    budget: int = MAX_TESTS,
-) -> Plan:
-    """One dog-leg on a given ``side`` ("left" or "right"); see :class:`ThesisPosition`.
-
-    A plan without a dog-leg is ``infeasible`` only with a proof (circles overlapping at t = 0,
-    a conflict before the reaction time) and ``not-found`` otherwise: no clear turn time on
-    the grid, the work bound ``budget`` or the ``deadline`` reached, or a nominal flight the
-    command does not handle; the message says which.
-    """
-    return position_change_on(
-        encounter_problem(encounter, limits),
-        limits,
-        side=side,
-        delta_theta_deg=delta_theta_deg,
-        step=step,
-        side_reason=side_reason,
-        theta_rel_deg=theta_rel_deg,
-        deadline=deadline,
-        budget=budget,
-        check=encounter_check(encounter, limits),
-    )
-
-
-def position_change_on(
-    problem: Problem,
+    target: Encounter | Problem,
     limits: Limits,
     *,
     side: str,
@@ -246,23 +212,26 @@ def position_change_on(
     budget: int = MAX_TESTS,
     check: Check | None = None,
 ) -> Plan:
-    """:func:`position_change` for a :class:`~.targets.Problem`: the latest clear turn time
+    """One dog-leg on a given ``side`` ("left" or "right"); see :class:`ThesisPosition`.
+
+    A plan without a dog-leg is ``infeasible`` only with a proof (circles overlapping at t = 0,
+    a conflict before the reaction time) and ``not-found`` otherwise: no clear turn time on
+    the grid, the work bound ``budget`` or the ``deadline`` reached, or a nominal flight the
+    command does not handle; the message says which.
+
+    ``target`` is the thesis's :class:`~ptcot_opt.situation.Encounter`, certified exactly, or
+    a :class:`~.targets.Problem` of the pairwise loop: the latest clear turn time
     ``t1 >= max(reaction_time, t0)`` of the dog-leg timed by the first target and clear of
-    every target; ``check`` (default: :func:`~.targets.targets_check`) tests the built
-    trajectory, and a disagreement at a tangency retries the next earlier clear time."""
+    every target. ``check`` (default :func:`~.targets.problem_check`'s) tests the built
+    trajectory, and a disagreement at a tangency retries the next earlier clear time.
+    """
     t0 = time.perf_counter()
-    check = targets_check(problem) if check is None else check
+    problem, check = problem_check(target, limits, check)
     dth = math.radians(delta_theta_deg) * (1.0 if side == "left" else -1.0)
     S = setup_problem(problem, limits, dth)
     nominal = problem.base
     if isinstance(S, tuple):
-        return Plan(
-            status=S[0],
-            message=S[1],
-            trajectory=nominal,
-            manoeuvre=NoManoeuvre(reason=S[1]),
-            certificate=None,
-        )
+        return Plan.unplanned(S[0], S[1], nominal)
     t_build = time.perf_counter()
     earliest = max(limits.reaction_time, problem.t0)
     latest = min(S.t_a, S.t2)
@@ -271,13 +240,7 @@ def position_change_on(
             f"step={step:g} s gives more than {_MAX_CANDIDATES:.0e} turn-time candidates in "
             f"[{earliest:g}, {latest:.4g}) s, more than this search takes; use a coarser step"
         )
-        return Plan(
-            status=Status.NOT_FOUND,
-            message=msg,
-            trajectory=nominal,
-            manoeuvre=NoManoeuvre(reason=msg),
-            certificate=None,
-        )
+        return Plan.unplanned(Status.NOT_FOUND, msg, nominal)
     evaluated = rounds = n_cand = 0
     stopped = ""
     found: tuple[float, Trajectory, dict[str, Any], Verdict] | None = None
@@ -300,20 +263,10 @@ def position_change_on(
         # the search's test and the certificate disagree within rounding (a tangency):
         # try the next earlier clear candidate
         latest = res.t1
-    t_solve = time.perf_counter()
-    stats_kw: dict[str, Any] = {
-        "build_time": t_build - t0,
-        "solve_time": t_solve - t_build,
-        "iterations": evaluated,
-        "backend": "numpy",
-        "rounds": rounds,
-        "extra": {"candidates": n_cand, "step": step, "stopped": stopped},
-    }
+    extra = {"candidates": n_cand, "step": step, "stopped": stopped}
+    stats_kw = search_stats(t0, t_build, evaluated, rounds, extra)
     side_word = f"{side} {abs(delta_theta_deg):g}°"
-    why_stopped = {
-        "work": f"the search stopped at its work bound of {budget} exact tests",
-        "time": deadline.message() if deadline is not None else "",
-    }.get(stopped, "")
+    why_stopped = stop_reason(stopped, budget, deadline)
     if found is None:
         window = f"[{earliest:.4g}, {min(S.t_a, S.t2):.4g}) s"
         if stopped:
@@ -327,12 +280,10 @@ def position_change_on(
                 f"(turning {side_word}, step {step:g} s, {n_cand} candidates; a search of "
                 "this grid, not a proof that no avoidance exists)"
             )
-        return Plan(
-            status=Status.NOT_FOUND,
-            message=msg,
-            trajectory=nominal,
-            manoeuvre=NoManoeuvre(reason=msg),
-            certificate=None,
+        return Plan.unplanned(
+            Status.NOT_FOUND,
+            msg,
+            nominal,
             stats=SolveStats(raw_status="no clear candidate", **stats_kw),
         )
     t1, traj, info, verdict = found
@@ -470,7 +421,7 @@ class ThesisPosition:
             deadline=deadline,
             max_rounds=max_rounds,
         )
-        return plan.replace(stats=dc_replace(plan.stats, total_time=time.perf_counter() - t0))
+        return plan.timed(t0)
 
     def run(
         self,
@@ -497,8 +448,7 @@ class ThesisPosition:
             check=encounter_check(encounter, limits),
             other_side=False,
         )
-        total = time.perf_counter() - t0
-        return plan.replace(stats=dc_replace(plan.stats, total_time=total))
+        return plan.timed(t0)
 
 
 def choose_side(
@@ -533,13 +483,13 @@ def choose_side(
         first, why = auto_side, f"auto: {reason}"
     else:
         first, why = side, f"{side}: requested (the thesis's rule would turn {auto_side})"
-    plan = position_change_on(problem, limits, side=first, side_reason=why, **kw)
+    plan = position_change(problem, limits, side=first, side_reason=why, **kw)
     if plan.status is Status.FEASIBLE or side != "auto" or not other_side:
         return plan, ()
     if deadline is not None and deadline.expired():
         return plan, ()
     other = "right" if first == "left" else "left"
-    second = position_change_on(
+    second = position_change(
         problem,
         limits,
         side=other,
@@ -550,7 +500,7 @@ def choose_side(
 
 
 def _best(problem: Problem, limits: Limits, auto_side: str, kw: dict[str, Any]) -> Plan:
-    plans = {s: position_change_on(problem, limits, side=s, **kw) for s in ("left", "right")}
+    plans = {s: position_change(problem, limits, side=s, **kw) for s in ("left", "right")}
     ok = {s: p for s, p in plans.items() if p.status is Status.FEASIBLE}
     if not ok:
         p = plans[auto_side]

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from ...planning import (
     Deadline,
@@ -166,8 +166,7 @@ class ThesisSelection:
                 deadline=deadline,
                 max_rounds=max_rounds,
             )
-            total = time.perf_counter() - t0
-            return plan.replace(stats=replace(plan.stats, total_time=total))
+            return plan.timed(t0)
         reasons: dict[str, str] = {}
         timings: dict[str, float] = {}
         build = solve = 0.0

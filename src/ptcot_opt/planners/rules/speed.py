@@ -23,7 +23,7 @@ from ...exceptions import FormulationError
 from ...planning import Deadline, Encounter, Limits, Option, Options, Plan, Status
 from ...situation import Situation
 from .pairwise import MAX_ROUNDS_OPTION, Resolver, StepPlan, pairwise_plan
-from .speed_command import SpeedChange, speed_change, speed_change_on
+from .speed_command import SpeedChange, speed_change
 from .speed_proof import speed_profile_proof
 from .speed_search import earliest_stop, latest_start
 from .speed_setup import (
@@ -173,8 +173,7 @@ class ThesisSpeed:
                 max_rounds=max_rounds,
                 proof=lambda: speed_profile_proof(encounter, limits, a_step, a_cap),
             )
-            total = time.perf_counter() - t0
-            return plan.replace(stats=dc_replace(plan.stats, total_time=total))
+            return plan.timed(t0)
         kw: dict[str, Any] = {"a_step": a_step, "a_cap": a_cap, "step": step, "deadline": deadline}
         if branch != "auto":
             other = "decelerate" if branch == "accelerate" else "accelerate"
@@ -208,8 +207,7 @@ class ThesisSpeed:
                         rounds=first.stats.rounds + second.stats.rounds,
                     )
                 )
-        total = time.perf_counter() - t0
-        return plan.replace(stats=dc_replace(plan.stats, total_time=total))
+        return plan.timed(t0)
 
 
 def combine_branches(first: Plan, second: Plan) -> Plan:
@@ -245,7 +243,7 @@ def speed_resolver(
         rejected: list[str] = []
         tests = 0
         for k, b in enumerate(order):
-            plan = speed_change_on(
+            plan = speed_change(
                 problem,
                 limits,
                 branch=b,

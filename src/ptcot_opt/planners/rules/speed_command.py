@@ -50,7 +50,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -61,18 +60,17 @@ from ...planning import (
     Encounter,
     Limits,
     Manoeuvre,
-    NoManoeuvre,
     Plan,
     SolveStats,
     Status,
 )
-from .grid_search import MAX_TESTS
+from .grid_search import MAX_TESTS, search_stats, stop_reason
 from .speed_proof import branch_proof
 from .speed_search import earliest_stop, latest_start
 from .speed_setup import THESIS_A_CAP, SpeedSetup, increments, setup_problem
-from .targets import Check, Problem, Verdict, encounter_check, encounter_problem, targets_check
+from .targets import Check, Problem, Verdict, problem_check
 
-__all__ = ["SpeedChange", "build_trajectory", "speed_change", "speed_change_on"]
+__all__ = ["SpeedChange", "build_trajectory", "speed_change"]
 
 _MAX_CANDIDATES = 10**8  # grid points of the start search (n·step stays exact far beyond)
 _RETRIES = 4
@@ -207,54 +205,11 @@ def _no_plan(
 ) -> Plan:
     """A plan without a manoeuvre: ``infeasible`` (a proof is in the message) or
     ``not-found`` (the message says why); it flies ``nominal``."""
-    return Plan(
-        status=status,
-        message=message,
-        trajectory=nominal,
-        manoeuvre=NoManoeuvre(reason=message),
-        certificate=None,
-        stats=stats or SolveStats(backend="numpy"),
-    )
+    return Plan.unplanned(status, message, nominal, stats=stats or SolveStats(backend="numpy"))
 
 
 def speed_change(
-    encounter: Encounter,
-    limits: Limits,
-    *,
-    branch: str,
-    a_step: float = 1.0,
-    a_cap: float = THESIS_A_CAP,
-    step: float = 1e-4,
-    rejected: str = "",
-    deadline: Deadline | None = None,
-    budget: int = MAX_TESTS,
-) -> Plan:
-    """One branch (``"accelerate"`` or ``"decelerate"``) of the speed change command.
-
-    Returns a ``feasible`` plan with a :class:`SpeedChange` manoeuvre, or a plan without one:
-    ``infeasible`` when a proof stands behind it (the message gives it: a limit the nominal
-    speed is already at, a conflict before the reaction time, circles overlapping at t = 0,
-    or the reachable envelope of the branch, :func:`envelope_gaps`), ``not-found`` when the
-    search ended without a clear plan (no clear start for any increment, the work bound
-    ``budget`` or the ``deadline`` reached) or the command does not apply. See the module
-    docstring for the rule.
-    """
-    return speed_change_on(
-        encounter_problem(encounter, limits),
-        limits,
-        branch=branch,
-        a_step=a_step,
-        a_cap=a_cap,
-        step=step,
-        rejected=rejected,
-        deadline=deadline,
-        budget=budget,
-        check=encounter_check(encounter, limits),
-    )
-
-
-def speed_change_on(
-    problem: Problem,
+    target: Encounter | Problem,
     limits: Limits,
     *,
     branch: str,
@@ -266,12 +221,24 @@ def speed_change_on(
     budget: int = MAX_TESTS,
     check: Check | None = None,
 ) -> Plan:
-    """:func:`speed_change` for a :class:`~.targets.Problem`: the speed change from
-    ``problem.t0`` (start ``t1 >= max(reaction_time, t0)``) along the straight path, timed by
-    the first target and clear of every target; ``check`` (default
-    :func:`~.targets.targets_check`) tests the built trajectory. The envelope proofs are tried
-    from ``t0 = 0`` only; from a later ``t0`` every refusal is ``not-found``."""
-    check = targets_check(problem) if check is None else check
+    """One branch (``"accelerate"`` or ``"decelerate"``) of the speed change command.
+
+    Returns a ``feasible`` plan with a :class:`SpeedChange` manoeuvre, or a plan without one:
+    ``infeasible`` when a proof stands behind it (the message gives it: a limit the nominal
+    speed is already at, a conflict before the reaction time, circles overlapping at t = 0,
+    or the reachable envelope of the branch, :func:`~.speed_proof.branch_proof`),
+    ``not-found`` when the search ended without a clear plan (no clear start for any
+    increment, the work bound ``budget`` or the ``deadline`` reached) or the command does not
+    apply. See the module docstring for the rule.
+
+    ``target`` is the thesis's :class:`~ptcot_opt.situation.Encounter`, certified exactly, or
+    a :class:`~.targets.Problem` of the pairwise loop: the speed change from ``problem.t0``
+    (start ``t1 >= max(reaction_time, t0)``) along the straight path, timed by the first
+    target and clear of every target; ``check`` (default :func:`~.targets.problem_check`'s)
+    tests the built trajectory. The envelope proofs are tried from ``t0 = 0`` only; from a
+    later ``t0`` every refusal is ``not-found``.
+    """
+    problem, check = problem_check(target, limits, check)
     own_base = problem.base
     later = problem.t0 > 0.0
     proven = Status.NOT_FOUND if later else Status.INFEASIBLE
@@ -357,19 +324,9 @@ def speed_change_on(
             latest = t1  # the search and the certificate disagree at a tangency: go earlier
         if chosen is not None or stopped:
             break
-    t_solve = time.perf_counter()
-    stats_kw: dict[str, Any] = {
-        "build_time": t_build - t0,
-        "solve_time": t_solve - t_build,
-        "iterations": tests,
-        "backend": "numpy",
-        "rounds": rounds,
-        "extra": {"increments_tried": list(tried), "step": step, "stopped": stopped},
-    }
-    why_stopped = {
-        "work": f"the search stopped at its work bound of {budget} exact tests",
-        "time": deadline.message() if deadline is not None else "",
-    }.get(stopped, "")
+    extra = {"increments_tried": list(tried), "step": step, "stopped": stopped}
+    stats_kw = search_stats(t0, t_build, tests, rounds, extra)
+    why_stopped = stop_reason(stopped, budget, deadline)
     if chosen is None:
         inc_text = (
             f"{incs[0]:g}..{incs[-1]:g} m/s² in steps of {a_step:g}"

@@ -20,12 +20,11 @@ import numpy as np
 
 from ..._types import BoolArray, FloatArray
 from ...detection._core import _cubic_points
-from ...detection.single import detect
 from ...exceptions import FormulationError
 from ...geometry import nominal_frame
 from ...planning import Encounter, Limits, Status
 from ..along_track import along_name
-from .targets import Problem, Target, encounter_problem, own_state
+from .targets import Problem, Target, encounter_problem, first_conflict, own_state
 
 __all__ = [
     "ACCEL_BOUNDS",
@@ -237,24 +236,16 @@ def setup_problem(problem: Problem, limits: Limits) -> SpeedSetup | tuple[Status
     _, u, _ = nominal_frame(p0, v0)
     V = math.hypot(*v0)
     R = first.R
-    c = detect(problem.base, first.trajectory, H, separation=R)
-    ivs = [iv for iv in c.intervals if iv[1] > t0]
-    if not ivs:
-        return Status.NOT_FOUND, (
-            f"the {'nominal flight' if t0 == 0.0 else 'path'} has no conflict with the "
-            f"planning separation {R:g} m: no speed change to plan"
-        )
-    t_a, t_b = ivs[0]
-    if t_a <= t0:
-        if t0 == 0.0:
-            return Status.INFEASIBLE, (
-                f"proof: the circles (separation {R:g} m) already overlap at t = 0, before "
-                "any command can act"
-            )
-        return Status.NOT_FOUND, (
-            f"the path already conflicts with {first.name} at t={t0:.4g} s, where this "
-            "speed change would start"
-        )
+    found = first_conflict(
+        problem,
+        command="speed change",
+        act="command",
+        none=f"the {'nominal flight' if t0 == 0.0 else 'path'} has no conflict with the "
+        f"planning separation {R:g} m: no speed change to plan",
+    )
+    if isinstance(found, tuple):
+        return found
+    t_a, t_b = found.t_a, found.t_b
     v_lo, v_hi = limits.speed_bounds(problem.nominal_speed)
     pT, vT = first.state(np.array(t0))
     t_cross = _crossing_time(p0, v0, pT, vT)

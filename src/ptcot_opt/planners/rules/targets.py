@@ -32,13 +32,15 @@ import numpy as np
 
 from ..._types import BoolArray, FloatArray
 from ...certify import Certificate, hazard_clearances, verify
-from ...detection.single import detect
+from ...detection.single import Conflict, detect
 from ...hazards import Traffic, Zone
 from ...kinematics import Trajectory
+from ...planning import Status
 from ...situation import Encounter, Limits, Situation
 
 __all__ = [
     "Check",
+    "FirstConflict",
     "PathConflict",
     "Problem",
     "Rows",
@@ -47,7 +49,9 @@ __all__ = [
     "conflicts_on",
     "encounter_check",
     "encounter_problem",
+    "first_conflict",
     "own_state",
+    "problem_check",
     "situation_targets",
     "splice",
     "targets_check",
@@ -341,6 +345,44 @@ def conflicts_on(
     return tuple(out)
 
 
+@dataclass(frozen=True, slots=True)
+class FirstConflict:
+    """The conflict that times a command: ``problem.base`` against the primary target with
+    its planning separation (``conflict``), and its first interval ``[t_a, t_b]`` ending
+    after ``problem.t0``."""
+
+    conflict: Conflict
+    t_a: float
+    t_b: float
+
+
+def first_conflict(
+    problem: Problem, *, command: str, act: str, none: str
+) -> FirstConflict | tuple[Status, str]:
+    """The conflict that times ``command`` (a "dog-leg", a "speed change"), or why it cannot:
+    ``none`` when the path has no conflict with the primary target (``not-found``), a proof
+    when the circles already overlap at t = 0, before any ``act`` can act (``infeasible``),
+    and ``not-found`` when the path already conflicts at ``t0 > 0``, where it would start."""
+    t0, first = problem.t0, problem.primary
+    R = first.R
+    c = detect(problem.base, first.trajectory, problem.horizon, separation=R)
+    ivs = [iv for iv in c.intervals if iv[1] > t0]
+    if not ivs:
+        return Status.NOT_FOUND, none
+    t_a, t_b = ivs[0]
+    if t_a <= t0:
+        if t0 == 0.0:
+            return Status.INFEASIBLE, (
+                f"proof: the circles (separation {R:g} m) already overlap at t = 0, before "
+                f"any {act} can act"
+            )
+        return Status.NOT_FOUND, (
+            f"the path already conflicts with {first.name} at t={t0:.4g} s, where this "
+            f"{command} would start"
+        )
+    return FirstConflict(c, float(t_a), float(t_b))
+
+
 def own_state(problem: Problem) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The own position, velocity and acceleration at ``problem.t0``."""
     t0 = problem.t0
@@ -392,3 +434,14 @@ def targets_check(problem: Problem) -> Check:
         return Verdict(True)
 
     return check
+
+
+def problem_check(
+    target: Encounter | Problem, limits: Limits, check: Check | None = None
+) -> tuple[Problem, Check]:
+    """What a command works on: an encounter's :func:`encounter_problem` with the thesis's
+    :func:`encounter_check`, or a problem with ``check`` (default :func:`targets_check`)."""
+    if isinstance(target, Encounter):
+        problem = encounter_problem(target, limits)
+        return problem, encounter_check(target, limits) if check is None else check
+    return target, targets_check(target) if check is None else check
