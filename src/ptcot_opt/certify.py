@@ -19,11 +19,13 @@ apart, in ``Certificate.exceeded``.
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
@@ -281,6 +283,23 @@ class _Clock(threading.local):
 
 
 _CLOCK = _Clock()
+P = ParamSpec("P")
+R = TypeVar("R")
+
+
+def _clocked(fn: Callable[P, R]) -> Callable[P, R]:
+    """``fn`` counted by :func:`certify_clock` (its time and its calls)."""
+
+    @functools.wraps(fn)
+    def timed(*args: P.args, **kwargs: P.kwargs) -> R:
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            _CLOCK.seconds += time.perf_counter() - t0
+            _CLOCK.calls += 1
+
+    return timed
 
 
 def certify_clock() -> tuple[float, int]:
@@ -291,37 +310,8 @@ def certify_clock() -> tuple[float, int]:
     return _CLOCK.seconds, _CLOCK.calls
 
 
+@_clocked
 def verify(
-    trajectory: Trajectory,
-    against: Situation | Aircraft | Traffic | Trajectory,
-    limits: Limits | None = None,
-    *,
-    own_radius: float | None = None,
-    intruder_radius: float | None = None,
-    horizon: float | None = None,
-    nominal_speed: float | None = None,
-    nominal_heading: float | None = None,
-) -> Certificate:
-    """Certify ``trajectory`` against every hazard in continuous time, exactly (see
-    :func:`_verify`; timed by :func:`certify_clock`)."""
-    t0 = time.perf_counter()
-    try:
-        return _verify(
-            trajectory,
-            against,
-            limits,
-            own_radius=own_radius,
-            intruder_radius=intruder_radius,
-            horizon=horizon,
-            nominal_speed=nominal_speed,
-            nominal_heading=nominal_heading,
-        )
-    finally:
-        _CLOCK.seconds += time.perf_counter() - t0
-        _CLOCK.calls += 1
-
-
-def _verify(
     trajectory: Trajectory,
     against: Situation | Aircraft | Traffic | Trajectory,
     limits: Limits | None = None,
@@ -340,7 +330,8 @@ def _verify(
     limits; the trajectory must start at the own aircraft's position. Or a single intruder (an
     :class:`~ptcot_opt.Aircraft`, a :class:`~ptcot_opt.hazards.Traffic`, or a bare
     :class:`~ptcot_opt.Trajectory` with ``intruder_radius``), with ``own_radius`` and
-    ``horizon``. Separation is checked without the planning margin.
+    ``horizon``. Separation is checked without the planning margin. Timed by
+    :func:`certify_clock`.
     """
     if not isinstance(trajectory, Trajectory):
         raise ScenarioError(f"trajectory: expected a Trajectory, got {type(trajectory).__name__}")

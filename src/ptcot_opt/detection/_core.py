@@ -195,74 +195,51 @@ def solve_windows(
             if np.any(big):
                 accel = np.zeros(m, dtype=bool)
                 accel[some[big]] = True
-    width = 1 if accel is None else MAX_INTERVALS
-    n = np.zeros(m, dtype=np.int64)
-    t_in = np.full((m, width), np.nan)
-    t_out = np.full((m, width), np.nan)
-    in_root = np.zeros((m, width), dtype=bool)
-    out_root = np.zeros((m, width), dtype=bool)
-    dmin = np.empty(m)
-    tmin = np.empty(m)
-
+    out = _blank(m, 1 if accel is None else MAX_INTERVALS)
     if accel is None:
         # cache-sized chunks: fresh multi-MB temporaries cost page faults on every operation
         for lo in range(0, m, _CHUNK):
             sl = slice(lo, min(m, lo + _CHUNK))
-            _solve_cv(
-                px[sl],
-                py[sl],
-                vx[sl],
-                vy[sl],
-                R[sl],
-                T[sl],
-                n[sl],
-                t_in[sl],
-                t_out[sl],
-                in_root[sl],
-                out_root[sl],
-                dmin[sl],
-                tmin[sl],
-            )
+            _solve_cv(px[sl], py[sl], vx[sl], vy[sl], R[sl], T[sl], _rows(out, sl))
     else:
         cv = np.flatnonzero(~accel)
         if cv.size:
-            sub = _Sub(cv.size)
-            _solve_cv(
-                px[cv],
-                py[cv],
-                vx[cv],
-                vy[cv],
-                R[cv],
-                T[cv],
-                sub.n,
-                sub.t_in,
-                sub.t_out,
-                sub.in_root,
-                sub.out_root,
-                sub.dmin,
-                sub.tmin,
-            )
-            n[cv], t_in[cv, :1], t_out[cv, :1] = sub.n, sub.t_in, sub.t_out
-            in_root[cv, :1], out_root[cv, :1] = sub.in_root, sub.out_root
-            dmin[cv], tmin[cv] = sub.dmin, sub.tmin
+            sub = _blank(cv.size, 1)
+            _solve_cv(px[cv], py[cv], vx[cv], vy[cv], R[cv], T[cv], sub)
+            out.n[cv], out.t_in[cv, :1], out.t_out[cv, :1] = sub.n, sub.t_in, sub.t_out
+            out.in_is_root[cv, :1], out.out_is_root[cv, :1] = sub.in_is_root, sub.out_is_root
+            out.dmin[cv], out.tmin[cv] = sub.dmin, sub.tmin
         ga = np.flatnonzero(accel)
         if a is None:  # pragma: no cover - accel is only set when a is given
             raise AssertionError("unreachable")
-        _solve_quartic(ga, p, v, a, R, T, n, t_in, t_out, in_root, out_root, dmin, tmin)
-    return WindowSolution(n, t_in, t_out, in_root, out_root, dmin, tmin)
+        _solve_quartic(ga, p, v, a, R, T, out)
+    return out
 
 
-class _Sub:
-    """Scratch outputs for a subset of rows (width 1: constant velocity)."""
+def _blank(m: int, width: int) -> WindowSolution:
+    """A solution of ``m`` rows to fill in: no intervals yet (``width`` columns of them)."""
+    return WindowSolution(
+        np.zeros(m, dtype=np.int64),
+        np.full((m, width), np.nan),
+        np.full((m, width), np.nan),
+        np.zeros((m, width), dtype=bool),
+        np.zeros((m, width), dtype=bool),
+        np.empty(m),
+        np.empty(m),
+    )
 
-    def __init__(self, k: int) -> None:
-        self.n = np.zeros(k, dtype=np.int64)
-        self.t_in = np.full((k, 1), np.nan)
-        self.t_out = np.full((k, 1), np.nan)
-        self.in_root = np.zeros((k, 1), dtype=bool)
-        self.out_root = np.zeros((k, 1), dtype=bool)
-        self.dmin = np.empty(k)
-        self.tmin = np.empty(k)
+
+def _rows(out: WindowSolution, sl: slice) -> WindowSolution:
+    """The rows ``sl`` of ``out``, as views: filling them fills ``out``."""
+    return WindowSolution(
+        out.n[sl],
+        out.t_in[sl],
+        out.t_out[sl],
+        out.in_is_root[sl],
+        out.out_is_root[sl],
+        out.dmin[sl],
+        out.tmin[sl],
+    )
 
 
 def _solve_cv(
@@ -272,15 +249,10 @@ def _solve_cv(
     vy: FloatArray,
     R: FloatArray,
     T: FloatArray,
-    n: IntArray,
-    t_in: FloatArray,
-    t_out: FloatArray,
-    in_root: BoolArray,
-    out_root: BoolArray,
-    dmin: FloatArray,
-    tmin: FloatArray,
+    out: WindowSolution,
 ) -> None:
-    """Closed form on contiguous 1-d columns; roots only computed for the rows that hit.
+    """Closed form on contiguous 1-d columns, written into ``out``; roots only computed for
+    the rows that hit.
 
     The verdict is ``dmin < R`` on the vector distance at the closest approach; the interval
     computed from the roots is widened, if rounding left it short, to contain that point.
@@ -297,8 +269,9 @@ def _solve_cv(
     ex += px
     ey = vy * tc
     ey += py
+    dmin = out.dmin
     dmin[:] = _norm(ex, ey)
-    tmin[:] = tc
+    out.tmin[:] = tc
     cand = np.flatnonzero(dmin < R)
     if cand.size == 0:
         return
@@ -319,11 +292,11 @@ def _solve_cv(
     r2 = np.fmax(ra, rb)
     lo = np.where(moving, np.fmin(np.maximum(r1, 0.0), tcs), 0.0)
     hi = np.where(moving, np.fmax(np.minimum(r2, Ts), tcs), Ts)
-    n[cand] = 1
-    t_in[cand, 0] = lo
-    t_out[cand, 0] = hi
-    in_root[cand, 0] = lo > 0.0
-    out_root[cand, 0] = hi < Ts
+    out.n[cand] = 1
+    out.t_in[cand, 0] = lo
+    out.t_out[cand, 0] = hi
+    out.in_is_root[cand, 0] = lo > 0.0
+    out.out_is_root[cand, 0] = hi < Ts
 
 
 def _vector_distance(
@@ -346,14 +319,10 @@ def _solve_quartic(
     a: FloatArray,
     R: FloatArray,
     T: FloatArray,
-    n: IntArray,
-    t_in: FloatArray,
-    t_out: FloatArray,
-    in_root: BoolArray,
-    out_root: BoolArray,
-    dmin: FloatArray,
-    tmin: FloatArray,
+    out: WindowSolution,
 ) -> None:
+    """The rows ``idx`` with a relative acceleration, written into ``out``: the distance's
+    minimum at the real critical points, then one polished crossing per monotone piece."""
     pp, vv, aa, RR, TT = p[idx], v[idx], a[idx], R[idx], T[idx]
     k = idx.size
     # ascending coefficients of f'(s)/T in s = τ / T: only to locate the critical points
@@ -385,8 +354,8 @@ def _solve_quartic(
     dist = _norm(dx, dy)
     neg = dist < RR[:, None]
     j = np.argmin(dist, axis=1)
-    dmin[idx] = dist[np.arange(k), j]
-    tmin[idx] = S[np.arange(k), j]
+    out.dmin[idx] = dist[np.arange(k), j]
+    out.tmin[idx] = S[np.arange(k), j]
 
     # roots: one per monotone piece whose ends lie on different sides of R
     gaps = S.shape[1] - 1
@@ -411,14 +380,14 @@ def _solve_quartic(
     end_ev.sort(axis=1)
     cnt = np.isfinite(start_ev).sum(axis=1)
     cnt = np.minimum(cnt, MAX_INTERVALS)
-    n[idx] = cnt
+    out.n[idx] = cnt
     w = min(MAX_INTERVALS, gaps + 1)
     si = start_ev[:, :w]
     so = end_ev[:, :w]
-    t_in[idx, :w] = si
-    t_out[idx, :w] = so
-    in_root[idx, :w] = np.isfinite(si) & (si > 0.0)
-    out_root[idx, :w] = np.isfinite(so) & (so < TT[:, None])
+    out.t_in[idx, :w] = si
+    out.t_out[idx, :w] = so
+    out.in_is_root[idx, :w] = np.isfinite(si) & (si > 0.0)
+    out.out_is_root[idx, :w] = np.isfinite(so) & (so < TT[:, None])
 
 
 def _polish_crossings(
