@@ -14,7 +14,7 @@ when that bound is not below a certified plan's value. Before any QP is solved, 
   and no rows;
 * two sides of two windows (or a side and a zone) are incompatible when no admissible profile
   can be at or past ``s_hi`` of one and at or behind ``s_lo`` of the other, in either time
-  order (:func:`~ptcot_opt.planners.qp_speed.problem.ramp` bounds the distance flown in
+  order (:func:`~ptcot_opt.planners.along_track.ramp_distance` bounds the distance flown in
   between); a node that decides both is ruled out without a solve.
 
 A node whose relaxed profile happens to keep one side of every open window (at the samples)
@@ -37,6 +37,7 @@ import numpy as np
 from ...certify import Certificate
 from ...kinematics import Trajectory
 from ...planning import Deadline, Status
+from ..along_track import ramp_distance, reach_speeds
 from ..multistart import Attempt, Round, Start, search
 from .problem import (
     AFTER,
@@ -47,8 +48,6 @@ from .problem import (
     SpeedProblem,
     grid_profile,
     problem_rows,
-    ramp,
-    reach_speeds,
 )
 from .proof import at_rows, diagnose, envelope
 
@@ -216,6 +215,18 @@ class OrderSearch:
     def exhaustive(self) -> bool:
         return not self.unresolved and not self.untried
 
+    def add(self, att: OrderAttempt, label: str) -> None:
+        """Record an order's attempt (``label`` names it): its QPs, a proof of infeasibility,
+        a better certified plan, or what left it unresolved."""
+        self.attempts.append(att)
+        self.qps += att.qps
+        if att.proven_infeasible:
+            self.infeasible.append(f"{label}: infeasible ({att.note})")
+        if att.certified and (self.best is None or att.value < self.best.value):
+            self.best = att
+        if not att.resolved:
+            self.unresolved.append(f"{label} ({att.note or att.raw_status})")
+
     def summary(self) -> dict[str, Any]:
         return {
             "method": "branch and bound",
@@ -354,10 +365,11 @@ def analyse(prob: SpeedProblem, tol: float | None = None) -> Analysis:
 
     Fastest and slowest profiles (:func:`~ptcot_opt.planners.qp_speed.proof.envelope`) bound
     every admissible profile pointwise; between two times ``τ1 < τ2`` a profile flies at least
-    ``ramp(τ2 - τ1, v_low(τ1), a_max, v_min)`` and at most ``ramp(τ2 - τ1, v_high(τ1),
-    a_max, v_max)``, where ``v_low``, ``v_high`` are the lowest and highest speeds reachable
-    at ``τ1`` (:func:`~ptcot_opt.planners.qp_speed.problem.reach_speeds`). A margin ``tol``
-    (default ``1e-6 (1 + radius)``) keeps rounding from counting as a proof.
+    ``ramp_distance(τ2 - τ1, v_low(τ1), a_max, v_min)`` and at most
+    ``ramp_distance(τ2 - τ1, v_high(τ1), a_max, v_max)``, where ``v_low``, ``v_high`` are the
+    lowest and highest speeds reachable at ``τ1``
+    (:func:`~ptcot_opt.planners.along_track.reach_speeds`). A margin ``tol`` (default
+    ``1e-6 (1 + radius)``) keeps rounding from counting as a proof.
     """
     n = len(prob.windows)
     tol = 1e-6 * (1.0 + prob.radius) if tol is None else tol
@@ -436,8 +448,8 @@ def analyse(prob: SpeedProblem, tol: float | None = None) -> Analysis:
         later = dt_ >= 0.0
         gap = np.abs(dt_)
         # τ_j after τ_i: s(τ_j) >= L_i + D_min(τ_i -> τ_j); before: s(τ_i) <= U_j + D_max
-        d_min = ramp(gap, v_dn_b[:, None], prob.a_max, prob.v_lo)
-        d_max = ramp(gap, v_up_a[None, :], prob.a_max, prob.v_hi)
+        d_min = ramp_distance(gap, v_dn_b[:, None], prob.a_max, prob.v_lo)
+        d_max = ramp_distance(gap, v_up_a[None, :], prob.a_max, prob.v_hi)
         bad = np.where(
             later, L[:, None] + d_min > U[None, :] + tol, L[:, None] > U[None, :] + d_max + tol
         )
@@ -570,14 +582,8 @@ def branch_and_bound(
         inc = out.best.value if out.best is not None else math.inf
         att = solver.attempt(order, inc, deadline, first)
         done[order_sides] = att
-        out.attempts.append(att)
-        out.qps += att.qps
-        if att.proven_infeasible:
-            out.infeasible.append(f"{order.name}: infeasible ({att.note})")
-        if att.certified and (out.best is None or att.value < out.best.value):
-            out.best = att
+        out.add(att, order.name)
         if not att.resolved:
-            out.unresolved.append(f"{order.name} ({att.note or att.raw_status})")
             unresolved_bounds.append(node.bound)
         return att
 
@@ -711,15 +717,8 @@ def flat_search(
     def solve(start: Start, margin: float, prev: Round | None, dl: Deadline) -> Round:
         inc = out.best.value if out.best is not None else math.inf
         att = solver.attempt(start.guess, inc if prune else math.inf, dl, None)
-        out.attempts.append(att)
         out.nodes += 1
-        out.qps += att.qps
-        if att.proven_infeasible:
-            out.infeasible.append(f"{start.label}: infeasible ({att.note})")
-        if att.certified and (out.best is None or att.value < out.best.value):
-            out.best = att
-        if not att.resolved:
-            out.unresolved.append(f"{start.label} ({att.note or att.raw_status})")
+        out.add(att, start.label)
         return att.round(nominal, att)
 
     found = search(starts, solve, deadline, prune=prune)

@@ -41,7 +41,6 @@ from ...planning import (
     Deadline,
     Limits,
     Manoeuvre,
-    NoManoeuvre,
     Option,
     Options,
     Plan,
@@ -50,6 +49,7 @@ from ...planning import (
     Status,
     available_methods,
 )
+from ..along_track import cross2
 from .assemble import CACHE, solve_sides
 from .orders import Order, OrderAttempt, OrderSearch, Relaxed, branch_and_bound, flat_search
 from .problem import (
@@ -61,7 +61,6 @@ from .problem import (
     Rows,
     SpeedProblem,
     build_problem,
-    cross2,
     grid_profile,
     intruder_bounds,
     profile_cost,
@@ -747,15 +746,7 @@ class QPSpeed:
         message: str,
         stats: SolveStats,
     ) -> Plan:
-        return Plan(
-            status=status,
-            message=message,
-            trajectory=situation.nominal(),
-            manoeuvre=NoManoeuvre(reason=message),
-            certificate=None,
-            stats=stats,
-            method=self.name,
-        )
+        return Plan.unplanned(status, message, situation.nominal(), stats=stats, method=self.name)
 
     def _manoeuvre(
         self,
