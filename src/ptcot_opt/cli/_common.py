@@ -23,6 +23,7 @@ from ..situation import Situation
 
 __all__ = [
     "add_radius",
+    "add_scenarios",
     "check_int",
     "check_number",
     "check_out_dir",
@@ -30,6 +31,14 @@ __all__ = [
     "encounters_from",
     "naming",
 ]
+
+
+def add_scenarios(p: argparse.ArgumentParser, suites: str) -> None:
+    """The scenario files (positional), ``--suite`` (``suites`` says which) and ``--radius``:
+    what :func:`encounters_from` reads."""
+    p.add_argument("scenario", nargs="*", help="scenario file(s): TOML or .daa")
+    p.add_argument("--suite", help=suites)
+    add_radius(p)
 
 
 def add_radius(p: argparse.ArgumentParser) -> None:

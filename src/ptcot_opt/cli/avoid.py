@@ -23,12 +23,13 @@ from typing import Any
 
 import numpy as np
 
+from ..comparison.metrics import bounds_summary
 from ..exceptions import ScenarioError
 from ..io.jsonutil import to_jsonable
 from ..planning import Plan, avoid, parse_assignment
 from ..reporting import text_table
 from ..situation import Situation
-from ._common import add_radius, check_int, check_out_file, encounters_from
+from ._common import add_scenarios, check_int, check_out_file, encounters_from
 
 __all__ = ["add_parser", "parse_option", "plan_table", "run"]
 
@@ -40,12 +41,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         description="Plan an avoidance manoeuvre with a method and certify it with the exact "
         "continuous-time PTCOT test; print a Table 5.3-style summary.",
     )
-    p.add_argument("scenario", nargs="*", help="scenario file(s): TOML or .daa")
-    p.add_argument(
-        "--suite",
-        help="'thesis' (Tables 5.1 and 5.5), 'thesis-all', or a directory of TOML or .daa files",
+    add_scenarios(
+        p, "'thesis' (Tables 5.1 and 5.5), 'thesis-all', or a directory of TOML or .daa files"
     )
-    add_radius(p)
     p.add_argument(
         "--method",
         "-m",
@@ -103,14 +101,7 @@ def _dogleg(plan: Plan) -> Any:
 
 
 def _bounds(plan: Plan) -> str:
-    cert = plan.certificate
-    if cert is None or not cert.exceeded:
-        return "none"
-    counts: dict[str, int] = {}
-    for b in cert.exceeded:
-        key = f"{b.bound}{' (instant.)' if b.instantaneous else ''}"
-        counts[key] = counts.get(key, 0) + 1
-    return ", ".join(f"{k} x{n}" if n > 1 else k for k, n in counts.items())
+    return "none" if plan.certificate is None else bounds_summary(plan.certificate)
 
 
 def plan_table(names: list[str], plans: list[Plan], *, digits: int = 2, title: str = "") -> str:

@@ -10,7 +10,7 @@ from .. import _validation as val
 from ..certify import verify
 from ..reporting import conflict_table, hazard_table
 from ..situation import Situation
-from ._common import add_radius, check_number, encounters_from
+from ._common import add_scenarios, check_number, encounters_from
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -20,13 +20,11 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         description="Print conflict intervals, roots and positions in the style "
         "of the thesis's Tables 3.3 and 5.2.",
     )
-    p.add_argument("scenario", nargs="*", help="scenario file(s): TOML or .daa")
-    p.add_argument(
-        "--suite",
-        help="'thesis' (every thesis table), 'thesis-all', 'super-N', 'random-multi', "
+    add_scenarios(
+        p,
+        "'thesis' (every thesis table), 'thesis-all', 'super-N', 'random-multi', "
         "'zones', or a directory of TOML or .daa files",
     )
-    add_radius(p)
     p.add_argument("--horizon", type=float, help="override the scenario horizon (s)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     return p
