@@ -10,7 +10,7 @@ as ``ptcot compare`` prints them.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from ..reporting import text_table
@@ -119,6 +119,10 @@ def summary_table(
     def row(label: str, fn: Any) -> list[str]:
         return [label] + [fn(summary[m]) for m in methods]
 
+    def ratio(label: str, key: str) -> list[str]:
+        """The median of a ratio to its reference method, which the label names."""
+        return row(f"{label} / {refs[key]}", lambda s: _med(s["ratios"][key]))
+
     rows = [
         row("plans", lambda s: str(s["n"])),
         row("certified safe", lambda s: f"{_pct(s['success_rate'])} ({s.get('successes', '?')})"),
@@ -131,27 +135,12 @@ def summary_table(
         row("cross-check failures", lambda s: str(s["crosscheck_failures"])),
         row("instantaneous turns", lambda s: str(s["instantaneous"])),
         row("within all limits", lambda s: str(s["within_limits"])),
-        row(
-            f"cross-track / {refs['cross_track_ratio']}",
-            lambda s: _med(s["ratios"]["cross_track_ratio"]),
-        ),
-        row(
-            f"path length / {refs['path_length_ratio']}",
-            lambda s: _med(s["ratios"]["path_length_ratio"]),
-        ),
-        row(f"delay / {refs['delay_ratio']}", lambda s: _med(s["ratios"]["delay_ratio"])),
-        row(
-            f"|Δv| / {refs['speed_change_ratio']}",
-            lambda s: _med(s["ratios"]["speed_change_ratio"]),
-        ),
-        row(
-            f"path length / {refs['path_length_ratio_thesis']}",
-            lambda s: _med(s["ratios"]["path_length_ratio_thesis"]),
-        ),
-        row(
-            f"|Δv| / {refs['speed_change_ratio_thesis']}",
-            lambda s: _med(s["ratios"]["speed_change_ratio_thesis"]),
-        ),
+        ratio("cross-track", "cross_track_ratio"),
+        ratio("path length", "path_length_ratio"),
+        ratio("delay", "delay_ratio"),
+        ratio("|Δv|", "speed_change_ratio"),
+        ratio("path length", "path_length_ratio_thesis"),
+        ratio("|Δv|", "speed_change_ratio_thesis"),
         row("median cross-track (m)", lambda s: _f(s["metrics"]["max_cross_track"]["median"], 1)),
         row("median delay (s)", lambda s: _f(s["metrics"]["delay"]["median"], 2)),
         row("median |Δv| (m/s)", lambda s: _f(s["metrics"]["peak_speed_change"]["median"], 2)),
@@ -161,16 +150,20 @@ def summary_table(
     return text_table([""] + methods, rows, title=title)
 
 
+def _in_status_order(statuses: Iterable[str]) -> list[str]:
+    """``statuses`` in :data:`STATUS_ORDER`, any others after them, sorted."""
+    seen = set(statuses)
+    return [v for v in STATUS_ORDER if v in seen] + sorted(seen - set(STATUS_ORDER))
+
+
 def _statuses(summary: Mapping[str, Mapping[str, Any]]) -> list[str]:
     """The statuses that occur in any method's summary, in :data:`STATUS_ORDER`."""
-    seen = {k for s in summary.values() for k in s.get("statuses", {})}
-    return [v for v in STATUS_ORDER if v in seen] + sorted(seen - set(STATUS_ORDER))
+    return _in_status_order(k for s in summary.values() for k in s.get("statuses", {}))
 
 
 def status_text(statuses: Mapping[str, int]) -> str:
     """``{"optimal": 3, "not-found": 1}`` -> ``"optimal 3, not-found 1"`` (status order)."""
-    order = [v for v in STATUS_ORDER if v in statuses] + sorted(set(statuses) - set(STATUS_ORDER))
-    return ", ".join(f"{k} {statuses[k]}" for k in order) or "-"
+    return ", ".join(f"{k} {statuses[k]}" for k in _in_status_order(statuses)) or "-"
 
 
 def situation_heading(sit: Situation) -> str:
