@@ -31,6 +31,7 @@ from . import _validation as val
 from .exceptions import ScenarioError
 from .hazards import Zone
 from .io.daa import daa_encounters, daa_situation, dump_daa, load_daa, read_daa_table
+from .io.files import read_text
 from .kinematics import Aircraft, velocity_from_heading, velocity_from_track
 from .situation import Encounter, Limits, Situation
 from .suites import (
@@ -399,17 +400,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     or a syntax error (with its line). Shared by :func:`load_toml` and the simulation's
     scenario files."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is allowed
-    except IsADirectoryError:
-        raise ScenarioError(f"{p}: is a directory, not a scenario file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read scenario file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(
-            f"{p}: not a UTF-8 text file (byte {exc.start} is {exc.object[exc.start]:#04x}); "
-            "scenario files are TOML, which is UTF-8"
-        ) from None
+    text = read_text(p, "scenario file", hint="; scenario files are TOML, which is UTF-8")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -47,14 +47,13 @@ rerun, the runs already saved.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
+import contextlib
 import json
 import math
 import os
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Generator, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from multiprocessing import get_context
@@ -65,6 +64,7 @@ import numpy as np
 
 from .. import scenarios
 from ..exceptions import BackendNotFound, ScenarioError
+from ..io.files import make_dir, records_csv
 from ..io.jsonutil import to_jsonable
 from ..planning import available_methods, check_options, get_planner, parse_spec
 from ..situation import Limits, Situation
@@ -132,11 +132,7 @@ class CampaignResult:
 
     def write(self, directory: str | Path) -> list[Path]:
         """Write summary.json, records.json and records.csv into ``directory``."""
-        out = Path(directory)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ScenarioError(f"out: cannot create directory {str(out)!r} ({exc})") from None
+        out = make_dir(directory)
         paths = [out / "summary.json", out / "records.json", out / "records.csv"]
         doc = {"meta": self.meta, "methods": self.summary}
         paths[0].write_text(
@@ -145,14 +141,7 @@ class CampaignResult:
         paths[1].write_text(
             json.dumps(to_jsonable(self.records, infinite="null"), indent=1, allow_nan=False) + "\n"
         )
-        cols: list[str] = []
-        for r in self.records:
-            cols.extend(k for k in r if k not in cols)
-        with paths[2].open("w", newline="", encoding="utf-8") as fh:
-            w = csv.DictWriter(fh, fieldnames=cols)
-            w.writeheader()
-            for r in self.records:
-                w.writerow({k: "" if r.get(k) is None else r.get(k) for k in cols})
+        paths[2].write_text(records_csv(self.records), encoding="utf-8", newline="")
         return paths
 
     def table(self) -> str:
@@ -202,26 +191,14 @@ def _one_solve_at_a_time() -> None:
     os.environ.setdefault("PTCOT_PREFETCH", "0")
 
 
-def _run_local(
-    tasks: list[Any],
-    workers: int,
-    bar: Any,
-    n_methods: int,
-    fn: Callable[[Any], tuple[int, Any]] = _run_task,
-    on_result: Done | None = None,
-) -> dict[int, Any]:
-    """Run ``fn`` on every task (here or in ``workers`` processes); ``on_result(i, result)``
-    is called as each one finishes (the sim campaign saves its record then)."""
-    results: dict[int, Any] = {}
+def _local_results(
+    tasks: list[Any], workers: int, fn: Callable[[Any], tuple[int, Any]]
+) -> Generator[tuple[int, Any], None, None]:
+    """``fn`` of every task, here (``workers == 1``) or in ``workers`` processes, as each one
+    finishes."""
     if workers == 1:
-        for task in tasks:
-            i, recs = fn(task)
-            results[i] = recs
-            if on_result is not None:
-                on_result(i, recs)
-            if bar is not None:
-                bar.update(n_methods)
-        return results
+        yield from map(fn, tasks)
+        return
     # as many workers as cores: one NLP solve at a time in each (prefetch would oversubscribe)
     init = _one_solve_at_a_time if workers >= (os.cpu_count() or 1) else None
     with ProcessPoolExecutor(
@@ -229,27 +206,27 @@ def _run_local(
     ) as pool:
         futures = [pool.submit(fn, t) for t in tasks]
         for fut in as_completed(futures):
-            i, recs = fut.result()
-            results[i] = recs
-            if on_result is not None:
-                on_result(i, recs)
-            if bar is not None:
-                bar.update(n_methods)
-    return results
+            yield fut.result()
+
+
+def _distributed() -> Any:
+    """The ``dask.distributed`` module, or a :class:`BackendNotFound` naming ``scheduler``."""
+    try:
+        import dask.distributed
+    except ImportError:
+        raise BackendNotFound(
+            "scheduler: Dask distributed is not installed (pip install 'ptcot-opt[distributed]')"
+        ) from None
+    return dask.distributed
 
 
 def connect_scheduler(address: str) -> Any:
     """A ``distributed.Client`` of the Dask scheduler at ``address`` (within 10 s), or a
     :class:`BackendNotFound` naming ``scheduler``, in one line: Dask not installed, or no
     scheduler there. The command line connects before any output."""
+    client_class = _distributed().Client
     try:
-        from dask.distributed import Client
-    except ImportError:
-        raise BackendNotFound(
-            "scheduler: Dask distributed is not installed (pip install 'ptcot-opt[distributed]')"
-        ) from None
-    try:
-        return Client(address, timeout=_CONNECT_TIMEOUT)
+        return client_class(address, timeout=_CONNECT_TIMEOUT)
     except (OSError, ValueError, TypeError) as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise BackendNotFound(f"scheduler: cannot connect to {address!r} ({reason})") from None
@@ -263,36 +240,47 @@ def scheduler_name(scheduler: Any) -> str | None:
     return str(getattr(info, "address", None) or scheduler)
 
 
-def _run_dask(
+def _dask_results(
+    tasks: list[Any], scheduler: Any, fn: Callable[[Any], tuple[int, Any]]
+) -> Generator[tuple[int, Any], None, None]:
+    """``fn`` of every task on the Dask ``scheduler`` (an address or a Client), as each one
+    finishes; a client made here is closed at the end."""
+    dd = _distributed()
+    own_client = not isinstance(scheduler, dd.Client)
+    client = connect_scheduler(scheduler) if own_client else scheduler
+    try:
+        for fut in dd.as_completed(client.map(fn, tasks, pure=False)):
+            yield fut.result()
+    finally:
+        if own_client:
+            client.close()
+
+
+def _run_tasks(
     tasks: list[Any],
+    *,
+    workers: int,
     scheduler: Any,
     bar: Any,
-    n_methods: int,
+    per_task: int,
     fn: Callable[[Any], tuple[int, Any]] = _run_task,
     on_result: Done | None = None,
 ) -> dict[int, Any]:
-    try:
-        from dask.distributed import Client
-        from dask.distributed import as_completed as dask_completed
-    except ImportError:
-        raise BackendNotFound(
-            "scheduler: Dask distributed is not installed (pip install 'ptcot-opt[distributed]')"
-        ) from None
-    own_client = not isinstance(scheduler, Client)
-    client = connect_scheduler(scheduler) if own_client else scheduler
+    """``{index: result}`` of ``fn`` on every task, on the Dask ``scheduler`` when one is
+    given, else here or in ``workers`` processes; ``on_result(i, result)`` is called as each
+    one finishes (the sim campaign saves its record then) and the bar advances ``per_task``."""
+    if scheduler is not None:
+        stream = _dask_results(tasks, scheduler, fn)
+    else:
+        stream = _local_results(tasks, min(workers, len(tasks)), fn)
     results: dict[int, Any] = {}
-    try:
-        futures = client.map(fn, tasks, pure=False)
-        for fut in dask_completed(futures):
-            i, recs = fut.result()
+    with contextlib.closing(stream):
+        for i, recs in stream:
             results[i] = recs
             if on_result is not None:
                 on_result(i, recs)
             if bar is not None:
-                bar.update(n_methods)
-    finally:
-        if own_client:
-            client.close()
+                bar.update(per_task)
     return results
 
 
@@ -350,10 +338,9 @@ def run_campaign(
     bar = progress_bar(len(tasks) * len(specs), progress)
     t0 = time.perf_counter()
     try:
-        if scheduler is not None:
-            results = _run_dask(tasks, scheduler, bar, len(specs))
-        else:
-            results = _run_local(tasks, min(workers, len(tasks)), bar, len(specs))
+        results = _run_tasks(
+            tasks, workers=workers, scheduler=scheduler, bar=bar, per_task=len(specs)
+        )
     finally:
         if bar is not None:
             bar.close()
@@ -437,11 +424,7 @@ def run_sim_campaign(
         if spec[0] not in [x[0] for x in specs]:
             specs.append(spec)
     root = Path(out)
-    runs = root / "runs"
-    try:
-        runs.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ScenarioError(f"out: cannot create directory {str(runs)!r} ({exc})") from None
+    runs = make_dir(root / "runs")
     want = cfg.as_dict()
     order: list[str] = []
     done: dict[str, dict[str, Any]] = {}
@@ -476,10 +459,9 @@ def run_sim_campaign(
     t0 = time.perf_counter()
     results: dict[int, Any] = {}
     try:
-        if tasks and scheduler is not None:
-            results = _run_dask(tasks, scheduler, bar, 1, fn=run_one, on_result=save)
-        elif tasks:
-            results = _run_local(tasks, min(workers, len(tasks)), bar, 1, run_one, save)
+        if tasks:
+            results = _run_tasks(tasks, workers=workers, scheduler=scheduler, bar=bar,
+                                 per_task=1, fn=run_one, on_result=save)  # fmt: skip
     finally:
         if bar is not None:
             bar.close()
@@ -505,15 +487,10 @@ def run_sim_campaign(
     }
     doc = {"meta": meta, "methods": summary["methods"]}
     write_json_atomic(root / "summary.json", doc)
-    cols = [*RECORD_KEYS, "dep"]
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
-    w.writeheader()
-    for r in summary["runs"]:
-        w.writerow({k: "" if r.get(k) is None else r.get(k) for k in cols})
     from ..sim.io import write_text_atomic
 
-    write_text_atomic(root / "records.csv", buf.getvalue())
+    csv_text = records_csv(summary["runs"], [*RECORD_KEYS, "dep"], lineterminator="\n")
+    write_text_atomic(root / "records.csv", csv_text)
     density_figure(summary).savefig(root / "density.png", dpi=120)
     return {**doc, "records": summary["runs"]}
 

@@ -54,7 +54,6 @@ pickles: :func:`load_results` rebuilds the encounters, the trajectories and the 
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import sys
@@ -68,6 +67,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import BackendNotFound, FormulationError, PtcotError, ScenarioError
+from ..io.files import make_dir, records_csv
 from ..kinematics import Trajectory
 from ..planning import (
     Manoeuvre,
@@ -275,14 +275,10 @@ class ComparisonTable:
 
     def write(self, directory: str | Path) -> list[Path]:
         """Write results.json, results.csv, plans.json and summary.json; return the paths."""
-        out = Path(directory)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ScenarioError(f"out: cannot create directory {str(out)!r} ({exc})") from None
+        out = make_dir(directory)
         paths = [out / n for n in ("results.json", "results.csv", "plans.json", "summary.json")]
         paths[0].write_text(json.dumps(self.records, indent=1, allow_nan=False) + "\n")
-        _write_csv(paths[1], self.records)
+        paths[1].write_text(records_csv(self.records), encoding="utf-8", newline="")
         plans = {
             "format": PLANS_FORMAT,
             "encounters": [{"name": e.name, "toml": dump_toml(e)} for e in self.encounters],
@@ -295,17 +291,6 @@ class ComparisonTable:
         summary = {"meta": self.meta, "methods": self.summary()}
         paths[3].write_text(json.dumps(summary, indent=1, allow_nan=False, default=str) + "\n")
         return paths
-
-
-def _write_csv(path: Path, records: Sequence[Record]) -> None:
-    cols: list[str] = []
-    for r in records:
-        cols.extend(k for k in r if k not in cols)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=cols, extrasaction="ignore")
-        w.writeheader()
-        for r in records:
-            w.writerow({k: "" if r.get(k) is None else r.get(k) for k in cols})
 
 
 # --------------------------------------------------------------------------- plans (JSON)

@@ -49,6 +49,7 @@ from .. import _validation as val
 from ..exceptions import BackendNotFound, ScenarioError
 from ..kinematics import Aircraft
 from ..situation import Encounter, Limits, Situation
+from .files import read_text
 
 __all__ = [
     "daa_encounters",
@@ -163,16 +164,7 @@ def _tokens(line: str) -> list[str]:
 def read_daa_table(path: str | Path) -> DaaTable:
     """Parse a ``.daa`` file into SI columns. Errors name the file, line and column."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except IsADirectoryError:
-        raise ScenarioError(f"{p}: is a directory, not a .daa file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read .daa file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(
-            f"{p}: not a UTF-8 text file (byte {exc.start} is {exc.object[exc.start]:#04x})"
-        ) from None
+    text = read_text(p, ".daa file")
     rows: list[tuple[int, list[str]]] = []
     for k, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
