@@ -731,6 +731,25 @@ def _run_in_worker(
     return tuple(payload)
 
 
+def _failed(
+    built: BuiltNLP, x0: FloatArray, raw_status: str, t0: float, *, timed_out: bool, guarded: bool
+) -> NLPResult:
+    """A run that returned no solution: ``SOLVER_ERROR`` at the initial guess ``x0``, zero
+    multipliers, timed from ``t0``."""
+    return NLPResult(
+        x=np.asarray(x0, dtype=float),
+        lam_g=np.zeros(built.n_g),
+        lam_x=np.zeros(built.n_x),
+        objective=float("nan"),
+        status=Status.SOLVER_ERROR,
+        raw_status=raw_status,
+        iterations=0,
+        solve_time=time.perf_counter() - t0,
+        timed_out=timed_out,
+        guarded=guarded,
+    )
+
+
 def solve(
     built: BuiltNLP,
     *,
@@ -770,33 +789,12 @@ def solve(
                 built.deadline.stop_at = math.inf
             timed_out = raw == TIME_LIMIT_STATUS["ipopt"]
     except _TimedOut:
-        return NLPResult(
-            x=np.asarray(x0, dtype=float),
-            lam_g=np.zeros(built.n_g),
-            lam_x=np.zeros(built.n_x),
-            objective=float("nan"),
-            status=Status.SOLVER_ERROR,
-            raw_status=TIME_LIMIT_STATUS["fatrop"],
-            iterations=0,
-            solve_time=time.perf_counter() - t0,
-            timed_out=True,
-            guarded=True,
-        )
+        return _failed(built, x0, TIME_LIMIT_STATUS["fatrop"], t0, timed_out=True, guarded=True)
     except Exception as exc:  # CasADi raises RuntimeError on evaluation failures
         if built.backend == "fatrop" and not guarded:
             _evict(built)
         text = str(exc) if isinstance(exc, _ChildError) else f"{type(exc).__name__}: {exc}"
-        return NLPResult(
-            x=np.asarray(x0, dtype=float),
-            lam_g=np.zeros(built.n_g),
-            lam_x=np.zeros(built.n_x),
-            objective=float("nan"),
-            status=Status.SOLVER_ERROR,
-            raw_status=f"exception: {text}",
-            iterations=0,
-            solve_time=time.perf_counter() - t0,
-            guarded=guarded,
-        )
+        return _failed(built, x0, f"exception: {text}", t0, timed_out=False, guarded=guarded)
     if timed_out or not (np.all(np.isfinite(x)) and np.isfinite(f)):
         status = Status.SOLVER_ERROR
     else:
