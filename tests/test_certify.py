@@ -22,6 +22,7 @@ from ptcot_opt import (
     verify,
 )
 from ptcot_opt.hazards import Traffic, Zone
+from ptcot_opt.measures import sampled_clearances
 from ptcot_opt.situation import Situation, conflicts
 
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci")
@@ -155,17 +156,6 @@ def hazard_situation(draw: st.DrawFn) -> Situation:
     return Situation(OWN, intruders, zones, horizon=H)
 
 
-def _sampled_clearance(traj: Trajectory, sit: Situation, ts: np.ndarray) -> list[np.ndarray]:
-    x = traj.position(ts)
-    out = []
-    for i in range(len(sit.intruders)):
-        y = sit.intruder_trajectory(i).position(ts)
-        out.append(np.hypot(*(x - y).T) - sit.separation_to(i))
-    for z in sit.zones:
-        out.append(z.clearance(x, OWN.radius))
-    return out
-
-
 @settings(max_examples=60 if PROFILE == "ci" else 2000)
 @given(own_trajectory(), hazard_situation())
 def test_certificate_agrees_with_dense_sampling(traj: Trajectory, sit: Situation) -> None:
@@ -175,7 +165,7 @@ def test_certificate_agrees_with_dense_sampling(traj: Trajectory, sit: Situation
     ts = np.linspace(0.0, H, 30_001)
     step = ts[1]
     lip = 2 * 450.0  # bound on the relative speed (m/s): own <= 100+30+900, intruders similar
-    for rec, cl in zip(cert.hazards, _sampled_clearance(traj, sit, ts), strict=True):
+    for rec, cl in zip(cert.hazards, sampled_clearances(sit, traj, ts), strict=True):
         assert rec.min_clearance <= cl.min() + 1e-6
         assert cl.min() - rec.min_clearance <= lip * step + 1e-6
         covered = np.zeros(ts.size, dtype=bool)

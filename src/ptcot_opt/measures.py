@@ -47,7 +47,15 @@ from .geometry import nominal_frame, wrap_pi
 from .kinematics import Trajectory
 from .situation import Situation
 
-__all__ = ["Measures", "cross_track", "first_crossing", "measure", "path_length", "window_states"]
+__all__ = [
+    "Measures",
+    "cross_track",
+    "first_crossing",
+    "measure",
+    "path_length",
+    "sampled_clearances",
+    "window_states",
+]
 
 
 TURN_EPS = 1e-7  # rad: a direction change at a breakpoint larger than this is a turn
@@ -98,6 +106,22 @@ def window_states(
     vs = v0 + a * dt0[:, None]
     ve = vs + a * (ends - starts)[:, None]
     return ps, vs, a, ve
+
+
+def sampled_clearances(situation: Situation, traj: Trajectory, t: FloatArray) -> FloatArray:
+    """Clearance (m) of ``traj`` from each hazard of ``situation`` (intruders, then zones) at
+    the times ``t``: shape (hazards, len(t)), negative inside a loss of separation.
+
+    Sampled, for figures and independent cross-checks; the certificate
+    (:func:`~ptcot_opt.certify.verify`) is exact.
+    """
+    x = traj.position(t)
+    rows = [
+        np.hypot(*(x - situation.intruder_trajectory(i).position(t)).T) - situation.separation_to(i)
+        for i in range(len(situation.intruders))
+    ]
+    rows += [z.clearance(x, situation.own.radius) for z in situation.zones]
+    return np.array(rows).reshape(len(rows), len(t))
 
 
 def first_crossing(

@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -36,6 +36,7 @@ from .certify import verify
 from .exceptions import ScenarioError
 from .hazards import Zone
 from .kinematics import Trajectory
+from .measures import sampled_clearances as clearances
 from .planning import Plan
 from .situation import Encounter, Limits, Situation
 
@@ -99,19 +100,34 @@ def separation(encounter: Situation, trajectory: Trajectory, t: FloatArray) -> F
     )
 
 
-def clearances(situation: Situation, trajectory: Trajectory, t: FloatArray) -> FloatArray:
-    """Clearance (m) of ``trajectory`` from each hazard at times ``t``: shape (hazards, t).
+def _finish_time(
+    ax: Axes,
+    ylabel: str,
+    title: str,
+    name: str,
+    *,
+    fontsize: float,
+    loc: Literal["upper right", "best"],
+) -> Axes:
+    """A plot against time: its labels, the title with the situation's name, grid, legend."""
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(f"{title}{f' — {name}' if name else ''}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=fontsize, loc=loc)
+    return ax
 
-    For figures only (sampled); the certificate (:func:`~ptcot_opt.certify.verify`) is exact.
-    """
-    x = trajectory.position(t)
-    rows = []
-    for i in range(len(situation.intruders)):
-        y = situation.intruder_trajectory(i).position(t)
-        rows.append(np.hypot(*(x - y).T) - situation.separation_to(i))
-    for z in situation.zones:
-        rows.append(z.clearance(x, situation.own.radius))
-    return np.array(rows).reshape(len(rows), len(t))
+
+def _finish_plane(ax: Axes, title: str, name: str) -> Axes:
+    """A plot in the plane: equal axes in km, the title with the situation's name, grid,
+    legend."""
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (km)")
+    ax.set_ylabel("y (km)")
+    ax.set_title(f"{title}{f' — {name}' if name else ''}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best", framealpha=0.85)
+    return ax
 
 
 def _plot_clearance(
@@ -159,12 +175,8 @@ def _plot_clearance(
         ax.set_ylim(-2.0 * r, 6.0 * r)
     elif ymax is not None:
         ax.set_ylim(top=float(ymax))
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel("smallest clearance over all hazards (m)")
-    ax.set_title(f"Clearance{f' — {situation.name}' if situation.name else ''}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
-    return ax
+    return _finish_time(ax, "smallest clearance over all hazards (m)", "Clearance",
+                        situation.name, fontsize=7, loc="upper right")  # fmt: skip
 
 
 def _draw_zone(ax: Axes, zone: Zone, label: str) -> None:
@@ -233,13 +245,7 @@ def _plot_plane_hazards(situation: Situation, pd: Mapping[str, Plan], ax: Axes) 
                     xytext=(5, -9 - 9 * (h.index % 4)))  # fmt: skip
     ax.plot([], [], color="#2ca02c", lw=0.9,
             label="closest approach per hazard (own circle; intruder dashed)")  # fmt: skip
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (km)")
-    ax.set_ylabel("y (km)")
-    ax.set_title(f"Situation{f' — {situation.name}' if situation.name else ''}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best", framealpha=0.85)
-    return ax
+    return _finish_plane(ax, "Situation", situation.name)
 
 
 def _times(encounter: Situation, trajs: Iterable[Trajectory], n: int) -> FloatArray:
@@ -325,12 +331,8 @@ def plot_separation(
         ax.set_ylim(bottom=0.0)
     else:
         ax.set_ylim(0.0, float(ymax))
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel("separation distance (m)")
-    ax.set_title(f"Separation distance{f' — {encounter.name}' if encounter.name else ''}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
-    return ax
+    return _finish_time(ax, "separation distance (m)", "Separation distance", encounter.name,
+                        fontsize=8, loc="upper right")  # fmt: skip
 
 
 def _key_times(plan: Plan) -> dict[str, float]:
@@ -451,13 +453,7 @@ def plot_plane(
             ax.plot(*pt, ".", color=col, ms=4)
         if key:
             ax.plot([], [], color="k", lw=1.1, label="circles: UAV (solid), target (dashed)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (km)")
-    ax.set_ylabel("y (km)")
-    ax.set_title(f"Manoeuvre realisation{f' — {encounter.name}' if encounter.name else ''}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best", framealpha=0.85)
-    return ax
+    return _finish_plane(ax, "Manoeuvre realisation", encounter.name)
 
 
 def plot_plan(
@@ -533,12 +529,7 @@ def plot_speed_profile(
         ax.axhline(hi, color=_TARGET, lw=1.0, ls=":", label=f"v_max = {hi:g} m/s")
         ax.axhline(lo, color=_TARGET, lw=1.0, ls="-.", label=f"v_min = {lo:g} m/s")
     ax.set_xlim(0.0, encounter.horizon)
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel("speed (m/s)")
-    ax.set_title(f"Speed profile{f' — {encounter.name}' if encounter.name else ''}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    return ax
+    return _finish_time(ax, "speed (m/s)", "Speed profile", encounter.name, fontsize=8, loc="best")
 
 
 def plot_heading_sweep(

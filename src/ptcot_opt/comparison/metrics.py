@@ -84,7 +84,7 @@ from .._types import FloatArray
 from ..certify import Certificate, verify
 from ..exceptions import ScenarioError
 from ..kinematics import Trajectory
-from ..measures import measure, window_states
+from ..measures import measure, sampled_clearances, window_states
 from ..planning import Plan
 from ..situation import Limits, Situation
 
@@ -198,18 +198,14 @@ def _sampled_clearances(
     an intruder, the own speed for a zone (a signed distance is 1-Lipschitz)."""
     starts, ends = t[:-1], t[1:]
     _, vs_o, _, ve_o = window_states(traj, starts, ends)
-    x = traj.position(t)
-    rows, rates = [], []
+    rates = []
     for i in range(len(encounter.intruders)):
-        intr = encounter.intruder_trajectory(i)
-        rows.append(np.hypot(*(x - intr.position(t)).T) - encounter.separation_to(i))
-        _, vs_i, _, ve_i = window_states(intr, starts, ends)
+        _, vs_i, _, ve_i = window_states(encounter.intruder_trajectory(i), starts, ends)
         rates.append(np.maximum(np.hypot(*(vs_o - vs_i).T), np.hypot(*(ve_o - ve_i).T)))
     own_rate = np.maximum(np.hypot(*vs_o.T), np.hypot(*ve_o.T))
-    for z in encounter.zones:
-        rows.append(z.clearance(x, encounter.own.radius))
-        rates.append(own_rate)
-    return np.array(rows).reshape(-1, t.size), np.array(rates).reshape(-1, t.size - 1)
+    rates += [own_rate] * len(encounter.zones)
+    c = sampled_clearances(encounter, traj, t)
+    return c, np.array(rates).reshape(-1, t.size - 1)
 
 
 def sampled_clearance(
