@@ -35,8 +35,10 @@ import math
 import os
 import statistics
 import time
+from functools import partial
 from typing import Any
 
+from _timing import interleaved
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.measures import measure
@@ -80,26 +82,18 @@ def compare(suite: Any, repeat: int, other: dict[str, Any]) -> list[dict[str, An
     print("|" + "---|" * 10)
     for enc in suite:
         for method in ("nlp-heading", "nlp-path"):
-            runs: dict[str, dict[str, Any]] = {"before": dict(other), "after": {}}
-            for kw in runs.values():
-                avoid(enc, method, **kw)
-            t: dict[str, tuple[list[float], list[float]]] = {k: ([], []) for k in runs}
-            plans: dict[str, Any] = {}
-            for _ in range(repeat):
-                for key, kw in runs.items():
-                    t0, c0 = time.perf_counter(), time.process_time()
-                    plans[key] = avoid(enc, method, **kw)
-                    t[key][1].append(time.process_time() - c0)
-                    t[key][0].append(time.perf_counter() - t0)
+            runs = {
+                "before": partial(avoid, enc, method, **other),
+                "after": partial(avoid, enc, method),
+            }
+            for run in runs.values():
+                run()
+            plans, ms = interleaved(runs, repeat)
             a, b = plans["before"], plans["after"]
-            med = statistics.median
             rec = {
                 "case": enc.name,
                 "method": method,
-                "before_cpu_ms": 1e3 * med(t["before"][1]),
-                "before_wall_ms": 1e3 * med(t["before"][0]),
-                "after_cpu_ms": 1e3 * med(t["after"][1]),
-                "after_wall_ms": 1e3 * med(t["after"][0]),
+                **ms,
                 "before_backend": a.stats.backend,
                 "after_backend": b.stats.backend,
                 "before_objective": a.objective,
@@ -119,6 +113,7 @@ def compare(suite: Any, repeat: int, other: dict[str, Any]) -> list[dict[str, An
                 f"{rec['loadavg'][0]:.2f} |",
                 flush=True,
             )
+    med = statistics.median
     for method in ("nlp-heading", "nlp-path"):
         mine = [r for r in rows if r["method"] == method]
         print(

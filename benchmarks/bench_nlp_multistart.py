@@ -230,11 +230,7 @@ def main() -> None:
                   f"ratio {ratio} {1e3 * dt:.0f} ms", flush=True)  # fmt: skip
             if args.out:  # as we go: a long run can be stopped and resumed (--reference)
                 _write(args, rows)
-    md = table(rows, args.methods)
-    print("\n" + md)
-    if args.md:
-        with open(args.md, "w") as fh:
-            fh.write(md)
+    _print_md(args, table(rows, args.methods))
     if args.out:
         _write(args, rows)
 
@@ -312,11 +308,7 @@ def situations(args: argparse.Namespace) -> None:
                       f"{1e3 * dt:.0f} ms", flush=True)  # fmt: skip
                 if args.out:
                     _write(args, rows)
-    md = situation_table(rows, args.methods)
-    print("\n" + md)
-    if args.md:
-        with open(args.md, "w") as fh:
-            fh.write(md)
+    _print_md(args, situation_table(rows, args.methods))
 
 
 def situation_table(rows: list[dict[str, Any]], methods: list[str]) -> str:
@@ -347,6 +339,14 @@ def situation_table(rows: list[dict[str, Any]], methods: list[str]) -> str:
                 f"| {1e3 * p90:.0f} | {os.getloadavg()[0]:.2f} |"
             )
     return "\n".join(lines) + "\n"
+
+
+def _print_md(args: argparse.Namespace, md: str) -> None:
+    """Print the markdown table ``md``, and write it to ``--md`` when given."""
+    print("\n" + md)
+    if args.md:
+        with open(args.md, "w") as fh:
+            fh.write(md)
 
 
 def _write(args: argparse.Namespace, rows: list[dict[str, Any]]) -> None:

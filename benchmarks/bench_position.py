@@ -21,27 +21,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import statistics
-import time
 from typing import Any
 
 import numpy as np
 
+from _timing import median_time
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.planners.rules.dogleg import setup as _setup
 from ptcot_opt.planners.rules.dogleg import turn_side
 from ptcot_opt.planners.rules.position import _search
-
-
-def _median_time(fn: Any, repeat: int) -> tuple[float, Any]:
-    times = []
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def _exhaustive(S: Any, step: float, chunk: int = 100_000) -> float | None:
@@ -79,12 +68,12 @@ def main() -> None:
         S = _setup(enc, enc.limits, dth)
         assert not isinstance(S, str)
         latest = min(S.t_a, S.t2)
-        t_search, res = _median_time(lambda S=S, latest=latest: _search(S, 1e-4, 0.0, latest),
+        t_search, res = median_time(lambda S=S, latest=latest: _search(S, 1e-4, 0.0, latest),
                                      args.repeat)  # fmt: skip
-        t_avoid, plan = _median_time(lambda enc=enc: avoid(enc, "thesis-position"), args.repeat)
-        t_smooth, _ = _median_time(lambda enc=enc: avoid(enc, "thesis-position-smooth"),
+        t_avoid, plan = median_time(lambda enc=enc: avoid(enc, "thesis-position"), args.repeat)
+        t_smooth, _ = median_time(lambda enc=enc: avoid(enc, "thesis-position-smooth"),
                                    args.repeat)  # fmt: skip
-        t_rep, rep = _median_time(
+        t_rep, rep = median_time(
             lambda enc=enc: avoid(enc, "thesis-position-smooth", repair=True), args.repeat
         )
         row: dict[str, Any] = {
@@ -101,7 +90,7 @@ def main() -> None:
             "status": plan.status.value,
         }
         if args.exhaustive:
-            t_ex, t1_ex = _median_time(lambda S=S: _exhaustive(S, 1e-4), 1)
+            t_ex, t1_ex = median_time(lambda S=S: _exhaustive(S, 1e-4), 1)
             row["exhaustive_ms"] = 1e3 * t_ex
             row["exhaustive_agrees"] = t1_ex == res.t1
         rows.append(row)

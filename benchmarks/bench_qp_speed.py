@@ -48,8 +48,10 @@ import os
 import statistics
 import sys
 import time
+from functools import partial
 from typing import Any
 
+from _timing import interleaved
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.planners.qp_speed import assemble
@@ -111,25 +113,15 @@ def compare(baseline: Any, repeat: int) -> dict[str, Any]:
     new = "qp-speed"
     for table, case in PRINTED:
         enc = scenarios.thesis(table, case)
-        avoid(enc, baseline)
-        avoid(enc, new)
-        t = {"before": ([], []), "after": ([], [])}
-        plans: dict[str, Any] = {}
-        for _ in range(repeat):
-            for key, method in (("before", baseline), ("after", new)):
-                t0, c0 = time.perf_counter(), time.process_time()
-                plans[key] = avoid(enc, method)
-                t[key][1].append(time.process_time() - c0)
-                t[key][0].append(time.perf_counter() - t0)
+        runs = {"before": partial(avoid, enc, baseline), "after": partial(avoid, enc, new)}
+        for run in runs.values():
+            run()
+        plans, ms = interleaved(runs, repeat)
         a, b = plans["before"], plans["after"]
-        med = statistics.median
         rows.append(
             {
                 "case": f"{table}/{case}",
-                "before_cpu_ms": 1e3 * med(t["before"][1]),
-                "before_wall_ms": 1e3 * med(t["before"][0]),
-                "after_cpu_ms": 1e3 * med(t["after"][1]),
-                "after_wall_ms": 1e3 * med(t["after"][0]),
+                **ms,
                 "before_iterations": a.stats.iterations,
                 "after_iterations": b.stats.iterations,
                 "same_status": a.status is b.status,

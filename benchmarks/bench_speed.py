@@ -23,25 +23,15 @@ import argparse
 import json
 import math
 import os
-import statistics
 import time
 from typing import Any
 
 import numpy as np
 
+from _timing import median_time
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.planners.rules import speed as sp
-
-
-def _median_time(fn: Any, repeat: int) -> tuple[float, Any]:
-    times = []
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def _searches(S: Any, sign: float, incs: tuple[float, ...], step: float) -> tuple[Any, int]:
@@ -90,8 +80,8 @@ def main() -> None:
         for case in range(1, 6):
             enc = scenarios.thesis(table, case)
             avoid(enc, "thesis-speed")  # warm
-            t_speed, plan = _median_time(lambda e=enc: avoid(e, "thesis-speed"), args.repeat)
-            t_thesis, sel = _median_time(lambda e=enc: avoid(e, "thesis"), args.repeat)
+            t_speed, plan = median_time(lambda e=enc: avoid(e, "thesis-speed"), args.repeat)
+            t_thesis, sel = median_time(lambda e=enc: avoid(e, "thesis"), args.repeat)
             m = plan.manoeuvre
             sign = 1.0 if m.branch == "accelerate" else -1.0
             S = sp._setup(enc, enc.limits)
@@ -103,7 +93,7 @@ def main() -> None:
                     tests += more
                 return tests
 
-            t_search, tests = _median_time(both, args.repeat)
+            t_search, tests = median_time(both, args.repeat)
             row: dict[str, Any] = {
                 "case": f"T{table}-c{case}",
                 "branch": m.branch,
