@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from typing import Any
 
 from ptcot_opt.cli import main
@@ -18,3 +20,16 @@ def expect_exit_2(capsys: Any, argv: list[str], *needles: str) -> str:
     for needle in needles:
         assert needle in lines[0], lines[0]
     return lines[0]
+
+
+def run_ptcot(*argv: str, timeout: float = 300.0, **kw: Any) -> subprocess.CompletedProcess[str]:
+    """``python -m ptcot_opt ARGV`` in a child process (``kw``: ``cwd``, ``env``), its output
+    captured as text, whatever its exit status."""
+    return subprocess.run(
+        [sys.executable, "-m", "ptcot_opt", *argv],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=timeout,
+        **kw,
+    )

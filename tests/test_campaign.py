@@ -107,16 +107,10 @@ def test_two_local_workers_match_the_serial_run(suite, serial):
     assert without_timings(par.summary) == without_timings(serial.summary)
 
 
-def test_dask_local_cluster_matches_the_serial_run(suite, serial):
-    distributed = pytest.importorskip("distributed")
-    with (
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):
-        res = run_campaign(suite[:2], FAST, scheduler=client)
-        res_addr = run_campaign(suite[2:], FAST[:1], scheduler=cluster.scheduler_address)
+def test_dask_local_cluster_matches_the_serial_run(suite, serial, dask_cluster):
+    cluster, client = dask_cluster
+    res = run_campaign(suite[:2], FAST, scheduler=client)
+    res_addr = run_campaign(suite[2:], FAST[:1], scheduler=cluster.scheduler_address)
     assert res.meta["workers"] is None and res.meta["scheduler"]
     n = 2 * len(FAST)
     assert without_timings(res.records) == without_timings(serial.records[:n])
@@ -201,35 +195,8 @@ def test_cli(tmp_path, capsys):
     assert rc == 0
 
 
-class Delegates:
-    """Re-labels thesis-position's certified plan with a fixed status (not-found keeps the
-    nominal path): the campaign must count by status, whoever returns which."""
-
-    options: dict = {}
-
-    def __init__(self, name, status):
-        self.name, self.status = name, status
-
-    def plan(self, encounter, limits, **options):
-        from ptcot_opt import avoid
-
-        traj = (
-            encounter.nominal()
-            if self.status is Status.NOT_FOUND
-            else avoid(encounter, "thesis-position", limits=limits).trajectory
-        )
-        return Plan(self.status, "by design", traj, NoManoeuvre(reason="test"), None)
-
-
-def test_locally_optimal_counts_as_success_and_not_found_does_not(tmp_path, capsys):
-    names = {"test-local": Status.LOCALLY_OPTIMAL, "test-lost": Status.NOT_FOUND}
-    for name, status in names.items():
-        register_method(name, Delegates(name, status))
-    try:
-        res = run_campaign(random_suite(2, seed=3), list(names))
-    finally:
-        for name in names:
-            unregister_method(name)
+def test_locally_optimal_counts_as_success_and_not_found_does_not(tmp_path, relabelled):
+    res = run_campaign(random_suite(2, seed=3), relabelled)
     local, lost = res.summary["test-local"], res.summary["test-lost"]
     assert local["statuses"] == {"locally-optimal": 2} and local["success_rate"] == 1.0
     assert lost["statuses"] == {"not-found": 2} and lost["success_rate"] == 0.0

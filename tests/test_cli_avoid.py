@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
+from cli_helpers import run_ptcot
 from ptcot_opt import scenarios
 from ptcot_opt.cli import main
 from ptcot_opt.cli.avoid import parse_option
@@ -107,17 +106,7 @@ def test_parse_option():
 
 
 def test_subprocess_exit_status(case1_toml):
-    ok = subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", "avoid", str(case1_toml), "-m", "thesis-position"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    ok = run_ptcot("avoid", str(case1_toml), "-m", "thesis-position")
     assert ok.returncode == 0 and "63.04" in ok.stdout
-    bad = subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", "avoid", str(case1_toml), "-m", "nope"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    bad = run_ptcot("avoid", str(case1_toml), "-m", "nope")
     assert bad.returncode == 2 and "nope" in bad.stderr

@@ -5,10 +5,10 @@ from __future__ import annotations
 import csv
 import json
 import subprocess
-import sys
 
 import pytest
 
+from cli_helpers import run_ptcot
 from ptcot_opt import available_methods, scenarios
 from ptcot_opt.cli import main
 from ptcot_opt.cli.compare import parse_method_option
@@ -20,14 +20,7 @@ METHODS = [m for m in ("thesis-position", "qp-speed") if m in available_methods(
 
 
 def _ptcot(*args: str, cwd=None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", *args],
-        capture_output=True,
-        text=True,
-        cwd=cwd,
-        env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin"},
-        timeout=300,
-    )
+    return run_ptcot(*args, cwd=cwd, env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin"})
 
 
 @pytest.fixture(scope="module")

@@ -4,12 +4,10 @@ traceback; an internal failure exits 1 with one line. One regression case per bu
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
-from cli_helpers import expect_exit_2
+from cli_helpers import expect_exit_2, run_ptcot
 from ptcot_opt import scenarios
 from ptcot_opt.cli import main
 from ptcot_opt.io.daa import dump_daa
@@ -224,51 +222,12 @@ def test_an_internal_failure_exits_1_with_one_line(files, capsys, monkeypatch):
 
 
 def test_no_traceback_through_the_real_command(files):
-    proc = subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", "bench", "--suite", "detect", "--n", "-3"],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=120,
-    )
+    proc = run_ptcot("bench", "--suite", "detect", "--n", "-3", timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip() == "ptcot bench: error: --n: expected an integer 2..20000, got -3"
 
 
 # --------------------------------------------------------------------------- statuses
-class _Relabels:
-    """thesis-position's certified path under another status (not-found keeps the nominal)."""
-
-    options: dict = {}
-
-    def __init__(self, name, status):
-        self.name, self.status = name, status
-
-    def plan(self, encounter, limits, **options):
-        from ptcot_opt import Plan, Status, avoid
-        from ptcot_opt.planning import NoManoeuvre
-
-        traj = (
-            encounter.nominal()
-            if self.status is Status.NOT_FOUND
-            else avoid(encounter, "thesis-position", limits=limits).trajectory
-        )
-        return Plan(self.status, "by design", traj, NoManoeuvre(reason="test"), None)
-
-
-@pytest.fixture
-def relabelled():
-    from ptcot_opt import Status, register_method
-    from ptcot_opt.planning import unregister_method
-
-    names = {"test-local": Status.LOCALLY_OPTIMAL, "test-lost": Status.NOT_FOUND}
-    for name, status in names.items():
-        register_method(name, _Relabels(name, status))
-    yield list(names)
-    for name in names:
-        unregister_method(name)
-
-
 def test_cli_counts_locally_optimal_as_safe_and_not_found_as_not(files, capsys, relabelled):
     assert main(["avoid", "good.toml", "-m", "test-local"]) == 0
     assert "locally-optimal" in capsys.readouterr().out

@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 import math
 import re
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 
+from cli_helpers import run_ptcot
 from ptcot_opt import Aircraft, Limits, ScenarioError, heading_to_track, scenarios, track_to_heading
 from ptcot_opt.cli import main
 from ptcot_opt.kinematics import velocity_from_heading, velocity_from_track
@@ -142,21 +141,11 @@ def test_cli_detect_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 def test_cli_detect_bad_file_exit_2(tmp_path: Path) -> None:
     f = tmp_path / "bad.toml"
     f.write_text(GOOD.replace("radius = 1000\n", "radius = -1\n", 1))
-    proc = subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", "detect", str(f)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    proc = run_ptcot("detect", str(f))
     assert proc.returncode == 2
     assert "aircraft[0].radius" in proc.stderr
     assert "Traceback" not in proc.stderr
-    proc = subprocess.run(
-        [sys.executable, "-m", "ptcot_opt", "detect", "--suite", "nope"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    proc = run_ptcot("detect", "--suite", "nope")
     assert proc.returncode == 2 and "suite" in proc.stderr
 
 

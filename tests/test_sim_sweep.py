@@ -93,16 +93,10 @@ def test_dep_joins_each_run_with_its_run_without_resolution():
     assert density_figure(s).axes[0].get_title() == "IPR"
 
 
-def test_dask_local_cluster(tmp_path):
-    distributed = pytest.importorskip("distributed")
-    with (
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):
-        doc = run_sim_campaign([], tmp_path, densities=[400.0], seeds=[0, 1], config=CFG,
-                               scheduler=client)  # fmt: skip
+def test_dask_local_cluster(tmp_path, dask_cluster):
+    _, client = dask_cluster
+    doc = run_sim_campaign([], tmp_path, densities=[400.0], seeds=[0, 1], config=CFG,
+                           scheduler=client)  # fmt: skip
     assert doc["meta"]["ran"] == 2 and doc["meta"]["scheduler"]
     assert len(_records(tmp_path)) == 2
 
