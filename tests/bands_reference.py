@@ -10,11 +10,16 @@ import math
 
 import numpy as np
 
-from ptcot_opt import Aircraft, Situation, Trajectory
+from ptcot_opt import Aircraft, Encounter, Situation, Trajectory
 from ptcot_opt.conflict_bands.motion import speed_change_controls, turn_controls
 from ptcot_opt.detection._core import solve_windows
 from ptcot_opt.detection.single import relative_windows
 from ptcot_opt.hazards import intruder_trajectory
+
+# the encounter of DAIDALUS's known answer (the bands tests, the planner, the command line)
+OWN = Aircraft((-10_000, 10_000), (100, 0), 1000, name="own")
+INTRUDER = Aircraft((0, 20_000), (0, -100), 1000, name="intruder")
+DAIDALUS = Encounter(OWN, INTRUDER, 300)
 
 
 def flown(sit: Situation, kind: str, x: float, kinematic: bool) -> Trajectory:

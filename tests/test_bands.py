@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bands_reference import reference_edges
+from bands_reference import DAIDALUS, INTRUDER, OWN, reference_edges
 from ptcot_opt import (
     Aircraft,
     Encounter,
@@ -26,10 +26,6 @@ from ptcot_opt.certify import check_bounds
 from ptcot_opt.conflict_bands import Bands, bands
 from ptcot_opt.conflict_bands.motion import TURN_STEP, piece_duration, turn_controls
 from ptcot_opt.hazards import Traffic
-
-OWN = Aircraft((-10_000, 10_000), (100, 0), 1000, name="own")
-INTRUDER = Aircraft((0, 20_000), (0, -100), 1000, name="intruder")
-DAIDALUS = Encounter(OWN, INTRUDER, 300)
 
 
 def _edges(b: Bands) -> np.ndarray:

@@ -8,14 +8,13 @@ import json
 import numpy as np
 import pytest
 
+from bands_reference import INTRUDER, OWN
 from cli_helpers import expect_exit_2
-from ptcot_opt import Aircraft, Encounter, ScenarioError
+from ptcot_opt import Encounter, ScenarioError
 from ptcot_opt.cli import main
 from ptcot_opt.io.daa import daa_time_steps, dump_daa
 from ptcot_opt.scenarios import dump_toml
 
-OWN = Aircraft((-10_000, 10_000), (100, 0), 1000, name="own")
-INTRUDER = Aircraft((0, 20_000), (0, -100), 1000, name="intruder")
 ENC = Encounter(OWN, INTRUDER, 300, name="daidalus")
 
 

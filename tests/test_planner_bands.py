@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from bands_reference import DAIDALUS, INTRUDER, OWN
 from ptcot_opt import (
     Aircraft,
     Encounter,
@@ -23,10 +24,6 @@ from ptcot_opt import (
 from ptcot_opt.planners.bands import BandsPlanner, BandsResolution
 from ptcot_opt.planning import Options, get_planner
 
-OWN = Aircraft((-10_000, 10_000), (100, 0), 1000, name="own")
-INTRUDER = Aircraft((0, 20_000), (0, -100), 1000, name="intruder")
-ENC = Encounter(OWN, INTRUDER, 300)
-
 
 def test_registered_with_declared_options() -> None:
     assert "bands-resolution" in available_methods()
@@ -36,15 +33,15 @@ def test_registered_with_declared_options() -> None:
     assert planner.multi_hazard is True
     assert set(planner.options) >= {"kinematic", "axis", "lookahead", "time_limit"}
     with pytest.raises(FormulationError, match="nope"):
-        avoid(ENC, "bands-resolution", nope=1)
+        avoid(DAIDALUS, "bands-resolution", nope=1)
     with pytest.raises(FormulationError, match="axis"):
-        avoid(ENC, "bands-resolution", axis="heading")
+        avoid(DAIDALUS, "bands-resolution", axis="heading")
     with pytest.raises(FormulationError, match="resume_step"):
-        avoid(ENC, "bands-resolution", resume_step=0)
+        avoid(DAIDALUS, "bands-resolution", resume_step=0)
 
 
 def test_daidalus_encounter_turns_to_the_nearest_clear_track() -> None:
-    plan = avoid(ENC, "bands-resolution")
+    plan = avoid(DAIDALUS, "bands-resolution")
     assert plan.status == Status.FEASIBLE and plan.safe
     man = plan.manoeuvre
     assert isinstance(man, BandsResolution) and man.axis == "track" and man.kinematic
@@ -52,7 +49,7 @@ def test_daidalus_encounter_turns_to_the_nearest_clear_track() -> None:
     assert plan.certificate is not None and not plan.certificate.exceeded
     # the instantaneous bands are (73.74, 106.26); flying a turn to their edge takes time, so
     # the plan is honest about what it flew (it may lose separation during the turn)
-    inst = avoid(ENC, "bands-resolution", kinematic=False)
+    inst = avoid(DAIDALUS, "bands-resolution", kinematic=False)
     assert inst.manoeuvre.edge == pytest.approx(106.2602047, abs=1e-6)  # type: ignore[attr-defined]
     assert inst.status in (Status.FEASIBLE, Status.UNCERTIFIED)
     assert inst.safe == (inst.status == Status.FEASIBLE)
@@ -126,11 +123,11 @@ def test_hold_when_straight_flight_is_already_clear() -> None:
 
 
 def test_same_input_same_plan_and_a_small_time_limit_is_honoured() -> None:
-    a = avoid(ENC, "bands-resolution")
-    b = avoid(ENC, "bands-resolution")
+    a = avoid(DAIDALUS, "bands-resolution")
+    b = avoid(DAIDALUS, "bands-resolution")
     ts = np.linspace(0, 300, 301)
     assert np.array_equal(a.trajectory.position(ts), b.trajectory.position(ts))
-    plan = avoid(ENC, "bands-resolution", time_limit=1e-4)
+    plan = avoid(DAIDALUS, "bands-resolution", time_limit=1e-4)
     assert plan.status in (Status.NOT_FOUND, Status.FEASIBLE)
     if plan.status == Status.NOT_FOUND:
         assert "time limit" in plan.message
