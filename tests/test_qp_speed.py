@@ -18,6 +18,7 @@ from ptcot_opt.planners.qp_speed import assemble, orders, problem
 from ptcot_opt.planners.qp_speed import planner as qp
 from ptcot_opt.planning import available_methods
 from ptcot_opt.solvers import clarabel as backend
+from speed_crossings import crossing as speed_crossing
 
 # the thesis's printed new speeds (Tables 5.4 and 5.7), from v_old = 100 and 200 m/s
 PRINTED = {
@@ -375,20 +376,16 @@ def _best_constant(prob, enc, sign: int) -> float | None:
     return hi
 
 
-@st.composite
-def crossing(draw) -> Encounter:
-    v_own = draw(st.floats(60.0, 200.0))
-    v_int = draw(st.floats(50.0, 200.0))
-    angle = draw(st.floats(40.0, 140.0))
-    r = draw(st.floats(500.0, 1000.0))
-    t_cross = draw(st.floats(60.0, 120.0))
-    miss = draw(st.floats(-0.8, 0.8)) * r  # along-track miss at the nominal crossing
-    own = Aircraft((-v_own * t_cross + miss, 0.0), (v_own, 0.0), r)
-    h = math.radians(-angle)
-    vi = np.array([math.cos(h), math.sin(h)]) * v_int
-    intr = Aircraft(tuple(-vi * t_cross), tuple(vi), r)
-    lim = Limits(v_min=0.5 * v_own, v_max=1.6 * v_own, a_max=draw(st.sampled_from([1.0, 2.0, 3.0])))
-    return Encounter(own, intr, horizon=250.0, limits=lim)
+def _limits(draw, v_own: float) -> Limits:
+    return Limits(
+        v_min=0.5 * v_own, v_max=1.6 * v_own, a_max=draw(st.sampled_from([1.0, 2.0, 3.0]))
+    )
+
+
+def crossing() -> st.SearchStrategy[Encounter]:
+    return speed_crossing(
+        angle=(40.0, 140.0), radius=(500.0, 1000.0), t_cross=(60.0, 120.0), limits=_limits
+    )
 
 
 @settings(max_examples=12)

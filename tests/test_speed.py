@@ -29,6 +29,7 @@ from ptcot_opt.certify import verify
 from ptcot_opt.planners.rules import speed as sp
 from ptcot_opt.planners.rules.pairwise import MAX_ROUNDS
 from ptcot_opt.planners.rules.speed import SpeedChange, ThesisSpeed, speed_change
+from speed_crossings import crossing as speed_crossing
 
 CASES = [(t, c) for t in ("5.1", "5.5") for c in range(1, 6)]
 ROOT = Path(__file__).resolve().parents[1]
@@ -449,24 +450,18 @@ def test_planner_object_and_defaults() -> None:
 
 
 # ----------------------------------------------------------------- properties
-@st.composite
-def crossing(draw) -> Encounter:
-    v_own = draw(st.floats(60.0, 200.0))
-    v_int = draw(st.floats(50.0, 200.0))
-    angle = draw(st.floats(30.0, 150.0))
-    r = draw(st.floats(300.0, 1000.0))
-    t_cross = draw(st.floats(40.0, 120.0))
-    miss = draw(st.floats(-0.8, 0.8)) * r
-    own = Aircraft((-v_own * t_cross + miss, 0.0), (v_own, 0.0), r)
-    h = math.radians(-angle)
-    vi = np.array([math.cos(h), math.sin(h)]) * v_int
-    intr = Aircraft(tuple(-vi * t_cross), tuple(vi), r)
-    lim = Limits(
+def _limits(draw, v_own: float) -> Limits:
+    return Limits(
         v_min=draw(st.floats(0.2, 0.9)) * v_own,
         v_max=draw(st.floats(1.1, 2.0)) * v_own,
         reaction_time=draw(st.sampled_from([0.0, 5.0, 20.0])),
     )
-    return Encounter(own, intr, horizon=250.0, limits=lim)
+
+
+def crossing() -> st.SearchStrategy[Encounter]:
+    return speed_crossing(
+        angle=(30.0, 150.0), radius=(300.0, 1000.0), t_cross=(40.0, 120.0), limits=_limits
+    )
 
 
 @settings(max_examples=25)
