@@ -180,22 +180,26 @@ def test_no_state_based_conflict_means_mvp_does_nothing():
     )
 
 
-def test_options_are_checked():
-    enc = scenarios.thesis("5.1", 1)
-    with pytest.raises(FormulationError, match="mode"):
-        avoid(enc, "mvp", mode="vertical")
-    with pytest.raises(FormulationError, match="realise"):
-        avoid(enc, "mvp", realise="teleport")
-    with pytest.raises(FormulationError, match="resofach"):
-        avoid(enc, "mvp", resofach=-1)
-    with pytest.raises(FormulationError, match="lookahead"):
-        avoid(enc, "mvp", lookahead=0)
-    for bad in (-1, 11, 1.5):
-        with pytest.raises(FormulationError, match="inflate"):
-            avoid(enc, "mvp", inflate=bad)
-    with pytest.raises(FormulationError, match="unknown option"):
-        avoid(enc, "mvp", priority="FF1")
-    m = avoid(enc, "mvp").manoeuvre.as_dict()
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"mode": "vertical"}, "mode"),
+        ({"realise": "teleport"}, "realise"),
+        ({"resofach": -1}, "resofach"),
+        ({"lookahead": 0}, "lookahead"),
+        ({"inflate": -1}, "inflate"),
+        ({"inflate": 11}, "inflate"),
+        ({"inflate": 1.5}, "inflate"),
+        ({"priority": "FF1"}, "unknown option"),
+    ],
+)
+def test_options_are_checked(options, match):
+    with pytest.raises(FormulationError, match=match):
+        avoid(scenarios.thesis("5.1", 1), "mvp", **options)
+
+
+def test_the_default_realises_instantly():
+    m = avoid(scenarios.thesis("5.1", 1), "mvp").manoeuvre.as_dict()
     assert m["kind"] == "mvp" and m["realise"] == "instant"
 
 

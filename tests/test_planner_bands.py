@@ -32,12 +32,15 @@ def test_registered_with_declared_options() -> None:
     assert isinstance(planner.options, Options)
     assert planner.multi_hazard is True
     assert set(planner.options) >= {"kinematic", "axis", "lookahead", "time_limit"}
-    with pytest.raises(FormulationError, match="nope"):
-        avoid(DAIDALUS, "bands-resolution", nope=1)
-    with pytest.raises(FormulationError, match="axis"):
-        avoid(DAIDALUS, "bands-resolution", axis="heading")
-    with pytest.raises(FormulationError, match="resume_step"):
-        avoid(DAIDALUS, "bands-resolution", resume_step=0)
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [({"nope": 1}, "nope"), ({"axis": "heading"}, "axis"), ({"resume_step": 0}, "resume_step")],
+)
+def test_bad_options_are_refused(options, match) -> None:
+    with pytest.raises(FormulationError, match=match):
+        avoid(DAIDALUS, "bands-resolution", **options)
 
 
 def test_daidalus_encounter_turns_to_the_nearest_clear_track() -> None:

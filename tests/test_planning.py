@@ -135,14 +135,20 @@ def test_a_package_error_inside_a_planner_is_a_status_not_an_exception() -> None
     )
 
 
-def test_options_and_batch_inputs_take_numbers_only() -> None:
-    enc = scenarios.thesis("5.1", 1)
-    with pytest.raises(FormulationError, match="step: expected a number, got '0.01'"):
-        avoid(enc, "thesis-position", step="0.01")
-    with pytest.raises(FormulationError, match="time_limit: expected a number"):
-        avoid(enc, "thesis-position", time_limit="5")
-    with pytest.raises(FormulationError, match="time_limit: must be > 0"):
-        avoid(enc, "thesis-position", time_limit=0)
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"step": "0.01"}, "step: expected a number, got '0.01'"),
+        ({"time_limit": "5"}, "time_limit: expected a number"),
+        ({"time_limit": 0}, "time_limit: must be > 0"),
+    ],
+)
+def test_options_take_numbers_only(options, match) -> None:
+    with pytest.raises(FormulationError, match=match):
+        avoid(scenarios.thesis("5.1", 1), "thesis-position", **options)
+
+
+def test_batch_inputs_take_numbers_only() -> None:
     from ptcot_opt import ScenarioError, detect_batch
 
     with pytest.raises(ScenarioError, match="ra: expected numbers"):

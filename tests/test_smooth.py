@@ -115,19 +115,24 @@ def test_infeasible_dogleg_propagates():
     assert late.status is Status.INFEASIBLE and "proof" in late.message
 
 
-def test_option_errors():
-    enc = scenarios.thesis("5.1", 1)
-    with pytest.raises(FormulationError, match="tolerance"):
-        avoid(enc, "thesis-position-smooth", tolerance=0.0)
-    with pytest.raises(FormulationError, match="repair"):
-        avoid(enc, "thesis-position-smooth", repair="yes")
-    with pytest.raises(FormulationError, match="max_factor"):
-        avoid(enc, "thesis-position-smooth", max_factor=1.0)
-    with pytest.raises(FormulationError, match="side"):
-        avoid(enc, "thesis-position-smooth", side="up")
-    with pytest.raises(FormulationError, match="knots"):
-        avoid(enc, "thesis-position-smooth", knots=(0, 1))
-    assert math.isfinite(avoid(enc, "thesis-position-smooth", side="right").min_separation)
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"tolerance": 0.0}, "tolerance"),
+        ({"repair": "yes"}, "repair"),
+        ({"max_factor": 1.0}, "max_factor"),
+        ({"side": "up"}, "side"),
+        ({"knots": (0, 1)}, "knots"),
+    ],
+)
+def test_option_errors(options, match):
+    with pytest.raises(FormulationError, match=match):
+        avoid(scenarios.thesis("5.1", 1), "thesis-position-smooth", **options)
+
+
+def test_a_side_option_is_taken():
+    plan = avoid(scenarios.thesis("5.1", 1), "thesis-position-smooth", side="right")
+    assert math.isfinite(plan.min_separation)
 
 
 def test_time_limit_is_honoured():
