@@ -31,6 +31,7 @@ from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.planners.rules.dogleg import setup as _setup
 from ptcot_opt.planners.rules.dogleg import turn_side
 from ptcot_opt.planners.rules.position import _search
+from ptcot_opt.reporting import markdown_table
 
 
 def _exhaustive(S: Any, step: float, chunk: int = 100_000) -> float | None:
@@ -97,22 +98,16 @@ def main() -> None:
     m = machine()
     print(f"Machine: {m['cpu']}; Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}")
     print(f"Median of {args.repeat} runs (ms).\n")
-    head = "| case | t1 (s) | candidates | exact tests | search | avoid | smooth | smooth+repair |"
-    sep = "|---|---|---|---|---|---|---|---|"
+    header = ["case", "t1 (s)", "candidates", "exact tests", "search", "avoid", "smooth",
+              "smooth+repair"]  # fmt: skip
+    cells = [[r["case"], f"{r['t1']:.4f}", str(r["candidates"]), str(r["evaluated"]),
+              f"{r['search_ms']:.2f}", f"{r['avoid_ms']:.2f}", f"{r['smooth_ms']:.2f}",
+              f"{r['smooth_repair_ms']:.2f}"] for r in rows]  # fmt: skip
     if args.exhaustive:
-        head += " exhaustive scan | same t1 |"
-        sep += "---|---|"
-    print(head)
-    print(sep)
-    for r in rows:
-        line = (
-            f"| {r['case']} | {r['t1']:.4f} | {r['candidates']} | {r['evaluated']} | "
-            f"{r['search_ms']:.2f} | {r['avoid_ms']:.2f} | {r['smooth_ms']:.2f} | "
-            f"{r['smooth_repair_ms']:.2f} |"
-        )
-        if args.exhaustive:
-            line += f" {r['exhaustive_ms']:.0f} | {'yes' if r['exhaustive_agrees'] else 'NO'} |"
-        print(line)
+        header += ["exhaustive scan", "same t1"]
+        for c, r in zip(cells, rows, strict=True):
+            c += [f"{r['exhaustive_ms']:.0f}", "yes" if r["exhaustive_agrees"] else "NO"]
+    print(markdown_table(header, cells))
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             json.dump({"machine": m, "repeat": args.repeat, "rows": rows}, fh, indent=2)

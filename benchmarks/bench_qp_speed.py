@@ -57,6 +57,7 @@ from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.planners.qp_speed import assemble
 from ptcot_opt.planners.qp_speed import planner as qp
 from ptcot_opt.planning import available_methods
+from ptcot_opt.reporting import markdown_table
 from ptcot_opt.suites import random_multi, zones_suite
 
 PRINTED = {
@@ -136,23 +137,19 @@ def compare(baseline: Any, repeat: int) -> dict[str, Any]:
 
 
 def compare_markdown(res: dict[str, Any]) -> str:
-    out = [
-        "| case | before CPU (ms) | before wall | after CPU (ms) | after wall | iters before/after "
-        "| same status, order | rel. objective diff | peak diff (m/s) | min sep diff (m) | load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in res["rows"]:
-        out.append(
-            f"| {r['case']} | {r['before_cpu_ms']:.1f} | {r['before_wall_ms']:.1f} "
-            f"| {r['after_cpu_ms']:.1f} | {r['after_wall_ms']:.1f} "
-            f"| {r['before_iterations']}/{r['after_iterations']} "
-            f"| {'yes' if r['same_status'] and r['same_orders'] else 'NO'} "
-            f"| {r['rel_objective_diff']:.1e} | {r['peak_diff']:.1e} "
-            f"| {r['min_separation_diff']:.1e} | {r['load_average'][0]:.2f} |"
-        )
-    med = statistics.median
+    header = ["case", "before CPU (ms)", "before wall", "after CPU (ms)", "after wall",
+              "iters before/after", "same status, order", "rel. objective diff",
+              "peak diff (m/s)", "min sep diff (m)", "load"]  # fmt: skip
     rows = res["rows"]
-    out.append("")
+    cells = [[r["case"], f"{r['before_cpu_ms']:.1f}", f"{r['before_wall_ms']:.1f}",
+              f"{r['after_cpu_ms']:.1f}", f"{r['after_wall_ms']:.1f}",
+              f"{r['before_iterations']}/{r['after_iterations']}",
+              "yes" if r["same_status"] and r["same_orders"] else "NO",
+              f"{r['rel_objective_diff']:.1e}", f"{r['peak_diff']:.1e}",
+              f"{r['min_separation_diff']:.1e}",
+              f"{r['load_average'][0]:.2f}"] for r in rows]  # fmt: skip
+    out = [markdown_table(header, cells), ""]
+    med = statistics.median
     out.append(
         f"Median over the cases, CPU: {med(r['before_cpu_ms'] for r in rows):.1f} ms before, "
         f"{med(r['after_cpu_ms'] for r in rows):.1f} ms after; wall: "
@@ -215,22 +212,17 @@ def bench(repeat: int) -> dict[str, Any]:
 
 
 def markdown(res: dict[str, Any]) -> str:
-    out = [
-        "| case | avoid CPU (ms) | avoid wall (ms) | build | solve | check | verify | iters "
-        "| orders solved | rounds | prune=False (ms) | min-peak (ms) | load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in res["rows"]:
-        out.append(
-            f"| {r['case']} | {r['avoid_cpu_ms']:.1f} | {r['avoid_ms']:.1f} "
-            f"| {r['build_ms']:.1f} | {r['solve_ms']:.1f} "
-            f"| {r['check_ms']:.1f} | {r['verify_ms']:.1f} | {r['iterations']} "
-            f"| {r['solved_orders']} | {r['rounds']} | {r['no_prune_ms']:.1f} "
-            f"| {r['min_peak_ms']:.1f} | {r['load_average'][0]:.2f} |"
-        )
+    header = ["case", "avoid CPU (ms)", "avoid wall (ms)", "build", "solve", "check", "verify",
+              "iters", "orders solved", "rounds", "prune=False (ms)", "min-peak (ms)",
+              "load"]  # fmt: skip
+    cells = [[r["case"], f"{r['avoid_cpu_ms']:.1f}", f"{r['avoid_ms']:.1f}", f"{r['build_ms']:.1f}",
+              f"{r['solve_ms']:.1f}", f"{r['check_ms']:.1f}", f"{r['verify_ms']:.1f}",
+              str(r["iterations"]), str(r["solved_orders"]), str(r["rounds"]),
+              f"{r['no_prune_ms']:.1f}", f"{r['min_peak_ms']:.1f}",
+              f"{r['load_average'][0]:.2f}"] for r in res["rows"]]  # fmt: skip
+    out = [markdown_table(header, cells), ""]
     med = statistics.median(r["avoid_ms"] for r in res["rows"])
     med_cpu = statistics.median(r["avoid_cpu_ms"] for r in res["rows"])
-    out.append("")
     out.append(
         f"Median over the cases: {med_cpu:.1f} ms CPU, {med:.1f} ms wall per avoid(); "
         "cold structure build "

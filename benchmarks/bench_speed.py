@@ -32,6 +32,7 @@ from _timing import median_time
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.planners.rules import speed as sp
+from ptcot_opt.reporting import markdown_table
 
 
 def _searches(S: Any, sign: float, incs: tuple[float, ...], step: float) -> tuple[Any, int]:
@@ -115,23 +116,16 @@ def main() -> None:
                 row["same_t1"] = t1x is not None and abs(t1x - m.t1) < 1e-9
             rows.append(row)
     mach = _machine()
-    head = "| case | branch | a | t1 (s) | t_stop (s) | v_new | 1e-4 s candidates | exact tests "
-    head += "| search | thesis-speed | thesis |"
-    sep = "|---|---|---|---|---|---|---|---|---|---|---|"
+    header = ["case", "branch", "a", "t1 (s)", "t_stop (s)", "v_new", "1e-4 s candidates",
+              "exact tests", "search", "thesis-speed", "thesis"]  # fmt: skip
+    cells = [[r["case"], r["branch"], f"{r['a']:g}", f"{r['t1']:.4f}", f"{r['t_stop']:.4f}",
+              f"{r['v_new']:.3f}", str(r["candidates"]), str(r["tests"]), f"{r['search_ms']:.2f}",
+              f"{r['speed_ms']:.2f}", f"{r['thesis_ms']:.2f}"] for r in rows]  # fmt: skip
     if args.exhaustive:
-        head += " exhaustive scan | same t1 |"
-        sep += "---|---|"
-    print(head)
-    print(sep)
-    for r in rows:
-        line = (
-            f"| {r['case']} | {r['branch']} | {r['a']:g} | {r['t1']:.4f} | {r['t_stop']:.4f} | "
-            f"{r['v_new']:.3f} | {r['candidates']} | {r['tests']} | {r['search_ms']:.2f} | "
-            f"{r['speed_ms']:.2f} | {r['thesis_ms']:.2f} |"
-        )
-        if args.exhaustive:
-            line += f" {r['exhaustive_ms']:.0f} | {'yes' if r['same_t1'] else 'NO'} |"
-        print(line)
+        header += ["exhaustive scan", "same t1"]
+        for c, r in zip(cells, rows, strict=True):
+            c += [f"{r['exhaustive_ms']:.0f}", "yes" if r["same_t1"] else "NO"]
+    print(markdown_table(header, cells))
     print()
     print(
         f"Machine: {mach['cpu']}; Python {mach['python']}, numpy {mach['numpy']}, scipy "

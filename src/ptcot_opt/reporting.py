@@ -10,7 +10,7 @@ from .detection.single import Conflict
 if TYPE_CHECKING:
     from .certify import HazardRecord
 
-__all__ = ["conflict_table", "format_root", "hazard_table", "text_table"]
+__all__ = ["conflict_table", "format_root", "hazard_table", "markdown_table", "text_table"]
 
 
 def format_root(r: complex, digits: int = 2) -> str:
@@ -42,6 +42,20 @@ def text_table(header: Sequence[str], rows: Sequence[Sequence[str]], *, title: s
     out.append(line(header))
     out.append("  ".join("-" * w for w in widths))
     out.extend(line(r) for r in rows)
+    return "\n".join(out)
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A markdown table: the header row, the ``|---|`` rule, then ``rows`` (a ``|`` inside a
+    cell is escaped).
+
+    >>> print(markdown_table(["case", "ms"], [["a", "1.5"]]))
+    | case | ms |
+    |---|---|
+    | a | 1.5 |
+    """
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
     return "\n".join(out)
 
 

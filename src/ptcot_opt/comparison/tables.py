@@ -13,7 +13,7 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from ..reporting import text_table
+from ..reporting import markdown_table, text_table
 from ..situation import Situation
 from .harness import REFERENCES, STATUS_ORDER, ComparisonTable, summarise
 
@@ -209,18 +209,12 @@ _MD_COLS: list[tuple[str, Any]] = [
 ]
 
 
-def _md(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    out += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
-    return "\n".join(out)
-
-
 def markdown_records(records: Sequence[Mapping[str, Any]]) -> str:
     """Every record as one row of a markdown table (encounter, method, the main metrics)."""
     rows = [
         [str(r["encounter"]), str(r["method"])] + [fn(r) for _, fn in _MD_COLS] for r in records
     ]
-    return _md(["case", "method"] + [c for c, _ in _MD_COLS], rows)
+    return markdown_table(["case", "method"] + [c for c, _ in _MD_COLS], rows)
 
 
 def markdown_summary(summary: Mapping[str, Mapping[str, Any]]) -> str:
@@ -243,4 +237,4 @@ def markdown_summary(summary: Mapping[str, Mapping[str, Any]]) -> str:
             med("speed_change_ratio_thesis"), _f(s["time"]["median"], 3),
             _f(s["time"]["p90"], 3), status_text(s["statuses"]),
         ])  # fmt: skip
-    return _md(header, rows)
+    return markdown_table(header, rows)
