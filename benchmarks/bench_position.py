@@ -21,27 +21,17 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import statistics
-import time
 from typing import Any
 
 import numpy as np
 
+from _timing import median_time
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
 from ptcot_opt.planners.rules.dogleg import setup as _setup
 from ptcot_opt.planners.rules.dogleg import turn_side
 from ptcot_opt.planners.rules.position import _search
-
-
-def _median_time(fn: Any, repeat: int) -> tuple[float, Any]:
-    times = []
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+from ptcot_opt.reporting import markdown_table
 
 
 def _exhaustive(S: Any, step: float, chunk: int = 100_000) -> float | None:
@@ -79,12 +69,12 @@ def main() -> None:
         S = _setup(enc, enc.limits, dth)
         assert not isinstance(S, str)
         latest = min(S.t_a, S.t2)
-        t_search, res = _median_time(lambda S=S, latest=latest: _search(S, 1e-4, 0.0, latest),
+        t_search, res = median_time(lambda S=S, latest=latest: _search(S, 1e-4, 0.0, latest),
                                      args.repeat)  # fmt: skip
-        t_avoid, plan = _median_time(lambda enc=enc: avoid(enc, "thesis-position"), args.repeat)
-        t_smooth, _ = _median_time(lambda enc=enc: avoid(enc, "thesis-position-smooth"),
+        t_avoid, plan = median_time(lambda enc=enc: avoid(enc, "thesis-position"), args.repeat)
+        t_smooth, _ = median_time(lambda enc=enc: avoid(enc, "thesis-position-smooth"),
                                    args.repeat)  # fmt: skip
-        t_rep, rep = _median_time(
+        t_rep, rep = median_time(
             lambda enc=enc: avoid(enc, "thesis-position-smooth", repair=True), args.repeat
         )
         row: dict[str, Any] = {
@@ -101,29 +91,23 @@ def main() -> None:
             "status": plan.status.value,
         }
         if args.exhaustive:
-            t_ex, t1_ex = _median_time(lambda S=S: _exhaustive(S, 1e-4), 1)
+            t_ex, t1_ex = median_time(lambda S=S: _exhaustive(S, 1e-4), 1)
             row["exhaustive_ms"] = 1e3 * t_ex
             row["exhaustive_agrees"] = t1_ex == res.t1
         rows.append(row)
     m = machine()
     print(f"Machine: {m['cpu']}; Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}")
     print(f"Median of {args.repeat} runs (ms).\n")
-    head = "| case | t1 (s) | candidates | exact tests | search | avoid | smooth | smooth+repair |"
-    sep = "|---|---|---|---|---|---|---|---|"
+    header = ["case", "t1 (s)", "candidates", "exact tests", "search", "avoid", "smooth",
+              "smooth+repair"]  # fmt: skip
+    cells = [[r["case"], f"{r['t1']:.4f}", str(r["candidates"]), str(r["evaluated"]),
+              f"{r['search_ms']:.2f}", f"{r['avoid_ms']:.2f}", f"{r['smooth_ms']:.2f}",
+              f"{r['smooth_repair_ms']:.2f}"] for r in rows]  # fmt: skip
     if args.exhaustive:
-        head += " exhaustive scan | same t1 |"
-        sep += "---|---|"
-    print(head)
-    print(sep)
-    for r in rows:
-        line = (
-            f"| {r['case']} | {r['t1']:.4f} | {r['candidates']} | {r['evaluated']} | "
-            f"{r['search_ms']:.2f} | {r['avoid_ms']:.2f} | {r['smooth_ms']:.2f} | "
-            f"{r['smooth_repair_ms']:.2f} |"
-        )
-        if args.exhaustive:
-            line += f" {r['exhaustive_ms']:.0f} | {'yes' if r['exhaustive_agrees'] else 'NO'} |"
-        print(line)
+        header += ["exhaustive scan", "same t1"]
+        for c, r in zip(cells, rows, strict=True):
+            c += [f"{r['exhaustive_ms']:.0f}", "yes" if r["exhaustive_agrees"] else "NO"]
+    print(markdown_table(header, cells))
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             json.dump({"machine": m, "repeat": args.repeat, "rows": rows}, fh, indent=2)

@@ -23,35 +23,27 @@ import argparse
 import json
 import math
 import os
-import statistics
 import time
 from typing import Any
 
 import numpy as np
 
+from _timing import median_time
 from ptcot_opt import avoid, scenarios
 from ptcot_opt.comparison.machine import machine_info
-from ptcot_opt.planners.rules import speed as sp
-
-
-def _median_time(fn: Any, repeat: int) -> tuple[float, Any]:
-    times = []
-    out = None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+from ptcot_opt.planners.rules.speed_search import earliest_stop, latest_start
+from ptcot_opt.planners.rules.speed_setup import increments, setup
+from ptcot_opt.reporting import markdown_table
 
 
 def _searches(S: Any, sign: float, incs: tuple[float, ...], step: float) -> tuple[Any, int]:
     dv = (S.v_hi - S.V) if sign > 0 else (S.V - S.v_lo)
     tests = 0
     for a in incs:
-        t1, f1 = sp._latest_start(S, sign * a, dv, step, 0.0, S.t_a)
+        t1, f1 = latest_start(S, sign * a, dv, step, 0.0, S.t_a)
         tests += f1.evaluated
         if t1 is not None:
-            ts, f2 = sp._earliest_stop(S, sign * a, dv, t1, step)
+            ts, f2 = earliest_stop(S, sign * a, dv, t1, step)
             return (a, t1, ts), tests + f2.evaluated
     return None, tests
 
@@ -85,16 +77,16 @@ def main() -> None:
     args = ap.parse_args()
     rows = []
     step = 1e-4
-    incs = sp._increments(1.0, 10.0)
+    incs = increments(1.0, 10.0)
     for table in ("5.1", "5.5"):
         for case in range(1, 6):
             enc = scenarios.thesis(table, case)
             avoid(enc, "thesis-speed")  # warm
-            t_speed, plan = _median_time(lambda e=enc: avoid(e, "thesis-speed"), args.repeat)
-            t_thesis, sel = _median_time(lambda e=enc: avoid(e, "thesis"), args.repeat)
+            t_speed, plan = median_time(lambda e=enc: avoid(e, "thesis-speed"), args.repeat)
+            t_thesis, sel = median_time(lambda e=enc: avoid(e, "thesis"), args.repeat)
             m = plan.manoeuvre
             sign = 1.0 if m.branch == "accelerate" else -1.0
-            S = sp._setup(enc, enc.limits)
+            S = setup(enc, enc.limits)
 
             def both(S: Any = S) -> int:
                 found, tests = _searches(S, 1.0, incs, step)
@@ -103,7 +95,7 @@ def main() -> None:
                     tests += more
                 return tests
 
-            t_search, tests = _median_time(both, args.repeat)
+            t_search, tests = median_time(both, args.repeat)
             row: dict[str, Any] = {
                 "case": f"T{table}-c{case}",
                 "branch": m.branch,
@@ -125,23 +117,16 @@ def main() -> None:
                 row["same_t1"] = t1x is not None and abs(t1x - m.t1) < 1e-9
             rows.append(row)
     mach = _machine()
-    head = "| case | branch | a | t1 (s) | t_stop (s) | v_new | 1e-4 s candidates | exact tests "
-    head += "| search | thesis-speed | thesis |"
-    sep = "|---|---|---|---|---|---|---|---|---|---|---|"
+    header = ["case", "branch", "a", "t1 (s)", "t_stop (s)", "v_new", "1e-4 s candidates",
+              "exact tests", "search", "thesis-speed", "thesis"]  # fmt: skip
+    cells = [[r["case"], r["branch"], f"{r['a']:g}", f"{r['t1']:.4f}", f"{r['t_stop']:.4f}",
+              f"{r['v_new']:.3f}", str(r["candidates"]), str(r["tests"]), f"{r['search_ms']:.2f}",
+              f"{r['speed_ms']:.2f}", f"{r['thesis_ms']:.2f}"] for r in rows]  # fmt: skip
     if args.exhaustive:
-        head += " exhaustive scan | same t1 |"
-        sep += "---|---|"
-    print(head)
-    print(sep)
-    for r in rows:
-        line = (
-            f"| {r['case']} | {r['branch']} | {r['a']:g} | {r['t1']:.4f} | {r['t_stop']:.4f} | "
-            f"{r['v_new']:.3f} | {r['candidates']} | {r['tests']} | {r['search_ms']:.2f} | "
-            f"{r['speed_ms']:.2f} | {r['thesis_ms']:.2f} |"
-        )
-        if args.exhaustive:
-            line += f" {r['exhaustive_ms']:.0f} | {'yes' if r['same_t1'] else 'NO'} |"
-        print(line)
+        header += ["exhaustive scan", "same t1"]
+        for c, r in zip(cells, rows, strict=True):
+            c += [f"{r['exhaustive_ms']:.0f}", "yes" if r["same_t1"] else "NO"]
+    print(markdown_table(header, cells))
     print()
     print(
         f"Machine: {mach['cpu']}; Python {mach['python']}, numpy {mach['numpy']}, scipy "

@@ -25,14 +25,11 @@ from ...situation import Situation
 from .pairwise import MAX_ROUNDS_OPTION, Resolver, StepPlan, pairwise_plan
 from .speed_command import SpeedChange, speed_change
 from .speed_proof import speed_profile_proof
-from .speed_search import earliest_stop, latest_start
 from .speed_setup import (
     ACCEL_BOUNDS,
     MAX_INCREMENTS,
     THESIS_A_CAP,
     increment_cap,
-    increments,
-    setup,
 )
 from .targets import Problem
 
@@ -47,11 +44,6 @@ __all__ = [
 ]
 
 BRANCHES = ("auto", "accelerate", "decelerate")
-
-# The old private names of the searches, for benchmarks/bench_speed.py only (its owner is to
-# import speed_setup.setup, speed_setup.increments, speed_search.latest_start and
-# speed_search.earliest_stop, then these four go).
-_setup, _increments, _latest_start, _earliest_stop = setup, increments, latest_start, earliest_stop
 
 
 # --------------------------------------------------------------------------- planner
