@@ -26,6 +26,25 @@ for _name, _derandomize, _examples in (("ci", True, 60), ("thorough", False, 200
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
+def _pin_hypothesis_constants() -> None:
+    """Hypothesis (6.1xx) mixes the literals it finds in every imported module of this project
+    into its examples, and scans a module only once it has been imported, by whichever test ran
+    before. So with ``derandomize`` the examples still changed with any edit of ``src/`` (ten
+    floats moved between modules changed a qp-speed test's examples) and with the order and
+    subset of tests run. Pinning that pool to empty makes the "ci" profile's examples depend
+    on the test alone. (Internal API: if it moves, nothing is pinned and the tests still run.)"""
+    try:
+        from hypothesis.internal.conjecture import providers
+    except ImportError:  # pragma: no cover
+        return
+    if hasattr(providers, "_get_local_constants") and hasattr(providers, "Constants"):
+        empty = providers.Constants()
+        providers._get_local_constants = lambda: empty
+
+
+_pin_hypothesis_constants()
+
+
 class _Relabels:
     """thesis-position's certified path under another status (not-found keeps the nominal
     path): whoever counts statuses must count by status, whichever planner returns which."""
