@@ -54,8 +54,8 @@ def add_radius(p: argparse.ArgumentParser) -> None:
 
 
 def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """``--cold-replan``, ``--resofach`` and ``--replan-dt``: how the closed loop replans
-    (``ptcot simulate`` and ``ptcot bench --suite sim``)."""
+    """``--cold-replan``, ``--resofach``, ``--replan-dt``, ``--fallback`` and ``--rounds``: how
+    the closed loop replans (``ptcot simulate`` and ``ptcot bench --suite sim``)."""
     p.add_argument(
         "--cold-replan",
         action="store_true",
@@ -78,6 +78,23 @@ def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
         metavar="S",
         help="seconds a flown plan is held before the aircraft may replan (default 0)",
     )
+    p.add_argument(
+        "--fallback",
+        default="none",
+        metavar="METHODS",
+        help="methods tried in turn, with their defaults, when an aircraft's method gives "
+        "nothing to fly (joined by + or ,; AUTO: nlp-heading then mvp for nlp-path and "
+        "scp-path, as the BlueSky plugin; default NONE)",
+    )
+    p.add_argument(
+        "--rounds",
+        type=int,
+        default=0,
+        metavar="K",
+        help="check a plan against every aircraft its aircraft gives way to before flying it; "
+        "one in conflict with others is made again with them, at most K times, and never "
+        "flown (default 0: no such check)",
+    )
 
 
 def check_replan(args: argparse.Namespace) -> None:
@@ -90,6 +107,15 @@ def check_replan(args: argparse.Namespace) -> None:
                 f"--resofach: must be >= 1 (a separation factor), got {args.resofach:g}"
             )
     check_number(args.replan_dt, "--replan-dt", positive=False, at_most=val.MAX_HORIZON)
+    from ..sim.replan import MAX_ROUNDS, parse_fallback
+
+    if not 0 <= args.rounds <= MAX_ROUNDS:
+        raise ScenarioError(f"--rounds: expected 0 to {MAX_ROUNDS}, got {args.rounds}")
+
+    try:
+        parse_fallback(args.fallback)
+    except PtcotError as exc:
+        raise ScenarioError(f"--fallback: {exc}") from None
 
 
 def check_number(

@@ -58,23 +58,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random-airspace seed (>= 0)")
     p.add_argument("--predict", choices=("state", "intent"), default="state")
     p.add_argument("--cooperation", choices=("all", "priority"), default="all")
-    p.add_argument(
-        "--fallback",
-        default="none",
-        metavar="METHODS",
-        help="methods tried in turn, with their defaults, when an aircraft's method gives "
-        "nothing to fly (joined by + or ,; AUTO: nlp-heading then mvp for nlp-path and "
-        "scp-path, as the BlueSky plugin; default NONE)",
-    )
-    p.add_argument(
-        "--rounds",
-        type=int,
-        default=0,
-        metavar="K",
-        help="check a plan against every aircraft its aircraft gives way to before flying it; "
-        "one in conflict with others is made again with them, at most K times, and never "
-        "flown (default 0: no such check)",
-    )
     add_replan(p)
     p.add_argument("--animate", action="store_true", help="also write traffic.gif")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")

@@ -536,6 +536,8 @@ def _run_sim_cli(args: argparse.Namespace) -> int:
         warm_replan=not args.cold_replan,
         resofach=args.resofach,
         replan_dt=args.replan_dt,
+        fallback=args.fallback,
+        rounds=args.rounds,
     )
     client = None if args.scheduler is None else _connect_flag(args.scheduler)
     print(

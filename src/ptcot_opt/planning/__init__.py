@@ -23,13 +23,13 @@ from .avoid import (
 )
 from .base import (
     DEFAULT_TIME_LIMIT,
-    Deadline,
     Manoeuvre,
     NoManoeuvre,
     Plan,
     SolveStats,
     Status,
 )
+from .budgets import Deadline
 from .options import Option, Options, parse_assignment, parse_spec, parse_value
 from .registry import (
     Planner,

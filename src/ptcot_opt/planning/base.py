@@ -1,5 +1,6 @@
 """What a planner returns: :class:`Plan`, its :class:`Status`, :class:`Manoeuvre` and
-:class:`SolveStats`, and the :class:`Deadline` every planner polls."""
+:class:`SolveStats` (the :class:`~ptcot_opt.planning.budgets.Deadline` every planner polls is in
+:mod:`ptcot_opt.planning.budgets`)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,6 @@ from ..kinematics import Trajectory
 
 __all__ = [
     "DEFAULT_TIME_LIMIT",
-    "Deadline",
     "Manoeuvre",
     "NoManoeuvre",
     "Plan",
@@ -74,55 +74,6 @@ _SAFE = frozenset({Status.OPTIMAL, Status.LOCALLY_OPTIMAL, Status.FEASIBLE, Stat
 
 DEFAULT_TIME_LIMIT = 10.0
 """Default wall-clock budget of every planner (s): the ``time_limit`` option."""
-
-
-class Deadline:
-    """A wall-clock budget started now (``time.perf_counter``), and optionally a work budget
-    of solver iterations: planners poll it in their loops and hand :meth:`remaining` to
-    their solvers (IPOPT's ``max_wall_time``, ...).
-
-    The work budget (``iterations``; None: none) is what decides: a search that stops on it
-    stops at the same point on any machine. The wall clock is the fail-safe. ``cut`` records
-    which of them ended the work, the first time :meth:`expired` said so: ``"budget"``,
-    ``"clock"``, or ``""`` while neither has.
-    """
-
-    __slots__ = ("cut", "iterations", "limit", "spent", "start")
-
-    def __init__(self, limit: float, iterations: int | None = None) -> None:
-        self.limit = float(limit)
-        self.start = time.perf_counter()
-        self.iterations = None if iterations is None else int(iterations)
-        self.spent = 0
-        self.cut = ""
-
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.start
-
-    def remaining(self) -> float:
-        return self.limit - self.elapsed()
-
-    def spend(self, iterations: int) -> None:
-        """Count ``iterations`` solver iterations against the work budget."""
-        self.spent += int(iterations)
-
-    @property
-    def budget_spent(self) -> bool:
-        return self.iterations is not None and self.spent >= self.iterations
-
-    def expired(self) -> bool:
-        if self.budget_spent:
-            self.cut = self.cut or "budget"
-            return True
-        if self.elapsed() >= self.limit:
-            self.cut = self.cut or "clock"
-            return True
-        return False
-
-    def message(self) -> str:
-        if self.cut == "budget":
-            return f"iteration budget of {self.iterations} spent (iter_budget option)"
-        return f"time limit of {self.limit:g} s reached (time_limit option)"
 
 
 @dataclass(frozen=True, slots=True)

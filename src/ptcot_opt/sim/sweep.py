@@ -57,9 +57,18 @@ class SweepConfig:
     warm_replan: bool = True
     resofach: float | None = None  # None: each method's default_resofach
     replan_dt: float = 0.0
+    fallback: str = "none"  # as written: methods joined by + or ,; auto; none
+    rounds: int = 0
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+    def simulate_options(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`~ptcot_opt.sim.simulate` that this configuration
+        sets (all its fields but ``n``, which the scenario takes)."""
+        out = self.as_dict()
+        del out["n"]
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,19 +92,7 @@ def run_one(task: tuple[int, RunSpec, SweepConfig]) -> tuple[int, dict[str, Any]
     """Simulate one run and return its record (top level, so that workers can run it)."""
     index, spec, cfg = task
     sc = random_airspace(cfg.n, spec.density, spec.seed)
-    res = simulate(
-        sc,
-        spec.name,
-        options=dict(spec.options),
-        cd_dt=cfg.cd_dt,
-        lookahead=cfg.lookahead,
-        duration=cfg.duration,
-        predict=cfg.predict,
-        cooperation=cfg.cooperation,
-        warm_replan=cfg.warm_replan,
-        resofach=cfg.resofach,
-        replan_dt=cfg.replan_dt,
-    )
+    res = simulate(sc, spec.name, options=dict(spec.options), **cfg.simulate_options())
     metrics = evaluate(res)
     summary = metrics.summary(res)
     rec = {k: summary.get(k) for k in RECORD_KEYS}
