@@ -358,3 +358,22 @@ def test_resolve_plans_again_with_the_aircraft_a_plan_conflicts_with(scripted) -
         Policy(method="thesis", rounds=-1).checked()
     with pytest.raises(ScenarioError, match="rounds"):
         Policy(method="thesis", rounds=1.5).checked()
+
+
+def test_default_cooperation_is_priority_for_the_local_optimisers() -> None:
+    """cooperation None: each giving-way aircraft's method decides (benchmarks/RESULTS.md,
+    "sim": priority cut nlp-path's replans and conflicts in the random airspace)."""
+    from ptcot_opt.sim.replan import default_cooperation
+
+    assert [default_cooperation(m) for m in ("nlp-path", "nlp-heading", "scp-path")] == [
+        "priority"
+    ] * 3
+    assert [default_cooperation(m) for m in ("thesis", "qp-speed", "none")] == ["all"] * 3
+    auto = Policy(method="thesis", cooperation=None).checked()
+    assert auto.gives_way(1, 2)  # thesis: everybody resolves
+    assert not auto.gives_way(1, 2, method="nlp-path")  # an optimiser keeps to the index
+    assert auto.gives_way(2, 1, method="nlp-path")
+    assert Policy(method="nlp-path", cooperation="all").gives_way(1, 2)  # a choice wins
+    res = simulate(flows(2), "thesis-position", duration=10.0)
+    assert res.settings["cooperation"] is None
+    assert res.settings["cooperation_used"] == {"thesis-position": "all"}

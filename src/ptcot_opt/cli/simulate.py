@@ -57,7 +57,13 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="random-airspace seed (>= 0)")
     p.add_argument("--predict", choices=("state", "intent"), default="state")
-    p.add_argument("--cooperation", choices=("all", "priority"), default="all")
+    p.add_argument(
+        "--cooperation",
+        choices=("auto", "all", "priority"),
+        default="auto",
+        help="who gives way: all, priority (the lower index keeps its path) or auto (each "
+        "method's default: priority for nlp-heading, nlp-path and scp-path, all for the others)",
+    )
     add_replan(p)
     p.add_argument("--animate", action="store_true", help="also write traffic.gif")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -136,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
         "lookahead": args.lookahead,
         "duration": args.duration,
         "predict": args.predict,
-        "cooperation": args.cooperation,
+        "cooperation": None if args.cooperation == "auto" else args.cooperation,
         "warm_replan": not args.cold_replan,
         "resofach": args.resofach,
         "replan_dt": args.replan_dt,

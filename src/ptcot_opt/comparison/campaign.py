@@ -532,7 +532,7 @@ def _run_sim_cli(args: argparse.Namespace) -> int:
         cd_dt=args.cd_dt,
         lookahead=args.lookahead,
         predict=args.predict,
-        cooperation=args.cooperation,
+        cooperation=None if args.cooperation == "auto" else args.cooperation,
         warm_replan=not args.cold_replan,
         resofach=args.resofach,
         replan_dt=args.replan_dt,

@@ -2,6 +2,11 @@
 screened, plans are checked against the others' predicted motion, and the aircraft in
 conflict replan with :func:`~ptcot_opt.avoid`. ``formulations/sim.md`` states the rules.
 
+This module is the clock, the prediction and the bookkeeping; what a replan is (who gives way,
+hold, retry, the method chain, what is flown) is the engine's, :mod:`ptcot_opt.sim.replan`,
+which the BlueSky plugin flies too. The loop's cycle picture implements the engine's
+:class:`~ptcot_opt.sim.replan.Picture`.
+
 One cycle at time ``t``:
 
 1. **Detect.** :func:`~ptcot_opt.detect_all` screens every pair on the current states (straight
@@ -17,14 +22,16 @@ One cycle at time ``t``:
    clear of the aircraft it gives way to over the look-ahead.
 4. **Replan.** Each resolving aircraft whose plan conflicts with an aircraft it gives way to
    (``cooperation="all"``: every aircraft; ``"priority"``: those with a lower index, and any
-   that does not resolve) plans with ``avoid()`` against a :class:`~ptcot_opt.Situation` of
-   those aircraft's predicted motion (the ones its plan or its straight line conflicts with)
-   and the nearby zones. A certified plan is flown from now on; any other status keeps the
-   current plan (an ``uncertified`` plan is flown if it clears more than the current one) and
-   is counted and logged; the same attempt is retried after ``retry_dt`` seconds, or at once
-   when whom it must avoid changes; with ``replan_dt`` a flown plan is held that long. With
-   ``warm_replan`` (default) a replan of an aircraft flying a planner's plan starts from that
-   plan (``guess``, ``search="local"``) for the methods that take a guess.
+   that does not resolve; by default each method's
+   :func:`~ptcot_opt.sim.replan.default_cooperation`, priority for the local optimisers)
+   plans with ``avoid()`` against a :class:`~ptcot_opt.Situation` of those aircraft's
+   predicted motion (the ones its plan or its straight line conflicts with) and the nearby
+   zones. A certified plan is flown from now on; any other status keeps the current plan (an
+   ``uncertified`` plan is flown if it clears more than the current one) and is counted and
+   logged; the same attempt is retried after ``retry_dt`` seconds, or at once when it must
+   avoid an aircraft it did not avoid then; with ``replan_dt`` a flown plan is held that long.
+   With ``warm_replan`` (default) a replan of an aircraft flying a planner's plan starts from
+   that plan (``guess``, ``search="local"``) for the methods that take a guess.
 
 Steps 3 and 4 go through the aircraft in index order, and each aircraft sees the plans adopted
 before it in the same cycle (as intents broadcast at once would be), so two aircraft do not
@@ -328,7 +335,7 @@ class _Loop:
     # ----------------------------------------------------------------- rules
     def gives_way(self, i: int, j: int) -> bool:
         """Aircraft ``i`` (which resolves) must avoid ``j`` (:meth:`Policy.gives_way`)."""
-        return self.policy.gives_way(i, j, self.agents[j].resolves)
+        return self.policy.gives_way(i, j, self.agents[j].resolves, self.agents[i].method)
 
     @property
     def compute_s(self) -> float:
@@ -708,7 +715,7 @@ def simulate(
     plan_horizon: float | None = None,
     duration: float | None = None,
     predict: str = "state",
-    cooperation: str = "all",
+    cooperation: str | None = None,
     retry_dt: float = 5.0,
     replan_dt: float = 0.0,
     warm_replan: bool = True,
@@ -734,7 +741,9 @@ def simulate(
     duration : simulated seconds; default: until every aircraft has arrived, at most
         :data:`MAX_DURATION`.
     predict : ``"state"`` or ``"intent"`` (how the others' motion is predicted).
-    cooperation : ``"all"`` or ``"priority"`` (who manoeuvres in a pair).
+    cooperation : ``"all"`` or ``"priority"`` (who manoeuvres in a pair); default None: each
+        aircraft's method's :func:`~ptcot_opt.sim.replan.default_cooperation` (priority for
+        nlp-heading, nlp-path and scp-path, all for the others).
     retry_dt : after a plan that is not flown, the aircraft tries again against the same
         aircraft only after this many seconds (s; a change in whom it must avoid retries at
         once). ``retry_dt=cd_dt`` retries every cycle.
@@ -786,7 +795,7 @@ def simulate(
         val.at_most(t_max, val.MAX_HORIZON, "duration", "s")
     val.steps(t_max, cd, scenario.n, dt_field="cd_dt", duration_field="duration")
     pred = _check_choice(predict, PREDICT, "predict")
-    coop = _check_choice(cooperation, COOPERATION, "cooperation")
+    coop = None if cooperation is None else _check_choice(cooperation, COOPERATION, "cooperation")
     retry = val.nonnegative_float(retry_dt, "retry_dt")
     hold = val.nonnegative_float(replan_dt, "replan_dt")
     if not isinstance(warm_replan, (bool, np.bool_)):
@@ -829,6 +838,9 @@ def simulate(
         "duration": duration,
         "predict": pred,
         "cooperation": coop,
+        "cooperation_used": {
+            m: policy.cooperation_for(m) for m in sorted(set(scenario.methods(method)))
+        },
         "retry_dt": retry,
         "replan_dt": hold,
         "warm_replan": bool(warm_replan),

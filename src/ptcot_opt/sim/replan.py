@@ -18,7 +18,8 @@ What a replan *is* lives here, written once and flown by both:
    avoid an aircraft it did not avoid then.
 2. **Who gives way** (:meth:`Policy.gives_way`): ``cooperation="all"``: every aircraft
    resolves every conflict it sees; ``"priority"``: an aircraft gives way only to those with a
-   lower index and to those that do not resolve.
+   lower index and to those that do not resolve; None: each method's
+   :func:`default_cooperation` (priority for the local optimisers).
 3. **The margin** (:meth:`Policy.factor`, :meth:`Policy.margin`): BlueSky's resolution factor
    RFACH; planners plan with ``(factor - 1)`` times the pair's separation, every check uses
    the separation itself.
@@ -79,6 +80,7 @@ __all__ = [
     "Replanner",
     "Retry",
     "cpu_seconds",
+    "default_cooperation",
     "parse_fallback",
     "share_step",
 ]
@@ -98,6 +100,26 @@ DEFAULT_FALLBACK: dict[str, tuple[str, ...]] = {
     "nlp-path": ("nlp-heading", "mvp"),
     "scp-path": ("nlp-heading", "mvp"),
 }
+
+
+def default_cooperation(method: str) -> str:
+    """Who gives way when ``method``'s aircraft replan in ``ptcot simulate`` unless told:
+    ``"priority"`` for the local optimisers (the methods that take a ``guess``: nlp-heading,
+    nlp-path, scp-path, as :func:`~ptcot_opt.planning.default_resofach`), ``"all"`` for the
+    others and for ``"none"``.
+
+    Measured (``benchmarks/RESULTS.md``, "sim"; random airspace, 100 aircraft at 100 per
+    10,000 NM², 600 s, seeds 0 and 1): with every aircraft resolving, both aircraft of a pair
+    plan the whole resolution against the other's straight line, each then sees the other
+    turn, and they replan in turn every few seconds; nlp-path made 458 and 1,729 plans, 41 and
+    97 conflicts (DEP 0.78 and 2.03) and one LoS, at 39 and 29 times MVP's wall time. With the
+    lower index keeping its path it made 54 and 123 plans, 30 and 51 conflicts (DEP 0.30 and
+    0.59), no LoS, at 6.2 and 6.7 times MVP's wall time. The thesis's rule gained fewer
+    conflicts from priority but lost a pair (1 LoS against 0), and MVP is cooperative by
+    design (each aircraft of a pair takes half), so they keep ``"all"``."""
+    if method == "none":
+        return "all"
+    return "priority" if "guess" in get_planner(method).options else "all"
 
 
 def cpu_seconds() -> float:
@@ -124,7 +146,8 @@ class Policy:
         the same aircraft (or a subset of them).
     warm : a replan of an aircraft flying a plan starts from that plan (a receding horizon).
     intent : aircraft plan against the plans the others fly, not their state lines.
-    cooperation : ``"all"`` or ``"priority"`` (:meth:`gives_way`).
+    cooperation : ``"all"``, ``"priority"`` (:meth:`gives_way`) or None: the giving-way
+        aircraft's method's :func:`default_cooperation`.
     fly_clearer : an ``uncertified`` plan is flown when it clears more than the current plan.
     share : the share of a pair's separation planned for in the share step; 0: no share step.
     rounds : how many times a plan that the clock's check of the picture finds in conflict
@@ -141,7 +164,7 @@ class Policy:
     retry: float = 5.0
     warm: bool = True
     intent: bool = False
-    cooperation: str = "all"
+    cooperation: str | None = "all"
     fly_clearer: bool = False
     share: float = 0.0
     rounds: int = 0
@@ -174,7 +197,7 @@ class Policy:
         for flag in ("warm", "intent", "fly_clearer"):
             if not isinstance(getattr(self, flag), (bool, np.bool_)):
                 raise ScenarioError(f"{flag}: expected True or False, got {getattr(self, flag)!r}")
-        if self.cooperation not in COOPERATION:
+        if self.cooperation is not None and self.cooperation not in COOPERATION:
             raise ScenarioError(
                 f"cooperation: expected one of {', '.join(COOPERATION)}, got {self.cooperation!r}"
             )
@@ -219,11 +242,18 @@ class Policy:
         """Whether a plan adopted at ``t_plan`` is still held at ``t`` (``hold``)."""
         return t < t_plan + self.hold
 
-    def gives_way(self, i: int, j: int, j_resolves: bool = True) -> bool:
-        """Whether aircraft ``i`` (which resolves) must avoid aircraft ``j``."""
+    def cooperation_for(self, method: str | None = None) -> str:
+        """The cooperation rule of an aircraft flying ``method`` (default: the policy's)."""
+        if self.cooperation is not None:
+            return self.cooperation
+        return default_cooperation(self.method if method is None else method)
+
+    def gives_way(self, i: int, j: int, j_resolves: bool = True, method: str | None = None) -> bool:
+        """Whether aircraft ``i`` (which resolves, with ``method``: default the policy's)
+        must avoid aircraft ``j``."""
         if j == i:
             return False
-        if self.cooperation == "all":
+        if self.cooperation_for(method) == "all":
             return True
         return j < i or not j_resolves
 

@@ -53,7 +53,7 @@ class SweepConfig:
     cd_dt: float = 1.0
     lookahead: float = 300.0
     predict: str = "state"
-    cooperation: str = "all"
+    cooperation: str | None = None  # None: each method's default_cooperation
     warm_replan: bool = True
     resofach: float | None = None  # None: each method's default_resofach
     replan_dt: float = 0.0
