@@ -54,8 +54,17 @@ def add_radius(p: argparse.ArgumentParser) -> None:
 
 
 def add_replan(p: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """``--cold-replan``, ``--resofach``, ``--replan-dt``, ``--fallback`` and ``--rounds``: how
-    the closed loop replans (``ptcot simulate`` and ``ptcot bench --suite sim``)."""
+    """``--predict``, ``--cooperation``, ``--cold-replan``, ``--resofach``, ``--replan-dt``,
+    ``--fallback`` and ``--rounds``: how the closed loop replans (``ptcot simulate`` and ``ptcot
+    bench --suite sim``)."""
+    p.add_argument("--predict", choices=("state", "intent"), default="state")
+    p.add_argument(
+        "--cooperation",
+        choices=("auto", "all", "priority"),
+        default="auto",
+        help="who gives way: all, priority (the lower index keeps its path) or auto (each "
+        "method's default: priority for nlp-heading, nlp-path and scp-path, all for the others)",
+    )
     p.add_argument(
         "--cold-replan",
         action="store_true",

@@ -90,14 +90,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     )
     sim.add_argument("--cd-dt", type=float, default=1.0, help="detection period (s)")
     sim.add_argument("--lookahead", type=float, default=300.0, help="look-ahead (s)")
-    sim.add_argument("--predict", choices=("state", "intent"), default="state")
-    sim.add_argument(
-        "--cooperation",
-        choices=("auto", "all", "priority"),
-        default="auto",
-        help="who gives way: all, priority (the lower index keeps its path) or auto (each "
-        "method's default: priority for nlp-heading, nlp-path and scp-path, all for the others)",
-    )
     add_replan(sim)
     p.add_argument("--out", type=Path, default=None, help="directory for summary.json etc.")
     return p

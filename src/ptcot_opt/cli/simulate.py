@@ -56,14 +56,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
         help="simulated seconds (default: until every aircraft has arrived, at most 3600)",
     )
     p.add_argument("--seed", type=int, default=0, help="random-airspace seed (>= 0)")
-    p.add_argument("--predict", choices=("state", "intent"), default="state")
-    p.add_argument(
-        "--cooperation",
-        choices=("auto", "all", "priority"),
-        default="auto",
-        help="who gives way: all, priority (the lower index keeps its path) or auto (each "
-        "method's default: priority for nlp-heading, nlp-path and scp-path, all for the others)",
-    )
     add_replan(p)
     p.add_argument("--animate", action="store_true", help="also write traffic.gif")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
