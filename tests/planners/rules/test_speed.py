@@ -34,7 +34,7 @@ from ptcot_opt.planners.rules.speed_setup import setup, window_min_distance
 from speed_crossings import crossing as speed_crossing
 
 CASES = [(t, c) for t in ("5.1", "5.5") for c in range(1, 6)]
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _script():

@@ -25,7 +25,7 @@ from ptcot_opt.sim.metrics import evaluate
 from ptcot_opt.sim.motion import is_straight
 from ptcot_opt.sim.replan import Policy
 
-SRC = str(Path(__file__).resolve().parents[1] / "src")
+SRC = str(Path(__file__).resolve().parents[2] / "src")
 
 
 def _contiguous(result):

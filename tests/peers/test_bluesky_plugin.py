@@ -25,7 +25,7 @@ pytest.importorskip("pyproj")
 from ptcot_opt import Aircraft, Encounter
 from ptcot_opt.peers.scn import situations_scn
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+SRC = Path(__file__).resolve().parents[2] / "src"
 
 
 @pytest.fixture(scope="module")
