@@ -1,5 +1,6 @@
-"""The certificate over every hazard (intruders, Traffic, circle and polygon zones) against
-independent dense sampling, and the Situation model around it."""
+"""``certify``: the certificate over every hazard (intruders, Traffic, circle and polygon zones)
+against independent dense sampling, and ``verify``'s bounds (speed, acceleration, turn rate,
+a velocity jump at t = 0) and its arguments."""
 
 from __future__ import annotations
 
@@ -11,71 +12,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ptcot_opt import (
-    Aircraft,
-    Encounter,
-    Limits,
-    ScenarioError,
-    Trajectory,
-    avoid,
-    scenarios,
-    verify,
-)
+from ptcot_opt import Aircraft, Limits, ScenarioError, Trajectory, avoid, scenarios, verify
 from ptcot_opt.hazards import Traffic, Zone
 from ptcot_opt.measures import sampled_clearances
-from ptcot_opt.situation import Situation, conflicts
+from ptcot_opt.situation import Situation
 
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci")
 H = 300.0
 OWN = Aircraft((0.0, 0.0), (100.0, 0.0), 500.0, name="own")
-
-
-# ----------------------------------------------------------------- the model
-def test_situation_names_and_single_intruder_access() -> None:
-    a = Aircraft((10_000, -5000), (0, 100), 500)
-    b = Aircraft((20_000, 5000), (0, -100), 500, name="B")
-    z = Zone.circle((15_000, 0), 1000)
-    sit = Situation(OWN, [a, b, a], [z, Zone.polygon([(0, 5e3), (1e3, 5e3), (0, 6e3)], name="P")],
-                    horizon=H)  # fmt: skip
-    assert sit.hazard_names == ("T0", "B", "T2", "Z0", "P")
-    assert sit.n_hazards == 5 and not sit.single
-    with pytest.raises(ScenarioError, match="intruder: this situation has 3 intruders"):
-        _ = sit.intruder
-    enc = Encounter(OWN, a, H)
-    assert isinstance(enc, Situation) and enc.single and enc.intruder is a
-    assert enc.required_separation == 1000.0
-    assert enc.replace(horizon=100.0).horizon == 100.0
-    assert isinstance(enc.replace(horizon=100.0), Encounter)
-    with pytest.raises(ScenarioError, match="intruders\\[1\\]: expected an Aircraft or a Traffic"):
-        Situation(OWN, [a, "b"], horizon=H)  # type: ignore[list-item]
-    with pytest.raises(ScenarioError, match="zones\\[0\\]: expected a Zone"):
-        Situation(OWN, [a], [(0, 0)], horizon=H)  # type: ignore[list-item]
-    with pytest.raises(ScenarioError, match="horizon: must be > 0"):
-        Situation(OWN, [a], horizon=-1)
-
-
-def test_encounter_keeps_its_positional_order() -> None:
-    a = Aircraft((10_000, -5000), (0, 100), 500)
-    enc = Encounter(OWN, a, 250, Limits(a_max=3))
-    assert (enc.own, enc.intruder, enc.horizon, enc.limits.a_max) == (OWN, a, 250, 3)
-    with pytest.raises(AttributeError):
-        enc.horizon = 5  # type: ignore[misc]
-
-
-def test_conflicts_are_sorted_by_the_start_of_the_loss() -> None:
-    late = Aircraft((20_000, -20_000), (0, 100), 500, name="late")
-    early = Aircraft((8000, -8000), (0, 100), 500, name="early")
-    zone = Zone.polygon([(14e3, -1e3), (16e3, -1e3), (16e3, 1e3), (14e3, 1e3)], name="box")
-    far = Zone.circle((0, 50_000), 1000, name="far")
-    sit = Situation(OWN, [late, early], [zone, far], horizon=H)
-    got = conflicts(sit)
-    assert [c.name for c in got] == ["early", "box", "late"]
-    assert [c.kind for c in got] == ["intruder", "zone", "intruder"]
-    box = got[1]
-    # the own aircraft (radius 500) reaches x = 13 500 m at t = 135 s and leaves at 165 s
-    assert box.intervals == (pytest.approx((135.0, 165.0)),)
-    assert box.min_clearance == pytest.approx(-1000.0 - 500.0)  # 1 km deep, minus its radius
-    assert sit.conflicts() == got
 
 
 def test_one_intruder_certificate_keeps_the_thesis_terms() -> None:
@@ -177,3 +121,70 @@ def test_certificate_agrees_with_dense_sampling(traj: Trajectory, sit: Situation
         assert rec.ok == (not rec.violations)
     if sit.n_hazards:
         assert cert.min_clearance == min(h.min_clearance for h in cert.hazards)
+
+
+def test_verify_bounds_on_a_dogleg() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    d = 3700 / math.sqrt(2)
+    traj = Trajectory.from_waypoints(
+        [
+            enc.own.position,
+            (-3700, 10_000),
+            (-3700 + d, 10_000 + d),
+            (-3700 + d + 1340, 10_000 + d),
+            (-3700 + 2 * d + 1340, 10_000),
+            (10_000, 10_000),
+        ],
+        enc.v_nom,
+    )  # ~Table 5.3 case 1
+    cert = verify(traj, enc)
+    assert cert.ok and cert.min_separation > 2000.0
+    turns = cert.instantaneous_turns
+    assert len(turns) == 4
+    assert turns[0] == pytest.approx(63.0)
+    assert not cert.within_limits
+    cert2 = verify(traj, enc, Limits(turn_rate_max=None))
+    assert cert2.within_limits
+
+
+def test_verify_speed_acceleration_and_turn_rate() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    t = np.array([0.0, 10.0, 20.0, 40.0])
+    # accelerate 3 m/s² (over a_max 2) then a coordinated turn at 0.1 rad/s for 20 s
+    a = np.array([[3.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    traj = Trajectory.from_controls(enc.own.position, enc.own.velocity, t, a)
+    cert = verify(traj, enc, Limits(v_max=120.0))
+    bounds = {b.bound: b for b in cert.exceeded}
+    assert bounds["a_max"].value == pytest.approx(3.0)
+    assert bounds["v_max"].value == pytest.approx(130.0)
+    # a constant-acceleration arc: v = (100, 0), a = (0, 10) -> rate 0.1 rad/s at t = 0
+    arc = Trajectory.from_controls(enc.own.position, enc.own.velocity, [0.0, 5.0], [[0.0, 10.0]])
+    cert3 = verify(arc, enc, Limits(a_max=20.0))
+    rate = {b.bound: b for b in cert3.exceeded}["turn_rate_max"]
+    assert rate.value == pytest.approx(0.1) and not rate.instantaneous
+
+
+def test_verify_requires_radius_and_horizon() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    with pytest.raises(ScenarioError, match="own_radius"):
+        verify(enc.nominal(), enc.intruder, horizon=300)
+    with pytest.raises(ScenarioError, match="horizon"):
+        verify(enc.nominal(), enc.intruder, own_radius=1000)
+    cert = verify(enc.nominal(), enc.intruder, own_radius=1000, horizon=300)
+    assert cert.violations[0] == pytest.approx((85.857864, 114.142136))
+    assert cert.clearance == pytest.approx(-2000.0)
+
+
+def test_verify_flags_a_velocity_jump_at_t0_and_a_wrong_start() -> None:
+    enc = scenarios.thesis("5.1", 1)
+    # turn 30° left and speed up at t = 0, then fly straight
+    v = (120 * math.cos(math.radians(30)), 120 * math.sin(math.radians(30)))
+    traj = Trajectory.from_controls(enc.own.position, v, [0.0, 300.0], [[0.0, 0.0]])
+    cert = verify(traj, enc)
+    at0 = [b for b in cert.exceeded if b.instantaneous and b.t == 0.0]
+    assert {b.bound for b in at0} == {"turn_rate_max", "a_max"}
+    # the nominal flight itself has no jump at t = 0
+    assert not [b for b in verify(enc.nominal(), enc).exceeded if b.t == 0.0]
+    moved = Trajectory.from_controls((0.0, 0.0), enc.own.velocity, [0.0, 300.0], [[0.0, 0.0]])
+    with pytest.raises(ScenarioError, match="trajectory: starts at"):
+        verify(moved, enc)

@@ -16,6 +16,7 @@ from ptcot_opt.plotting import (
     plot_separation,
     separation,
 )
+from ptcot_opt.suites import zones_suite
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -91,3 +92,15 @@ def test_heading_sweep(tmp_path):
     assert out.read_bytes().startswith(PNG)
     with pytest.raises(ScenarioError, match="deltas_deg"):
         plot_heading_sweep(enc, (0,))
+
+
+def test_situation_figure_draws_every_hazard(tmp_path) -> None:
+    sit = zones_suite()[-1]
+    fig = plot_plan(sit, None, tmp_path / "mixed.png")
+    assert (tmp_path / "mixed.png").stat().st_size > 10_000
+    plane = fig.axes[1]
+    texts = {t.get_text() for t in plane.texts}
+    for name in sit.hazard_names:
+        assert name in texts or any(t.startswith(f"{name}:") for t in texts)
+    # two zones filled, and one closest-approach circle per hazard (plus intruder circles)
+    assert len(plane.patches) >= 2 + sit.n_hazards

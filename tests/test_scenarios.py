@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 import re
 import tomllib
@@ -10,48 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from cli_helpers import run_ptcot
-from ptcot_opt import Aircraft, Limits, ScenarioError, heading_to_track, scenarios, track_to_heading
-from ptcot_opt.cli import main
-from ptcot_opt.kinematics import velocity_from_heading, velocity_from_track
-
-GOOD = """
-name = "crossing"
-horizon = 300
-
-[[aircraft]]
-name = "UAV"
-position = [-10000, 10000]
-velocity = [100, 0]
-radius = 1000
-
-[[aircraft]]
-name = "target"
-position = [0, 20000]
-speed = 100
-heading_deg = -90
-radius = 1000
-
-[limits]
-v_min = 50
-v_max = 200
-turn_rate_max_deg = 3
-"""
-
-
-def test_heading_conventions() -> None:
-    assert heading_to_track(0.0) == 90.0  # east
-    assert heading_to_track(-90.0) == 180.0  # south
-    assert track_to_heading(0.0) == 90.0  # north
-    assert track_to_heading(270.0) == 180.0  # west
-    for h in (-179.0, -90.0, 0.0, 33.3, 90.0, 180.0):
-        assert track_to_heading(heading_to_track(h)) == pytest.approx(h)
-    vx, vy = velocity_from_heading(100, -90)
-    assert (vx, vy) == pytest.approx((0.0, -100.0))
-    assert velocity_from_track(100, 180) == pytest.approx((0.0, -100.0))
-    ac = Aircraft.from_track((0, 0), 100, 90, 10)
-    assert ac.velocity == pytest.approx((100.0, 0.0))
-    assert ac.heading_deg == pytest.approx(0.0) and ac.track_deg == pytest.approx(90.0)
+from ptcot_opt import Limits, ScenarioError, scenarios
+from scenario_text import GOOD
 
 
 def test_thesis_encounters() -> None:
@@ -119,80 +78,6 @@ def test_toml_syntax_error_gives_the_line(tmp_path: Path) -> None:
 def test_missing_file() -> None:
     with pytest.raises(ScenarioError, match="cannot read"):
         scenarios.load_toml("/nonexistent/x.toml")
-
-
-def test_cli_detect_suite(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["detect", "--suite", "thesis"]) == 0
-    out = capsys.readouterr().out
-    assert "Table 5.1" in out and "85.86" in out and "114.14" in out
-    assert "120.00 - 35.78i" in out  # Table 3.3 case 3
-    assert "91.34" in out  # Table 3.4
-
-
-def test_cli_detect_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    f = tmp_path / "s.toml"
-    f.write_text(GOOD)
-    assert main(["detect", str(f), "--json"]) == 0
-    data = json.loads(capsys.readouterr().out)
-    assert data[0]["encounter"] == "crossing" and data[0]["conflict"] is True
-    assert data[0]["intervals"][0] == pytest.approx([85.857864, 114.142136])
-
-
-def test_cli_detect_bad_file_exit_2(tmp_path: Path) -> None:
-    f = tmp_path / "bad.toml"
-    f.write_text(GOOD.replace("radius = 1000\n", "radius = -1\n", 1))
-    proc = run_ptcot("detect", str(f))
-    assert proc.returncode == 2
-    assert "aircraft[0].radius" in proc.stderr
-    assert "Traceback" not in proc.stderr
-    proc = run_ptcot("detect", "--suite", "nope")
-    assert proc.returncode == 2 and "suite" in proc.stderr
-
-
-# --------------------------------------------------------------------------- numbers only
-@pytest.mark.parametrize(
-    ("build", "match"),
-    [
-        (lambda: Aircraft((0, 0), (100, 0), "5"), "radius: expected a number, got '5'"),
-        (lambda: Aircraft((0, 0), (100, 0), True), "radius: expected a number"),
-        (lambda: Aircraft(("0", 0), (100, 0), 5), "position"),
-        (lambda: Aircraft((True, 0), (100, 0), 5), "position"),
-        (lambda: Aircraft((0, 0), (100, 0), 5, acceleration=(b"1", 0)), "acceleration"),
-        (lambda: Aircraft((10**400, 0), (100, 0), 5), "position"),
-        (lambda: Limits(v_max="200"), "v_max: expected a number"),
-        (lambda: Limits(a_max=1 + 2j), "a_max: expected a number"),
-        (lambda: scenarios.thesis("5.1", 1).replace(horizon="300"), "horizon: expected a number"),
-    ],
-)
-def test_library_validators_take_numbers_only(build, match) -> None:
-    with pytest.raises(ScenarioError, match=re.escape(match)):
-        build()
-
-
-def test_numpy_numbers_are_numbers() -> None:
-    import numpy as np
-
-    ac = Aircraft(np.array([1.0, 2.0]), (np.float32(100), np.int64(0)), np.float64(5))
-    assert ac.radius == 5.0 and ac.velocity == (100.0, 0.0)
-    assert Limits(v_max=np.array(200.0)).v_max == 200.0
-
-
-def test_trajectory_input_errors_name_the_field() -> None:
-    from ptcot_opt.kinematics import Trajectory
-
-    with pytest.raises(ScenarioError, match="^t: expected numbers"):
-        Trajectory(t=["a", "b"], p=[[0, 0]], v=[[1, 0]], a=[[0, 0]])
-    with pytest.raises(ScenarioError, match="^t: expected numbers"):
-        Trajectory(t=["0", "1"], p=[[0, 0]], v=[[1, 0]], a=[[0, 0]])
-    with pytest.raises(ScenarioError, match="^name: expected a string"):
-        Trajectory(t=[0, 1], p=[[0, 0]], v=[[1, 0]], a=[[0, 0]], name=3)
-    tr = Trajectory(t=[0, math.inf], p=[[0, 0]], v=[[1, 0]], a=[[0, 0]])
-    for bad in ("x", ["1"], [True], None):
-        with pytest.raises(ScenarioError, match="^t: expected numbers"):
-            tr.position(bad)
-    with pytest.raises(ScenarioError, match="^t: expected numbers"):
-        tr.velocity("x")
-    assert tr.position(3).tolist() == [3.0, 0.0]
 
 
 def test_non_utf8_and_bom_files(tmp_path: Path) -> None:

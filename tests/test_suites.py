@@ -1,4 +1,5 @@
-"""The seeded random encounter generator: determinism, guarantees and distributions."""
+"""The seeded random encounter generator: determinism, guarantees and distributions; and the
+built-in multi-hazard situations (super-N, random-multi, zones)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,15 @@ import pytest
 from scipy import stats
 
 from ptcot_opt import Limits, ScenarioError, detect, detect_batch, scenarios
-from ptcot_opt.suites import random_encounter, random_limits, random_multi, random_suite
+from ptcot_opt.situation import conflicts
+from ptcot_opt.suites import (
+    random_encounter,
+    random_limits,
+    random_multi,
+    random_suite,
+    super_conflict,
+    zones_suite,
+)
 
 N = 400
 
@@ -169,3 +178,43 @@ def test_random_multi_clear_start_all_keeps_every_pair_apart_at_t0() -> None:
         assert s.conflicts()  # the first intruder still conflicts with the own aircraft
     with pytest.raises(ScenarioError, match="clear_start"):
         random_multi(2, 0, clear_start="some")
+
+
+def test_super_conflict_is_the_ring() -> None:
+    sit = super_conflict(8)
+    assert sit.name == "super-8" and len(sit.intruders) == 7
+    assert sit.horizon == pytest.approx(1000.0) and sit.goal == (-50_000.0, 0.0)
+    for k, ac in enumerate((sit.own, *sit.intruders)):
+        ang = 2 * math.pi * k / 8
+        assert ac.position == pytest.approx((50_000 * math.cos(ang), 50_000 * math.sin(ang)))
+        assert ac.velocity == pytest.approx((-100 * math.cos(ang), -100 * math.sin(ang)))
+        assert ac.radius == 1000.0
+    # everyone meets at the centre at t = 500 s: a conflict with every other aircraft
+    assert {c.name for c in conflicts(sit)} == {f"AC{k}" for k in range(1, 8)}
+    assert [s.name for s in scenarios.load_suite("super-12")] == ["super-12"]
+    with pytest.raises(ScenarioError, match="super-N"):
+        scenarios.load_suite("super-x")
+
+
+def test_random_multi_is_seeded_and_always_in_conflict() -> None:
+    a = random_multi(30, seed=4)
+    b = random_multi(31, seed=4)
+    assert a == b[:30]  # a prefix, order-independent
+    assert all(2 <= len(s.intruders) <= 5 for s in a)
+    assert all(conflicts(s) for s in a)  # the first intruder is always in conflict
+    counts = {len(s.intruders) for s in random_multi(60, seed=1)}
+    assert counts == {2, 3, 4, 5}
+    acc = random_multi(5, seed=2, accelerating=True)
+    assert any(np.any(np.array(x.acceleration) != 0) for s in acc for x in s.intruders)
+
+
+def test_zones_suite_conflicts_as_documented() -> None:
+    got = {s.name: [c.name for c in conflicts(s)] for s in zones_suite()}
+    assert got == {
+        "corridor": ["crossing"],
+        "gate": ["head-on"],
+        "notch": ["southbound"],
+        "wall": ["crossing", "wall"],
+        "mixed": ["south", "head-on"],
+    }
+    assert [s.name for s in scenarios.load_suite("zones")] == list(got)

@@ -1,18 +1,17 @@
-"""``ptcot bands`` and the .daa time steps it reads: the known answer from a file, JSON and
-figures, and the CLI contract (bad input exits 2 with one line naming the option)."""
+"""``ptcot bands``: the known answer from a file, JSON and figures, every time step of a .daa
+file, and the CLI contract (bad input exits 2 with one line naming the option)."""
 
 from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 
 from bands_reference import INTRUDER, OWN
 from cli_helpers import expect_exit_2
-from ptcot_opt import Encounter, ScenarioError
+from ptcot_opt import Encounter
 from ptcot_opt.cli import main
-from ptcot_opt.io.daa import daa_time_steps, dump_daa
+from ptcot_opt.io.daa import dump_daa
 from ptcot_opt.scenarios import dump_toml
 
 ENC = Encounter(OWN, INTRUDER, 300, name="daidalus")
@@ -89,19 +88,3 @@ def test_one_situation_gives_the_compass_rose(files, capsys):
 def test_bad_input_exits_2_with_one_line(files, capsys, argv, needles):
     (files / "notes.txt").write_text("hello")
     expect_exit_2(capsys, argv, *needles)
-
-
-def test_daa_time_steps_are_the_propagated_states(tmp_path):
-    acc = INTRUDER.replace(acceleration=(0.2, 0.1))
-    enc = Encounter(OWN, acc, 300)
-    dump_daa(enc, path=tmp_path / "a.daa", steps=4, dt=7.5)
-    steps = daa_time_steps(tmp_path / "a.daa", radius=1000.0, horizon=200.0)
-    assert [t for t, _ in steps] == [0.0, 7.5, 15.0, 22.5]
-    for t, sit in steps:
-        p, v = acc.state_at(t)
-        assert np.allclose(sit.intruders[0].position, p) and np.allclose(
-            sit.intruders[0].velocity, v
-        )
-        assert sit.horizon == 200.0 and sit.name == f"a@{t:g}"
-    with pytest.raises(ScenarioError, match="radius"):
-        daa_time_steps(tmp_path / "a.daa", radius=-1.0)

@@ -1,4 +1,4 @@
-"""Benchmark campaigns: in-process, local processes, Dask, files, determinism, the CLI."""
+"""Benchmark campaigns: in-process, local processes, Dask, files, determinism."""
 
 from __future__ import annotations
 
@@ -18,7 +18,6 @@ from ptcot_opt import (
     register_method,
     scenarios,
 )
-from ptcot_opt.cli import main
 from ptcot_opt.comparison.campaign import (
     load_campaign_suite,
     parse_method,
@@ -172,27 +171,6 @@ def test_suites_of_the_command():
     encs, desc = load_campaign_suite("thesis")
     assert [e.name for e in encs][:2] == ["T5.1-c1", "T5.1-c2"] and desc["n"] == 10
     assert len(load_campaign_suite("thesis", n=2)[0]) == 2
-
-
-def test_cli(tmp_path, capsys):
-    out = tmp_path / "bench"
-    rc = main(
-        ["bench", "--suite", "random", "--n", "2", "--seed", "3", "--methods",
-         "thesis-position", "--out", str(out)]
-    )  # fmt: skip
-    assert rc == 0
-    text = capsys.readouterr().out
-    assert "thesis-position" in text and "false_safe" in text
-    doc = json.loads((out / "summary.json").read_text())
-    assert doc["meta"]["suite"] == "random" and doc["meta"]["seed"] == 3
-    assert doc["methods"]["thesis-position"]["n"] == 2
-    # a .daa suite needs a radius: bad input exits 2
-    daa = tmp_path / "one.daa"
-    scenarios.dump_daa(scenarios.thesis("5.1", 1), path=daa)
-    assert main(["bench", "--suite", str(daa), "--methods", "thesis-position"]) == 2
-    assert "radius" in capsys.readouterr().err
-    rc = main(["bench", "--suite", str(daa), "--radius", "1000", "--methods", "thesis-position"])
-    assert rc == 0
 
 
 def test_locally_optimal_counts_as_success_and_not_found_does_not(tmp_path, relabelled):

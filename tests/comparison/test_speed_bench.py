@@ -1,14 +1,11 @@
-"""``ptcot bench --suite speed``: every method interleaved, ratios to thesis-position, the
-time of each plan split into compile, solve, certify and build (issue 30, item 1)."""
+"""``comparison.speed_bench`` (``ptcot bench --suite speed``): every method interleaved, ratios
+to thesis-position, the time of each plan split into compile, solve, certify and build (issue
+30, item 1)."""
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from cli_helpers import expect_exit_2
-from ptcot_opt.cli import main
 from ptcot_opt.comparison.speed_bench import (
     BASELINE,
     SETS,
@@ -46,18 +43,3 @@ def test_every_set_and_method_is_timed_against_the_baseline(record: dict) -> Non
     for set_name in SETS:
         assert f"### {set_name}" in text
     assert "| qp-speed |" in text and "load average" in text
-
-
-def test_the_cli_writes_the_summary(tmp_path, capsys) -> None:
-    out = tmp_path / "speed"
-    rc = main(["bench", "--suite", "speed", "--n", "1", "--n5", "1", "--methods",
-               "thesis-position", "--out", str(out)])  # fmt: skip
-    assert rc == 0
-    doc = json.loads((out / "summary.json").read_text())
-    assert doc["benchmark"] == "speed" and doc["n1"] == 1 and doc["n5"] == 1
-    assert "ratio" in capsys.readouterr().out
-
-
-def test_the_cli_refuses_unknown_methods_and_bad_sizes(capsys) -> None:
-    expect_exit_2(capsys, ["bench", "--suite", "speed", "--methods", "nope"], "--methods", "nope")
-    expect_exit_2(capsys, ["bench", "--suite", "speed", "--n5", "0"], "--n5")

@@ -7,43 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from ptcot_opt import (
-    Aircraft,
-    ScenarioError,
-    Trajectory,
-    detect,
-    detect_all,
-    detect_batch,
-    pt_intercept,
-    scenarios,
-)
-from ptcot_opt.detection import ptcot_coefficients, thesis_coefficients
+from ptcot_opt import Aircraft, ScenarioError, Trajectory, detect, pt_intercept, scenarios
 
 
 def printed(value: float, want: float, digits: int = 2) -> bool:
     """Within ±1 in the last printed digit (the thesis truncates)."""
     return abs(value - want) <= 1.0001 * 10.0**-digits
-
-
-# ----------------------------------------------------------------- polynomial
-def test_thesis_coefficients_b_to_e_match_and_a_is_four_times_too_large() -> None:
-    rng = np.random.default_rng(3)
-    for _ in range(20):
-        u = Aircraft(rng.normal(0, 1e4, 2), rng.normal(0, 100, 2), 500, rng.normal(0, 2, 2))
-        t = Aircraft(rng.normal(0, 1e4, 2), rng.normal(0, 100, 2), 700, rng.normal(0, 2, 2))
-        ours = ptcot_coefficients(u, t)
-        theirs = thesis_coefficients(u, t)
-        np.testing.assert_allclose(ours[1:], theirs[1:], rtol=1e-12, atol=1e-6)
-        assert theirs[0] == pytest.approx(4.0 * ours[0], rel=1e-12)
-
-
-def test_quartic_coefficient_is_the_true_one_by_sampling() -> None:
-    u = Aircraft((0, 0), (10, -3), 1, acceleration=(1.5, -0.5))
-    t = Aircraft((100, 40), (-2, 5), 1, acceleration=(-0.3, 0.7))
-    A, B, C, D, E = ptcot_coefficients(u, t)
-    for tt in (0.0, 3.7, 12.0, 50.0):
-        d = u.state_at(tt)[0] - t.state_at(tt)[0]
-        assert d @ d == pytest.approx(A * tt**4 + B * tt**3 + C * tt**2 + D * tt + E, rel=1e-12)
 
 
 # ----------------------------------------------------------------- Table 3.3 / 3.4
@@ -236,48 +205,12 @@ def test_bad_horizon(bad: float) -> None:
         detect(enc.own, enc.intruder, bad)
 
 
-def test_bad_aircraft_fields() -> None:
-    with pytest.raises(ScenarioError, match="radius"):
-        Aircraft((0, 0), (1, 0), -1.0)
-    with pytest.raises(ScenarioError, match="radius"):
-        Aircraft((0, 0), (1, 0), 0.0)
-    with pytest.raises(ScenarioError, match="position"):
-        Aircraft((0, math.nan), (1, 0), 1.0)
-    with pytest.raises(ScenarioError, match="velocity"):
-        Aircraft((0, 0), (1, 0, 0), 1.0)
-    with pytest.raises(ScenarioError, match="acceleration"):
-        Aircraft((0, 0), (1, 0), 1.0, acceleration=(math.inf, 0))
-    with pytest.raises(ScenarioError, match="position"):
-        Aircraft("ab", (1, 0), 1.0)  # type: ignore[arg-type]
-
-
 def test_trajectory_needs_radius() -> None:
     enc = scenarios.thesis("5.1", 1)
     with pytest.raises(ScenarioError, match="radius_a"):
         detect(enc.nominal(), enc.intruder, 300)
     c = detect(enc.nominal(), enc.intruder, 300, radius_a=1000)
     assert c.intervals == detect(enc.own, enc.intruder, 300).intervals
-
-
-# ----------------------------------------------------------------- PT method
-def test_pt_crossing_and_segments() -> None:
-    r = pt_intercept((-10, 10), (10, 10), (0, 20), (0, 0))
-    assert r.kind == "crossing" and r.intersects and r.point == (0.0, 10.0)
-    miss = pt_intercept((-10, 10), (-5, 10), (0, 20), (0, 0))  # lines cross beyond U2
-    assert miss.kind == "crossing" and not miss.intersects and miss.u_a == pytest.approx(2.0)
-
-
-def test_pt_collinear() -> None:
-    over = pt_intercept((0, 0), (10, 0), (5, 0), (20, 0))
-    assert over.kind == "collinear" and over.intersects and over.point == (5.0, 0.0)
-    assert over.u_a == pytest.approx(0.5) and over.u_b == pytest.approx(0.0)
-    apart = pt_intercept((0, 0), (10, 0), (15, 0), (20, 0))
-    assert apart.kind == "collinear" and not apart.intersects and math.isnan(apart.u_a)
-
-
-def test_pt_bad_input() -> None:
-    with pytest.raises(ScenarioError, match="T2"):
-        pt_intercept((0, 0), (1, 0), (0, 1), (math.nan, 0))
 
 
 # ----------------------------------------------------------------- piecewise
@@ -319,89 +252,3 @@ def test_piecewise_merges_across_breakpoints() -> None:
     ref = detect(enc.own, enc.intruder, 300)
     assert len(c.intervals) == 1
     np.testing.assert_allclose(c.intervals, ref.intervals, rtol=1e-12)
-
-
-# ----------------------------------------------------------------- batch / all-pairs
-def test_batch_matches_scalar_on_thesis() -> None:
-    encs = scenarios.thesis_suite(("3.2", "3.4", "5.1", "5.5"))
-    pa = [e.own.position for e in encs]
-    va = [e.own.velocity for e in encs]
-    pb = [e.intruder.position for e in encs]
-    vb = [e.intruder.velocity for e in encs]
-    ra = [e.own.radius for e in encs]
-    rb = [e.intruder.radius for e in encs]
-    b = detect_batch(pa, va, pb, vb, ra, rb, 300)
-    for k, e in enumerate(encs):
-        c = e.conflict()
-        assert b.conflict[k] == c.conflict
-        assert b.min_separation[k] == pytest.approx(c.min_separation, abs=1e-6)
-        if c.conflict:
-            assert (b.t_in[k], b.t_out[k]) == pytest.approx(c.intervals[0], rel=1e-12)
-        else:
-            assert math.isnan(b.t_in[k])
-
-
-def test_batch_bad_shapes_and_radii() -> None:
-    z = np.zeros((3, 2))
-    with pytest.raises(ScenarioError, match="vb"):
-        detect_batch(z, z, z, np.zeros((2, 2)), 1, 1, 10)
-    with pytest.raises(ScenarioError, match="ra"):
-        detect_batch(z, z, z, z, [1, -1, 1], 1, 10)
-    with pytest.raises(ScenarioError, match="pa"):
-        detect_batch(np.full((3, 2), np.nan), z, z, z, 1, 1, 10)
-    with pytest.raises(ScenarioError, match="horizon"):
-        detect_batch(z, z, z, z, 1, 1, -1)
-
-
-def test_detect_all_against_brute_force() -> None:
-    rng = np.random.default_rng(7)
-    n = 120
-    pos = rng.uniform(0, 30_000, (n, 2))
-    hd = rng.uniform(-np.pi, np.pi, n)
-    sp = rng.uniform(20, 250, n)
-    vel = np.stack([sp * np.cos(hd), sp * np.sin(hd)], axis=1)
-    acc = rng.normal(0, 0.5, (n, 2))
-    r = rng.uniform(300, 1500, n)
-    for accel in (None, acc):
-        res = detect_all(pos, vel, r, 200, accelerations=accel, chunk=257)
-        ii, jj = np.triu_indices(n, 1)
-        b = detect_batch(
-            pos[ii],
-            vel[ii],
-            pos[jj],
-            vel[jj],
-            r[ii],
-            r[jj],
-            200,
-            None if accel is None else accel[ii],
-            None if accel is None else accel[jj],
-        )
-        want = set(zip(ii[b.conflict].tolist(), jj[b.conflict].tolist(), strict=True))
-        assert res.pairs == want
-        assert np.all(res.i < res.j)
-        k = np.flatnonzero(b.conflict)
-        np.testing.assert_allclose(res.t_in, b.t_in[k])
-        np.testing.assert_allclose(res.t_out, b.t_out[k])
-
-
-def test_detect_all_empty_and_bad() -> None:
-    res = detect_all(np.zeros((1, 2)), np.zeros((1, 2)), [1.0], 10)
-    assert len(res) == 0
-    with pytest.raises(ScenarioError, match="radii"):
-        detect_all(np.zeros((2, 2)), np.zeros((2, 2)), [1.0, 0.0], 10)
-
-
-def test_tail_after_last_breakpoint_has_no_acceleration() -> None:
-    """Regression: the window that starts at the last finite breakpoint is the constant-
-    velocity tail; it must not inherit the last segment's acceleration."""
-    traj = Trajectory.from_controls((0.0, 0.0), (100.0, 0.0), [0.0, 10.0], [[-5.0, 0.0]])
-    # after t = 10 s: x = 750 m, speed 50 m/s, no more deceleration
-    np.testing.assert_allclose(traj.position(10.0), [750.0, 0.0])
-    np.testing.assert_allclose(traj.velocity([10.0, 50.0]), [[50.0, 0.0], [50.0, 0.0]])
-    np.testing.assert_allclose(traj.acceleration(10.0), [0.0, 0.0])
-    # a static intruder at x = 2750: reached at t = 50 s by the tail (a deceleration lasting
-    # forever would stop the aircraft at x = 1000 m, 1750 m short, and report no conflict)
-    other = Aircraft((2750.0, 0.0), (0.0, 0.0), 50.0)
-    c = detect(traj, other, 100.0, radius_a=50.0)
-    assert c.conflict
-    assert c.t_intercept == pytest.approx(50.0)

@@ -1,107 +1,28 @@
-"""BlueSky plugin pieces that need no BlueSky: the local plane, the fleet's situations, the plan
-bookkeeping, the counters and the .scn export (pyproj only)."""
+"""``peers.resolver`` without BlueSky (pyproj only): the plugin's settings, its plans and
+commands, the plan bookkeeping (replacing, stale, strayed and failed plans, fallbacks), the
+envelope and overspeed rules, and the shared separation of a pair."""
 
 from __future__ import annotations
 
 import math
-import re
 
 import numpy as np
 import pytest
 
-from ptcot_opt import Aircraft, Encounter, FormulationError, ScenarioError
+from ptcot_opt import FormulationError
 
 pytest.importorskip("pyproj")
 
-from ptcot_opt.peers.fleet import Fleet, intruders_within_reach, own_limits, own_situation
+from bluesky_fleet import pair_fleet
+from ptcot_opt.peers.fleet import Fleet, own_limits
 from ptcot_opt.peers.geo import LocalPlane, bluesky_distance
-from ptcot_opt.peers.metrics import pair_counts, track_metrics
-from ptcot_opt.peers.resolver import Resolver, Settings, parse_value
-from ptcot_opt.peers.scn import KTS, isa_tas_to_cas, situations_scn, suite_scn, syn_commands
+from ptcot_opt.peers.resolver import Resolver, Settings
 
 NM = 1852.0
 
 
-def test_plane_distances_are_bluesky_distances_near_the_centre() -> None:
-    plane = LocalPlane(52.0, 4.0)
-    lat = np.array([52.05, 51.9, 52.0])
-    lon = np.array([4.1, 3.9, 4.15])
-    xy = plane.xy(lat, lon)
-    d_plane = np.hypot(xy[:, 0], xy[:, 1])
-    d_bs = bluesky_distance(52.0, 4.0, lat, lon)
-    np.testing.assert_allclose(d_plane, d_bs, rtol=2e-6)
-    back = plane.latlon(xy)
-    np.testing.assert_allclose(back[0], lat, atol=1e-10)
-    np.testing.assert_allclose(back[1], lon, atol=1e-10)
-
-
-def test_plane_velocity_round_trip_and_north_is_y() -> None:
-    plane = LocalPlane(10.0, -20.0)
-    v = plane.velocity([10.0], [-20.0], [0.0], [100.0])[0]
-    np.testing.assert_allclose(v, [0.0, 100.0], atol=1e-6)
-    lat, lon = [10.3], [-19.6]
-    v = plane.velocity(lat, lon, [120.0], [-35.0])
-    np.testing.assert_allclose(plane.east_north(lat, lon, v)[0], [120.0, -35.0], atol=1e-9)
-
-
-def _pair_fleet(**extra: object) -> Fleet:
-    # own flies east at 200 m/s; the intruder comes from the north, 30 km ahead and 30 km up;
-    # both within their speed envelope (72-250 m/s) unless ``v_hi`` says otherwise
-    extra.setdefault("v_hi", np.full(2, 250.0))
-    lat_i = math.degrees(30_000.0 / 6_371_000.0)
-    lon_i = math.degrees(30_000.0 / 6_371_000.0)
-    return Fleet.build(
-        0.0,
-        ("OWN", "INT"),
-        lat=np.array([0.0, lat_i]),
-        lon=np.array([0.0, lon_i]),
-        v_east=np.array([200.0, 0.0]),
-        v_north=np.array([0.0, -200.0]),
-        **extra,
-    )
-
-
-def test_own_situation_radius_is_half_rpz_and_plane_centred_on_own() -> None:
-    f = _pair_fleet()
-    plane = LocalPlane(float(f.lat[0]), float(f.lon[0]))
-    others = intruders_within_reach(f, 0)
-    assert others == [1]
-    sit = own_situation(f, 0, others, plane, own_limits(f, 0, "nlp-path", 0.0))
-    assert isinstance(sit, Encounter)
-    assert sit.own.radius == pytest.approx(0.5 * 9260.0)
-    assert sit.separation_to(0) == pytest.approx(9260.0)
-    np.testing.assert_allclose(sit.own.position, [0.0, 0.0], atol=1e-9)
-    np.testing.assert_allclose(sit.intruder.position, [30_000.0, 30_000.0], rtol=1e-4)
-    np.testing.assert_allclose(sit.intruder.velocity, [0.0, -200.0], atol=1e-2)
-    assert sit.conflicts()  # they meet at (30 km, 0) after 150 s
-
-
-def test_a_shared_intruder_gets_the_pairs_share_of_the_separation() -> None:
-    """``shares``: the pair's separation becomes that share of BlueSky's (the own radius is
-    unchanged), at least MIN_SHARE_RADIUS of it; a share outside (0, 1] is refused."""
-    from ptcot_opt.peers.fleet import MIN_SHARE_RADIUS
-
-    f = _pair_fleet()
-    plane = LocalPlane(float(f.lat[0]), float(f.lon[0]))
-    lim = own_limits(f, 0, "nlp-path", 0.0)
-    sit = own_situation(f, 0, [1], plane, lim, shares={1: 0.75})
-    assert sit.own.radius == pytest.approx(4630.0)
-    assert sit.separation_to(0) == pytest.approx(0.75 * 9260.0)
-    half = own_situation(f, 0, [1], plane, lim, shares={1: 0.5})
-    assert half.intruders[0].radius == pytest.approx(MIN_SHARE_RADIUS * 9260.0)
-    for bad in (0.0, 1.5, math.nan):
-        with pytest.raises(ScenarioError, match="shares"):
-            own_situation(f, 0, [1], plane, lim, shares={1: bad})
-
-
-def test_far_and_other_layer_aircraft_are_not_planned_against() -> None:
-    f = _pair_fleet(alt=np.array([0.0, 3000.0]))
-    assert intruders_within_reach(f, 0) == []
-    assert intruders_within_reach(f, 0, flagged=[1]) == [1]  # a flagged one always counts
-
-
 def test_resolver_plans_and_commands_a_new_track() -> None:
-    f = _pair_fleet()
+    f = pair_fleet()
     res = Resolver(Settings(method="thesis").checked())
     cmds = res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0)
     assert set(cmds) == {0, 1}
@@ -128,7 +49,7 @@ def test_the_margin_is_rfach_raised_to_the_methods_default() -> None:
     assert Settings(method="thesis").factor(1.05) == 1.05
     assert Settings(method="nlp-heading").factor(1.0) == pytest.approx(1.1)
     assert Settings().updated({"margin": "1.02"}).factor(1.05) == 1.02
-    f = _pair_fleet()
+    f = pair_fleet()
     for method, factor in (("thesis", 1.05), ("nlp-heading", 1.1)):
         res = Resolver(Settings(method=method, options={"time_limit": 20.0}).checked())
         res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
@@ -164,28 +85,6 @@ def test_settings_and_stack_values() -> None:
         Settings().updated({"horizon": "lookahead"})  # auto or seconds
 
 
-def test_accel_setting_bounds_point_mass_methods_by_axmax() -> None:
-    """BlueSky turns at g tan(bank) and changes speed at axmax: split gives every method both
-    bounds (a_max and a_long_max); turn (own_limits' default) gives nlp-path's one bound
-    |a| <= a_max the turn's value, axmax gives it axmax."""
-    f = _pair_fleet()
-    a_turn = 9.80665 * math.tan(float(f.bank[0]))
-    ax = float(f.ax_max[0])
-    assert ax < a_turn
-    for method in ("nlp-path", "qp-speed", "thesis", "mvp"):
-        lim = own_limits(f, 0, method, 0.0, "split")
-        assert lim.a_max == pytest.approx(a_turn, rel=1e-3)
-        assert lim.a_long_max == pytest.approx(ax) and lim.a_along == pytest.approx(ax)
-    assert own_limits(f, 0, "nlp-path", 0.0).a_max == pytest.approx(a_turn, rel=1e-3)
-    assert own_limits(f, 0, "nlp-path", 0.0).a_long_max is None
-    assert own_limits(f, 0, "nlp-path", 0.0, "axmax").a_max == pytest.approx(float(f.ax_max[0]))
-    assert own_limits(f, 0, "scp-path", 0.0, "axmax").a_max == pytest.approx(float(f.ax_max[0]))
-    for method in ("thesis", "nlp-heading", "mvp"):  # not point-mass: the turn's bound
-        assert own_limits(f, 0, method, 0.0, "axmax").a_max == pytest.approx(a_turn, rel=1e-3)
-    assert own_limits(f, 0, "qp-speed", 0.0).a_max == pytest.approx(float(f.ax_max[0]))
-    assert [parse_value(x) for x in ("TRUE", "3", "2.5", "IPOPT")] == [True, 3, 2.5, "ipopt"]
-
-
 def test_mvp_flies_to_blueskys_capped_speed_as_bluesky_does() -> None:
     """BlueSky caps every commanded speed to its envelope: mvp (ENVELOPE_METHODS) plans with
     the envelope itself, not widened to the current speed as the methods whose plans start
@@ -194,7 +93,7 @@ def test_mvp_flies_to_blueskys_capped_speed_as_bluesky_does() -> None:
     pytest.importorskip("bluesky")
     from ptcot_opt.kinematics import TURN_PIECE
 
-    f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
+    f = pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
     assert own_limits(f, 0, "mvp", 0.0, "split").v_max == pytest.approx(180.0)
     assert own_limits(f, 0, "nlp-path", 0.0, "split").v_max == pytest.approx(200.2)
     # heading only: BlueSky holds the speed, capped to 180 m/s. The one-shot MVP does not
@@ -219,7 +118,7 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
     whatever it is told, so a method whose plan starts from the current velocity plans from
     the envelope's speed on the same track, and the event says by how much the aircraft
     leads the plan while it slows; ``hold`` plans from the current speed."""
-    f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
+    f = pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
     speeds, messages = {}, {}
     for mode in ("cap", "hold"):
         res = Resolver(Settings(method="thesis", overspeed=mode).checked())
@@ -234,7 +133,7 @@ def test_an_aircraft_above_its_envelope_plans_from_the_capped_speed() -> None:
     assert "capped speed 180.0 m/s" in messages["cap"] and "capped" not in messages["hold"]
     assert "m along the track from it" in messages["cap"]
     # within the envelope nothing changes
-    g = _pair_fleet()
+    g = pair_fleet()
     res = Resolver(Settings(method="thesis", overspeed="cap").checked())
     res.step(g, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
     assert float(np.hypot(*res.plans["OWN"].plan.trajectory.velocity(0.0))) == pytest.approx(200.0)
@@ -251,7 +150,7 @@ def test_recover_plans_the_slowing_back_into_the_envelope() -> None:
     slows the aircraft (``Limits.overspeed_decay``); the other methods hold the speed."""
     from ptcot_opt.peers.fleet import RECOVERY_SLACK
 
-    f = _pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
+    f = pair_fleet(v_hi=np.full(2, 180.0))  # 200 m/s, above its 180 m/s envelope
     ax = float(f.ax_max[0])
     for method in ("nlp-path", "nlp-heading"):
         lim = own_limits(f, 0, method, 0.0, "split", recover=True)
@@ -261,7 +160,7 @@ def test_recover_plans_the_slowing_back_into_the_envelope() -> None:
     assert own_limits(f, 0, "thesis", 0.0, recover=True).v_max == pytest.approx(200.2)
     assert own_limits(f, 0, "thesis", 0.0, recover=True).overspeed_decay is None
     # within the envelope nothing changes
-    assert own_limits(_pair_fleet(), 0, "nlp-path", 0.0, recover=True).overspeed_decay is None
+    assert own_limits(pair_fleet(), 0, "nlp-path", 0.0, recover=True).overspeed_decay is None
     res = Resolver(Settings(method="nlp-path", overspeed="recover").checked())
     res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
     ap = res.plans["OWN"]
@@ -284,7 +183,7 @@ def test_the_inflate_setting_reaches_mvp_as_method_or_fallback() -> None:
     for bad in ("-1", "11", "2.5", "many"):
         with pytest.raises(FormulationError, match="inflate"):
             Settings().updated({"inflate": bad})
-    f = _pair_fleet()
+    f = pair_fleet()
     assert "inflate" not in flyable_options("nlp-path", {}, f, 0, inflate=4)
     # qp-speed's ``inflate`` is its own (a flag): the setting is mvp's only
     assert "inflate" not in flyable_options("qp-speed", {}, f, 0, inflate=4)
@@ -320,107 +219,6 @@ def test_speed_lead_is_blueskys_speed_response_to_the_plan() -> None:
     assert inside <= ax * LEAD_STEP * 40.0 + 1e-9
 
 
-def test_pair_counts_are_unique_unordered_pairs() -> None:
-    c = pair_counts([("A", "B"), ("B", "A"), ("A", "B"), ("A", "C")], [("B", "A")])
-    assert (c["conflicts"], c["los"], c["conflict_events"], c["los_events"]) == (2, 1, 4, 1)
-    assert c["ipr"] == pytest.approx(0.5)
-    assert pair_counts([], [])["ipr"] is None
-
-
-def test_track_metrics_straight_flight_has_no_extra_path() -> None:
-    t = [0.0, 0.0, 10.0, 10.0]
-    ids = ["A", "B", "A", "B"]
-    lat = [0.0, 0.1, 0.0, 0.1]
-    lon = [0.0, 0.0, 0.01, 0.01]
-    m = track_metrics(t, ids, lat, lon, [0.0] * 4, [304.8] * 4)
-    assert m["extra_path_m"] == pytest.approx(0.0, abs=1e-6)
-    assert m["min_separation_m"] == pytest.approx(6_371_000.0 * math.radians(0.1), rel=1e-9)
-
-
-def test_isa_cas_is_blueskys() -> None:
-    # values of bluesky.tools.aero.vtas2cas (1.1.1)
-    assert isa_tas_to_cas(200.0, 0.0) == pytest.approx(200.0, abs=1e-6)
-    assert isa_tas_to_cas(230.0, 6096.0) == pytest.approx(173.5098002163577, rel=1e-12)
-    assert isa_tas_to_cas(240.0, 12500.0) == pytest.approx(123.976302779657, rel=1e-12)
-
-
-_CRE = re.compile(r"CRE (\w+),(\w+),([-\d.]+),([-\d.]+),([-\d.]+),([-\d.]+),([-\d.]+)$")
-
-
-def test_situations_scn_round_trip() -> None:
-    enc = Encounter(
-        Aircraft((0.0, 0.0), (200.0, 0.0), 4630.0, name="own"),
-        Aircraft((20_000.0, 25_000.0), (0.0, -180.0), 4630.0, name="int"),
-        300.0,
-    )
-    text = situations_scn([enc, enc], origin=(45.0, 10.0), spacing=300_000.0)
-    rows = [_CRE.search(line) for line in text.splitlines() if "CRE" in line]
-    assert [m.group(1) for m in rows if m] == ["S0_OWN", "S0_INT", "S1_OWN", "S1_INT"]
-    assert all(line.startswith(("#", "00:00:00.00>")) for line in text.splitlines())
-    got = [m.groups() for m in rows if m][:2]
-    lat = np.array([float(g[2]) for g in got])
-    lon = np.array([float(g[3]) for g in got])
-    plane = LocalPlane(float(lat[0]), float(lon[0]))
-    xy = plane.xy(lat, lon)
-    np.testing.assert_allclose(xy[1] - xy[0], [20_000.0, 25_000.0], atol=0.5)
-    # the written compass heading and speed fly the plane velocity (north is y at the centre
-    # only: the intruder's south is 0.19° off the plane's -y, the meridians' convergence)
-    hdg = np.radians([float(g[4]) for g in got])
-    tas = np.array([200.0, 180.0])
-    v = plane.velocity(lat, lon, tas * np.sin(hdg), tas * np.cos(hdg))
-    np.testing.assert_allclose(v, [[200.0, 0.0], [0.0, -180.0]], atol=1e-3)
-    cas = [float(g[6]) * KTS for g in got]
-    want = [isa_tas_to_cas(200.0, 6096.0), isa_tas_to_cas(180.0, 6096.0)]
-    assert cas == pytest.approx(want, rel=1e-5)
-
-
-def test_suite_scn_and_syn_commands() -> None:
-    text = suite_scn("random-multi", n=3, seed=1)
-    assert text.startswith("# random-multi-bluesky-n3-s1")
-    assert sum("CRE S" in line for line in text.splitlines()) >= 3 * 3
-    assert syn_commands("SUPER", "8") == ("PLUGINS LOAD SYNTHETIC", "SYN SUPER 8")
-    assert len(syn_commands("WALL")) == 21
-    assert len(syn_commands("MATRIX", "3")) == 12
-    with pytest.raises(ScenarioError, match="MATRIX"):
-        syn_commands("MATRIX")
-    with pytest.raises(ScenarioError, match="geometry"):
-        syn_commands("NOPE")
-
-
-def test_cli_without_bluesky_is_one_line_and_status_2(monkeypatch, tmp_path, capsys) -> None:
-    from ptcot_opt.cli import main
-
-    monkeypatch.setitem(__import__("sys").modules, "bluesky", None)  # import bluesky fails
-    assert main(["bluesky", "--super", "4", "--out", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "BlueSky is not installed" in err[0]
-    assert "bluesky-simulator" in err[0]
-
-
-def test_cli_export_scn_and_bad_input(tmp_path, capsys) -> None:
-    from ptcot_opt.cli import main
-
-    path = tmp_path / "rm.scn"
-    assert main(["bluesky", "--suite", "random-multi", "--n", "2", "--export-scn", str(path)]) == 0
-    assert path.read_text().count("CRE S") >= 6
-    assert main(["bluesky", "--super", "8", "--export-scn", str(tmp_path / "s.scn")]) == 0
-    assert "SYN SUPER 8" in (tmp_path / "s.scn").read_text()
-    capsys.readouterr()
-    for argv, word in (
-        (["bluesky", "--super", "8"], "--out"),
-        (["bluesky", "--out", str(tmp_path)], "scenario"),
-        (["bluesky", "--super", "8", "--syn", "WALL", "--out", str(tmp_path)], "scenario"),
-        (["bluesky", "x.txt", "--out", str(tmp_path)], ".scn"),
-        (["bluesky", "--super", "1", "--out", str(tmp_path)], "--super"),
-        (["bluesky", "--super", "8", "--duration", "-1", "--out", str(tmp_path)], "--duration"),
-        (["bluesky", "--super", "8", "--wall-limit", "0", "--out", str(tmp_path)], "--wall-limit"),
-        (["bluesky", "--syn", "NOPE", "--out", str(tmp_path)], "NOPE"),
-    ):
-        assert main(argv) == 2, argv
-        err = capsys.readouterr().err.strip()
-        assert word in err and len(err.splitlines()) == 1, (argv, err)
-
-
 def test_a_failed_aircraft_retries_later_or_for_a_new_intruder() -> None:
     res = Resolver(Settings(method="thesis", retry=5.0))
     res.failed.failed("OWN", 10.0, frozenset({"B", "C"}))  # failed at t=10 against B and C
@@ -431,7 +229,7 @@ def test_a_failed_aircraft_retries_later_or_for_a_new_intruder() -> None:
 
 
 def test_the_second_aircraft_plans_against_the_first_ones_plan() -> None:
-    f = _pair_fleet()
+    f = pair_fleet()
     res = Resolver(Settings(method="thesis").checked())
     res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0)
     # the own aircraft resolves; the intruder, planning against that plan (its intent), finds
@@ -451,7 +249,7 @@ def test_the_others_see_a_plan_from_where_its_aircraft_is() -> None:
     against the plan's velocities from the aircraft's position, not against the plan's place."""
     from dataclasses import replace
 
-    f = _pair_fleet()
+    f = pair_fleet()
     res = Resolver(Settings(method="thesis").checked())
     res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
     own = res.plans["OWN"]
@@ -474,23 +272,6 @@ def test_the_others_see_a_plan_from_where_its_aircraft_is() -> None:
             plane.velocity(later.lat[0], later.lon[0], np.array([ve]), np.array([vn]))[0],
             atol=0.05,
         )
-
-
-def test_map_trajectory_between_planes_keeps_positions() -> None:
-    from ptcot_opt.kinematics import Trajectory
-    from ptcot_opt.peers.geo import map_trajectory
-
-    a, b = LocalPlane(0.0, 0.0), LocalPlane(0.2, 0.3)
-    traj = Trajectory.from_controls(
-        np.array([10_000.0, 5_000.0]),
-        np.array([150.0, 20.0]),
-        np.array([0.0, 60.0, 120.0]),
-        np.array([[0.0, 1.0], [0.0, 0.0]]),
-    )
-    got = map_trajectory(traj, a, b)
-    for t in (0.0, 60.0, 200.0):
-        lat, lon = a.latlon(traj.position(t)[None])
-        np.testing.assert_allclose(got.position(t), b.xy(lat, lon)[0], atol=1.0)
 
 
 class _Guessing:
@@ -545,7 +326,7 @@ def test_a_replacing_plan_starts_from_the_plan_it_replaces(warm: bool) -> None:
     rec = _Guessing()
     register_method(rec.name, rec)
     try:
-        f = _pair_fleet()
+        f = pair_fleet()
         res = Resolver(Settings(method=rec.name, warm=warm, hold=0.0, anchor=False).checked())
         res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
         assert [e.kind for e in res.log] == ["plan"]
@@ -594,7 +375,7 @@ def test_a_plan_whose_replacement_fails_is_flown_stale_until_one_certifies() -> 
     register_method(rec.name, rec)
     north = np.array([math.degrees(5000 / 6_371_000), 0.0])
     try:
-        f = _pair_fleet()
+        f = pair_fleet()
         res = Resolver(Settings(method=rec.name, hold=0.0, retry=5.0, anchor=False).checked())
         res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
         first = res.plans["OWN"]
@@ -622,7 +403,7 @@ def test_a_strayed_aircraft_keeps_its_plan_moved_to_it_while_that_clears() -> No
     from dataclasses import replace
 
     km = math.degrees(1000.0 / 6_371_000)
-    f = _pair_fleet()
+    f = pair_fleet()
     res = Resolver(Settings(method="thesis", hold=0.0).checked())
     res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
     first = res.plans["OWN"]
@@ -652,7 +433,7 @@ def test_no_plan_is_started_after_the_wall_limit() -> None:
     no plan, so one update of many failing searches cannot overrun the limit by minutes."""
     import time
 
-    f = _pair_fleet()
+    f = pair_fleet()
     res = Resolver(Settings(method="thesis").checked())
     res.stop_planning_at = time.perf_counter() - 1.0
     assert res.step(f, {0: {1}, 1: {0}}, resofach=1.05, asas_dt=1.0) == {}
@@ -688,7 +469,7 @@ def test_a_fallback_plans_when_the_method_finds_nothing() -> None:
     rec = _never("test-bluesky-never")
     register_method(rec.name, rec)
     try:
-        f = _pair_fleet()
+        f = pair_fleet()
         res = Resolver(Settings(method=rec.name, fallback=("thesis",)).checked())
         cmds = res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
         alone = Resolver(Settings(method=rec.name, fallback=()).checked())
@@ -731,7 +512,7 @@ def test_the_plugin_plans_nlp_path_with_blueskys_kinematics_by_default() -> None
     register_method(rec.name, rec)
     resolver_mod.DEFAULT_ACCEL[rec.name] = "split"
     try:
-        f = _pair_fleet()
+        f = pair_fleet()
         res = Resolver(Settings(method=rec.name, fallback=("thesis",)).checked())
         res.step(f, {0: {1}}, resofach=1.05, asas_dt=1.0, may_resolve=[0])
         turn = Resolver(Settings(method=rec.name, accel="turn", fallback=()).checked())

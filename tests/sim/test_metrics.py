@@ -1,5 +1,5 @@
-"""sim.metrics, sim.io and sim.figures: exact losses of separation (checked against brute-force
-sampling here, never in the library), the rates, the files of a run and their readers."""
+"""sim.metrics (and sim.io): exact losses of separation (checked against brute-force sampling
+here, never in the library), the rates, the files of a run and their readers."""
 
 from __future__ import annotations
 
@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 
 from ptcot_opt import Zone
-from ptcot_opt.sim import SimScenario, flows, random_airspace, simulate, super_ring
-from ptcot_opt.sim.figures import animate, write_figures
+from ptcot_opt.sim import SimScenario, flows, random_airspace, simulate
 from ptcot_opt.sim.io import EVENT_COLUMNS, read_tracks, write_run
 from ptcot_opt.sim.metrics import evaluate
 
@@ -104,19 +103,6 @@ def test_run_files_round_trip(tmp_path, dense):
     times = [float(r["t"]) for r in rows]
     assert times == sorted(times)
     assert not list(tmp_path.glob(".*.tmp"))  # atomic writes leave no temporary file
-
-
-def test_figures(tmp_path):
-    res = simulate(super_ring(3), "none", duration=600, cd_dt=5.0)
-    m = evaluate(res)
-    paths = write_figures(tmp_path, res, m)
-    assert [p.name for p in paths] == ["traffic.png", "separation.png"]
-    assert all(p.stat().st_size > 1000 for p in paths)
-    gif = animate(res, tmp_path / "t.gif", m, frames=3)
-    from PIL import Image
-
-    with Image.open(gif) as im:
-        assert im.n_frames == 3
 
 
 def test_secondary_conflicts_are_the_pairs_new_to_the_run(dense):

@@ -7,7 +7,6 @@ import json
 
 import pytest
 
-from ptcot_opt.cli import main
 from ptcot_opt.comparison.campaign import run_sim_campaign
 from ptcot_opt.exceptions import ScenarioError
 from ptcot_opt.sim import sweep
@@ -115,57 +114,3 @@ def test_two_local_workers(tmp_path):
         assert (a["key"], a["conflicts"], a["los"], a["plans"]) == (
             b["key"], b["conflicts"], b["los"], b["plans"]
         )  # fmt: skip
-
-
-def test_bench_sim_cli(tmp_path, capsys):
-    rc = main(["bench", "--suite", "sim", "--methods", "thesis-position", "--n", "6",
-               "--densities", "400", "--seeds", "0", "--duration", "120", "--cd-dt", "4",
-               "--out", str(tmp_path / "sw")])  # fmt: skip
-    out = capsys.readouterr().out
-    assert rc == 0 and "thesis-position" in out and "2 runs" in out
-
-
-def test_bench_sim_records_how_the_loop_replans(tmp_path, capsys):
-    """``--resofach``, ``--cold-replan`` and ``--replan-dt`` reach every run and its recorded
-    configuration; a run saved before a configuration field existed is reused (it had the
-    field's default)."""
-    out = tmp_path / "sw"
-    rc = main(["bench", "--suite", "sim", "--methods", "thesis-position", "--n", "6",
-               "--densities", "400", "--seeds", "0", "--duration", "60", "--cd-dt", "4",
-               "--resofach", "1.1", "--cold-replan", "--replan-dt", "5",
-               "--out", str(out)])  # fmt: skip
-    capsys.readouterr()
-    (path,) = (out / "runs").glob("thesis-position*.json")
-    rec = json.loads(path.read_text())
-    assert rc == 0 and rec["config"]["resofach"] == 1.1 and rec["config"]["warm_replan"] is False
-    assert rec["config"]["replan_dt"] == 5.0
-    # older records, without the field: reused by a run with its default, refused otherwise
-    for p in (out / "runs").glob("*.json"):
-        old = json.loads(p.read_text())
-        del old["config"]["replan_dt"]
-        p.write_text(json.dumps(old))
-    again = ["bench", "--suite", "sim", "--methods", "thesis-position", "--n", "6",
-             "--densities", "400", "--seeds", "0", "--duration", "60", "--cd-dt", "4",
-             "--resofach", "1.1", "--cold-replan", "--out", str(out)]  # fmt: skip
-    assert main(again) == 0 and "0 run now" in capsys.readouterr().out
-    assert main([*again, "--replan-dt", "5"]) == 2
-    assert "another configuration" in capsys.readouterr().err
-
-
-@pytest.mark.parametrize(
-    ("extra", "needle"),
-    [
-        ([], "--out"),
-        (["--densities", "0", "--out", "x"], "--densities"),
-        (["--seeds", "-1", "--out", "x"], "--seeds"),
-        (["--duration", "nan", "--out", "x"], "--duration"),
-        (["--methods", "nope", "--out", "x"], "nope"),
-        (["--resofach", "0.9", "--out", "x"], "--resofach"),
-        (["--replan-dt", "-2", "--out", "x"], "--replan-dt"),
-    ],
-)
-def test_bench_sim_bad_input_exits_2(tmp_path, capsys, monkeypatch, extra, needle):
-    monkeypatch.chdir(tmp_path)
-    rc = main(["bench", "--suite", "sim", *extra])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert rc == 2 and len(err) == 1 and needle in err[0]

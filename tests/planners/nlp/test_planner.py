@@ -25,7 +25,6 @@ from ptcot_opt import (
 )
 from ptcot_opt.measures import measure
 from ptcot_opt.planners.nlp import NLPManoeuvre
-from ptcot_opt.planners.nlp.starts import mirror, thesis_dogleg
 from ptcot_opt.solvers import casadi as casadi_
 
 MODES = ("nlp-heading", "nlp-path")
@@ -385,18 +384,6 @@ def test_solver_exception_is_a_status() -> None:
     assert len(statuses) >= 2 and set(statuses) == {"solver-error"}
 
 
-# --------------------------------------------------------------------------- helpers
-def test_mirror_is_an_involution_and_flips_the_side() -> None:
-    enc = scenarios.thesis("5.1", 5)
-    dog, side, source = thesis_dogleg(enc, enc.limits)
-    assert source == "thesis-position" and side == 1
-    m = mirror(dog, enc)
-    assert measure(m, enc).side == -side
-    back = mirror(m, enc)
-    t = np.linspace(0, 300, 301)
-    assert np.allclose(back.position(t), dog.position(t))
-
-
 def test_intruder_accelerating() -> None:
     own = Aircraft(position=(-10_000, 10_000), velocity=(100, 0), radius=1000)
     intr = Aircraft(position=(0, 20_000), velocity=(0, -80), radius=1000, acceleration=(0, -0.3))
@@ -465,12 +452,6 @@ def crossing(
     return Encounter(own=own, intruder=intr, horizon=horizon, limits=limits or Limits())
 
 
-def test_doctests_of_the_backend_adapter() -> None:
-    import doctest
-
-    assert doctest.testmod(casadi_, raise_on_error=True).failed == 0
-
-
 @pytest.mark.parametrize("method", MODES)
 def test_small_radii_solve_quickly(method: str) -> None:
     """1 m radii, 0.5 m miss: nlp-path on fatrop ran for more than 600 s. The NLP's length unit
@@ -529,24 +510,6 @@ def test_time_limit_stops_a_hanging_solver(
     monkeypatch.undo()
     again = avoid(crossing(0.5, 100.0, radius=1.0), "nlp-path", backend=backend)
     assert again.status is Status.LOCALLY_OPTIMAL and again.safe, again.message
-
-
-def _plan_in_child(case: int) -> tuple[str, float]:
-    plan = avoid(scenarios.thesis("5.1", case), "nlp-heading", n_steps=40)
-    return plan.status.value, float(plan.objective)
-
-
-def test_fatrop_workers_survive_a_forked_caller() -> None:
-    """A process forked after this one started fatrop workers (a campaign pool) must not talk
-    to them: it forks its own, and gets the same answers."""
-    import multiprocessing
-
-    here = _plan_in_child(2)
-    assert casadi_._WORKERS  # this process has a worker now
-    with multiprocessing.get_context("fork").Pool(1) as pool:
-        there = pool.apply(_plan_in_child, (2,))
-    assert there == here == ("locally-optimal", here[1])
-    assert _plan_in_child(2) == here
 
 
 @pytest.mark.parametrize("method", MODES)

@@ -120,18 +120,3 @@ def test_guess_and_search_are_checked(method: str) -> None:
 def test_the_rule_based_methods_take_no_guess() -> None:
     with pytest.raises(FormulationError, match="guess"):
         avoid(ENC, "thesis-position", guess=ENC.nominal())
-
-
-def test_warm_options_start_a_replan_from_the_flown_plan() -> None:
-    """The closed loops' replan options: a guess and a local search for the methods that take
-    one, unless the caller chose either; the others' options unchanged."""
-    from ptcot_opt.planning import warm_options
-
-    flown = ENC.nominal()
-    assert warm_options("nlp-path", {"time_limit": 2}, flown) == {
-        "time_limit": 2,
-        "guess": flown,
-        "search": "local",
-    }
-    assert warm_options("scp-path", {"search": "global"}, flown) == {"search": "global"}
-    assert warm_options("thesis-position", {}, flown) == {}
