@@ -1,8 +1,8 @@
 """nlp-path's plan time with and without prefetch (two fatrop solves at once), interleaved.
 
-The plans are the same either way (tests/test_prefetch.py); only the wall time differs. On a
-shared or throttled VM the time of one plan varies by ±30 % from minute to minute, so each
-encounter is planned with prefetch on and off back to back (alternating which goes first),
+The plans are the same either way (tests/solvers/test_casadi_prefetch.py); only the wall time
+differs. On a shared or throttled VM the time of one plan varies by ±30 % from minute to minute, so
+each encounter is planned with prefetch on and off back to back (alternating which goes first),
 ``--repeat`` times, and the medians are over all of them.
 
     python benchmarks/bench_prefetch.py --suite single --n 50 --repeat 2
