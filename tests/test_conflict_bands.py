@@ -385,8 +385,10 @@ def test_a_400_vertex_polygon_stays_small(tmp_path) -> None:
     import subprocess
     import sys
 
+    # the child's own peak (VmHWM, kB): its ru_maxrss would carry this process's peak across
+    # the fork and exec, so the bound would depend on what the suite ran before
     code = """
-import math, resource
+import math
 from ptcot_opt import Aircraft, Situation, Zone, avoid, bands
 a = [2 * math.pi * k / 400 for k in range(400)]
 pts = [(15000 + 5000 * math.cos(x), 2000 + 5000 * math.sin(x)) for x in a]
@@ -397,7 +399,7 @@ for kinematic in (False, True):
         assert bands(sit, kind, kinematic=kinematic).complete
 plan = avoid(sit, "bands-resolution")
 assert plan.safe, plan.message
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+print(next(int(ln.split()[1]) for ln in open("/proc/self/status") if ln.startswith("VmHWM:")))
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
