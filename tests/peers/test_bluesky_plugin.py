@@ -134,3 +134,37 @@ def check_flight(out: Path) -> None:
     # 5e-7 relative and calls it optimal)
     certified = {"locally-optimal", "feasible"}
     assert statuses & certified and statuses <= certified | {"no-conflict"}
+
+
+def test_ptcot_simulate_traffic_flies_in_bluesky(workdir: Path, tmp_path: Path) -> None:
+    """``ptcot simulate`` writes its traffic as traffic.scn, and BlueSky flies it with the
+    scenario's own zone and look-ahead (kept across CDMETHOD) and deletes each aircraft at its
+    goal, as our loop does (issue 32, item 3)."""
+    sim = tmp_path / "sim"
+    run_ptcot(
+        workdir,
+        *("simulate", "--scenario", "flows", "--n", "3", "--method", "none", "--lookahead", "200"),
+        *("--duration", "595", "--no-figures", "--no-baseline", "-q", "--out", str(sim)),
+    )
+    ours = json.loads((sim / "summary.json").read_text())
+    out = tmp_path / "bs"
+    run_ptcot(
+        workdir,
+        *("bluesky", str(sim / "traffic.scn"), "--reso", "OFF", "--duration", "595"),
+        *("--quiet", "--out", str(out), "--workdir", str(workdir / "bluesky")),
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    # A1 is still flying at the end: the zone and look-ahead are the scenario's, not 5 NM, 300 s
+    assert summary["rpz_m"] == pytest.approx(2000.0, rel=1e-5)
+    assert summary["dtlook_s"] == pytest.approx(200.0)
+    with open(out / "tracks.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    last: dict[str, float] = {}
+    for r in rows:
+        last[r["id"]] = max(last.get(r["id"], 0.0), float(r["t"]))
+    # A0 and B0 leave within their 1 km radius of their goals, 60 km from the start at 100 m/s:
+    # at 590 s (BlueSky's tracks are logged every second); A1 starts 10 km further back
+    assert ours["arrived"] == 2 and sorted(last) == ["A0", "A1", "B0"]
+    assert 589.0 <= last["A0"] <= 591.0 and 589.0 <= last["B0"] <= 591.0
+    assert last["A1"] == pytest.approx(595.0, abs=1.0)
+    assert ours["conflicts"] == summary["conflicts"]  # the same traffic, the same detection

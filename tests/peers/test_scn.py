@@ -64,3 +64,34 @@ def test_suite_scn_and_syn_commands() -> None:
         syn_commands("MATRIX")
     with pytest.raises(ScenarioError, match="geometry"):
         syn_commands("NOPE")
+
+
+def test_sim_scn_writes_the_same_traffic() -> None:
+    """A closed-loop scenario as .scn: the zone and look-ahead first, then per aircraft its
+    creation, its goal as its waypoint and its deletion at the goal (issue 32, item 3)."""
+    from ptcot_opt.peers.scn import sim_scn
+    from ptcot_opt.sim import SimAircraft, SimScenario, flows
+
+    a, b = flows(2, radius=750.0).aircraft
+    b = SimAircraft(b.name, b.position, b.velocity, b.radius, b.goal, cooperative=False)
+    text = sim_scn(SimScenario("pair", (a, b)), lookahead=240.0)
+    cmds = [ln.split(">", 1)[1] for ln in text.splitlines() if ">" in ln]
+    assert cmds[:2] == [f"ZONER {1500.0 / 1852.0:.6f}", "DTLOOK 240"]
+    plane = LocalPlane(0.0, 0.0)
+    for ac in (a, b):
+        acid = ac.name.upper()
+        (cre,) = [c for c in cmds if c.startswith(f"CRE {acid},")]
+        m = _CRE.match(cre)
+        assert m is not None
+        xy = plane.xy(np.array([float(m.group(3))]), np.array([float(m.group(4))]))[0]
+        np.testing.assert_allclose(xy, ac.position, atol=1e-3)
+        (wpt,) = [c for c in cmds if c.startswith(f"ADDWPT {acid},")]
+        lat, lon = (float(x) for x in wpt.split(",")[1:3])
+        np.testing.assert_allclose(
+            plane.xy(np.array([lat]), np.array([lon]))[0], ac.goal, atol=1e-2
+        )
+        (dele,) = [c for c in cmds if c.startswith(f"ATDIST {acid},")]
+        assert dele.endswith(f",{750.0 / 1852.0:.6f},DEL {acid}")
+    assert [c for c in cmds if c.startswith("RESOOFF")] == [f"RESOOFF {b.name.upper()}"]
+    with pytest.raises(ScenarioError, match="lookahead"):
+        sim_scn(SimScenario("pair", (a,)), lookahead=0.0)

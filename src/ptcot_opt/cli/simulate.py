@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import _validation as val
-from ..exceptions import PtcotError, ScenarioError
+from ..exceptions import BackendNotFound, PtcotError, ScenarioError
 from ._common import add_replan, check_int, check_number, check_out_dir, check_replan, naming
 
 
@@ -161,6 +161,15 @@ def run(args: argparse.Namespace) -> int:
     summary["method"] = label
     summary["baseline_conflicts"] = baseline
     paths = write_run(args.out, result, metrics, summary)
+    try:  # the same traffic for BlueSky (``ptcot bluesky DIR/traffic.scn --reso MVP``)
+        from ..peers.scn import sim_scn
+
+        scn_text = sim_scn(scenario, lookahead=args.lookahead)
+    except (ImportError, BackendNotFound) as exc:
+        say(f"... traffic.scn not written ({exc})", file=sys.stderr)
+    else:
+        (args.out / "traffic.scn").write_text(scn_text, encoding="utf-8")
+        paths.append(args.out / "traffic.scn")
     if not args.no_figures:
         paths += write_figures(args.out, result, metrics, gif=args.animate)
     elif args.animate:

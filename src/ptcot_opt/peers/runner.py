@@ -36,7 +36,10 @@ from ..exceptions import BackendNotFound, ScenarioError
 from ..io.jsonutil import to_jsonable
 from .metrics import pair_counts, track_metrics
 from .plugin_file import write_plugin_file
+from .scn import FT as FT_M
 from .scn import syn_commands
+
+NM_M = 1852.0  # m per nautical mile (BlueSky's aero.nm)
 
 __all__ = [
     "RESOLUTIONS",
@@ -310,8 +313,22 @@ def run(
         for _ in range(2):
             bs.sim.step()
         plugin.SETTINGS["current"] = checked
+        # a new detection object starts from BlueSky's configured zone and look-ahead: keep
+        # what the scenario set (ZONER, ZONEDH, DTLOOK: ptcot simulate's traffic.scn does)
+        cd0, cfg = bs.traf.cd, bs.settings
+        kept = [
+            f"{cmd} {value / unit:.9g}"
+            for cmd, value, default, unit in (
+                ("ZONER", cd0.rpz_def, cfg.asas_pzr * NM_M, NM_M),
+                ("ZONEDH", cd0.hpz_def, cfg.asas_pzh * FT_M, FT_M),
+                ("DTLOOK", cd0.dtlookahead_def, cfg.asas_dtlookahead, 1.0),
+            )
+            if abs(value - default) > 1e-9 * max(abs(default), 1.0)
+        ]
         bs.stack.stack(f"CDMETHOD {detection}")
         bs.stack.stack(f"RESO {reso}")
+        for cmd in kept:
+            bs.stack.stack(cmd)
         bs.sim.step()
     if bs.traf.ntraf == 0:
         raise ScenarioError(

@@ -36,6 +36,7 @@ __all__ = [
     "MPERDEG",
     "cre_line",
     "isa_tas_to_cas",
+    "sim_scn",
     "situations_scn",
     "suite_scn",
     "syn_commands",
@@ -179,6 +180,63 @@ def situations_scn(
             acid = f"S{k}_{label}".replace(" ", "_")
             cre = cre_line(acid, actype, float(la[0]), float(lo[0]), hdg, alt_ft, cas)
             lines.append("00:00:00.00>" + cre)
+    return "\n".join(lines) + "\n"
+
+
+def sim_scn(
+    scenario: Any,
+    *,
+    lookahead: float = 300.0,
+    origin: tuple[float, float] = (0.0, 0.0),
+    alt_ft: float = 10000.0,
+    actype: str = "A320",
+) -> str:
+    """``.scn`` text flying a closed-loop scenario (:class:`~ptcot_opt.sim.SimScenario`, the
+    traffic of ``ptcot simulate``) in BlueSky: the same aircraft, routes and separation, so
+    that both simulators fly the same traffic (issue 32).
+
+    The plane's origin is ``origin`` (degrees), mapped by the azimuthal equidistant projection
+    on BlueSky's sphere. Each aircraft is created at its position with its velocity's compass
+    heading and the calibrated airspeed of its speed as true airspeed at ``alt_ft`` (every
+    aircraft at that level), is given its goal as its one waypoint (``ADDWPT``, so that
+    BlueSky's autopilot flies the route and its resume-navigation returns to it), and is
+    deleted when it comes within its radius of its goal (``ATDIST ... DEL``), as it leaves our
+    loop. A non-cooperative aircraft gets ``RESOOFF``. The protected zone is the pair's
+    separation: ``ZONER`` is twice the largest radius (BlueSky takes the larger zone of a pair;
+    with equal radii that is our ``r_i + r_j``), ``DTLOOK`` the look-ahead. Not written: the
+    zones, per-aircraft methods and limits (BlueSky has its own performance model), which a
+    comment line lists when present."""
+    acs = list(scenario.aircraft)  # a SimScenario has at least one
+    for name, value in (("lookahead", lookahead), ("alt_ft", alt_ft)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ScenarioError(f"{name}: must be a positive number, got {value}")
+    plane = LocalPlane(*origin)
+    rpz = 2.0 * max(float(ac.radius) for ac in acs)
+    lines = [
+        f"# {scenario.name}: {len(acs)} aircraft written by ptcot simulate (the same traffic; "
+        f"{alt_ft:.0f} ft, type {actype}, zone {rpz:.0f} m, look-ahead {lookahead:g} s)",
+    ]
+    if getattr(scenario, "zones", ()):
+        lines.append(f"# {len(scenario.zones)} zone(s) not written")
+    if len({float(ac.radius) for ac in acs}) > 1:
+        lines.append("# radii differ: BlueSky's zone is twice the largest")
+    lines.append(f"00:00:00.00>ZONER {rpz / 1852.0:.6f}")
+    lines.append(f"00:00:00.00>DTLOOK {lookahead:g}")
+    for ac in acs:
+        acid = str(ac.name).upper().replace(" ", "_")
+        la, lo = plane.latlon(np.array([ac.position], dtype=float))
+        v_en = plane.east_north(la, lo, np.array([ac.velocity], dtype=float))[0]
+        hdg = heading_to_track(math.degrees(math.atan2(v_en[1], v_en[0])))
+        cas = isa_tas_to_cas(float(np.hypot(*v_en)), alt_ft * FT)
+        gla, glo = plane.latlon(np.array([ac.goal], dtype=float))
+        goal = f"{float(gla[0]):.8f},{float(glo[0]):.8f}"
+        lines.append(
+            "00:00:00.00>" + cre_line(acid, actype, float(la[0]), float(lo[0]), hdg, alt_ft, cas)
+        )
+        lines.append(f"00:00:00.00>ADDWPT {acid},{goal}")
+        lines.append(f"00:00:00.00>ATDIST {acid},{goal},{float(ac.radius) / 1852.0:.6f},DEL {acid}")
+        if not getattr(ac, "cooperative", True):
+            lines.append(f"00:00:00.00>RESOOFF {acid}")
     return "\n".join(lines) + "\n"
 
 
