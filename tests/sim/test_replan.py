@@ -377,3 +377,19 @@ def test_default_cooperation_is_priority_for_the_local_optimisers() -> None:
     res = simulate(flows(2), "thesis-position", duration=10.0)
     assert res.settings["cooperation"] is None
     assert res.settings["cooperation_used"] == {"thesis-position": "all"}
+
+
+def test_a_new_policy_keeps_the_memory_and_the_totals() -> None:
+    """``PTCOT SET`` during a run: the retry memory and the planning time carry over, and a
+    failure on record waits the new retry period from when it failed."""
+    eng = Replanner(Policy(method="thesis", retry=5.0))
+    eng.retry.failed("A", 10.0, frozenset({"B"}))
+    eng.wall_s, eng.cpu_s = 3.0, 2.0
+    new = eng.with_policy(Policy(method="thesis", retry=20.0))
+    assert (new.wall_s, new.cpu_s) == (3.0, 2.0) and "A" in new.retry
+    assert not new.retry.may_try("A", 29.0, frozenset({"B"}))
+    assert new.retry.may_try("A", 30.0, frozenset({"B"}))
+    plugin = Resolver(Settings(method="thesis"))
+    plugin.failed.failed("OWN", 1.0, frozenset({"INT"}))
+    plugin.settings = Settings(method="thesis", retry=1.0)
+    assert "OWN" in plugin.failed and plugin.failed.may_try("OWN", 2.0, frozenset({"INT"}))

@@ -597,10 +597,12 @@ class Resolver:
 
     @settings.setter
     def settings(self, value: Settings) -> None:
-        """New settings start a new engine (:class:`~ptcot_opt.sim.replan.Replanner`) on their
-        policy; the plans flown are kept."""
+        """New settings give the engine (:class:`~ptcot_opt.sim.replan.Replanner`) their
+        policy; the plans flown, the retry memory and the planning time totals are kept."""
         self._settings = value
-        self.engine = Replanner(value.policy())
+        old = getattr(self, "engine", None)
+        policy = value.policy()
+        self.engine = Replanner(policy) if old is None else old.with_policy(policy)
 
     @property
     def failed(self) -> Retry[str]:

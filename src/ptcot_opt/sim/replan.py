@@ -389,6 +389,16 @@ class Replanner:
         self.wall_s = 0.0
         self.cpu_s = 0.0
 
+    def with_policy(self, policy: Policy) -> Replanner:
+        """A replanner of ``policy`` that keeps this one's retry memory and time totals (a
+        setting changed during a run: ``PTCOT SET``); the failures on record wait the new
+        ``retry``."""
+        new = Replanner(policy)
+        new.wall_s, new.cpu_s = self.wall_s, self.cpu_s
+        for key, (t_retry, attempt) in self.retry._failed.items():
+            new.retry._failed[key] = (t_retry - self.retry.retry + policy.retry, attempt)
+        return new
+
     def step(self, picture: Picture[K], keys: Iterable[K]) -> None:
         """One update of the aircraft ``keys``, in that order, each seeing the plans adopted
         before it (module doc). For each: the clock may release it; otherwise, when the clock
