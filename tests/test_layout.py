@@ -67,7 +67,6 @@ UNTESTED = {
     "planners.rules.speed_proof",
     "planners.rules.speed_search",
     "planners.rules.speed_setup",
-    "planning.registry",
     "sim.agents",
     "sim.io",
     "solvers.cvxpy",
