@@ -50,7 +50,6 @@ UNTESTED = {
     "conflict_bands._scene",
     "conflict_bands._search",
     "detection._core",
-    "measures",
     "peers.bluesky_detection",
     "peers.detection",
     "peers.plugin_file",
