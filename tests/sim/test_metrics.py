@@ -119,3 +119,15 @@ def test_secondary_conflicts_are_the_pairs_new_to_the_run(dense):
     assert evaluate(res, baseline_pairs=[]).secondary == len(pairs)
     assert evaluate(res, baseline_pairs=[]).dep is None  # no conflict without resolution
     assert m.secondary is None and m.summary(res)["secondary_conflicts"] is None
+
+
+def test_the_loops_cost_per_cycle_and_plans_per_flight_hour():
+    """issue 32, item 2: what one step costs and how many plans an hour of flight needs."""
+    res = simulate(flows(2), "thesis-position", duration=300.0)
+    s = evaluate(res).summary(res)
+    assert res.plans and res.cycles == 300
+    assert s["wall_ms_per_cycle"] == pytest.approx(1e3 * res.wall_s / res.cycles)
+    assert 0.0 <= s["loop_ms_per_cycle"] <= s["wall_ms_per_cycle"]
+    # two aircraft for 300 s: 600 aircraft-seconds, a sixth of an hour
+    assert res.aircraft_seconds == pytest.approx(600.0)
+    assert s["plans_per_aircraft_hour"] == pytest.approx(6.0 * len(res.plans))

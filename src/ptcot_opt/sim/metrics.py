@@ -111,6 +111,12 @@ class SimMetrics:
             "compute_per_sim_s": self.compute_s / result.duration if result.duration else None,
             "loop_s": loop_s,
             "loop_ms_per_aircraft_cycle": 1e3 * loop_s / per_ac if per_ac else None,
+            # issue 32: the loop's cost per step and the planning load per flight hour
+            "loop_ms_per_cycle": 1e3 * loop_s / n_cycles,
+            "wall_ms_per_cycle": 1e3 * result.wall_s / n_cycles,
+            "plans_per_aircraft_hour": (
+                3600.0 * self.plans / result.aircraft_seconds if result.aircraft_seconds else None
+            ),
             "cycles": n_cycles,
             "zone_intrusions": len(self.zone_intrusions),
             "options": dict(result.options),

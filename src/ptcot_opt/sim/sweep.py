@@ -39,6 +39,7 @@ RECORD_KEYS = (
     "key", "method", "density", "seed", "n_aircraft", "duration", "conflicts", "los", "ipr",
     "severity", "extra_path_m", "delay_s", "arrived", "plans", "flown_plans", "compute_s",
     "compute_per_plan_s", "wall_s", "loop_ms_per_aircraft_cycle", "mean_density",
+    "plans_per_aircraft_hour", "wall_ms_per_cycle",
 )  # fmt: skip
 """The columns of a run's record (``dep`` is added by :func:`summarise`)."""
 
