@@ -409,7 +409,10 @@ def test_never_worse_than_the_best_certified_constant_speed_change(enc) -> None:
     assert mp.safe, mp.message
     best_peak = min(m for m, _ in found)
     best_cost = min(c for _, c in found)
-    assert mp.manoeuvre.peak_change <= best_peak + 1e-6
+    # min-peak's second stage settles ties among peaks <= z*(1 + 1e-6) + 1e-6 V
+    # (formulations/qp-speed.md, section 5): up to that slack, plus the solver's tolerance
+    v_nom = float(np.hypot(*enc.own.velocity))
+    assert mp.manoeuvre.peak_change <= best_peak * (1 + 1e-6) + 1e-6 * v_nom + 1e-6
     assert dflt.manoeuvre.cost <= best_cost * (1 + 1e-6) + 1e-12
 
 
