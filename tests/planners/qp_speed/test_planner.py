@@ -610,3 +610,24 @@ def test_a_failed_first_inflation_is_replanned_with_the_flights_own_motion(monke
     assert "the first guess" in plan.message and "left no certified plan" in plan.message
     extra = plan.stats.extra
     assert extra["problems_sampled"] >= 2 and extra["inflation"] < 1.0 < extra["inflation_first"]
+
+
+def test_min_peak_within_its_tie_slack_of_a_constant_change() -> None:
+    """The example Hypothesis once drew: min-peak's plan peaks at 49.07829 m/s, a certified
+    constant change at 49.078125 (a bisection's upper bound): within the second stage's slack,
+    z*·1e-6 + 1e-6 V, and no more."""
+    own = Aircraft((-10784.414202413534, 0.0), (146.595703125, 0.0), 944.29296875)
+    intr = Aircraft(
+        (-2195.564088660608, 4501.57348541439),
+        (29.25014353077198, -59.971681647887586),
+        944.29296875,
+    )
+    enc = Encounter(own, intr, 250.0, Limits(v_min=73.2978515625, v_max=234.553125, a_max=2.0))
+    mp = avoid(enc, "qp-speed", objective="min-peak")
+    assert mp.status is Status.OPTIMAL and mp.safe
+    slack = 49.078125 * 1e-6 + 1e-6 * 146.595703125
+    assert 49.07 < mp.manoeuvre.peak_change <= 49.078125 + slack + 1e-6
+    # without the sampling buffer (the margin the samples add to the radius) the peak is no
+    # higher than the constant change's: the buffer and the tie slack make the difference
+    exact = avoid(enc, "qp-speed", objective="min-peak", buffer=0.0)
+    assert exact.safe and exact.manoeuvre.peak_change <= 49.078125 + 1e-6
