@@ -60,18 +60,7 @@ from ptcot_opt.planning import available_methods
 from ptcot_opt.reporting import markdown_table
 from ptcot_opt.suites import random_multi, zones_suite
 
-PRINTED = {
-    ("5.1", 1): 155.55,
-    ("5.1", 2): 150.94,
-    ("5.1", 3): 122.49,
-    ("5.1", 4): 111.78,
-    ("5.1", 5): 180.94,
-    ("5.5", 1): 167.70,
-    ("5.5", 2): 175.56,
-    ("5.5", 3): 126.94,
-    ("5.5", 4): 131.55,
-    ("5.5", 5): 152.08,
-}
+PRINTED = scenarios.THESIS_NEW_SPEEDS  # the thesis's Tables 5.4 and 5.7
 
 
 def machine() -> dict[str, Any]:

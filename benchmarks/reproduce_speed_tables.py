@@ -41,8 +41,9 @@ from ptcot_opt import detect, scenarios
 from ptcot_opt.kinematics import Trajectory
 from ptcot_opt.planning import Encounter
 
-PRINTED_54 = {1: 155.55, 2: 150.94, 3: 122.49, 4: 111.78, 5: 180.94}
-PRINTED_57 = {1: 167.70, 2: 175.56, 3: 126.94, 4: 131.55, 5: 152.08}
+# the thesis's printed new speeds, Table 5.4 (table 5.1's cases) and Table 5.7 (table 5.5's)
+PRINTED_54 = {c: v for (t, c), v in scenarios.THESIS_NEW_SPEEDS.items() if t == "5.1"}
+PRINTED_57 = {c: v for (t, c), v in scenarios.THESIS_NEW_SPEEDS.items() if t == "5.5"}
 
 A_READ = 1.0  # the acceleration the thesis's code would use (m/s²) ...
 A_TRUE = 2.0 * A_READ  # ... and what s = v t + a t² flies physically

@@ -44,6 +44,7 @@ from .suites import (
 )
 
 __all__ = [
+    "THESIS_NEW_SPEEDS",
     "THESIS_TABLES",
     "aircraft_from_dict",
     "daa_encounters",
@@ -105,6 +106,21 @@ _T55: dict[int, _Case] = {
 }
 
 THESIS_TABLES: dict[str, dict[int, _Case]] = {"3.2": _T32, "3.4": _T34, "5.1": _T51, "5.5": _T55}
+#: The thesis's printed new speeds of its speed change command (m/s; Tables 5.4 and 5.7, from
+#: v_old = 100 and 200 m/s), by (table, case): the known answers of the speed benchmarks and
+#: tests.
+THESIS_NEW_SPEEDS: dict[tuple[str, int], float] = {
+    ("5.1", 1): 155.55,
+    ("5.1", 2): 150.94,
+    ("5.1", 3): 122.49,
+    ("5.1", 4): 111.78,
+    ("5.1", 5): 180.94,
+    ("5.5", 1): 167.70,
+    ("5.5", 2): 175.56,
+    ("5.5", 3): 126.94,
+    ("5.5", 4): 131.55,
+    ("5.5", 5): 152.08,
+}
 _THESIS_LIMITS: dict[str, Limits] = {
     "3.2": Limits(),
     "3.4": Limits(),

@@ -60,6 +60,7 @@ from ..sim.replan import (
     Retry,
     cpu_seconds,
     parse_fallback,
+    planning_margin,
     share_step,
 )
 from ..situation import Situation
@@ -686,7 +687,7 @@ class Resolver:
     def _margin(self, fleet: Fleet, i: int, factor: float) -> float:
         """The planning margin of aircraft ``i`` (m): ``(factor - 1) rpz`` (``rpz``: the
         separation; :meth:`Policy.margin`)."""
-        return Policy(resofach=factor).margin(float(fleet.rpz[i]))
+        return planning_margin(factor, float(fleet.rpz[i]))
 
     def _search(
         self,

@@ -27,6 +27,7 @@ import numpy as np
 from ..exceptions import ScenarioError
 from ..kinematics import Aircraft, heading_to_track
 from ..scenarios import load_suite
+from ..sim.scenario import SimScenario
 from ..situation import Situation
 from ..suites import random_multi
 from .geo import LocalPlane
@@ -184,7 +185,7 @@ def situations_scn(
 
 
 def sim_scn(
-    scenario: Any,
+    scenario: SimScenario,
     *,
     lookahead: float = 300.0,
     origin: tuple[float, float] = (0.0, 0.0),
@@ -216,7 +217,7 @@ def sim_scn(
         f"# {scenario.name}: {len(acs)} aircraft written by ptcot simulate (the same traffic; "
         f"{alt_ft:.0f} ft, type {actype}, zone {rpz:.0f} m, look-ahead {lookahead:g} s)",
     ]
-    if getattr(scenario, "zones", ()):
+    if scenario.zones:
         lines.append(f"# {len(scenario.zones)} zone(s) not written")
     if len({float(ac.radius) for ac in acs}) > 1:
         lines.append("# radii differ: BlueSky's zone is twice the largest")
@@ -235,7 +236,7 @@ def sim_scn(
         )
         lines.append(f"00:00:00.00>ADDWPT {acid},{goal}")
         lines.append(f"00:00:00.00>ATDIST {acid},{goal},{float(ac.radius) / 1852.0:.6f},DEL {acid}")
-        if not getattr(ac, "cooperative", True):
+        if not ac.cooperative:
             lines.append(f"00:00:00.00>RESOOFF {acid}")
     return "\n".join(lines) + "\n"
 

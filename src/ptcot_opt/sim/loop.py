@@ -570,8 +570,10 @@ class _Loop:
         i = ag.index
         return direct_to(pic.pos[i], pic.vel[i], ag.goal, ag.cruise, ag.limits.a_along)
 
-    def _situation(self, pic: _Picture, ag: Agent, against: Sequence[int]) -> Situation:
-        """``ag``'s situation now: ``against``'s predicted motion and the nearby zones, over
+    def _situation(
+        self, pic: _Picture, ag: Agent, against: Sequence[int], zones: Sequence[Zone]
+    ) -> Situation:
+        """``ag``'s situation now: ``against``'s predicted motion and ``zones``, over
         the planning horizon, with the policy's margin (BlueSky's RFACH: plan with the margin,
         check without it). Raises :class:`ScenarioError` when it cannot be built."""
         i = ag.index
@@ -585,7 +587,6 @@ class _Loop:
                 intruders.append(
                     Aircraft(tuple(pic.pos[j]), tuple(pic.vel[j]), other.radius, name=other.name)
                 )
-        zones = [self.zones[k] for k in self._near_zones(p, ag.radius)]
         own = Aircraft(tuple(p), tuple(v), ag.radius, name=ag.name)
         label = f"{ag.name}@{pic.t:g}"
         limits = ag.limits
@@ -602,10 +603,10 @@ class _Loop:
         to keep the current plan. Every attempt is recorded."""
         i = ag.index
         flying = ag.mode == AVOID and not ag.straight
+        zones = [self.zones[k] for k in self._near_zones(pic.pos[i], ag.radius)]
 
         def build(who: frozenset[Any]) -> Any:
-            sit = self._situation(pic, ag, sorted(who))
-            n_zones[0] = len(sit.zones)
+            sit = self._situation(pic, ag, sorted(who), zones)
             return lambda _method: (sit, None)
 
         def check(plan: Any) -> frozenset[int]:
@@ -614,10 +615,9 @@ class _Loop:
         def record(a: Any) -> None:
             self._record(
                 pic.t, ag, a.method, a.status, a.adopted, a.wall_s, sorted(a.against),
-                n_zones[0], a.message,
+                len(zones), a.message,
             )  # fmt: skip
 
-        n_zones = [0]
         try:
             outcome = self.replanner.resolve(
                 frozenset(against),

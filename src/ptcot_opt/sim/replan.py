@@ -82,6 +82,7 @@ __all__ = [
     "cpu_seconds",
     "default_cooperation",
     "parse_fallback",
+    "planning_margin",
     "share_step",
 ]
 
@@ -120,6 +121,11 @@ def default_cooperation(method: str) -> str:
     if method == "none":
         return "all"
     return "priority" if "guess" in get_planner(method).options else "all"
+
+
+def planning_margin(factor: float, separation: float) -> float:
+    """BlueSky's RFACH as a margin (m): ``(factor - 1) separation``, never negative."""
+    return max(float(factor) - 1.0, 0.0) * float(separation)
 
 
 def cpu_seconds() -> float:
@@ -235,8 +241,8 @@ class Policy:
 
     def margin(self, separation: float, method: str | None = None, base: float = 1.0) -> float:
         """The planning margin (m) for a pair of this ``separation`` (m):
-        ``(factor - 1) separation``."""
-        return max(self.factor(method, base) - 1.0, 0.0) * float(separation)
+        :func:`planning_margin` of the method's :meth:`factor`."""
+        return planning_margin(self.factor(method, base), separation)
 
     def held(self, t_plan: float, t: float) -> bool:
         """Whether a plan adopted at ``t_plan`` is still held at ``t`` (``hold``)."""

@@ -535,7 +535,9 @@ def test_random_crossings_against_sampling(enc) -> None:
 
 
 # ----------------------------------------------------------------- Table 5.4 / 5.7 readings
-@pytest.mark.parametrize(("case", "printed"), [(1, 155.55), (2, 150.94), (3, 122.49), (4, 111.78)])
+@pytest.mark.parametrize(
+    ("case", "printed"), [(c, scenarios.THESIS_NEW_SPEEDS[("5.1", c)]) for c in (1, 2, 3, 4)]
+)
 def test_table_5_4_under_reading_a(case, printed) -> None:
     r = _script().reading_a(case)
     assert r.printed == printed
